@@ -1,0 +1,3 @@
+//! How the body moves: the torques acting on it and the gyrostat equations of motion.
+pub mod gyrostat;
+pub mod torques;

@@ -1,0 +1,133 @@
+//! The Sun: position models and the cylindrical Earth shadow (seed 2.2.2).
+//!
+//! **Almanac** (default): the low-precision solar ephemeris of the Astronomical Almanac
+//! (section C, "Low precision formulas for the Sun", about 0.01 deg), with
+//! `n = JD - 2451545.0`:
+//! ```text
+//! L = 280.460 + 0.9856474 n,  g = 357.528 + 0.9856003 n          (deg)
+//! lambda = L + 1.915 sin g + 0.020 sin 2g,  eps = 23.439 - 4e-7 n (deg)
+//! R = 1.00014 - 0.01671 cos g - 0.00014 cos 2g                   (AU)
+//! s_N = R AU [cos lambda, cos eps sin lambda, sin eps sin lambda]
+//! ```
+//! **Circular** (seed eqs. 14-16): `s_N = AU [cos nt, sin nt cos e, sin nt sin e]` with
+//! n = 1.9924e-7 rad/s, e = 23.45 deg and t in seconds from the epoch.
+//!
+//! **Eclipse** (cylindrical shadow): in shadow when `r . s_E < 0` and
+//! `|r - (r . s_E) s_E| < R_E`, with `s_E` the unit Earth-to-Sun vector.
+
+use crate::constants::{AU, P_SUN_1AU, R_EARTH};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// Which Sun model the environment uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SunModel {
+    /// Astronomical Almanac low-precision ephemeris (default).
+    Almanac,
+    /// The seed's circular orbit in the ecliptic (eqs. 14-16).
+    Circular,
+}
+
+/// Mean motion of the seed's circular Sun model, rad/s.
+pub const CIRCULAR_SUN_RATE: f64 = 1.9924e-7;
+/// Obliquity of the seed's circular Sun model, deg.
+pub const CIRCULAR_SUN_OBLIQUITY_DEG: f64 = 23.45;
+
+/// Earth-to-Sun vector in N (m) from the Almanac formulas at Julian date `jd` (UT = TT).
+pub fn sun_almanac(jd: f64) -> Vector3<f64> {
+    let n = jd - 2451545.0;
+    let l = 280.460 + 0.9856474 * n;
+    let g = (357.528 + 0.9856003 * n).to_radians();
+    let lambda = (l + 1.915 * g.sin() + 0.020 * (2.0 * g).sin()).to_radians();
+    let eps = (23.439 - 4.0e-7 * n).to_radians();
+    let r = (1.00014 - 0.01671 * g.cos() - 0.00014 * (2.0 * g).cos()) * AU;
+    let (sl, cl) = lambda.sin_cos();
+    Vector3::new(r * cl, r * eps.cos() * sl, r * eps.sin() * sl)
+}
+
+/// Earth-to-Sun vector in N (m) from the seed's circular model, `t_s` after the epoch.
+pub fn sun_circular(t_s: f64) -> Vector3<f64> {
+    let (s, c) = (CIRCULAR_SUN_RATE * t_s).sin_cos();
+    let e = CIRCULAR_SUN_OBLIQUITY_DEG.to_radians();
+    Vector3::new(c, s * e.cos(), s * e.sin()) * AU
+}
+
+/// Velocity of the Sun relative to the Earth in N (m/s) of the circular model (seed
+/// algorithm 2): `AU n [-sin nt, cos nt cos e, cos nt sin e]`.
+pub fn sun_circular_velocity(t_s: f64) -> Vector3<f64> {
+    let (s, c) = (CIRCULAR_SUN_RATE * t_s).sin_cos();
+    let e = CIRCULAR_SUN_OBLIQUITY_DEG.to_radians();
+    Vector3::new(-s, c * e.cos(), c * e.sin()) * (AU * CIRCULAR_SUN_RATE)
+}
+
+/// True when the spacecraft at `r_n` is inside the cylindrical shadow of the Earth,
+/// `sun_n` being the Earth-to-Sun vector.
+pub fn in_eclipse(r_n: &Vector3<f64>, sun_n: &Vector3<f64>) -> bool {
+    let s = sun_n.normalize();
+    let along = r_n.dot(&s);
+    along < 0.0 && (r_n - s * along).norm() < R_EARTH
+}
+
+/// Solar radiation pressure (N/m^2) at distance `d_m` from the Sun: `P (AU / d)^2`.
+pub fn solar_pressure(d_m: f64) -> f64 {
+    P_SUN_1AU * (AU / d_m).powi(2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// At the 2025 March equinox (20 March 09:01 UTC) the Sun's ecliptic longitude is
+    /// 0 by definition; the low-precision series is good to ~0.01 deg, so the angle from
+    /// +x must be below ~0.02 deg. Distance: ~0.9958 AU in late March.
+    #[test]
+    fn equinox_sun_is_on_the_x_axis() {
+        let jd = 2460754.5 + (9.0 * 3600.0 + 60.0) / 86400.0;
+        let s = sun_almanac(jd);
+        let ang = s.y.hypot(s.z).atan2(s.x).to_degrees();
+        assert!(ang < 0.02, "{ang}");
+        assert!((s.norm() / AU - 0.9959).abs() < 5e-4);
+    }
+
+    /// The two models agree to about a degree at the default epoch (contract).
+    #[test]
+    fn circular_and_almanac_agree_to_a_degree_at_the_epoch() {
+        let jd0 = 2460754.5 + (9.0 * 3600.0 + 60.0) / 86400.0;
+        for k in 0..10 {
+            let t = k as f64 * 5000.0;
+            let a = sun_almanac(jd0 + t / 86400.0);
+            let c = sun_circular(t);
+            let ang = crate::frames::angle_between(&a, &c).to_degrees();
+            assert!(ang < 1.5, "{ang}");
+        }
+    }
+
+    /// The circular model's velocity is its time derivative (central difference,
+    /// relative error O((n h)^2) ~ 1e-9 at h = 1000 s).
+    #[test]
+    fn circular_velocity_is_derivative() {
+        let h = 1000.0;
+        let t = 3.0e6;
+        let vd = (sun_circular(t + h) - sun_circular(t - h)) / (2.0 * h);
+        let v = sun_circular_velocity(t);
+        assert!((vd - v).norm() / v.norm() < 1e-8);
+    }
+
+    /// Hand cases of the cylinder: behind the Earth on the axis (shadow), behind but
+    /// off-axis by more than R_E (lit), on the day side (lit), just inside the edge.
+    #[test]
+    fn cylindrical_shadow_hand_cases() {
+        let sun = Vector3::new(AU, 0.0, 0.0);
+        assert!(in_eclipse(&Vector3::new(-7.0e6, 0.0, 0.0), &sun));
+        assert!(!in_eclipse(&Vector3::new(-7.0e6, R_EARTH + 1.0, 0.0), &sun));
+        assert!(in_eclipse(&Vector3::new(-7.0e6, 0.0, R_EARTH - 1.0), &sun));
+        assert!(!in_eclipse(&Vector3::new(7.0e6, 0.0, 0.0), &sun));
+    }
+
+    #[test]
+    fn pressure_scales_with_inverse_square() {
+        assert!((solar_pressure(AU) - 1361.0 / 299792458.0).abs() < 1e-20);
+        assert!((solar_pressure(2.0 * AU) - 0.25 * 1361.0 / 299792458.0).abs() < 1e-20);
+    }
+}

@@ -1,0 +1,279 @@
+//! Attitude conventions, stated once for the whole crate.
+//!
+//! The attitude is the quaternion `q_BN = [q1, q2, q3, q4]` with the **scalar last**
+//! (reference scenario, seed eq. 7). Its attitude matrix maps inertial components to body
+//! components, `v_B = A_BN v_N`, with (Markley & Crassidis 2014, eq. 2.125)
+//!
+//! ```text
+//! A(q) = (q4^2 - |q13|^2) I3 + 2 q13 q13^T - 2 q4 [q13 x]
+//! ```
+//!
+//! Quaternions are plain `Vector4<f64>` in that order; nalgebra's `UnitQuaternion`
+//! (scalar first, Hamilton product) is never used so that no boundary can mix the two.
+//! Composition follows Shuster's product, `A(p (x) q) = A(p) A(q)`.
+
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+
+/// Scalar-last quaternion `[q1, q2, q3, q4]`.
+pub type Quat = Vector4<f64>;
+
+/// The identity attitude `[0, 0, 0, 1]`.
+pub fn quat_identity() -> Quat {
+    Vector4::new(0.0, 0.0, 0.0, 1.0)
+}
+
+/// Cross-product matrix: `skew(a) b = a x b`.
+#[inline]
+pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// Inverse of [`skew`] for the skew part of any matrix: `[S32, S13, S21]`.
+#[inline]
+pub fn vee(s: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(s[(2, 1)], s[(0, 2)], s[(1, 0)])
+}
+
+/// Attitude matrix `A_BN(q)` (v_B = A_BN v_N). `q` need not be exactly unit: the
+/// formula is used as is, callers keep `q` normalised.
+#[inline]
+pub fn attitude_matrix(q: &Quat) -> Matrix3<f64> {
+    let v = Vector3::new(q[0], q[1], q[2]);
+    let s = q[3];
+    Matrix3::identity() * (s * s - v.norm_squared()) + v * v.transpose() * 2.0 - skew(&v) * (2.0 * s)
+}
+
+/// Quaternion of an attitude matrix (Shepperd's method, numerically safe for every
+/// rotation), normalised, with the sign chosen so that `q4 >= 0`.
+pub fn quat_from_matrix(a: &Matrix3<f64>) -> Quat {
+    let tr = a.trace();
+    // Pick the largest of 4 q4^2, 4 q1^2, 4 q2^2, 4 q3^2 to divide by.
+    let cands = [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]];
+    let mut i = 0;
+    for k in 1..4 {
+        if cands[k] > cands[i] {
+            i = k;
+        }
+    }
+    let q = match i {
+        0 => {
+            let s = 0.5 * (1.0 + tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                (a[(1, 2)] - a[(2, 1)]) * f,
+                (a[(2, 0)] - a[(0, 2)]) * f,
+                (a[(0, 1)] - a[(1, 0)]) * f,
+                s,
+            )
+        }
+        1 => {
+            let s = 0.5 * (1.0 + 2.0 * a[(0, 0)] - tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                s,
+                (a[(0, 1)] + a[(1, 0)]) * f,
+                (a[(0, 2)] + a[(2, 0)]) * f,
+                (a[(1, 2)] - a[(2, 1)]) * f,
+            )
+        }
+        2 => {
+            let s = 0.5 * (1.0 + 2.0 * a[(1, 1)] - tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                (a[(0, 1)] + a[(1, 0)]) * f,
+                s,
+                (a[(1, 2)] + a[(2, 1)]) * f,
+                (a[(2, 0)] - a[(0, 2)]) * f,
+            )
+        }
+        _ => {
+            let s = 0.5 * (1.0 + 2.0 * a[(2, 2)] - tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                (a[(0, 2)] + a[(2, 0)]) * f,
+                (a[(1, 2)] + a[(2, 1)]) * f,
+                s,
+                (a[(0, 1)] - a[(1, 0)]) * f,
+            )
+        }
+    };
+    let q = q.normalize();
+    if q[3] < 0.0 { -q } else { q }
+}
+
+/// `Omega(w)` of the kinematics `dq/dt = 1/2 Omega(w) q` (seed eq. 7).
+#[inline]
+pub fn omega_matrix(w: &Vector3<f64>) -> Matrix4<f64> {
+    Matrix4::new(
+        0.0, w.z, -w.y, w.x, //
+        -w.z, 0.0, w.x, w.y, //
+        w.y, -w.x, 0.0, w.z, //
+        -w.x, -w.y, -w.z, 0.0,
+    )
+}
+
+/// `dq/dt = 1/2 Omega(w) q`.
+#[inline]
+pub fn quat_derivative(q: &Quat, w: &Vector3<f64>) -> Quat {
+    0.5 * Vector4::new(
+        w.z * q[1] - w.y * q[2] + w.x * q[3],
+        -w.z * q[0] + w.x * q[2] + w.y * q[3],
+        w.y * q[0] - w.x * q[1] + w.z * q[3],
+        -w.x * q[0] - w.y * q[1] - w.z * q[2],
+    )
+}
+
+/// Exact propagation of `q` over `dt` at constant body rate `w`:
+/// `q(t+dt) = [cos(|w| dt/2) I4 + sin(|w| dt/2)/|w| Omega(w)] q` (Markley & Crassidis
+/// eq. 3.17 written for scalar-last quaternions).
+pub fn quat_propagate(q: &Quat, w: &Vector3<f64>, dt: f64) -> Quat {
+    let wn = w.norm();
+    let half = 0.5 * wn * dt;
+    // sin(x)/|w| with its series for tiny rates, where the ratio tends to dt/2.
+    let s_over_w = if half > 1e-8 { half.sin() / wn } else { 0.5 * dt * (1.0 - half * half / 6.0) };
+    let mut out = q * half.cos() + omega_matrix(w) * q * s_over_w;
+    out /= out.norm();
+    out
+}
+
+/// Shuster's quaternion product `p (x) q`, scalar last, so that `A(p (x) q) = A(p) A(q)`.
+pub fn quat_compose(p: &Quat, q: &Quat) -> Quat {
+    let pv = Vector3::new(p[0], p[1], p[2]);
+    let qv = Vector3::new(q[0], q[1], q[2]);
+    let v = qv * p[3] + pv * q[3] - pv.cross(&qv);
+    Vector4::new(v.x, v.y, v.z, p[3] * q[3] - pv.dot(&qv))
+}
+
+/// Conjugate (inverse of a unit quaternion): `A(q*) = A(q)^T`.
+pub fn quat_conjugate(q: &Quat) -> Quat {
+    Vector4::new(-q[0], -q[1], -q[2], q[3])
+}
+
+/// Quaternion whose attitude matrix rotates frames by `angle` about the unit `axis`:
+/// `q = [e sin(angle/2), cos(angle/2)]`, `A = cos(a) I + (1 - cos a) e e^T - sin(a) [e x]`.
+pub fn quat_from_axis_angle(axis: &Vector3<f64>, angle: f64) -> Quat {
+    let e = axis.normalize();
+    let (s, c) = (0.5 * angle).sin_cos();
+    Vector4::new(e.x * s, e.y * s, e.z * s, c)
+}
+
+/// Angle (rad, in [0, pi]) of the rotation between two attitudes, i.e. of `A(a) A(b)^T`.
+/// Uses atan2 of the error quaternion, accurate for tiny and large angles alike.
+pub fn attitude_error_angle(a: &Quat, b: &Quat) -> f64 {
+    let e = quat_compose(a, &quat_conjugate(b));
+    let v = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+    2.0 * v.atan2(e[3].abs())
+}
+
+/// Angle (rad) between two non-zero vectors, accurate near 0 and pi.
+pub fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.cross(b).norm().atan2(a.dot(b))
+}
+
+/// Rotation matrix about z by `angle` as a frame change: `R3(a) = [[c, s, 0], [-s, c, 0], [0, 0, 1]]`
+/// (so that `r_E = R3(GMST) r_N`).
+pub fn r3(angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// Frame rotation about x: `R1(a) = [[1, 0, 0], [0, c, s], [0, -s, c]]`.
+pub fn r1(angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn some_quats() -> Vec<Quat> {
+        vec![
+            quat_identity(),
+            Vector4::new(0.3, -0.5, 0.1, 0.8).normalize(),
+            Vector4::new(0.9, 0.1, -0.3, 0.05).normalize(),
+            Vector4::new(0.0, 0.0, 1.0, 0.0),
+            Vector4::new(-0.2, 0.7, 0.6, -0.3).normalize(),
+        ]
+    }
+
+    /// A(q) of a unit quaternion is orthonormal with determinant +1 (to round-off).
+    #[test]
+    fn attitude_matrix_is_a_rotation() {
+        for q in some_quats() {
+            let a = attitude_matrix(&q);
+            assert!((a * a.transpose() - Matrix3::identity()).norm() < 1e-14);
+            assert!((a.determinant() - 1.0).abs() < 1e-14);
+        }
+    }
+
+    /// Hand-worked case: a 90 deg rotation of the frame about z maps inertial x to body -y.
+    #[test]
+    fn axis_angle_matches_hand_case() {
+        let q = quat_from_axis_angle(&Vector3::z(), std::f64::consts::FRAC_PI_2);
+        let a = attitude_matrix(&q);
+        let vb = a * Vector3::x();
+        assert!((vb - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-15);
+        assert!((a - r3(std::f64::consts::FRAC_PI_2)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn matrix_quaternion_round_trip() {
+        for q in some_quats() {
+            let q2 = quat_from_matrix(&attitude_matrix(&q));
+            // q and -q are the same attitude.
+            let d = (q2 - q).norm().min((q2 + q).norm());
+            assert!(d < 1e-14, "{q} -> {q2}");
+        }
+    }
+
+    #[test]
+    fn composition_matches_matrix_product() {
+        let qs = some_quats();
+        for p in &qs {
+            for q in &qs {
+                let a = attitude_matrix(&quat_compose(p, q));
+                assert!((a - attitude_matrix(p) * attitude_matrix(q)).norm() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn vee_inverts_skew() {
+        let v = Vector3::new(0.3, -2.0, 5.0);
+        assert_eq!(vee(&skew(&v)), v);
+        assert!((skew(&v) * Vector3::new(1.0, 2.0, 3.0) - v.cross(&Vector3::new(1.0, 2.0, 3.0))).norm() < 1e-15);
+    }
+
+    /// The derivative written out by components equals 1/2 Omega(w) q.
+    #[test]
+    fn quat_derivative_matches_omega_matrix() {
+        let w = Vector3::new(0.1, -0.3, 0.7);
+        for q in some_quats() {
+            assert!((quat_derivative(&q, &w) - 0.5 * omega_matrix(&w) * q).norm() < 1e-16);
+        }
+    }
+
+    /// dA/dt = -[w x] A: the kinematics of this convention, checked by a central
+    /// difference of the exact propagation (error O(h^2) ~ 1e-12 with h = 1e-5).
+    #[test]
+    fn kinematics_give_minus_skew_w_times_a() {
+        let w = Vector3::new(0.2, -0.1, 0.4);
+        let q = some_quats()[1];
+        let h = 1e-5;
+        let ap = attitude_matrix(&quat_propagate(&q, &w, h));
+        let am = attitude_matrix(&quat_propagate(&q, &w, -h));
+        let adot = (ap - am) / (2.0 * h);
+        assert!((adot + skew(&w) * attitude_matrix(&q)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn error_angle_of_known_rotation() {
+        let q = some_quats()[2];
+        let dq = quat_from_axis_angle(&Vector3::new(1.0, 2.0, 3.0), 1e-7);
+        let qb = quat_compose(&dq, &q);
+        assert!((attitude_error_angle(&qb, &q) - 1e-7).abs() < 1e-15);
+        let dq = quat_from_axis_angle(&Vector3::new(1.0, 2.0, 3.0), 3.0);
+        assert!((attitude_error_angle(&quat_compose(&dq, &q), &q) - 3.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,17 @@
+//! adcs-mc: a deterministic CubeSat attitude determination and control simulator and
+//! the Monte Carlo campaign engine around it.
+//!
+//! Data flows one way: scenario -> [`sim::simulator::Simulator`] -> run outcome and time
+//! history -> tables. The environment ([`env`]) does not depend on attitude; the flight
+//! software ([`fsw`]) sees only sensor outputs; the dynamics ([`dynamics`]) move the true
+//! state. Conventions are stated once in [`frames`]: SI units, `q_BN` scalar last,
+//! `v_B = A_BN v_N`.
+
+pub mod constants;
+pub mod dynamics;
+pub mod env;
+pub mod cli;
+pub mod frames;
+pub mod fsw;
+pub mod sim;
+pub mod spacecraft;

@@ -1,0 +1,177 @@
+//! `adcs-mc`: the thin command-line binary. Parses arguments, calls the library, prints,
+//! and maps failures to exit codes: 0 success, 1 a runtime failure (I/O), 2 bad input.
+
+use adcs_mc::cli::{build_scenario, parse_axis, InputError, SimOverrides};
+use adcs_mc::env::igrf::{self, IgrfGeneration};
+use adcs_mc::env::time::Epoch;
+use adcs_mc::sim::parquet::write_trajectory;
+use adcs_mc::sim::record::{outcome_json, Trajectory};
+use adcs_mc::sim::simulator::Simulator;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "adcs-mc", version, about = "CubeSat attitude control simulator and Monte Carlo robustness campaigns")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Detumble,
+    Track,
+    Mission,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FieldModelArg {
+    Igrf14,
+    Igrf13,
+    Dipole,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario (the built-in reference by default); prints the run outcome as JSON.
+    Sim {
+        /// Scenario file (JSON); fields not given take the reference values.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Initial tumble rate, deg/s.
+        #[arg(long, allow_negative_numbers = true)]
+        rate_deg_s: Option<f64>,
+        /// Initial tumble axis in the body frame, "x,y,z".
+        #[arg(long, value_parser = parse_axis, allow_negative_numbers = true)]
+        axis: Option<[f64; 3]>,
+        /// Turn every sensor noise source off.
+        #[arg(long)]
+        no_noise: bool,
+        /// Duration in orbital periods.
+        #[arg(long, allow_negative_numbers = true)]
+        orbits: Option<f64>,
+        /// Detumble only, Sun tracking only, or detumble then track.
+        #[arg(long, value_enum)]
+        mode: Option<ModeArg>,
+        /// Time-history sample interval, s (a multiple of the step).
+        #[arg(long, allow_negative_numbers = true)]
+        sample_s: Option<f64>,
+        /// Seed of the run's random streams.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Override any scenario field: --set control.detumble.gain_Nms=2e-4 (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Write the time history here (Parquet).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print the resolved scenario (defaults, file and overrides) as JSON.
+    Scenario {
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Geomagnetic field at a geodetic (WGS-84) point, in nT (north, east, down, total).
+    Field {
+        /// UTC date, ISO 8601 (e.g. 2025-03-20T09:01:00Z or 2025-03-20).
+        #[arg(long)]
+        date: String,
+        #[arg(long, allow_negative_numbers = true)]
+        lat_deg: f64,
+        #[arg(long, allow_negative_numbers = true)]
+        lon_deg: f64,
+        #[arg(long, allow_negative_numbers = true)]
+        alt_km: f64,
+        #[arg(long, value_enum, default_value = "igrf14")]
+        model: FieldModelArg,
+    },
+}
+
+fn input_error(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Sim { scenario, rate_deg_s, axis, no_noise, orbits, mode, sample_s, seed, sets, out } => {
+            let o = SimOverrides {
+                rate_deg_s,
+                axis,
+                no_noise,
+                orbits,
+                mode: mode.map(|m| match m {
+                    ModeArg::Detumble => "detumble".into(),
+                    ModeArg::Track => "track".into(),
+                    ModeArg::Mission => "mission".into(),
+                }),
+                sample_s,
+                seed,
+                sets,
+            };
+            let s = match build_scenario(scenario.as_deref(), &o) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            let sim = match Simulator::new(&s) {
+                Ok(sim) => sim,
+                Err(e) => return input_error(e),
+            };
+            let start = std::time::Instant::now();
+            let outcome = match &out {
+                Some(path) => {
+                    let mut tr = Trajectory::with_capacity(sim.sample_count());
+                    let outcome = sim.run(Some(&mut tr));
+                    if let Err(e) = write_trajectory(&tr, path) {
+                        eprintln!("error: writing the time history: {e}");
+                        return ExitCode::from(1);
+                    }
+                    outcome
+                }
+                None => sim.run(None),
+            };
+            let mut j = outcome_json(&outcome);
+            j["scenario"] = serde_json::Value::String(s.name.clone());
+            j["detumble_gain_Nms"] = serde_json::json!(sim.detumble_gain);
+            j["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
+            println!("{}", serde_json::to_string_pretty(&j).expect("json"));
+            ExitCode::SUCCESS
+        }
+        Command::Scenario { scenario, sets } => {
+            let o = SimOverrides { sets, ..Default::default() };
+            match build_scenario(scenario.as_deref(), &o) {
+                Ok(s) => {
+                    println!("{}", serde_json::to_string_pretty(&s).expect("json"));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => input_error(e),
+            }
+        }
+        Command::Field { date, lat_deg, lon_deg, alt_km, model } => {
+            let epoch = match Epoch::parse_iso8601(&date) {
+                Ok(e) => e,
+                Err(e) => return input_error(InputError::Argument(format!("--date: {e}"))),
+            };
+            let year = epoch.decimal_year();
+            let result = match model {
+                FieldModelArg::Igrf14 => igrf::field_ned_geodetic(IgrfGeneration::Igrf14, year, lat_deg, lon_deg, alt_km),
+                FieldModelArg::Igrf13 => igrf::field_ned_geodetic(IgrfGeneration::Igrf13, year, lat_deg, lon_deg, alt_km),
+                FieldModelArg::Dipole => igrf::dipole_ned_geodetic(year, lat_deg, lon_deg, alt_km),
+            };
+            match result {
+                Ok(n) => {
+                    let j = serde_json::json!({
+                        "north_nT": n.north_nt, "east_nT": n.east_nt, "down_nT": n.down_nt, "total_nT": n.total_nt,
+                    });
+                    println!("{j}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => input_error(e),
+            }
+        }
+    }
+}

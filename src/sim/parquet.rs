@@ -1,0 +1,66 @@
+//! Writing a time history to Parquet (polars). Files are written to a temporary name in
+//! the target directory, synced, then renamed, so an interrupted write never leaves a
+//! half-written file under the final name.
+
+use crate::sim::record::{Trajectory, COLUMNS};
+use polars::prelude::*;
+use std::path::Path;
+
+/// Errors writing or reading tables.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path}: {source}")]
+    Polars { path: String, source: PolarsError },
+}
+
+/// The time history as a DataFrame: the numeric columns, then `mode`, `eclipse` and
+/// `sun_visible`.
+pub fn trajectory_frame(tr: &Trajectory) -> PolarsResult<DataFrame> {
+    let mut cols: Vec<Column> = Vec::with_capacity(COLUMNS.len() + 3);
+    for (i, name) in COLUMNS.iter().enumerate() {
+        let v: Vec<f64> = tr.rows.iter().map(|r| r[i]).collect();
+        cols.push(Column::new((*name).into(), v));
+    }
+    cols.push(Column::new("mode".into(), tr.mode.clone()));
+    cols.push(Column::new("eclipse".into(), tr.eclipse.clone()));
+    cols.push(Column::new("sun_visible".into(), tr.sun_visible.clone()));
+    DataFrame::new(tr.len(), cols)
+}
+
+/// Writes `df` to `path` atomically (temporary file, fsync, rename).
+pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableError> {
+    let p = path.display().to_string();
+    let io = |source| TableError::Io { path: p.clone(), source };
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let file = std::fs::File::create(&tmp).map_err(io)?;
+    let result = ParquetWriter::new(&file)
+        .with_compression(ParquetCompression::Zstd(None))
+        .finish(df)
+        .map_err(|source| TableError::Polars { path: p.clone(), source })
+        .and_then(|_| file.sync_all().map_err(io));
+    drop(file);
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).map_err(io)?;
+    Ok(())
+}
+
+/// Writes a time history to `path` atomically.
+pub fn write_trajectory(tr: &Trajectory, path: &Path) -> Result<(), TableError> {
+    let mut df = trajectory_frame(tr)
+        .map_err(|source| TableError::Polars { path: path.display().to_string(), source })?;
+    write_frame_atomic(&mut df, path)
+}
+
+/// Reads a Parquet file.
+pub fn read_frame(path: &Path) -> Result<DataFrame, TableError> {
+    let p = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|source| TableError::Io { path: p.clone(), source })?;
+    ParquetReader::new(file).finish().map_err(|source| TableError::Polars { path: p, source })
+}

@@ -1,0 +1,834 @@
+//! The scenario: every model choice and parameter of one simulation, as a serde document
+//! whose defaults are the reference scenario (`docs/models.md`). Unknown keys are errors;
+//! every value is checked by [`Scenario::validate`], whose errors name the JSON path, the
+//! value and what was expected.
+
+use crate::env::sun::SunModel;
+use crate::fsw::control::{DipoleSaturation, RateTerm};
+use crate::fsw::determination::Method;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// An error in a scenario (file, `--set` override or validation).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: unknown field{}", suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
+    UnknownField { path: String, suggestion: Option<String> },
+    #[error("{path} = {value}: expected {expected}")]
+    Invalid { path: String, value: String, expected: String },
+}
+
+fn invalid(path: &str, value: impl std::fmt::Display, expected: &str) -> ScenarioError {
+    ScenarioError::Invalid { path: path.to_string(), value: value.to_string(), expected: expected.to_string() }
+}
+
+/// Geomagnetic field model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FieldModelKind {
+    Igrf14,
+    Igrf13,
+    /// Centred tilted dipole (the n = 1 terms of IGRF-14).
+    Dipole,
+}
+
+/// Height used by the atmosphere.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeightModel {
+    Geodetic,
+    Spherical,
+}
+
+/// What the flight software does over the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissionMode {
+    /// Magnetorquer detumbling for the whole run.
+    Detumble,
+    /// Sun tracking with the reaction wheels from t = 0.
+    Track,
+    /// Detumbling, then Sun tracking once the measured rate has stayed low for a dwell.
+    Mission,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    pub name: String,
+    /// UTC epoch of t = 0, ISO 8601.
+    pub epoch_utc: String,
+    pub orbit: OrbitSpec,
+    pub environment: EnvironmentSpec,
+    pub spacecraft: SpacecraftSpec,
+    pub disturbances: DisturbanceSpec,
+    pub initial: InitialSpec,
+    pub sensors: SensorsSpec,
+    pub actuators: ActuatorsSpec,
+    pub fsw: FswSpec,
+    pub control: ControlSpec,
+    pub mission: MissionSpec,
+    pub simulation: SimulationSpec,
+    pub criteria: CriteriaSpec,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OrbitSpec {
+    pub semi_major_axis_m: f64,
+    pub eccentricity: f64,
+    pub inclination_deg: f64,
+    pub raan_deg: f64,
+    pub arg_perigee_deg: f64,
+    pub true_anomaly_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvironmentSpec {
+    pub magnetic_field: FieldModelKind,
+    pub sun: SunModel,
+    /// Multiplies the CIRA-72 density.
+    pub density_scale: f64,
+    pub height: HeightModel,
+    /// Air co-rotates with the Earth (v_rel = v - omega_E x r).
+    pub corotating_atmosphere: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OpticalSpec {
+    pub specular: f64,
+    pub diffuse: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpacecraftSpec {
+    pub mass_kg: f64,
+    /// Inertia about the CoM in B, kg m^2 (rows).
+    pub inertia_kg_m2: [[f64; 3]; 3],
+    /// CoM offset from the geometric centre, m.
+    pub com_offset_m: [f64; 3],
+    /// Box edge lengths along x, y, z, m.
+    pub dimensions_m: [f64; 3],
+    /// Face carrying the solar panel: one of "+x", "-x", "+y", "-y", "+z", "-z".
+    pub solar_panel_face: String,
+    pub body_optical: OpticalSpec,
+    pub panel_optical: OpticalSpec,
+    pub drag_coefficient: f64,
+    #[serde(rename = "residual_dipole_Am2")]
+    pub residual_dipole_am2: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DisturbanceSpec {
+    pub gravity_gradient: bool,
+    pub drag: bool,
+    pub solar_radiation: bool,
+    pub residual_dipole: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    /// Initial |w|, deg/s, about `axis` (body frame).
+    pub rate_deg_s: f64,
+    pub axis: [f64; 3],
+    /// Initial q_BN, scalar last (normalised on use).
+    #[serde(rename = "q_BN")]
+    pub q_bn: [f64; 4],
+    #[serde(rename = "wheel_momentum_Nms")]
+    pub wheel_momentum_nms: [f64; 4],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GyroSpec {
+    pub rate_hz: f64,
+    #[serde(rename = "noise_density_rad_s_rtHz")]
+    pub noise_density: f64,
+    #[serde(rename = "bias_walk_rad_s2_rtHz")]
+    pub bias_walk: f64,
+    pub initial_bias_rad_s: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MagnetometerSpec {
+    pub rate_hz: f64,
+    #[serde(rename = "noise_density_T_rtHz")]
+    pub noise_density: f64,
+    #[serde(rename = "bias_T")]
+    pub bias: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VectorSensorSpec {
+    pub rate_hz: f64,
+    pub sigma_deg: f64,
+    /// Field-of-view half-angle about the boresight; null = always in view.
+    pub fov_half_angle_deg: Option<f64>,
+    pub boresight: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorsSpec {
+    /// Master switch: false turns every noise source (and bias walk) off.
+    pub noise: bool,
+    pub gyro: GyroSpec,
+    pub magnetometer: MagnetometerSpec,
+    pub sun_sensor: VectorSensorSpec,
+    pub horizon_sensor: VectorSensorSpec,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MagnetorquerSpec {
+    #[serde(rename = "max_dipole_Am2")]
+    pub max_dipole_am2: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WheelSpec {
+    #[serde(rename = "max_torque_Nm")]
+    pub max_torque_nm: f64,
+    #[serde(rename = "max_momentum_Nms")]
+    pub max_momentum_nms: f64,
+    /// A fourth wheel along (1, 1, 1)/sqrt(3).
+    pub skewed_fourth: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuatorsSpec {
+    pub magnetorquer: MagnetorquerSpec,
+    pub wheels: WheelSpec,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FswSpec {
+    /// Flight-software (determination + control + actuator command) rate.
+    pub rate_hz: f64,
+    pub determination: Method,
+    /// Add the magnetometer (against the onboard field model) to the Wahba solvers.
+    pub use_magnetometer: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetumbleSpec {
+    /// Control starts at t >= wait_s (gyro settling).
+    pub wait_s: f64,
+    /// k_d, N m s; null = the default 2 n (1 + sin xi_m) I_min.
+    #[serde(rename = "gain_Nms")]
+    pub gain_nms: Option<f64>,
+    pub saturation: DipoleSaturation,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingSpec {
+    pub k1: f64,
+    pub k2: f64,
+    pub rate_term: RateTerm,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSpec {
+    pub detumble: DetumbleSpec,
+    pub tracking: TrackingSpec,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MissionSpec {
+    pub mode: MissionMode,
+    /// Mission mode: hand over once the measured |w| has stayed below this for the dwell.
+    pub handover_rate_deg_s: f64,
+    pub handover_dwell_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSpec {
+    pub step_s: f64,
+    /// Duration in orbital periods (ceil(N T / dt) steps); ignored when duration_s is set.
+    pub duration_orbits: f64,
+    pub duration_s: Option<f64>,
+    /// Time-history sample interval (a multiple of step_s).
+    pub sample_s: f64,
+    /// Seed of the run's random streams.
+    pub seed: u64,
+    /// A true |w| above this stops the run as diverged.
+    pub max_rate_deg_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CriteriaSpec {
+    /// Success when the final true |w| is below this (seed section 6).
+    pub final_rate_deg_s: f64,
+    /// Tracking statistics start this long after tracking begins.
+    pub tracking_settle_s: f64,
+    /// Optional tracking criterion: steady pointing error at most this.
+    pub max_pointing_error_deg: Option<f64>,
+    /// Optional tracking criterion: the wheels never saturate in momentum.
+    pub forbid_wheel_saturation: bool,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            name: "reference-6u".into(),
+            epoch_utc: "2025-03-20T09:01:00Z".into(),
+            orbit: OrbitSpec::default(),
+            environment: EnvironmentSpec::default(),
+            spacecraft: SpacecraftSpec::default(),
+            disturbances: DisturbanceSpec::default(),
+            initial: InitialSpec::default(),
+            sensors: SensorsSpec::default(),
+            actuators: ActuatorsSpec::default(),
+            fsw: FswSpec::default(),
+            control: ControlSpec::default(),
+            mission: MissionSpec::default(),
+            simulation: SimulationSpec::default(),
+            criteria: CriteriaSpec::default(),
+        }
+    }
+}
+
+impl Default for OrbitSpec {
+    fn default() -> Self {
+        Self {
+            semi_major_axis_m: 6978137.0,
+            eccentricity: 0.001,
+            inclination_deg: 97.79,
+            raan_deg: 0.0,
+            arg_perigee_deg: 0.0,
+            true_anomaly_deg: 0.0,
+        }
+    }
+}
+
+impl Default for EnvironmentSpec {
+    fn default() -> Self {
+        Self {
+            magnetic_field: FieldModelKind::Igrf14,
+            sun: SunModel::Almanac,
+            density_scale: 1.0,
+            height: HeightModel::Geodetic,
+            corotating_atmosphere: true,
+        }
+    }
+}
+
+impl Default for OpticalSpec {
+    fn default() -> Self {
+        Self { specular: 0.5, diffuse: 0.1 }
+    }
+}
+
+impl Default for SpacecraftSpec {
+    fn default() -> Self {
+        Self {
+            mass_kg: 9.004,
+            inertia_kg_m2: [[0.0975, 0.0, 0.0], [0.0, 0.0750, 0.0], [0.0, 0.0, 0.0375]],
+            com_offset_m: [0.018, 0.018, 0.018],
+            dimensions_m: [0.1, 0.2, 0.3],
+            solar_panel_face: "+x".into(),
+            body_optical: OpticalSpec { specular: 0.5, diffuse: 0.1 },
+            panel_optical: OpticalSpec { specular: 0.1, diffuse: 0.1 },
+            drag_coefficient: 2.2,
+            residual_dipole_am2: [0.01, 0.01, 0.01],
+        }
+    }
+}
+
+impl Default for DisturbanceSpec {
+    fn default() -> Self {
+        Self { gravity_gradient: true, drag: true, solar_radiation: true, residual_dipole: true }
+    }
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        Self { rate_deg_s: 10.0, axis: [1.0, 1.0, 1.0], q_bn: [0.0, 0.0, 0.0, 1.0], wheel_momentum_nms: [0.0; 4] }
+    }
+}
+
+impl Default for GyroSpec {
+    fn default() -> Self {
+        Self { rate_hz: 10.0, noise_density: 3e-4, bias_walk: 3e-6, initial_bias_rad_s: [0.0; 3] }
+    }
+}
+
+impl Default for MagnetometerSpec {
+    fn default() -> Self {
+        Self { rate_hz: 10.0, noise_density: 16e-9, bias: [0.0; 3] }
+    }
+}
+
+impl Default for VectorSensorSpec {
+    /// The Sun sensor's defaults (the horizon sensor's are set in [`SensorsSpec`]).
+    fn default() -> Self {
+        Self { rate_hz: 5.0, sigma_deg: 0.1, fov_half_angle_deg: Some(60.0), boresight: [1.0, 0.0, 0.0] }
+    }
+}
+
+impl Default for SensorsSpec {
+    fn default() -> Self {
+        Self {
+            noise: true,
+            gyro: GyroSpec::default(),
+            magnetometer: MagnetometerSpec::default(),
+            sun_sensor: VectorSensorSpec::default(),
+            horizon_sensor: VectorSensorSpec {
+                rate_hz: 2.0,
+                sigma_deg: 0.25,
+                fov_half_angle_deg: None,
+                boresight: [0.0, 0.0, -1.0],
+            },
+        }
+    }
+}
+
+impl Default for MagnetorquerSpec {
+    fn default() -> Self {
+        Self { max_dipole_am2: [0.31, 0.31, 0.34] }
+    }
+}
+
+impl Default for WheelSpec {
+    fn default() -> Self {
+        Self { max_torque_nm: 4.5e-3, max_momentum_nms: 57e-3, skewed_fourth: false }
+    }
+}
+
+impl Default for ActuatorsSpec {
+    fn default() -> Self {
+        Self { magnetorquer: MagnetorquerSpec::default(), wheels: WheelSpec::default() }
+    }
+}
+
+impl Default for FswSpec {
+    fn default() -> Self {
+        Self { rate_hz: 10.0, determination: Method::Triad, use_magnetometer: false }
+    }
+}
+
+impl Default for DetumbleSpec {
+    fn default() -> Self {
+        Self { wait_s: 30.0, gain_nms: None, saturation: DipoleSaturation::PerAxis }
+    }
+}
+
+impl Default for TrackingSpec {
+    fn default() -> Self {
+        Self { k1: 0.008, k2: 0.01, rate_term: RateTerm::Direct }
+    }
+}
+
+impl Default for ControlSpec {
+    fn default() -> Self {
+        Self { detumble: DetumbleSpec::default(), tracking: TrackingSpec::default() }
+    }
+}
+
+impl Default for MissionSpec {
+    fn default() -> Self {
+        Self { mode: MissionMode::Detumble, handover_rate_deg_s: 0.5, handover_dwell_s: 60.0 }
+    }
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self { step_s: 0.1, duration_orbits: 1.0, duration_s: None, sample_s: 1.0, seed: 0, max_rate_deg_s: 1000.0 }
+    }
+}
+
+impl Default for CriteriaSpec {
+    fn default() -> Self {
+        Self { final_rate_deg_s: 0.5, tracking_settle_s: 600.0, max_pointing_error_deg: None, forbid_wheel_saturation: false }
+    }
+}
+
+/// Deserialises a scenario from a JSON value, naming the path of any error.
+pub fn from_value(v: Value) -> Result<Scenario, ScenarioError> {
+    let reference = serde_json::to_value(Scenario::default()).expect("default scenario serialises");
+    check_keys(&v, &reference, "")?;
+    serde_path_to_error::deserialize(v).map_err(|e| ScenarioError::Parse {
+        path: display_path(&e.path().to_string()),
+        message: e.inner().to_string(),
+    })
+}
+
+/// Parses a scenario from JSON text (a file's content).
+pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
+    let v: Value = serde_json::from_str(text)
+        .map_err(|e| ScenarioError::Parse { path: "(file)".into(), message: e.to_string() })?;
+    from_value(v)
+}
+
+fn display_path(p: &str) -> String {
+    if p.is_empty() || p == "." { "(root)".into() } else { p.to_string() }
+}
+
+/// Unknown keys, with a suggestion from the known keys at that level. Objects in the
+/// reference are walked; a reference `null` (an optional field) accepts anything.
+fn check_keys(v: &Value, reference: &Value, path: &str) -> Result<(), ScenarioError> {
+    if let (Value::Object(m), Value::Object(r)) = (v, reference) {
+        for (k, sub) in m {
+            let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            match r.get(k) {
+                Some(rsub) => check_keys(sub, rsub, &p)?,
+                None => {
+                    return Err(ScenarioError::UnknownField { path: p, suggestion: closest(k, r.keys()) });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The known key closest to `k` (Levenshtein distance at most 3 and under half its length).
+pub fn closest<'a>(k: &str, keys: impl Iterator<Item = &'a String>) -> Option<String> {
+    keys.map(|c| (strsim::levenshtein(k, c), c))
+        .filter(|(d, c)| *d <= 3 && *d * 2 <= c.len().max(k.len()))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c.clone())
+}
+
+/// Applies `key=value` overrides (dotted paths, value as JSON or else a bare string) to a
+/// scenario value. Unknown keys are errors with a suggestion.
+pub fn apply_overrides(v: &mut Value, sets: &[String]) -> Result<(), ScenarioError> {
+    let reference = serde_json::to_value(Scenario::default()).expect("default scenario serialises");
+    for s in sets {
+        let (key, raw) = s.split_once('=').ok_or_else(|| ScenarioError::Parse {
+            path: s.clone(),
+            message: "expected key=value, e.g. initial.rate_deg_s=20".into(),
+        })?;
+        let key = key.trim();
+        let value: Value = serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut cur = &mut *v;
+        let mut rcur = &reference;
+        for (i, part) in parts.iter().enumerate() {
+            let path = parts[..=i].join(".");
+            let robj = rcur.as_object();
+            let Some(rnext) = robj.and_then(|o| o.get(*part)) else {
+                return Err(ScenarioError::UnknownField {
+                    path,
+                    suggestion: robj.and_then(|o| closest(part, o.keys())),
+                });
+            };
+            rcur = rnext;
+            if !cur.is_object() {
+                *cur = Value::Object(Default::default());
+            }
+            let obj = cur.as_object_mut().expect("object");
+            if i + 1 == parts.len() {
+                obj.insert(part.to_string(), value.clone());
+                break;
+            }
+            cur = obj.entry(part.to_string()).or_insert_with(|| Value::Object(Default::default()));
+        }
+    }
+    Ok(())
+}
+
+fn finite(path: &str, x: f64) -> Result<f64, ScenarioError> {
+    if x.is_finite() { Ok(x) } else { Err(invalid(path, x, "a finite number")) }
+}
+
+fn positive(path: &str, x: f64) -> Result<f64, ScenarioError> {
+    finite(path, x)?;
+    if x > 0.0 { Ok(x) } else { Err(invalid(path, x, "a positive number")) }
+}
+
+fn non_negative(path: &str, x: f64) -> Result<f64, ScenarioError> {
+    finite(path, x)?;
+    if x >= 0.0 { Ok(x) } else { Err(invalid(path, x, "a number >= 0")) }
+}
+
+fn finite_arr(path: &str, a: &[f64]) -> Result<(), ScenarioError> {
+    for (i, x) in a.iter().enumerate() {
+        finite(&format!("{path}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+fn fmt_arr(a: &[f64]) -> String {
+    format!("[{}]", a.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", "))
+}
+
+/// Checks that `period` is a whole multiple of `step` (to 1e-9 relative) and returns it
+/// in steps.
+pub fn period_in_steps(path: &str, period: f64, step: f64) -> Result<u64, ScenarioError> {
+    let n = (period / step).round();
+    if n < 1.0 || ((n * step - period) / period).abs() > 1e-9 {
+        return Err(invalid(path, period, &format!("a whole multiple of simulation.step_s = {step} s")));
+    }
+    Ok(n as u64)
+}
+
+impl Scenario {
+    /// Physical and numerical validity of every field.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        crate::env::time::Epoch::parse_iso8601(&self.epoch_utc)
+            .map_err(|e| invalid("epoch_utc", format!("\"{}\"", self.epoch_utc), &format!("an ISO 8601 UTC date ({e})")))?;
+        let o = &self.orbit;
+        positive("orbit.semi_major_axis_m", o.semi_major_axis_m)?;
+        finite("orbit.eccentricity", o.eccentricity)?;
+        if !(0.0..1.0).contains(&o.eccentricity) {
+            return Err(invalid("orbit.eccentricity", o.eccentricity, "0 <= e < 1 (an elliptical orbit)"));
+        }
+        let perigee = o.semi_major_axis_m * (1.0 - o.eccentricity);
+        if perigee <= crate::constants::R_EARTH {
+            return Err(invalid(
+                "orbit.semi_major_axis_m",
+                o.semi_major_axis_m,
+                &format!("a perigee above the Earth's surface (perigee radius {perigee:.0} m)"),
+            ));
+        }
+        for (p, x) in [
+            ("orbit.inclination_deg", o.inclination_deg),
+            ("orbit.raan_deg", o.raan_deg),
+            ("orbit.arg_perigee_deg", o.arg_perigee_deg),
+            ("orbit.true_anomaly_deg", o.true_anomaly_deg),
+        ] {
+            finite(p, x)?;
+        }
+        non_negative("environment.density_scale", self.environment.density_scale)?;
+
+        let s = &self.spacecraft;
+        positive("spacecraft.mass_kg", s.mass_kg)?;
+        for (i, row) in s.inertia_kg_m2.iter().enumerate() {
+            finite_arr(&format!("spacecraft.inertia_kg_m2[{i}]"), row)?;
+        }
+        let m = nalgebra::Matrix3::from_fn(|i, j| s.inertia_kg_m2[i][j]);
+        let asym = (m - m.transpose()).abs().max();
+        if asym > 1e-12 * m.abs().max() {
+            return Err(invalid("spacecraft.inertia_kg_m2", format!("{:?}", s.inertia_kg_m2), "a symmetric matrix"));
+        }
+        let eig = m.symmetric_eigenvalues();
+        let (i1, i2, i3) = (eig[0], eig[1], eig[2]);
+        if eig.min() <= 0.0 {
+            return Err(invalid(
+                "spacecraft.inertia_kg_m2",
+                format!("{:?}", s.inertia_kg_m2),
+                &format!("a positive definite matrix (principal moments {})", fmt_arr(&[i1, i2, i3])),
+            ));
+        }
+        let tol = 1e-12 * eig.max();
+        if i1 + i2 < i3 - tol || i2 + i3 < i1 - tol || i1 + i3 < i2 - tol {
+            return Err(invalid(
+                "spacecraft.inertia_kg_m2",
+                format!("{:?}", s.inertia_kg_m2),
+                &format!(
+                    "principal moments obeying the triangle inequality (each at most the sum of the other two; got {})",
+                    fmt_arr(&[i1, i2, i3])
+                ),
+            ));
+        }
+        for i in 0..3 {
+            positive(&format!("spacecraft.dimensions_m[{i}]"), s.dimensions_m[i])?;
+        }
+        finite_arr("spacecraft.com_offset_m", &s.com_offset_m)?;
+        for i in 0..3 {
+            if s.com_offset_m[i].abs() >= 0.5 * s.dimensions_m[i] {
+                return Err(invalid(
+                    &format!("spacecraft.com_offset_m[{i}]"),
+                    s.com_offset_m[i],
+                    &format!("a centre of mass inside the body (|offset| < {} m)", 0.5 * s.dimensions_m[i]),
+                ));
+            }
+        }
+        if crate::spacecraft::face_index(&s.solar_panel_face).is_none() {
+            return Err(invalid(
+                "spacecraft.solar_panel_face",
+                format!("\"{}\"", s.solar_panel_face),
+                "one of \"+x\", \"-x\", \"+y\", \"-y\", \"+z\", \"-z\"",
+            ));
+        }
+        for (p, opt) in [("spacecraft.body_optical", &s.body_optical), ("spacecraft.panel_optical", &s.panel_optical)] {
+            non_negative(&format!("{p}.specular"), opt.specular)?;
+            non_negative(&format!("{p}.diffuse"), opt.diffuse)?;
+            if opt.specular + opt.diffuse > 1.0 {
+                return Err(invalid(
+                    &format!("{p}.specular"),
+                    opt.specular,
+                    &format!("specular + diffuse <= 1 (diffuse is {})", opt.diffuse),
+                ));
+            }
+        }
+        non_negative("spacecraft.drag_coefficient", s.drag_coefficient)?;
+        finite_arr("spacecraft.residual_dipole_Am2", &s.residual_dipole_am2)?;
+
+        let ini = &self.initial;
+        non_negative("initial.rate_deg_s", ini.rate_deg_s)?;
+        finite_arr("initial.axis", &ini.axis)?;
+        if ini.rate_deg_s > 0.0 && nalgebra::Vector3::from(ini.axis).norm() == 0.0 {
+            return Err(invalid("initial.axis", fmt_arr(&ini.axis), "a non-zero vector"));
+        }
+        finite_arr("initial.q_BN", &ini.q_bn)?;
+        if nalgebra::Vector4::from(ini.q_bn).norm() < 1e-6 {
+            return Err(invalid("initial.q_BN", fmt_arr(&ini.q_bn), "a non-zero quaternion [q1, q2, q3, q4] (scalar last)"));
+        }
+        finite_arr("initial.wheel_momentum_Nms", &ini.wheel_momentum_nms)?;
+
+        let sim = &self.simulation;
+        positive("simulation.step_s", sim.step_s)?;
+        if sim.step_s > 10.0 {
+            return Err(invalid("simulation.step_s", sim.step_s, "a step of at most 10 s"));
+        }
+        positive("simulation.duration_orbits", sim.duration_orbits)?;
+        if let Some(d) = sim.duration_s {
+            positive("simulation.duration_s", d)?;
+        }
+        let steps = self.step_count();
+        if steps > 100_000_000 {
+            return Err(invalid("simulation.duration_orbits", sim.duration_orbits, "a run of at most 1e8 steps"));
+        }
+        period_in_steps("simulation.sample_s", positive("simulation.sample_s", sim.sample_s)?, sim.step_s)?;
+        positive("simulation.max_rate_deg_s", sim.max_rate_deg_s)?;
+
+        let sn = &self.sensors;
+        for (p, rate) in [
+            ("sensors.gyro.rate_hz", sn.gyro.rate_hz),
+            ("sensors.magnetometer.rate_hz", sn.magnetometer.rate_hz),
+            ("sensors.sun_sensor.rate_hz", sn.sun_sensor.rate_hz),
+            ("sensors.horizon_sensor.rate_hz", sn.horizon_sensor.rate_hz),
+            ("fsw.rate_hz", self.fsw.rate_hz),
+        ] {
+            period_in_steps(p, 1.0 / positive(p, rate)?, sim.step_s).map_err(|_| {
+                invalid(p, rate, &format!("a rate whose period is a whole multiple of simulation.step_s = {} s", sim.step_s))
+            })?;
+        }
+        non_negative("sensors.gyro.noise_density_rad_s_rtHz", sn.gyro.noise_density)?;
+        non_negative("sensors.gyro.bias_walk_rad_s2_rtHz", sn.gyro.bias_walk)?;
+        finite_arr("sensors.gyro.initial_bias_rad_s", &sn.gyro.initial_bias_rad_s)?;
+        non_negative("sensors.magnetometer.noise_density_T_rtHz", sn.magnetometer.noise_density)?;
+        finite_arr("sensors.magnetometer.bias_T", &sn.magnetometer.bias)?;
+        for (p, vs) in [("sensors.sun_sensor", &sn.sun_sensor), ("sensors.horizon_sensor", &sn.horizon_sensor)] {
+            non_negative(&format!("{p}.sigma_deg"), vs.sigma_deg)?;
+            finite_arr(&format!("{p}.boresight"), &vs.boresight)?;
+            if nalgebra::Vector3::from(vs.boresight).norm() == 0.0 {
+                return Err(invalid(&format!("{p}.boresight"), fmt_arr(&vs.boresight), "a non-zero vector"));
+            }
+            if let Some(f) = vs.fov_half_angle_deg {
+                finite(&format!("{p}.fov_half_angle_deg"), f)?;
+                if !(f > 0.0 && f <= 180.0) {
+                    return Err(invalid(&format!("{p}.fov_half_angle_deg"), f, "a half-angle in (0, 180] deg or null"));
+                }
+            }
+        }
+        for i in 0..3 {
+            positive(&format!("actuators.magnetorquer.max_dipole_Am2[{i}]"), self.actuators.magnetorquer.max_dipole_am2[i])?;
+        }
+        positive("actuators.wheels.max_torque_Nm", self.actuators.wheels.max_torque_nm)?;
+        positive("actuators.wheels.max_momentum_Nms", self.actuators.wheels.max_momentum_nms)?;
+        non_negative("control.detumble.wait_s", self.control.detumble.wait_s)?;
+        if let Some(g) = self.control.detumble.gain_nms {
+            non_negative("control.detumble.gain_Nms", g)?;
+        }
+        non_negative("control.tracking.k1", self.control.tracking.k1)?;
+        non_negative("control.tracking.k2", self.control.tracking.k2)?;
+        positive("mission.handover_rate_deg_s", self.mission.handover_rate_deg_s)?;
+        non_negative("mission.handover_dwell_s", self.mission.handover_dwell_s)?;
+        positive("criteria.final_rate_deg_s", self.criteria.final_rate_deg_s)?;
+        non_negative("criteria.tracking_settle_s", self.criteria.tracking_settle_s)?;
+        if let Some(p) = self.criteria.max_pointing_error_deg {
+            positive("criteria.max_pointing_error_deg", p)?;
+        }
+        Ok(())
+    }
+
+    /// Orbital period of the scenario's orbit, s.
+    pub fn orbit_period_s(&self) -> f64 {
+        std::f64::consts::TAU * (self.orbit.semi_major_axis_m.powi(3) / crate::constants::MU_EARTH).sqrt()
+    }
+
+    /// Number of integration steps: ceil(duration / dt) (58 013 for one reference orbit).
+    pub fn step_count(&self) -> u64 {
+        let d = self.simulation.duration_s.unwrap_or(self.simulation.duration_orbits * self.orbit_period_s());
+        let n = d / self.simulation.step_s;
+        // Guard against round-off pushing an exact multiple up by one step.
+        let r = n.round();
+        if (n - r).abs() < 1e-9 * n.max(1.0) { r as u64 } else { n.ceil() as u64 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_round_trips() {
+        let s = Scenario::default();
+        s.validate().unwrap();
+        let v = serde_json::to_value(&s).unwrap();
+        assert_eq!(from_value(v).unwrap(), s);
+        assert_eq!(from_json_str("{}").unwrap(), s);
+    }
+
+    /// One reference orbit at 0.1 s is ceil(5801.2318 / 0.1) = 58 013 steps (contract).
+    #[test]
+    fn reference_step_count() {
+        assert_eq!(Scenario::default().step_count(), 58013);
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_suggestion() {
+        let e = from_json_str(r#"{"spacecraft": {"mass_kgg": 3}}"#).unwrap_err();
+        assert_eq!(e.to_string(), "spacecraft.mass_kgg: unknown field (did you mean `mass_kg`?)");
+    }
+
+    #[test]
+    fn wrong_type_names_path() {
+        let e = from_json_str(r#"{"orbit": {"eccentricity": "big"}}"#).unwrap_err();
+        assert!(e.to_string().starts_with("orbit.eccentricity: invalid type"), "{e}");
+    }
+
+    #[test]
+    fn overrides_set_nested_fields_and_reject_unknown() {
+        let mut v = serde_json::to_value(Scenario::default()).unwrap();
+        apply_overrides(&mut v, &["initial.rate_deg_s=20".into(), "mission.mode=track".into(), "initial.axis=[1,0,0]".into()])
+            .unwrap();
+        let s = from_value(v.clone()).unwrap();
+        assert_eq!(s.initial.rate_deg_s, 20.0);
+        assert_eq!(s.mission.mode, MissionMode::Track);
+        assert_eq!(s.initial.axis, [1.0, 0.0, 0.0]);
+        let e = apply_overrides(&mut v, &["initial.rate_deg=3".into()]).unwrap_err();
+        assert_eq!(e.to_string(), "initial.rate_deg: unknown field (did you mean `rate_deg_s`?)");
+        apply_overrides(&mut v, &["control.detumble.gain_Nms=2e-4".into()]).unwrap();
+        assert_eq!(from_value(v).unwrap().control.detumble.gain_nms, Some(2e-4));
+    }
+
+    fn err_of(f: impl FnOnce(&mut Scenario)) -> String {
+        let mut s = Scenario::default();
+        f(&mut s);
+        s.validate().unwrap_err().to_string()
+    }
+
+    #[test]
+    fn physical_validation_messages() {
+        assert_eq!(err_of(|s| s.simulation.step_s = 0.0), "simulation.step_s = 0: expected a positive number");
+        assert!(err_of(|s| s.spacecraft.inertia_kg_m2[2][2] = -0.01).contains("positive definite"));
+        assert!(err_of(|s| s.spacecraft.inertia_kg_m2[0][0] = 0.2).contains("triangle inequality"));
+        assert!(err_of(|s| s.spacecraft.inertia_kg_m2[0][1] = 0.001).contains("symmetric"));
+        assert!(err_of(|s| s.spacecraft.com_offset_m[0] = 0.06).contains("inside the body"));
+        assert_eq!(err_of(|s| s.spacecraft.mass_kg = f64::NAN), "spacecraft.mass_kg = NaN: expected a finite number");
+        assert!(err_of(|s| s.sensors.sun_sensor.rate_hz = 3.0).contains("whole multiple"));
+        assert!(err_of(|s| s.epoch_utc = "2025-13-01".into()).starts_with("epoch_utc = \"2025-13-01\""));
+        assert!(err_of(|s| s.orbit.eccentricity = 1.2).contains("elliptical"));
+    }
+}

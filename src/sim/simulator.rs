@@ -1,0 +1,586 @@
+//! The multi-rate simulation loop: environment, sensors, flight software, actuators and
+//! RK4 dynamics, stepped at a fixed step with zero-order hold between updates.
+//!
+//! At step k (t_k = k dt):
+//! 1. the environment is evaluated once at t_k and held through the RK4 stages;
+//! 2. each sensor whose period is due samples the true state at t_k;
+//! 3. when the flight-software period is due: the estimate is propagated with the gyro,
+//!    refreshed by the determination method when a fresh Sun sample and a nadir vector
+//!    are available, the mode logic and control law run, and commands are issued;
+//! 4. the actuators clamp the commands (the wheels again every step, so that the
+//!    momentum limit holds whatever the flight-software rate);
+//! 5. a row is recorded when the sample period is due;
+//! 6. one RK4 step with every attitude-dependent torque recomputed at each stage.
+//!
+//! Nothing here allocates per step, and nothing does I/O.
+
+use crate::dynamics::gyrostat::{rk4_step, Plant, State};
+use crate::dynamics::torques;
+use crate::env::{EnvError, EnvSample, Environment};
+use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Quat};
+use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
+use crate::fsw::control::{
+    default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target_attitude, sun_tracking_torque,
+    target_rate, wheel_command, DipoleSaturation, RateTerm, TrackingGains,
+};
+use crate::fsw::determination::{determine, Method, Observation};
+use crate::fsw::modes::{Mode, ModeLogic};
+use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
+use crate::sim::record::{RunOutcome, Stats, StatsAcc, Status, Trajectory, NCOLS};
+use crate::sim::scenario::{period_in_steps, Scenario, ScenarioError};
+use crate::spacecraft::{face_index, Optical, Spacecraft};
+use nalgebra::{Matrix3, Vector3, Vector4};
+
+/// Errors building a simulator from a scenario.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Environment(#[from] EnvError),
+}
+
+/// Periods of the multi-rate schedule, in steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    pub gyro: u64,
+    pub magnetometer: u64,
+    pub sun_sensor: u64,
+    pub horizon: u64,
+    pub fsw: u64,
+    pub sample: u64,
+}
+
+/// Everything fixed for a run, built and checked once from a scenario.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    pub scenario: Scenario,
+    pub env: Environment,
+    pub spacecraft: Spacecraft,
+    pub magnetorquers: Magnetorquers,
+    pub wheels: ReactionWheels,
+    pub dt: f64,
+    pub steps: u64,
+    pub schedule: Schedule,
+    /// Detumbling gain k_d, N m s (the default law's or the scenario's).
+    pub detumble_gain: f64,
+    /// First step at which detumbling control is on (t_k >= wait_s).
+    pub control_start_step: u64,
+    pub tracking: TrackingGains,
+    pub saturation: DipoleSaturation,
+    pub method: Method,
+}
+
+/// Flight-software state carried between cycles.
+struct Fsw {
+    w_meas: Vector3<f64>,
+    /// Rate measurement used by the previous cycle, to propagate over the interval since.
+    w_prev: Vector3<f64>,
+    b_meas: Vector3<f64>,
+    sun_meas: Option<Vector3<f64>>,
+    sun_fresh: bool,
+    /// Last nadir sample: body vector, inertial reference at its sample time.
+    nadir: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// Rotation from the body frame at the nadir sample to the current body frame,
+    /// integrated from the gyro.
+    nadir_rot: Matrix3<f64>,
+    q_est: Option<Quat>,
+    modes: ModeLogic,
+    m_cmd: Vector3<f64>,
+    hdot_cmd: Vector4<f64>,
+    mtq_saturated: bool,
+}
+
+/// Incremental run summary.
+#[derive(Default)]
+struct Summary {
+    last_above_step: Option<u64>,
+    peak_dipole: f64,
+    mtq_sat_steps: u64,
+    wheel_peak: f64,
+    wheel_torque_sat_steps: u64,
+    wheel_mom_sat_steps: u64,
+    pointing: StatsAcc,
+    det: StatsAcc,
+    det_run: StatsAcc,
+}
+
+impl Simulator {
+    /// Validates the scenario and builds every model.
+    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        scenario.validate()?;
+        let s = scenario;
+        let dt = s.simulation.step_s;
+        let steps = s.step_count();
+        let env = Environment::from_scenario(s, steps as f64 * dt)?;
+        let sc = &s.spacecraft;
+        let spacecraft = Spacecraft::rectangular_box(
+            sc.mass_kg,
+            Matrix3::from_fn(|i, j| sc.inertia_kg_m2[i][j]),
+            Vector3::from(sc.com_offset_m),
+            Vector3::from(sc.dimensions_m),
+            Optical { rho_s: sc.body_optical.specular, rho_d: sc.body_optical.diffuse },
+            Optical { rho_s: sc.panel_optical.specular, rho_d: sc.panel_optical.diffuse },
+            face_index(&sc.solar_panel_face).expect("validated"),
+            sc.drag_coefficient,
+            Vector3::from(sc.residual_dipole_am2),
+        );
+        let sn = &s.sensors;
+        let schedule = Schedule {
+            gyro: period_in_steps("sensors.gyro.rate_hz", 1.0 / sn.gyro.rate_hz, dt)?,
+            magnetometer: period_in_steps("sensors.magnetometer.rate_hz", 1.0 / sn.magnetometer.rate_hz, dt)?,
+            sun_sensor: period_in_steps("sensors.sun_sensor.rate_hz", 1.0 / sn.sun_sensor.rate_hz, dt)?,
+            horizon: period_in_steps("sensors.horizon_sensor.rate_hz", 1.0 / sn.horizon_sensor.rate_hz, dt)?,
+            fsw: period_in_steps("fsw.rate_hz", 1.0 / s.fsw.rate_hz, dt)?,
+            sample: period_in_steps("simulation.sample_s", s.simulation.sample_s, dt)?,
+        };
+        let detumble_gain = match s.control.detumble.gain_nms {
+            Some(k) => k,
+            None => {
+                let xi = geomagnetic_inclination(&env.orbit.normal(), &env.dipole_axis_n_at_epoch());
+                default_detumble_gain(env.orbit.mean_motion(), xi, spacecraft.min_principal_inertia())
+            }
+        };
+        let control_start_step = (s.control.detumble.wait_s / dt - 1e-9).ceil().max(0.0) as u64;
+        Ok(Self {
+            scenario: s.clone(),
+            env,
+            spacecraft,
+            magnetorquers: Magnetorquers { max_dipole_am2: Vector3::from(s.actuators.magnetorquer.max_dipole_am2) },
+            wheels: ReactionWheels::new(
+                s.actuators.wheels.skewed_fourth,
+                s.actuators.wheels.max_torque_nm,
+                s.actuators.wheels.max_momentum_nms,
+            ),
+            dt,
+            steps,
+            schedule,
+            detumble_gain,
+            control_start_step,
+            tracking: TrackingGains {
+                k1: s.control.tracking.k1,
+                k2: s.control.tracking.k2,
+                rate_term: s.control.tracking.rate_term,
+            },
+            saturation: s.control.detumble.saturation,
+            method: s.fsw.determination,
+        })
+    }
+
+    /// Initial state of the scenario.
+    pub fn initial_state(&self) -> State {
+        let ini = &self.scenario.initial;
+        let axis = Vector3::from(ini.axis);
+        let w = if ini.rate_deg_s > 0.0 { axis.normalize() * ini.rate_deg_s.to_radians() } else { Vector3::zeros() };
+        let mut h = Vector4::from(ini.wheel_momentum_nms);
+        for i in self.wheels.count..4 {
+            h[i] = 0.0;
+        }
+        State { q: Vector4::from(ini.q_bn).normalize(), w, h }
+    }
+
+    /// Number of rows a full time history holds.
+    pub fn sample_count(&self) -> usize {
+        (self.steps / self.schedule.sample) as usize + 2
+    }
+
+    /// Target attitude matrix at `t` (seed algorithm 2) from the onboard models.
+    fn target(&self, t: f64) -> Matrix3<f64> {
+        let r = self.env.orbit.state_at(t).r_n;
+        sun_target_attitude(&(self.env.sun_position(t) - r), &self.env.sun_velocity(t))
+    }
+
+    /// Runs the scenario to its end (or divergence). With `traj`, rows are appended to it.
+    pub fn run(&self, mut traj: Option<&mut Trajectory>) -> RunOutcome {
+        let s = &self.scenario;
+        let sn = &s.sensors;
+        let seed = s.simulation.seed;
+        let noise = sn.noise;
+        let dt = self.dt;
+        let sched = self.schedule;
+        let on = |x: f64| if noise { x } else { 0.0 };
+        let mut gyro = Gyro::new(
+            on(sn.gyro.noise_density),
+            on(sn.gyro.bias_walk),
+            sched.gyro as f64 * dt,
+            Vector3::from(sn.gyro.initial_bias_rad_s),
+            sensors::stream(seed, sensors::STREAM_GYRO),
+        );
+        let mut mag = Magnetometer::new(
+            on(sn.magnetometer.noise_density),
+            sn.magnetometer.rate_hz,
+            Vector3::from(sn.magnetometer.bias),
+            sensors::stream(seed, sensors::STREAM_MAGNETOMETER),
+        );
+        let mut sun_sensor = VectorSensor::new(
+            on(sn.sun_sensor.sigma_deg.to_radians()),
+            Vector3::from(sn.sun_sensor.boresight),
+            sn.sun_sensor.fov_half_angle_deg.map(f64::to_radians),
+            sensors::stream(seed, sensors::STREAM_SUN),
+        );
+        let mut horizon = VectorSensor::new(
+            on(sn.horizon_sensor.sigma_deg.to_radians()),
+            Vector3::from(sn.horizon_sensor.boresight),
+            sn.horizon_sensor.fov_half_angle_deg.map(f64::to_radians),
+            sensors::stream(seed, sensors::STREAM_HORIZON),
+        );
+        // Optimal Wahba weights 1/sigma^2 (noise-free sensors get the noisy sigma so the
+        // weights stay finite and keep their ratio).
+        let w_sun = 1.0 / sn.sun_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
+        let w_nadir = 1.0 / sn.horizon_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
+
+        let plant = Plant {
+            inertia: &self.spacecraft.inertia,
+            inertia_inv: &self.spacecraft.inertia_inv,
+            wheel_axes: &self.wheels.axes,
+        };
+        let dist = &s.disturbances;
+        let thr = s.criteria.final_rate_deg_s.to_radians();
+        let max_rate = s.simulation.max_rate_deg_s.to_radians();
+        let fsw_dt = sched.fsw as f64 * dt;
+        let settle = s.criteria.tracking_settle_s;
+
+        let mut x = self.initial_state();
+        let mut fsw = Fsw {
+            w_meas: Vector3::zeros(),
+            w_prev: Vector3::zeros(),
+            b_meas: Vector3::zeros(),
+            sun_meas: None,
+            sun_fresh: false,
+            nadir: None,
+            nadir_rot: Matrix3::identity(),
+            q_est: None,
+            modes: ModeLogic::new(
+                s.mission.mode,
+                s.mission.handover_rate_deg_s.to_radians(),
+                s.mission.handover_dwell_s,
+            ),
+            m_cmd: Vector3::zeros(),
+            hdot_cmd: Vector4::zeros(),
+            mtq_saturated: false,
+        };
+        let mut sum = Summary::default();
+        let mut status = Status::Ok;
+        let mut reason = String::new();
+        let mut t_end = 0.0;
+
+        for k in 0..=self.steps {
+            let t = k as f64 * dt;
+            t_end = t;
+            let env = self.env.sample(t);
+            let a = attitude_matrix(&x.q);
+            let b_b = a * env.b_n;
+            let sun_b = a * env.sun_dir_sc_n;
+
+            // Sensors (true state at t_k).
+            if k % sched.gyro == 0 {
+                fsw.w_meas = gyro.sample(&x.w);
+            }
+            if k % sched.magnetometer == 0 {
+                fsw.b_meas = mag.sample(&b_b);
+            }
+            let mut nadir_sample = None;
+            if k % sched.horizon == 0 {
+                let nadir_n = -env.r_n.normalize();
+                nadir_sample = Some(horizon.sample(&(a * nadir_n), true).map(|v| (v, nadir_n)));
+            }
+            fsw.sun_fresh = false;
+            if k % sched.sun_sensor == 0 {
+                fsw.sun_meas = sun_sensor.sample(&sun_b, !env.eclipse);
+                fsw.sun_fresh = fsw.sun_meas.is_some();
+            }
+
+            // Flight software.
+            if k % sched.fsw == 0 {
+                self.fsw_cycle(&mut fsw, k, t, fsw_dt, &env, &x, nadir_sample, w_sun, w_nadir);
+            } else if let Some(ns) = nadir_sample {
+                fsw.nadir = ns;
+                fsw.nadir_rot = Matrix3::identity();
+            }
+
+            // Actuators.
+            let (m_app, mtq_sat) = self.magnetorquers.apply(&fsw.m_cmd);
+            let wheel = self.wheels.apply(&fsw.hdot_cmd, &x.h, dt);
+
+            // Truth-side diagnostics.
+            let pointing = angle_between(&Vector3::x(), &sun_b).to_degrees();
+            let det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
+            let rate = x.w.norm();
+
+            if let Some(tr) = traj.as_deref_mut() {
+                if k % sched.sample == 0 || k == self.steps {
+                    self.record(tr, &x, &env, &fsw, &b_b, &sun_b, &m_app, &wheel.h_dot, pointing, det_err);
+                }
+            }
+            if k == self.steps {
+                break;
+            }
+
+            // Summary of this step (the interval [t_k, t_k+1)).
+            if rate >= thr {
+                sum.last_above_step = Some(k);
+            }
+            sum.peak_dipole = sum.peak_dipole.max(m_app.norm());
+            sum.mtq_sat_steps += u64::from(mtq_sat || fsw.mtq_saturated);
+            sum.wheel_peak = sum.wheel_peak.max(x.h.amax());
+            sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
+            sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
+            sum.det_run.push(det_err);
+            if let Some(t0) = fsw.modes.tracking_since {
+                if t >= t0 + settle {
+                    sum.pointing.push(pointing);
+                    sum.det.push(det_err);
+                }
+            }
+
+            // Dynamics.
+            let faces = &self.spacecraft.faces;
+            let cd = self.spacecraft.drag_coefficient;
+            let res = self.spacecraft.residual_dipole_am2;
+            let (next, qnorm) = rk4_step(&plant, &x, &wheel.h_dot, dt, |q, _w| {
+                let a = attitude_matrix(q);
+                let b_b = a * env.b_n;
+                let mut tq = torques::magnetic(&m_app, &b_b);
+                if dist.gravity_gradient {
+                    tq += torques::gravity_gradient(&(a * env.r_n), plant.inertia);
+                }
+                if dist.drag {
+                    tq += torques::drag(faces, &(a * env.v_rel_n), env.rho, cd);
+                }
+                if dist.solar_radiation {
+                    tq += torques::solar_radiation(faces, &(a * env.sun_dir_sc_n), env.p_srp);
+                }
+                if dist.residual_dipole {
+                    tq += torques::magnetic(&res, &b_b);
+                }
+                tq
+            });
+            let finite = next.q.iter().chain(next.w.iter()).chain(next.h.iter()).all(|v| v.is_finite());
+            if !finite {
+                status = Status::Diverged;
+                reason = format!("non-finite state at t = {:.1} s", t + dt);
+            } else if (qnorm - 1.0).abs() > 1e-6 {
+                status = Status::Diverged;
+                reason = format!("quaternion norm drifted to {qnorm:.9} in one step at t = {:.1} s", t + dt);
+            } else if next.w.norm() > max_rate {
+                status = Status::Diverged;
+                reason = format!(
+                    "rate {:.1} deg/s above simulation.max_rate_deg_s = {} at t = {:.1} s",
+                    next.w.norm().to_degrees(),
+                    s.simulation.max_rate_deg_s,
+                    t + dt
+                );
+            }
+            if status != Status::Ok {
+                t_end = t + dt;
+                // Keep the last finite state for the summary.
+                if finite {
+                    x = next;
+                }
+                break;
+            }
+            x = next;
+        }
+
+        let final_rate = x.w.norm();
+        let detumble_time_s = if status != Status::Ok || final_rate >= thr {
+            f64::NAN
+        } else {
+            sum.last_above_step.map_or(0.0, |k| (k + 1) as f64 * dt)
+        };
+        let pt = sum.pointing.finish();
+        let de = sum.det.finish();
+        let mut passed = status == Status::Ok && final_rate < thr;
+        if fsw.modes.tracking_since.is_some() || s.mission.mode != crate::sim::scenario::MissionMode::Detumble {
+            if let Some(maxp) = s.criteria.max_pointing_error_deg {
+                passed &= pt.count > 0 && pt.max <= maxp;
+            }
+            if s.criteria.forbid_wheel_saturation {
+                passed &= sum.wheel_mom_sat_steps == 0;
+            }
+        }
+        let stat_or_nan = |st: &Stats, f: fn(&Stats) -> f64| if st.count > 0 { f(st) } else { f64::NAN };
+        RunOutcome {
+            status,
+            reason,
+            passed,
+            duration_s: t_end,
+            final_rate_deg_s: final_rate.to_degrees(),
+            detumble_time_s,
+            peak_dipole_Am2: sum.peak_dipole,
+            mtq_saturated_s: sum.mtq_sat_steps as f64 * dt,
+            wheel_peak_momentum_Nms: sum.wheel_peak.max(x.h.amax()),
+            wheel_torque_saturated_s: sum.wheel_torque_sat_steps as f64 * dt,
+            wheel_momentum_saturated_s: sum.wheel_mom_sat_steps as f64 * dt,
+            tracking_start_s: fsw.modes.tracking_since.unwrap_or(f64::NAN),
+            pointing_err_mean_deg: stat_or_nan(&pt, |s| s.mean),
+            pointing_err_rms_deg: stat_or_nan(&pt, |s| s.rms),
+            pointing_err_max_deg: stat_or_nan(&pt, |s| s.max),
+            det_err_mean_deg: stat_or_nan(&de, |s| s.mean),
+            det_err_rms_deg: stat_or_nan(&de, |s| s.rms),
+            det_err_max_deg: stat_or_nan(&de, |s| s.max),
+            det_err_run_rms_deg: stat_or_nan(&sum.det_run.finish(), |s| s.rms),
+        }
+    }
+
+    /// One flight-software cycle at step `k`.
+    #[allow(clippy::too_many_arguments)]
+    fn fsw_cycle(
+        &self,
+        fsw: &mut Fsw,
+        k: u64,
+        t: f64,
+        fsw_dt: f64,
+        env: &EnvSample,
+        x: &State,
+        nadir_sample: Option<Option<(Vector3<f64>, Vector3<f64>)>>,
+        w_sun: f64,
+        w_nadir: f64,
+    ) {
+        // 1. Propagate the estimate and the held nadir vector with the previous rate.
+        let w_prev = fsw.w_prev;
+        if k > 0 {
+            if let Some(q) = fsw.q_est {
+                fsw.q_est = Some(quat_propagate(&q, &w_prev, fsw_dt));
+            }
+            let inc = attitude_matrix(&quat_propagate(&quat_identity(), &w_prev, fsw_dt));
+            fsw.nadir_rot = inc * fsw.nadir_rot;
+        }
+        if let Some(ns) = nadir_sample {
+            fsw.nadir = ns;
+            fsw.nadir_rot = Matrix3::identity();
+        }
+        fsw.w_prev = fsw.w_meas;
+        // 2. Determination with a fresh Sun vector and the nadir carried to now.
+        if fsw.sun_fresh {
+            if let (Some(sun_b), Some((nadir_b, nadir_n))) = (fsw.sun_meas, fsw.nadir) {
+                let nb = fsw.nadir_rot * nadir_b;
+                let obs_sun = Observation::new(sun_b, env.sun_dir_sc_n, w_sun);
+                let obs_nadir = Observation::new(nb, nadir_n, w_nadir);
+                let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
+                    let b_sigma = (self.scenario.sensors.magnetometer.noise_density
+                        * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
+                    .max(1e-9)
+                        / env.b_n.norm();
+                    let obs_mag = Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
+                    determine(self.method, &[obs_sun, obs_nadir, obs_mag])
+                } else {
+                    determine(self.method, &[obs_sun, obs_nadir])
+                };
+                if let Ok(q) = result {
+                    fsw.q_est = Some(q);
+                }
+            }
+        }
+        // 3. Mode and control.
+        let mode = fsw.modes.update(t, fsw.w_meas.norm());
+        fsw.mtq_saturated = false;
+        match mode {
+            Mode::Detumble => {
+                fsw.hdot_cmd = Vector4::zeros();
+                if k >= self.control_start_step {
+                    let (m, sat) = detumble_dipole(
+                        self.detumble_gain,
+                        &fsw.w_meas,
+                        &fsw.b_meas,
+                        &self.magnetorquers.max_dipole_am2,
+                        self.saturation,
+                    );
+                    fsw.m_cmd = m;
+                    fsw.mtq_saturated = sat;
+                } else {
+                    fsw.m_cmd = Vector3::zeros();
+                }
+            }
+            Mode::Track => {
+                fsw.m_cmd = Vector3::zeros();
+                let inertia = &self.spacecraft.inertia;
+                let w = fsw.w_meas;
+                let u = match fsw.q_est {
+                    Some(q) => {
+                        let h = 1.0;
+                        let a_d = self.target(t);
+                        let w_d = target_rate(&self.target(t - h), &a_d, &self.target(t + h), h);
+                        sun_tracking_torque(&self.tracking, inertia, &attitude_matrix(&q), &a_d, &w, &w_d)
+                    }
+                    // No attitude yet: damp the rate until the first fix.
+                    None => {
+                        let damp = match self.tracking.rate_term {
+                            RateTerm::Direct => w * self.tracking.k1,
+                            RateTerm::InertiaWeighted => inertia * w * self.tracking.k1,
+                        };
+                        -damp + w.cross(&(inertia * w))
+                    }
+                };
+                fsw.hdot_cmd = wheel_command(&self.wheels.pinv, &self.wheels.axes, &u, &w, &x.h);
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record(
+        &self,
+        tr: &mut Trajectory,
+        x: &State,
+        env: &EnvSample,
+        fsw: &Fsw,
+        b_b: &Vector3<f64>,
+        sun_b: &Vector3<f64>,
+        m_app: &Vector3<f64>,
+        h_dot: &Vector4<f64>,
+        pointing: f64,
+        det_err: f64,
+    ) {
+        let a = attitude_matrix(&x.q);
+        let dist = &self.scenario.disturbances;
+        let sc = &self.spacecraft;
+        let on = |b: bool, v: Vector3<f64>| if b { v } else { Vector3::zeros() };
+        let gg = on(dist.gravity_gradient, torques::gravity_gradient(&(a * env.r_n), &sc.inertia));
+        let dr = on(dist.drag, torques::drag(&sc.faces, &(a * env.v_rel_n), env.rho, sc.drag_coefficient));
+        let sr = on(dist.solar_radiation, torques::solar_radiation(&sc.faces, sun_b, env.p_srp));
+        let rs = on(dist.residual_dipole, torques::magnetic(&sc.residual_dipole_am2, b_b));
+        let mt = torques::magnetic(m_app, b_b);
+        let ax = &self.wheels.axes;
+        let rw = -(ax * h_dot) - x.w.cross(&(ax * x.h));
+        let qe = fsw.q_est.unwrap_or(Vector4::repeat(f64::NAN));
+        let mut row = [0.0; NCOLS];
+        let vals: [&[f64]; 26] = [
+            &[env.t_s],
+            x.w.as_slice(),
+            &[x.w.norm().to_degrees()],
+            fsw.w_meas.as_slice(),
+            x.q.as_slice(),
+            qe.as_slice(),
+            b_b.as_slice(),
+            fsw.b_meas.as_slice(),
+            m_app.as_slice(),
+            gg.as_slice(),
+            dr.as_slice(),
+            sr.as_slice(),
+            rs.as_slice(),
+            mt.as_slice(),
+            rw.as_slice(),
+            x.h.as_slice(),
+            h_dot.as_slice(),
+            &[pointing],
+            &[det_err],
+            sun_b.as_slice(),
+            env.r_n.as_slice(),
+            &[env.h_m / 1000.0],
+            &[env.rho],
+            &[env.p_srp],
+            &[],
+            &[],
+        ];
+        let mut i = 0;
+        for v in vals {
+            row[i..i + v.len()].copy_from_slice(v);
+            i += v.len();
+        }
+        debug_assert_eq!(i, NCOLS);
+        tr.rows.push(row);
+        tr.mode.push(fsw.modes.mode.name());
+        tr.eclipse.push(env.eclipse);
+        tr.sun_visible.push(fsw.sun_meas.is_some());
+    }
+}
