@@ -220,6 +220,10 @@ pub struct FswSpec {
     pub determination: Method,
     /// Add the magnetometer (against the onboard field model) to the Wahba solvers.
     pub use_magnetometer: bool,
+    /// Skip a determination fix when the Sun and nadir vectors are closer than this to
+    /// collinear (the rotation about them is then poorly observable); the estimate is
+    /// propagated with the gyro instead.
+    pub min_separation_deg: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -421,7 +425,7 @@ impl Default for ActuatorsSpec {
 
 impl Default for FswSpec {
     fn default() -> Self {
-        Self { rate_hz: 10.0, determination: Method::Triad, use_magnetometer: false }
+        Self { rate_hz: 10.0, determination: Method::Triad, use_magnetometer: false, min_separation_deg: 10.0 }
     }
 }
 
@@ -736,6 +740,10 @@ impl Scenario {
         }
         positive("actuators.wheels.max_torque_Nm", self.actuators.wheels.max_torque_nm)?;
         positive("actuators.wheels.max_momentum_Nms", self.actuators.wheels.max_momentum_nms)?;
+        non_negative("fsw.min_separation_deg", self.fsw.min_separation_deg)?;
+        if self.fsw.min_separation_deg >= 90.0 {
+            return Err(invalid("fsw.min_separation_deg", self.fsw.min_separation_deg, "an angle below 90 deg"));
+        }
         non_negative("control.detumble.wait_s", self.control.detumble.wait_s)?;
         if let Some(g) = self.control.detumble.gain_nms {
             non_negative("control.detumble.gain_Nms", g)?;

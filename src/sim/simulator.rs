@@ -69,6 +69,8 @@ pub struct Simulator {
     pub tracking: TrackingGains,
     pub saturation: DipoleSaturation,
     pub method: Method,
+    /// sin of the least Sun-nadir separation for a determination fix.
+    pub min_separation_sin: f64,
 }
 
 /// Flight-software state carried between cycles.
@@ -164,6 +166,7 @@ impl Simulator {
             },
             saturation: s.control.detumble.saturation,
             method: s.fsw.determination,
+            min_separation_sin: s.fsw.min_separation_deg.to_radians().sin(),
         })
     }
 
@@ -455,6 +458,12 @@ impl Simulator {
         if fsw.sun_fresh {
             if let (Some(sun_b), Some((nadir_b, nadir_n))) = (fsw.sun_meas, fsw.nadir) {
                 let nb = fsw.nadir_rot * nadir_b;
+                // Near the subsolar point the Sun and nadir are nearly collinear and the
+                // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
+                // Keep propagating with the gyro instead.
+                if angle_between(&sun_b, &nb).sin() < self.min_separation_sin {
+                    return self.control(fsw, k, t, x);
+                }
                 let obs_sun = Observation::new(sun_b, env.sun_dir_sc_n, w_sun);
                 let obs_nadir = Observation::new(nb, nadir_n, w_nadir);
                 let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
@@ -472,7 +481,11 @@ impl Simulator {
                 }
             }
         }
-        // 3. Mode and control.
+        self.control(fsw, k, t, x);
+    }
+
+    /// Mode logic and control law of one flight-software cycle.
+    fn control(&self, fsw: &mut Fsw, k: u64, t: f64, x: &State) {
         let mode = fsw.modes.update(t, fsw.w_meas.norm());
         fsw.mtq_saturated = false;
         match mode {

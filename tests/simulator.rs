@@ -1,0 +1,232 @@
+//! The assembled simulator: invariants with every torque off, switches, modes and
+//! determinism. Each tolerance is argued where it is asserted.
+
+use adcs_mc::frames::attitude_matrix;
+use adcs_mc::sim::record::{column_index, Status, Trajectory};
+use adcs_mc::sim::scenario::{MissionMode, Scenario};
+use adcs_mc::sim::simulator::Simulator;
+use nalgebra::{Matrix3, Vector3, Vector4};
+
+fn run(s: &Scenario) -> (adcs_mc::sim::record::RunOutcome, Trajectory) {
+    let sim = Simulator::new(s).unwrap();
+    let mut tr = Trajectory::with_capacity(sim.sample_count());
+    let o = sim.run(Some(&mut tr));
+    (o, tr)
+}
+
+fn v3(row: &[f64], name: &str) -> Vector3<f64> {
+    let i = column_index(name).unwrap();
+    Vector3::new(row[i], row[i + 1], row[i + 2])
+}
+
+/// With every disturbance off and the controller's gain at zero the full loop is a
+/// torque-free rigid body: inertial angular momentum and kinetic energy hold to 1e-9
+/// relative over one orbit at 0.1 s from 10 deg/s (the RK4 bound of the contract).
+#[test]
+fn torque_free_loop_conserves_momentum_and_energy() {
+    let mut s = Scenario::default();
+    s.disturbances.gravity_gradient = false;
+    s.disturbances.drag = false;
+    s.disturbances.solar_radiation = false;
+    s.disturbances.residual_dipole = false;
+    s.control.detumble.gain_nms = Some(0.0);
+    s.sensors.noise = false;
+    s.simulation.sample_s = 100.0;
+    let (o, tr) = run(&s);
+    assert_eq!(o.status, Status::Ok);
+    let inertia = Matrix3::from_diagonal(&Vector3::new(0.0975, 0.0750, 0.0375));
+    let qi = column_index("q1").unwrap();
+    let h_n = |row: &[f64]| {
+        let q = Vector4::new(row[qi], row[qi + 1], row[qi + 2], row[qi + 3]);
+        attitude_matrix(&q).transpose() * (inertia * v3(row, "w_x_rad_s"))
+    };
+    let e = |row: &[f64]| {
+        let w = v3(row, "w_x_rad_s");
+        0.5 * w.dot(&(inertia * w))
+    };
+    let (first, last) = (&tr.rows[0], tr.rows.last().unwrap());
+    let dh = (h_n(last) - h_n(first)).norm() / h_n(first).norm();
+    let de = (e(last) - e(first)).abs() / e(first);
+    assert!(dh < 1e-9 && de < 1e-9, "dH {dh:e}, dE {de:e}");
+    // No control torque was applied either.
+    assert!(tr.rows.iter().all(|r| v3(r, "tau_mtq_x_Nm").norm() == 0.0));
+}
+
+/// Each disturbance switch removes exactly its own torque from the record, and the
+/// other torques are unchanged at t = 0.
+#[test]
+fn disturbance_switches_are_independent() {
+    let mut base = Scenario::default();
+    base.sensors.noise = false;
+    base.simulation.duration_s = Some(1.0);
+    let (_, all) = run(&base);
+    let names = ["tau_gg_x_Nm", "tau_drag_x_Nm", "tau_srp_x_Nm", "tau_res_x_Nm"];
+    for (k, name) in names.iter().enumerate() {
+        let mut s = base.clone();
+        match k {
+            0 => s.disturbances.gravity_gradient = false,
+            1 => s.disturbances.drag = false,
+            2 => s.disturbances.solar_radiation = false,
+            _ => s.disturbances.residual_dipole = false,
+        }
+        let (_, tr) = run(&s);
+        // Row 0 is t = 0, the same state in both runs, so the torques left on are
+        // identical to the bit and the one switched off is exactly zero.
+        for (j, other) in names.iter().enumerate() {
+            let a = v3(&tr.rows[0], other);
+            if j == k {
+                assert_eq!(a.norm(), 0.0, "{other} should be off");
+                assert!(v3(&tr.rows[1], other).norm() == 0.0, "{other} should stay off");
+            } else {
+                assert_eq!(a, v3(&all.rows[0], other), "{other}");
+            }
+        }
+    }
+}
+
+/// Determinism: the same scenario and seed give the same outcome to the bit; another
+/// seed gives other noise.
+#[test]
+fn runs_are_deterministic_per_seed() {
+    let mut s = Scenario::default();
+    s.simulation.duration_s = Some(600.0);
+    let (a, _) = run(&s);
+    let (b, _) = run(&s);
+    // Debug formatting compares every field to the bit (NaN fields included).
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    s.simulation.seed = 7;
+    let (c, _) = run(&s);
+    assert_ne!(a.final_rate_deg_s, c.final_rate_deg_s);
+}
+
+/// Nominal detumbling from 10 deg/s about (1,1,1) with noise off succeeds inside one
+/// orbit with final |w| 0.1005 deg/s (contract), dipole saturated at first.
+#[test]
+fn nominal_detumbling_succeeds() {
+    let mut s = Scenario::default();
+    s.sensors.noise = false;
+    let (o, _) = run(&s);
+    assert!(o.passed);
+    assert!((o.final_rate_deg_s - 0.1005).abs() < 1e-4, "{}", o.final_rate_deg_s);
+    assert!(o.detumble_time_s > 30.0 && o.detumble_time_s < 5801.3, "{}", o.detumble_time_s);
+    assert!(o.mtq_saturated_s > 0.0);
+    // The per-axis clamp allows |m| up to |(0.31, 0.31, 0.34)| = 0.555 A m^2.
+    assert!(o.peak_dipole_Am2 <= (0.31f64.powi(2) * 2.0 + 0.34f64.powi(2)).sqrt() + 1e-12);
+}
+
+/// Sun tracking from 1 deg/s at the identity attitude, noise off: converges and holds
+/// the Sun through the eclipse. With perfect sensors the only errors are the gyro
+/// propagation's first-order hold and the 0.1 s command hold: steady pointing error below
+/// 0.01 deg, determination error below 1e-4 deg while the Sun is seen.
+#[test]
+fn sun_tracking_converges_through_eclipse() {
+    let mut s = Scenario::default();
+    s.sensors.noise = false;
+    s.mission.mode = MissionMode::Track;
+    s.initial.rate_deg_s = 1.0;
+    s.simulation.sample_s = 10.0;
+    let (o, tr) = run(&s);
+    assert_eq!(o.status, Status::Ok);
+    assert!(o.passed);
+    assert_eq!(o.tracking_start_s, 0.0);
+    assert!(o.pointing_err_max_deg < 0.01, "{}", o.pointing_err_max_deg);
+    assert!(o.wheel_momentum_saturated_s == 0.0);
+    assert!(tr.eclipse.iter().filter(|e| **e).count() > 100, "the orbit has an eclipse");
+    assert!(tr.mode.iter().all(|m| *m == "track"));
+}
+
+/// With the contract's sensor noise, tracking still converges in sunlight; the steady
+/// error is dominated by the unestimated gyro bias walk during the ~35 min eclipse, so
+/// we only bound the mean (10 deg) and check the determination error recovers to the
+/// TRIAD level (< 1 deg) in sunlight after the eclipse (4300-5000 s, away from the
+/// subsolar point near 5801 s where the Sun and nadir are collinear and the fixes pause).
+#[test]
+fn sun_tracking_with_noise_recovers_after_eclipse() {
+    let mut s = Scenario::default();
+    s.mission.mode = MissionMode::Track;
+    s.initial.rate_deg_s = 1.0;
+    s.simulation.sample_s = 10.0;
+    s.simulation.seed = 1;
+    let (o, tr) = run(&s);
+    assert!(o.pointing_err_mean_deg < 10.0, "{}", o.pointing_err_mean_deg);
+    let det = tr.column("det_err_deg").unwrap();
+    let t = tr.column("t_s").unwrap();
+    let window_max =
+        det.iter().zip(&t).filter(|(_, t)| (4300.0..5000.0).contains(*t)).map(|(d, _)| *d).fold(0.0, f64::max);
+    assert!(window_max < 1.0, "{window_max}");
+}
+
+/// Mission mode: detumbles with magnetorquers, hands over by itself once the measured
+/// rate stays below 0.5 deg/s for 60 s, then tracks the Sun with the wheels.
+#[test]
+fn mission_hands_over_from_detumbling_to_tracking() {
+    let mut s = Scenario::default();
+    s.sensors.noise = false;
+    s.mission.mode = MissionMode::Mission;
+    s.simulation.duration_orbits = 2.0;
+    s.simulation.sample_s = 10.0;
+    let (o, tr) = run(&s);
+    assert!(o.passed);
+    let t0 = o.tracking_start_s;
+    assert!(t0 > 60.0 && t0 < 5801.3, "hand-over at {t0}");
+    let t = tr.column("t_s").unwrap();
+    let first_track = tr.mode.iter().position(|m| *m == "track").unwrap();
+    assert!(t[first_track] >= t0 && t[first_track] - t0 <= 10.0);
+    assert!(tr.mode[..first_track].iter().all(|m| *m == "detumble"));
+    // Magnetorquers off and wheels working after the hand-over.
+    let row = tr.rows.last().unwrap();
+    assert_eq!(v3(row, "m_x_Am2").norm(), 0.0);
+    assert!(o.wheel_peak_momentum_Nms > 0.0);
+    assert!(o.pointing_err_max_deg < 0.5, "{}", o.pointing_err_max_deg);
+}
+
+/// A run beyond the rate bound stops as diverged with the time and reason rather than
+/// running on; at 500 deg/s (w dt = 0.87 rad per step) RK4 itself breaks down and the
+/// quaternion-norm check fires first.
+#[test]
+fn divergence_is_detected_and_reported() {
+    let mut s = Scenario::default();
+    s.initial.rate_deg_s = 120.0;
+    s.simulation.max_rate_deg_s = 100.0;
+    let (o, _) = run(&s);
+    assert_eq!(o.status, Status::Diverged);
+    assert!(!o.passed);
+    assert!(o.final_rate_deg_s.is_finite());
+    // |w| itself is not an invariant of an asymmetric body (only H and E are): 120.9 after one step.
+    assert!(o.reason.starts_with("rate 12") && o.reason.ends_with("deg/s above simulation.max_rate_deg_s = 100 at t = 0.1 s")
+        || o.reason.contains("above simulation.max_rate_deg_s = 100 at t = 0.1 s"), "{}", o.reason);
+    s.initial.rate_deg_s = 500.0;
+    s.simulation.max_rate_deg_s = 1000.0;
+    let (o, _) = run(&s);
+    assert_eq!(o.status, Status::Diverged);
+    assert!(o.reason.starts_with("quaternion norm drifted"), "{}", o.reason);
+    assert!((o.duration_s - 0.1).abs() < 1e-12);
+}
+
+/// Every determination method and the skewed fourth wheel run the tracking loop.
+#[test]
+fn options_run() {
+    for method in ["q_method", "quest", "svd"] {
+        let mut v = serde_json::to_value(Scenario::default()).unwrap();
+        adcs_mc::sim::scenario::apply_overrides(
+            &mut v,
+            &[
+                format!("fsw.determination={method}"),
+                "fsw.use_magnetometer=true".into(),
+                "mission.mode=track".into(),
+                "initial.rate_deg_s=1".into(),
+                "sensors.noise=false".into(),
+                "simulation.duration_s=1200".into(),
+                "actuators.wheels.skewed_fourth=true".into(),
+                "criteria.tracking_settle_s=600".into(),
+            ],
+        )
+        .unwrap();
+        let s = adcs_mc::sim::scenario::from_value(v).unwrap();
+        let (o, tr) = run(&s);
+        assert!(o.pointing_err_max_deg < 0.01, "{method}: {}", o.pointing_err_max_deg);
+        // The fourth wheel shares the load (minimum-norm distribution).
+        let h4 = tr.column("h_rw4_Nms").unwrap();
+        assert!(h4.iter().any(|h| h.abs() > 1e-6), "{method}");
+    }
+}
