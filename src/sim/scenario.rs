@@ -624,7 +624,9 @@ impl Scenario {
             return Err(invalid("spacecraft.inertia_kg_m2", format!("{:?}", s.inertia_kg_m2), "a symmetric matrix"));
         }
         let eig = m.symmetric_eigenvalues();
-        let (i1, i2, i3) = (eig[0], eig[1], eig[2]);
+        let mut sorted = [eig[0], eig[1], eig[2]];
+        sorted.sort_by(f64::total_cmp);
+        let [i1, i2, i3] = sorted;
         if eig.min() <= 0.0 {
             return Err(invalid(
                 "spacecraft.inertia_kg_m2",
