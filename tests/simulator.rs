@@ -230,3 +230,35 @@ fn options_run() {
         assert!(h4.iter().any(|h| h.abs() > 1e-6), "{method}");
     }
 }
+
+/// Multi-rate schedule: the contract's rates map to periods of 1 (gyro, magnetometer,
+/// flight software at 10 Hz), 2 (Sun sensor, 5 Hz) and 5 (horizon, 2 Hz) steps of 0.1 s;
+/// a gyro slowed to 1 Hz holds its sample for ten steps (zero-order hold) and the
+/// controller acts on the held value.
+#[test]
+fn sensors_run_at_their_own_rates_with_zero_order_hold() {
+    let s = Scenario::default();
+    let sim = Simulator::new(&s).unwrap();
+    let p = sim.schedule;
+    assert_eq!((p.gyro, p.magnetometer, p.fsw, p.sun_sensor, p.horizon, p.sample), (1, 1, 1, 2, 5, 10));
+    let mut s = Scenario::default();
+    s.sensors.gyro.rate_hz = 1.0;
+    s.simulation.sample_s = 0.1;
+    s.simulation.duration_s = Some(60.0);
+    let (_, tr) = run(&s);
+    let wm = tr.column("w_meas_x_rad_s").unwrap();
+    let t = tr.column("t_s").unwrap();
+    for k in 1..wm.len() - 1 {
+        let sampled = (t[k] * 10.0).round() as u64 % 10 == 0;
+        if !sampled {
+            assert_eq!(wm[k], wm[k - 1], "gyro changed between samples at t = {}", t[k]);
+        }
+    }
+    // And it does change at its samples (noise on).
+    assert_ne!(wm[10], wm[9]);
+    // Sample periods that are not whole steps are refused up front.
+    let mut s = Scenario::default();
+    s.sensors.horizon_sensor.rate_hz = 3.0;
+    let e = Simulator::new(&s).unwrap_err().to_string();
+    assert!(e.starts_with("sensors.horizon_sensor.rate_hz = 3"), "{e}");
+}
