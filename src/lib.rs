@@ -15,3 +15,5 @@ pub mod frames;
 pub mod fsw;
 pub mod sim;
 pub mod spacecraft;
+#[cfg(test)]
+mod testdata;

@@ -173,18 +173,11 @@ mod tests {
     fn reference_file_heights() {
         // h_m column (independent implementation) within 1e-3 m at every row. Height is
         // invariant under rotation about z, so r_N is used directly.
-        let text = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/reference_environment.csv"
-        ))
-        .unwrap();
-        let mut lines = text.lines();
-        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let col = |n: &str| head.iter().position(|&c| c == n).unwrap();
+        let (head, rows) = crate::testdata::numeric_csv("reference_environment.csv");
+        let col = |n: &str| crate::testdata::col(&head, n);
         let (ix, ih) = (col("r_x"), col("h_m"));
         let mut worst = 0.0f64;
-        for l in lines.filter(|l| !l.trim().is_empty()) {
-            let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        for f in &rows {
             let r = Vector3::new(f[ix], f[ix + 1], f[ix + 2]);
             worst = worst.max((geodetic_height(&r) - f[ih]).abs());
         }

@@ -455,15 +455,7 @@ mod tests {
     use super::*;
     use crate::env::time::Epoch;
 
-    fn csv(path: &str) -> (Vec<String>, Vec<Vec<String>>) {
-        let text = std::fs::read_to_string(path).unwrap();
-        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-        let head = lines.next().unwrap().split(',').map(String::from).collect();
-        let rows = lines
-            .map(|l| l.split(',').map(String::from).collect())
-            .collect();
-        (head, rows)
-    }
+    use crate::testdata::csv;
 
     #[test]
     fn parsed_models() {
@@ -533,10 +525,7 @@ mod tests {
         // (brief; the time rules differ by <= ~0.2 nT). With ppigrf's own time rule the
         // synthesis must agree to 1e-3 nT (ppigrf prints 6 decimals, f64 synthesis
         // rounding is ~1e-8 nT).
-        let (head, rows) = csv(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/igrf_vectors.csv"
-        ));
+        let (head, rows) = csv("igrf_vectors.csv");
         assert_eq!(
             head,
             [
@@ -572,10 +561,7 @@ mod tests {
         // ECEF field of the independent implementation at r_E = R3(gmst) r_N; that
         // implementation matched ppigrf to 2e-4 nT; measured ~1e-6 nT here (same
         // formulas, f64 rounding), asserted < 1e-4 nT (brief: 1e-3 nT).
-        let (head, rows) = csv(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/reference_environment.csv"
-        ));
+        let (head, rows) = csv("reference_environment.csv");
         let col = |n: &str| head.iter().position(|c| c == n).unwrap();
         let (it, ix, ib) = (col("t_s"), col("r_x"), col("bE_x"));
         let e0 = Epoch::parse_iso8601("2025-03-20T09:01:00Z").unwrap();

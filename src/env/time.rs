@@ -481,19 +481,12 @@ mod tests {
     #[test]
     fn gmst_reference_file() {
         // Every row of the shared reference file within 1e-9 rad (see gmst_reference_values).
-        let text = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/reference_environment.csv"
-        ))
-        .unwrap();
-        let mut lines = text.lines();
-        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let it = head.iter().position(|&c| c == "t_s").unwrap();
-        let ig = head.iter().position(|&c| c == "gmst_rad").unwrap();
+        let (head, table) = crate::testdata::numeric_csv("reference_environment.csv");
+        let it = crate::testdata::col(&head, "t_s");
+        let ig = crate::testdata::col(&head, "gmst_rad");
         let e0 = ep("2025-03-20T09:01:00Z");
         let (mut worst, mut rows) = (0.0f64, 0);
-        for l in lines.filter(|l| !l.trim().is_empty()) {
-            let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        for f in &table {
             let mut d = e0.plus_seconds(f[it]).gmst_rad() - f[ig];
             d -= std::f64::consts::TAU * (d / std::f64::consts::TAU).round(); // wrap
             worst = worst.max(d.abs());
