@@ -86,6 +86,8 @@ struct Fsw {
     /// Rotation from the body frame at the nadir sample to the current body frame,
     /// integrated from the gyro.
     nadir_rot: Matrix3<f64>,
+    /// Time up to which `nadir_rot` has been propagated.
+    nadir_rot_t: f64,
     q_est: Option<Quat>,
     modes: ModeLogic,
     m_cmd: Vector3<f64>,
@@ -252,6 +254,7 @@ impl Simulator {
             sun_fresh: false,
             nadir: None,
             nadir_rot: Matrix3::identity(),
+            nadir_rot_t: 0.0,
             q_est: None,
             modes: ModeLogic::new(
                 s.mission.mode,
@@ -297,8 +300,10 @@ impl Simulator {
             if k % sched.fsw == 0 {
                 self.fsw_cycle(&mut fsw, k, t, fsw_dt, &env, &x, nadir_sample, w_sun, w_nadir);
             } else if let Some(ns) = nadir_sample {
+                // A sample between cycles: carried from its own time at the next cycle.
                 fsw.nadir = ns;
                 fsw.nadir_rot = Matrix3::identity();
+                fsw.nadir_rot_t = t;
             }
 
             // Actuators.
@@ -446,12 +451,15 @@ impl Simulator {
             if let Some(q) = fsw.q_est {
                 fsw.q_est = Some(quat_propagate(&q, &w_prev, fsw_dt));
             }
-            let inc = attitude_matrix(&quat_propagate(&quat_identity(), &w_prev, fsw_dt));
+            let since = t - fsw.nadir_rot_t;
+            let inc = attitude_matrix(&quat_propagate(&quat_identity(), &w_prev, since));
             fsw.nadir_rot = inc * fsw.nadir_rot;
+            fsw.nadir_rot_t = t;
         }
         if let Some(ns) = nadir_sample {
             fsw.nadir = ns;
             fsw.nadir_rot = Matrix3::identity();
+            fsw.nadir_rot_t = t;
         }
         fsw.w_prev = fsw.w_meas;
         // 2. Determination with a fresh Sun vector and the nadir carried to now.
