@@ -61,7 +61,7 @@ fn disturbance_switches_are_independent() {
     base.simulation.duration_s = Some(1.0);
     let (_, all) = run(&base);
     let names = ["tau_gg_x_Nm", "tau_drag_x_Nm", "tau_srp_x_Nm", "tau_res_x_Nm"];
-    for (k, name) in names.iter().enumerate() {
+    for k in 0..names.len() {
         let mut s = base.clone();
         match k {
             0 => s.disturbances.gravity_gradient = false,
@@ -261,4 +261,26 @@ fn sensors_run_at_their_own_rates_with_zero_order_hold() {
     s.sensors.horizon_sensor.rate_hz = 3.0;
     let e = Simulator::new(&s).unwrap_err().to_string();
     assert!(e.starts_with("sensors.horizon_sensor.rate_hz = 3"), "{e}");
+}
+
+/// Held vectors are carried with the gyro: while tumbling at up to 10 deg/s the nadir
+/// sample ages up to 0.4 s between horizon samples (4 deg of rotation); carried with the
+/// (noise-free) gyro at the trapezoidal mean rate, the TRIAD fixes stay exact to second
+/// order in the cycle time, so the determination error is far below those 4 deg. Measured
+/// RMS 1.2e-4 deg at 10 Hz and 2.9e-3 deg with the flight software at 5 Hz (a hold of the
+/// rate instead of the mean gave 0.06 deg); bounds 1e-3 and 2e-2 deg.
+#[test]
+fn held_vectors_are_carried_with_the_gyro() {
+    let mut s = Scenario::default();
+    s.sensors.noise = false;
+    s.simulation.duration_s = Some(600.0);
+    let (o, _) = run(&s);
+    eprintln!("determination error RMS while tumbling: {:.2e} deg", o.det_err_run_rms_deg);
+    assert!(o.det_err_run_rms_deg < 1e-3, "{}", o.det_err_run_rms_deg);
+    // The same with the flight software at 5 Hz (samples and cycles no longer aligned).
+    s.fsw.rate_hz = 5.0;
+    s.sensors.sun_sensor.rate_hz = 10.0;
+    let (o, _) = run(&s);
+    eprintln!("... with the flight software at 5 Hz: {:.2e} deg", o.det_err_run_rms_deg);
+    assert!(o.det_err_run_rms_deg < 2e-2, "{}", o.det_err_run_rms_deg);
 }

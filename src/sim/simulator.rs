@@ -76,23 +76,52 @@ pub struct Simulator {
 /// Flight-software state carried between cycles.
 struct Fsw {
     w_meas: Vector3<f64>,
-    /// Rate measurement used by the previous cycle, to propagate over the interval since.
+    /// Rate measurement of the previous cycle: with the current one it gives the mean rate
+    /// over the interval between cycles.
     w_prev: Vector3<f64>,
     b_meas: Vector3<f64>,
-    sun_meas: Option<Vector3<f64>>,
+    /// Last Sun sample (None when the last sample was blind).
+    sun: Option<Held>,
+    /// A Sun sample arrived since the last determination attempt.
     sun_fresh: bool,
-    /// Last nadir sample: body vector, inertial reference at its sample time.
-    nadir: Option<(Vector3<f64>, Vector3<f64>)>,
-    /// Rotation from the body frame at the nadir sample to the current body frame,
-    /// integrated from the gyro.
-    nadir_rot: Matrix3<f64>,
-    /// Time up to which `nadir_rot` has been propagated.
-    nadir_rot_t: f64,
+    /// Last nadir sample.
+    nadir: Option<Held>,
     q_est: Option<Quat>,
     modes: ModeLogic,
     m_cmd: Vector3<f64>,
     hdot_cmd: Vector4<f64>,
     mtq_saturated: bool,
+}
+
+/// A unit-vector measurement the flight software holds between samples, carried into the
+/// current body frame with the gyro (the body turns while the sample ages).
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    /// Measured direction in the body frame at the sample time.
+    body: Vector3<f64>,
+    /// The same direction in N from the onboard models at the sample time.
+    reference: Vector3<f64>,
+    /// Rotation from the body frame at the sample to the body frame at `rot_t`.
+    rot: Matrix3<f64>,
+    rot_t: f64,
+}
+
+impl Held {
+    fn new(body: Vector3<f64>, reference: Vector3<f64>, t: f64) -> Self {
+        Self { body, reference, rot: Matrix3::identity(), rot_t: t }
+    }
+
+    /// Carries the sample to time `t` at the measured body rate `w`.
+    fn carry(&mut self, w: &Vector3<f64>, t: f64) {
+        if t > self.rot_t {
+            self.rot = attitude_matrix(&quat_propagate(&quat_identity(), w, t - self.rot_t)) * self.rot;
+            self.rot_t = t;
+        }
+    }
+
+    fn body_now(&self) -> Vector3<f64> {
+        self.rot * self.body
+    }
 }
 
 /// Incremental run summary.
@@ -250,11 +279,9 @@ impl Simulator {
             w_meas: Vector3::zeros(),
             w_prev: Vector3::zeros(),
             b_meas: Vector3::zeros(),
-            sun_meas: None,
+            sun: None,
             sun_fresh: false,
             nadir: None,
-            nadir_rot: Matrix3::identity(),
-            nadir_rot_t: 0.0,
             q_est: None,
             modes: ModeLogic::new(
                 s.mission.mode,
@@ -269,6 +296,7 @@ impl Simulator {
         let mut status = Status::Ok;
         let mut reason = String::new();
         let mut t_end = 0.0;
+        let mut det_err = f64::NAN;
 
         for k in 0..=self.steps {
             let t = k as f64 * dt;
@@ -285,25 +313,22 @@ impl Simulator {
             if k % sched.magnetometer == 0 {
                 fsw.b_meas = mag.sample(&b_b);
             }
-            let mut nadir_sample = None;
             if k % sched.horizon == 0 {
                 let nadir_n = -env.r_n.normalize();
-                nadir_sample = Some(horizon.sample(&(a * nadir_n), true).map(|v| (v, nadir_n)));
+                fsw.nadir = horizon.sample(&(a * nadir_n), true).map(|v| Held::new(v, nadir_n, t));
             }
-            fsw.sun_fresh = false;
             if k % sched.sun_sensor == 0 {
-                fsw.sun_meas = sun_sensor.sample(&sun_b, !env.eclipse);
-                fsw.sun_fresh = fsw.sun_meas.is_some();
+                fsw.sun = sun_sensor.sample(&sun_b, !env.eclipse).map(|v| Held::new(v, env.sun_dir_sc_n, t));
+                fsw.sun_fresh = fsw.sun.is_some();
             }
 
             // Flight software.
-            if k % sched.fsw == 0 {
-                self.fsw_cycle(&mut fsw, k, t, fsw_dt, &env, &x, nadir_sample, w_sun, w_nadir);
-            } else if let Some(ns) = nadir_sample {
-                // A sample between cycles: carried from its own time at the next cycle.
-                fsw.nadir = ns;
-                fsw.nadir_rot = Matrix3::identity();
-                fsw.nadir_rot_t = t;
+            let fsw_due = k % sched.fsw == 0;
+            if fsw_due {
+                self.fsw_cycle(&mut fsw, k, t, fsw_dt, &env, &x, w_sun, w_nadir);
+                // The estimate refers to the cycle's time: its error is measured then and
+                // held until the next cycle.
+                det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
             }
 
             // Actuators.
@@ -312,7 +337,6 @@ impl Simulator {
 
             // Truth-side diagnostics.
             let pointing = angle_between(&Vector3::x(), &sun_b).to_degrees();
-            let det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
             let rate = x.w.norm();
 
             if let Some(tr) = traj.as_deref_mut() {
@@ -333,11 +357,15 @@ impl Simulator {
             sum.wheel_peak = sum.wheel_peak.max(x.h.amax());
             sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
             sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
-            sum.det_run.push(det_err);
+            if fsw_due {
+                sum.det_run.push(det_err);
+            }
             if let Some(t0) = fsw.modes.tracking_since {
                 if t >= t0 + settle {
                     sum.pointing.push(pointing);
-                    sum.det.push(det_err);
+                    if fsw_due {
+                        sum.det.push(det_err);
+                    }
                 }
             }
 
@@ -441,39 +469,34 @@ impl Simulator {
         fsw_dt: f64,
         env: &EnvSample,
         x: &State,
-        nadir_sample: Option<Option<(Vector3<f64>, Vector3<f64>)>>,
         w_sun: f64,
         w_nadir: f64,
     ) {
-        // 1. Propagate the estimate and the held nadir vector with the previous rate.
-        let w_prev = fsw.w_prev;
+        // 1. Propagate the estimate and carry the held vectors over the last interval at
+        //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
+        let w_mid = if k > 0 { 0.5 * (fsw.w_prev + fsw.w_meas) } else { fsw.w_meas };
         if k > 0 {
             if let Some(q) = fsw.q_est {
-                fsw.q_est = Some(quat_propagate(&q, &w_prev, fsw_dt));
+                fsw.q_est = Some(quat_propagate(&q, &w_mid, fsw_dt));
             }
-            let since = t - fsw.nadir_rot_t;
-            let inc = attitude_matrix(&quat_propagate(&quat_identity(), &w_prev, since));
-            fsw.nadir_rot = inc * fsw.nadir_rot;
-            fsw.nadir_rot_t = t;
         }
-        if let Some(ns) = nadir_sample {
-            fsw.nadir = ns;
-            fsw.nadir_rot = Matrix3::identity();
-            fsw.nadir_rot_t = t;
+        for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
+            held.carry(&w_mid, t);
         }
         fsw.w_prev = fsw.w_meas;
-        // 2. Determination with a fresh Sun vector and the nadir carried to now.
+        // 2. Determination with a fresh Sun sample and the nadir, both carried to now.
         if fsw.sun_fresh {
-            if let (Some(sun_b), Some((nadir_b, nadir_n))) = (fsw.sun_meas, fsw.nadir) {
-                let nb = fsw.nadir_rot * nadir_b;
+            fsw.sun_fresh = false;
+            if let (Some(sun), Some(nadir)) = (fsw.sun, fsw.nadir) {
+                let (sun_b, nb) = (sun.body_now(), nadir.body_now());
                 // Near the subsolar point the Sun and nadir are nearly collinear and the
                 // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
                 // Keep propagating with the gyro instead.
                 if angle_between(&sun_b, &nb).sin() < self.min_separation_sin {
                     return self.control(fsw, k, t, x);
                 }
-                let obs_sun = Observation::new(sun_b, env.sun_dir_sc_n, w_sun);
-                let obs_nadir = Observation::new(nb, nadir_n, w_nadir);
+                let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
+                let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
                 let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
                     let b_sigma = (self.scenario.sensors.magnetometer.noise_density
                         * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
@@ -602,6 +625,6 @@ impl Simulator {
         tr.rows.push(row);
         tr.mode.push(fsw.modes.mode.name());
         tr.eclipse.push(env.eclipse);
-        tr.sun_visible.push(fsw.sun_meas.is_some());
+        tr.sun_visible.push(fsw.sun.is_some());
     }
 }
