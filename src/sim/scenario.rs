@@ -205,7 +205,7 @@ pub struct WheelSpec {
     pub skewed_fourth: bool,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorsSpec {
     pub magnetorquer: MagnetorquerSpec,
@@ -245,7 +245,7 @@ pub struct TrackingSpec {
     pub rate_term: RateTerm,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlSpec {
     pub detumble: DetumbleSpec,
@@ -417,12 +417,6 @@ impl Default for WheelSpec {
     }
 }
 
-impl Default for ActuatorsSpec {
-    fn default() -> Self {
-        Self { magnetorquer: MagnetorquerSpec::default(), wheels: WheelSpec::default() }
-    }
-}
-
 impl Default for FswSpec {
     fn default() -> Self {
         Self { rate_hz: 10.0, determination: Method::Triad, use_magnetometer: false, min_separation_deg: 10.0 }
@@ -438,12 +432,6 @@ impl Default for DetumbleSpec {
 impl Default for TrackingSpec {
     fn default() -> Self {
         Self { k1: 0.008, k2: 0.01, rate_term: RateTerm::Direct }
-    }
-}
-
-impl Default for ControlSpec {
-    fn default() -> Self {
-        Self { detumble: DetumbleSpec::default(), tracking: TrackingSpec::default() }
     }
 }
 
