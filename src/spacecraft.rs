@@ -21,6 +21,8 @@ pub struct Face {
     pub rho_s: f64,
     /// Diffuse reflectivity (absorbed fraction is 1 - rho_s - rho_d).
     pub rho_d: f64,
+    /// `arm x normal`, constant for the face (used by the SRP torque).
+    pub arm_cross_normal: Vector3<f64>,
 }
 
 /// Optical coefficients of a surface.
@@ -72,6 +74,7 @@ impl Spacecraft {
             arm_m: Vector3::zeros(),
             rho_s: 0.0,
             rho_d: 0.0,
+            arm_cross_normal: Vector3::zeros(),
         }; 6];
         for axis in 0..3 {
             let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
@@ -81,12 +84,14 @@ impl Spacecraft {
                 let mut n = Vector3::zeros();
                 n[axis] = sign;
                 let opt = if idx == panel_face { panel } else { body };
+                let arm = n * (0.5 * dims_m[axis]) - com_offset_m;
                 faces[idx] = Face {
                     normal: n,
                     area_m2: area,
-                    arm_m: n * (0.5 * dims_m[axis]) - com_offset_m,
+                    arm_m: arm,
                     rho_s: opt.rho_s,
                     rho_d: opt.rho_d,
+                    arm_cross_normal: arm.cross(&n),
                 };
             }
         }

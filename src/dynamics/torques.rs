@@ -23,6 +23,10 @@ pub fn gravity_gradient(r_b: &Vector3<f64>, inertia: &Matrix3<f64>) -> Vector3<f
 
 /// Aerodynamic drag torque for the air velocity relative to the spacecraft `v_rel_b`
 /// (the spacecraft's velocity through the air, body components, m/s) and density `rho`.
+///
+/// Every exposed face's force is along `v_hat`, so the sum of torques factors as
+/// `T = -q (sum_i A_i c_i arm_i) x v_hat` with `q = rho C_D |v|^2 / 2`: one cross product
+/// per call instead of one per face (this runs four times per integration step).
 #[inline]
 pub fn drag(faces: &[Face; 6], v_rel_b: &Vector3<f64>, rho: f64, cd: f64) -> Vector3<f64> {
     let v2 = v_rel_b.norm_squared();
@@ -30,35 +34,37 @@ pub fn drag(faces: &[Face; 6], v_rel_b: &Vector3<f64>, rho: f64, cd: f64) -> Vec
         return Vector3::zeros();
     }
     let v_hat = v_rel_b / v2.sqrt();
-    let q = 0.5 * rho * cd * v2;
-    let mut t = Vector3::zeros();
+    let mut lever = Vector3::zeros();
     for f in faces {
         let c = f.normal.dot(&v_hat);
         if c > 0.0 {
-            let force = v_hat * (-q * f.area_m2 * c);
-            t += f.arm_m.cross(&force);
+            lever += f.arm_m * (f.area_m2 * c);
         }
     }
-    t
+    lever.cross(&v_hat) * (-0.5 * rho * cd * v2)
 }
 
 /// Solar radiation pressure torque for the unit spacecraft-to-Sun direction `s_hat_b`
 /// and pressure `p` (N/m^2). The caller passes `p = 0` in eclipse.
+///
+/// Factored like [`drag`]: `T = -P [(sum A c (1 - rho_s) arm) x s_hat
+/// + sum A c (2 rho_s c + 2/3 rho_d) (arm x n)]`, with `arm x n` precomputed per face.
 #[inline]
 pub fn solar_radiation(faces: &[Face; 6], s_hat_b: &Vector3<f64>, p: f64) -> Vector3<f64> {
     if p == 0.0 {
         return Vector3::zeros();
     }
-    let mut t = Vector3::zeros();
+    let mut lever = Vector3::zeros();
+    let mut normal_part = Vector3::zeros();
     for f in faces {
         let c = f.normal.dot(s_hat_b);
         if c > 0.0 {
-            let force = (s_hat_b * (1.0 - f.rho_s) + f.normal * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d))
-                * (-p * f.area_m2 * c);
-            t += f.arm_m.cross(&force);
+            let ac = f.area_m2 * c;
+            lever += f.arm_m * (ac * (1.0 - f.rho_s));
+            normal_part += f.arm_cross_normal * (ac * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d));
         }
     }
-    t
+    (lever.cross(s_hat_b) + normal_part) * (-p)
 }
 
 /// Torque of a magnetic dipole `m` (A m^2) in the field `b_b` (T): `m x b`.

@@ -2,6 +2,18 @@
 //! rotation, Sun and shadow, geomagnetic field and atmosphere. [`Environment::sample`]
 //! evaluates all of it once per dynamics step (held through the integrator's stages, as
 //! the reference scenario prescribes).
+//!
+//! The expensive, slowly varying part (IGRF field in N, Sun position, geodetic height,
+//! GMST) can be evaluated exactly at nodes every `environment.interpolation_step_s` and
+//! interpolated in between with the four-point Lagrange cubic
+//!
+//! ```text
+//! f(t_j + u h) = -u(u-1)(u-2)/6 f[j-1] + (u+1)(u-1)(u-2)/2 f[j]
+//!                - (u+1)u(u-2)/2 f[j+1] + (u+1)u(u-1)/6 f[j+2],   0 <= u < 1
+//! ```
+//! (exact at the nodes; error O(h^4 f'''')). Position and velocity (Kepler), eclipse,
+//! pressure, density and the co-rotating air stay exact at every step. The measured effect
+//! on the reference runs is in `docs/performance.md`; `null` selects the exact path.
 
 pub mod atmosphere;
 pub mod geodesy;
@@ -54,6 +66,25 @@ pub struct Environment {
     pub density_scale: f64,
     pub height: HeightModel,
     pub corotating_atmosphere: bool,
+    /// Interpolation nodes of the slow quantities (None: exact at every step).
+    nodes: Option<Nodes>,
+}
+
+/// The slow, expensive quantities at one node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Slow {
+    b_n: Vector3<f64>,
+    sun_n: Vector3<f64>,
+    h_m: f64,
+    /// GMST unwrapped (continuous across 2 pi) so that it interpolates.
+    gmst_unwrapped: f64,
+}
+
+/// Nodes `t_j = j h` for j = -1 ..= n + 2, enough for the cubic on [0, n h].
+#[derive(Debug, Clone, PartialEq)]
+struct Nodes {
+    h: f64,
+    slow: Vec<Slow>,
 }
 
 /// Errors building the environment.
@@ -79,7 +110,7 @@ impl Environment {
             o.arg_perigee_deg.to_radians(),
             o.true_anomaly_deg.to_radians(),
         );
-        let env = Self {
+        let mut env = Self {
             epoch,
             orbit,
             field: s.environment.magnetic_field,
@@ -87,10 +118,86 @@ impl Environment {
             density_scale: s.environment.density_scale,
             height: s.environment.height,
             corotating_atmosphere: s.environment.corotating_atmosphere,
+            nodes: None,
         };
+        // The run's interval must lie in the field model's validity (the interpolation
+        // nodes just outside it use the clamped date).
         env.coefficients(0.0)?;
         env.coefficients(duration_s)?;
+        if let Some(h) = s.environment.interpolation_step_s {
+            env.nodes = Some(env.build_nodes(h, duration_s));
+        }
         Ok(env)
+    }
+
+    /// The exact slow quantities at `t_s`.
+    fn slow_exact(&self, t_s: f64) -> Slow {
+        let at = self.epoch.plus_seconds(t_s);
+        let gmst = at.gmst_rad();
+        let r_n = self.orbit.state_at(t_s).r_n;
+        let coeffs = self.coefficients_clamped(t_s);
+        let h_m = match self.height {
+            HeightModel::Geodetic => geodesy::geodetic_height(&r_n),
+            HeightModel::Spherical => r_n.norm() - R_EARTH,
+        };
+        Slow { b_n: self.field_n(&coeffs, &r_n, gmst), sun_n: self.sun_at(&at, t_s), h_m, gmst_unwrapped: gmst }
+    }
+
+    fn build_nodes(&self, h: f64, duration_s: f64) -> Nodes {
+        let n = (duration_s / h).ceil() as i64;
+        let mut slow: Vec<Slow> = (-1..=n + 2).map(|j| self.slow_exact(j as f64 * h)).collect();
+        for j in 1..slow.len() {
+            let prev = slow[j - 1].gmst_unwrapped;
+            let g = &mut slow[j].gmst_unwrapped;
+            *g += std::f64::consts::TAU * ((prev - *g) / std::f64::consts::TAU).round();
+        }
+        Nodes { h, slow }
+    }
+
+    /// The slow quantities at `t_s`: exact, or interpolated from the nodes.
+    fn slow_at(&self, t_s: f64) -> Slow {
+        let Some(nodes) = &self.nodes else {
+            return self.slow_exact(t_s);
+        };
+        let x = t_s / nodes.h;
+        let j = (x.floor() as i64).clamp(0, nodes.slow.len() as i64 - 4) as usize;
+        let u = x - j as f64;
+        // Node j sits at index j + 1 (the table starts at j = -1).
+        let f = &nodes.slow[j..j + 4];
+        let w = [
+            -u * (u - 1.0) * (u - 2.0) / 6.0,
+            (u + 1.0) * (u - 1.0) * (u - 2.0) / 2.0,
+            -(u + 1.0) * u * (u - 2.0) / 2.0,
+            (u + 1.0) * u * (u - 1.0) / 6.0,
+        ];
+        if u == 0.0 {
+            return f[1];
+        }
+        let mut out = Slow { b_n: Vector3::zeros(), sun_n: Vector3::zeros(), h_m: 0.0, gmst_unwrapped: 0.0 };
+        for (wi, fi) in w.iter().zip(f) {
+            out.b_n += fi.b_n * *wi;
+            out.sun_n += fi.sun_n * *wi;
+            out.h_m += fi.h_m * wi;
+            out.gmst_unwrapped += fi.gmst_unwrapped * wi;
+        }
+        out
+    }
+
+    /// Coefficients at `t_s`, with the date clamped into the model's validity (the run's
+    /// interval is checked at construction, so the clamp only keeps this total).
+    fn coefficients_clamped(&self, t_s: f64) -> Coefficients {
+        self.coefficients(t_s).unwrap_or_else(|_| {
+            let m = igrf::model(self.generation());
+            let (a, b) = m.validity();
+            m.coefficients_at(self.epoch.plus_seconds(t_s).decimal_year().clamp(a, b)).expect("clamped date is valid")
+        })
+    }
+
+    fn sun_at(&self, at: &Epoch, t_s: f64) -> Vector3<f64> {
+        match self.sun {
+            SunModel::Almanac => sun::sun_almanac(at.julian_date()),
+            SunModel::Circular => sun::sun_circular(t_s),
+        }
     }
 
     fn generation(&self) -> IgrfGeneration {
@@ -107,10 +214,7 @@ impl Environment {
 
     /// Earth-to-Sun vector in N at `t_s`, m.
     pub fn sun_position(&self, t_s: f64) -> Vector3<f64> {
-        match self.sun {
-            SunModel::Almanac => sun::sun_almanac(self.epoch.plus_seconds(t_s).julian_date()),
-            SunModel::Circular => sun::sun_circular(t_s),
-        }
+        self.sun_at(&self.epoch.plus_seconds(t_s), t_s)
     }
 
     /// Velocity of the Sun relative to the Earth in N at `t_s`, m/s: analytic for the
@@ -136,36 +240,34 @@ impl Environment {
 
     /// Everything at `t_s` after the epoch.
     pub fn sample(&self, t_s: f64) -> EnvSample {
-        let at = self.epoch.plus_seconds(t_s);
-        let gmst = at.gmst_rad();
         let st = self.orbit.state_at(t_s);
         let (r_n, v_n) = (st.r_n, st.v_n);
-        // The run's whole interval was checked at construction; a clamp keeps this total.
-        let coeffs = self.coefficients(t_s).unwrap_or_else(|_| {
-            let m = igrf::model(self.generation());
-            let (a, b) = m.validity();
-            m.coefficients_at(at.decimal_year().clamp(a, b)).expect("clamped date is valid")
-        });
-        let b_n = self.field_n(&coeffs, &r_n, gmst);
-        let sun_n = match self.sun {
-            SunModel::Almanac => sun::sun_almanac(at.julian_date()),
-            SunModel::Circular => sun::sun_circular(t_s),
-        };
+        let slow = self.slow_at(t_s);
+        let sun_n = slow.sun_n;
         let to_sun = sun_n - r_n;
         let d = to_sun.norm();
         let eclipse = sun::in_eclipse(&r_n, &sun_n);
         let p_srp = if eclipse { 0.0 } else { sun::solar_pressure(d) };
-        let h_m = match self.height {
-            HeightModel::Geodetic => geodesy::geodetic_height(&r_n),
-            HeightModel::Spherical => r_n.norm() - R_EARTH,
-        };
-        let rho = atmosphere::density(h_m) * self.density_scale;
+        let rho = atmosphere::density(slow.h_m) * self.density_scale;
         let v_rel_n = if self.corotating_atmosphere {
             v_n - Vector3::new(0.0, 0.0, OMEGA_EARTH).cross(&r_n)
         } else {
             v_n
         };
-        EnvSample { t_s, r_n, v_n, v_rel_n, gmst_rad: gmst, b_n, sun_n, sun_dir_sc_n: to_sun / d, eclipse, p_srp, h_m, rho }
+        EnvSample {
+            t_s,
+            r_n,
+            v_n,
+            v_rel_n,
+            gmst_rad: slow.gmst_unwrapped.rem_euclid(std::f64::consts::TAU),
+            b_n: slow.b_n,
+            sun_n,
+            sun_dir_sc_n: to_sun / d,
+            eclipse,
+            p_srp,
+            h_m: slow.h_m,
+            rho,
+        }
     }
 
     /// Unit geomagnetic dipole axis in N at the epoch: `p_N = R3(GMST)^T p_E`,

@@ -67,26 +67,42 @@ impl KeplerOrbit {
 
     /// Eccentric anomaly at time `t_s` after the epoch (Newton on Kepler's equation).
     pub fn eccentric_anomaly(&self, t_s: f64) -> f64 {
+        self.solve_kepler(t_s).0
+    }
+
+    /// Eccentric anomaly with its sine and cosine. Newton's method needs sin E and cos E at
+    /// every iterate; after the first evaluation each correction `d` is small, so the pair
+    /// is rotated by `-d` with Taylor series of sin d and cos d (exact to round-off for
+    /// |d| < 1e-3: the first neglected terms are d^9/9! and d^10/10!) instead of calling
+    /// sin and cos again. One `sin_cos` per solve instead of four.
+    fn solve_kepler(&self, t_s: f64) -> (f64, f64, f64) {
         let e = self.eccentricity;
         let m = (self.mean_anomaly0_rad + self.mean_motion() * t_s).rem_euclid(TAU);
         let mut ea = if e < 0.8 { m } else { std::f64::consts::PI };
+        let (mut s, mut c) = ea.sin_cos();
         for _ in 0..50 {
-            let f = ea - e * ea.sin() - m;
-            let d = f / (1.0 - e * ea.cos());
+            let d = (ea - e * s - m) / (1.0 - e * c);
             ea -= d;
+            if d.abs() < 1e-3 {
+                let d2 = d * d;
+                let sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+                let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+                (s, c) = (s * cd - c * sd, c * cd + s * sd);
+            } else {
+                (s, c) = ea.sin_cos();
+            }
             if d.abs() < 1e-15 {
                 break;
             }
         }
-        ea
+        (ea, s, c)
     }
 
     /// Position and velocity in N at time `t_s` after the epoch.
     pub fn state_at(&self, t_s: f64) -> OrbitState {
         let a = self.semi_major_axis_m;
         let e = self.eccentricity;
-        let ea = self.eccentric_anomaly(t_s);
-        let (s, c) = ea.sin_cos();
+        let (_, s, c) = self.solve_kepler(t_s);
         let b = (1.0 - e * e).sqrt();
         let r = a * (1.0 - e * c);
         let r_pf = Vector3::new(a * (c - e), a * b * s, 0.0);
@@ -112,6 +128,22 @@ mod tests {
     #[test]
     fn period_of_reference_orbit() {
         assert!((reference().period_s() - 5801.2318).abs() < 1e-4);
+    }
+
+    /// The rotated sine/cosine pair stays consistent with E to round-off: sin and cos of
+    /// the returned E agree with the carried pair to 1e-15 over many times and
+    /// eccentricities (including e = 0.7, where Newton takes large first steps).
+    #[test]
+    fn carried_sine_cosine_match_the_anomaly() {
+        for e in [0.0, 0.001, 0.1, 0.7] {
+            let o = KeplerOrbit::new(7.2e6, e, 0.9, 0.4, 1.1, 0.3);
+            for k in 0..500 {
+                let (ea, s, c) = o.solve_kepler(k as f64 * 37.1);
+                assert!((ea.sin() - s).abs() < 1e-15 && (ea.cos() - c).abs() < 1e-15, "e {e} k {k}");
+                let m = (o.mean_anomaly0_rad + o.mean_motion() * k as f64 * 37.1).rem_euclid(TAU);
+                assert!((ea - e * s - m).abs() < 1e-14, "Kepler residual");
+            }
+        }
     }
 
     /// Closed form at perigee: r = a (1 - e) along the line of nodes (RAAN = argp = 0),

@@ -95,6 +95,9 @@ pub struct EnvironmentSpec {
     pub height: HeightModel,
     /// Air co-rotates with the Earth (v_rel = v - omega_E x r).
     pub corotating_atmosphere: bool,
+    /// Evaluate the field, Sun, height and GMST exactly every this many seconds and
+    /// interpolate (cubic) in between; null = exact at every step.
+    pub interpolation_step_s: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -331,6 +334,7 @@ impl Default for EnvironmentSpec {
             density_scale: 1.0,
             height: HeightModel::Geodetic,
             corotating_atmosphere: true,
+            interpolation_step_s: None,
         }
     }
 }
@@ -600,6 +604,12 @@ impl Scenario {
             finite(p, x)?;
         }
         non_negative("environment.density_scale", self.environment.density_scale)?;
+        if let Some(h) = self.environment.interpolation_step_s {
+            positive("environment.interpolation_step_s", h)?;
+            if h > 600.0 {
+                return Err(invalid("environment.interpolation_step_s", h, "at most 600 s (or null for exact evaluation)"));
+            }
+        }
 
         let s = &self.spacecraft;
         positive("spacecraft.mass_kg", s.mass_kg)?;

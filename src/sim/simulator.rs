@@ -335,12 +335,14 @@ impl Simulator {
             let (m_app, mtq_sat) = self.magnetorquers.apply(&fsw.m_cmd);
             let wheel = self.wheels.apply(&fsw.hdot_cmd, &x.h, dt);
 
-            // Truth-side diagnostics.
-            let pointing = angle_between(&Vector3::x(), &sun_b).to_degrees();
+            // Truth-side diagnostics (the pointing angle only where it is used).
             let rate = x.w.norm();
-
-            if let Some(tr) = traj.as_deref_mut() {
-                if k % sched.sample == 0 || k == self.steps {
+            let in_window = fsw.modes.tracking_since.is_some_and(|t0| t >= t0 + settle);
+            let recording = traj.is_some() && (k % sched.sample == 0 || k == self.steps);
+            let pointing =
+                if in_window || recording { angle_between(&Vector3::x(), &sun_b).to_degrees() } else { f64::NAN };
+            if recording {
+                if let Some(tr) = traj.as_deref_mut() {
                     self.record(tr, &x, &env, &fsw, &b_b, &sun_b, &m_app, &wheel.h_dot, pointing, det_err);
                 }
             }
@@ -360,12 +362,10 @@ impl Simulator {
             if fsw_due {
                 sum.det_run.push(det_err);
             }
-            if let Some(t0) = fsw.modes.tracking_since {
-                if t >= t0 + settle {
-                    sum.pointing.push(pointing);
-                    if fsw_due {
-                        sum.det.push(det_err);
-                    }
+            if in_window {
+                sum.pointing.push(pointing);
+                if fsw_due {
+                    sum.det.push(det_err);
                 }
             }
 
