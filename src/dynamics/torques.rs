@@ -26,7 +26,9 @@ pub fn gravity_gradient(r_b: &Vector3<f64>, inertia: &Matrix3<f64>) -> Vector3<f
 ///
 /// Every exposed face's force is along `v_hat`, so the sum of torques factors as
 /// `T = -q (sum_i A_i c_i arm_i) x v_hat` with `q = rho C_D |v|^2 / 2`: one cross product
-/// per call instead of one per face (this runs four times per integration step).
+/// per call instead of one per face (this runs four times per integration step). The
+/// faces are the box's, in the order +x, -x, +y, -y, +z, -z: along each axis exactly the
+/// face whose normal has the sign of that component is exposed, with `c = |v_hat_j|`.
 #[inline]
 pub fn drag(faces: &[Face; 6], v_rel_b: &Vector3<f64>, rho: f64, cd: f64) -> Vector3<f64> {
     let v2 = v_rel_b.norm_squared();
@@ -35,10 +37,11 @@ pub fn drag(faces: &[Face; 6], v_rel_b: &Vector3<f64>, rho: f64, cd: f64) -> Vec
     }
     let v_hat = v_rel_b / v2.sqrt();
     let mut lever = Vector3::zeros();
-    for f in faces {
-        let c = f.normal.dot(&v_hat);
-        if c > 0.0 {
-            lever += f.arm_m * (f.area_m2 * c);
+    for axis in 0..3 {
+        let c = v_hat[axis];
+        if c != 0.0 {
+            let f = &faces[2 * axis + usize::from(c < 0.0)];
+            lever += f.arm_m * (f.area_m2 * c.abs());
         }
     }
     lever.cross(&v_hat) * (-0.5 * rho * cd * v2)
@@ -48,7 +51,8 @@ pub fn drag(faces: &[Face; 6], v_rel_b: &Vector3<f64>, rho: f64, cd: f64) -> Vec
 /// and pressure `p` (N/m^2). The caller passes `p = 0` in eclipse.
 ///
 /// Factored like [`drag`]: `T = -P [(sum A c (1 - rho_s) arm) x s_hat
-/// + sum A c (2 rho_s c + 2/3 rho_d) (arm x n)]`, with `arm x n` precomputed per face.
+/// + sum A c (2 rho_s c + 2/3 rho_d) (arm x n)]`, with `arm x n` precomputed per face and
+/// the lit face of each axis chosen by the sign of `s_hat`'s component.
 #[inline]
 pub fn solar_radiation(faces: &[Face; 6], s_hat_b: &Vector3<f64>, p: f64) -> Vector3<f64> {
     if p == 0.0 {
@@ -56,9 +60,11 @@ pub fn solar_radiation(faces: &[Face; 6], s_hat_b: &Vector3<f64>, p: f64) -> Vec
     }
     let mut lever = Vector3::zeros();
     let mut normal_part = Vector3::zeros();
-    for f in faces {
-        let c = f.normal.dot(s_hat_b);
-        if c > 0.0 {
+    for axis in 0..3 {
+        let comp = s_hat_b[axis];
+        if comp != 0.0 {
+            let f = &faces[2 * axis + usize::from(comp < 0.0)];
+            let c = comp.abs();
             let ac = f.area_m2 * c;
             lever += f.arm_m * (ac * (1.0 - f.rho_s));
             normal_part += f.arm_cross_normal * (ac * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d));
@@ -151,6 +157,33 @@ mod tests {
             expected += f.arm_m.cross(&force);
         }
         assert!((solar_radiation(&s.faces, &sh, p) - expected).norm() < 1e-20);
+    }
+
+    /// The factored, per-axis forms equal the face-by-face sums of the contract's formulas
+    /// for many directions (1e-15 relative: the same terms summed in another order).
+    #[test]
+    fn factored_forms_equal_face_sums() {
+        let s = sc(Vector3::new(0.018, -0.01, 0.018));
+        let mut k = 0u64;
+        let mut next = || {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (k >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..200 {
+            let d = Vector3::new(next(), next(), next()).normalize();
+            let (mut td, mut ts) = (Vector3::zeros(), Vector3::zeros());
+            let (rho, cd, v, p) = (1.6e-13, 2.2, 7500.0, 4.5e-6);
+            for f in &s.faces {
+                let c = f.normal.dot(&d);
+                if c > 0.0 {
+                    td += f.arm_m.cross(&(d * (-0.5 * rho * cd * v * v * f.area_m2 * c)));
+                    let force = -(d * (1.0 - f.rho_s) + f.normal * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d)) * p * f.area_m2 * c;
+                    ts += f.arm_m.cross(&force);
+                }
+            }
+            assert!((drag(&s.faces, &(d * v), rho, cd) - td).norm() <= 1e-14 * td.norm() + 1e-30);
+            assert!((solar_radiation(&s.faces, &d, p) - ts).norm() <= 1e-14 * ts.norm() + 1e-30);
+        }
     }
 
     #[test]

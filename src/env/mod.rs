@@ -11,9 +11,12 @@
 //! f(t_j + u h) = -u(u-1)(u-2)/6 f[j-1] + (u+1)(u-1)(u-2)/2 f[j]
 //!                - (u+1)u(u-2)/2 f[j+1] + (u+1)u(u-1)/6 f[j+2],   0 <= u < 1
 //! ```
-//! (exact at the nodes; error O(h^4 f'''')). Position and velocity (Kepler), eclipse,
-//! pressure, density and the co-rotating air stay exact at every step. The measured effect
-//! on the reference runs is in `docs/performance.md`; `null` selects the exact path.
+//! (exact at the nodes; error O(h^4 f'''')). Position and velocity use the cubic Hermite
+//! interpolant on [t_j, t_j+1] with their exact derivatives at both nodes (v, and the
+//! two-body acceleration -mu r / |r|^3), error h^4 |r''''| / 384 (2e-5 m at h = 5 s).
+//! Eclipse, pressure, density and the co-rotating air are computed from the interpolated
+//! values at every step. The measured effect on the reference runs is in
+//! `docs/performance.md`; `null` selects the exact path.
 
 pub mod atmosphere;
 pub mod geodesy;
@@ -73,6 +76,10 @@ pub struct Environment {
 /// The slow, expensive quantities at one node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Slow {
+    r_n: Vector3<f64>,
+    v_n: Vector3<f64>,
+    /// Two-body acceleration, the derivative of v_n.
+    a_n: Vector3<f64>,
     b_n: Vector3<f64>,
     sun_n: Vector3<f64>,
     h_m: f64,
@@ -134,13 +141,23 @@ impl Environment {
     fn slow_exact(&self, t_s: f64) -> Slow {
         let at = self.epoch.plus_seconds(t_s);
         let gmst = at.gmst_rad();
-        let r_n = self.orbit.state_at(t_s).r_n;
+        let st = self.orbit.state_at(t_s);
+        let r_n = st.r_n;
+        let a_n = -r_n * (crate::constants::MU_EARTH / r_n.norm().powi(3));
         let coeffs = self.coefficients_clamped(t_s);
         let h_m = match self.height {
             HeightModel::Geodetic => geodesy::geodetic_height(&r_n),
             HeightModel::Spherical => r_n.norm() - R_EARTH,
         };
-        Slow { b_n: self.field_n(&coeffs, &r_n, gmst), sun_n: self.sun_at(&at, t_s), h_m, gmst_unwrapped: gmst }
+        Slow {
+            r_n,
+            v_n: st.v_n,
+            a_n,
+            b_n: self.field_n(&coeffs, &r_n, gmst),
+            sun_n: self.sun_at(&at, t_s),
+            h_m,
+            gmst_unwrapped: gmst,
+        }
     }
 
     fn build_nodes(&self, h: f64, duration_s: f64) -> Nodes {
@@ -173,7 +190,19 @@ impl Environment {
         if u == 0.0 {
             return f[1];
         }
-        let mut out = Slow { b_n: Vector3::zeros(), sun_n: Vector3::zeros(), h_m: 0.0, gmst_unwrapped: 0.0 };
+        // Hermite basis on [t_j, t_j+1] for the orbit.
+        let (u2, u3) = (u * u, u * u * u);
+        let (h00, h10, h01, h11) = (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, 3.0 * u2 - 2.0 * u3, u3 - u2);
+        let (p, q, dt) = (&f[1], &f[2], nodes.h);
+        let mut out = Slow {
+            r_n: p.r_n * h00 + p.v_n * (h10 * dt) + q.r_n * h01 + q.v_n * (h11 * dt),
+            v_n: p.v_n * h00 + p.a_n * (h10 * dt) + q.v_n * h01 + q.a_n * (h11 * dt),
+            a_n: Vector3::zeros(),
+            b_n: Vector3::zeros(),
+            sun_n: Vector3::zeros(),
+            h_m: 0.0,
+            gmst_unwrapped: 0.0,
+        };
         for (wi, fi) in w.iter().zip(f) {
             out.b_n += fi.b_n * *wi;
             out.sun_n += fi.sun_n * *wi;
@@ -240,9 +269,8 @@ impl Environment {
 
     /// Everything at `t_s` after the epoch.
     pub fn sample(&self, t_s: f64) -> EnvSample {
-        let st = self.orbit.state_at(t_s);
-        let (r_n, v_n) = (st.r_n, st.v_n);
         let slow = self.slow_at(t_s);
+        let (r_n, v_n) = (slow.r_n, slow.v_n);
         let sun_n = slow.sun_n;
         let to_sun = sun_n - r_n;
         let d = to_sun.norm();
