@@ -1,5 +1,6 @@
 //! `adcs-mc`: the thin command-line binary. Parses arguments, calls the library, prints,
-//! and maps failures to exit codes: 0 success, 1 a runtime failure (I/O), 2 bad input.
+//! and maps failures to exit codes: 0 success, 1 a runtime failure (I/O), 2 bad input,
+//! 3 a campaign whose requirement fails (so that CI can gate on it).
 
 use adcs_mc::cli::{build_scenario, parse_axis, InputError, SimOverrides};
 use adcs_mc::env::igrf::{self, IgrfGeneration};
@@ -7,8 +8,11 @@ use adcs_mc::env::time::Epoch;
 use adcs_mc::sim::parquet::write_trajectory;
 use adcs_mc::sim::record::{outcome_json, Trajectory};
 use adcs_mc::sim::simulator::Simulator;
+use adcs_mc::campaign::runner::{self, RunError, RunOptions, Shard};
+use adcs_mc::campaign::spec::Campaign;
 use clap::{Parser, Subcommand, ValueEnum};
-use std::path::PathBuf;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -88,6 +92,101 @@ enum Command {
         #[arg(long, value_enum, default_value = "igrf14")]
         model: FieldModelArg,
     },
+    /// Run a Monte Carlo campaign (campaigns/*.json) into an output directory.
+    Run {
+        /// Campaign file.
+        campaign: PathBuf,
+        /// Output directory (runs.parquet, summary.parquet, robustness.md, manifest.json).
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Continue an interrupted campaign in --out, skipping finished chunks.
+        #[arg(long)]
+        resume: bool,
+        /// Replace the results in a non-empty --out.
+        #[arg(long)]
+        force: bool,
+        /// Run only the K-th of N disjoint slices of the runs, "K/N" (1 <= K <= N).
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+    },
+    /// Check a campaign file and print what it would run.
+    Validate {
+        campaign: PathBuf,
+    },
+    /// Re-run one case of a finished campaign with its full time history.
+    Rerun {
+        /// The campaign's output directory.
+        dir: PathBuf,
+        /// run_id from runs.parquet.
+        run_id: u64,
+        /// Where to write the time history (Parquet).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Merge the output directories of the shards of one campaign.
+    Merge {
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace the results in a non-empty --out.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+fn run_error(e: RunError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(if e.is_input() { 2 } else { 1 })
+}
+
+fn load_campaign(path: &Path) -> Result<(Campaign, String), ExitCode> {
+    Campaign::from_file(path).map_err(|e| input_error(format!("{}: {e}", path.display())))
+}
+
+/// Prints the outcome of a campaign and maps its requirement to the exit code.
+fn report(f: &runner::Finished, out: &Path) -> ExitCode {
+    println!("{}", f.robustness_md.trim_end());
+    println!();
+    println!("results in {}", out.display());
+    match &f.verdict {
+        Some(v) if !v.passed => {
+            eprintln!("requirement FAILED at grid point(s) {:?}", v.failing_points);
+            ExitCode::from(3)
+        }
+        _ => ExitCode::SUCCESS,
+    }
+}
+
+/// What `validate` prints after the description: a dry draw of up to 200 runs (no
+/// simulation), to catch dispersions that produce invalid scenarios.
+fn dry_draw(c: Campaign) -> String {
+    let plan = runner::Plan::new(c);
+    let total = plan.campaign.total_runs();
+    let n = total.min(200);
+    let mut bad = 0;
+    let mut first = None;
+    for k in 0..n {
+        let run = k * total / n;
+        let b = plan.build_run(run);
+        let err = match b.scenario {
+            Err(e) => Some(e),
+            Ok(s) => s.validate().err().map(|e| e.to_string()),
+        };
+        if let Some(e) = err {
+            bad += 1;
+            first.get_or_insert((run, e));
+        }
+    }
+    match first {
+        None => format!("dry draw of {n} runs: every dispersed scenario is valid"),
+        Some((run, e)) => format!(
+            "warning: dry draw of {n} runs: {bad} have invalid dispersed parameters and would be recorded as errors (first: run {run}: {e})"
+        ),
+    }
 }
 
 fn input_error(e: impl std::fmt::Display) -> ExitCode {
@@ -171,6 +270,74 @@ fn main() -> ExitCode {
                     ExitCode::SUCCESS
                 }
                 Err(e) => input_error(e),
+            }
+        }
+        Command::Validate { campaign } => {
+            let (c, _) = match load_campaign(&campaign) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            print!("{}", c.describe());
+            println!("{}", dry_draw(c));
+            println!("{}: ok", campaign.display());
+            ExitCode::SUCCESS
+        }
+        Command::Run { campaign, out, threads, resume, force, shard } => {
+            let shard = match shard.as_deref().map(Shard::parse).transpose() {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            let (c, text) = match load_campaign(&campaign) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let opts = RunOptions {
+                threads,
+                resume,
+                force,
+                shard,
+                progress: std::io::stderr().is_terminal(),
+                inject_panic: None,
+            };
+            match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
+                Ok(f) => report(&f, &out),
+                Err(e) => run_error(e),
+            }
+        }
+        Command::Merge { shards, out, force } => match runner::merge(&shards, &out, force) {
+            Ok(f) => report(&f, &out),
+            Err(e) => run_error(e),
+        },
+        Command::Rerun { dir, run_id, out } => {
+            let r = match runner::rerun(&dir, run_id) {
+                Ok(r) => r,
+                Err(e) => return run_error(e),
+            };
+            if let Some(o) = &r.record.outcome {
+                let mut j = outcome_json(o);
+                j["run_id"] = serde_json::json!(run_id);
+                println!("{}", serde_json::to_string_pretty(&j).expect("json"));
+            } else {
+                eprintln!("error: run {run_id} did not run: {}", r.record.reason);
+                return ExitCode::from(1);
+            }
+            if let Err(e) = write_trajectory(&r.trajectory, &out) {
+                eprintln!("error: writing the time history: {e}");
+                return ExitCode::from(1);
+            }
+            match r.comparison {
+                Ok(None) => {
+                    eprintln!("run {run_id}: outcome identical to the stored row, bit for bit; time history in {}", out.display());
+                    ExitCode::SUCCESS
+                }
+                Ok(Some(diff)) => {
+                    eprintln!("error: run {run_id} does not reproduce the stored row: {diff}");
+                    ExitCode::from(1)
+                }
+                Err(e) => {
+                    eprintln!("warning: {e}; time history written to {}", out.display());
+                    ExitCode::SUCCESS
+                }
             }
         }
     }

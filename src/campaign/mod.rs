@@ -1,0 +1,17 @@
+//! The Monte Carlo campaign engine: a campaign file (a base scenario, a grid, dispersions,
+//! a requirement) becomes many runs of the deterministic simulator, executed on rayon
+//! workers and streamed to Parquet, then summarised per grid point with confidence
+//! intervals into a robustness table.
+//!
+//! The engine sees a run only as scenario in, outcome out:
+//! [`spec`] (file -> [`spec::Campaign`]) -> [`runner`] (run index -> scenario -> outcome,
+//! chunks, resume, shards) -> [`tables`] (Parquet) -> [`summary`] (statistics, table).
+//! [`dispersion`] holds the distributions and samplers, [`streams`] the per-run random
+//! streams.
+
+pub mod dispersion;
+pub mod runner;
+pub mod spec;
+pub mod streams;
+pub mod summary;
+pub mod tables;

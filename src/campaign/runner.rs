@@ -1,0 +1,829 @@
+//! Executing a campaign: per-run scenarios, rayon workers, chunked output, resume,
+//! shards, merge and rerun.
+//!
+//! Run `i` is built from the campaign alone: grid point `g = i / runs_per_point`,
+//! replicate `r = i % runs_per_point`, the base scenario with the grid values of `g`, the
+//! dispersions drawn in file order from `dispersion_rng(seed, i)`, and
+//! `simulation.seed = noise_seed(seed, i)` ([`crate::campaign::streams`]). With Latin
+//! hypercube sampling the stratum of each scalar draw is `pi_{g,d}(r)`, the permutations
+//! drawn from `lhs_rng(seed, g)` before anything runs. Nothing depends on the worker that
+//! runs `i` or on when it finishes, so the results are identical for any thread count,
+//! any shard split and after any interruption.
+//!
+//! Runs are grouped in chunks of `chunk_size` consecutive run indices. A finished chunk
+//! is written to `chunks/chunk-NNNNNN.parquet` (temporary name, fsync, rename) and then
+//! listed in `chunks/finished.json` (rewritten the same way), so memory stays flat and
+//! `--resume` redoes at most the chunks that were in flight when the process stopped.
+
+use crate::campaign::dispersion::{random_quaternion, unit_vector, uniform_open01, Scalar};
+use crate::campaign::spec::{get_at, set_at, Campaign, Components, DispersionKind, Op, Sampling, Shape, SpecError};
+use crate::campaign::streams;
+use crate::campaign::summary::{self, json_cell, PointSummary, RequirementResult, RunFacts};
+use crate::campaign::tables::{self, Cell, ColumnDef, RunRecord};
+use crate::sim::parquet::{read_frame, write_frame_atomic, TableError};
+use crate::sim::record::{RunOutcome, Status, Trajectory};
+use crate::sim::scenario::{self, Scenario};
+use crate::sim::simulator::Simulator;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Errors of running, merging or rerunning a campaign.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The user's input (exit code 2).
+    #[error("{0}")]
+    Input(String),
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error(transparent)]
+    Table(#[from] TableError),
+    #[error("{path}: {source}")]
+    Spec { path: String, source: SpecError },
+}
+
+impl RunError {
+    /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
+    pub fn is_input(&self) -> bool {
+        matches!(self, RunError::Input(_) | RunError::Spec { .. })
+    }
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io { path: path.display().to_string(), source }
+}
+
+/// The version recorded in manifests; shards of different versions are not merged.
+pub const TOOL_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// SHA-256 of bytes, hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Latin hypercube strata of every grid point: `perms[(g * dims + d) * n + r]`.
+#[derive(Debug, Clone)]
+pub struct LhsTable {
+    pub dims: usize,
+    pub n: u64,
+    pub perms: Vec<u32>,
+}
+
+impl LhsTable {
+    pub fn new(c: &Campaign) -> Self {
+        let dims = c.lhs_dims();
+        let n = c.runs_per_point;
+        let mut perms = Vec::with_capacity(c.grid_points() as usize * dims * n as usize);
+        for g in 0..c.grid_points() {
+            let mut rng = streams::lhs_rng(c.seed, g);
+            for _ in 0..dims {
+                perms.extend(crate::campaign::dispersion::permutation(n as usize, &mut rng));
+            }
+        }
+        Self { dims, n, perms }
+    }
+
+    /// Strata of replicate `r` at grid point `g`, one per dimension.
+    pub fn strata(&self, g: u64, r: u64) -> Vec<u32> {
+        (0..self.dims).map(|d| self.perms[((g as usize * self.dims + d) * self.n as usize) + r as usize]).collect()
+    }
+}
+
+/// Where scalar draws get their probabilities: plain uniforms, or Latin hypercube strata
+/// jittered by the run's own stream.
+struct UniformSource {
+    strata: Option<Vec<u32>>,
+    cursor: usize,
+    n: u64,
+}
+
+impl UniformSource {
+    fn next(&mut self, rng: &mut ChaCha8Rng) -> f64 {
+        match &self.strata {
+            Some(s) => {
+                let u = crate::campaign::dispersion::lhs_probability(s[self.cursor], self.n, rng);
+                self.cursor += 1;
+                u
+            }
+            None => uniform_open01(rng),
+        }
+    }
+
+    fn draw(&mut self, d: &Scalar, rng: &mut ChaCha8Rng) -> Value {
+        if d.is_random() { d.quantile(self.next(rng)) } else { d.quantile(0.5) }
+    }
+}
+
+fn combine(op: Op, cur: &Value, x: &Value) -> Value {
+    match op {
+        Op::Set => x.clone(),
+        Op::Add => Value::from(cur.as_f64().unwrap_or(f64::NAN) + x.as_f64().unwrap_or(f64::NAN)),
+        Op::Scale => Value::from(cur.as_f64().unwrap_or(f64::NAN) * x.as_f64().unwrap_or(f64::NAN)),
+    }
+}
+
+fn num_cells(v: &Value) -> Vec<Cell> {
+    v.as_array().map(|a| a.iter().map(|x| Cell::F64(x.as_f64().unwrap_or(f64::NAN))).collect()).unwrap_or_default()
+}
+
+/// A run's inputs and scenario (or why it cannot be built).
+#[derive(Debug, Clone)]
+pub struct BuiltRun {
+    pub inputs: Vec<Cell>,
+    pub scenario: Result<Scenario, String>,
+}
+
+/// The campaign prepared for execution.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub campaign: Campaign,
+    pub columns: Vec<ColumnDef>,
+    lhs: Option<LhsTable>,
+    /// Test hook: this run panics inside the worker (to test panic isolation).
+    pub inject_panic: Option<u64>,
+}
+
+impl Plan {
+    pub fn new(campaign: Campaign) -> Self {
+        let lhs = (campaign.sampling == Sampling::LatinHypercube && campaign.lhs_dims() > 0).then(|| LhsTable::new(&campaign));
+        let columns = tables::run_columns(&campaign.input_columns());
+        Self { campaign, columns, lhs, inject_panic: None }
+    }
+
+    /// Builds run `run`'s scenario and input cells.
+    pub fn build_run(&self, run: u64) -> BuiltRun {
+        let c = &self.campaign;
+        let n = c.runs_per_point;
+        let (g, r) = (run / n, run % n);
+        let mut v = c.base.clone();
+        let mut cells = vec![Cell::U64(run), Cell::U32(g as u32), Cell::U32(r as u32)];
+        let idx = c.grid_indices(g);
+        for (k, a) in c.grid.iter().enumerate() {
+            let val = a.values[idx[k]].clone();
+            cells.push(json_cell(&val));
+            set_at(&mut v, &a.field.parts, val);
+        }
+        let mut rng = streams::dispersion_rng(c.seed, run);
+        let mut src = UniformSource { strata: self.lhs.as_ref().map(|t| t.strata(g, r)), cursor: 0, n };
+        let mut error: Option<String> = None;
+        for d in &c.dispersions {
+            let cur = get_at(&v, &d.field.parts).cloned().unwrap_or(Value::Null);
+            let (new, dc): (Option<Value>, Vec<Cell>) = match &d.kind {
+                DispersionKind::Scalar { dist, op, components } => match d.field.shape {
+                    Shape::Vector(len) => {
+                        let curv = cur.as_array().cloned().unwrap_or_default();
+                        let same = (*components == Components::Same).then(|| src.draw(dist, &mut rng));
+                        let out: Vec<Value> = (0..len)
+                            .map(|i| {
+                                let x = same.clone().unwrap_or_else(|| src.draw(dist, &mut rng));
+                                combine(*op, curv.get(i).unwrap_or(&Value::Null), &x)
+                            })
+                            .collect();
+                        let out = Value::Array(out);
+                        let cells = num_cells(&out);
+                        (Some(out), cells)
+                    }
+                    _ => {
+                        let x = src.draw(dist, &mut rng);
+                        let out = combine(*op, &cur, &x);
+                        let cell = json_cell(&out);
+                        (Some(out), vec![cell])
+                    }
+                },
+                DispersionKind::VectorValue { dist, op } => {
+                    let x = src.draw(dist, &mut rng);
+                    let curv = cur.as_array().cloned().unwrap_or_default();
+                    let out = Value::Array(
+                        x.as_array().cloned().unwrap_or_default().iter().enumerate().map(|(i, xi)| combine(*op, curv.get(i).unwrap_or(&Value::Null), xi)).collect(),
+                    );
+                    let cells = num_cells(&out);
+                    (Some(out), cells)
+                }
+                DispersionKind::UnitVector { magnitude, op } => {
+                    let u = unit_vector(&mut rng);
+                    let m = magnitude.as_ref().map(|m| m.sample(&mut rng).as_f64().unwrap_or(f64::NAN)).unwrap_or(1.0);
+                    let curv = cur.as_array().cloned().unwrap_or_default();
+                    let out = Value::Array((0..3).map(|i| combine(*op, curv.get(i).unwrap_or(&Value::Null), &Value::from(u[i] * m))).collect());
+                    let cells = num_cells(&out);
+                    (Some(out), cells)
+                }
+                DispersionKind::Rotation => {
+                    let q = random_quaternion(&mut rng);
+                    let out = json!(q);
+                    let cells = num_cells(&out);
+                    (Some(out), cells)
+                }
+                DispersionKind::EpochOffset { dist } => {
+                    let off = src.draw(dist, &mut rng).as_f64().unwrap_or(f64::NAN);
+                    let base = cur.as_str().unwrap_or("");
+                    match crate::env::time::Epoch::parse_iso8601(base) {
+                        Ok(e) if off.is_finite() => {
+                            let s = e.plus_seconds(off).to_iso8601();
+                            (Some(Value::String(s.clone())), vec![Cell::Str(s), Cell::F64(off)])
+                        }
+                        _ => {
+                            error.get_or_insert_with(|| format!("epoch_utc: cannot add {off} s to \"{base}\""));
+                            (None, vec![Cell::Null, Cell::F64(off)])
+                        }
+                    }
+                }
+                DispersionKind::Inertia { spec, frame } => match spec.sample(frame, &mut rng) {
+                    Ok(draw) => {
+                        let m = draw.matrix;
+                        let mut cells: Vec<Cell> =
+                            [m[0][0], m[1][1], m[2][2], m[0][1], m[0][2], m[1][2]].iter().map(|x| Cell::F64(*x)).collect();
+                        cells.extend(draw.scales.iter().map(|x| Cell::F64(*x)));
+                        cells.push(Cell::F64(draw.rotation_deg));
+                        cells.push(Cell::U32(draw.redraws));
+                        (Some(json!(m)), cells)
+                    }
+                    Err(e) => {
+                        error.get_or_insert_with(|| e.to_string());
+                        let mut cells = vec![Cell::Null; d.columns.len() - 1];
+                        cells.push(Cell::U32(spec.max_redraws));
+                        (None, cells)
+                    }
+                },
+            };
+            debug_assert_eq!(dc.len(), d.columns.len(), "{}", d.field.field);
+            cells.extend(dc);
+            if let Some(new) = new {
+                set_at(&mut v, &d.field.parts, new);
+            }
+        }
+        let noise_seed = streams::noise_seed(c.seed, run);
+        cells.push(Cell::U64(noise_seed));
+        set_at(&mut v, &["simulation".to_string(), "seed".to_string()], Value::from(noise_seed));
+        let scenario = match error {
+            Some(e) => Err(e),
+            None => scenario::from_value(v).map_err(|e| e.to_string()),
+        };
+        BuiltRun { inputs: cells, scenario }
+    }
+
+    /// Input cells of a run that could not even be built (ids only).
+    fn bare_inputs(&self, run: u64) -> Vec<Cell> {
+        let n = self.campaign.runs_per_point;
+        let mut cells = vec![Cell::U64(run), Cell::U32((run / n) as u32), Cell::U32((run % n) as u32)];
+        cells.resize(self.campaign.input_columns().len(), Cell::Null);
+        cells
+    }
+
+    /// Builds and runs `run` (with its time history when `traj` is given). Invalid
+    /// dispersed parameters and panics become records with status `error` and a reason.
+    pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
+        let built = std::panic::catch_unwind(|| self.build_run(run));
+        let built = match built {
+            Ok(b) => b,
+            Err(p) => return error_record(self.bare_inputs(run), format!("panic while drawing the dispersions: {}", panic_message(&p))),
+        };
+        let scenario = match built.scenario {
+            Ok(s) => s,
+            Err(e) => return error_record(built.inputs, format!("invalid dispersed parameters: {e}")),
+        };
+        let inject = self.inject_panic == Some(run);
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            if inject {
+                panic!("injected test panic in run {run}");
+            }
+            Simulator::new(&scenario).map(|sim| sim.run(traj))
+        }));
+        match result {
+            Ok(Ok(o)) => record(built.inputs, o),
+            Ok(Err(e)) => error_record(built.inputs, format!("invalid dispersed parameters: {e}")),
+            Err(p) => error_record(built.inputs, format!("panic: {}", panic_message(&p))),
+        }
+    }
+}
+
+fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(non-string panic payload)".into()
+    }
+}
+
+fn record(inputs: Vec<Cell>, o: RunOutcome) -> RunRecord {
+    RunRecord { inputs, status: o.status.name().into(), reason: o.reason.clone(), passed: o.passed, outcome: Some(o) }
+}
+
+fn error_record(inputs: Vec<Cell>, reason: String) -> RunRecord {
+    RunRecord { inputs, status: Status::Error.name().into(), reason, passed: false, outcome: None }
+}
+
+/// The K-th (1-based) of N shards: chunks `c` with `c mod N = K - 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// Parses "K/N".
+    pub fn parse(s: &str) -> Result<Shard, String> {
+        let (k, n) = s.split_once('/').ok_or_else(|| format!("--shard {s}: expected K/N, e.g. 2/8"))?;
+        let k: u64 = k.trim().parse().map_err(|_| format!("--shard {s}: K is not a positive integer"))?;
+        let n: u64 = n.trim().parse().map_err(|_| format!("--shard {s}: N is not a positive integer"))?;
+        if n == 0 || k == 0 || k > n {
+            return Err(format!("--shard {s}: expected 1 <= K <= N"));
+        }
+        Ok(Shard { index: k, count: n })
+    }
+
+    pub fn owns(&self, chunk: u64) -> bool {
+        chunk % self.count == self.index - 1
+    }
+}
+
+/// Options of `adcs-mc run`.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads (None: all cores).
+    pub threads: Option<usize>,
+    pub resume: bool,
+    pub force: bool,
+    pub shard: Option<Shard>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    /// Test hook (see [`Plan::inject_panic`]).
+    pub inject_panic: Option<u64>,
+}
+
+/// What a finished campaign (or merge) reports.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub points: Vec<PointSummary>,
+    pub verdict: Option<RequirementResult>,
+    pub manifest: Value,
+    pub runs_executed: u64,
+    pub robustness_md: String,
+}
+
+/// Files the tool writes in an output directory (and `--force` removes).
+const OWN_FILES: &[&str] =
+    &["campaign.json", "base_scenario.json", "manifest.json", "runs.parquet", "summary.parquet", "robustness.md"];
+
+fn dir_is_empty(p: &Path) -> bool {
+    std::fs::read_dir(p).map(|mut d| d.next().is_none()).unwrap_or(true)
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
+    use std::io::Write;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
+    f.write_all(bytes).map_err(io_err(&tmp))?;
+    f.sync_all().map_err(io_err(&tmp))?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(io_err(path))
+}
+
+/// The identity fields that resume and merge compare.
+fn identity(c: &Campaign, text: &str) -> Value {
+    json!({
+        "campaign_sha256": sha256_hex(text.as_bytes()),
+        "base_scenario_sha256": sha256_hex(serde_json::to_string(&c.base).expect("json").as_bytes()),
+        "seed": c.seed,
+        "tool_version": TOOL_VERSION,
+        "total_runs": c.total_runs(),
+        "chunk_size": c.chunk_size,
+    })
+}
+
+const IDENTITY_KEYS: [&str; 6] = ["campaign_sha256", "base_scenario_sha256", "seed", "tool_version", "total_runs", "chunk_size"];
+
+fn read_json(path: &Path) -> Result<Value, RunError> {
+    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    serde_json::from_str(&text).map_err(|e| RunError::Input(format!("{}: not valid JSON: {e}", path.display())))
+}
+
+fn finished_path(out: &Path) -> PathBuf {
+    tables::chunks_dir(out).join("finished.json")
+}
+
+/// Chunks listed as finished whose files exist.
+fn read_finished(out: &Path) -> BTreeSet<u64> {
+    let Ok(v) = read_json(&finished_path(out)) else { return BTreeSet::new() };
+    v["chunks"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_u64).filter(|c| tables::chunk_path(out, *c).exists()).collect())
+        .unwrap_or_default()
+}
+
+fn write_finished(out: &Path, done: &BTreeSet<u64>) -> Result<(), RunError> {
+    let v = json!({ "chunks": done.iter().collect::<Vec<_>>() });
+    write_atomic(&finished_path(out), serde_json::to_string(&v).expect("json").as_bytes())
+}
+
+/// Removes temporary files left by an interrupted writer.
+fn remove_stale_temporaries(dir: &Path) {
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let n = e.file_name().to_string_lossy().into_owned();
+            if n.starts_with('.') && n.contains(".tmp-") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+fn machine() -> Value {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split_once(':')).map(|(_, m)| m.trim().to_string()))
+        .unwrap_or_default();
+    json!({
+        "cpu": cpu,
+        "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        "os": std::env::consts::OS,
+        "arch": std::env::consts::ARCH,
+    })
+}
+
+fn unix_time() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
+}
+
+/// Runs a campaign into `out`.
+pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, opts: &RunOptions) -> Result<Finished, RunError> {
+    let started = Instant::now();
+    let ident = identity(&c, text);
+    let manifest_path = out.join("manifest.json");
+    let mut previous_wall = 0.0;
+    if out.exists() && !dir_is_empty(out) {
+        if opts.resume {
+            if !manifest_path.exists() {
+                return Err(RunError::Input(format!("{}: --resume: no manifest.json here; not a campaign output directory", out.display())));
+            }
+            let m = read_json(&manifest_path)?;
+            for k in IDENTITY_KEYS {
+                if m[k] != ident[k] {
+                    return Err(RunError::Input(format!(
+                        "{}: --resume: the directory holds a different campaign ({k} {} there, {} now); use a new --out or --force",
+                        out.display(),
+                        m[k],
+                        ident[k]
+                    )));
+                }
+            }
+            let shard_now = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
+            if m["shard"] != shard_now {
+                return Err(RunError::Input(format!(
+                    "{}: --resume: the directory holds shard {} but this is shard {}",
+                    out.display(),
+                    m["shard"],
+                    shard_now
+                )));
+            }
+            previous_wall = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
+        } else if opts.force {
+            for f in OWN_FILES {
+                let p = out.join(f);
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(io_err(&p))?;
+                }
+            }
+            let cd = tables::chunks_dir(out);
+            if cd.exists() {
+                std::fs::remove_dir_all(&cd).map_err(io_err(&cd))?;
+            }
+        } else {
+            return Err(RunError::Input(format!(
+                "{}: exists and is not empty; use --resume to continue that campaign or --force to replace its results",
+                out.display()
+            )));
+        }
+    }
+    let cd = tables::chunks_dir(out);
+    std::fs::create_dir_all(&cd).map_err(io_err(&cd))?;
+    remove_stale_temporaries(out);
+    remove_stale_temporaries(&cd);
+    write_atomic(&out.join("campaign.json"), text.as_bytes())?;
+    write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
+    let threads = match opts.threads {
+        Some(0) => return Err(RunError::Input("--threads: expected at least 1".into())),
+        Some(t) => t,
+        None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+    };
+    let mut manifest = ident.clone();
+    manifest["tool"] = json!("adcs-mc");
+    manifest["name"] = json!(c.name);
+    manifest["campaign_file"] = json!(campaign_file);
+    manifest["shard"] = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
+    manifest["complete"] = json!(false);
+    manifest["total_wall_time_s"] = json!(previous_wall);
+    write_atomic(&manifest_path, serde_json::to_string_pretty(&manifest).expect("json").as_bytes())?;
+
+    let mut plan = Plan::new(c);
+    plan.inject_panic = opts.inject_panic;
+    let c = &plan.campaign;
+    let mine: Vec<u64> = (0..c.chunk_count()).filter(|ch| opts.shard.is_none_or(|s| s.owns(*ch))).collect();
+    let done = if opts.resume { read_finished(out) } else { BTreeSet::new() };
+    let pending: Vec<u64> = mine.iter().copied().filter(|ch| !done.contains(ch)).collect();
+    let total_mine: u64 = mine.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+    let to_run: u64 = pending.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+
+    let pb = if opts.progress {
+        let pb = indicatif::ProgressBar::new(total_mine);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {pos}/{len} runs, {per_sec}, ETA {eta}, {msg}",
+            )
+            .expect("template")
+            .progress_chars("=> "),
+        );
+        pb.set_position(total_mine - to_run);
+        pb.set_message("0 failed");
+        Some(pb)
+    } else {
+        None
+    };
+    let failed = AtomicU64::new(0);
+    let errors = AtomicU64::new(0);
+    let done = Mutex::new(done);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| RunError::Input(format!("--threads {threads}: {e}")))?;
+    let cols = plan.columns.clone();
+    let result: Result<(), RunError> = pool.install(|| {
+        pending.par_iter().try_for_each(|&ch| {
+            let recs: Vec<RunRecord> = c
+                .chunk_runs(ch)
+                .into_par_iter()
+                .map(|i| {
+                    let r = plan.execute(i, None);
+                    if !r.passed {
+                        failed.fetch_add(1, Ordering::Relaxed);
+                    }
+                    if r.status == "error" {
+                        errors.fetch_add(1, Ordering::Relaxed);
+                    }
+                    if let Some(pb) = &pb {
+                        pb.inc(1);
+                        pb.set_message(format!(
+                            "{} failed ({} errors)",
+                            failed.load(Ordering::Relaxed),
+                            errors.load(Ordering::Relaxed)
+                        ));
+                    }
+                    r
+                })
+                .collect();
+            tables::write_chunk(out, ch, &cols, &recs)?;
+            let mut d = done.lock().expect("lock");
+            d.insert(ch);
+            write_finished(out, &d)
+        })
+    });
+    if let Some(pb) = &pb {
+        pb.finish_and_clear();
+    }
+    result?;
+    let wall = started.elapsed().as_secs_f64();
+    manifest["threads"] = json!(threads);
+    manifest["runs_executed"] = json!(to_run);
+    manifest["wall_time_s"] = json!(wall);
+    manifest["runs_per_s"] = json!(if wall > 0.0 { to_run as f64 / wall } else { 0.0 });
+    manifest["total_wall_time_s"] = json!(previous_wall + wall);
+    manifest["resumed"] = json!(opts.resume && to_run < total_mine);
+    let partial = opts.shard.filter(|s| s.count > 1).map(|s| format!("shard {}/{}", s.index, s.count));
+    let facts = RunFacts {
+        campaign_file: campaign_file.to_string(),
+        sha256: ident["campaign_sha256"].as_str().unwrap_or("").to_string(),
+        tool_version: TOOL_VERSION.into(),
+        threads,
+        wall_time_s: previous_wall + wall,
+        runs: total_mine,
+        partial: partial.clone(),
+        machine: machine()["cpu"].as_str().unwrap_or("").to_string(),
+    };
+    let mut f = finalize(&plan.campaign, out, &mine, manifest, &facts, partial.is_none())?;
+    f.runs_executed = to_run;
+    Ok(f)
+}
+
+/// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
+/// `summary.parquet`, `robustness.md` and the final `manifest.json`.
+fn finalize(c: &Campaign, out: &Path, chunks: &[u64], mut manifest: Value, facts: &RunFacts, evaluate: bool) -> Result<Finished, RunError> {
+    let files: Vec<PathBuf> = chunks.iter().map(|ch| tables::chunk_path(out, *ch)).collect();
+    let mut accs = summary::new_accs(c);
+    let runs_path = out.join("runs.parquet");
+    let rows = tables::assemble(&files, &runs_path, |df| {
+        summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars { path: runs_path.display().to_string(), source })
+    })?;
+    let (points, verdict) = summary::summarize(c, &mut accs, evaluate);
+    let sp = out.join("summary.parquet");
+    let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
+    write_frame_atomic(&mut sdf, &sp)?;
+    let md = summary::robustness_md(c, &points, verdict.as_ref(), facts);
+    write_atomic(&out.join("robustness.md"), md.as_bytes())?;
+    let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
+    for p in &points {
+        passes += p.passes;
+        ok += p.ok;
+        div += p.diverged;
+        err += p.errors;
+    }
+    manifest["complete"] = json!(true);
+    manifest["finished_unix_s"] = json!(unix_time());
+    manifest["machine"] = machine();
+    manifest["results"] = json!({
+        "runs": rows, "passes": passes, "failures": rows - passes, "ok": ok, "diverged": div, "errors": err,
+    });
+    manifest["interval"] = json!("Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction");
+    manifest["quantiles"] = json!("type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time");
+    manifest["requirement"] = match (&c.requirement, &verdict) {
+        (None, _) => Value::Null,
+        (Some(r), v) => json!({
+            "min_pass_rate": r.min_pass_rate,
+            "statistic": r.statistic.name(),
+            "up_to": r.up_to.as_ref().map(|u| json!({"field": c.grid[u.axis].field.field, "value": u.value})),
+            "evaluated": v.is_some(),
+            "passed": v.as_ref().map(|v| v.passed),
+            "holds_up_to": v.as_ref().and_then(|v| v.holds_up_to),
+            "failing_grid_points": v.as_ref().map(|v| v.failing_points.clone()),
+        }),
+    };
+    manifest["files"] = json!({
+        "runs": "runs.parquet", "summary": "summary.parquet", "table": "robustness.md",
+        "campaign": "campaign.json", "base_scenario": "base_scenario.json", "chunks": "chunks/",
+    });
+    write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest).expect("json").as_bytes())?;
+    Ok(Finished { points, verdict, manifest, runs_executed: 0, robustness_md: md })
+}
+
+/// A campaign rebuilt from the copy stored in a results directory.
+pub fn load_from_dir(dir: &Path) -> Result<(Campaign, String, Value), RunError> {
+    let mp = dir.join("manifest.json");
+    if !mp.exists() {
+        return Err(RunError::Input(format!("{}: no manifest.json; not a campaign output directory", dir.display())));
+    }
+    let manifest = read_json(&mp)?;
+    let cp = dir.join("campaign.json");
+    let text = std::fs::read_to_string(&cp).map_err(io_err(&cp))?;
+    let base = read_json(&dir.join("base_scenario.json"))?;
+    let name = manifest["name"].as_str().unwrap_or("campaign").to_string();
+    let c = Campaign::from_json_str(&text, dir, &name, Some(&base))
+        .map_err(|source| RunError::Spec { path: cp.display().to_string(), source })?;
+    Ok((c, text, manifest))
+}
+
+/// Merges shard directories into `out` (see the module documentation).
+pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, RunError> {
+    if shards.is_empty() {
+        return Err(RunError::Input("merge: no shard directories given".into()));
+    }
+    let (c, text, first) = load_from_dir(&shards[0])?;
+    let mut owner: std::collections::BTreeMap<u64, PathBuf> = Default::default();
+    let mut wall_sum = 0.0;
+    let mut wall_max: f64 = 0.0;
+    let mut threads_max = 0u64;
+    let mut parts = Vec::new();
+    for s in shards {
+        let m = read_json(&s.join("manifest.json"))
+            .map_err(|_| RunError::Input(format!("{}: no readable manifest.json; not a campaign output directory", s.display())))?;
+        for k in IDENTITY_KEYS {
+            if m[k] != first[k] {
+                return Err(RunError::Input(format!(
+                    "{}: a different campaign from {} ({k} {} vs {}); shards of one campaign must share campaign file, base scenario, seed, tool version and chunk size",
+                    s.display(),
+                    shards[0].display(),
+                    m[k],
+                    first[k]
+                )));
+            }
+        }
+        for ch in read_finished(s) {
+            if let Some(prev) = owner.insert(ch, s.clone()) {
+                return Err(RunError::Input(format!("chunk {} is in both {} and {}", ch + 1, prev.display(), s.display())));
+            }
+        }
+        let w = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
+        wall_sum += w;
+        wall_max = wall_max.max(w);
+        threads_max = threads_max.max(m["threads"].as_u64().unwrap_or(0));
+        parts.push(json!({"dir": s.display().to_string(), "shard": m["shard"], "wall_time_s": w, "threads": m["threads"]}));
+    }
+    let missing: Vec<u64> = (0..c.chunk_count()).filter(|ch| !owner.contains_key(ch)).collect();
+    if !missing.is_empty() {
+        let list: Vec<String> = missing.iter().take(10).map(|m| (m + 1).to_string()).collect();
+        return Err(RunError::Input(format!(
+            "merge: {} of {} chunks are missing (chunks {}{}); finish the shards (adcs-mc run --resume --shard K/N) first",
+            missing.len(),
+            c.chunk_count(),
+            list.join(", "),
+            if missing.len() > 10 { ", ..." } else { "" }
+        )));
+    }
+    if out.exists() && !dir_is_empty(out) {
+        if !force {
+            return Err(RunError::Input(format!("{}: exists and is not empty; use --force to replace its results", out.display())));
+        }
+        for f in OWN_FILES {
+            let p = out.join(f);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(io_err(&p))?;
+            }
+        }
+        let cd = tables::chunks_dir(out);
+        if cd.exists() {
+            std::fs::remove_dir_all(&cd).map_err(io_err(&cd))?;
+        }
+    }
+    let cd = tables::chunks_dir(out);
+    std::fs::create_dir_all(&cd).map_err(io_err(&cd))?;
+    write_atomic(&out.join("campaign.json"), text.as_bytes())?;
+    write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
+    for (ch, dir) in &owner {
+        let src = tables::chunk_path(dir, *ch);
+        let dst = tables::chunk_path(out, *ch);
+        let bytes = std::fs::read(&src).map_err(io_err(&src))?;
+        write_atomic(&dst, &bytes)?;
+    }
+    let all: BTreeSet<u64> = owner.keys().copied().collect();
+    write_finished(out, &all)?;
+    let mut manifest = identity(&c, &text);
+    manifest["tool"] = json!("adcs-mc");
+    manifest["name"] = json!(c.name);
+    manifest["campaign_file"] = first["campaign_file"].clone();
+    manifest["shard"] = Value::Null;
+    manifest["merged_from"] = json!(parts);
+    manifest["threads"] = json!(threads_max);
+    manifest["wall_time_s"] = json!(wall_max);
+    manifest["total_wall_time_s"] = json!(wall_sum);
+    manifest["runs_executed"] = json!(0);
+    manifest["runs_per_s"] = json!(if wall_sum > 0.0 { c.total_runs() as f64 / wall_sum } else { 0.0 });
+    let facts = RunFacts {
+        campaign_file: first["campaign_file"].as_str().unwrap_or("").to_string(),
+        sha256: manifest["campaign_sha256"].as_str().unwrap_or("").to_string(),
+        tool_version: TOOL_VERSION.into(),
+        threads: threads_max as usize,
+        wall_time_s: wall_sum,
+        runs: c.total_runs(),
+        partial: None,
+        machine: format!("merged from {} shard directories", shards.len()),
+    };
+    let chunks: Vec<u64> = (0..c.chunk_count()).collect();
+    finalize(&c, out, &chunks, manifest, &facts, true)
+}
+
+/// Result of `rerun`.
+#[derive(Debug)]
+pub struct Rerun {
+    pub record: RunRecord,
+    pub trajectory: Trajectory,
+    /// None: bit-identical to the stored row; Some(difference) otherwise. Err if no
+    /// stored row was found.
+    pub comparison: Result<Option<String>, String>,
+}
+
+/// Rebuilds run `run_id` of the campaign stored in `dir`, runs it with its full time
+/// history, and compares its row with the stored one bit for bit.
+pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
+    let (c, _, _) = load_from_dir(dir)?;
+    if run_id >= c.total_runs() {
+        return Err(RunError::Input(format!("run {run_id}: the campaign has runs 0 to {}", c.total_runs() - 1)));
+    }
+    let plan = Plan::new(c);
+    let mut tr = Trajectory::default();
+    if let Ok(s) = &plan.build_run(run_id).scenario {
+        if let Ok(sim) = Simulator::new(s) {
+            tr = Trajectory::with_capacity(sim.sample_count());
+        }
+    }
+    let record = plan.execute(run_id, Some(&mut tr));
+    let fresh = tables::frame(&plan.columns, &[record.cells()]).map_err(summary::table_err(dir))?;
+    let comparison = stored_row(&plan, dir, run_id).and_then(|row| match row {
+        Some(row) => Ok(tables::frames_identical(&row, &fresh).err()),
+        None => Err(format!("run {run_id} is not in {} (not run yet?)", dir.display())),
+    });
+    Ok(Rerun { record, trajectory: tr, comparison })
+}
+
+fn stored_row(plan: &Plan, dir: &Path, run_id: u64) -> Result<Option<polars::prelude::DataFrame>, String> {
+    let ch = run_id / plan.campaign.chunk_size;
+    let p = tables::chunk_path(dir, ch);
+    let df = if p.exists() {
+        read_frame(&p).map_err(|e| e.to_string())?
+    } else {
+        let rp = dir.join("runs.parquet");
+        if !rp.exists() {
+            return Ok(None);
+        }
+        read_frame(&rp).map_err(|e| e.to_string())?
+    };
+    let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
+    Ok(ids.iter().position(|i| *i == run_id).map(|k| df.slice(k as i64, 1)))
+}

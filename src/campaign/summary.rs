@@ -1,0 +1,452 @@
+//! Statistics per grid point: pass rate with its 95 % Wilson score interval, quantiles of
+//! the final rate and the detumbling time, the requirement, and the robustness table.
+//!
+//! Wilson score interval (E. B. Wilson, 1927, "Probable inference, the law of succession,
+//! and statistical inference", JASA 22(158), 209-212), without continuity correction
+//! (as R's `prop.test(x, n, correct = FALSE)`): with `p = x / n` and `z = 1.959963984540054`
+//! (the 97.5 % normal quantile),
+//!
+//! ```text
+//! centre = (p + z^2 / (2n)) / (1 + z^2 / n)
+//! half   = z / (1 + z^2 / n) * sqrt(p (1 - p) / n + z^2 / (4 n^2))
+//! ```
+//!
+//! The interval stays inside [0, 1] and is informative at 0/n and n/n, where the Wald
+//! interval collapses to a point.
+//!
+//! Quantiles are Hyndman and Fan's type 7 (linear interpolation between order statistics,
+//! the default of R, numpy and pandas): `h = (n - 1) p`, `Q = x[floor h] + (h - floor h)
+//! (x[floor h + 1] - x[floor h])` over the sorted values. They are taken over the runs that
+//! ran (status ok or diverged). A run that never met the rate criterion has an infinite
+//! detumbling time, and a diverged run without a finite final rate an infinite final rate,
+//! so a quantile that falls among them is infinite: written as null and shown as "not
+//! reached".
+
+use crate::campaign::spec::{Campaign, Statistic};
+use crate::campaign::tables::{self, ColType, ColumnDef, Cell};
+use crate::sim::parquet::TableError;
+use polars::prelude::*;
+
+/// The 97.5 % quantile of the standard normal (two-sided 95 %).
+pub const Z95: f64 = 1.959963984540054;
+
+/// The Wilson score interval for `x` successes in `n` trials at normal quantile `z`
+/// (NaN, NaN for n = 0).
+pub fn wilson_interval(x: u64, n: u64, z: f64) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let n_f = n as f64;
+    let p = x as f64 / n_f;
+    let z2 = z * z;
+    let denom = 1.0 + z2 / n_f;
+    let centre = (p + z2 / (2.0 * n_f)) / denom;
+    let half = z / denom * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt();
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// Type-7 quantile of sorted values (NaN when empty; +inf values propagate).
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let h = (sorted.len() - 1) as f64 * p;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(sorted.len() - 1);
+    let frac = h - lo as f64;
+    if frac == 0.0 || sorted[lo] == sorted[hi] {
+        return sorted[lo];
+    }
+    if sorted[hi].is_infinite() {
+        return f64::INFINITY;
+    }
+    sorted[lo] + frac * (sorted[hi] - sorted[lo])
+}
+
+/// Tallies of one grid point while the runs are read.
+#[derive(Debug, Clone, Default)]
+pub struct PointAcc {
+    pub runs: u64,
+    pub passes: u64,
+    pub ok: u64,
+    pub diverged: u64,
+    pub errors: u64,
+    pub final_rates: Vec<f64>,
+    pub detumble_times: Vec<f64>,
+}
+
+/// Accumulates the rows of a runs frame into per-point tallies.
+pub fn accumulate(df: &DataFrame, accs: &mut [PointAcc]) -> PolarsResult<()> {
+    let g = tables::u64_column(df, "grid_point")?;
+    let status = tables::str_column(df, "status")?;
+    let passed = tables::bool_column(df, "passed")?;
+    let rate = tables::f64_column(df, "final_rate_deg_s")?;
+    let det = tables::f64_column(df, "detumble_time_s")?;
+    for i in 0..df.height() {
+        let Some(a) = accs.get_mut(g[i] as usize) else {
+            polars_bail!(ComputeError: "grid_point {} out of range", g[i]);
+        };
+        a.runs += 1;
+        a.passes += passed[i] as u64;
+        match status[i].as_str() {
+            "ok" => a.ok += 1,
+            "diverged" => a.diverged += 1,
+            _ => a.errors += 1,
+        }
+        if status[i] != "error" {
+            a.final_rates.push(if rate[i].is_finite() { rate[i] } else { f64::INFINITY });
+            a.detumble_times.push(if det[i].is_finite() { det[i] } else { f64::INFINITY });
+        }
+    }
+    Ok(())
+}
+
+/// One row of `summary.parquet`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointSummary {
+    pub grid_point: u64,
+    pub runs: u64,
+    pub passes: u64,
+    pub ok: u64,
+    pub diverged: u64,
+    pub errors: u64,
+    pub pass_rate: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    /// p50, p90, p99 of the final rate, deg/s (inf = not reached).
+    pub final_rate_q: [f64; 3],
+    /// p50, p90, p99 of the detumbling time, s (inf = not reached).
+    pub detumble_time_q: [f64; 3],
+    /// Whether the point meets the requirement's threshold (None: no requirement).
+    pub meets: Option<bool>,
+    /// Whether the requirement covers this point (its `up_to` scope).
+    pub in_scope: bool,
+}
+
+/// The requirement's verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RequirementResult {
+    pub passed: bool,
+    /// Largest value of the `up_to` axis (or of the only numeric axis) such that every
+    /// grid point at or below it meets the threshold; None if the smallest fails.
+    pub holds_up_to: Option<f64>,
+    /// Grid points in scope that fail.
+    pub failing_points: Vec<u64>,
+}
+
+pub const QUANTILES: [f64; 3] = [0.5, 0.9, 0.99];
+
+/// Per-point summaries and the requirement verdict (`evaluate` false for a partial
+/// shard, whose verdict would mean nothing).
+pub fn summarize(c: &Campaign, accs: &mut [PointAcc], evaluate: bool) -> (Vec<PointSummary>, Option<RequirementResult>) {
+    let req = c.requirement.as_ref();
+    let axis = req.and_then(|r| r.up_to.as_ref().map(|u| u.axis)).or_else(|| {
+        let numeric: Vec<usize> = (0..c.grid.len()).filter(|k| c.grid[*k].numeric_values().is_some()).collect();
+        (numeric.len() == 1 && c.grid.len() == 1).then(|| numeric[0])
+    });
+    let mut out = Vec::new();
+    for (g, a) in accs.iter_mut().enumerate() {
+        if a.runs == 0 {
+            continue;
+        }
+        a.final_rates.sort_by(f64::total_cmp);
+        a.detumble_times.sort_by(f64::total_cmp);
+        let (lo, hi) = wilson_interval(a.passes, a.runs, Z95);
+        let pass_rate = a.passes as f64 / a.runs as f64;
+        let idx = c.grid_indices(g as u64);
+        let in_scope = match req.and_then(|r| r.up_to.as_ref()) {
+            Some(u) => c.grid[u.axis].values[idx[u.axis]].as_f64().is_some_and(|v| v <= u.value + 1e-9 * u.value.abs()),
+            None => true,
+        };
+        let meets = req.map(|r| {
+            let stat = match r.statistic {
+                Statistic::Observed => pass_rate,
+                Statistic::WilsonLower95 => lo,
+            };
+            stat >= r.min_pass_rate
+        });
+        out.push(PointSummary {
+            grid_point: g as u64,
+            runs: a.runs,
+            passes: a.passes,
+            ok: a.ok,
+            diverged: a.diverged,
+            errors: a.errors,
+            pass_rate,
+            ci_low: lo,
+            ci_high: hi,
+            final_rate_q: QUANTILES.map(|p| quantile_sorted(&a.final_rates, p)),
+            detumble_time_q: QUANTILES.map(|p| quantile_sorted(&a.detumble_times, p)),
+            meets,
+            in_scope,
+        });
+    }
+    let verdict = match (req, evaluate) {
+        (Some(_), true) => {
+            let failing: Vec<u64> = out.iter().filter(|p| p.in_scope && p.meets == Some(false)).map(|p| p.grid_point).collect();
+            let holds_up_to = axis.and_then(|k| {
+                let mut vals: Vec<f64> = c.grid[k].numeric_values().unwrap_or_default();
+                vals.sort_by(f64::total_cmp);
+                let mut best = None;
+                for v in vals {
+                    let all = out
+                        .iter()
+                        .filter(|p| c.grid[k].values[c.grid_indices(p.grid_point)[k]].as_f64() == Some(v))
+                        .all(|p| p.meets == Some(true));
+                    if !all {
+                        break;
+                    }
+                    best = Some(v);
+                }
+                best
+            });
+            Some(RequirementResult { passed: failing.is_empty(), holds_up_to, failing_points: failing })
+        }
+        _ => None,
+    };
+    (out, verdict)
+}
+
+fn finite_or_nan(x: f64) -> f64 {
+    if x.is_finite() { x } else { f64::NAN }
+}
+
+/// The summary as a frame (one row per grid point with runs).
+pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<DataFrame> {
+    let mut cols = vec![ColumnDef::new("grid_point", ColType::U32)];
+    for a in &c.grid {
+        cols.push(ColumnDef::new(&a.column, match a.values[0] {
+            serde_json::Value::String(_) => ColType::Str,
+            serde_json::Value::Bool(_) => ColType::Bool,
+            _ => ColType::F64,
+        }));
+    }
+    for n in ["runs", "passes", "failures", "ok", "diverged", "errors"] {
+        cols.push(ColumnDef::new(n, ColType::U64));
+    }
+    for n in [
+        "pass_rate",
+        "pass_rate_ci95_low",
+        "pass_rate_ci95_high",
+        "final_rate_p50_deg_s",
+        "final_rate_p90_deg_s",
+        "final_rate_p99_deg_s",
+        "detumble_time_p50_s",
+        "detumble_time_p90_s",
+        "detumble_time_p99_s",
+    ] {
+        cols.push(ColumnDef::new(n, ColType::F64));
+    }
+    cols.push(ColumnDef::new("meets_requirement", ColType::Bool));
+    let rows: Vec<Vec<Cell>> = points
+        .iter()
+        .map(|p| {
+            let mut r = vec![Cell::U32(p.grid_point as u32)];
+            let idx = c.grid_indices(p.grid_point);
+            for (k, a) in c.grid.iter().enumerate() {
+                r.push(json_cell(&a.values[idx[k]]));
+            }
+            for x in [p.runs, p.passes, p.runs - p.passes, p.ok, p.diverged, p.errors] {
+                r.push(Cell::U64(x));
+            }
+            for x in [p.pass_rate, p.ci_low, p.ci_high] {
+                r.push(Cell::F64(x));
+            }
+            for x in p.final_rate_q.iter().chain(&p.detumble_time_q) {
+                r.push(Cell::F64(finite_or_nan(*x)));
+            }
+            r.push(match (p.meets, p.in_scope) {
+                (Some(m), true) => Cell::Bool(m),
+                _ => Cell::Null,
+            });
+            r
+        })
+        .collect();
+    tables::frame(&cols, &rows)
+}
+
+/// A JSON scalar as a cell (numbers as f64).
+pub fn json_cell(v: &serde_json::Value) -> Cell {
+    match v {
+        serde_json::Value::Number(n) => Cell::F64(n.as_f64().unwrap_or(f64::NAN)),
+        serde_json::Value::String(s) => Cell::Str(s.clone()),
+        serde_json::Value::Bool(b) => Cell::Bool(*b),
+        _ => Cell::Null,
+    }
+}
+
+/// Facts about the execution shown with the table.
+#[derive(Debug, Clone, Default)]
+pub struct RunFacts {
+    pub campaign_file: String,
+    pub sha256: String,
+    pub tool_version: String,
+    pub threads: usize,
+    pub wall_time_s: f64,
+    pub runs: u64,
+    /// "shard K/N" when partial.
+    pub partial: Option<String>,
+    pub machine: String,
+}
+
+fn fmt_num(x: f64, digits: usize) -> String {
+    if x.is_finite() { format!("{x:.digits$}") } else { "not reached".into() }
+}
+
+/// The human robustness table (Markdown).
+pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&RequirementResult>, f: &RunFacts) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "# Robustness: {}\n", c.name);
+    if !c.description.is_empty() {
+        let _ = writeln!(s, "{}\n", c.description);
+    }
+    if let Some(p) = &f.partial {
+        let _ = writeln!(s, "**Partial result ({p}): merge every shard with `adcs-mc merge` for the campaign's verdict.**\n");
+    }
+    let b = &c.base_scenario;
+    let duration = match b.simulation.duration_s {
+        Some(d) => format!("{d} s"),
+        None => format!("{} orbit(s)", b.simulation.duration_orbits),
+    };
+    let mut crit = format!("final |w| < {} deg/s after {duration}", b.criteria.final_rate_deg_s);
+    if let Some(p) = b.criteria.max_pointing_error_deg {
+        let _ = write!(crit, "; steady pointing error <= {p} deg from {} s after tracking starts", b.criteria.tracking_settle_s);
+    }
+    if b.criteria.forbid_wheel_saturation {
+        crit.push_str("; no wheel momentum saturation");
+    }
+    let _ = writeln!(
+        s,
+        "Campaign `{}` (SHA-256 `{}`), seed {}, adcs-mc {}: {} runs ({} grid point(s) x {}) on {} thread(s) in {:.1} s ({:.2} runs/s){}.\n",
+        f.campaign_file,
+        f.sha256,
+        c.seed,
+        f.tool_version,
+        f.runs,
+        c.grid_points(),
+        c.runs_per_point,
+        f.threads,
+        f.wall_time_s,
+        if f.wall_time_s > 0.0 { f.runs as f64 / f.wall_time_s } else { 0.0 },
+        if f.machine.is_empty() { String::new() } else { format!(", {}", f.machine) }
+    );
+    let _ = writeln!(s, "Success criterion: {crit}.\n");
+    if !c.dispersions.is_empty() {
+        let _ = writeln!(s, "Dispersions ({}):\n", match c.sampling {
+            crate::campaign::spec::Sampling::Random => "random sampling",
+            crate::campaign::spec::Sampling::LatinHypercube => "Latin hypercube over the scalar dispersions",
+        });
+        for d in &c.dispersions {
+            let _ = writeln!(s, "- {}", d.describe());
+        }
+        let _ = writeln!(s, "- sensor noise: {}\n", if b.sensors.noise { "on, an independent seed per run" } else { "off" });
+    }
+    let mut head: Vec<String> = c.grid.iter().map(|a| format!("{}", a.field.field)).collect();
+    head.extend(
+        [
+            "runs",
+            "pass rate",
+            "95 % CI (Wilson)",
+            "median final rate, deg/s",
+            "p90 final rate, deg/s",
+            "median detumble time, s",
+            "p90 detumble time, s",
+            "failed (diverged, error)",
+        ]
+        .map(String::from),
+    );
+    if c.requirement.is_some() {
+        head.push("meets requirement".into());
+    }
+    let _ = writeln!(s, "| {} |", head.join(" | "));
+    let _ = writeln!(s, "|{}|", head.iter().map(|_| "---:").collect::<Vec<_>>().join("|"));
+    for p in points {
+        let idx = c.grid_indices(p.grid_point);
+        let mut row: Vec<String> = c
+            .grid
+            .iter()
+            .enumerate()
+            .map(|(k, a)| match &a.values[idx[k]] {
+                serde_json::Value::String(x) => x.clone(),
+                v => v.to_string(),
+            })
+            .collect();
+        row.push(p.runs.to_string());
+        row.push(format!("{:.1} % ({}/{})", 100.0 * p.pass_rate, p.passes, p.runs));
+        row.push(format!("{:.1}-{:.1} %", 100.0 * p.ci_low, 100.0 * p.ci_high));
+        row.push(fmt_num(p.final_rate_q[0], 3));
+        row.push(fmt_num(p.final_rate_q[1], 3));
+        row.push(fmt_num(p.detumble_time_q[0], 0));
+        row.push(fmt_num(p.detumble_time_q[1], 0));
+        row.push(format!("{} ({}, {})", p.runs - p.passes, p.diverged, p.errors));
+        if c.requirement.is_some() {
+            row.push(match (p.meets, p.in_scope) {
+                (Some(true), true) => "yes".into(),
+                (Some(false), true) => "**no**".into(),
+                (Some(true), false) => "(yes, out of scope)".into(),
+                (Some(false), false) => "(no, out of scope)".into(),
+                (None, _) => String::new(),
+            });
+        }
+        let _ = writeln!(s, "| {} |", row.join(" | "));
+    }
+    let _ = writeln!(s);
+    if let Some(r) = &c.requirement {
+        let scope = match &r.up_to {
+            Some(u) => format!("at every grid point with {} <= {}", c.grid[u.axis].field.field, u.value),
+            None => "at every grid point".into(),
+        };
+        let stat = match r.statistic {
+            Statistic::Observed => "observed pass rate",
+            Statistic::WilsonLower95 => "lower end of the 95 % Wilson interval of the pass rate",
+        };
+        let verdict_text = match verdict {
+            None => "not evaluated (partial result)".to_string(),
+            Some(v) => {
+                let holds = match (v.holds_up_to, &r.up_to) {
+                    (Some(h), Some(u)) => format!("; it holds up to {} = {h}", c.grid[u.axis].field.field),
+                    (Some(h), None) => format!("; it holds up to {h}"),
+                    (None, _) if !v.passed => "; it fails already at the smallest grid value".into(),
+                    _ => String::new(),
+                };
+                format!("**{}**{holds}", if v.passed { "PASSED" } else { "FAILED" })
+            }
+        };
+        let _ = writeln!(s, "Requirement: {stat} >= {} {scope}: {verdict_text}.\n", r.min_pass_rate);
+    }
+    let _ = writeln!(
+        s,
+        "The 95 % interval is the Wilson score interval (Wilson 1927) without continuity correction, \
+         as R's `prop.test(x, n, correct = FALSE)`. Quantiles are type 7 (linear interpolation, the default of R and numpy) \
+         over the runs that ran; a run that never met the rate criterion counts as an infinite detumble time, so \
+         \"not reached\" means that more than that share of the runs did not detumble."
+    );
+    s
+}
+
+/// Reads the chunk frames' per-point tallies (for tests and merge).
+pub fn new_accs(c: &Campaign) -> Vec<PointAcc> {
+    vec![PointAcc::default(); c.grid_points() as usize]
+}
+
+/// Polars error as a table error for `path`.
+pub fn table_err(path: &std::path::Path) -> impl Fn(PolarsError) -> TableError + '_ {
+    move |source| TableError::Polars { path: path.display().to_string(), source }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn type7_quantiles() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(quantile_sorted(&v, 0.5), 2.5);
+        assert_eq!(quantile_sorted(&v, 0.0), 1.0);
+        assert_eq!(quantile_sorted(&v, 1.0), 4.0);
+        assert!((quantile_sorted(&v, 0.9) - 3.7).abs() < 1e-12);
+        assert_eq!(quantile_sorted(&[1.0, f64::INFINITY], 0.9), f64::INFINITY);
+        assert_eq!(quantile_sorted(&[1.0, 1.0, f64::INFINITY], 0.25), 1.0);
+    }
+}
