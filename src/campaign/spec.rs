@@ -56,9 +56,18 @@ fn invalid(path: &str, value: impl std::fmt::Display, expected: impl Into<String
     SpecError::Invalid { path: path.to_string(), value: value.to_string(), expected: expected.into() }
 }
 
+/// The known key closest to `k`: [`closest`] (edit distance), else the only known key
+/// that starts with `k` (a unit suffix left out: `final_rate` -> `final_rate_deg_s`).
+pub fn suggest<'a>(k: &str, keys: impl Iterator<Item = &'a String> + Clone) -> Option<String> {
+    closest(k, keys.clone()).or_else(|| {
+        let starts: Vec<&String> = keys.filter(|c| c.starts_with(k) && k.len() >= 3).collect();
+        (starts.len() == 1).then(|| starts[0].clone())
+    })
+}
+
 fn hint_for<'a>(key: &str, known: impl Iterator<Item = &'a str> + Clone) -> String {
     let owned: Vec<String> = known.clone().map(String::from).collect();
-    match closest(key, owned.iter()) {
+    match suggest(key, owned.iter()) {
         Some(s) => format!(" (did you mean `{s}`?)"),
         None => format!(" (expected one of: {})", owned.join(", ")),
     }
@@ -206,7 +215,7 @@ fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecEr
             Some(next) => cur = next,
             None => {
                 let prefix = parts[..i].join(".");
-                let hint = match closest(part, obj.keys()) {
+                let hint = match suggest(part, obj.keys()) {
                     Some(s) => format!(" (did you mean `{}`?)", join(&prefix, &s)),
                     None => format!(
                         " ({} has: {})",
