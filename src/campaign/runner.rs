@@ -25,13 +25,11 @@ use crate::sim::record::{RunOutcome, Status, Trajectory};
 use crate::sim::scenario::{self, Scenario};
 use crate::sim::simulator::Simulator;
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 /// Errors of running, merging or rerunning a campaign.
@@ -549,44 +547,11 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
     } else {
         None
     };
-    let failed = AtomicU64::new(0);
-    let errors = AtomicU64::new(0);
-    let done = Mutex::new(done);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| RunError::Input(format!("--threads {threads}: {e}")))?;
-    let cols = plan.columns.clone();
-    let result: Result<(), RunError> = pool.install(|| {
-        pending.par_iter().try_for_each(|&ch| {
-            let recs: Vec<RunRecord> = c
-                .chunk_runs(ch)
-                .into_par_iter()
-                .map(|i| {
-                    let r = plan.execute(i, None);
-                    if !r.passed {
-                        failed.fetch_add(1, Ordering::Relaxed);
-                    }
-                    if r.status == "error" {
-                        errors.fetch_add(1, Ordering::Relaxed);
-                    }
-                    if let Some(pb) = &pb {
-                        pb.inc(1);
-                        pb.set_message(format!(
-                            "{} failed ({} errors)",
-                            failed.load(Ordering::Relaxed),
-                            errors.load(Ordering::Relaxed)
-                        ));
-                    }
-                    r
-                })
-                .collect();
-            tables::write_chunk(out, ch, &cols, &recs)?;
-            let mut d = done.lock().expect("lock");
-            d.insert(ch);
-            write_finished(out, &d)
-        })
-    });
+    let result = execute_chunks(&plan, &pending, out, done, &pool, threads, pb.as_ref());
     if let Some(pb) = &pb {
         pb.finish_and_clear();
     }
@@ -612,6 +577,83 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
     let mut f = finalize(&plan.campaign, out, &mine, manifest, &facts, partial.is_none())?;
     f.runs_executed = to_run;
     Ok(f)
+}
+
+/// Runs the chunks `pending` on `threads` workers of `pool`.
+///
+/// Workers take run indices in increasing order from a shared counter (so the runs in
+/// flight always span a few consecutive chunks) and send each record to this thread,
+/// which files it under its chunk and writes the chunk as soon as it is complete. No
+/// worker ever waits for another (nested rayon joins would let every chunk start before
+/// any finishes), memory holds only the open chunks, and the order in which runs finish
+/// has no effect on what is written.
+fn execute_chunks(
+    plan: &Plan,
+    pending: &[u64],
+    out: &Path,
+    mut done: BTreeSet<u64>,
+    pool: &rayon::ThreadPool,
+    threads: usize,
+    pb: Option<&indicatif::ProgressBar>,
+) -> Result<(), RunError> {
+    let c = &plan.campaign;
+    let runs: Vec<u64> = pending.iter().flat_map(|ch| c.chunk_runs(*ch)).collect();
+    let next = AtomicU64::new(0);
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(u64, RunRecord)>(4 * threads);
+    let mut open: std::collections::HashMap<u64, Vec<Option<RunRecord>>> = Default::default();
+    let (mut failed, mut errors) = (0u64, 0u64);
+    let mut result = Ok(());
+    std::thread::scope(|ts| {
+        let (runs, next, stop) = (&runs, &next, &stop);
+        ts.spawn(move || {
+            pool.scope(move |s| {
+                for _ in 0..threads {
+                    let tx = tx.clone();
+                    s.spawn(move |_| {
+                        loop {
+                            let k = next.fetch_add(1, Ordering::Relaxed) as usize;
+                            if k >= runs.len() || stop.load(Ordering::Relaxed) {
+                                break;
+                            }
+                            let rec = plan.execute(runs[k], None);
+                            if tx.send((runs[k], rec)).is_err() {
+                                break;
+                            }
+                        }
+                    });
+                }
+                drop(tx);
+            });
+        });
+        for (run, rec) in rx.iter() {
+            failed += !rec.passed as u64;
+            errors += (rec.status == "error") as u64;
+            if let Some(pb) = pb {
+                pb.inc(1);
+                pb.set_message(format!("{failed} failed ({errors} errors)"));
+            }
+            let ch = run / c.chunk_size;
+            let range = c.chunk_runs(ch);
+            let slot = open.entry(ch).or_insert_with(|| vec![None; range.clone().count()]);
+            slot[(run - range.start) as usize] = Some(rec);
+            if slot.iter().all(Option::is_some) {
+                let recs: Vec<RunRecord> = open.remove(&ch).expect("open chunk").into_iter().map(|r| r.expect("complete")).collect();
+                let written = tables::write_chunk(out, ch, &plan.columns, &recs).map_err(RunError::from).and_then(|_| {
+                    done.insert(ch);
+                    write_finished(out, &done)
+                });
+                if let Err(e) = written {
+                    result = Err(e);
+                    stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+            }
+        }
+        // Dropping the receiver (on error) makes the workers' next send fail.
+        drop(rx);
+    });
+    result
 }
 
 /// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
