@@ -177,3 +177,22 @@ fn validate_exit_codes() {
     let err = String::from_utf8_lossy(&e.stderr);
     assert!(err.contains("dispersions[0].dist = \"unit_vectr\"") && err.contains("did you mean \"unit_vector\"?"), "{err}");
 }
+
+/// A campaign of 100 000 runs is planned without running anything: 391 chunks of 256,
+/// and any run (here the last, with Latin hypercube strata) can be built on its own.
+#[test]
+fn a_hundred_thousand_runs_can_be_planned() {
+    let c = parse(
+        r#"{"seed": 9, "runs_per_point": 12500, "sampling": "latin_hypercube",
+            "grid": [{"field": "initial.rate_deg_s", "from": 5, "to": 40, "step": 5}],
+            "dispersions": [{"field": "orbit.true_anomaly_deg", "dist": "uniform", "low": 0, "high": 360},
+                            {"field": "initial.axis", "dist": "unit_vector"}]}"#,
+    )
+    .unwrap();
+    assert_eq!(c.total_runs(), 100_000);
+    assert_eq!((c.chunk_size, c.chunk_count()), (256, 391));
+    assert_eq!(c.grid[0].values[0], serde_json::json!(5));
+    let plan = adcs_mc::campaign::runner::Plan::new(c);
+    let b = plan.build_run(99_999);
+    assert!(b.scenario.is_ok());
+}

@@ -798,7 +798,13 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
                 if n > 10_000.0 {
                     return Err(invalid(&join(&path, "step"), step, "at most 10000 values per axis"));
                 }
-                (0..n as u64).map(|k| Value::from(from + k as f64 * step)).collect()
+                (0..n as u64)
+                    .map(|k| {
+                        let x = from + k as f64 * step;
+                        // Whole numbers stay integers in JSON (prints "5", not "5.0").
+                        if x.fract() == 0.0 && x.abs() < 9e15 { Value::from(x as i64) } else { Value::from(x) }
+                    })
+                    .collect()
             }
             (None, false) => {
                 return Err(SpecError::Missing { path: join(&path, "values"), expected: "a list of `values`, or `from`, `to` and `step`".into() });
