@@ -18,9 +18,59 @@ fn reference_scenario() -> Scenario {
     s
 }
 
+/// Both environment paths against the reference: the exact per-step evaluation and the
+/// default interpolated one.
 #[test]
 fn detumble_matches_the_independent_reference() {
-    let sim = Simulator::new(&reference_scenario()).unwrap();
+    let mut exact = reference_scenario();
+    exact.environment.interpolation_step_s = None;
+    check_against_reference(&exact);
+    check_against_reference(&reference_scenario());
+}
+
+/// Issue 5's bound for any shortcut: the final |w| of the reference cases within 1e-5
+/// rad/s of the exact evaluation. Measured for the 5 s default: 1.7e-11 rad/s on the
+/// reference run; the whole history within 1e-6 deg/s. The other reference cases (20 and
+/// 30 deg/s about other axes, Sun tracking) are checked with the same bound.
+#[test]
+fn interpolated_environment_matches_the_exact_path() {
+    let cases: Vec<Box<dyn Fn(&mut Scenario)>> = vec![
+        Box::new(|_s| {}),
+        Box::new(|s| {
+            s.initial.rate_deg_s = 20.0;
+            s.initial.axis = [0.0, 1.0, 0.3];
+        }),
+        Box::new(|s| {
+            s.initial.rate_deg_s = 30.0;
+            s.initial.axis = [1.0, -0.2, 0.1];
+            s.sensors.noise = true;
+            s.simulation.seed = 5;
+        }),
+        Box::new(|s| {
+            s.mission.mode = adcs_mc::sim::scenario::MissionMode::Track;
+            s.initial.rate_deg_s = 1.0;
+        }),
+    ];
+    for (i, case) in cases.iter().enumerate() {
+        let mut fast = reference_scenario();
+        case(&mut fast);
+        let mut exact = fast.clone();
+        exact.environment.interpolation_step_s = None;
+        let (a, b) = (history(&fast), history(&exact));
+        let fin = |t: &Trajectory| {
+            let r = t.rows.last().unwrap();
+            let j = column_index("w_x_rad_s").unwrap();
+            nalgebra::Vector3::new(r[j], r[j + 1], r[j + 2]).norm()
+        };
+        let d_final = (fin(&a) - fin(&b)).abs();
+        let d_hist = max_rate_gap(&a, &b);
+        eprintln!("case {i}: final |w| gap {d_final:.2e} rad/s, history gap {d_hist:.2e} deg/s");
+        assert!(d_final < 1e-5, "case {i}: {d_final}");
+    }
+}
+
+fn check_against_reference(s: &Scenario) {
+    let sim = Simulator::new(s).unwrap();
     let mut tr = Trajectory::with_capacity(sim.sample_count());
     let out = sim.run(Some(&mut tr));
     let (head, rows) = read_csv("reference_detumble_10deg_111.csv");

@@ -95,8 +95,9 @@ pub struct EnvironmentSpec {
     pub height: HeightModel,
     /// Air co-rotates with the Earth (v_rel = v - omega_E x r).
     pub corotating_atmosphere: bool,
-    /// Evaluate the field, Sun, height and GMST exactly every this many seconds and
-    /// interpolate (cubic) in between; null = exact at every step.
+    /// Evaluate the orbit, field, Sun, height and GMST exactly every this many seconds
+    /// and interpolate (cubic) in between; null = exact at every step. The default 5 s
+    /// moves the reference run's final |w| by 1e-9 deg/s (docs/performance.md).
     pub interpolation_step_s: Option<f64>,
 }
 
@@ -334,7 +335,7 @@ impl Default for EnvironmentSpec {
             density_scale: 1.0,
             height: HeightModel::Geodetic,
             corotating_atmosphere: true,
-            interpolation_step_s: None,
+            interpolation_step_s: Some(5.0),
         }
     }
 }
