@@ -284,3 +284,21 @@ fn held_vectors_are_carried_with_the_gyro() {
     eprintln!("... with the flight software at 5 Hz: {:.2e} deg", o.det_err_run_rms_deg);
     assert!(o.det_err_run_rms_deg < 2e-2, "{}", o.det_err_run_rms_deg);
 }
+
+/// Sun acquisition: starting with the Sun behind the spacecraft (180 deg about z, far
+/// outside the 60 deg Sun-sensor cone), the magnetometer-nadir coarse fix lets the
+/// tracking law turn +x to the Sun; without it the spacecraft only damps its rate and
+/// never sees the Sun. Noise off: steady pointing below 0.01 deg as in the nominal case.
+#[test]
+fn sun_acquisition_from_outside_the_field_of_view() {
+    let mut s = Scenario::default();
+    s.sensors.noise = false;
+    s.mission.mode = MissionMode::Track;
+    s.initial.rate_deg_s = 1.0;
+    s.initial.q_bn = [0.0, 0.0, 1.0, 0.0];
+    let (o, _) = run(&s);
+    assert!(o.pointing_err_max_deg < 0.01, "{}", o.pointing_err_max_deg);
+    s.fsw.acquisition = adcs_mc::sim::scenario::Acquisition::None;
+    let (o, _) = run(&s);
+    assert!(o.pointing_err_mean_deg > 60.0, "{}", o.pointing_err_mean_deg);
+}

@@ -42,6 +42,16 @@ pub enum HeightModel {
     Spherical,
 }
 
+/// How the flight software gets its first attitude estimate when the Sun is not in view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Acquisition {
+    /// TRIAD from the magnetometer (first) and the nadir vector until the first Sun fix.
+    MagnetometerNadir,
+    /// No estimate until the Sun sensor sees the Sun (rate damping only until then).
+    None,
+}
+
 /// What the flight software does over the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -228,6 +238,8 @@ pub struct FswSpec {
     /// collinear (the rotation about them is then poorly observable); the estimate is
     /// propagated with the gyro instead.
     pub min_separation_deg: f64,
+    /// First estimate before the Sun is seen.
+    pub acquisition: Acquisition,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -424,7 +436,13 @@ impl Default for WheelSpec {
 
 impl Default for FswSpec {
     fn default() -> Self {
-        Self { rate_hz: 10.0, determination: Method::Triad, use_magnetometer: false, min_separation_deg: 10.0 }
+        Self {
+            rate_hz: 10.0,
+            determination: Method::Triad,
+            use_magnetometer: false,
+            min_separation_deg: 10.0,
+            acquisition: Acquisition::MagnetometerNadir,
+        }
     }
 }
 

@@ -27,7 +27,7 @@ use crate::fsw::determination::{determine, Method, Observation};
 use crate::fsw::modes::{Mode, ModeLogic};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
 use crate::sim::record::{RunOutcome, Stats, StatsAcc, Status, Trajectory, NCOLS};
-use crate::sim::scenario::{period_in_steps, Scenario, ScenarioError};
+use crate::sim::scenario::{period_in_steps, Acquisition, Scenario, ScenarioError};
 use crate::spacecraft::{face_index, Optical, Spacecraft};
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -509,6 +509,19 @@ impl Simulator {
                 };
                 if let Ok(q) = result {
                     fsw.q_est = Some(q);
+                }
+            }
+        }
+        // 3. Acquisition: with no estimate at all (the Sun has not been seen yet), take a
+        //    coarse fix from the magnetometer against the onboard field model and the nadir
+        //    vector, so that tracking can turn the Sun into the Sun sensor's view.
+        if fsw.q_est.is_none() && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir {
+            if let Some(nadir) = fsw.nadir {
+                let nb = nadir.body_now();
+                if angle_between(&fsw.b_meas, &nb).sin() >= self.min_separation_sin {
+                    if let Ok(q) = crate::fsw::determination::triad(&fsw.b_meas, &nb, &env.b_n, &nadir.reference) {
+                        fsw.q_est = Some(q);
+                    }
                 }
             }
         }
