@@ -86,6 +86,8 @@ struct Fsw {
     sun_fresh: bool,
     /// Last nadir sample.
     nadir: Option<Held>,
+    /// A Sun-based fix has been made (acquisition is over).
+    sun_fixed: bool,
     q_est: Option<Quat>,
     modes: ModeLogic,
     m_cmd: Vector3<f64>,
@@ -282,6 +284,7 @@ impl Simulator {
             sun: None,
             sun_fresh: false,
             nadir: None,
+            sun_fixed: false,
             q_est: None,
             modes: ModeLogic::new(
                 s.mission.mode,
@@ -491,31 +494,31 @@ impl Simulator {
                 let (sun_b, nb) = (sun.body_now(), nadir.body_now());
                 // Near the subsolar point the Sun and nadir are nearly collinear and the
                 // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
-                // Keep propagating with the gyro instead.
-                if angle_between(&sun_b, &nb).sin() < self.min_separation_sin {
-                    return self.control(fsw, k, t, x);
-                }
-                let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
-                let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
-                let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
-                    let b_sigma = (self.scenario.sensors.magnetometer.noise_density
-                        * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
-                    .max(1e-9)
-                        / env.b_n.norm();
-                    let obs_mag = Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
-                    determine(self.method, &[obs_sun, obs_nadir, obs_mag])
-                } else {
-                    determine(self.method, &[obs_sun, obs_nadir])
-                };
-                if let Ok(q) = result {
-                    fsw.q_est = Some(q);
+                // Then no fix is made and the estimate is propagated with the gyro.
+                if angle_between(&sun_b, &nb).sin() >= self.min_separation_sin {
+                    let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
+                    let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
+                    let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
+                        let b_sigma = (self.scenario.sensors.magnetometer.noise_density
+                            * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
+                        .max(1e-9)
+                            / env.b_n.norm();
+                        let obs_mag = Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
+                        determine(self.method, &[obs_sun, obs_nadir, obs_mag])
+                    } else {
+                        determine(self.method, &[obs_sun, obs_nadir])
+                    };
+                    if let Ok(q) = result {
+                        fsw.q_est = Some(q);
+                        fsw.sun_fixed = true;
+                    }
                 }
             }
         }
-        // 3. Acquisition: with no estimate at all (the Sun has not been seen yet), take a
-        //    coarse fix from the magnetometer against the onboard field model and the nadir
-        //    vector, so that tracking can turn the Sun into the Sun sensor's view.
-        if fsw.q_est.is_none() && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir {
+        // 3. Acquisition: until the first Sun fix, take coarse fixes from the magnetometer
+        //    against the onboard field model and the nadir vector, so that tracking can turn
+        //    the Sun into the Sun sensor's view.
+        if !fsw.sun_fixed && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir {
             if let Some(nadir) = fsw.nadir {
                 let nb = nadir.body_now();
                 if angle_between(&fsw.b_meas, &nb).sin() >= self.min_separation_sin {
