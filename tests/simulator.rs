@@ -302,3 +302,20 @@ fn sun_acquisition_from_outside_the_field_of_view() {
     let (o, _) = run(&s);
     assert!(o.pointing_err_mean_deg > 60.0, "{}", o.pointing_err_mean_deg);
 }
+
+/// With the contract's gyro noise the unestimated bias walks the propagated estimate off
+/// through the 35 min eclipse; magnetometer-nadir fixes while the Sun is out of view bound
+/// that drift. Same seed, same noise: the steady pointing error's maximum must drop by more
+/// than half (measured 8.6 deg -> 1.7 deg for seed 1).
+#[test]
+fn magnetometer_fixes_without_sun_bound_the_eclipse_drift() {
+    let mut s = Scenario::default();
+    s.mission.mode = MissionMode::Track;
+    s.initial.rate_deg_s = 1.0;
+    s.simulation.seed = 1;
+    let (gyro_only, _) = run(&s);
+    s.fsw.without_sun = adcs_mc::sim::scenario::WithoutSun::MagnetometerNadir;
+    let (with_mag, _) = run(&s);
+    eprintln!("pointing max {:.2} -> {:.2} deg", gyro_only.pointing_err_max_deg, with_mag.pointing_err_max_deg);
+    assert!(with_mag.pointing_err_max_deg < 0.5 * gyro_only.pointing_err_max_deg);
+}

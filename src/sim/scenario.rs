@@ -52,6 +52,17 @@ pub enum Acquisition {
     None,
 }
 
+/// What the flight software does for its estimate while the Sun is out of view (after
+/// the first Sun fix).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WithoutSun {
+    /// Propagate with the gyro (the reference scenario's rule).
+    Propagate,
+    /// TRIAD fixes from the magnetometer and the nadir vector.
+    MagnetometerNadir,
+}
+
 /// What the flight software does over the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -240,6 +251,8 @@ pub struct FswSpec {
     pub min_separation_deg: f64,
     /// First estimate before the Sun is seen.
     pub acquisition: Acquisition,
+    /// Estimate while the Sun is out of view (eclipse, outside the field of view).
+    pub without_sun: WithoutSun,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -442,6 +455,7 @@ impl Default for FswSpec {
             use_magnetometer: false,
             min_separation_deg: 10.0,
             acquisition: Acquisition::MagnetometerNadir,
+            without_sun: WithoutSun::Propagate,
         }
     }
 }

@@ -27,7 +27,7 @@ use crate::fsw::determination::{determine, Method, Observation};
 use crate::fsw::modes::{Mode, ModeLogic};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
 use crate::sim::record::{RunOutcome, Stats, StatsAcc, Status, Trajectory, NCOLS};
-use crate::sim::scenario::{period_in_steps, Acquisition, Scenario, ScenarioError};
+use crate::sim::scenario::{period_in_steps, Acquisition, Scenario, ScenarioError, WithoutSun};
 use crate::spacecraft::{face_index, Optical, Spacecraft};
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -518,7 +518,12 @@ impl Simulator {
         // 3. Acquisition: until the first Sun fix, take coarse fixes from the magnetometer
         //    against the onboard field model and the nadir vector, so that tracking can turn
         //    the Sun into the Sun sensor's view.
-        if !fsw.sun_fixed && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir {
+        // Optionally the same fixes replace pure gyro propagation whenever the Sun is out
+        // of view later on (fsw.without_sun), which bounds the drift of an unestimated
+        // gyro bias through eclipses.
+        let acquiring = !fsw.sun_fixed && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
+        let sunless = fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
+        if acquiring || sunless {
             if let Some(nadir) = fsw.nadir {
                 let nb = nadir.body_now();
                 if angle_between(&fsw.b_meas, &nb).sin() >= self.min_separation_sin {
