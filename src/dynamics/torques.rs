@@ -16,8 +16,19 @@ use nalgebra::{Matrix3, Vector3};
 /// Gravity-gradient torque for position `r_b` (body components, m) and inertia.
 #[inline]
 pub fn gravity_gradient(r_b: &Vector3<f64>, inertia: &Matrix3<f64>) -> Vector3<f64> {
-    let r2 = r_b.norm_squared();
-    let k = 3.0 * MU_EARTH / (r2 * r2 * r2.sqrt());
+    gravity_gradient_scaled(r_b, inertia, gravity_gradient_factor(r_b.norm()))
+}
+
+/// `3 mu / |r|^5`: attitude-independent, so the integrator computes it once per step.
+#[inline]
+pub fn gravity_gradient_factor(r: f64) -> f64 {
+    let r2 = r * r;
+    3.0 * MU_EARTH / (r2 * r2 * r)
+}
+
+/// Gravity-gradient torque with the factor `k = 3 mu / |r|^5` given.
+#[inline]
+pub fn gravity_gradient_scaled(r_b: &Vector3<f64>, inertia: &Matrix3<f64>, k: f64) -> Vector3<f64> {
     r_b.cross(&(inertia * r_b)) * k
 }
 
@@ -35,7 +46,13 @@ pub fn drag(faces: &[Face; 6], v_rel_b: &Vector3<f64>, rho: f64, cd: f64) -> Vec
     if v2 == 0.0 || rho == 0.0 {
         return Vector3::zeros();
     }
-    let v_hat = v_rel_b / v2.sqrt();
+    drag_along(faces, &(v_rel_b / v2.sqrt()), 0.5 * rho * cd * v2)
+}
+
+/// Drag torque for the unit flow direction `v_hat_b` and `q = rho C_D |v|^2 / 2` (N/m^2),
+/// both attitude-independent in magnitude, so the integrator forms them once per step.
+#[inline]
+pub fn drag_along(faces: &[Face; 6], v_hat: &Vector3<f64>, q: f64) -> Vector3<f64> {
     let mut lever = Vector3::zeros();
     for axis in 0..3 {
         let c = v_hat[axis];
@@ -44,7 +61,7 @@ pub fn drag(faces: &[Face; 6], v_rel_b: &Vector3<f64>, rho: f64, cd: f64) -> Vec
             lever += f.arm_m * (f.area_m2 * c.abs());
         }
     }
-    lever.cross(&v_hat) * (-0.5 * rho * cd * v2)
+    lever.cross(v_hat) * (-q)
 }
 
 /// Solar radiation pressure torque for the unit spacecraft-to-Sun direction `s_hat_b`

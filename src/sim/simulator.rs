@@ -95,6 +95,12 @@ struct Fsw {
     mtq_saturated: bool,
 }
 
+/// sin of the angle between two vectors, |a x b| / (|a| |b|) (0 for a zero vector).
+fn separation_sin(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = a.norm() * b.norm();
+    if d > 0.0 { a.cross(b).norm() / d } else { 0.0 }
+}
+
 /// A unit-vector measurement the flight software holds between samples, carried into the
 /// current body frame with the gyro (the body turns while the sample ages).
 #[derive(Debug, Clone, Copy)]
@@ -372,25 +378,31 @@ impl Simulator {
                 }
             }
 
-            // Dynamics.
+            // Dynamics. What does not depend on the attitude is formed once per step; each
+            // RK4 stage only rotates the environment's directions into its own attitude.
             let faces = &self.spacecraft.faces;
-            let cd = self.spacecraft.drag_coefficient;
-            let res = self.spacecraft.residual_dipole_am2;
+            let gg_k = if dist.gravity_gradient { torques::gravity_gradient_factor(env.r_n.norm()) } else { 0.0 };
+            let v_rel = env.v_rel_n.norm();
+            let drag_q = if dist.drag && v_rel > 0.0 {
+                0.5 * env.rho * self.spacecraft.drag_coefficient * v_rel * v_rel
+            } else {
+                0.0
+            };
+            let v_hat_n = if v_rel > 0.0 { env.v_rel_n / v_rel } else { Vector3::zeros() };
+            let p_srp = if dist.solar_radiation { env.p_srp } else { 0.0 };
+            // Residual and commanded dipoles act on the same field: one cross product.
+            let dipole = if dist.residual_dipole { m_app + self.spacecraft.residual_dipole_am2 } else { m_app };
             let (next, qnorm) = rk4_step(&plant, &x, &wheel.h_dot, dt, |q, _w| {
                 let a = attitude_matrix(q);
-                let b_b = a * env.b_n;
-                let mut tq = torques::magnetic(&m_app, &b_b);
-                if dist.gravity_gradient {
-                    tq += torques::gravity_gradient(&(a * env.r_n), plant.inertia);
+                let mut tq = torques::magnetic(&dipole, &(a * env.b_n));
+                if gg_k != 0.0 {
+                    tq += torques::gravity_gradient_scaled(&(a * env.r_n), plant.inertia, gg_k);
                 }
-                if dist.drag {
-                    tq += torques::drag(faces, &(a * env.v_rel_n), env.rho, cd);
+                if drag_q != 0.0 {
+                    tq += torques::drag_along(faces, &(a * v_hat_n), drag_q);
                 }
-                if dist.solar_radiation {
-                    tq += torques::solar_radiation(faces, &(a * env.sun_dir_sc_n), env.p_srp);
-                }
-                if dist.residual_dipole {
-                    tq += torques::magnetic(&res, &b_b);
+                if p_srp != 0.0 {
+                    tq += torques::solar_radiation(faces, &(a * env.sun_dir_sc_n), p_srp);
                 }
                 tq
             });
@@ -495,7 +507,7 @@ impl Simulator {
                 // Near the subsolar point the Sun and nadir are nearly collinear and the
                 // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
                 // Then no fix is made and the estimate is propagated with the gyro.
-                if angle_between(&sun_b, &nb).sin() >= self.min_separation_sin {
+                if separation_sin(&sun_b, &nb) >= self.min_separation_sin {
                     let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
                     let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
                     let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
@@ -526,7 +538,7 @@ impl Simulator {
         if acquiring || sunless {
             if let Some(nadir) = fsw.nadir {
                 let nb = nadir.body_now();
-                if angle_between(&fsw.b_meas, &nb).sin() >= self.min_separation_sin {
+                if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin {
                     if let Ok(q) = crate::fsw::determination::triad(&fsw.b_meas, &nb, &env.b_n, &nadir.reference) {
                         fsw.q_est = Some(q);
                     }
