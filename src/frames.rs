@@ -123,15 +123,32 @@ pub fn quat_derivative(q: &Quat, w: &Vector3<f64>) -> Quat {
     )
 }
 
+/// `(sin x, cos x)`, by Taylor series for |x| < 0.05 (the first neglected terms, x^9/9!
+/// and x^10/10!, are below 1e-17 there) and by `sin_cos` otherwise. The simulator's
+/// per-step rotations (|w| dt / 2 ~ 1e-2, sensor noise ~ 1e-3 rad) are all small, and this
+/// is several times cheaper than the library call.
+#[inline]
+pub fn sin_cos_small(x: f64) -> (f64, f64) {
+    if x.abs() < 0.05 {
+        let x2 = x * x;
+        let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
+        let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+        (s, c)
+    } else {
+        x.sin_cos()
+    }
+}
+
 /// Exact propagation of `q` over `dt` at constant body rate `w`:
 /// `q(t+dt) = [cos(|w| dt/2) I4 + sin(|w| dt/2)/|w| Omega(w)] q` (Markley & Crassidis
 /// eq. 3.17 written for scalar-last quaternions).
 pub fn quat_propagate(q: &Quat, w: &Vector3<f64>, dt: f64) -> Quat {
     let wn = w.norm();
     let half = 0.5 * wn * dt;
+    let (sin_h, cos_h) = sin_cos_small(half);
     // sin(x)/|w| with its series for tiny rates, where the ratio tends to dt/2.
-    let s_over_w = if half > 1e-8 { half.sin() / wn } else { 0.5 * dt * (1.0 - half * half / 6.0) };
-    let mut out = q * half.cos() + omega_matrix(w) * q * s_over_w;
+    let s_over_w = if half > 1e-8 { sin_h / wn } else { 0.5 * dt * (1.0 - half * half / 6.0) };
+    let mut out = q * cos_h + quat_derivative(q, w) * (2.0 * s_over_w);
     out /= out.norm();
     out
 }
@@ -265,6 +282,18 @@ mod tests {
         let am = attitude_matrix(&quat_propagate(&q, &w, -h));
         let adot = (ap - am) / (2.0 * h);
         assert!((adot + skew(&w) * attitude_matrix(&q)).norm() < 1e-9);
+    }
+
+    /// The series branch agrees with the library to round-off (2 ulp) across its range.
+    #[test]
+    fn small_angle_sin_cos_is_exact() {
+        for k in -1000..=1000 {
+            let x = k as f64 * 0.05 / 1000.0 * 0.9999;
+            let (s, c) = sin_cos_small(x);
+            assert!((s - x.sin()).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-300), "{x}");
+            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "{x}");
+        }
+        assert_eq!(sin_cos_small(0.3), 0.3f64.sin_cos());
     }
 
     #[test]

@@ -41,7 +41,7 @@ pub fn rotate_by_vector(v: &Vector3<f64>, theta: &Vector3<f64>) -> Vector3<f64> 
         return *v;
     }
     let k = theta / a;
-    let (s, c) = a.sin_cos();
+    let (s, c) = crate::frames::sin_cos_small(a);
     v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
 }
 

@@ -119,10 +119,18 @@ impl Held {
         Self { body, reference, rot: Matrix3::identity(), rot_t: t }
     }
 
-    /// Carries the sample to time `t` at the measured body rate `w`.
-    fn carry(&mut self, w: &Vector3<f64>, t: f64) {
-        if t > self.rot_t {
-            self.rot = attitude_matrix(&quat_propagate(&quat_identity(), w, t - self.rot_t)) * self.rot;
+    /// Carries the sample to time `t` at the measured body rate `w`; `cycle` is the
+    /// rotation over one whole flight-software period `(matrix, period)`, reused when the
+    /// sample was last carried exactly one period ago (the usual case).
+    fn carry(&mut self, w: &Vector3<f64>, t: f64, cycle: (&Matrix3<f64>, f64)) {
+        let dt = t - self.rot_t;
+        if dt > 0.0 {
+            let inc = if (dt - cycle.1).abs() < 1e-9 {
+                *cycle.0
+            } else {
+                attitude_matrix(&quat_propagate(&quat_identity(), w, dt))
+            };
+            self.rot = inc * self.rot;
             self.rot_t = t;
         }
     }
@@ -406,7 +414,8 @@ impl Simulator {
                 }
                 tq
             });
-            let finite = next.q.iter().chain(next.w.iter()).chain(next.h.iter()).all(|v| v.is_finite());
+            // A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too).
+            let finite = (next.q.sum() + next.w.sum() + next.h.sum()).is_finite();
             if !finite {
                 status = Status::Diverged;
                 reason = format!("non-finite state at t = {:.1} s", t + dt);
@@ -495,8 +504,9 @@ impl Simulator {
                 fsw.q_est = Some(quat_propagate(&q, &w_mid, fsw_dt));
             }
         }
+        let cycle = attitude_matrix(&quat_propagate(&quat_identity(), &w_mid, fsw_dt));
         for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
-            held.carry(&w_mid, t);
+            held.carry(&w_mid, t, (&cycle, fsw_dt));
         }
         fsw.w_prev = fsw.w_meas;
         // 2. Determination with a fresh Sun sample and the nadir, both carried to now.
