@@ -26,7 +26,7 @@ use crate::fsw::control::{
 use crate::fsw::determination::{determine, Method, Observation};
 use crate::fsw::modes::{Mode, ModeLogic};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
-use crate::sim::record::{RunOutcome, Stats, StatsAcc, Status, Trajectory, NCOLS};
+use crate::sim::record::{RunOutcome, StatsAcc, Status, Trajectory, NCOLS};
 use crate::sim::scenario::{period_in_steps, Acquisition, Scenario, ScenarioError, WithoutSun};
 use crate::spacecraft::{face_index, Optical, Spacecraft};
 use nalgebra::{Matrix3, Vector3, Vector4};
@@ -459,7 +459,6 @@ impl Simulator {
                 passed &= sum.wheel_mom_sat_steps == 0;
             }
         }
-        let stat_or_nan = |st: &Stats, f: fn(&Stats) -> f64| if st.count > 0 { f(st) } else { f64::NAN };
         RunOutcome {
             status,
             reason,
@@ -473,13 +472,13 @@ impl Simulator {
             wheel_torque_saturated_s: sum.wheel_torque_sat_steps as f64 * dt,
             wheel_momentum_saturated_s: sum.wheel_mom_sat_steps as f64 * dt,
             tracking_start_s: fsw.modes.tracking_since.unwrap_or(f64::NAN),
-            pointing_err_mean_deg: stat_or_nan(&pt, |s| s.mean),
-            pointing_err_rms_deg: stat_or_nan(&pt, |s| s.rms),
-            pointing_err_max_deg: stat_or_nan(&pt, |s| s.max),
-            det_err_mean_deg: stat_or_nan(&de, |s| s.mean),
-            det_err_rms_deg: stat_or_nan(&de, |s| s.rms),
-            det_err_max_deg: stat_or_nan(&de, |s| s.max),
-            det_err_run_rms_deg: stat_or_nan(&sum.det_run.finish(), |s| s.rms),
+            pointing_err_mean_deg: pt.mean,
+            pointing_err_rms_deg: pt.rms,
+            pointing_err_max_deg: pt.max,
+            det_err_mean_deg: de.mean,
+            det_err_rms_deg: de.rms,
+            det_err_max_deg: de.max,
+            det_err_run_rms_deg: sum.det_run.finish().rms,
         }
     }
 
