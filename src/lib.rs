@@ -13,6 +13,7 @@ pub mod env;
 pub mod cli;
 pub mod frames;
 pub mod fsw;
+pub mod report;
 pub mod sim;
 pub mod spacecraft;
 #[cfg(test)]

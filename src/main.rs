@@ -4,6 +4,7 @@
 use adcs_mc::cli::{build_scenario, parse_axis, InputError, SimOverrides};
 use adcs_mc::env::igrf::{self, IgrfGeneration};
 use adcs_mc::env::time::Epoch;
+use adcs_mc::report::{self, PlotError};
 use adcs_mc::sim::parquet::write_trajectory;
 use adcs_mc::sim::record::{outcome_json, Trajectory};
 use adcs_mc::sim::simulator::Simulator;
@@ -30,6 +31,23 @@ enum FieldModelArg {
     Igrf14,
     Igrf13,
     Dipole,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    Png,
+    Svg,
+    Both,
+}
+
+impl From<FormatArg> for report::Format {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Png => report::Format::Png,
+            FormatArg::Svg => report::Format::Svg,
+            FormatArg::Both => report::Format::Both,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -66,6 +84,28 @@ enum Command {
         /// Write the time history here (Parquet).
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Draw the figures of one run's time history (from `sim --out`); prints the files written.
+    Plot {
+        /// Time history (Parquet) written by `sim --out`.
+        traj: PathBuf,
+        /// Output directory (created if needed).
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value = "png")]
+        format: FormatArg,
+        /// Scenario file of the run, for its limits and criteria (default: the reference scenario's).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Scenario overrides of the run, as for `sim` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Figure width, px.
+        #[arg(long, default_value_t = report::DEFAULT_WIDTH)]
+        width: u32,
+        /// Figure height, px.
+        #[arg(long, default_value_t = report::DEFAULT_HEIGHT)]
+        height: u32,
     },
     /// Print the resolved scenario (defaults, file and overrides) as JSON.
     Scenario {
@@ -140,6 +180,42 @@ fn main() -> ExitCode {
             j["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
             println!("{}", serde_json::to_string_pretty(&j).expect("json"));
             ExitCode::SUCCESS
+        }
+        Command::Plot { traj, out, format, scenario, sets, width, height } => {
+            let o = SimOverrides { sets, ..Default::default() };
+            let s = match build_scenario(scenario.as_deref(), &o) {
+                Ok(s) => s,
+                Err(e) => return input_error(e),
+            };
+            let limits_from = match &scenario {
+                Some(p) => format!("limits of {}", p.display()),
+                None => "limits of the reference scenario".to_string(),
+            };
+            let label = traj.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let opts = report::PlotOptions {
+                format: format.into(),
+                width,
+                height,
+                subtitle: Some(format!("{label} · {limits_from}")),
+            };
+            let result = adcs_mc::sim::parquet::read_frame(&traj)
+                .map_err(PlotError::from)
+                .and_then(|df| report::plot_trajectory(&df, &report::Limits::from_scenario(&s), &out, &opts));
+            match result {
+                Ok(files) => {
+                    for f in files {
+                        println!("{}", f.display());
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e @ (PlotError::MissingColumn { .. } | PlotError::Column { .. } | PlotError::Option(_))) => {
+                    input_error(e)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
         }
         Command::Scenario { scenario, sets } => {
             let o = SimOverrides { sets, ..Default::default() };
