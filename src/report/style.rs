@@ -874,7 +874,8 @@ fn draw_panel<DB: DrawingBackend>(
             }
         };
         if !s.name.is_empty() {
-            entries.push((s.name.clone(), glyph));
+            let name = if s.has_data(scale) || s.name.ends_with(')') { s.name.clone() } else { format!("{} (no data)", s.name) };
+            entries.push((name, glyph));
         }
     }
 
