@@ -107,6 +107,18 @@ enum Command {
         #[arg(long, default_value_t = report::DEFAULT_HEIGHT)]
         height: u32,
     },
+    /// Write the robustness report of a campaign output directory into DIR/report/ (figures,
+    /// index.md, self-contained index.html); prints the files written.
+    Report {
+        /// Campaign output directory (with manifest.json, runs.parquet, summary.parquet).
+        dir: PathBuf,
+        /// Output directory (default: DIR/report).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Figure format(s); PNGs are always written, for the HTML index.
+        #[arg(long, value_enum, default_value = "png")]
+        format: FormatArg,
+    },
     /// Print the resolved scenario (defaults, file and overrides) as JSON.
     Scenario {
         #[arg(long)]
@@ -133,6 +145,20 @@ enum Command {
 fn input_error(e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
+}
+
+/// Exit code of a plotting failure: 2 for input that is not what the command reads, 1
+/// for I/O and drawing failures.
+fn plot_error(e: PlotError) -> ExitCode {
+    match e {
+        PlotError::MissingColumn { .. } | PlotError::Column { .. } | PlotError::Option(_) | PlotError::Input(_) => {
+            input_error(e)
+        }
+        e => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -208,13 +234,19 @@ fn main() -> ExitCode {
                     }
                     ExitCode::SUCCESS
                 }
-                Err(e @ (PlotError::MissingColumn { .. } | PlotError::Column { .. } | PlotError::Option(_))) => {
-                    input_error(e)
+                Err(e) => plot_error(e),
+            }
+        }
+        Command::Report { dir, out, format } => {
+            let opts = report::ReportOptions { format: format.into(), ..Default::default() };
+            match report::write_report(&dir, out.as_deref(), &opts) {
+                Ok(files) => {
+                    for f in files {
+                        println!("{}", f.display());
+                    }
+                    ExitCode::SUCCESS
                 }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(1)
-                }
+                Err(e) => plot_error(e),
             }
         }
         Command::Scenario { scenario, sets } => {

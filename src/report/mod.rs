@@ -1,16 +1,18 @@
 //! Figures people take into design reviews, drawn by the tool itself (plotters, pure
 //! Rust, embedded font): the time history of one run ([`trajectory`]) and, for a
-//! campaign, the robustness report.
+//! campaign, the robustness report ([`campaign`]).
 //!
 //! Every figure is first described as data ([`style::Figure`]) and then rendered to PNG
 //! and/or SVG by [`style::render`], so both formats show the same picture. Figures
 //! never come out empty: where a quantity has no usable sample (all NaN, a unit that is
 //! not fitted, an actuator that stays idle) the figure says so in words.
 
+pub mod campaign;
 pub mod style;
 pub mod trajectory;
 
 pub use style::{Format, DEFAULT_HEIGHT, DEFAULT_WIDTH};
+pub use campaign::{write_report, ReportOptions};
 pub use trajectory::{plot_trajectory, Limits, PlotOptions};
 
 /// Errors drawing figures.
@@ -37,4 +39,7 @@ pub enum PlotError {
     /// An option is out of range.
     #[error("{0}")]
     Option(String),
+    /// The input is not what the command reads (e.g. not a campaign output directory).
+    #[error("{0}")]
+    Input(String),
 }

@@ -224,6 +224,8 @@ pub struct Panel {
     pub x_ticks: Option<Vec<(f64, String)>>,
     /// Let a linear y axis start at zero when the data are all positive.
     pub y_from_zero: bool,
+    /// About how many numeric x ticks (default 10; fewer on small panels).
+    pub x_tick_target: Option<usize>,
     pub series: Vec<Series>,
     pub lines: Vec<RefLine>,
     pub spans: Vec<Span>,
@@ -518,11 +520,15 @@ fn data_range(panel: &Panel, along_y: bool) -> Option<(f64, f64)> {
 }
 
 fn x_axis(panel: &Panel) -> Axis {
-    let (lo, hi) = panel.x_range.or_else(|| data_range(panel, false)).unwrap_or((0.0, 1.0));
+    // A range from the data is padded by 5 % so that no mark sits on an axis.
+    let (lo, hi) = match panel.x_range {
+        Some(r) => r,
+        None => data_range(panel, false).map(|(a, b)| (a - 0.05 * (b - a), b + 0.05 * (b - a))).unwrap_or((0.0, 1.0)),
+    };
     let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, lo + 0.5) };
     match &panel.x_ticks {
         Some(t) => named_axis(lo, hi, t),
-        None => linear_axis(lo, hi, 10),
+        None => linear_axis(lo, hi, panel.x_tick_target.unwrap_or(10)),
     }
 }
 
@@ -756,7 +762,9 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(if panel.x_label.is_some() { 52 } else { 28 })
         .y_label_area_size(y_label_w);
     if let Some(t) = &panel.title {
-        b.caption(t, text(CAPTION_PX));
+        // Smaller captions on grids of panels.
+        let size = if aw < 600 { CAPTION_PX - 3 } else { CAPTION_PX };
+        b.caption(t, text(size));
     }
     let mut chart = b.build_cartesian_2d(xr, yr).map_err(e2s)?;
     let (x0, x1) = (xa.lo, xa.hi);

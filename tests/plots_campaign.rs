@@ -1,0 +1,344 @@
+//! `adcs-mc report DIR`: the robustness report of a campaign output directory. The
+//! directories here are built in the test with the tables' column names and files of
+//! the campaign engine (`runs.parquet`, `summary.parquet`, `manifest.json`,
+//! `campaign.json`, `base_scenario.json`, `robustness.md`), for a mixed, an all-pass, an
+//! all-fail and a tracking campaign. Every figure must be drawn (valid PNG and SVG of the
+//! stated size, labels present, ink on the PNG) and the index must hold the facts, the
+//! table and the embedded images.
+
+use adcs_mc::report::campaign::{pretty, wilson95, write_report, ReportOptions, SENSITIVITY_ROW_PX};
+use adcs_mc::report::style::Format;
+use adcs_mc::sim::parquet::write_frame_atomic;
+use adcs_mc::sim::scenario::{MissionMode, Scenario};
+use polars::prelude::*;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, PartialEq)]
+enum Outcome {
+    /// Pass up to 20 deg/s; at 30 deg/s pass when the tumble axis' x component is below 0.2.
+    Mixed,
+    AllPass,
+    AllFail,
+}
+
+const RATES: [f64; 4] = [5.0, 10.0, 20.0, 30.0];
+const PER_POINT: usize = 40;
+
+/// A deterministic sequence in [0, 1) (Weyl sequence of an irrational step).
+fn u(i: usize, k: usize) -> f64 {
+    ((i as f64 + 1.0) * (0.754_877_666 + k as f64 * 0.569_840_29)).fract()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("adcs-mc-report-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Writes a campaign output directory as the campaign engine lays it out.
+fn campaign_dir(name: &str, outcome: Outcome, tracking: bool) -> PathBuf {
+    let dir = tmp(name);
+    let mut base = Scenario::default();
+    if tracking {
+        base.mission.mode = MissionMode::Mission;
+        base.criteria.max_pointing_error_deg = Some(5.0);
+    }
+    let n = RATES.len() * PER_POINT;
+    let mut run_id = Vec::new();
+    let mut grid_point = Vec::new();
+    let mut replicate = Vec::new();
+    let mut rate = Vec::new();
+    let mut axis = [Vec::new(), Vec::new(), Vec::new()];
+    let mut com = Vec::new();
+    let mut redraws = Vec::new();
+    let mut seed = Vec::new();
+    let mut status = Vec::new();
+    let mut reason = Vec::new();
+    let mut passed = Vec::new();
+    let mut final_rate = Vec::new();
+    let mut detumble = Vec::new();
+    let mut wheel = Vec::new();
+    let mut pmean = Vec::new();
+    let mut pmax = Vec::new();
+    for i in 0..n {
+        let g = i / PER_POINT;
+        run_id.push(i as u64);
+        grid_point.push(g as u32);
+        replicate.push((i % PER_POINT) as u32);
+        rate.push(RATES[g]);
+        // A unit vector from two uniforms.
+        let z = 2.0 * u(i, 0) - 1.0;
+        let phi = 2.0 * std::f64::consts::PI * u(i, 1);
+        let r = (1.0 - z * z).sqrt();
+        let a = [r * phi.cos(), r * phi.sin(), z];
+        for k in 0..3 {
+            axis[k].push(a[k]);
+        }
+        com.push(0.018 + 0.003 * (2.0 * u(i, 2) - 1.0));
+        redraws.push(0u32);
+        seed.push(1000 + i as u64);
+        let pass = match outcome {
+            Outcome::AllPass => true,
+            Outcome::AllFail => false,
+            Outcome::Mixed => RATES[g] <= 20.0 || a[0] < 0.2,
+        };
+        status.push("ok");
+        reason.push("");
+        passed.push(pass);
+        let fr = if pass { 0.1 + 0.3 * u(i, 3) } else { 0.6 + 2.0 * u(i, 3) };
+        final_rate.push(Some(fr));
+        detumble.push(pass.then(|| 1500.0 + 150.0 * RATES[g] + 800.0 * u(i, 4)));
+        wheel.push(Some(if tracking { 0.01 + 0.04 * u(i, 5) } else { 0.0 }));
+        pmean.push(tracking.then(|| 0.05 * (1.0 + 10.0 * u(i, 6)) * if pass { 1.0 } else { 20.0 }));
+        pmax.push(tracking.then(|| 0.2 * (1.0 + 10.0 * u(i, 6)) * if pass { 1.0 } else { 20.0 }));
+    }
+    let none = || vec![None::<f64>; n];
+    let cols = vec![
+        Column::new("run_id".into(), run_id),
+        Column::new("grid_point".into(), grid_point.clone()),
+        Column::new("replicate".into(), replicate),
+        Column::new("initial_rate_deg_s".into(), rate),
+        Column::new("initial_axis_x".into(), axis[0].clone()),
+        Column::new("initial_axis_y".into(), axis[1].clone()),
+        Column::new("initial_axis_z".into(), axis[2].clone()),
+        Column::new("spacecraft_com_offset_x_m".into(), com),
+        Column::new("spacecraft_inertia_redraws".into(), redraws),
+        Column::new("simulation_seed".into(), seed),
+        Column::new("status".into(), status),
+        Column::new("reason".into(), reason),
+        Column::new("passed".into(), passed.clone()),
+        Column::new("duration_s".into(), vec![Some(5801.3); n]),
+        Column::new("final_rate_deg_s".into(), final_rate),
+        Column::new("detumble_time_s".into(), detumble),
+        Column::new("peak_dipole_Am2".into(), vec![Some(0.31); n]),
+        Column::new("mtq_saturated_s".into(), vec![Some(100.0); n]),
+        Column::new("wheel_peak_momentum_Nms".into(), wheel),
+        Column::new("wheel_torque_saturated_s".into(), vec![Some(0.0); n]),
+        Column::new("wheel_momentum_saturated_s".into(), vec![Some(0.0); n]),
+        Column::new("tracking_start_s".into(), none()),
+        Column::new("pointing_err_mean_deg".into(), pmean),
+        Column::new("pointing_err_rms_deg".into(), none()),
+        Column::new("pointing_err_max_deg".into(), pmax),
+        Column::new("det_err_mean_deg".into(), none()),
+        Column::new("det_err_rms_deg".into(), none()),
+        Column::new("det_err_max_deg".into(), none()),
+        Column::new("det_err_run_rms_deg".into(), none()),
+    ];
+    let mut runs = DataFrame::new(n, cols).unwrap();
+    write_frame_atomic(&mut runs, &dir.join("runs.parquet")).unwrap();
+
+    // summary.parquet: one row per grid point.
+    let mut s_cols: Vec<Vec<f64>> = vec![Vec::new(); 5];
+    let mut counts: Vec<[u64; 2]> = Vec::new();
+    for (g, r) in RATES.iter().enumerate() {
+        let x = (0..n).filter(|i| grid_point[*i] as usize == g && passed[*i]).count() as u64;
+        let (lo, hi) = wilson95(x, PER_POINT as u64);
+        for (k, v) in [*r, x as f64 / PER_POINT as f64, lo, hi, 0.2].into_iter().enumerate() {
+            s_cols[k].push(v);
+        }
+        counts.push([PER_POINT as u64, x]);
+    }
+    let pts = RATES.len();
+    let req = 0.9;
+    let mut summary = DataFrame::new(
+        pts,
+        vec![
+            Column::new("grid_point".into(), (0..pts as u32).collect::<Vec<u32>>()),
+            Column::new("initial_rate_deg_s".into(), s_cols[0].clone()),
+            Column::new("runs".into(), counts.iter().map(|c| c[0]).collect::<Vec<u64>>()),
+            Column::new("passes".into(), counts.iter().map(|c| c[1]).collect::<Vec<u64>>()),
+            Column::new("failures".into(), counts.iter().map(|c| c[0] - c[1]).collect::<Vec<u64>>()),
+            Column::new("ok".into(), counts.iter().map(|c| c[0]).collect::<Vec<u64>>()),
+            Column::new("diverged".into(), vec![0u64; pts]),
+            Column::new("errors".into(), vec![0u64; pts]),
+            Column::new("pass_rate".into(), s_cols[1].clone()),
+            Column::new("pass_rate_ci95_low".into(), s_cols[2].clone()),
+            Column::new("pass_rate_ci95_high".into(), s_cols[3].clone()),
+            Column::new("final_rate_p50_deg_s".into(), s_cols[4].clone()),
+            Column::new("final_rate_p90_deg_s".into(), s_cols[4].clone()),
+            Column::new("final_rate_p99_deg_s".into(), s_cols[4].clone()),
+            Column::new("detumble_time_p50_s".into(), vec![Some(3000.0); pts]),
+            Column::new("detumble_time_p90_s".into(), vec![None::<f64>; pts]),
+            Column::new("detumble_time_p99_s".into(), vec![None::<f64>; pts]),
+            Column::new("meets_requirement".into(), s_cols[1].iter().map(|p| Some(*p >= req)).collect::<Vec<_>>()),
+        ],
+    )
+    .unwrap();
+    write_frame_atomic(&mut summary, &dir.join("summary.parquet")).unwrap();
+
+    let passes = passed.iter().filter(|p| **p).count();
+    let holds = s_cols[1].iter().zip(RATES).take_while(|(p, r)| **p >= req && *r <= 20.0).last().map(|(_, r)| r);
+    let manifest = json!({
+        "campaign_sha256": "00ff", "seed": 4242, "tool_version": "0.1.0", "total_runs": n, "chunk_size": 10,
+        "tool": "adcs-mc", "name": name, "campaign_file": format!("campaigns/{name}.json"), "shard": null,
+        "complete": true, "threads": 2, "wall_time_s": 12.5, "total_wall_time_s": 12.5,
+        "machine": { "arch": "x86_64", "cpu": "Test CPU", "logical_cpus": 2, "os": "linux" },
+        "results": { "runs": n, "passes": passes, "failures": n - passes, "ok": n, "diverged": 0, "errors": 0 },
+        "requirement": { "min_pass_rate": req, "statistic": "observed",
+                         "up_to": { "field": "initial.rate_deg_s", "value": 20.0 }, "evaluated": true,
+                         "passed": holds == Some(20.0), "holds_up_to": holds, "failing_grid_points": [] },
+    });
+    std::fs::write(dir.join("manifest.json"), serde_json::to_string_pretty(&manifest).unwrap()).unwrap();
+    let campaign = json!({ "name": name, "description": format!("A test campaign ({name})."), "seed": 4242 });
+    std::fs::write(dir.join("campaign.json"), campaign.to_string()).unwrap();
+    std::fs::write(dir.join("base_scenario.json"), serde_json::to_string(&base).unwrap()).unwrap();
+    let md = format!(
+        "# Robustness: {name}\n\nA test campaign.\n\n| initial.rate_deg_s | runs | pass rate |\n|---:|---:|---:|\n{}\nRequirement: observed pass rate >= 0.9 up to 20: **{}**.\n",
+        RATES
+            .iter()
+            .zip(&counts)
+            .map(|(r, c)| format!("| {r} | {} | {} / {} |\n", c[0], c[1], c[0]))
+            .collect::<String>(),
+        if holds == Some(20.0) { "PASSED" } else { "FAILED" }
+    );
+    std::fs::write(dir.join("robustness.md"), md).unwrap();
+    dir
+}
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}", path.display());
+    assert_eq!(&b[12..16], b"IHDR");
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+fn ink(path: &Path) -> f64 {
+    let mut r = png::Decoder::new(std::fs::File::open(path).unwrap()).read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap();
+    let ch = info.color_type.samples();
+    let px = &buf[..info.buffer_size()];
+    px.chunks(ch).filter(|p| p[..3].iter().any(|v| *v < 235)).count() as f64 / (px.len() / ch) as f64
+}
+
+fn svg(path: &Path, w: u32, h: u32) -> String {
+    let s = std::fs::read_to_string(path).unwrap();
+    assert!(s.starts_with(&format!("<svg width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\"")), "{}", path.display());
+    s
+}
+
+/// Renders the report in both formats and checks every figure; returns the report
+/// directory.
+fn check_report(dir: &Path, figures: &[&str]) -> PathBuf {
+    let files = write_report(dir, None, &ReportOptions { format: Format::Both, ..Default::default() }).unwrap();
+    let out = dir.join("report");
+    assert_eq!(files.len(), 2 * figures.len() + 2, "{files:?}");
+    for stem in figures {
+        let (w, h) = size(stem);
+        let png = out.join(format!("{stem}.png"));
+        assert_eq!(png_size(&png), (w, h), "{stem}");
+        assert!(ink(&png) > 0.01, "{stem}: almost blank");
+        svg(&out.join(format!("{stem}.svg")), w, h);
+    }
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), figures.len(), "every image embedded");
+    assert!(!html.contains("src=\"http") && !html.contains(".png\""), "the HTML refers to no other file");
+    out
+}
+
+/// The stated size: 1200 x 700, and for the sensitivity page 1600 wide with a row of
+/// four panels per four inputs (these campaigns disperse four inputs: one row).
+fn size(stem: &str) -> (u32, u32) {
+    if stem == "sensitivity" { (1600, SENSITIVITY_ROW_PX + 100) } else { (1200, 700) }
+}
+
+fn text(out: &Path, stem: &str) -> String {
+    let (w, h) = size(stem);
+    svg(&out.join(format!("{stem}.svg")), w, h)
+}
+
+fn has(s: &str, what: &[&str], file: &str) {
+    for w in what {
+        assert!(s.contains(w), "{file}: no \"{w}\"");
+    }
+}
+
+const DETUMBLE_FIGURES: [&str; 4] = ["pass_rate", "final_rate", "detumble_time", "sensitivity"];
+
+/// Failures at the highest rate driven by the tumble axis: every figure, the labels, the
+/// sensitivity ranking (the planted input first) and the index.
+#[test]
+fn mixed_campaign_report() {
+    let dir = campaign_dir("mixed", Outcome::Mixed, false);
+    let out = check_report(&dir, &DETUMBLE_FIGURES);
+    has(
+        &text(&out, "pass_rate"),
+        &["Pass rate (%)", "Initial tumble rate (deg/s)", "requirement ≥ 90 % (observed)", "95 % interval (Wilson)", "requirement PASSED"],
+        "pass_rate",
+    );
+    has(&text(&out, "final_rate"), &["Final |ω| (deg/s)", "criterion 0.5 deg/s", "passed (", "failed ("], "final_rate");
+    has(&text(&out, "detumble_time"), &["Runs detumbled (%)", "Time to detumble (min)", "5 deg/s: 100 % of 40"], "detumble_time");
+    let sens = text(&out, "sensitivity");
+    has(&sens, &["axis x", "com offset x (m)", "the 40 runs at the 1 grid point(s) with both passes and failures"], "sensitivity");
+    // The planted dependence ranks first.
+    let first = sens.find("axis x · p").expect("axis x panel");
+    for other in ["axis y · p", "axis z · p", "com offset x (m) · p"] {
+        assert!(sens.find(other).is_none_or(|k| k > first), "{other} before axis x");
+    }
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    has(
+        &md,
+        &[
+            "# Campaign report: mixed",
+            "A test campaign (mixed).",
+            "| seed | 4242 |",
+            "| wall time | 12.5 s on 2 thread(s) |",
+            "| tool version | adcs-mc 0.1.0 |",
+            "| initial.rate_deg_s | runs | pass rate |",
+            "Requirement: observed pass rate",
+            "![",
+            "| `initial_axis_x` |",
+        ],
+        "index.md",
+    );
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    has(&html, &["<h1>Campaign report: mixed</h1>", "<th>initial.rate_deg_s</th>", "<strong>PASSED</strong>"], "index.html");
+}
+
+/// Every run passed: nothing to attribute, yet no figure is empty.
+#[test]
+fn all_pass_campaign_report() {
+    let dir = campaign_dir("all_pass", Outcome::AllPass, false);
+    let out = check_report(&dir, &DETUMBLE_FIGURES);
+    has(&text(&out, "sensitivity"), &["every run passed: no failure to attribute"], "sensitivity");
+    has(&text(&out, "final_rate"), &["passed (160)", "failed (0)"], "final_rate");
+    has(&text(&out, "detumble_time"), &["30 deg/s: 100 % of 40"], "detumble_time");
+}
+
+/// Every run failed: the requirement fails, no run detumbles, no figure is empty.
+#[test]
+fn all_fail_campaign_report() {
+    let dir = campaign_dir("all_fail", Outcome::AllFail, false);
+    let out = check_report(&dir, &DETUMBLE_FIGURES);
+    has(&text(&out, "sensitivity"), &["every run failed"], "sensitivity");
+    has(&text(&out, "pass_rate"), &["requirement FAILED"], "pass_rate");
+    has(&text(&out, "detumble_time"), &["5 deg/s: 0 % of 40"], "detumble_time");
+    has(&text(&out, "final_rate"), &["passed (0)", "failed (160)"], "final_rate");
+}
+
+/// A tracking campaign adds the pointing-error distribution and the wheel momentum
+/// against its limit (from the base scenario).
+#[test]
+fn tracking_campaign_report() {
+    let dir = campaign_dir("tracking", Outcome::Mixed, true);
+    let mut figs = DETUMBLE_FIGURES.to_vec();
+    figs.extend(["pointing_error", "wheel_momentum"]);
+    let out = check_report(&dir, &figs);
+    has(&text(&out, "pointing_error"), &["Steady pointing error (deg)", "requirement ≤ 5 deg", "mean over the window"], "pointing");
+    has(&text(&out, "wheel_momentum"), &["Peak wheel momentum (mN m s)", "momentum limit 57 mN m s"], "wheels");
+}
+
+/// What is not a finished campaign directory is an input error naming the file; the
+/// command exits with 2 for it.
+#[test]
+fn not_a_campaign_directory() {
+    let dir = tmp("empty");
+    let e = write_report(&dir, None, &ReportOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("manifest.json"), "{e}");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_adcs-mc")).args(["report", dir.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(pretty("sensors_gyro_initial_bias_x_rad_s"), "gyro initial bias x (rad/s)");
+}
