@@ -295,7 +295,7 @@ fn mixed_campaign_report() {
         "index.md",
     );
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
-    has(&html, &["<h1>Campaign report: mixed</h1>", "<th>initial.rate_deg_s</th>", "<strong>PASSED</strong>"], "index.html");
+    has(&html, &["<h1>Campaign report: mixed</h1>", "<th class=\"r\">initial.rate_deg_s</th>", "<strong>PASSED</strong>"], "index.html");
 }
 
 /// Every run passed: nothing to attribute, yet no figure is empty.

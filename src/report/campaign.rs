@@ -466,7 +466,8 @@ fn ramp(i: usize, n: usize) -> plotters::style::RGBColor {
     if n <= 1 {
         return VIRIDIS[2];
     }
-    VIRIDIS[(i * 7 / (n - 1)).min(7)]
+    // The lightest step (yellow) is too faint on white.
+    VIRIDIS[(i * 6 / (n - 1)).min(6)]
 }
 
 /// Requirement facts from the manifest.
@@ -938,10 +939,15 @@ fn markdown_html(md: &str, dir: &Path) -> String {
             i += 1;
         } else if l.starts_with('|') {
             let mut rows: Vec<Vec<String>> = Vec::new();
+            // Column alignment from the delimiter row ("---:" right, else left).
+            let mut right: Vec<bool> = Vec::new();
             while i < lines.len() && lines[i].trim_start().starts_with('|') {
                 let cells: Vec<String> =
                     lines[i].trim().trim_matches('|').split('|').map(|c| c.trim().to_string()).collect();
-                if !cells.iter().all(|c| c.chars().all(|ch| ch == '-' || ch == ':')) {
+                let delimiter = cells.iter().all(|c| c.contains('-') && c.chars().all(|ch| ch == '-' || ch == ':'));
+                if delimiter {
+                    right = cells.iter().map(|c| c.ends_with(':')).collect();
+                } else {
                     rows.push(cells);
                 }
                 i += 1;
@@ -950,8 +956,9 @@ fn markdown_html(md: &str, dir: &Path) -> String {
             for (r, row) in rows.iter().enumerate() {
                 let tag = if r == 0 { "th" } else { "td" };
                 h.push_str("<tr>");
-                for c in row {
-                    let _ = write!(h, "<{tag}>{}</{tag}>", inline_html(c));
+                for (k, c) in row.iter().enumerate() {
+                    let align = if right.get(k).copied().unwrap_or(false) { " class=\"r\"" } else { "" };
+                    let _ = write!(h, "<{tag}{align}>{}</{tag}>", inline_html(c));
                 }
                 h.push_str("</tr>\n");
             }
@@ -1034,7 +1041,7 @@ fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity]) -> Strin
     }
     let wall = m["total_wall_time_s"].as_f64().or(m["wall_time_s"].as_f64());
     let res = &m["results"];
-    let _ = writeln!(s, "| | |\n|---|---|");
+    let _ = writeln!(s, "| fact | value |\n|---|---|");
     let rows: Vec<(&str, String)> = vec![
         ("campaign file", m["campaign_file"].as_str().map(|c| format!("`{c}`")).unwrap_or_default()),
         ("campaign SHA-256", m["campaign_sha256"].as_str().map(|c| format!("`{c}`")).unwrap_or_default()),
@@ -1136,7 +1143,7 @@ fn caption(stem: &str) -> &'static str {
     }
 }
 
-const HTML_HEAD: &str = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>{TITLE}</title>\n<style>\nbody{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;color:#1e1e1e;line-height:1.45}\ntable{border-collapse:collapse;margin:1em 0;font-size:0.9em}\nth,td{border:1px solid #ccc;padding:4px 8px;text-align:right}\nth{background:#f0f0f0}\ntd:first-child,th:first-child{text-align:left}\nimg{max-width:100%;border:1px solid #ddd}\nfigure{margin:0.5em 0 2em 0}\ncode{font-size:0.9em;background:#f4f4f4;padding:0 3px}\n</style></head><body>\n";
+const HTML_HEAD: &str = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>{TITLE}</title>\n<style>\nbody{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1300px;margin:2em auto;padding:0 1em;color:#1e1e1e;line-height:1.45}\ntable{border-collapse:collapse;margin:1em 0;font-size:0.9em}\nth,td{border:1px solid #ccc;padding:4px 8px;text-align:left}\nth{background:#f0f0f0}\n.r{text-align:right}\nimg{max-width:100%;border:1px solid #ddd}\nfigure{margin:0.5em 0 2em 0}\ncode{font-size:0.9em;background:#f4f4f4;padding:0 3px}\n</style></head><body>\n";
 
 /// Writes the report of the campaign in `dir` into `out` (default `dir/report`):
 /// the figures, `index.md` and `index.html`; returns the files written.
@@ -1222,8 +1229,11 @@ mod tests {
         let h = markdown_html("# T\n\nsome **bold** `c`\n\n| a | b |\n|---|---:|\n| 1 | <2 |\n\n- i\n", Path::new("."));
         assert!(h.contains("<h1>T</h1>"));
         assert!(h.contains("<strong>bold</strong> <code>c</code>"));
-        assert!(h.contains("<th>a</th><th>b</th>"));
-        assert!(h.contains("<td>&lt;2</td>"));
+        assert!(h.contains("<th>a</th><th class=\"r\">b</th>"));
+        assert!(h.contains("<td class=\"r\">&lt;2</td>"));
+        // An empty header row is a row, not the delimiter.
+        let e = markdown_html("| | |\n|---|---|\n| k | v |\n", Path::new("."));
+        assert_eq!(e.matches("<tr>").count(), 2);
         assert!(h.contains("<li>i</li>"));
     }
 }
