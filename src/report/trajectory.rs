@@ -513,6 +513,7 @@ fn disturbance_torques(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
     let n = ctx.t.len();
     let mut sum = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     let mut any = false;
+    let mut zero_gaps = Vec::new();
     for (key, name, color) in kinds {
         let mut c = Vec::new();
         let mut present = true;
@@ -533,9 +534,18 @@ fn disturbance_torques(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
             format!("{name} (zero)")
         } else {
             any = true;
+            if mag.iter().any(|x| *x == 0.0) {
+                zero_gaps.push(name);
+            }
             name.to_string()
         };
-        p.series.push(ctx.line(&label, color, 1, mag));
+        p.series.push(ctx.line(&label, color, 2, mag));
+    }
+    if !zero_gaps.is_empty() {
+        p.notes.push(format!(
+            "gaps: zero values cannot be drawn on a log axis ({} zero in some samples, e.g. in eclipse)",
+            zero_gaps.join(", ")
+        ));
     }
     if any {
         p.series.push(ctx.line("sum of disturbances", lighten(palette::BLACK, 0.4), 2, norm3(&sum[0], &sum[1], &sum[2])));
