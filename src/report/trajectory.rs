@@ -534,7 +534,7 @@ fn disturbance_torques(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
             format!("{name} (zero)")
         } else {
             any = true;
-            if mag.iter().any(|x| *x == 0.0) {
+            if mag.contains(&0.0) {
                 zero_gaps.push(name);
             }
             name.to_string()
