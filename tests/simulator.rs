@@ -319,3 +319,33 @@ fn magnetometer_fixes_without_sun_bound_the_eclipse_drift() {
     eprintln!("pointing max {:.2} -> {:.2} deg", gyro_only.pointing_err_max_deg, with_mag.pointing_err_max_deg);
     assert!(with_mag.pointing_err_max_deg < 0.5 * gyro_only.pointing_err_max_deg);
 }
+
+/// Re-acquisition: a 1e-3 rad/s gyro bias (no noise otherwise) turns the propagated
+/// estimate by ~120 deg during the eclipse, so the tracking law points the Sun sensor
+/// away and no Sun fix comes back by itself. When the onboard ephemeris says the Sun is
+/// up but no Sun fix has come for fsw.reacquire_after_s (60 s), the flight software takes
+/// magnetometer-nadir fixes again and recovers: pointing below 1 deg over the last 20
+/// minutes (in sunlight, away from the subsolar point). With re-acquisition pushed out of
+/// the run, the pointing error there stays above 30 deg.
+#[test]
+fn lost_sun_is_reacquired_after_the_eclipse() {
+    let mut s = Scenario::default();
+    s.sensors.noise = false;
+    s.sensors.gyro.initial_bias_rad_s = [0.0, 0.0, 1e-3];
+    s.mission.mode = MissionMode::Track;
+    s.initial.rate_deg_s = 1.0;
+    s.simulation.sample_s = 10.0;
+    let tail = |tr: &Trajectory| {
+        let p = tr.column("pointing_err_deg").unwrap();
+        let t = tr.column("t_s").unwrap();
+        p.iter().zip(&t).filter(|(_, t)| (4300.0..5500.0).contains(*t)).map(|(p, _)| *p).fold(0.0, f64::max)
+    };
+    let (_, tr) = run(&s);
+    let recovered = tail(&tr);
+    s.fsw.reacquire_after_s = 1e9;
+    let (_, tr) = run(&s);
+    let lost = tail(&tr);
+    eprintln!("pointing after the eclipse: {recovered:.3} deg with re-acquisition, {lost:.1} deg without");
+    assert!(recovered < 1.0, "{recovered}");
+    assert!(lost > 30.0, "{lost}");
+}

@@ -253,6 +253,9 @@ pub struct FswSpec {
     pub acquisition: Acquisition,
     /// Estimate while the Sun is out of view (eclipse, outside the field of view).
     pub without_sun: WithoutSun,
+    /// Acquire again (see `acquisition`) when the Sun should be up but no Sun fix has been
+    /// made for this long, s.
+    pub reacquire_after_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -456,6 +459,7 @@ impl Default for FswSpec {
             min_separation_deg: 10.0,
             acquisition: Acquisition::MagnetometerNadir,
             without_sun: WithoutSun::Propagate,
+            reacquire_after_s: 60.0,
         }
     }
 }
@@ -774,6 +778,7 @@ impl Scenario {
         positive("actuators.wheels.max_torque_Nm", self.actuators.wheels.max_torque_nm)?;
         positive("actuators.wheels.max_momentum_Nms", self.actuators.wheels.max_momentum_nms)?;
         non_negative("fsw.min_separation_deg", self.fsw.min_separation_deg)?;
+        positive("fsw.reacquire_after_s", self.fsw.reacquire_after_s)?;
         if self.fsw.min_separation_deg >= 90.0 {
             return Err(invalid("fsw.min_separation_deg", self.fsw.min_separation_deg, "an angle below 90 deg"));
         }

@@ -86,8 +86,8 @@ struct Fsw {
     sun_fresh: bool,
     /// Last nadir sample.
     nadir: Option<Held>,
-    /// A Sun-based fix has been made (acquisition is over).
-    sun_fixed: bool,
+    /// Time of the last Sun-based fix (None before the first: acquisition).
+    last_sun_fix: Option<f64>,
     q_est: Option<Quat>,
     modes: ModeLogic,
     m_cmd: Vector3<f64>,
@@ -298,7 +298,7 @@ impl Simulator {
             sun: None,
             sun_fresh: false,
             nadir: None,
-            sun_fixed: false,
+            last_sun_fix: None,
             q_est: None,
             modes: ModeLogic::new(
                 s.mission.mode,
@@ -531,18 +531,23 @@ impl Simulator {
                     };
                     if let Ok(q) = result {
                         fsw.q_est = Some(q);
-                        fsw.sun_fixed = true;
+                        fsw.last_sun_fix = Some(t);
                     }
                 }
             }
         }
         // 3. Acquisition: until the first Sun fix, take coarse fixes from the magnetometer
         //    against the onboard field model and the nadir vector, so that tracking can turn
-        //    the Sun into the Sun sensor's view.
+        //    the Sun into the Sun sensor's view; the same when the Sun has been lost.
         // Optionally the same fixes replace pure gyro propagation whenever the Sun is out
         // of view later on (fsw.without_sun), which bounds the drift of an unestimated
         // gyro bias through eclipses.
-        let acquiring = !fsw.sun_fixed && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
+        // Lost: the onboard ephemeris says the Sun is up (no eclipse) but no Sun fix has
+        // been made for fsw.reacquire_after_s, e.g. because an estimate that drifted in the
+        // eclipse pointed the Sun sensor away: acquire again.
+        let lost = fsw.last_sun_fix.is_some_and(|t0| !env.eclipse && t - t0 > self.scenario.fsw.reacquire_after_s);
+        let acquiring = (fsw.last_sun_fix.is_none() || lost)
+            && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
         let sunless = fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
         if acquiring || sunless {
             if let Some(nadir) = fsw.nadir {
