@@ -9,6 +9,7 @@ use adcs_mc::sim::parquet::write_trajectory;
 use adcs_mc::sim::record::{outcome_json, Trajectory};
 use adcs_mc::sim::simulator::Simulator;
 use adcs_mc::campaign::runner::{self, RunError, RunOptions, Shard};
+use adcs_mc::campaign::slurm;
 use adcs_mc::campaign::spec::Campaign;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
@@ -125,6 +126,37 @@ enum Command {
         /// Where to write the time history (Parquet).
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Write (and with --submit, submit) a Slurm job array of N shards and its merge job.
+    ///
+    /// Task K runs `adcs-mc run CAMPAIGN --shard K/N --out DIR/shards/K --resume`; the
+    /// merge job runs `adcs-mc merge DIR/shards/* --out DIR` when every task has ended.
+    /// The scripts are DIR/slurm/campaign.sbatch and DIR/slurm/merge.sbatch.
+    Slurm {
+        /// Campaign file.
+        campaign: PathBuf,
+        /// Output directory: shards in DIR/shards/K, merged results in DIR.
+        #[arg(long)]
+        out: PathBuf,
+        /// Number of shards (array tasks).
+        #[arg(long)]
+        shards: u64,
+        /// Slurm partition (default: the cluster's default partition).
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit of each task, as sbatch takes it (e.g. 2:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per task; each task runs with as many threads.
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: u32,
+        /// Submit the array and the merge job with sbatch and print their job ids.
+        #[arg(long)]
+        submit: bool,
+        /// With --submit: only these tasks, e.g. "3" or "2,5-7" (resubmitting failed
+        /// tasks; each resumes its shard), and a new merge job after them.
+        #[arg(long, value_name = "LIST", requires = "submit")]
+        tasks: Option<String>,
     },
     /// Merge the output directories of the shards of one campaign.
     Merge {
@@ -301,6 +333,58 @@ fn main() -> ExitCode {
             };
             match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
                 Ok(f) => report(&f, &out),
+                Err(e) => run_error(e),
+            }
+        }
+        Command::Slurm { campaign, out, shards, partition, time, cpus_per_task, submit, tasks } => {
+            let (c, text) = match load_campaign(&campaign) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let bin = match std::env::current_exe() {
+                Ok(b) => b,
+                Err(e) => {
+                    eprintln!("error: cannot tell where this adcs-mc binary is: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            let opts = slurm::SlurmOptions { shards, partition, time, cpus_per_task };
+            let scripts = match slurm::write_scripts(&bin, &campaign, &text, &c, &out, &opts) {
+                Ok(s) => s,
+                Err(e) => return run_error(e),
+            };
+            if shards > c.chunk_count() {
+                eprintln!(
+                    "note: {shards} shards of {} chunks ({} runs, chunks of {}): {} task(s) will have no run to do",
+                    c.chunk_count(),
+                    c.total_runs(),
+                    c.chunk_size,
+                    shards - c.chunk_count()
+                );
+            } else if c.chunk_count() % shards != 0 {
+                eprintln!(
+                    "note: {} chunks of {} runs do not divide into {shards} equal shards: tasks run {} or {} chunks",
+                    c.chunk_count(),
+                    c.chunk_size,
+                    c.chunk_count() / shards,
+                    c.chunk_count() / shards + 1
+                );
+            }
+            println!("wrote {}", scripts.array.display());
+            println!("wrote {}", scripts.merge.display());
+            if !submit {
+                println!("submit with: adcs-mc slurm {} --out {} --shards {shards} --submit (same options)", campaign.display(), out.display());
+                println!("or by hand:  A=$(sbatch --parsable {}) && sbatch --dependency=afterany:$A {}", scripts.array.display(), scripts.merge.display());
+                return ExitCode::SUCCESS;
+            }
+            match slurm::submit(&scripts, shards, tasks.as_deref(), &slurm::sbatch_program()) {
+                Ok(j) => {
+                    println!("array job: {} (tasks {} of {shards})", j.array_job, j.tasks);
+                    println!("merge job: {} (after every task has ended)", j.merge_job);
+                    println!("watch: squeue -j {},{}; logs in {}", j.array_job, j.merge_job, scripts.logs.display());
+                    println!("a failed task K: adcs-mc slurm {} --out {} --shards {shards} --submit --tasks K", campaign.display(), out.display());
+                    ExitCode::SUCCESS
+                }
                 Err(e) => run_error(e),
             }
         }

@@ -7,10 +7,11 @@
 //! [`spec`] (file -> [`spec::Campaign`]) -> [`runner`] (run index -> scenario -> outcome,
 //! chunks, resume, shards) -> [`tables`] (Parquet) -> [`summary`] (statistics, table).
 //! [`dispersion`] holds the distributions and samplers, [`streams`] the per-run random
-//! streams.
+//! streams, [`slurm`] the job-array scripts that run the shards of a campaign on Slurm.
 
 pub mod dispersion;
 pub mod runner;
+pub mod slurm;
 pub mod spec;
 pub mod streams;
 pub mod summary;

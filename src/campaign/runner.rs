@@ -662,9 +662,17 @@ fn finalize(c: &Campaign, out: &Path, chunks: &[u64], mut manifest: Value, facts
     let files: Vec<PathBuf> = chunks.iter().map(|ch| tables::chunk_path(out, *ch)).collect();
     let mut accs = summary::new_accs(c);
     let runs_path = out.join("runs.parquet");
-    let rows = tables::assemble(&files, &runs_path, |df| {
-        summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars { path: runs_path.display().to_string(), source })
-    })?;
+    let rows = if files.is_empty() {
+        // A shard with no chunk (more shards than chunks): its table has the columns and
+        // no rows, so that every task of a job array ends the same way.
+        let mut df = tables::frame(&tables::run_columns(&c.input_columns()), &[]).map_err(summary::table_err(&runs_path))?;
+        write_frame_atomic(&mut df, &runs_path)?;
+        0
+    } else {
+        tables::assemble(&files, &runs_path, |df| {
+            summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars { path: runs_path.display().to_string(), source })
+        })?
+    };
     let (points, verdict) = summary::summarize(c, &mut accs, evaluate);
     let sp = out.join("summary.parquet");
     let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
@@ -733,6 +741,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     let mut wall_max: f64 = 0.0;
     let mut threads_max = 0u64;
     let mut parts = Vec::new();
+    let mut given: Vec<GivenShard> = Vec::new();
     for s in shards {
         let m = read_json(&s.join("manifest.json"))
             .map_err(|_| RunError::Input(format!("{}: no readable manifest.json; not a campaign output directory", s.display())))?;
@@ -747,11 +756,19 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
                 )));
             }
         }
-        for ch in read_finished(s) {
-            if let Some(prev) = owner.insert(ch, s.clone()) {
+        let finished = read_finished(s);
+        for ch in &finished {
+            if let Some(prev) = owner.insert(*ch, s.clone()) {
                 return Err(RunError::Input(format!("chunk {} is in both {} and {}", ch + 1, prev.display(), s.display())));
             }
         }
+        given.push(GivenShard {
+            dir: s.clone(),
+            shard: m["shard"]["index"].as_u64().zip(m["shard"]["count"].as_u64()).map(|(index, count)| Shard { index, count }),
+            complete: m["complete"] == json!(true),
+            finished: finished.len() as u64,
+            campaign_file: m["campaign_file"].as_str().unwrap_or("CAMPAIGN.json").to_string(),
+        });
         let w = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
         wall_sum += w;
         wall_max = wall_max.max(w);
@@ -759,15 +776,8 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         parts.push(json!({"dir": s.display().to_string(), "shard": m["shard"], "wall_time_s": w, "threads": m["threads"]}));
     }
     let missing: Vec<u64> = (0..c.chunk_count()).filter(|ch| !owner.contains_key(ch)).collect();
-    if !missing.is_empty() {
-        let list: Vec<String> = missing.iter().take(10).map(|m| (m + 1).to_string()).collect();
-        return Err(RunError::Input(format!(
-            "merge: {} of {} chunks are missing (chunks {}{}); finish the shards (adcs-mc run --resume --shard K/N) first",
-            missing.len(),
-            c.chunk_count(),
-            list.join(", "),
-            if missing.len() > 10 { ", ..." } else { "" }
-        )));
+    if let Some(e) = unfinished_shards(c.chunk_count(), &missing, &given) {
+        return Err(RunError::Input(e));
     }
     if out.exists() && !dir_is_empty(out) {
         if !force {
@@ -821,6 +831,65 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     finalize(&c, out, &chunks, manifest, &facts, true)
 }
 
+/// What `merge` knows of one shard directory it was given.
+struct GivenShard {
+    dir: PathBuf,
+    /// None for the output of an unsharded run.
+    shard: Option<Shard>,
+    /// Whether its run completed (manifest `complete: true`).
+    complete: bool,
+    /// Chunks listed as finished there.
+    finished: u64,
+    campaign_file: String,
+}
+
+/// Why the shards `given` cannot be merged yet (chunks `missing` of `chunks`), naming each
+/// shard that is unfinished and, when the given shards are all K/N of one N, each shard
+/// that is missing; None if every chunk is there and every shard's run completed.
+fn unfinished_shards(chunks: u64, missing: &[u64], given: &[GivenShard]) -> Option<String> {
+    let mut lines = Vec::new();
+    for g in given.iter().filter(|g| !g.complete) {
+        let what = match g.shard {
+            Some(s) => {
+                let mine = (0..chunks).filter(|ch| s.owns(*ch)).count();
+                format!("shard {}/{} ({}) is unfinished: {} of {mine} chunks done", s.index, s.count, g.dir.display(), g.finished)
+            }
+            None => format!("{} is unfinished: {} of {chunks} chunks done", g.dir.display(), g.finished),
+        };
+        let shard_arg = g.shard.map(|s| format!(" --shard {}/{}", s.index, s.count)).unwrap_or_default();
+        lines.push(format!("{what}; resume it: adcs-mc run {}{shard_arg} --out {} --resume", g.campaign_file, g.dir.display()));
+    }
+    let counts: BTreeSet<Option<u64>> = given.iter().map(|g| g.shard.map(|s| s.count)).collect();
+    if let (1, Some(Some(n))) = (counts.len(), counts.first()) {
+        let present: BTreeSet<u64> = given.iter().filter_map(|g| g.shard.map(|s| s.index)).collect();
+        let absent: BTreeSet<u64> = missing.iter().map(|ch| ch % n + 1).filter(|k| !present.contains(k)).collect();
+        for k in absent {
+            let owned = missing.iter().filter(|ch| **ch % n + 1 == k).count();
+            let file = given.first().map(|g| g.campaign_file.as_str()).unwrap_or("CAMPAIGN.json");
+            lines.push(format!(
+                "shard {k}/{n} is missing: no directory given for it ({owned} chunk(s)); run it: adcs-mc run {file} --shard {k}/{n} --out DIR"
+            ));
+        }
+    }
+    if missing.is_empty() && lines.is_empty() {
+        return None;
+    }
+    let mut head = String::from("merge: refused: the shards are not all finished");
+    if !missing.is_empty() {
+        let list: Vec<String> = missing.iter().take(10).map(|m| (m + 1).to_string()).collect();
+        head += &format!(
+            " ({} of {chunks} chunks are missing: chunks {}{})",
+            missing.len(),
+            list.join(", "),
+            if missing.len() > 10 { ", ..." } else { "" }
+        );
+    }
+    if lines.is_empty() {
+        lines.push("give the directories of all the shards (adcs-mc run --shard K/N), finished".into());
+    }
+    Some(format!("{head}:\n  - {}", lines.join("\n  - ")))
+}
+
 /// Result of `rerun`.
 #[derive(Debug)]
 pub struct Rerun {
@@ -868,4 +937,99 @@ fn stored_row(plan: &Plan, dir: &Path, run_id: u64) -> Result<Option<polars::pre
     };
     let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
     Ok(ids.iter().position(|i| *i == run_id).map(|k| df.slice(k as i64, 1)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs of each of `n` shards of `total` runs in chunks of `cs`.
+    fn shard_runs(total: u64, cs: u64, n: u64) -> Vec<Vec<u64>> {
+        let chunks = total.div_ceil(cs);
+        (1..=n)
+            .map(|k| {
+                let s = Shard { index: k, count: n };
+                (0..chunks).filter(|ch| s.owns(*ch)).flat_map(|ch| ch * cs..((ch + 1) * cs).min(total)).collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn shards_are_disjoint_complete_and_balanced() {
+        for total in 0..=130u64 {
+            for cs in [1, 2, 3, 8, 64] {
+                let chunks = total.div_ceil(cs);
+                for n in 1..=(total + 6) {
+                    let parts = shard_runs(total, cs, n);
+                    // Disjoint and complete: every run in exactly one shard.
+                    let mut seen = vec![0u32; total as usize];
+                    for p in &parts {
+                        for r in p {
+                            seen[*r as usize] += 1;
+                        }
+                    }
+                    assert!(seen.iter().all(|c| *c == 1), "total {total}, chunk {cs}, N {n}: {seen:?}");
+                    // Balanced: shards differ by at most one chunk, so by at most one run
+                    // with one-run chunks and by at most chunk_size runs in general.
+                    let counts: Vec<u64> = (1..=n).map(|k| (0..chunks).filter(|ch| Shard { index: k, count: n }.owns(*ch)).count() as u64).collect();
+                    let (lo, hi) = (counts.iter().min().unwrap(), counts.iter().max().unwrap());
+                    assert!(hi - lo <= 1, "total {total}, chunk {cs}, N {n}: chunks per shard {counts:?}");
+                    let sizes: Vec<u64> = parts.iter().map(|p| p.len() as u64).collect();
+                    let (lo, hi) = (sizes.iter().min().unwrap(), sizes.iter().max().unwrap());
+                    assert!(hi - lo <= cs, "total {total}, chunk {cs}, N {n}: runs per shard {sizes:?}");
+                    if cs == 1 {
+                        assert!(hi - lo <= 1, "total {total}, N {n}: runs per shard {sizes:?}");
+                    }
+                    // More shards than chunks: the extra shards are empty, the others hold one chunk.
+                    if n > chunks {
+                        assert_eq!(counts.iter().filter(|c| **c == 0).count() as u64, n - chunks);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn shard_parse() {
+        assert_eq!(Shard::parse("2/8"), Ok(Shard { index: 2, count: 8 }));
+        assert_eq!(Shard::parse(" 8 / 8 "), Ok(Shard { index: 8, count: 8 }));
+        for bad in ["0/4", "5/4", "1/0", "x/2", "2", "1/-3"] {
+            assert!(Shard::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    fn given(k: u64, n: u64, complete: bool, finished: u64) -> GivenShard {
+        GivenShard {
+            dir: PathBuf::from(format!("out/shards/{k}")),
+            shard: Some(Shard { index: k, count: n }),
+            complete,
+            finished,
+            campaign_file: "c.json".into(),
+        }
+    }
+
+    #[test]
+    fn merge_names_the_missing_and_unfinished_shards() {
+        // 8 chunks, 4 shards of 2 chunks: shard 2 killed after one chunk (chunk 6 missing),
+        // shard 4 never started (chunks 4 and 8 missing).
+        let g = vec![given(1, 4, true, 2), given(2, 4, false, 1), given(3, 4, true, 2)];
+        let e = unfinished_shards(8, &[3, 5, 7], &g).unwrap();
+        assert!(e.contains("3 of 8 chunks are missing: chunks 4, 6, 8"), "{e}");
+        assert!(e.contains("shard 2/4 (out/shards/2) is unfinished: 1 of 2 chunks done"), "{e}");
+        assert!(e.contains("adcs-mc run c.json --shard 2/4 --out out/shards/2 --resume"), "{e}");
+        assert!(e.contains("shard 4/4 is missing: no directory given for it (2 chunk(s))"), "{e}");
+        assert!(!e.contains("shard 1/4") && !e.contains("shard 3/4"), "{e}");
+        // Every chunk there, but one shard's run never completed (killed while finishing).
+        let g = vec![given(1, 2, true, 1), given(2, 2, false, 1)];
+        let e = unfinished_shards(2, &[], &g).unwrap();
+        assert!(e.contains("shard 2/2 (out/shards/2) is unfinished: 1 of 1 chunks done"), "{e}");
+        assert!(!e.contains("missing"), "{e}");
+        // All done.
+        let g = vec![given(2, 2, true, 1), given(1, 2, true, 1)];
+        assert!(unfinished_shards(2, &[], &g).is_none());
+        // Shards of different N: chunks are named, not shards.
+        let g = vec![given(1, 2, true, 2), given(2, 4, true, 1)];
+        let e = unfinished_shards(4, &[3], &g).unwrap();
+        assert!(e.contains("1 of 4 chunks are missing: chunks 4"), "{e}");
+    }
 }

@@ -1,0 +1,355 @@
+//! A campaign as a Slurm job array: `adcs-mc slurm`.
+//!
+//! Slurm runs the campaign as it is: task K of an array of N runs
+//! `adcs-mc run CAMPAIGN --shard K/N --out DIR/shards/K --threads C --resume`, and a merge
+//! job that depends on the whole array (`afterany`) runs
+//! `adcs-mc merge DIR/shards/* --out DIR --force` once every task has ended. Because each
+//! task resumes its shard, a failed or cancelled task is resubmitted on its own
+//! (`sbatch --array=K DIR/slurm/campaign.sbatch`, or `adcs-mc slurm ... --submit --tasks K`,
+//! which also queues a new merge), and the merge refuses, naming the shard, while any
+//! shard is missing or unfinished ([`crate::campaign::runner::merge`]).
+//!
+//! The scripts name absolute paths (the binary that wrote them, the campaign file, `DIR`)
+//! so that they run from any working directory on nodes that see the same file system,
+//! and each task first checks the campaign file's SHA-256 against the one the scripts
+//! were written for, so an edited campaign fails the task at once instead of running a
+//! shard of another campaign.
+
+use crate::campaign::runner::{sha256_hex, RunError, TOOL_VERSION};
+use crate::campaign::spec::Campaign;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Options of `adcs-mc slurm`.
+#[derive(Debug, Clone)]
+pub struct SlurmOptions {
+    /// Number of shards (array tasks), N >= 1.
+    pub shards: u64,
+    pub partition: Option<String>,
+    /// Time limit of each task and of the merge (`--time`, any format sbatch takes).
+    pub time: Option<String>,
+    /// CPUs of each task, also its `--threads`.
+    pub cpus_per_task: u32,
+}
+
+/// The scripts written into `DIR/slurm/`.
+#[derive(Debug, Clone)]
+pub struct Scripts {
+    pub array: PathBuf,
+    pub merge: PathBuf,
+    pub logs: PathBuf,
+}
+
+/// Job ids of a submission.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Submitted {
+    pub array_job: u64,
+    pub merge_job: u64,
+    /// The `--array` list submitted.
+    pub tasks: String,
+}
+
+fn input(msg: String) -> RunError {
+    RunError::Input(msg)
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io { path: path.display().to_string(), source }
+}
+
+/// `s` as one word for bash (single quotes, `'` as `'\''`).
+pub fn shell_quote(s: &str) -> String {
+    if !s.is_empty() && s.bytes().all(|b| b.is_ascii_alphanumeric() || b"/._-+=:,@%".contains(&b)) {
+        return s.to_string();
+    }
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+/// A path as it can stand in an `#SBATCH` line (which sbatch reads without a shell):
+/// no whitespace, quotes or backslashes; `%` doubled (sbatch's file name patterns).
+fn sbatch_path(p: &Path, what: &str) -> Result<String, RunError> {
+    let s = p.to_str().ok_or_else(|| input(format!("{what} {}: not valid UTF-8", p.display())))?;
+    if s.chars().any(|c| c.is_whitespace() || c.is_control() || "'\"\\".contains(c)) {
+        return Err(input(format!(
+            "{what} {s}: Slurm's #SBATCH lines cannot carry a path with spaces, quotes or backslashes; choose another --out"
+        )));
+    }
+    Ok(s.replace('%', "%%"))
+}
+
+/// A value of an `#SBATCH` option given by the user: one word.
+fn sbatch_word(v: &str, what: &str) -> Result<String, RunError> {
+    if v.is_empty() || v.chars().any(|c| c.is_whitespace() || c.is_control() || "'\"\\#".contains(c)) {
+        return Err(input(format!("--{what} {v:?}: expected one word, as sbatch takes it (e.g. --{what} {})", if what == "time" { "1:00:00" } else { "batch" })));
+    }
+    Ok(v.to_string())
+}
+
+/// Absolute form of `p` (canonical if it exists, else joined to the working directory).
+fn absolute(p: &Path) -> Result<PathBuf, RunError> {
+    if let Ok(c) = p.canonicalize() {
+        return Ok(c);
+    }
+    let cwd = std::env::current_dir().map_err(io_err(Path::new(".")))?;
+    Ok(cwd.join(p))
+}
+
+/// Parses an `--array`-style list of task indices ("3", "1,4", "2-5,7") within 1..=n and
+/// returns it normalised ("2-5,7").
+pub fn parse_tasks(s: &str, n: u64) -> Result<String, String> {
+    let mut picked = std::collections::BTreeSet::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        let (a, b) = match part.split_once('-') {
+            Some((a, b)) => (a.trim(), b.trim()),
+            None => (part, part),
+        };
+        let num = |x: &str| x.parse::<u64>().map_err(|_| format!("--tasks {s}: {part:?} is not a task number or a range A-B"));
+        let (a, b) = (num(a)?, num(b)?);
+        if a == 0 || b > n || a > b {
+            return Err(format!("--tasks {s}: tasks are numbered 1 to {n} (the shards)"));
+        }
+        picked.extend(a..=b);
+    }
+    // Back to ranges.
+    let v: Vec<u64> = picked.into_iter().collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < v.len() {
+        let mut j = i;
+        while j + 1 < v.len() && v[j + 1] == v[j] + 1 {
+            j += 1;
+        }
+        out.push(if i == j { v[i].to_string() } else { format!("{}-{}", v[i], v[j]) });
+        i = j + 1;
+    }
+    Ok(out.join(","))
+}
+
+/// Parses a job id from sbatch's output: `--parsable` prints "ID" or "ID;CLUSTER", plain
+/// sbatch "Submitted batch job ID".
+pub fn parse_job_id(stdout: &str) -> Result<u64, String> {
+    for line in stdout.lines().rev() {
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let word = line.strip_prefix("Submitted batch job ").unwrap_or(line);
+        let id = word.split(';').next().unwrap_or("").trim();
+        if let Ok(n) = id.parse::<u64>() {
+            return Ok(n);
+        }
+        return Err(format!("sbatch printed {line:?}, not a job id"));
+    }
+    Err("sbatch printed nothing (expected a job id)".into())
+}
+
+/// The header lines common to both scripts.
+fn common_sbatch(o: &SlurmOptions) -> Result<String, RunError> {
+    let mut s = format!("#SBATCH --ntasks=1\n#SBATCH --cpus-per-task={}\n", o.cpus_per_task);
+    if let Some(p) = &o.partition {
+        s += &format!("#SBATCH --partition={}\n", sbatch_word(p, "partition")?);
+    }
+    if let Some(t) = &o.time {
+        s += &format!("#SBATCH --time={}\n", sbatch_word(t, "time")?);
+    }
+    Ok(s)
+}
+
+/// The job-array script: task K runs shard K/N into `out/shards/K`, resuming it.
+pub fn array_script(bin: &Path, campaign: &Path, sha256: &str, c: &Campaign, out: &Path, o: &SlurmOptions) -> Result<String, RunError> {
+    let n = o.shards;
+    let log = format!("{}/task-%a-job-%A.out", sbatch_path(&out.join("slurm").join("logs"), "--out")?);
+    let shards = out.join("shards");
+    let per = |k: u64| (0..c.chunk_count()).filter(|ch| ch % n == k - 1).map(|ch| c.chunk_runs(ch).count() as u64).sum::<u64>();
+    let (lo, hi) = (1..=n).map(per).fold((u64::MAX, 0), |(lo, hi), r| (lo.min(r), hi.max(r)));
+    let q = |p: &Path| shell_quote(&p.display().to_string());
+    Ok(format!(
+        r#"#!/bin/bash
+# adcs-mc campaign "{name}" as a Slurm job array of {n} tasks, written by `adcs-mc slurm`
+# (adcs-mc {version}). {total} runs in {chunks} chunks of up to {cs}; each task runs {per_task}.
+#
+# Task K runs shard K/{n} of the campaign into {shards_dir}/K and resumes whatever that
+# shard already finished, so a failed or cancelled task is resubmitted on its own:
+#   sbatch --array=K {array_path}
+# followed by the merge:  sbatch {merge_path}
+# (adcs-mc slurm CAMPAIGN --out DIR --shards {n} --submit --tasks K does both).
+#SBATCH --job-name=adcs-mc-{job}
+#SBATCH --array=1-{n}
+{common}#SBATCH --output={log}
+set -euo pipefail
+K="${{SLURM_ARRAY_TASK_ID:?this is a job array script: submit it with sbatch}}"
+CAMPAIGN={campaign}
+# The campaign must be the one these scripts were written for.
+if [ "$(sha256sum < "$CAMPAIGN" | cut -d' ' -f1)" != {sha} ]; then
+  echo "error: $CAMPAIGN changed since adcs-mc slurm wrote this script (SHA-256 {sha} then); write the scripts again" >&2
+  exit 2
+fi
+echo "adcs-mc: shard $K/{n} of $CAMPAIGN on $(hostname) with {cpus} CPU(s), job ${{SLURM_JOB_ID:-?}}"
+exec {bin} run "$CAMPAIGN" --shard "$K/{n}" --out {shards}/"$K" --threads {cpus} --resume
+"#,
+        name = c.name,
+        version = TOOL_VERSION,
+        total = c.total_runs(),
+        chunks = c.chunk_count(),
+        cs = c.chunk_size,
+        per_task = if lo == hi { format!("{lo} runs") } else { format!("{lo} to {hi} runs") },
+        shards_dir = shards.display(),
+        array_path = out.join("slurm").join("campaign.sbatch").display(),
+        merge_path = out.join("slurm").join("merge.sbatch").display(),
+        job = job_name(&c.name),
+        common = common_sbatch(o)?,
+        campaign = q(campaign),
+        sha = sha256,
+        cpus = o.cpus_per_task,
+        bin = q(bin),
+        shards = q(&shards),
+    ))
+}
+
+/// The merge script: merges every shard directory into `out`.
+pub fn merge_script(bin: &Path, c: &Campaign, out: &Path, o: &SlurmOptions) -> Result<String, RunError> {
+    let log = format!("{}/merge-job-%j.out", sbatch_path(&out.join("slurm").join("logs"), "--out")?);
+    let q = |p: &Path| shell_quote(&p.display().to_string());
+    // The merge itself is light: one CPU whatever the tasks have.
+    let one = SlurmOptions { cpus_per_task: 1, ..o.clone() };
+    Ok(format!(
+        r#"#!/bin/bash
+# Merge of the {n} shards of adcs-mc campaign "{name}", written by `adcs-mc slurm` (adcs-mc {version}).
+# Refuses, naming them, while shards are missing or unfinished (exit code 2); exit code
+# 3 means the merged campaign fails its requirement.
+#SBATCH --job-name=adcs-mc-{job}-merge
+{common}#SBATCH --output={log}
+set -euo pipefail
+shopt -s nullglob
+shards=({shards}/*)
+if [ ${{#shards[@]}} -eq 0 ]; then
+  echo "error: no shard directories in {shards_shown}: no task of the array has started" >&2
+  exit 2
+fi
+exec {bin} merge "${{shards[@]}}" --out {out} --force
+"#,
+        n = o.shards,
+        name = c.name,
+        version = TOOL_VERSION,
+        job = job_name(&c.name),
+        common = common_sbatch(&one)?,
+        shards = q(&out.join("shards")),
+        shards_shown = out.join("shards").display(),
+        bin = q(bin),
+        out = q(out),
+    ))
+}
+
+/// A job name from a campaign name: letters, digits, `_`, `-`, `.`.
+fn job_name(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || "_-.".contains(c) { c } else { '_' }).take(40).collect();
+    if s.is_empty() { "campaign".into() } else { s }
+}
+
+/// Writes `DIR/slurm/campaign.sbatch` and `DIR/slurm/merge.sbatch` for the campaign in
+/// `campaign_file` (text `text`, parsed `c`), run by the binary `bin`.
+pub fn write_scripts(bin: &Path, campaign_file: &Path, text: &str, c: &Campaign, out: &Path, o: &SlurmOptions) -> Result<Scripts, RunError> {
+    if o.shards == 0 {
+        return Err(input("--shards 0: expected at least 1".into()));
+    }
+    if o.cpus_per_task == 0 {
+        return Err(input("--cpus-per-task 0: expected at least 1".into()));
+    }
+    let bin = absolute(bin)?;
+    let campaign = absolute(campaign_file)?;
+    let out = absolute(out)?;
+    if out.is_file() {
+        return Err(input(format!("--out {}: is a file; --out names a directory", out.display())));
+    }
+    let sha = sha256_hex(text.as_bytes());
+    let array = array_script(&bin, &campaign, &sha, c, &out, o)?;
+    let merge = merge_script(&bin, c, &out, o)?;
+    let dir = out.join("slurm");
+    let logs = dir.join("logs");
+    // Slurm does not create the directories of --output: they must exist at submission.
+    std::fs::create_dir_all(&logs).map_err(io_err(&logs))?;
+    let shards = out.join("shards");
+    std::fs::create_dir_all(&shards).map_err(io_err(&shards))?;
+    let paths = Scripts { array: dir.join("campaign.sbatch"), merge: dir.join("merge.sbatch"), logs };
+    for (p, body) in [(&paths.array, array), (&paths.merge, merge)] {
+        std::fs::write(p, body).map_err(io_err(p))?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o755)).map_err(io_err(p))?;
+        }
+    }
+    Ok(paths)
+}
+
+/// Runs `sbatch --parsable ARGS SCRIPT` and returns the job id.
+fn sbatch(sbatch: &str, args: &[String], script: &Path) -> Result<u64, RunError> {
+    let out = Command::new(sbatch).arg("--parsable").args(args).arg(script).output().map_err(|e| {
+        let hint = if e.kind() == std::io::ErrorKind::NotFound { " (is Slurm's sbatch on PATH? this must run where jobs are submitted)" } else { "" };
+        RunError::Io { path: format!("{sbatch}{hint}"), source: e }
+    })?;
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        return Err(RunError::Io {
+            path: format!("{sbatch} {} {}", args.join(" "), script.display()),
+            source: std::io::Error::other(format!("{}: {}", out.status, stderr.trim())),
+        });
+    }
+    parse_job_id(&stdout).map_err(|e| RunError::Io { path: sbatch.to_string(), source: std::io::Error::other(e) })
+}
+
+/// Submits the array (all its tasks, or the `tasks` list for a resubmission) and a merge
+/// job that runs after every submitted task has ended, whatever its state.
+pub fn submit(scripts: &Scripts, shards: u64, tasks: Option<&str>, sbatch_program: &str) -> Result<Submitted, RunError> {
+    let tasks = match tasks {
+        Some(t) => parse_tasks(t, shards).map_err(input)?,
+        None => format!("1-{shards}"),
+    };
+    let array_job = sbatch(sbatch_program, &[format!("--array={tasks}")], &scripts.array)?;
+    let merge_job = sbatch(sbatch_program, &[format!("--dependency=afterany:{array_job}")], &scripts.merge)?;
+    Ok(Submitted { array_job, merge_job, tasks })
+}
+
+/// The `sbatch` to call: `$ADCS_MC_SBATCH` if set, else `sbatch` from PATH.
+pub fn sbatch_program() -> String {
+    std::env::var("ADCS_MC_SBATCH").ok().filter(|s| !s.is_empty()).unwrap_or_else(|| "sbatch".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn job_ids_from_sbatch_output() {
+        assert_eq!(parse_job_id("123\n"), Ok(123));
+        assert_eq!(parse_job_id("4567;cluster\n"), Ok(4567));
+        assert_eq!(parse_job_id("Submitted batch job 89\n"), Ok(89));
+        assert_eq!(parse_job_id("sbatch: warning: something\n12\n"), Ok(12));
+        assert!(parse_job_id("").is_err());
+        assert!(parse_job_id("sbatch: error: Batch job submission failed\n").is_err());
+    }
+
+    #[test]
+    fn task_lists() {
+        assert_eq!(parse_tasks("3", 4).as_deref(), Ok("3"));
+        assert_eq!(parse_tasks("4,1,2", 4).as_deref(), Ok("1-2,4"));
+        assert_eq!(parse_tasks("2-3, 3-5,7", 8).as_deref(), Ok("2-5,7"));
+        for bad in ["0", "5", "2-1", "a", "1-", ""] {
+            assert!(parse_tasks(bad, 4).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn quoting() {
+        assert_eq!(shell_quote("/a/b-c_d.json"), "/a/b-c_d.json");
+        assert_eq!(shell_quote("/a b/it's"), r"'/a b/it'\''s'");
+        assert_eq!(shell_quote(""), "''");
+        assert!(sbatch_path(Path::new("/x y"), "--out").is_err());
+        assert_eq!(sbatch_path(Path::new("/x/100%"), "--out").unwrap(), "/x/100%%");
+        assert!(sbatch_word("1:00:00", "time").is_ok());
+        assert!(sbatch_word("1 day", "time").is_err());
+        assert_eq!(job_name("ci gate/1"), "ci_gate_1");
+    }
+}
