@@ -235,13 +235,20 @@ EOF
 
   SLURM_CONF="$conf" "$slurmctld" -i -f "$conf" || die "slurmctld did not start"
   for i in $(seq 1 100); do
-    live_pid "$dir/slurmctld.pid" slurmctld >/dev/null && client scontrol ping >/dev/null 2>&1 && break
+    if live_pid "$dir/slurmctld.pid" slurmctld >/dev/null; then
+      client scontrol ping >/dev/null 2>&1 && break
+    elif [ "$i" -gt 10 ]; then
+      die "slurmctld exited at start (see its log below)"
+    fi
     sleep 0.2
   done
   client scontrol ping 2>/dev/null | grep -q UP || die "slurmctld is not answering (scontrol ping) after 20 s"
   SLURM_CONF="$conf" "$slurmd" -N "$host" -f "$conf" || die "slurmd did not start"
   local state=""
   for i in $(seq 1 150); do
+    if [ "$i" -gt 10 ] && ! live_pid "$dir/slurmd.pid" slurmd >/dev/null; then
+      die "slurmd exited at start (see its log below)"
+    fi
     state=$(client sinfo -h -N -n "$host" -o '%T' 2>/dev/null | head -n 1 || true)
     [ "$state" = "idle" ] && break
     sleep 0.2

@@ -257,11 +257,16 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
 
     let cluster = match Cluster::start(&scratch.join("cluster")) {
         Ok(c) => c,
-        Err(e) => panic!(
+        Err(e) => {
+            // The script stops what it started when it fails; this also covers a script
+            // that was itself stopped by its time limit.
+            stop_cluster(&scratch.join("cluster"));
+            panic!(
             "\n\n*** SLURM COULD NOT BE STARTED, so the Slurm test FAILS (it does not pass silently). ***\n\
              scripts/slurm-local.sh start said:\n{e}\n\
              Set ADCS_MC_SKIP_SLURM=1 to skip this test on a machine without Slurm.\n"
-        ),
+            )
+        }
     };
     log(t0, "cluster up");
 

@@ -142,8 +142,33 @@ fn merge_refuses_foreign_missing_and_unfinished_shards_and_names_them() {
     assert!(e.contains("is in both"), "{e}");
 }
 
+/// This build's binary under a private name: the scripts embed the path of the binary
+/// that wrote them, and the shared target directory may get another build of adcs-mc
+/// while the test runs (a hard link keeps this one; a copy if linking fails).
 fn bin() -> &'static str {
-    env!("CARGO_BIN_EXE_adcs-mc")
+    static BIN: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    BIN.get_or_init(|| {
+        let root = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slurm_scripts");
+        // Copies of earlier runs whose process is gone.
+        for e in std::fs::read_dir(&root).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if let Some(pid) = name.strip_prefix("bin-") {
+                if !Path::new(&format!("/proc/{pid}")).exists() {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+        let dir = root.join(format!("bin-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("adcs-mc");
+        let _ = std::fs::remove_file(&p);
+        if std::fs::hard_link(env!("CARGO_BIN_EXE_adcs-mc"), &p).is_err() {
+            std::fs::copy(env!("CARGO_BIN_EXE_adcs-mc"), &p).unwrap();
+        }
+        let help = Command::new(&p).args(["slurm", "--help"]).output().unwrap();
+        assert!(help.status.success(), "{} has no `slurm` subcommand: another build replaced it; run the test again", env!("CARGO_BIN_EXE_adcs-mc"));
+        p.to_str().unwrap().to_string()
+    })
 }
 
 fn write(path: &Path, text: &str) {
