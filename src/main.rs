@@ -14,6 +14,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(name = "adcs-mc", version, about = "CubeSat attitude control simulator and Monte Carlo robustness campaigns")]
@@ -103,9 +105,9 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
         /// Continue an interrupted campaign in --out, skipping finished chunks.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "force")]
         resume: bool,
-        /// Replace the results in a non-empty --out.
+        /// Replace the results of a previous campaign in --out.
         #[arg(long)]
         force: bool,
         /// Run only the K-th of N disjoint slices of the runs, "K/N" (1 <= K <= N).
@@ -141,6 +143,78 @@ enum Command {
 fn run_error(e: RunError) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(if e.is_input() { 2 } else { 1 })
+}
+
+/// A path as a shell word.
+fn shell_word(s: &str) -> String {
+    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "_./-=:,+@%".contains(c)) {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+/// The command that continues this campaign.
+fn resume_command(campaign: &Path, out: &Path, shard: Option<&str>) -> String {
+    let mut c = format!(
+        "adcs-mc run {} --out {} --resume",
+        shell_word(&campaign.display().to_string()),
+        shell_word(&out.display().to_string())
+    );
+    if let Some(s) = shard {
+        c.push_str(&format!(" --shard {}", shell_word(s)));
+    }
+    c
+}
+
+/// SIGINT and SIGTERM: the first sets `flag` to the signal number (the runner then
+/// takes no new run, finishes the runs in flight and writes every chunk they complete);
+/// a second one exits at once (finished chunks are on disk either way).
+fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use std::io::Write;
+    let flag = Arc::new(AtomicUsize::new(0));
+    let f = flag.clone();
+    match signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) {
+        Ok(mut signals) => {
+            std::thread::spawn(move || {
+                for sig in signals.forever() {
+                    let mut err = std::io::stderr();
+                    if f.load(Ordering::SeqCst) == 0 {
+                        f.store(sig as usize, Ordering::SeqCst);
+                        let _ = writeln!(
+                            err,
+                            "\n{}: stopping after the runs in flight; finished chunks are kept (press Ctrl-C again to stop at once)",
+                            if sig == SIGINT { "interrupted" } else { "terminated" }
+                        );
+                    } else {
+                        let _ = writeln!(err, "stopped at once; the finished chunks are kept; continue with:\n  {resume}");
+                        std::process::exit(128 + sig);
+                    }
+                }
+            });
+        }
+        Err(e) => eprintln!("warning: no clean stop on Ctrl-C ({e}); finished chunks are kept all the same"),
+    }
+    flag
+}
+
+/// Reports a campaign that stopped before its end and maps it to the exit code: 128 +
+/// the signal for a signal (130 for Ctrl-C), 1 for an I/O failure.
+fn incomplete_error(e: RunError, out: &Path, resume: &str) -> ExitCode {
+    let RunError::Incomplete { cause, saved_runs, total_runs, saved_chunks, total_chunks } = &e else {
+        return run_error(e);
+    };
+    eprintln!("error: {cause}");
+    let when = if cause.signal().is_some() { "" } else { " once the problem is fixed," };
+    eprintln!(
+        "{saved_chunks} of {total_chunks} chunks ({saved_runs} of {total_runs} runs) are finished and kept in {};{when} continue with:\n  {resume}",
+        out.display()
+    );
+    match cause.signal() {
+        Some(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+        None => ExitCode::from(1),
+    }
 }
 
 fn load_campaign(path: &Path) -> Result<(Campaign, String), ExitCode> {
@@ -283,6 +357,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Run { campaign, out, threads, resume, force, shard } => {
+            let shard_text = shard.clone();
             let shard = match shard.as_deref().map(Shard::parse).transpose() {
                 Ok(s) => s,
                 Err(e) => return input_error(e),
@@ -291,17 +366,20 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(code) => return code,
             };
+            let resume_cmd = resume_command(&campaign, &out, shard_text.as_deref());
             let opts = RunOptions {
                 threads,
                 resume,
                 force,
                 shard,
                 progress: std::io::stderr().is_terminal(),
-                inject_panic: None,
+                // Hidden test hook: make this run panic inside its worker.
+                inject_panic: std::env::var("ADCS_MC_TEST_PANIC_RUN").ok().and_then(|v| v.parse().ok()),
+                interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
             };
             match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
                 Ok(f) => report(&f, &out),
-                Err(e) => run_error(e),
+                Err(e) => incomplete_error(e, &out, &resume_cmd),
             }
         }
         Command::Merge { shards, out, force } => match runner::merge(&shards, &out, force) {

@@ -10,6 +10,7 @@
 //! streams.
 
 pub mod dispersion;
+pub mod fsio;
 pub mod runner;
 pub mod spec;
 pub mod streams;

@@ -20,7 +20,8 @@ use crate::campaign::spec::{get_at, set_at, Campaign, Components, DispersionKind
 use crate::campaign::streams;
 use crate::campaign::summary::{self, json_cell, PointSummary, RequirementResult, RunFacts};
 use crate::campaign::tables::{self, Cell, ColumnDef, RunRecord};
-use crate::sim::parquet::{read_frame, write_frame_atomic, TableError};
+use crate::campaign::fsio;
+use crate::sim::parquet::{read_frame, TableError};
 use crate::sim::record::{RunOutcome, Status, Trajectory};
 use crate::sim::scenario::{self, Scenario};
 use crate::sim::simulator::Simulator;
@@ -29,7 +30,8 @@ use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Errors of running, merging or rerunning a campaign.
@@ -38,18 +40,59 @@ pub enum RunError {
     /// The user's input (exit code 2).
     #[error("{0}")]
     Input(String),
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}{}", io_hint(source))]
     Io { path: String, source: std::io::Error },
     #[error(transparent)]
-    Table(#[from] TableError),
+    Table(TableError),
     #[error("{path}: {source}")]
     Spec { path: String, source: SpecError },
+    /// A signal stopped the campaign (the runs in flight were finished first).
+    #[error("interrupted by {signal}")]
+    Interrupted { signal: String, number: i32 },
+    /// The campaign stopped before its end (`cause`); the `saved_runs` runs of the
+    /// chunks listed as finished are kept and `--resume` continues from them.
+    #[error("{cause}")]
+    Incomplete { cause: Box<RunError>, saved_runs: u64, total_runs: u64, saved_chunks: u64, total_chunks: u64 },
 }
 
 impl RunError {
     /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
     pub fn is_input(&self) -> bool {
         matches!(self, RunError::Input(_) | RunError::Spec { .. })
+    }
+
+    /// The signal number if a signal stopped the campaign.
+    pub fn signal(&self) -> Option<i32> {
+        match self {
+            RunError::Interrupted { number, .. } => Some(*number),
+            RunError::Incomplete { cause, .. } => cause.signal(),
+            _ => None,
+        }
+    }
+}
+
+impl From<TableError> for RunError {
+    fn from(e: TableError) -> Self {
+        match e {
+            TableError::Io { path, source } => RunError::Io { path, source },
+            TableError::Polars { path, source: polars::prelude::PolarsError::IO { error, .. } } => {
+                RunError::Io { path, source: std::io::Error::new(error.kind(), error.to_string()) }
+            }
+            e => RunError::Table(e),
+        }
+    }
+}
+
+/// Plain words for the I/O failures a user can act on.
+fn io_hint(e: &std::io::Error) -> &'static str {
+    use std::io::ErrorKind as K;
+    match e.kind() {
+        K::StorageFull => ": the disk is full",
+        K::QuotaExceeded => ": the disk quota is exceeded",
+        K::ReadOnlyFilesystem => ": the file system is read-only",
+        K::PermissionDenied => ": no permission",
+        K::NotADirectory => ": a part of the path is a file, not a directory",
+        _ => "",
     }
 }
 
@@ -355,6 +398,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Test hook (see [`Plan::inject_panic`]).
     pub inject_panic: Option<u64>,
+    /// Set to a signal number (by a signal handler) to stop after the runs in flight.
+    pub interrupt: Option<Arc<AtomicUsize>>,
 }
 
 /// What a finished campaign (or merge) reports.
@@ -367,24 +412,96 @@ pub struct Finished {
     pub robustness_md: String,
 }
 
-/// Files the tool writes in an output directory (and `--force` removes).
+/// Files the tool writes in an output directory (and `--force` removes), the manifest
+/// last so that a `--force` killed half-way still leaves a campaign directory.
 const OWN_FILES: &[&str] =
-    &["campaign.json", "base_scenario.json", "manifest.json", "runs.parquet", "summary.parquet", "robustness.md"];
+    &["runs.parquet", "summary.parquet", "robustness.md", "campaign.json", "base_scenario.json", "manifest.json"];
 
-fn dir_is_empty(p: &Path) -> bool {
-    std::fs::read_dir(p).map(|mut d| d.next().is_none()).unwrap_or(true)
+/// The files a finished campaign writes at its end (stale while a campaign runs).
+const FINAL_FILES: &[&str] = &["runs.parquet", "summary.parquet", "robustness.md"];
+
+/// What an existing `--out` holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DirState {
+    /// Absent, empty, or only temporaries of a writer killed before its first file.
+    Fresh,
+    NotADirectory,
+    /// Has a `manifest.json`.
+    Campaign,
+    /// Other files: never deleted.
+    Foreign,
+}
+
+fn only_temporaries(dir: &Path, allow_chunks: bool) -> Result<bool, RunError> {
+    let rd = std::fs::read_dir(dir).map_err(io_err(dir))?;
+    for e in rd {
+        let e = e.map_err(io_err(dir))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if fsio::is_temporary(&name) {
+            continue;
+        }
+        if allow_chunks && name == "chunks" && e.path().is_dir() && only_temporaries(&e.path(), false)? {
+            continue;
+        }
+        return Ok(false);
+    }
+    Ok(true)
+}
+
+fn dir_state(out: &Path) -> Result<DirState, RunError> {
+    match std::fs::metadata(out) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(DirState::Fresh),
+        Err(e) => return Err(io_err(out)(e)),
+        Ok(m) if !m.is_dir() => return Ok(DirState::NotADirectory),
+        Ok(_) => {}
+    }
+    if out.join("manifest.json").is_file() {
+        return Ok(DirState::Campaign);
+    }
+    Ok(if only_temporaries(out, true)? { DirState::Fresh } else { DirState::Foreign })
+}
+
+/// Removes the results of a campaign from `out` (for `--force`): chunks first, the
+/// manifest last.
+fn remove_results(out: &Path) -> Result<(), RunError> {
+    let cd = tables::chunks_dir(out);
+    if cd.exists() {
+        std::fs::remove_dir_all(&cd).map_err(io_err(&cd))?;
+    }
+    for f in OWN_FILES {
+        let p = out.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(io_err(&p))?;
+        }
+    }
+    fsio::remove_stale_temporaries(out);
+    Ok(())
+}
+
+/// Checks that `out` may be written by a new campaign or merge (`force` replaces the
+/// results of a previous campaign, never other files). Returns the state found.
+fn check_out(out: &Path, force: bool, resume_hint: &str) -> Result<DirState, RunError> {
+    let state = dir_state(out)?;
+    match state {
+        DirState::NotADirectory => Err(RunError::Input(format!(
+            "{}: exists and is not a directory; --out names a directory (created if missing)",
+            out.display()
+        ))),
+        DirState::Foreign => Err(RunError::Input(format!(
+            "{}: exists, is not empty and holds no campaign results (no manifest.json); \
+             adcs-mc never writes into such a directory, with or without --force: choose a new or empty --out",
+            out.display()
+        ))),
+        DirState::Campaign if !force => Err(RunError::Input(format!(
+            "{}: exists and is not empty; {resume_hint}--force to replace its results",
+            out.display()
+        ))),
+        s => Ok(s),
+    }
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
-    use std::io::Write;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
-    f.write_all(bytes).map_err(io_err(&tmp))?;
-    f.sync_all().map_err(io_err(&tmp))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(io_err(path))
+    fsio::write_atomic(path, bytes).map_err(io_err(path))
 }
 
 /// The identity fields that resume and merge compare.
@@ -400,6 +517,107 @@ fn identity(c: &Campaign, text: &str) -> Value {
 }
 
 const IDENTITY_KEYS: [&str; 6] = ["campaign_sha256", "base_scenario_sha256", "seed", "tool_version", "total_runs", "chunk_size"];
+
+/// A JSON value in at most `n` characters.
+fn brief(v: Option<&Value>, n: usize) -> String {
+    let Some(v) = v else { return "(absent)".into() };
+    let s = v.to_string();
+    if s.chars().count() <= n { s } else { format!("{}...", s.chars().take(n).collect::<String>()) }
+}
+
+/// The paths at which two JSON documents differ, as "path: A there, B now".
+pub fn json_differences(there: &Value, now: &Value, limit: usize, labels: (&str, &str)) -> Vec<String> {
+    fn walk(a: Option<&Value>, b: Option<&Value>, path: &str, out: &mut Vec<String>, total: &mut usize, limit: usize, labels: (&str, &str)) {
+        match (a, b) {
+            (Some(Value::Object(x)), Some(Value::Object(y))) => {
+                let keys: BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+                for k in keys {
+                    let seg = if k.is_empty() || k.contains(['.', '[', ']', ' ', '"']) { format!("\"{k}\"") } else { k.clone() };
+                    let p = if path.is_empty() { seg } else { format!("{path}.{seg}") };
+                    walk(x.get(k), y.get(k), &p, out, total, limit, labels);
+                }
+            }
+            (Some(Value::Array(x)), Some(Value::Array(y))) if x.len() == y.len() => {
+                for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                    walk(Some(p), Some(q), &format!("{path}[{i}]"), out, total, limit, labels);
+                }
+            }
+            (a, b) if a != b => {
+                *total += 1;
+                if out.len() < limit {
+                    let p = if path.is_empty() { "(root)" } else { path };
+                    out.push(format!("{p}: {} {}, {} {}", brief(a, 60), labels.0, brief(b, 60), labels.1));
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    let mut total = 0;
+    walk(Some(there), Some(now), "", &mut out, &mut total, limit, labels);
+    if total > out.len() {
+        out.push(format!("... and {} more", total - out.len()));
+    }
+    out
+}
+
+/// What differs between the campaign stored in `dir` (manifest `m`) and the one given
+/// now (identity `ident`, text `text`, resolved base `base`), in plain words; `labels`
+/// name the two sides ("there", "now").
+fn identity_differences(dir: &Path, m: &Value, ident: &Value, text: &str, base: &Value, labels: (&str, &str)) -> Vec<String> {
+    let (l0, l1) = labels;
+    let mut d = Vec::new();
+    if m["seed"] != ident["seed"] {
+        d.push(format!("seed: {} {l0}, {} {l1}", m["seed"], ident["seed"]));
+    }
+    if m["tool_version"] != ident["tool_version"] {
+        d.push(format!(
+            "tool version: adcs-mc {} {l0}, {} {l1} (another version may compute other results)",
+            brief(Some(&m["tool_version"]), 40),
+            brief(Some(&ident["tool_version"]), 40)
+        ));
+    }
+    if m["campaign_sha256"] != ident["campaign_sha256"] {
+        let stored = std::fs::read_to_string(dir.join("campaign.json")).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
+        let given = serde_json::from_str::<Value>(text).ok();
+        match (stored, given) {
+            (Some(a), Some(b)) => {
+                let mut diffs = json_differences(&a, &b, 8, labels);
+                diffs.retain(|x| !x.starts_with("seed: "));
+                if diffs.is_empty() && a == b {
+                    d.push(
+                        "campaign file: the text differs only in formatting (whitespace, key order or number spelling); \
+                         resuming or merging needs the byte-identical file"
+                            .into(),
+                    );
+                }
+                d.extend(diffs.into_iter().map(|x| format!("campaign file: {x}")));
+            }
+            _ => d.push(format!(
+                "campaign file: SHA-256 {} {l0}, {} {l1}",
+                brief(Some(&m["campaign_sha256"]), 70),
+                brief(Some(&ident["campaign_sha256"]), 70)
+            )),
+        }
+    }
+    if m["base_scenario_sha256"] != ident["base_scenario_sha256"] {
+        match read_json(&dir.join("base_scenario.json")) {
+            Ok(a) => d.extend(json_differences(&a, base, 8, labels).into_iter().map(|x| format!("base scenario: {x}"))),
+            Err(_) => d.push(format!("base scenario: differs (no readable base_scenario.json {l0})")),
+        }
+    }
+    if d.is_empty() {
+        for k in ["total_runs", "chunk_size"] {
+            if m[k] != ident[k] {
+                d.push(format!("{}: {} {l0}, {} {l1}", k.replace('_', " "), brief(Some(&m[k]), 40), brief(Some(&ident[k]), 40)));
+            }
+        }
+    }
+    if d.is_empty() {
+        d.push("the identity recorded in manifest.json differs".into());
+    }
+    d
+}
 
 fn read_json(path: &Path) -> Result<Value, RunError> {
     let text = std::fs::read_to_string(path).map_err(io_err(path))?;
@@ -424,16 +642,20 @@ fn write_finished(out: &Path, done: &BTreeSet<u64>) -> Result<(), RunError> {
     write_atomic(&finished_path(out), serde_json::to_string(&v).expect("json").as_bytes())
 }
 
-/// Removes temporary files left by an interrupted writer.
-fn remove_stale_temporaries(dir: &Path) {
-    if let Ok(rd) = std::fs::read_dir(dir) {
-        for e in rd.flatten() {
-            let n = e.file_name().to_string_lossy().into_owned();
-            if n.starts_with('.') && n.contains(".tmp-") {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
+/// Whether chunk `ch` in `out` is a readable table of exactly its runs with this
+/// campaign's columns.
+fn check_chunk(plan: &Plan, out: &Path, ch: u64) -> Result<(), String> {
+    let df = read_frame(&tables::chunk_path(out, ch)).map_err(|e| e.to_string())?;
+    let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
+    let want: Vec<String> = plan.columns.iter().map(|c| c.name.clone()).collect();
+    if names != want {
+        return Err("its columns are not this campaign's".into());
     }
+    let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
+    if !ids.iter().copied().eq(plan.campaign.chunk_runs(ch)) {
+        return Err("it does not hold exactly the chunk's runs".into());
+    }
+    Ok(())
 }
 
 fn machine() -> Value {
@@ -453,84 +675,145 @@ fn unix_time() -> f64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
 }
 
+fn signal_name(n: usize) -> String {
+    match n {
+        2 => "SIGINT (Ctrl-C)".into(),
+        15 => "SIGTERM".into(),
+        1 => "SIGHUP".into(),
+        n => format!("signal {n}"),
+    }
+}
+
 /// Runs a campaign into `out`.
+///
+/// Everything the user gave is checked before anything is written (an input error
+/// leaves the disk as it was). The manifest (with `complete: false`) is the first file
+/// written, the chunk files and `chunks/finished.json` follow as runs finish, and the
+/// final tables and the complete manifest come last; each file is replaced atomically
+/// ([`fsio`]), so a process killed at any moment leaves a directory that `--resume`
+/// continues. A failure after the start (disk full, read-only, a signal) is returned as
+/// [`RunError::Incomplete`] with what is kept.
 pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, opts: &RunOptions) -> Result<Finished, RunError> {
     let started = Instant::now();
     let ident = identity(&c, text);
     let manifest_path = out.join("manifest.json");
-    let mut previous_wall = 0.0;
-    if out.exists() && !dir_is_empty(out) {
-        if opts.resume {
-            if !manifest_path.exists() {
-                return Err(RunError::Input(format!("{}: --resume: no manifest.json here; not a campaign output directory", out.display())));
-            }
-            let m = read_json(&manifest_path)?;
-            for k in IDENTITY_KEYS {
-                if m[k] != ident[k] {
-                    return Err(RunError::Input(format!(
-                        "{}: --resume: the directory holds a different campaign ({k} {} there, {} now); use a new --out or --force",
-                        out.display(),
-                        m[k],
-                        ident[k]
-                    )));
-                }
-            }
-            let shard_now = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
-            if m["shard"] != shard_now {
-                return Err(RunError::Input(format!(
-                    "{}: --resume: the directory holds shard {} but this is shard {}",
-                    out.display(),
-                    m["shard"],
-                    shard_now
-                )));
-            }
-            previous_wall = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
-        } else if opts.force {
-            for f in OWN_FILES {
-                let p = out.join(f);
-                if p.exists() {
-                    std::fs::remove_file(&p).map_err(io_err(&p))?;
-                }
-            }
-            let cd = tables::chunks_dir(out);
-            if cd.exists() {
-                std::fs::remove_dir_all(&cd).map_err(io_err(&cd))?;
-            }
-        } else {
-            return Err(RunError::Input(format!(
-                "{}: exists and is not empty; use --resume to continue that campaign or --force to replace its results",
-                out.display()
-            )));
-        }
-    }
-    let cd = tables::chunks_dir(out);
-    std::fs::create_dir_all(&cd).map_err(io_err(&cd))?;
-    remove_stale_temporaries(out);
-    remove_stale_temporaries(&cd);
-    write_atomic(&out.join("campaign.json"), text.as_bytes())?;
-    write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
     let threads = match opts.threads {
-        Some(0) => return Err(RunError::Input("--threads: expected at least 1".into())),
+        Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),
         Some(t) => t,
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
+    if let Some(s) = opts.shard {
+        if s.count > c.chunk_count() {
+            return Err(RunError::Input(format!(
+                "--shard {}/{}: the campaign has {} chunk(s) of {} runs, so at most {} shards (N <= {})",
+                s.index,
+                s.count,
+                c.chunk_count(),
+                c.chunk_size,
+                c.chunk_count(),
+                c.chunk_count()
+            )));
+        }
+    }
+    let shard_now = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
+    let mut previous_wall = 0.0;
+    let state = if opts.resume {
+        let st = dir_state(out)?;
+        match st {
+            DirState::NotADirectory | DirState::Foreign => {
+                check_out(out, false, "")?;
+            }
+            _ => {}
+        }
+        st
+    } else {
+        check_out(out, opts.force, "use --resume to continue that campaign or ")?
+    };
+    let resuming = opts.resume && state == DirState::Campaign;
+    if resuming {
+        let m = read_json(&manifest_path)?;
+        if IDENTITY_KEYS.iter().any(|k| m[*k] != ident[*k]) {
+            let diffs = identity_differences(out, &m, &ident, text, &c.base, ("there", "now"));
+            return Err(RunError::Input(format!(
+                "{}: --resume refused: the directory holds results of a different campaign, and mixing them would give a wrong table:\n  - {}\n\
+                 Resume with the campaign as it was (a copy is in {}), or start afresh with a new --out or with --force.",
+                out.display(),
+                diffs.join("\n  - "),
+                out.join("campaign.json").display()
+            )));
+        }
+        if m["shard"] != shard_now {
+            let show = |v: &Value| if v.is_null() { "none (the whole campaign)".to_string() } else { format!("{}/{}", v["index"], v["count"]) };
+            return Err(RunError::Input(format!(
+                "{}: --resume refused: the directory holds shard {} but this is shard {}",
+                out.display(),
+                show(&m["shard"]),
+                show(&shard_now)
+            )));
+        }
+        previous_wall = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
+    } else if state == DirState::Campaign {
+        remove_results(out)?;
+    }
+
+    // Nothing was written up to here.
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    fsio::remove_stale_temporaries(out);
     let mut manifest = ident.clone();
     manifest["tool"] = json!("adcs-mc");
     manifest["name"] = json!(c.name);
     manifest["campaign_file"] = json!(campaign_file);
-    manifest["shard"] = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
+    manifest["shard"] = shard_now;
     manifest["complete"] = json!(false);
     manifest["total_wall_time_s"] = json!(previous_wall);
     write_atomic(&manifest_path, serde_json::to_string_pretty(&manifest).expect("json").as_bytes())?;
+    for f in FINAL_FILES {
+        let p = out.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(io_err(&p))?;
+        }
+    }
+    let cd = tables::chunks_dir(out);
+    std::fs::create_dir_all(&cd).map_err(io_err(&cd))?;
+    fsio::remove_stale_temporaries(&cd);
+    write_atomic(&out.join("campaign.json"), text.as_bytes())?;
+    write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
 
     let mut plan = Plan::new(c);
     plan.inject_panic = opts.inject_panic;
     let c = &plan.campaign;
     let mine: Vec<u64> = (0..c.chunk_count()).filter(|ch| opts.shard.is_none_or(|s| s.owns(*ch))).collect();
-    let done = if opts.resume { read_finished(out) } else { BTreeSet::new() };
+    let mut done = BTreeSet::new();
+    if resuming {
+        for ch in read_finished(out) {
+            match check_chunk(&plan, out, ch) {
+                Ok(()) => {
+                    done.insert(ch);
+                }
+                Err(e) => eprintln!(
+                    "warning: {} is listed as finished but {e}; its runs are done again",
+                    tables::chunk_path(out, ch).display()
+                ),
+            }
+        }
+    }
     let pending: Vec<u64> = mine.iter().copied().filter(|ch| !done.contains(ch)).collect();
     let total_mine: u64 = mine.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
     let to_run: u64 = pending.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+    let incomplete = |cause: RunError| {
+        if cause.is_input() {
+            return cause;
+        }
+        let kept = read_finished(out);
+        let saved: Vec<u64> = mine.iter().copied().filter(|ch| kept.contains(ch)).collect();
+        RunError::Incomplete {
+            cause: Box::new(cause),
+            saved_runs: saved.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum(),
+            total_runs: total_mine,
+            saved_chunks: saved.len() as u64,
+            total_chunks: mine.len() as u64,
+        }
+    };
 
     let pb = if opts.progress {
         let pb = indicatif::ProgressBar::new(total_mine);
@@ -550,19 +833,19 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| RunError::Input(format!("--threads {threads}: {e}")))?;
-    let result = execute_chunks(&plan, &pending, out, done, &pool, threads, pb.as_ref());
+        .map_err(|e| incomplete(RunError::Io { path: "(worker threads)".into(), source: std::io::Error::other(e.to_string()) }))?;
+    let result = execute_chunks(&plan, &pending, out, done, &pool, threads, pb.as_ref(), opts.interrupt.as_deref());
     if let Some(pb) = &pb {
         pb.finish_and_clear();
     }
-    result?;
+    result.map_err(incomplete)?;
     let wall = started.elapsed().as_secs_f64();
     manifest["threads"] = json!(threads);
     manifest["runs_executed"] = json!(to_run);
     manifest["wall_time_s"] = json!(wall);
     manifest["runs_per_s"] = json!(if wall > 0.0 { to_run as f64 / wall } else { 0.0 });
     manifest["total_wall_time_s"] = json!(previous_wall + wall);
-    manifest["resumed"] = json!(opts.resume && to_run < total_mine);
+    manifest["resumed"] = json!(resuming && to_run < total_mine);
     let partial = opts.shard.filter(|s| s.count > 1).map(|s| format!("shard {}/{}", s.index, s.count));
     let facts = RunFacts {
         campaign_file: campaign_file.to_string(),
@@ -574,7 +857,7 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         partial: partial.clone(),
         machine: machine()["cpu"].as_str().unwrap_or("").to_string(),
     };
-    let mut f = finalize(&plan.campaign, out, &mine, manifest, &facts, partial.is_none())?;
+    let mut f = finalize(&plan.campaign, out, &mine, manifest, &facts, partial.is_none()).map_err(incomplete)?;
     f.runs_executed = to_run;
     Ok(f)
 }
@@ -587,6 +870,12 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
 /// worker ever waits for another (nested rayon joins would let every chunk start before
 /// any finishes), memory holds only the open chunks, and the order in which runs finish
 /// has no effect on what is written.
+///
+/// When `interrupt` becomes non-zero (a signal number) the workers take no new run; the
+/// runs in flight finish and every chunk they complete is written, then
+/// [`RunError::Interrupted`] is returned (unless every run had finished anyway). A write
+/// failure stops the workers the same way and is returned.
+#[allow(clippy::too_many_arguments)]
 fn execute_chunks(
     plan: &Plan,
     pending: &[u64],
@@ -595,29 +884,39 @@ fn execute_chunks(
     pool: &rayon::ThreadPool,
     threads: usize,
     pb: Option<&indicatif::ProgressBar>,
+    interrupt: Option<&AtomicUsize>,
 ) -> Result<(), RunError> {
     let c = &plan.campaign;
-    let runs: Vec<u64> = pending.iter().flat_map(|ch| c.chunk_runs(*ch)).collect();
+    let cs = c.chunk_size;
+    // The k-th pending run is run `pending[k / cs] * cs + k % cs`: only the campaign's
+    // last chunk can be short, and it is the last of `pending`.
+    let to_run: u64 = pending.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+    let run_at = |k: u64| pending[(k / cs) as usize] * cs + k % cs;
     let next = AtomicU64::new(0);
     let stop = std::sync::atomic::AtomicBool::new(false);
+    let signalled = || interrupt.map(|i| i.load(Ordering::Relaxed)).unwrap_or(0);
     let (tx, rx) = std::sync::mpsc::sync_channel::<(u64, RunRecord)>(4 * threads);
     let mut open: std::collections::HashMap<u64, Vec<Option<RunRecord>>> = Default::default();
-    let (mut failed, mut errors) = (0u64, 0u64);
+    let (mut failed, mut errors, mut received) = (0u64, 0u64, 0u64);
     let mut result = Ok(());
     std::thread::scope(|ts| {
-        let (runs, next, stop) = (&runs, &next, &stop);
+        let (next, stop, run_at, signalled) = (&next, &stop, &run_at, &signalled);
         ts.spawn(move || {
             pool.scope(move |s| {
                 for _ in 0..threads {
                     let tx = tx.clone();
                     s.spawn(move |_| {
                         loop {
-                            let k = next.fetch_add(1, Ordering::Relaxed) as usize;
-                            if k >= runs.len() || stop.load(Ordering::Relaxed) {
+                            if stop.load(Ordering::Relaxed) || signalled() != 0 {
                                 break;
                             }
-                            let rec = plan.execute(runs[k], None);
-                            if tx.send((runs[k], rec)).is_err() {
+                            let k = next.fetch_add(1, Ordering::Relaxed);
+                            if k >= to_run {
+                                break;
+                            }
+                            let run = run_at(k);
+                            let rec = plan.execute(run, None);
+                            if tx.send((run, rec)).is_err() {
                                 break;
                             }
                         }
@@ -627,13 +926,14 @@ fn execute_chunks(
             });
         });
         for (run, rec) in rx.iter() {
+            received += 1;
             failed += !rec.passed as u64;
             errors += (rec.status == "error") as u64;
             if let Some(pb) = pb {
                 pb.inc(1);
                 pb.set_message(format!("{failed} failed ({errors} errors)"));
             }
-            let ch = run / c.chunk_size;
+            let ch = run / cs;
             let range = c.chunk_runs(ch);
             let slot = open.entry(ch).or_insert_with(|| vec![None; range.clone().count()]);
             slot[(run - range.start) as usize] = Some(rec);
@@ -653,7 +953,12 @@ fn execute_chunks(
         // Dropping the receiver (on error) makes the workers' next send fail.
         drop(rx);
     });
-    result
+    result?;
+    let sig = signalled();
+    if sig != 0 && received < to_run {
+        return Err(RunError::Interrupted { signal: signal_name(sig), number: sig as i32 });
+    }
+    Ok(())
 }
 
 /// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
@@ -668,7 +973,7 @@ fn finalize(c: &Campaign, out: &Path, chunks: &[u64], mut manifest: Value, facts
     let (points, verdict) = summary::summarize(c, &mut accs, evaluate);
     let sp = out.join("summary.parquet");
     let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
-    write_frame_atomic(&mut sdf, &sp)?;
+    tables::write_parquet_atomic(&mut sdf, &sp)?;
     let md = summary::robustness_md(c, &points, verdict.as_ref(), facts);
     write_atomic(&out.join("robustness.md"), md.as_bytes())?;
     let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
@@ -736,16 +1041,15 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     for s in shards {
         let m = read_json(&s.join("manifest.json"))
             .map_err(|_| RunError::Input(format!("{}: no readable manifest.json; not a campaign output directory", s.display())))?;
-        for k in IDENTITY_KEYS {
-            if m[k] != first[k] {
-                return Err(RunError::Input(format!(
-                    "{}: a different campaign from {} ({k} {} vs {}); shards of one campaign must share campaign file, base scenario, seed, tool version and chunk size",
-                    s.display(),
-                    shards[0].display(),
-                    m[k],
-                    first[k]
-                )));
-            }
+        if IDENTITY_KEYS.iter().any(|k| m[*k] != first[*k]) {
+            let (l0, l1) = (format!("in {}", s.display()), format!("in {}", shards[0].display()));
+            let diffs = identity_differences(s, &m, &first, &text, &c.base, (&l0, &l1));
+            return Err(RunError::Input(format!(
+                "{}: a different campaign from {}; shards of one campaign must share campaign file, base scenario, seed, tool version and chunk size:\n  - {}",
+                s.display(),
+                shards[0].display(),
+                diffs.join("\n  - ")
+            )));
         }
         for ch in read_finished(s) {
             if let Some(prev) = owner.insert(ch, s.clone()) {
@@ -769,20 +1073,18 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
             if missing.len() > 10 { ", ..." } else { "" }
         )));
     }
-    if out.exists() && !dir_is_empty(out) {
-        if !force {
-            return Err(RunError::Input(format!("{}: exists and is not empty; use --force to replace its results", out.display())));
-        }
-        for f in OWN_FILES {
-            let p = out.join(f);
-            if p.exists() {
-                std::fs::remove_file(&p).map_err(io_err(&p))?;
+    if let Ok(o) = out.canonicalize() {
+        for s in shards {
+            if s.canonicalize().is_ok_and(|p| p == o) {
+                return Err(RunError::Input(format!(
+                    "--out {}: is one of the shard directories being merged; merge into a new directory",
+                    out.display()
+                )));
             }
         }
-        let cd = tables::chunks_dir(out);
-        if cd.exists() {
-            std::fs::remove_dir_all(&cd).map_err(io_err(&cd))?;
-        }
+    }
+    if check_out(out, force, "use ")? == DirState::Campaign {
+        remove_results(out)?;
     }
     let cd = tables::chunks_dir(out);
     std::fs::create_dir_all(&cd).map_err(io_err(&cd))?;

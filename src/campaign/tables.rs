@@ -2,7 +2,8 @@
 //! `summary.parquet`. Columns are flat and plainly typed (f64, string, bool, u32, u64);
 //! "not applicable" numbers (NaN in a [`RunOutcome`]) are written as null.
 
-use crate::sim::parquet::{read_frame, write_frame_atomic, TableError};
+use crate::campaign::fsio;
+use crate::sim::parquet::{read_frame, TableError};
 use crate::sim::record::RunOutcome;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
@@ -187,12 +188,24 @@ pub fn chunk_path(out: &Path, c: u64) -> PathBuf {
     chunks_dir(out).join(format!("chunk-{:06}.parquet", c + 1))
 }
 
-/// Writes the records of one chunk atomically.
+/// Writes the records of one chunk atomically ([`write_parquet_atomic`]).
 pub fn write_chunk(out: &Path, c: u64, cols: &[ColumnDef], recs: &[RunRecord]) -> Result<(), TableError> {
     let rows: Vec<Vec<Cell>> = recs.iter().map(RunRecord::cells).collect();
     let path = chunk_path(out, c);
     let mut df = frame(cols, &rows).map_err(|source| TableError::Polars { path: path.display().to_string(), source })?;
-    write_frame_atomic(&mut df, &path)
+    write_parquet_atomic(&mut df, &path)
+}
+
+/// Writes `df` as Parquet to `path` through [`fsio::write_atomic`] (encoded in memory,
+/// then temporary name, fsync, rename, directory fsync).
+pub fn write_parquet_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableError> {
+    let p = path.display().to_string();
+    let mut bytes: Vec<u8> = Vec::new();
+    ParquetWriter::new(&mut bytes)
+        .with_compression(ParquetCompression::Zstd(None))
+        .finish(df)
+        .map_err(|source| TableError::Polars { path: p.clone(), source })?;
+    fsio::write_atomic(path, &bytes).map_err(|source| TableError::Io { path: p, source })
 }
 
 /// Streams the chunk files `chunks` (in order) into one Parquet file at `path` (written
@@ -205,9 +218,7 @@ pub fn assemble(
     let p = path.display().to_string();
     let io = |source| TableError::Io { path: p.clone(), source };
     let pol = |source| TableError::Polars { path: p.clone(), source };
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let tmp = fsio::temp_path(path);
     let file = std::fs::File::create(&tmp).map_err(io)?;
     let mut writer: Option<polars::io::parquet::write::BatchedWriter<&std::fs::File>> = None;
     let mut rows = 0u64;
@@ -224,6 +235,9 @@ pub fn assemble(
                 );
             }
             writer.as_mut().expect("writer").write_batch(&df).map_err(pol)?;
+            if rows == 0 {
+                fsio::mid_write(path, &file).map_err(io)?;
+            }
             rows += df.height() as u64;
         }
         match &writer {
@@ -240,7 +254,7 @@ pub fn assemble(
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
-    std::fs::rename(&tmp, path).map_err(io)?;
+    fsio::commit(&tmp, path).map_err(io)?;
     Ok(rows)
 }
 
