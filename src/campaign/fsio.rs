@@ -11,11 +11,14 @@
 //! Test hooks (environment variables, read once; not part of the interface):
 //!
 //! - `ADCS_MC_TEST_PAUSE_WRITE=NAME[#K]@MARKER`: the K-th write (default the first) of a
-//!   file named NAME in this process stops half-way (half of its bytes in the synced
+//!   file named NAME (or, for `PREFIX*`, of any file whose name starts with PREFIX) in
+//!   this process stops half-way (half of its bytes in the synced
 //!   temporary), creates the file MARKER, and sleeps (at most 120 s) so that a test can
 //!   kill the process exactly while the file is being written.
 //! - `ADCS_MC_TEST_FAIL_WRITE=NAME[#K]:ERRNO`: that write fails half-way with the given
 //!   error (`ENOSPC`, `EROFS`, `EACCES` or `EIO`), as a full or failing disk would.
+//! - `ADCS_MC_TEST_RUN_DELAY_MS=N` (read by the runner): each run sleeps N ms before it
+//!   starts, so that a test can interrupt a campaign of short runs mid-way.
 
 use std::collections::HashMap;
 use std::io::Write;
@@ -130,16 +133,23 @@ pub fn mid_write(path: &Path, f: &std::fs::File) -> std::io::Result<()> {
     if hooks.is_empty() {
         return Ok(());
     }
-    static COUNTS: Mutex<Option<HashMap<String, u32>>> = Mutex::new(None);
+    static COUNTS: Mutex<Option<HashMap<usize, u32>>> = Mutex::new(None);
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let n = {
-        let mut g = COUNTS.lock().unwrap_or_else(|e| e.into_inner());
-        let c = g.get_or_insert_with(HashMap::new).entry(name.clone()).or_insert(0);
-        *c += 1;
-        *c
-    };
-    for h in hooks {
-        if h.name != name || h.occurrence != n {
+    for (i, h) in hooks.iter().enumerate() {
+        let matches = match h.name.strip_suffix('*') {
+            Some(prefix) => name.starts_with(prefix),
+            None => h.name == name,
+        };
+        if !matches {
+            continue;
+        }
+        let n = {
+            let mut g = COUNTS.lock().unwrap_or_else(|e| e.into_inner());
+            let c = g.get_or_insert_with(HashMap::new).entry(i).or_insert(0);
+            *c += 1;
+            *c
+        };
+        if h.occurrence != n {
             continue;
         }
         match &h.action {

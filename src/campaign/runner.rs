@@ -675,6 +675,12 @@ fn unix_time() -> f64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
 }
 
+/// Test hook `ADCS_MC_TEST_RUN_DELAY_MS` ([`fsio`]).
+fn test_run_delay_ms() -> Option<u64> {
+    static D: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
+    *D.get_or_init(|| std::env::var("ADCS_MC_TEST_RUN_DELAY_MS").ok().and_then(|v| v.parse().ok()))
+}
+
 fn signal_name(n: usize) -> String {
     match n {
         2 => "SIGINT (Ctrl-C)".into(),
@@ -915,6 +921,9 @@ fn execute_chunks(
                                 break;
                             }
                             let run = run_at(k);
+                            if let Some(ms) = test_run_delay_ms() {
+                                std::thread::sleep(std::time::Duration::from_millis(ms));
+                            }
                             let rec = plan.execute(run, None);
                             if tx.send((run, rec)).is_err() {
                                 break;

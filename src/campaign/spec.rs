@@ -38,7 +38,7 @@ use std::path::Path;
 pub enum SpecError {
     #[error("{path}: {source}")]
     Read { path: String, source: std::io::Error },
-    #[error("not valid JSON: {message}")]
+    #[error("{message}")]
     Json { message: String },
     #[error("{path}: unknown field{hint}")]
     UnknownField { path: String, hint: String },
@@ -453,6 +453,8 @@ pub struct Campaign {
 /// Largest grid and run counts accepted.
 pub const MAX_GRID_POINTS: u64 = 1_000_000;
 pub const MAX_RUNS: u64 = 1_000_000_000;
+/// Largest Latin hypercube table (runs x stratified dimensions, 4 bytes each).
+pub const MAX_LHS_STRATA: u64 = 100_000_000;
 
 const TOP_KEYS: &[&str] = &[
     "name",
@@ -501,7 +503,13 @@ impl Campaign {
     /// resolution by an already resolved scenario document (used by `rerun`/`--resume`
     /// from the copy stored with the results).
     pub fn from_json_str(text: &str, dir: &Path, default_name: &str, base_override: Option<&Value>) -> Result<Campaign, SpecError> {
-        let v: Value = serde_json::from_str(text).map_err(|e| SpecError::Json { message: e.to_string() })?;
+        let v: Value = serde_json::from_str(text).map_err(|e| {
+            let (path, message) = scenario::json_syntax_error(text, &e);
+            SpecError::Json { message: match path {
+                Some(p) => format!("{p}: {message}"),
+                None => message,
+            } }
+        })?;
         let top = as_object(&v, "(root)", "the campaign")?;
         check_keys(top, "", TOP_KEYS)?;
         let name = get_str(top, "", "name")?.unwrap_or(default_name).to_string();
@@ -534,6 +542,19 @@ impl Campaign {
             Some(_) => Sampling::LatinHypercube,
         };
         let dispersions = parse_dispersions(top.get("dispersions"), &base, &grid)?;
+        if sampling == Sampling::LatinHypercube {
+            let dims: u64 = dispersions.iter().map(|d| d.lhs_dims() as u64).sum();
+            if total.saturating_mul(dims) > MAX_LHS_STRATA {
+                return Err(invalid(
+                    "sampling",
+                    "\"latin_hypercube\"",
+                    format!(
+                        "at most {MAX_LHS_STRATA} strata held in memory ({total} runs x {dims} stratified dimensions here); \
+                         use fewer runs or \"random\" sampling"
+                    ),
+                ));
+            }
+        }
         let requirement = match top.get("requirement") {
             None => None,
             Some(r) => Some(parse_requirement(r, &grid, runs_per_point)?),
@@ -812,6 +833,16 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
         };
         if values.len() > 10_000 {
             return Err(invalid(&join(&path, "values"), format!("{} values", values.len()), "at most 10000 values per axis"));
+        }
+        // The grid's size is known before its values are checked one by one.
+        let sizes: Vec<String> = axes.iter().map(|a| a.values.len().to_string()).chain([values.len().to_string()]).collect();
+        let points = axes.iter().map(|a| a.values.len() as u64).product::<u64>() * values.len() as u64;
+        if points > MAX_GRID_POINTS {
+            return Err(invalid(
+                "grid",
+                format!("{points} points ({})", sizes.join(" x ")),
+                format!("at most {MAX_GRID_POINTS} grid points (a grid too large to run)"),
+            ));
         }
         for (i, v) in values.iter().enumerate() {
             let vp = if m.contains_key("values") { format!("{path}.values[{i}]") } else { format!("{path} (value {v})") };

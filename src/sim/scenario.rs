@@ -502,9 +502,121 @@ pub fn from_value(v: Value) -> Result<Scenario, ScenarioError> {
 
 /// Parses a scenario from JSON text (a file's content).
 pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
-    let v: Value = serde_json::from_str(text)
-        .map_err(|e| ScenarioError::Parse { path: "(file)".into(), message: e.to_string() })?;
+    let v: Value = serde_json::from_str(text).map_err(|e| {
+        let (path, message) = json_syntax_error(text, &e);
+        ScenarioError::Parse { path: path.unwrap_or_else(|| "(file)".into()), message }
+    })?;
     from_value(v)
+}
+
+/// A JSON syntax error in words: the JSON path where it happened (None at the top
+/// level) and "not valid JSON at line L column C (near `...`): what; hint".
+pub fn json_syntax_error(text: &str, e: &serde_json::Error) -> (Option<String>, String) {
+    let full = e.to_string();
+    let what = full.rsplit_once(" at line ").map(|(m, _)| m.to_string()).unwrap_or(full);
+    let (line, col) = (e.line(), e.column());
+    let offset = byte_offset(text, line, col);
+    let path = json_path_at(text, offset);
+    // Back up to the start of the token the error points into (a number's end, say).
+    let tb = text.as_bytes();
+    let mut start = offset.min(tb.len());
+    while start > 0 && (tb[start - 1].is_ascii_alphanumeric() || b"+-.".contains(&tb[start - 1])) {
+        start -= 1;
+    }
+    let near: String = text.get(start..).unwrap_or("").chars().take(16).take_while(|c| *c != '\n').collect();
+    let near_t = near.trim_start();
+    let hint = if ["NaN", "nan", "Infinity", "-Infinity", "inf", "-inf", "+inf"].iter().any(|p| near_t.starts_with(p)) {
+        "; JSON has no NaN or infinity: write a finite number"
+    } else if what.contains("number out of range") {
+        "; the number is beyond the range of a 64-bit float (a finite number is expected)"
+    } else {
+        ""
+    };
+    let near_txt = if near_t.is_empty() { String::new() } else { format!(" (near `{near_t}`)") };
+    (path, format!("not valid JSON at line {line} column {col}{near_txt}: {what}{hint}"))
+}
+
+/// Byte offset of a 1-based line and column (as serde_json reports them).
+fn byte_offset(text: &str, line: usize, col: usize) -> usize {
+    let mut start = 0;
+    for _ in 1..line.max(1) {
+        match text[start..].find('\n') {
+            Some(i) => start += i + 1,
+            None => return text.len(),
+        }
+    }
+    let mut o = (start + col).min(text.len());
+    while !text.is_char_boundary(o) {
+        o -= 1;
+    }
+    o
+}
+
+/// The JSON path (`a.b[2]`) of the value being read at byte `offset`, from a scan of
+/// the text before it (None at the top level). Malformed text just ends the scan.
+fn json_path_at(text: &str, offset: usize) -> Option<String> {
+    enum Frame {
+        Obj { key: Option<String>, after_colon: bool },
+        Arr { index: usize },
+    }
+    let mut stack: Vec<Frame> = Vec::new();
+    let b = text.as_bytes();
+    let end = offset.min(b.len());
+    let mut i = 0;
+    while i < end {
+        match b[i] {
+            b'{' => stack.push(Frame::Obj { key: None, after_colon: false }),
+            b'[' => stack.push(Frame::Arr { index: 0 }),
+            b'}' | b']' => {
+                stack.pop();
+            }
+            b':' => {
+                if let Some(Frame::Obj { after_colon, .. }) = stack.last_mut() {
+                    *after_colon = true;
+                }
+            }
+            b',' => match stack.last_mut() {
+                Some(Frame::Obj { key, after_colon }) => {
+                    *key = None;
+                    *after_colon = false;
+                }
+                Some(Frame::Arr { index }) => *index += 1,
+                None => {}
+            },
+            b'"' => {
+                let mut j = i + 1;
+                while j < b.len() && b[j] != b'"' {
+                    j += if b[j] == b'\\' { 2 } else { 1 };
+                }
+                let s = text.get(i + 1..j.min(b.len())).unwrap_or("");
+                let s = serde_json::from_str::<String>(&format!("\"{s}\"")).unwrap_or_else(|_| s.to_string());
+                if let Some(Frame::Obj { key, after_colon: false }) = stack.last_mut() {
+                    *key = Some(s);
+                }
+                i = j;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    let mut path = String::new();
+    for f in &stack {
+        match f {
+            Frame::Obj { key: Some(k), .. } => {
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                if k.is_empty() || k.contains(['.', '[', ']', ' ', '"']) {
+                    path.push_str(&format!("\"{k}\""));
+                } else {
+                    path.push_str(k);
+                }
+            }
+            Frame::Obj { key: None, .. } => break,
+            Frame::Arr { index } => path.push_str(&format!("[{index}]")),
+        }
+    }
+    (!path.is_empty()).then_some(path)
 }
 
 fn display_path(p: &str) -> String {
