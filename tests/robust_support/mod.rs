@@ -1,0 +1,201 @@
+//! Helpers of the robustness tests (tests/robust_*.rs): the binary, scratch
+//! directories, children that are killed when a test fails, and checks of an output
+//! directory's invariants.
+#![allow(dead_code)]
+
+use adcs_mc::campaign::tables::frames_identical;
+use adcs_mc::sim::parquet::read_frame;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+pub const BIN: &str = env!("CARGO_BIN_EXE_adcs-mc");
+
+/// A fresh scratch directory for `test` (removed first).
+pub fn scratch(test: &str) -> PathBuf {
+    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("robust").join(test);
+    let _ = std::fs::remove_dir_all(&p);
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+/// `adcs-mc ARGS` with extra environment variables, to completion.
+pub fn adcs(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(BIN);
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().unwrap()
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A child process killed (SIGKILL) when dropped, so that a failing test leaves none.
+pub struct Guard(pub Option<Child>);
+
+impl Guard {
+    pub fn spawn(args: &[&str], env: &[(&str, &str)]) -> Guard {
+        let mut c = Command::new(BIN);
+        c.args(args).stdout(Stdio::null()).stderr(Stdio::piped());
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        Guard(Some(c.spawn().unwrap()))
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.0.as_ref().unwrap().id()
+    }
+
+    /// Whether the child has exited (and its status).
+    pub fn exited(&mut self) -> Option<std::process::ExitStatus> {
+        self.0.as_mut().unwrap().try_wait().unwrap()
+    }
+
+    /// SIGKILL, then reap.
+    pub fn kill(&mut self) {
+        let mut c = self.0.take().unwrap();
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+
+    /// Waits for the exit and returns the status and stderr.
+    pub fn wait(&mut self) -> (Option<i32>, String) {
+        let c = self.0.take().unwrap();
+        let o = c.wait_with_output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    }
+
+    /// The stderr of a child that exited on its own (for failure messages).
+    pub fn stderr_after_exit(&mut self) -> String {
+        self.wait().1
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Polls `cond` every 10 ms until it holds; fails if the child exits first or after
+/// `limit` (a bound against a hung test, not a timing requirement).
+pub fn wait_until(child: &mut Guard, limit: Duration, what: &str, mut cond: impl FnMut() -> bool) {
+    let start = Instant::now();
+    loop {
+        if cond() {
+            return;
+        }
+        if let Some(st) = child.exited() {
+            if cond() {
+                return;
+            }
+            let err = child.stderr_after_exit();
+            panic!("the campaign exited ({st}) before {what}; stderr:\n{err}");
+        }
+        assert!(start.elapsed() < limit, "{what}: not within {limit:?}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Chunks listed in `chunks/finished.json` (empty if there is none).
+pub fn listed_chunks(out: &Path) -> Vec<u64> {
+    std::fs::read_to_string(out.join("chunks/finished.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["chunks"].as_array().map(|a| a.iter().filter_map(|x| x.as_u64()).collect()))
+        .unwrap_or_default()
+}
+
+pub fn manifest(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap()
+}
+
+/// The invariants of an output directory at any moment: every file under a final name
+/// is complete (JSON parses, Parquet reads), every chunk listed as finished exists and
+/// holds exactly its `chunk_size` runs, and the manifest is there. Returns the listed
+/// chunks.
+pub fn check_invariants(out: &Path, chunk_size: u64, total_runs: u64) -> Vec<u64> {
+    let m = manifest(out);
+    assert_eq!(m["chunk_size"], chunk_size);
+    let listed = listed_chunks(out);
+    for e in std::fs::read_dir(out.join("chunks")).into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with("chunk-") {
+            read_frame(&e.path()).unwrap_or_else(|err| panic!("{name} is under its final name but unreadable: {err}"));
+        }
+    }
+    for ch in &listed {
+        let p = out.join(format!("chunks/chunk-{:06}.parquet", ch + 1));
+        let df = read_frame(&p).unwrap_or_else(|e| panic!("listed chunk {ch}: {e}"));
+        let ids: Vec<u64> = df.column("run_id").unwrap().u64().unwrap().into_no_null_iter().collect();
+        let want: Vec<u64> = (ch * chunk_size..((ch + 1) * chunk_size).min(total_runs)).collect();
+        assert_eq!(ids, want, "chunk {ch} holds other runs");
+    }
+    for f in ["runs.parquet", "summary.parquet"] {
+        if out.join(f).exists() {
+            read_frame(&out.join(f)).unwrap_or_else(|e| panic!("{f} is under its final name but unreadable: {e}"));
+        }
+    }
+    listed
+}
+
+/// Fails unless the two Parquet files hold identical rows (floats by their bits).
+pub fn same_table(a: &Path, b: &Path) {
+    let (fa, fb) = (read_frame(a).unwrap(), read_frame(b).unwrap());
+    if let Err(e) = frames_identical(&fa, &fb) {
+        panic!("{} vs {}: {e}", a.display(), b.display());
+    }
+}
+
+/// Every file under `dir` with its bytes (to show that nothing changed).
+pub fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    fn walk(d: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
+        let mut entries: Vec<_> = std::fs::read_dir(d).unwrap().flatten().map(|e| e.path()).collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                out.push((p.clone(), Vec::new()));
+                walk(&p, out);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    walk(dir, &mut out);
+    out
+}
+
+/// A small xorshift generator for the random kill times (seed printed by the test).
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn from_env_or_time(var: &str) -> Rng {
+        let seed = std::env::var(var).ok().and_then(|s| s.parse().ok()).unwrap_or_else(|| {
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64 | 1
+        });
+        eprintln!("{var}={seed} (set it to repeat these random kill moments)");
+        Rng(seed.max(1))
+    }
+
+    pub fn next(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        self.0 = x;
+        x
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: u64, hi: u64) -> u64 {
+        lo + self.next() % (hi - lo)
+    }
+}
