@@ -206,15 +206,19 @@ fn incomplete_error(e: RunError, out: &Path, resume: &str) -> ExitCode {
         return run_error(e);
     };
     eprintln!("error: {cause}");
+    let code = match cause.signal() {
+        Some(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+        None => ExitCode::from(1),
+    };
+    if *saved_chunks == 0 && !out.join("manifest.json").exists() {
+        return code; // nothing was started
+    }
     let when = if cause.signal().is_some() { "" } else { " once the problem is fixed," };
     eprintln!(
         "{saved_chunks} of {total_chunks} chunks ({saved_runs} of {total_runs} runs) are finished and kept in {};{when} continue with:\n  {resume}",
         out.display()
     );
-    match cause.signal() {
-        Some(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
-        None => ExitCode::from(1),
-    }
+    code
 }
 
 fn load_campaign(path: &Path) -> Result<(Campaign, String), ExitCode> {

@@ -40,8 +40,11 @@ pub enum RunError {
     /// The user's input (exit code 2).
     #[error("{0}")]
     Input(String),
-    #[error("{path}: {source}{}", io_hint(source))]
+    #[error("{path}: {source}")]
     Io { path: String, source: std::io::Error },
+    /// Writing, creating or removing a file of the output failed.
+    #[error("cannot write {path}: {source}{}", io_hint(source))]
+    Write { path: String, source: std::io::Error },
     #[error(transparent)]
     Table(TableError),
     #[error("{path}: {source}")]
@@ -90,7 +93,7 @@ fn io_hint(e: &std::io::Error) -> &'static str {
         K::StorageFull => ": the disk is full",
         K::QuotaExceeded => ": the disk quota is exceeded",
         K::ReadOnlyFilesystem => ": the file system is read-only",
-        K::PermissionDenied => ": no permission",
+        K::PermissionDenied => ": no permission to write there",
         K::NotADirectory => ": a part of the path is a file, not a directory",
         _ => "",
     }
@@ -98,6 +101,18 @@ fn io_hint(e: &std::io::Error) -> &'static str {
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
     move |source| RunError::Io { path: path.display().to_string(), source }
+}
+
+fn write_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Write { path: path.display().to_string(), source }
+}
+
+/// A table error of writing `target`: its I/O failures are write failures.
+fn table_write_err(target: &Path) -> impl Fn(TableError) -> RunError + '_ {
+    move |e| match RunError::from(e) {
+        RunError::Io { path, source } if path == target.display().to_string() => RunError::Write { path, source },
+        e => e,
+    }
 }
 
 /// The version recorded in manifests; shards of different versions are not merged.
@@ -451,7 +466,8 @@ fn only_temporaries(dir: &Path, allow_chunks: bool) -> Result<bool, RunError> {
 fn dir_state(out: &Path) -> Result<DirState, RunError> {
     match std::fs::metadata(out) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(DirState::Fresh),
-        Err(e) => return Err(io_err(out)(e)),
+        // Below a regular file, or not searchable: the directory cannot be made.
+        Err(e) => return Err(write_err(out)(e)),
         Ok(m) if !m.is_dir() => return Ok(DirState::NotADirectory),
         Ok(_) => {}
     }
@@ -466,12 +482,12 @@ fn dir_state(out: &Path) -> Result<DirState, RunError> {
 fn remove_results(out: &Path) -> Result<(), RunError> {
     let cd = tables::chunks_dir(out);
     if cd.exists() {
-        std::fs::remove_dir_all(&cd).map_err(io_err(&cd))?;
+        std::fs::remove_dir_all(&cd).map_err(write_err(&cd))?;
     }
     for f in OWN_FILES {
         let p = out.join(f);
         if p.exists() {
-            std::fs::remove_file(&p).map_err(io_err(&p))?;
+            std::fs::remove_file(&p).map_err(write_err(&p))?;
         }
     }
     fsio::remove_stale_temporaries(out);
@@ -501,7 +517,7 @@ fn check_out(out: &Path, force: bool, resume_hint: &str) -> Result<DirState, Run
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
-    fsio::write_atomic(path, bytes).map_err(io_err(path))
+    fsio::write_atomic(path, bytes).map_err(write_err(path))
 }
 
 /// The identity fields that resume and merge compare.
@@ -762,110 +778,114 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         remove_results(out)?;
     }
 
-    // Nothing was written up to here.
-    std::fs::create_dir_all(out).map_err(io_err(out))?;
-    fsio::remove_stale_temporaries(out);
-    let mut manifest = ident.clone();
-    manifest["tool"] = json!("adcs-mc");
-    manifest["name"] = json!(c.name);
-    manifest["campaign_file"] = json!(campaign_file);
-    manifest["shard"] = shard_now;
-    manifest["complete"] = json!(false);
-    manifest["total_wall_time_s"] = json!(previous_wall);
-    write_atomic(&manifest_path, serde_json::to_string_pretty(&manifest).expect("json").as_bytes())?;
-    for f in FINAL_FILES {
-        let p = out.join(f);
-        if p.exists() {
-            std::fs::remove_file(&p).map_err(io_err(&p))?;
-        }
-    }
-    let cd = tables::chunks_dir(out);
-    std::fs::create_dir_all(&cd).map_err(io_err(&cd))?;
-    fsio::remove_stale_temporaries(&cd);
-    write_atomic(&out.join("campaign.json"), text.as_bytes())?;
-    write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
-
-    let mut plan = Plan::new(c);
-    plan.inject_panic = opts.inject_panic;
-    let c = &plan.campaign;
+    // Everything from here on writes; a failure keeps what is finished (Incomplete).
     let mine: Vec<u64> = (0..c.chunk_count()).filter(|ch| opts.shard.is_none_or(|s| s.owns(*ch))).collect();
-    let mut done = BTreeSet::new();
-    if resuming {
-        for ch in read_finished(out) {
-            match check_chunk(&plan, out, ch) {
-                Ok(()) => {
-                    done.insert(ch);
-                }
-                Err(e) => eprintln!(
-                    "warning: {} is listed as finished but {e}; its runs are done again",
-                    tables::chunk_path(out, ch).display()
-                ),
-            }
-        }
-    }
-    let pending: Vec<u64> = mine.iter().copied().filter(|ch| !done.contains(ch)).collect();
-    let total_mine: u64 = mine.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
-    let to_run: u64 = pending.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+    let sizes: Vec<u64> = mine.iter().map(|ch| c.chunk_runs(*ch).count() as u64).collect();
     let incomplete = |cause: RunError| {
         if cause.is_input() {
             return cause;
         }
         let kept = read_finished(out);
-        let saved: Vec<u64> = mine.iter().copied().filter(|ch| kept.contains(ch)).collect();
+        let saved: Vec<usize> = (0..mine.len()).filter(|k| kept.contains(&mine[*k])).collect();
         RunError::Incomplete {
             cause: Box::new(cause),
-            saved_runs: saved.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum(),
-            total_runs: total_mine,
+            saved_runs: saved.iter().map(|k| sizes[*k]).sum(),
+            total_runs: sizes.iter().sum(),
             saved_chunks: saved.len() as u64,
             total_chunks: mine.len() as u64,
         }
     };
+    let body = || -> Result<Finished, RunError> {
+        // Nothing was written up to here.
+        std::fs::create_dir_all(out).map_err(write_err(out))?;
+        fsio::remove_stale_temporaries(out);
+        let mut manifest = ident.clone();
+        manifest["tool"] = json!("adcs-mc");
+        manifest["name"] = json!(c.name);
+        manifest["campaign_file"] = json!(campaign_file);
+        manifest["shard"] = shard_now;
+        manifest["complete"] = json!(false);
+        manifest["total_wall_time_s"] = json!(previous_wall);
+        write_atomic(&manifest_path, serde_json::to_string_pretty(&manifest).expect("json").as_bytes())?;
+        for f in FINAL_FILES {
+            let p = out.join(f);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(write_err(&p))?;
+            }
+        }
+        let cd = tables::chunks_dir(out);
+        std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
+        fsio::remove_stale_temporaries(&cd);
+        write_atomic(&out.join("campaign.json"), text.as_bytes())?;
+        write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
 
-    let pb = if opts.progress {
-        let pb = indicatif::ProgressBar::new(total_mine);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:30}] {pos}/{len} runs, {per_sec}, ETA {eta}, {msg}",
-            )
-            .expect("template")
-            .progress_chars("=> "),
-        );
-        pb.set_position(total_mine - to_run);
-        pb.set_message("0 failed");
-        Some(pb)
-    } else {
-        None
+        let mut plan = Plan::new(c);
+        plan.inject_panic = opts.inject_panic;
+        let c = &plan.campaign;
+        let mut done = BTreeSet::new();
+        if resuming {
+            for ch in read_finished(out) {
+                match check_chunk(&plan, out, ch) {
+                    Ok(()) => {
+                        done.insert(ch);
+                    }
+                    Err(e) => eprintln!(
+                        "warning: {} is listed as finished but {e}; its runs are done again",
+                        tables::chunk_path(out, ch).display()
+                    ),
+                }
+            }
+        }
+        let pending: Vec<u64> = mine.iter().copied().filter(|ch| !done.contains(ch)).collect();
+        let total_mine: u64 = mine.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+        let to_run: u64 = pending.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+        let pb = if opts.progress {
+            let pb = indicatif::ProgressBar::new(total_mine);
+            pb.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:30}] {pos}/{len} runs, {per_sec}, ETA {eta}, {msg}",
+                )
+                .expect("template")
+                .progress_chars("=> "),
+            );
+            pb.set_position(total_mine - to_run);
+            pb.set_message("0 failed");
+            Some(pb)
+        } else {
+            None
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| RunError::Io { path: "(worker threads)".into(), source: std::io::Error::other(e.to_string()) })?;
+        let result = execute_chunks(&plan, &pending, out, done, &pool, threads, pb.as_ref(), opts.interrupt.as_deref());
+        if let Some(pb) = &pb {
+            pb.finish_and_clear();
+        }
+        result?;
+        let wall = started.elapsed().as_secs_f64();
+        manifest["threads"] = json!(threads);
+        manifest["runs_executed"] = json!(to_run);
+        manifest["wall_time_s"] = json!(wall);
+        manifest["runs_per_s"] = json!(if wall > 0.0 { to_run as f64 / wall } else { 0.0 });
+        manifest["total_wall_time_s"] = json!(previous_wall + wall);
+        manifest["resumed"] = json!(resuming && to_run < total_mine);
+        let partial = opts.shard.filter(|s| s.count > 1).map(|s| format!("shard {}/{}", s.index, s.count));
+        let facts = RunFacts {
+            campaign_file: campaign_file.to_string(),
+            sha256: ident["campaign_sha256"].as_str().unwrap_or("").to_string(),
+            tool_version: TOOL_VERSION.into(),
+            threads,
+            wall_time_s: previous_wall + wall,
+            runs: total_mine,
+            partial: partial.clone(),
+            machine: machine()["cpu"].as_str().unwrap_or("").to_string(),
+        };
+        let mut f = finalize(&plan.campaign, out, &mine, manifest, &facts, partial.is_none())?;
+        f.runs_executed = to_run;
+        Ok(f)
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| incomplete(RunError::Io { path: "(worker threads)".into(), source: std::io::Error::other(e.to_string()) }))?;
-    let result = execute_chunks(&plan, &pending, out, done, &pool, threads, pb.as_ref(), opts.interrupt.as_deref());
-    if let Some(pb) = &pb {
-        pb.finish_and_clear();
-    }
-    result.map_err(incomplete)?;
-    let wall = started.elapsed().as_secs_f64();
-    manifest["threads"] = json!(threads);
-    manifest["runs_executed"] = json!(to_run);
-    manifest["wall_time_s"] = json!(wall);
-    manifest["runs_per_s"] = json!(if wall > 0.0 { to_run as f64 / wall } else { 0.0 });
-    manifest["total_wall_time_s"] = json!(previous_wall + wall);
-    manifest["resumed"] = json!(resuming && to_run < total_mine);
-    let partial = opts.shard.filter(|s| s.count > 1).map(|s| format!("shard {}/{}", s.index, s.count));
-    let facts = RunFacts {
-        campaign_file: campaign_file.to_string(),
-        sha256: ident["campaign_sha256"].as_str().unwrap_or("").to_string(),
-        tool_version: TOOL_VERSION.into(),
-        threads,
-        wall_time_s: previous_wall + wall,
-        runs: total_mine,
-        partial: partial.clone(),
-        machine: machine()["cpu"].as_str().unwrap_or("").to_string(),
-    };
-    let mut f = finalize(&plan.campaign, out, &mine, manifest, &facts, partial.is_none()).map_err(incomplete)?;
-    f.runs_executed = to_run;
-    Ok(f)
+    body().map_err(incomplete)
 }
 
 /// Runs the chunks `pending` on `threads` workers of `pool`.
@@ -948,7 +968,8 @@ fn execute_chunks(
             slot[(run - range.start) as usize] = Some(rec);
             if slot.iter().all(Option::is_some) {
                 let recs: Vec<RunRecord> = open.remove(&ch).expect("open chunk").into_iter().map(|r| r.expect("complete")).collect();
-                let written = tables::write_chunk(out, ch, &plan.columns, &recs).map_err(RunError::from).and_then(|_| {
+                let cp = tables::chunk_path(out, ch);
+                let written = tables::write_chunk(out, ch, &plan.columns, &recs).map_err(table_write_err(&cp)).and_then(|_| {
                     done.insert(ch);
                     write_finished(out, &done)
                 });
@@ -978,11 +999,12 @@ fn finalize(c: &Campaign, out: &Path, chunks: &[u64], mut manifest: Value, facts
     let runs_path = out.join("runs.parquet");
     let rows = tables::assemble(&files, &runs_path, |df| {
         summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars { path: runs_path.display().to_string(), source })
-    })?;
+    })
+    .map_err(table_write_err(&runs_path))?;
     let (points, verdict) = summary::summarize(c, &mut accs, evaluate);
     let sp = out.join("summary.parquet");
     let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
-    tables::write_parquet_atomic(&mut sdf, &sp)?;
+    tables::write_parquet_atomic(&mut sdf, &sp).map_err(table_write_err(&sp))?;
     let md = summary::robustness_md(c, &points, verdict.as_ref(), facts);
     write_atomic(&out.join("robustness.md"), md.as_bytes())?;
     let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
@@ -1096,7 +1118,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         remove_results(out)?;
     }
     let cd = tables::chunks_dir(out);
-    std::fs::create_dir_all(&cd).map_err(io_err(&cd))?;
+    std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
     write_atomic(&out.join("campaign.json"), text.as_bytes())?;
     write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
     for (ch, dir) in &owner {
