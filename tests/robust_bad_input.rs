@@ -70,6 +70,23 @@ fn campaign_cases() -> Vec<(String, &'static str)> {
         (with(r#""requirement": {"min_pass_rate": 95}"#), "requirement.min_pass_rate = 95: expected a pass rate in (0, 1], e.g. 0.99 (not a percentage)"),
         (with(r#""chunk_size": 0"#), "chunk_size = 0: expected a positive integer"),
         ("".into(), "not valid JSON at line 1 column 0: EOF while parsing a value"),
+        // Values that validated once but could not run (found by tests/robust_fuzz.rs).
+        (
+            with(r#""dispersions": [{"field": "epoch_utc", "dist": "uniform", "low": 0, "high": 1e300, "op": "add"}]"#),
+            "dispersions[0] = offsets up to 1e300 s: expected epoch offsets within +-3.2e11 s (10 000 years), so that the epoch stays a date",
+        ),
+        (
+            with(r#""base": {"set": {"environment.interpolation_step_s": 1e-300}}"#),
+            "base: environment.interpolation_step_s = 1e-300: expected at least simulation.step_s = 0.1 s (nodes closer than the step cannot help; null evaluates exactly at every step)",
+        ),
+        (
+            with(r#""base": {"set": {"environment.interpolation_step_s": 0.001}}"#),
+            "base: environment.interpolation_step_s = 0.001: expected at least simulation.step_s = 0.1 s",
+        ),
+        (
+            with(r#""base": {"set": {"simulation.duration_s": 9000000, "environment.interpolation_step_s": 1}}"#),
+            "base: environment.interpolation_step_s = 1: expected an interval giving at most 2e6 exact nodes over the 9000000 s run",
+        ),
     ]
 }
 
@@ -85,6 +102,15 @@ fn bad_campaign_files_exit_2_name_the_path_and_write_nothing() {
     for (i, (text, expected)) in cases.iter().enumerate() {
         let file = dir.join(format!("bad_{i:02}.json"));
         std::fs::write(&file, text).unwrap();
+        // `validate` reports the same error with the same code (and is asked first, so
+        // that a file wrongly accepted is never run: some would run for hours).
+        let v = adcs(&["validate", file.to_str().unwrap()], &[]);
+        if v.status.code() != Some(2) || !stderr(&v).contains(expected) {
+            failures.push(format!("case {i}: validate: exit {:?}: {}\n  expected: {expected}", v.status.code(), stderr(&v).trim()));
+            if v.status.code() == Some(0) {
+                continue;
+            }
+        }
         let out = dir.join(format!("out_{i:02}"));
         let o = adcs(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
         let err = stderr(&o);
@@ -95,11 +121,6 @@ fn bad_campaign_files_exit_2_name_the_path_and_write_nothing() {
                 out.exists(),
                 err.trim()
             ));
-        }
-        // `validate` reports the same error with the same code.
-        let v = adcs(&["validate", file.to_str().unwrap()], &[]);
-        if v.status.code() != Some(2) || !stderr(&v).contains(expected) {
-            failures.push(format!("case {i}: validate: exit {:?}: {}", v.status.code(), stderr(&v).trim()));
         }
     }
     assert!(failures.is_empty(), "{} of {} bad files:\n{}", failures.len(), cases.len(), failures.join("\n"));

@@ -280,7 +280,8 @@ impl Plan {
                     let off = src.draw(dist, &mut rng).as_f64().unwrap_or(f64::NAN);
                     let base = cur.as_str().unwrap_or("");
                     match crate::env::time::Epoch::parse_iso8601(base) {
-                        Ok(e) if off.is_finite() => {
+                        // Beyond ~10 000 years no date exists (and the seconds would overflow).
+                        Ok(e) if off.is_finite() && off.abs() <= crate::campaign::spec::MAX_EPOCH_OFFSET_S => {
                             let s = e.plus_seconds(off).to_iso8601();
                             (Some(Value::String(s.clone())), vec![Cell::Str(s), Cell::F64(off)])
                         }

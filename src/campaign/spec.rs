@@ -1100,6 +1100,13 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
                     if !dist.is_numeric() {
                         return Err(invalid(&fpath, "\"epoch_utc\"", "a numeric distribution of seconds to add"));
                     }
+                    if let Some(x) = largest_offset(&dist).filter(|x| x.is_finite() && *x > MAX_EPOCH_OFFSET_S) {
+                        return Err(invalid(
+                            &path,
+                            format!("offsets up to {x:e} s"),
+                            format!("epoch offsets within +-{MAX_EPOCH_OFFSET_S:e} s (10 000 years), so that the epoch stays a date"),
+                        ));
+                    }
                     let cols = vec![ColumnDef::new("epoch_utc", ColType::Str), ColumnDef::new("epoch_offset_s", ColType::F64)];
                     (DispersionKind::EpochOffset { dist }, cols)
                 } else if is_epoch && op == Op::Scale {
@@ -1153,6 +1160,21 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
         out.push(Dispersion { field: f, kind: kind_v, columns });
     }
     Ok(out)
+}
+
+/// Largest epoch offset a run may add, s (about 10 000 years: no date beyond it parses).
+pub const MAX_EPOCH_OFFSET_S: f64 = 3.2e11;
+
+/// The largest |value| a bounded distribution can draw (None for the normal).
+fn largest_offset(d: &Scalar) -> Option<f64> {
+    match d {
+        Scalar::Fixed(v) => v.as_f64().map(f64::abs),
+        Scalar::Uniform { low, high } | Scalar::LogUniform { low, high } | Scalar::TruncatedNormal { low, high, .. } => {
+            Some(low.abs().max(high.abs()))
+        }
+        Scalar::Choice { values, .. } => values.iter().filter_map(Value::as_f64).map(f64::abs).reduce(f64::max),
+        Scalar::Normal { .. } => None,
+    }
 }
 
 fn kind_is_scalar(kind: &str) -> bool {

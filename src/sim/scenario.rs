@@ -686,18 +686,24 @@ pub fn apply_overrides(v: &mut Value, sets: &[String]) -> Result<(), ScenarioErr
     Ok(())
 }
 
+/// A number as written in messages: exponent form when very large or small (1e-300,
+/// not three hundred zeros).
+fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
+}
+
 fn finite(path: &str, x: f64) -> Result<f64, ScenarioError> {
     if x.is_finite() { Ok(x) } else { Err(invalid(path, x, "a finite number")) }
 }
 
 fn positive(path: &str, x: f64) -> Result<f64, ScenarioError> {
     finite(path, x)?;
-    if x > 0.0 { Ok(x) } else { Err(invalid(path, x, "a positive number")) }
+    if x > 0.0 { Ok(x) } else { Err(invalid(path, num(x), "a positive number")) }
 }
 
 fn non_negative(path: &str, x: f64) -> Result<f64, ScenarioError> {
     finite(path, x)?;
-    if x >= 0.0 { Ok(x) } else { Err(invalid(path, x, "a number >= 0")) }
+    if x >= 0.0 { Ok(x) } else { Err(invalid(path, num(x), "a number >= 0")) }
 }
 
 fn finite_arr(path: &str, a: &[f64]) -> Result<(), ScenarioError> {
@@ -839,6 +845,18 @@ impl Scenario {
         if sim.step_s > 10.0 {
             return Err(invalid("simulation.step_s", sim.step_s, "a step of at most 10 s"));
         }
+        if let Some(h) = self.environment.interpolation_step_s {
+            if h < sim.step_s {
+                return Err(invalid(
+                    "environment.interpolation_step_s",
+                    num(h),
+                    &format!(
+                        "at least simulation.step_s = {} s (nodes closer than the step cannot help; null evaluates exactly at every step)",
+                        sim.step_s
+                    ),
+                ));
+            }
+        }
         positive("simulation.duration_orbits", sim.duration_orbits)?;
         if let Some(d) = sim.duration_s {
             positive("simulation.duration_s", d)?;
@@ -846,6 +864,18 @@ impl Scenario {
         let steps = self.step_count();
         if steps > 100_000_000 {
             return Err(invalid("simulation.duration_orbits", sim.duration_orbits, "a run of at most 1e8 steps"));
+        }
+        if let Some(h) = self.environment.interpolation_step_s {
+            let duration = steps as f64 * sim.step_s;
+            if duration / h > 2e6 {
+                return Err(invalid(
+                    "environment.interpolation_step_s",
+                    num(h),
+                    &format!(
+                        "an interval giving at most 2e6 exact nodes over the {duration} s run (held in memory); use a larger one or null"
+                    ),
+                ));
+            }
         }
         period_in_steps("simulation.sample_s", positive("simulation.sample_s", sim.sample_s)?, sim.step_s)?;
         positive("simulation.max_rate_deg_s", sim.max_rate_deg_s)?;
