@@ -976,6 +976,22 @@ mod tests {
     }
 
     #[test]
+    fn syntax_errors_name_the_path_and_the_text_there() {
+        let e = from_json_str("{\"a\": {\"b\": [1, 2, NaN]}}").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "a.b[2]: not valid JSON at line 1 column 20 (near `NaN]}}`): expected value; JSON has no NaN or infinity: write a finite number"
+        );
+        let e = from_json_str("{\"x.y\": 1,\n \"z\": 1e999}").unwrap_err().to_string();
+        assert!(e.starts_with("z: not valid JSON at line 2 column 11 (near `1e999}`): number out of range"), "{e}");
+        // Multi-byte text before the error, and keys with dots or escapes.
+        let e = from_json_str("{\"éé\": {\"a.b\": [tru]}}").unwrap_err().to_string();
+        assert!(e.starts_with("éé.\"a.b\"[0]: not valid JSON"), "{e}");
+        let e = from_json_str("").unwrap_err().to_string();
+        assert!(e.starts_with("(file): not valid JSON at line 1 column 0"), "{e}");
+    }
+
+    #[test]
     fn wrong_type_names_path() {
         let e = from_json_str(r#"{"orbit": {"eccentricity": "big"}}"#).unwrap_err();
         assert!(e.to_string().starts_with("orbit.eccentricity: invalid type"), "{e}");
