@@ -40,7 +40,7 @@ fn campaign_cases() -> Vec<(String, &'static str)> {
         (with(r#""dispersions": [{"field": "orbit.raan_deg", "dist": "uniform", "low": 0, "high": 1e400}]"#), "dispersions[0].high: not valid JSON at line 1 column 181 (near `1e400}]}`): number out of range; the number is beyond the range of a 64-bit float"),
         (with(r#""dispersions": [{"field": "orbit.raan_deg", "dist": "normal", "mean": "Infinity", "sigma": 1}]"#), "dispersions[0].mean = \"Infinity\": expected a finite number"),
         (with(r#""base": {"scenario": "nan.json"}"#), "base.scenario (\"nan.json\"): spacecraft.mass_kg: not valid JSON at line 2 column 14 (near `NaN`): expected value; JSON has no NaN or infinity"),
-        (with(r#""base": {"scenario": "not_json.json"}"#), "base.scenario (\"not_json.json\"): spacecraft: not valid JSON at line 1 column 30 (near `}`): trailing comma"),
+        (with(r#""base": {"scenario": "not_json.json"}"#), "base.scenario (\"not_json.json\"): spacecraft: not valid JSON at line 1 column 30 (near `}}`): trailing comma"),
         // Negative mass or step; a physically impossible spacecraft.
         (with(r#""base": {"set": {"spacecraft.mass_kg": -9}}"#), "base: spacecraft.mass_kg = -9: expected a positive number"),
         (with(r#""base": {"set": {"simulation.step_s": -0.1}}"#), "base: simulation.step_s = -0.1: expected a positive number"),

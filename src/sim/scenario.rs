@@ -515,7 +515,8 @@ pub fn json_syntax_error(text: &str, e: &serde_json::Error) -> (Option<String>, 
     let full = e.to_string();
     let what = full.rsplit_once(" at line ").map(|(m, _)| m.to_string()).unwrap_or(full);
     let (line, col) = (e.line(), e.column());
-    let offset = byte_offset(text, line, col);
+    // serde_json counts columns in bytes from 1; the error is at the byte before `col`.
+    let offset = byte_offset(text, line, col.saturating_sub(1));
     let path = json_path_at(text, offset);
     // Back up to the start of the token the error points into (a number's end, say).
     let tb = text.as_bytes();
