@@ -113,8 +113,8 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
         let _ = std::fs::remove_file(&marker);
         match when {
             When::Pause(name) => {
-                // A chunk pause needs a chunk still to write.
-                if name.starts_with("chunk-") && pending == 0 {
+                // A chunk (or chunk list) pause needs a chunk still to write.
+                if (name.starts_with("chunk-") || *name == "finished.json") && pending == 0 {
                     eprintln!("step {i}: every chunk is finished; no chunk write to interrupt");
                     continue;
                 }
