@@ -52,9 +52,12 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .map_err(|source| InputError::Read { path: p.display().to_string(), source })?;
-            serde_json::from_str(&text).map_err(|e| InputError::Scenario {
-                file: label.clone(),
-                source: ScenarioError::Parse { path: "(file)".into(), message: e.to_string() },
+            serde_json::from_str(&text).map_err(|e| {
+                let (path, message) = scenario::json_syntax_error(&text, &e);
+                InputError::Scenario {
+                    file: label.clone(),
+                    source: ScenarioError::Parse { path: path.unwrap_or_else(|| "(file)".into()), message },
+                }
             })?
         }
         None => serde_json::to_value(Scenario::default()).expect("default serialises"),

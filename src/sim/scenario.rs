@@ -506,9 +506,122 @@ pub fn from_value(v: Value) -> Result<Scenario, ScenarioError> {
 
 /// Parses a scenario from JSON text (a file's content).
 pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
-    let v: Value = serde_json::from_str(text)
-        .map_err(|e| ScenarioError::Parse { path: "(file)".into(), message: e.to_string() })?;
+    let v: Value = serde_json::from_str(text).map_err(|e| {
+        let (path, message) = json_syntax_error(text, &e);
+        ScenarioError::Parse { path: path.unwrap_or_else(|| "(file)".into()), message }
+    })?;
     from_value(v)
+}
+
+/// A JSON syntax error in words: the JSON path where it happened (None at the top
+/// level) and "not valid JSON at line L column C (near `...`): what; hint".
+pub fn json_syntax_error(text: &str, e: &serde_json::Error) -> (Option<String>, String) {
+    let full = e.to_string();
+    let what = full.rsplit_once(" at line ").map(|(m, _)| m.to_string()).unwrap_or(full);
+    let (line, col) = (e.line(), e.column());
+    // serde_json counts columns in bytes from 1; the error is at the byte before `col`.
+    let offset = byte_offset(text, line, col.saturating_sub(1));
+    let path = json_path_at(text, offset);
+    // Back up to the start of the token the error points into (a number's end, say).
+    let tb = text.as_bytes();
+    let mut start = offset.min(tb.len());
+    while start > 0 && (tb[start - 1].is_ascii_alphanumeric() || b"+-.".contains(&tb[start - 1])) {
+        start -= 1;
+    }
+    let near: String = text.get(start..).unwrap_or("").chars().take(16).take_while(|c| *c != '\n').collect();
+    let near_t = near.trim_start();
+    let hint = if ["NaN", "nan", "Infinity", "-Infinity", "inf", "-inf", "+inf"].iter().any(|p| near_t.starts_with(p)) {
+        "; JSON has no NaN or infinity: write a finite number"
+    } else if what.contains("number out of range") {
+        "; the number is beyond the range of a 64-bit float (a finite number is expected)"
+    } else {
+        ""
+    };
+    let near_txt = if near_t.is_empty() { String::new() } else { format!(" (near `{near_t}`)") };
+    (path, format!("not valid JSON at line {line} column {col}{near_txt}: {what}{hint}"))
+}
+
+/// Byte offset of a 1-based line and column (as serde_json reports them).
+fn byte_offset(text: &str, line: usize, col: usize) -> usize {
+    let mut start = 0;
+    for _ in 1..line.max(1) {
+        match text[start..].find('\n') {
+            Some(i) => start += i + 1,
+            None => return text.len(),
+        }
+    }
+    let mut o = (start + col).min(text.len());
+    while !text.is_char_boundary(o) {
+        o -= 1;
+    }
+    o
+}
+
+/// The JSON path (`a.b[2]`) of the value being read at byte `offset`, from a scan of
+/// the text before it (None at the top level). Malformed text just ends the scan.
+fn json_path_at(text: &str, offset: usize) -> Option<String> {
+    enum Frame {
+        Obj { key: Option<String>, after_colon: bool },
+        Arr { index: usize },
+    }
+    let mut stack: Vec<Frame> = Vec::new();
+    let b = text.as_bytes();
+    let end = offset.min(b.len());
+    let mut i = 0;
+    while i < end {
+        match b[i] {
+            b'{' => stack.push(Frame::Obj { key: None, after_colon: false }),
+            b'[' => stack.push(Frame::Arr { index: 0 }),
+            b'}' | b']' => {
+                stack.pop();
+            }
+            b':' => {
+                if let Some(Frame::Obj { after_colon, .. }) = stack.last_mut() {
+                    *after_colon = true;
+                }
+            }
+            b',' => match stack.last_mut() {
+                Some(Frame::Obj { key, after_colon }) => {
+                    *key = None;
+                    *after_colon = false;
+                }
+                Some(Frame::Arr { index }) => *index += 1,
+                None => {}
+            },
+            b'"' => {
+                let mut j = i + 1;
+                while j < b.len() && b[j] != b'"' {
+                    j += if b[j] == b'\\' { 2 } else { 1 };
+                }
+                let s = text.get(i + 1..j.min(b.len())).unwrap_or("");
+                let s = serde_json::from_str::<String>(&format!("\"{s}\"")).unwrap_or_else(|_| s.to_string());
+                if let Some(Frame::Obj { key, after_colon: false }) = stack.last_mut() {
+                    *key = Some(s);
+                }
+                i = j;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    let mut path = String::new();
+    for f in &stack {
+        match f {
+            Frame::Obj { key: Some(k), .. } => {
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                if k.is_empty() || k.contains(['.', '[', ']', ' ', '"']) {
+                    path.push_str(&format!("\"{k}\""));
+                } else {
+                    path.push_str(k);
+                }
+            }
+            Frame::Obj { key: None, .. } => break,
+            Frame::Arr { index } => path.push_str(&format!("[{index}]")),
+        }
+    }
+    (!path.is_empty()).then_some(path)
 }
 
 fn display_path(p: &str) -> String {
@@ -578,18 +691,24 @@ pub fn apply_overrides(v: &mut Value, sets: &[String]) -> Result<(), ScenarioErr
     Ok(())
 }
 
+/// A number as written in messages: exponent form when very large or small (1e-300,
+/// not three hundred zeros).
+fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
+}
+
 fn finite(path: &str, x: f64) -> Result<f64, ScenarioError> {
     if x.is_finite() { Ok(x) } else { Err(invalid(path, x, "a finite number")) }
 }
 
 fn positive(path: &str, x: f64) -> Result<f64, ScenarioError> {
     finite(path, x)?;
-    if x > 0.0 { Ok(x) } else { Err(invalid(path, x, "a positive number")) }
+    if x > 0.0 { Ok(x) } else { Err(invalid(path, num(x), "a positive number")) }
 }
 
 fn non_negative(path: &str, x: f64) -> Result<f64, ScenarioError> {
     finite(path, x)?;
-    if x >= 0.0 { Ok(x) } else { Err(invalid(path, x, "a number >= 0")) }
+    if x >= 0.0 { Ok(x) } else { Err(invalid(path, num(x), "a number >= 0")) }
 }
 
 fn finite_arr(path: &str, a: &[f64]) -> Result<(), ScenarioError> {
@@ -731,6 +850,18 @@ impl Scenario {
         if sim.step_s > 10.0 {
             return Err(invalid("simulation.step_s", sim.step_s, "a step of at most 10 s"));
         }
+        if let Some(h) = self.environment.interpolation_step_s {
+            if h < sim.step_s {
+                return Err(invalid(
+                    "environment.interpolation_step_s",
+                    num(h),
+                    &format!(
+                        "at least simulation.step_s = {} s (nodes closer than the step cannot help; null evaluates exactly at every step)",
+                        sim.step_s
+                    ),
+                ));
+            }
+        }
         positive("simulation.duration_orbits", sim.duration_orbits)?;
         if let Some(d) = sim.duration_s {
             positive("simulation.duration_s", d)?;
@@ -738,6 +869,18 @@ impl Scenario {
         let steps = self.step_count();
         if steps > 100_000_000 {
             return Err(invalid("simulation.duration_orbits", sim.duration_orbits, "a run of at most 1e8 steps"));
+        }
+        if let Some(h) = self.environment.interpolation_step_s {
+            let duration = steps as f64 * sim.step_s;
+            if duration / h > 2e6 {
+                return Err(invalid(
+                    "environment.interpolation_step_s",
+                    num(h),
+                    &format!(
+                        "an interval giving at most 2e6 exact nodes over the {duration} s run (held in memory); use a larger one or null"
+                    ),
+                ));
+            }
         }
         period_in_steps("simulation.sample_s", positive("simulation.sample_s", sim.sample_s)?, sim.step_s)?;
         positive("simulation.max_rate_deg_s", sim.max_rate_deg_s)?;
@@ -836,6 +979,22 @@ mod tests {
     fn unknown_key_is_named_with_suggestion() {
         let e = from_json_str(r#"{"spacecraft": {"mass_kgg": 3}}"#).unwrap_err();
         assert_eq!(e.to_string(), "spacecraft.mass_kgg: unknown field (did you mean `mass_kg`?)");
+    }
+
+    #[test]
+    fn syntax_errors_name_the_path_and_the_text_there() {
+        let e = from_json_str("{\"a\": {\"b\": [1, 2, NaN]}}").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "a.b[2]: not valid JSON at line 1 column 20 (near `NaN]}}`): expected value; JSON has no NaN or infinity: write a finite number"
+        );
+        let e = from_json_str("{\"x.y\": 1,\n \"z\": 1e999}").unwrap_err().to_string();
+        assert!(e.starts_with("z: not valid JSON at line 2 column 11 (near `1e999}`): number out of range"), "{e}");
+        // Multi-byte text before the error, and keys with dots or escapes.
+        let e = from_json_str("{\"éé\": {\"a.b\": [tru]}}").unwrap_err().to_string();
+        assert!(e.starts_with("éé.\"a.b\"[0]: not valid JSON"), "{e}");
+        let e = from_json_str("").unwrap_err().to_string();
+        assert!(e.starts_with("(file): not valid JSON at line 1 column 0"), "{e}");
     }
 
     #[test]
