@@ -28,7 +28,9 @@ fn stdout_json(o: &Output) -> serde_json::Value {
 #[test]
 fn sim_writes_outcome_and_time_history() {
     let dir = tmp("sim");
-    let out = dir.join("traj.parquet");
+    // A folder that does not exist yet, as in the README's first command.
+    let _ = std::fs::remove_dir_all(dir.join("new"));
+    let out = dir.join("new/folder/traj.parquet");
     let o = run(&["sim", "--no-noise", "--sample-s", "10", "--out", out.to_str().unwrap()]);
     let j = stdout_json(&o);
     assert_eq!(j["status"], "ok");

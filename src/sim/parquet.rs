@@ -34,6 +34,8 @@ pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableEr
     let p = path.display().to_string();
     let io = |source| TableError::Io { path: p.clone(), source };
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    // `--out results/run.parquet` on a fresh checkout: make the folder.
+    std::fs::create_dir_all(dir).map_err(io)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let file = std::fs::File::create(&tmp).map_err(io)?;
