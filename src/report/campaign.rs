@@ -198,17 +198,7 @@ fn strings(df: &DataFrame, name: &str) -> Vec<String> {
 /// Wilson score interval at 95 % (the campaign engine's, without continuity
 /// correction).
 pub fn wilson95(x: u64, n: u64) -> (f64, f64) {
-    if n == 0 {
-        return (f64::NAN, f64::NAN);
-    }
-    let z = 1.959963984540054_f64;
-    let nf = n as f64;
-    let p = x as f64 / nf;
-    let z2 = z * z;
-    let d = 1.0 + z2 / nf;
-    let c = (p + z2 / (2.0 * nf)) / d;
-    let h = z / d * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
-    ((c - h).max(0.0), (c + h).min(1.0))
+    crate::campaign::summary::wilson_interval(x, n, crate::campaign::summary::Z95)
 }
 
 /// ln Γ(x) for x > 0 (Lanczos, g = 7, n = 9; relative error below 1e-13).
