@@ -13,6 +13,7 @@ pub mod dynamics;
 pub mod env;
 pub mod cli;
 pub mod frames;
+pub mod fsio;
 pub mod fsw;
 pub mod report;
 pub mod sim;

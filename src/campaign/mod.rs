@@ -10,7 +10,6 @@
 //! streams, [`slurm`] the job-array scripts that run the shards of a campaign on Slurm.
 
 pub mod dispersion;
-pub mod fsio;
 pub mod runner;
 pub mod slurm;
 pub mod spec;

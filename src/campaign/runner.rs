@@ -20,7 +20,7 @@ use crate::campaign::spec::{get_at, set_at, Campaign, Components, DispersionKind
 use crate::campaign::streams;
 use crate::campaign::summary::{self, json_cell, PointSummary, RequirementResult, RunFacts};
 use crate::campaign::tables::{self, Cell, ColumnDef, RunRecord};
-use crate::campaign::fsio;
+use crate::fsio;
 use crate::sim::parquet::{read_frame, TableError};
 use crate::sim::record::{RunOutcome, Status, Trajectory};
 use crate::sim::scenario::{self, Scenario};

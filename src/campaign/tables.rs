@@ -2,7 +2,7 @@
 //! `summary.parquet`. Columns are flat and plainly typed (f64, string, bool, u32, u64);
 //! "not applicable" numbers (NaN in a [`RunOutcome`]) are written as null.
 
-use crate::campaign::fsio;
+use crate::fsio;
 use crate::sim::parquet::{read_frame, TableError};
 use crate::sim::record::RunOutcome;
 use polars::prelude::*;
@@ -199,13 +199,7 @@ pub fn write_chunk(out: &Path, c: u64, cols: &[ColumnDef], recs: &[RunRecord]) -
 /// Writes `df` as Parquet to `path` through [`fsio::write_atomic`] (encoded in memory,
 /// then temporary name, fsync, rename, directory fsync).
 pub fn write_parquet_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableError> {
-    let p = path.display().to_string();
-    let mut bytes: Vec<u8> = Vec::new();
-    ParquetWriter::new(&mut bytes)
-        .with_compression(ParquetCompression::Zstd(None))
-        .finish(df)
-        .map_err(|source| TableError::Polars { path: p.clone(), source })?;
-    fsio::write_atomic(path, &bytes).map_err(|source| TableError::Io { path: p, source })
+    crate::sim::parquet::write_frame_atomic(df, path)
 }
 
 /// Streams the chunk files `chunks` (in order) into one Parquet file at `path` (written

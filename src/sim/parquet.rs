@@ -1,6 +1,6 @@
 //! Writing a time history to Parquet (polars). Files are written to a temporary name in
-//! the target directory, synced, then renamed, so an interrupted write never leaves a
-//! half-written file under the final name.
+//! the target directory, synced, then renamed (`crate::fsio`), so an interrupted write
+//! never leaves a half-written file under the final name.
 
 use crate::sim::record::{Trajectory, COLUMNS};
 use polars::prelude::*;
@@ -29,28 +29,21 @@ pub fn trajectory_frame(tr: &Trajectory) -> PolarsResult<DataFrame> {
     DataFrame::new(tr.len(), cols)
 }
 
-/// Writes `df` to `path` atomically (temporary file, fsync, rename).
+/// Writes `df` to `path` durably: encoded in memory, then written under a temporary name,
+/// synced and renamed with [`crate::fsio::write_atomic`]. The parent folder is created.
 pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableError> {
     let p = path.display().to_string();
     let io = |source| TableError::Io { path: p.clone(), source };
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     // `--out results/run.parquet` on a fresh checkout: make the folder.
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let file = std::fs::File::create(&tmp).map_err(io)?;
-    let result = ParquetWriter::new(&file)
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io)?;
+    }
+    let mut bytes: Vec<u8> = Vec::new();
+    ParquetWriter::new(&mut bytes)
         .with_compression(ParquetCompression::Zstd(None))
         .finish(df)
-        .map_err(|source| TableError::Polars { path: p.clone(), source })
-        .and_then(|_| file.sync_all().map_err(io));
-    drop(file);
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path).map_err(io)?;
-    Ok(())
+        .map_err(|source| TableError::Polars { path: p.clone(), source })?;
+    crate::fsio::write_atomic(path, &bytes).map_err(io)
 }
 
 /// Writes a time history to `path` atomically.

@@ -1,5 +1,5 @@
-//! Durable writes of a campaign's output files, and the test-only hooks that let the
-//! interruption tests stop or fail the writer at a chosen moment.
+//! Durable writes of output files (campaign tables and chunks, time histories), and the
+//! test-only hooks that let the interruption tests stop or fail the writer at a chosen moment.
 //!
 //! Every file of an output directory is written to a temporary name in the same
 //! directory (`.NAME.tmp-PID`), synced to disk, renamed over the final name, and the
