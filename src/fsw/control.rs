@@ -139,12 +139,6 @@ pub fn wheel_command(
     -(pinv * (u + w.cross(&(axes * h))))
 }
 
-/// Small-angle attitude error vector of `A_err` (rad): `(A_err^T - A_err)^V / 2`.
-pub fn small_angle_error(a_err: &Matrix3<f64>) -> Vector3<f64> {
-    vee(&(a_err.transpose() - a_err)) * 0.5
-}
-
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -562,12 +562,6 @@ pub fn svd_method(obs: &[Observation]) -> Result<Quat, DeterminationError> {
     svd_matrix(obs).map(|a| quat_from_matrix(&a))
 }
 
-/// One gyro propagation step: `q(t + dt)` from `q(t)` with the measured body rate
-/// `w_meas` (rad/s, body frame) held constant over `dt` (exact for a constant rate).
-pub fn propagate_with_gyro(q: &Quat, w_meas: &Vector3<f64>, dt: f64) -> Quat {
-    quat_propagate(q, w_meas, dt)
-}
-
 /// Attitude estimate propagated between fixes with measured rates, corrected by a
 /// (fixed, externally estimated) gyro bias: `w = w_meas - bias`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1017,7 +1011,7 @@ mod tests {
         let drift = attitude_error_angle(&p0.attitude(), &expect);
         assert!(drift > 0.1, "drift {drift}");
         // A single step with the free function equals the propagator's step.
-        let q1 = propagate_with_gyro(&q0, &w, 0.1);
+        let q1 = quat_propagate(&q0, &w, 0.1);
         let mut p1 = GyroPropagator::new(q0);
         assert!(attitude_error_angle(&p1.propagate(&w, 0.1), &q1) < 1e-15);
         p1.reset(expect);
