@@ -543,21 +543,11 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return run_error(e),
             };
-            if shards > c.chunk_count() {
+            if shards > c.total_runs() {
                 eprintln!(
-                    "note: {shards} shards of {} chunks ({} runs, chunks of {}): {} task(s) will have no run to do",
-                    c.chunk_count(),
+                    "note: {shards} shards of {} runs: {} task(s) will have no run to do",
                     c.total_runs(),
-                    c.chunk_size,
-                    shards - c.chunk_count()
-                );
-            } else if c.chunk_count() % shards != 0 {
-                eprintln!(
-                    "note: {} chunks of {} runs do not divide into {shards} equal shards: tasks run {} or {} chunks",
-                    c.chunk_count(),
-                    c.chunk_size,
-                    c.chunk_count() / shards,
-                    c.chunk_count() / shards + 1
+                    shards - c.total_runs()
                 );
             }
             println!("wrote {}", scripts.array.display());

@@ -109,9 +109,9 @@ fn shards_union_equals_the_unsharded_campaign() {
         assert!(f.verdict.is_none(), "a partial shard must not give a verdict");
         dirs.push(d);
     }
-    // 27 runs in 7 chunks of 4: shards hold chunks {0,3,6}, {1,4}, {2,5}.
+    // 27 runs: shards hold runs 0-8, 9-17 and 18-26.
     let rows: Vec<usize> = dirs.iter().map(|d| read_frame(&d.join("runs.parquet")).unwrap().height()).collect();
-    assert_eq!(rows, vec![11, 8, 8]);
+    assert_eq!(rows, vec![9, 9, 9]);
     let merged = tmp("shard_merged");
     let f = runner::merge(&dirs, &merged, false).unwrap();
     assert_eq!(f.points.len(), 3);
@@ -119,7 +119,7 @@ fn shards_union_equals_the_unsharded_campaign() {
     same_file(&full.join("summary.parquet"), &merged.join("summary.parquet"));
     // Missing shards and foreign shards are refused.
     let e = runner::merge(&dirs[..2], &tmp("shard_incomplete"), false).unwrap_err().to_string();
-    assert!(e.contains("2 of 7 chunks are missing"), "{e}");
+    assert!(e.contains("9 of 27 runs are missing: runs 18-26"), "{e}");
     let other = tmp("shard_other_seed");
     let text = SMALL.replace("\"seed\": 42", "\"seed\": 43");
     run(&text, &other, RunOptions { threads: Some(1), shard: Some(Shard { index: 1, count: 3 }), ..Default::default() });

@@ -96,7 +96,7 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
         AfterStart(u64),
     }
     let plan = [
-        When::Pause("chunk-000002.parquet"),
+        When::Pause("chunk-000000003-000000005.parquet"),
         When::AfterChunk(120),
         When::AfterStart(250),
         When::Pause("finished.json"),
@@ -108,7 +108,7 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
     ];
     for (i, when) in plan.iter().enumerate() {
         let resume = i > 0;
-        let listed_before = if resume { listed_chunks(&out).len() } else { 0 };
+        let listed_before = if resume { listed_chunks(&out, CHUNK).len() } else { 0 };
         let pending = CHUNKS as usize - listed_before;
         let _ = std::fs::remove_file(&marker);
         match when {
@@ -129,7 +129,7 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
                     temps.iter().any(|(n, len)| n.starts_with(&format!(".{}", target.trim_end_matches('*'))) && *len > 0),
                     "step {i}: killed while writing {name}, but no partly written temporary: {temps:?}"
                 );
-                if *name == "chunk-000002.parquet" {
+                if *name == "chunk-000000003-000000005.parquet" {
                     assert!(!out.join("chunks/chunk-000002.parquet").exists(), "the half-written chunk has its final name");
                 }
                 if *name == "runs.parquet" {
@@ -142,7 +142,7 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
                     continue;
                 }
                 let mut child = Guard::spawn(&run_args(&fs, &os, resume), &[DELAY]);
-                wait_until(&mut child, LIMIT, "a chunk was listed", || listed_chunks(&out).len() > listed_before);
+                wait_until(&mut child, LIMIT, "a chunk was listed", || listed_chunks(&out, CHUNK).len() > listed_before);
                 let ms = rng.range(0, *max_ms);
                 std::thread::sleep(Duration::from_millis(ms));
                 if child.exited().is_some() {
@@ -183,7 +183,7 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
     assert_eq!(m["complete"], true);
     assert_eq!(m["runs_executed"], 0, "the last killed process had finished every chunk");
     assert_eq!(m["results"], manifest(clean)["results"]);
-    assert_eq!(listed_chunks(&out), (0..CHUNKS).collect::<Vec<_>>());
+    assert_eq!(listed_chunks(&out, CHUNK), (0..CHUNKS).collect::<Vec<_>>());
     assert!(temporaries(&out).is_empty() && temporaries(&out.join("chunks")).is_empty(), "temporaries left behind");
     same_table(&out.join("runs.parquet"), &clean.join("runs.parquet"));
     same_table(&out.join("summary.parquet"), &clean.join("summary.parquet"));
@@ -204,9 +204,9 @@ fn ctrl_c_and_sigterm_stop_cleanly_and_say_how_to_resume() {
     let resume_cmd = format!("adcs-mc run {fs} --out {os} --resume");
 
     for (k, (sig, code, name)) in [("INT", 130, "SIGINT (Ctrl-C)"), ("TERM", 143, "SIGTERM")].into_iter().enumerate() {
-        let before = listed_chunks(&out).len();
+        let before = listed_chunks(&out, CHUNK).len();
         let mut child = Guard::spawn(&run_args(&fs, &os, k > 0), &[DELAY]);
-        wait_until(&mut child, LIMIT, "a chunk was listed", || listed_chunks(&out).len() > before);
+        wait_until(&mut child, LIMIT, "a chunk was listed", || listed_chunks(&out, CHUNK).len() > before);
         signal(&child, sig);
         let (status, err) = child.wait();
         assert_eq!(status, Some(code), "{err}");

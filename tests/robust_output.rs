@@ -55,9 +55,9 @@ fn partial(test: &str, text: &str) -> (PathBuf, String, PathBuf) {
     let dir = scratch(test);
     let f = write_campaign(&dir, text);
     let out = dir.join("out");
-    let o = adcs(&["run", &f, "--out", out.to_str().unwrap(), "--threads", "1"], &[("ADCS_MC_TEST_FAIL_WRITE", "chunk-000003.parquet:EIO")]);
+    let o = adcs(&["run", &f, "--out", out.to_str().unwrap(), "--threads", "1"], &[("ADCS_MC_TEST_FAIL_WRITE", "chunk-000000006-000000008.parquet:EIO")]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert_eq!(listed_chunks(&out), vec![0, 1], "{}", stderr(&o));
+    assert_eq!(listed_chunks(&out, 3), vec![0, 1], "{}", stderr(&o));
     (dir, f, out)
 }
 
@@ -68,15 +68,15 @@ fn a_full_disk_keeps_the_finished_chunks_and_resume_completes_the_campaign() {
     let out = dir.join("out");
     let os = out.to_str().unwrap();
     // The disk fills up while chunk 4 is written.
-    let o = adcs(&["run", &f, "--out", os, "--threads", "2"], &[("ADCS_MC_TEST_FAIL_WRITE", "chunk-000004.parquet:ENOSPC")]);
+    let o = adcs(&["run", &f, "--out", os, "--threads", "2"], &[("ADCS_MC_TEST_FAIL_WRITE", "chunk-000000009-000000011.parquet:ENOSPC")]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains(&format!("cannot write {os}/chunks/chunk-000004.parquet: No space left on device (os error 28): the disk is full")), "{err}");
+    assert!(err.contains(&format!("cannot write {os}/chunks/chunk-000000009-000000011.parquet: No space left on device (os error 28): the disk is full")), "{err}");
     let listed = check_invariants(&out, 3, 24);
     assert!(!listed.is_empty() && !listed.contains(&3), "{listed:?}");
     assert!(err.contains(&format!("{} of 8 chunks ({} of 24 runs) are finished and kept in {os}", listed.len(), 3 * listed.len())), "{err}");
     assert!(err.contains(&format!("once the problem is fixed, continue with:\n  adcs-mc run {f} --out {os} --resume")), "{err}");
-    assert!(!out.join("chunks/chunk-000004.parquet").exists());
+    assert!(!out.join("chunks/chunk-000000009-000000011.parquet").exists());
     let temps: Vec<_> = std::fs::read_dir(out.join("chunks")).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().starts_with('.')).collect();
     assert!(temps.is_empty(), "the failed write left its temporary");
 
@@ -275,7 +275,7 @@ fn resume_refuses_a_changed_campaign_and_says_what_differs() {
     std::fs::write(dir3.join("scn.json"), r#"{"spacecraft": {"mass_kg": 9.0}}"#).unwrap();
     let f3 = write_campaign(&dir3, &with_file);
     let out3 = dir3.join("out");
-    let o = adcs(&["run", &f3, "--out", out3.to_str().unwrap()], &[("ADCS_MC_TEST_FAIL_WRITE", "chunk-000003.parquet:EIO")]);
+    let o = adcs(&["run", &f3, "--out", out3.to_str().unwrap()], &[("ADCS_MC_TEST_FAIL_WRITE", "chunk-000000006-000000008.parquet:EIO")]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     std::fs::write(dir3.join("scn.json"), r#"{"spacecraft": {"mass_kg": 10.0}}"#).unwrap();
     let b3 = snapshot(&out3);

@@ -62,8 +62,8 @@ fn union_of_n_shards_equals_the_unsharded_campaign_for_any_n_and_order() {
         let full = tmp(&format!("full_{cs}"));
         run(&text, &full, None);
         assert_eq!(read_frame(&full.join("runs.parquet")).unwrap().height(), 7);
-        // 7 runs: N = 1 to 9, so 8 and 9 shards are more than the runs (and with chunks
-        // of 3, N >= 4 is more than the 3 chunks): the extra shards are empty.
+        // 7 runs: N = 1 to 9, so 8 and 9 shards are more than the runs: the extra
+        // shards are empty, and every other holds floor(7/N) or one more runs.
         for n in 1..=9u64 {
             let mut dirs = Vec::new();
             let mut rows = 0;
@@ -72,6 +72,7 @@ fn union_of_n_shards_equals_the_unsharded_campaign_for_any_n_and_order() {
                 let f = run(&text, &d, Some(Shard { index: k, count: n }));
                 assert!(f.verdict.is_none() || n == 1);
                 let h = read_frame(&d.join("runs.parquet")).unwrap().height();
+                assert!(h as u64 == 7 / n || h as u64 == 7 / n + 1, "chunks of {cs}, shard {k}/{n}: {h} runs");
                 rows += h;
                 dirs.push(d);
             }
@@ -107,8 +108,9 @@ fn merge_refuses_foreign_missing_and_unfinished_shards_and_names_them() {
 
     // A missing shard: named, with the command that makes it.
     let e = runner::merge(&[dirs[0].clone(), dirs[1].clone()], &tmp("refuse_missing"), false).unwrap_err().to_string();
-    assert!(e.contains("2 of 7 chunks are missing"), "{e}");
-    assert!(e.contains("shard 3/3 is missing: no directory given for it (2 chunk(s)); run it: adcs-mc run tiny.json --shard 3/3"), "{e}");
+    // 7 runs in 3 shards: runs 0-1, 2-3, 4-6.
+    assert!(e.contains("3 of 7 runs are missing: runs 4-6"), "{e}");
+    assert!(e.contains("shard 3/3 is missing: no directory given for it (runs 4-6); run it: adcs-mc run tiny.json --shard 3/3"), "{e}");
 
     // An unfinished shard (its run never completed): named, with the resume command,
     // even though its chunks are there.
@@ -183,23 +185,24 @@ fn generated_scripts_run_as_plain_bash_and_merge_to_the_unsharded_table() {
     write(&campaign, &tiny(2));
     let out = dir.join("out");
     let o = Command::new(bin())
-        .args(["slurm", campaign.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shards", "5", "--cpus-per-task", "2"])
+        .args(["slurm", campaign.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shards", "8", "--cpus-per-task", "2"])
         .args(["--partition", "batch", "--time", "0:30:00"])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    // 7 runs in 4 chunks of 2, 5 shards: one task has nothing to do, and says so.
+    // 7 runs, 8 shards: one task (shard 1, runs 0..0) has nothing to do, and says so.
     assert!(String::from_utf8_lossy(&o.stderr).contains("1 task(s) will have no run to do"), "{}", String::from_utf8_lossy(&o.stderr));
     let array = std::fs::read_to_string(out.join("slurm/campaign.sbatch")).unwrap();
     let merge = std::fs::read_to_string(out.join("slurm/merge.sbatch")).unwrap();
     let abs_out = out.canonicalize().unwrap();
     for want in [
-        "#SBATCH --array=1-5",
+        "#SBATCH --array=1-8",
+        "each task runs 0 to 1 runs",
         "#SBATCH --cpus-per-task=2",
         "#SBATCH --partition=batch",
         "#SBATCH --time=0:30:00",
         &format!("#SBATCH --output={}/slurm/logs/task-%a-job-%A.out", abs_out.display()),
-        &format!("--shard \"$K/5\" --out {}/shards/\"$K\" --threads 2 --resume", abs_out.display()),
+        &format!("--shard \"$K/8\" --out {}/shards/\"$K\" --threads 2 --resume", abs_out.display()),
     ] {
         assert!(array.contains(want), "no {want:?} in\n{array}");
     }
@@ -213,17 +216,17 @@ fn generated_scripts_run_as_plain_bash_and_merge_to_the_unsharded_table() {
     assert_eq!(m.status.code(), Some(2), "{}", String::from_utf8_lossy(&m.stderr));
     assert!(String::from_utf8_lossy(&m.stderr).contains("no task of the array has started"));
 
-    // Tasks 5, 3, 1 and 4 as Slurm (or GNU parallel) would run them; task 2 not yet: the
-    // merge names it.
+    // Tasks 8, 5, 3, 1, 4, 6 and 7 as Slurm (or GNU parallel) would run them; task 2 not
+    // yet: the merge names it.
     let task = |k: u64| Command::new("bash").arg(out.join("slurm/campaign.sbatch")).env("SLURM_ARRAY_TASK_ID", k.to_string()).output().unwrap();
-    for k in [5, 3, 1, 4] {
+    for k in [8, 5, 3, 1, 4, 6, 7] {
         let t = task(k);
         assert_eq!(t.status.code(), Some(0), "task {k}: {}", String::from_utf8_lossy(&t.stderr));
     }
     let m = Command::new("bash").arg(out.join("slurm/merge.sbatch")).output().unwrap();
     assert_eq!(m.status.code(), Some(2));
     let err = String::from_utf8_lossy(&m.stderr);
-    assert!(err.contains("shard 2/5 is missing"), "{err}");
+    assert!(err.contains("shard 2/8 is missing: no directory given for it (run 0)"), "{err}");
     let t = task(2);
     assert_eq!(t.status.code(), Some(0), "task 2: {}", String::from_utf8_lossy(&t.stderr));
     // A task run again resumes (nothing to do) and succeeds.

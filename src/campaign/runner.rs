@@ -10,10 +10,17 @@
 //! runs `i` or on when it finishes, so the results are identical for any thread count,
 //! any shard split and after any interruption.
 //!
-//! Runs are grouped in chunks of `chunk_size` consecutive run indices. A finished chunk
-//! is written to `chunks/chunk-NNNNNN.parquet` (temporary name, fsync, rename) and then
-//! listed in `chunks/finished.json` (rewritten the same way), so memory stays flat and
-//! `--resume` redoes at most the chunks that were in flight when the process stopped.
+//! Shard K of N owns the contiguous runs `floor(T (K-1)/N) .. floor(T K/N)` of the `T`
+//! runs ([`Shard::runs`]): the shards are disjoint, complete and differ by at most one
+//! run for any N (a shard is empty when N > T). Within its runs (all of them without
+//! `--shard`) a directory groups runs in chunks of `chunk_size` consecutive run indices,
+//! counted from its first run. A finished chunk is written to
+//! `chunks/chunk-FIRST-LAST.parquet` (temporary name, fsync, rename) and then listed in
+//! `chunks/finished.json` as a half-open run range (rewritten the same way), so memory
+//! stays flat and `--resume` redoes at most the chunks that were in flight when the
+//! process stopped. `merge` copies the finished chunks of every shard into one
+//! directory, checks that their ranges tile `0..T` exactly and assembles them in run
+//! order, so the merged tables hold the same rows as an unsharded run.
 
 use crate::campaign::dispersion::{random_quaternion, unit_vector, uniform_open01, Scalar};
 use crate::campaign::spec::{get_at, set_at, Campaign, Components, DispersionKind, Op, Sampling, Shape, SpecError};
@@ -28,7 +35,8 @@ use crate::sim::simulator::Simulator;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -378,7 +386,7 @@ fn error_record(inputs: Vec<Cell>, reason: String) -> RunRecord {
     RunRecord { inputs, status: Status::Error.name().into(), reason, passed: false, outcome: None }
 }
 
-/// The K-th (1-based) of N shards: chunks `c` with `c mod N = K - 1`.
+/// The K-th (1-based) of N shards: the contiguous runs of [`Shard::runs`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
     pub index: u64,
@@ -397,8 +405,32 @@ impl Shard {
         Ok(Shard { index: k, count: n })
     }
 
-    pub fn owns(&self, chunk: u64) -> bool {
-        chunk % self.count == self.index - 1
+    /// The runs of this shard among `total`: `floor(total (K-1)/N) .. floor(total K/N)`
+    /// (in u128, so no product overflows). Consecutive shards meet end to start, shard N
+    /// ends at `total`, and their sizes are `floor(total/N)` or one more.
+    pub fn runs(&self, total: u64) -> Range<u64> {
+        let at = |k: u64| (total as u128 * k as u128 / self.count as u128) as u64;
+        at(self.index - 1)..at(self.index)
+    }
+}
+
+/// The chunks a directory of campaign `c` runs: those of its shard's runs, or of all.
+fn layout(c: &Campaign, shard: Option<Shard>) -> Vec<Range<u64>> {
+    let all = 0..c.total_runs();
+    c.chunks_of(shard.map_or(all, |s| s.runs(c.total_runs())))
+}
+
+/// "runs 16-23 are" / "run 7 is".
+fn show_runs_verb(r: &Range<u64>) -> String {
+    format!("{} {}", show_runs(r), if r.end - r.start == 1 { "is" } else { "are" })
+}
+
+/// "runs 16-23" (inclusive, for people) of a non-empty half-open range.
+fn show_runs(r: &Range<u64>) -> String {
+    if r.end - r.start == 1 {
+        format!("run {}", r.start)
+    } else {
+        format!("runs {}-{}", r.start, r.end - 1)
     }
 }
 
@@ -667,23 +699,33 @@ fn finished_path(out: &Path) -> PathBuf {
     tables::chunks_dir(out).join("finished.json")
 }
 
-/// Chunks listed as finished whose files exist.
-fn read_finished(out: &Path) -> BTreeSet<u64> {
-    let Ok(v) = read_json(&finished_path(out)) else { return BTreeSet::new() };
+/// Finished chunks: first run -> end (exclusive).
+type Done = BTreeMap<u64, u64>;
+
+/// Chunks listed as finished (`{"chunks": [[start, end], ...]}`, half-open run ranges)
+/// whose files exist.
+fn read_finished(out: &Path) -> Done {
+    let Ok(v) = read_json(&finished_path(out)) else { return Done::new() };
+    let pair = |x: &Value| Some((x.get(0)?.as_u64()?, x.get(1)?.as_u64()?));
     v["chunks"]
         .as_array()
-        .map(|a| a.iter().filter_map(Value::as_u64).filter(|c| tables::chunk_path(out, *c).exists()).collect())
+        .map(|a| {
+            a.iter()
+                .filter_map(pair)
+                .filter(|(s, e)| s < e && tables::chunk_path(out, &(*s..*e)).exists())
+                .collect()
+        })
         .unwrap_or_default()
 }
 
-fn write_finished(out: &Path, done: &BTreeSet<u64>) -> Result<(), RunError> {
-    let v = json!({ "chunks": done.iter().collect::<Vec<_>>() });
+fn write_finished(out: &Path, done: &Done) -> Result<(), RunError> {
+    let v = json!({ "chunks": done.iter().map(|(s, e)| [*s, *e]).collect::<Vec<_>>() });
     write_atomic(&finished_path(out), serde_json::to_string(&v).expect("json").as_bytes())
 }
 
-/// Whether chunk `ch` in `out` is a readable table of exactly its runs with this
-/// campaign's columns.
-fn check_chunk(plan: &Plan, out: &Path, ch: u64) -> Result<(), String> {
+/// Whether the chunk of runs `ch` in `out` is a readable table of exactly its runs with
+/// this campaign's columns.
+fn check_chunk(plan: &Plan, out: &Path, ch: &Range<u64>) -> Result<(), String> {
     let df = read_frame(&tables::chunk_path(out, ch)).map_err(|e| e.to_string())?;
     let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
     let want: Vec<String> = plan.columns.iter().map(|c| c.name.clone()).collect();
@@ -691,7 +733,7 @@ fn check_chunk(plan: &Plan, out: &Path, ch: u64) -> Result<(), String> {
         return Err("its columns are not this campaign's".into());
     }
     let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
-    if !ids.iter().copied().eq(plan.campaign.chunk_runs(ch)) {
+    if !ids.iter().copied().eq(ch.clone()) {
         return Err("it does not hold exactly the chunk's runs".into());
     }
     Ok(())
@@ -747,7 +789,7 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         Some(t) => t,
         None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
     };
-    // Any N is valid, more shards than chunks included (issue 7): such a shard finishes
+    // Any N is valid, more shards than runs included (issue 7): such a shard finishes
     // with an empty table.
     let shard_now = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
     let mut previous_wall = 0.0;
@@ -791,14 +833,14 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
     }
 
     // Everything from here on writes; a failure keeps what is finished (Incomplete).
-    let mine: Vec<u64> = (0..c.chunk_count()).filter(|ch| opts.shard.is_none_or(|s| s.owns(*ch))).collect();
-    let sizes: Vec<u64> = mine.iter().map(|ch| c.chunk_runs(*ch).count() as u64).collect();
+    let mine = layout(&c, opts.shard);
+    let sizes: Vec<u64> = mine.iter().map(|ch| ch.end - ch.start).collect();
     let incomplete = |cause: RunError| {
         if cause.is_input() {
             return cause;
         }
         let kept = read_finished(out);
-        let saved: Vec<usize> = (0..mine.len()).filter(|k| kept.contains(&mine[*k])).collect();
+        let saved: Vec<usize> = (0..mine.len()).filter(|k| kept.get(&mine[*k].start) == Some(&mine[*k].end)).collect();
         RunError::Incomplete {
             cause: Box::new(cause),
             saved_runs: saved.iter().map(|k| sizes[*k]).sum(),
@@ -833,24 +875,29 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
 
         let mut plan = Plan::new(c);
         plan.inject_panic = opts.inject_panic;
-        let c = &plan.campaign;
-        let mut done = BTreeSet::new();
+        let mut done = Done::new();
         if resuming {
-            for ch in read_finished(out) {
-                match check_chunk(&plan, out, ch) {
+            for (start, end) in read_finished(out) {
+                let ch = start..end;
+                if !mine.contains(&ch) {
+                    // Only a directory edited by hand can list a chunk of another layout.
+                    eprintln!("warning: {} is not a chunk of this directory's runs; ignored", tables::chunk_path(out, &ch).display());
+                    continue;
+                }
+                match check_chunk(&plan, out, &ch) {
                     Ok(()) => {
-                        done.insert(ch);
+                        done.insert(start, end);
                     }
                     Err(e) => eprintln!(
                         "warning: {} is listed as finished but {e}; its runs are done again",
-                        tables::chunk_path(out, ch).display()
+                        tables::chunk_path(out, &ch).display()
                     ),
                 }
             }
         }
-        let pending: Vec<u64> = mine.iter().copied().filter(|ch| !done.contains(ch)).collect();
-        let total_mine: u64 = mine.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
-        let to_run: u64 = pending.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
+        let pending: Vec<Range<u64>> = mine.iter().filter(|ch| done.get(&ch.start) != Some(&ch.end)).cloned().collect();
+        let total_mine: u64 = sizes.iter().sum();
+        let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
         let pb = if opts.progress {
             let pb = indicatif::ProgressBar::new(total_mine);
             pb.set_style(
@@ -916,25 +963,27 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
 #[allow(clippy::too_many_arguments)]
 fn execute_chunks(
     plan: &Plan,
-    pending: &[u64],
+    pending: &[Range<u64>],
     out: &Path,
-    mut done: BTreeSet<u64>,
+    mut done: Done,
     pool: &rayon::ThreadPool,
     threads: usize,
     pb: Option<&indicatif::ProgressBar>,
     interrupt: Option<&AtomicUsize>,
 ) -> Result<(), RunError> {
-    let c = &plan.campaign;
-    let cs = c.chunk_size;
-    // The k-th pending run is run `pending[k / cs] * cs + k % cs`: only the campaign's
-    // last chunk can be short, and it is the last of `pending`.
-    let to_run: u64 = pending.iter().map(|ch| c.chunk_runs(*ch).count() as u64).sum();
-    let run_at = |k: u64| pending[(k / cs) as usize] * cs + k % cs;
+    // The k-th pending run is in the pending chunk `j` with `first[j] <= k < first[j + 1]`
+    // (`first`: pending runs before each chunk).
+    let first: Vec<u64> = pending.iter().scan(0, |n, ch| Some(std::mem::replace(n, *n + ch.end - ch.start))).collect();
+    let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
+    let run_at = |k: u64| {
+        let j = first.partition_point(|f| *f <= k) - 1;
+        pending[j].start + (k - first[j])
+    };
     let next = AtomicU64::new(0);
     let stop = std::sync::atomic::AtomicBool::new(false);
     let signalled = || interrupt.map(|i| i.load(Ordering::Relaxed)).unwrap_or(0);
     let (tx, rx) = std::sync::mpsc::sync_channel::<(u64, RunRecord)>(4 * threads);
-    let mut open: std::collections::HashMap<u64, Vec<Option<RunRecord>>> = Default::default();
+    let mut open: std::collections::HashMap<usize, Vec<Option<RunRecord>>> = Default::default();
     let (mut failed, mut errors, mut received) = (0u64, 0u64, 0u64);
     let mut result = Ok(());
     std::thread::scope(|ts| {
@@ -974,15 +1023,15 @@ fn execute_chunks(
                 pb.inc(1);
                 pb.set_message(format!("{failed} failed ({errors} errors)"));
             }
-            let ch = run / cs;
-            let range = c.chunk_runs(ch);
-            let slot = open.entry(ch).or_insert_with(|| vec![None; range.clone().count()]);
+            let j = pending.partition_point(|ch| ch.end <= run);
+            let range = &pending[j];
+            let slot = open.entry(j).or_insert_with(|| vec![None; (range.end - range.start) as usize]);
             slot[(run - range.start) as usize] = Some(rec);
             if slot.iter().all(Option::is_some) {
-                let recs: Vec<RunRecord> = open.remove(&ch).expect("open chunk").into_iter().map(|r| r.expect("complete")).collect();
-                let cp = tables::chunk_path(out, ch);
-                let written = tables::write_chunk(out, ch, &plan.columns, &recs).map_err(table_write_err(&cp)).and_then(|_| {
-                    done.insert(ch);
+                let recs: Vec<RunRecord> = open.remove(&j).expect("open chunk").into_iter().map(|r| r.expect("complete")).collect();
+                let cp = tables::chunk_path(out, range);
+                let written = tables::write_chunk(out, range, &plan.columns, &recs).map_err(table_write_err(&cp)).and_then(|_| {
+                    done.insert(range.start, range.end);
                     write_finished(out, &done)
                 });
                 if let Err(e) = written {
@@ -1005,12 +1054,12 @@ fn execute_chunks(
 
 /// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
 /// `summary.parquet`, `robustness.md` and the final `manifest.json`.
-fn finalize(c: &Campaign, out: &Path, chunks: &[u64], mut manifest: Value, facts: &RunFacts, evaluate: bool) -> Result<Finished, RunError> {
-    let files: Vec<PathBuf> = chunks.iter().map(|ch| tables::chunk_path(out, *ch)).collect();
+fn finalize(c: &Campaign, out: &Path, chunks: &[Range<u64>], mut manifest: Value, facts: &RunFacts, evaluate: bool) -> Result<Finished, RunError> {
+    let files: Vec<PathBuf> = chunks.iter().map(|ch| tables::chunk_path(out, ch)).collect();
     let mut accs = summary::new_accs(c);
     let runs_path = out.join("runs.parquet");
     let rows = if files.is_empty() {
-        // A shard with no chunk (more shards than chunks): its table has the columns and
+        // A shard with no run (more shards than runs): its table has the columns and
         // no rows, so that every task of a job array ends the same way.
         let mut df = tables::frame(&tables::run_columns(&c.input_columns()), &[]).map_err(summary::table_err(&runs_path))?;
         tables::write_parquet_atomic(&mut df, &runs_path).map_err(table_write_err(&runs_path))?;
@@ -1084,7 +1133,8 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         return Err(RunError::Input("merge: no shard directories given".into()));
     }
     let (c, text, first) = load_from_dir(&shards[0])?;
-    let mut owner: std::collections::BTreeMap<u64, PathBuf> = Default::default();
+    // First run of each finished chunk -> (end, directory holding it).
+    let mut owner: BTreeMap<u64, (u64, PathBuf)> = Default::default();
     let mut wall_sum = 0.0;
     let mut wall_max: f64 = 0.0;
     let mut threads_max = 0u64;
@@ -1104,9 +1154,14 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
             )));
         }
         let finished = read_finished(s);
-        for ch in &finished {
-            if let Some(prev) = owner.insert(*ch, s.clone()) {
-                return Err(RunError::Input(format!("chunk {} is in both {} and {}", ch + 1, prev.display(), s.display())));
+        for (start, end) in &finished {
+            if let Some((e, prev)) = owner.insert(*start, (*end, s.clone())) {
+                return Err(RunError::Input(format!(
+                    "{} in both {} and {}; give each shard once",
+                    show_runs_verb(&(*start..e.min(*end))),
+                    prev.display(),
+                    s.display()
+                )));
             }
         }
         given.push(GivenShard {
@@ -1122,8 +1177,30 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         threads_max = threads_max.max(m["threads"].as_u64().unwrap_or(0));
         parts.push(json!({"dir": s.display().to_string(), "shard": m["shard"], "wall_time_s": w, "threads": m["threads"]}));
     }
-    let missing: Vec<u64> = (0..c.chunk_count()).filter(|ch| !owner.contains_key(ch)).collect();
-    if let Some(e) = unfinished_shards(c.chunk_count(), &missing, &given) {
+    // The chunks must tile 0..total: no overlap (shards of different N given together)
+    // and gaps are the missing runs.
+    let mut missing: Vec<Range<u64>> = Vec::new();
+    let mut at = 0u64;
+    let mut last_dir: Option<&PathBuf> = None;
+    for (start, (end, dir)) in &owner {
+        if *start < at {
+            return Err(RunError::Input(format!(
+                "{} in both {} and {}; the directories are not shards of one split (give the K/N shards of one N, each once)",
+                show_runs_verb(&(*start..at.min(*end))),
+                last_dir.expect("an earlier chunk").display(),
+                dir.display()
+            )));
+        }
+        if *start > at {
+            missing.push(at..*start);
+        }
+        at = *end;
+        last_dir = Some(dir);
+    }
+    if at < c.total_runs() {
+        missing.push(at..c.total_runs());
+    }
+    if let Some(e) = unfinished_shards(c.total_runs(), c.chunk_size, &missing, &given) {
         return Err(RunError::Input(e));
     }
     if let Ok(o) = out.canonicalize() {
@@ -1143,13 +1220,13 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
     write_atomic(&out.join("campaign.json"), text.as_bytes())?;
     write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
-    for (ch, dir) in &owner {
-        let src = tables::chunk_path(dir, *ch);
-        let dst = tables::chunk_path(out, *ch);
+    for (start, (end, dir)) in &owner {
+        let src = tables::chunk_path(dir, &(*start..*end));
+        let dst = tables::chunk_path(out, &(*start..*end));
         let bytes = std::fs::read(&src).map_err(io_err(&src))?;
         write_atomic(&dst, &bytes)?;
     }
-    let all: BTreeSet<u64> = owner.keys().copied().collect();
+    let all: Done = owner.iter().map(|(s, (e, _))| (*s, *e)).collect();
     write_finished(out, &all)?;
     let mut manifest = identity(&c, &text);
     manifest["tool"] = json!("adcs-mc");
@@ -1172,7 +1249,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         partial: None,
         machine: format!("merged from {} shard directories", shards.len()),
     };
-    let chunks: Vec<u64> = (0..c.chunk_count()).collect();
+    let chunks: Vec<Range<u64>> = all.iter().map(|(s, e)| *s..*e).collect();
     finalize(&c, out, &chunks, manifest, &facts, true)
 }
 
@@ -1188,18 +1265,20 @@ struct GivenShard {
     campaign_file: String,
 }
 
-/// Why the shards `given` cannot be merged yet (chunks `missing` of `chunks`), naming each
-/// shard that is unfinished and, when the given shards are all K/N of one N, each shard
-/// that is missing; None if every chunk is there and every shard's run completed.
-fn unfinished_shards(chunks: u64, missing: &[u64], given: &[GivenShard]) -> Option<String> {
+/// Why the shards `given` cannot be merged yet (the runs `missing` of `total`, chunks of
+/// `cs`), naming each shard that is unfinished and, when the given shards are all K/N of
+/// one N, each shard that is missing; None if every run is there and every shard's run
+/// completed.
+fn unfinished_shards(total: u64, cs: u64, missing: &[Range<u64>], given: &[GivenShard]) -> Option<String> {
     let mut lines = Vec::new();
     for g in given.iter().filter(|g| !g.complete) {
         let what = match g.shard {
             Some(s) => {
-                let mine = (0..chunks).filter(|ch| s.owns(*ch)).count();
+                let r = s.runs(total);
+                let mine = (r.end - r.start).div_ceil(cs);
                 format!("shard {}/{} ({}) is unfinished: {} of {mine} chunks done", s.index, s.count, g.dir.display(), g.finished)
             }
-            None => format!("{} is unfinished: {} of {chunks} chunks done", g.dir.display(), g.finished),
+            None => format!("{} is unfinished: {} of {} chunks done", g.dir.display(), g.finished, total.div_ceil(cs)),
         };
         let shard_arg = g.shard.map(|s| format!(" --shard {}/{}", s.index, s.count)).unwrap_or_default();
         lines.push(format!("{what}; resume it: adcs-mc run {}{shard_arg} --out {} --resume", g.campaign_file, g.dir.display()));
@@ -1207,12 +1286,15 @@ fn unfinished_shards(chunks: u64, missing: &[u64], given: &[GivenShard]) -> Opti
     let counts: BTreeSet<Option<u64>> = given.iter().map(|g| g.shard.map(|s| s.count)).collect();
     if let (1, Some(Some(n))) = (counts.len(), counts.first()) {
         let present: BTreeSet<u64> = given.iter().filter_map(|g| g.shard.map(|s| s.index)).collect();
-        let absent: BTreeSet<u64> = missing.iter().map(|ch| ch % n + 1).filter(|k| !present.contains(k)).collect();
-        for k in absent {
-            let owned = missing.iter().filter(|ch| **ch % n + 1 == k).count();
+        for k in (1..=*n).filter(|k| !present.contains(k)) {
+            let r = Shard { index: k, count: *n }.runs(total);
+            if r.is_empty() || !missing.iter().any(|m| m.start < r.end && r.start < m.end) {
+                continue;
+            }
             let file = given.first().map(|g| g.campaign_file.as_str()).unwrap_or("CAMPAIGN.json");
             lines.push(format!(
-                "shard {k}/{n} is missing: no directory given for it ({owned} chunk(s)); run it: adcs-mc run {file} --shard {k}/{n} --out DIR"
+                "shard {k}/{n} is missing: no directory given for it ({}); run it: adcs-mc run {file} --shard {k}/{n} --out DIR",
+                show_runs(&r)
             ));
         }
     }
@@ -1221,13 +1303,9 @@ fn unfinished_shards(chunks: u64, missing: &[u64], given: &[GivenShard]) -> Opti
     }
     let mut head = String::from("merge: refused: the shards are not all finished");
     if !missing.is_empty() {
-        let list: Vec<String> = missing.iter().take(10).map(|m| (m + 1).to_string()).collect();
-        head += &format!(
-            " ({} of {chunks} chunks are missing: chunks {}{})",
-            missing.len(),
-            list.join(", "),
-            if missing.len() > 10 { ", ..." } else { "" }
-        );
+        let count: u64 = missing.iter().map(|m| m.end - m.start).sum();
+        let list: Vec<String> = missing.iter().take(10).map(show_runs).collect();
+        head += &format!(" ({count} of {total} runs are missing: {}{})", list.join(", "), if missing.len() > 10 { ", ..." } else { "" });
     }
     if lines.is_empty() {
         lines.push("give the directories of all the shards (adcs-mc run --shard K/N), finished".into());
@@ -1261,17 +1339,17 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     }
     let record = plan.execute(run_id, Some(&mut tr));
     let fresh = tables::frame(&plan.columns, &[record.cells()]).map_err(summary::table_err(dir))?;
-    let comparison = stored_row(&plan, dir, run_id).and_then(|row| match row {
+    let comparison = stored_row(dir, run_id).and_then(|row| match row {
         Some(row) => Ok(tables::frames_identical(&row, &fresh).err()),
         None => Err(format!("run {run_id} is not in {} (not run yet?)", dir.display())),
     });
     Ok(Rerun { record, trajectory: tr, comparison })
 }
 
-fn stored_row(plan: &Plan, dir: &Path, run_id: u64) -> Result<Option<polars::prelude::DataFrame>, String> {
-    let ch = run_id / plan.campaign.chunk_size;
-    let p = tables::chunk_path(dir, ch);
-    let df = if p.exists() {
+fn stored_row(dir: &Path, run_id: u64) -> Result<Option<polars::prelude::DataFrame>, String> {
+    let chunk = read_finished(dir).range(..=run_id).next_back().filter(|(_, e)| run_id < **e).map(|(s, e)| *s..*e);
+    let df = if let Some(ch) = chunk {
+        let p = tables::chunk_path(dir, &ch);
         read_frame(&p).map_err(|e| e.to_string())?
     } else {
         let rp = dir.join("runs.parquet");
@@ -1288,50 +1366,75 @@ fn stored_row(plan: &Plan, dir: &Path, run_id: u64) -> Result<Option<polars::pre
 mod tests {
     use super::*;
 
-    /// Runs of each of `n` shards of `total` runs in chunks of `cs`.
-    fn shard_runs(total: u64, cs: u64, n: u64) -> Vec<Vec<u64>> {
-        let chunks = total.div_ceil(cs);
-        (1..=n)
-            .map(|k| {
-                let s = Shard { index: k, count: n };
-                (0..chunks).filter(|ch| s.owns(*ch)).flat_map(|ch| ch * cs..((ch + 1) * cs).min(total)).collect()
-            })
-            .collect()
-    }
-
     #[test]
-    fn shards_are_disjoint_complete_and_balanced() {
-        for total in 0..=130u64 {
-            for cs in [1, 2, 3, 8, 64] {
-                let chunks = total.div_ceil(cs);
-                for n in 1..=(total + 6) {
-                    let parts = shard_runs(total, cs, n);
-                    // Disjoint and complete: every run in exactly one shard.
-                    let mut seen = vec![0u32; total as usize];
-                    for p in &parts {
-                        for r in p {
-                            seen[*r as usize] += 1;
-                        }
+    fn shards_are_disjoint_complete_and_balanced_to_one_run() {
+        // Every total up to 130 and every N up to total + 6 (N > total included), and a few
+        // totals near u64::MAX where total * K overflows u64.
+        let big = [u64::MAX, u64::MAX - 1, 1 << 63, 10_000_000_007];
+        for total in (0..=130u64).chain(big) {
+            let ns: Vec<u64> = if total > 130 { vec![1, 2, 3, 7, 1000, u64::MAX] } else { (1..=total + 6).collect() };
+            for n in ns {
+                let parts: Vec<Range<u64>> = if n > 10_000 {
+                    [1, 2, n / 2, n - 1, n].iter().map(|k| Shard { index: *k, count: n }.runs(total)).collect()
+                } else {
+                    (1..=n).map(|k| Shard { index: k, count: n }.runs(total)).collect()
+                };
+                // Disjoint and complete: shard 1 starts at 0, each starts where the
+                // previous ended, the last ends at `total` (checked when every shard is
+                // listed).
+                if n <= 10_000 {
+                    assert_eq!(parts[0].start, 0);
+                    assert_eq!(parts.last().unwrap().end, total, "total {total}, N {n}");
+                    for w in parts.windows(2) {
+                        assert_eq!(w[0].end, w[1].start, "total {total}, N {n}: {parts:?}");
                     }
-                    assert!(seen.iter().all(|c| *c == 1), "total {total}, chunk {cs}, N {n}: {seen:?}");
-                    // Balanced: shards differ by at most one chunk, so by at most one run
-                    // with one-run chunks and by at most chunk_size runs in general.
-                    let counts: Vec<u64> = (1..=n).map(|k| (0..chunks).filter(|ch| Shard { index: k, count: n }.owns(*ch)).count() as u64).collect();
-                    let (lo, hi) = (counts.iter().min().unwrap(), counts.iter().max().unwrap());
-                    assert!(hi - lo <= 1, "total {total}, chunk {cs}, N {n}: chunks per shard {counts:?}");
-                    let sizes: Vec<u64> = parts.iter().map(|p| p.len() as u64).collect();
-                    let (lo, hi) = (sizes.iter().min().unwrap(), sizes.iter().max().unwrap());
-                    assert!(hi - lo <= cs, "total {total}, chunk {cs}, N {n}: runs per shard {sizes:?}");
-                    if cs == 1 {
-                        assert!(hi - lo <= 1, "total {total}, N {n}: runs per shard {sizes:?}");
-                    }
-                    // More shards than chunks: the extra shards are empty, the others hold one chunk.
-                    if n > chunks {
-                        assert_eq!(counts.iter().filter(|c| **c == 0).count() as u64, n - chunks);
-                    }
+                }
+                // Balanced to within one run: every size is floor(total/N) or one more.
+                for p in &parts {
+                    let len = p.end - p.start;
+                    assert!(len == total / n || len == total / n + 1, "total {total}, N {n}: {p:?}");
+                }
+                // More shards than runs: exactly N - total empty shards.
+                if n > total && n <= 10_000 {
+                    assert_eq!(parts.iter().filter(|p| p.is_empty()).count() as u64, n - total);
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_shards_chunks_tile_its_runs() {
+        let text = r#"{"name": "t", "seed": 1, "runs_per_point": 23, "chunk_size": 4,
+            "grid": [{"field": "initial.rate_deg_s", "values": [5, 10, 15]}]}"#;
+        let c = Campaign::from_json_str(text, Path::new("."), "t", None).unwrap();
+        assert_eq!(c.total_runs(), 69);
+        // Unsharded: 17 chunks of 4 and a last one of 1.
+        let all = layout(&c, None);
+        assert_eq!(all.len(), 18);
+        assert_eq!((all[0].clone(), all[17].clone()), (0..4, 68..69));
+        for n in [1, 2, 5, 69, 70, 100] {
+            let mut at = 0;
+            for k in 1..=n {
+                let s = Shard { index: k, count: n };
+                let r = s.runs(69);
+                let chunks = layout(&c, Some(s));
+                assert_eq!(chunks.len() as u64, (r.end - r.start).div_ceil(4), "N {n} K {k}");
+                for ch in &chunks {
+                    assert_eq!(ch.start, at, "N {n} K {k}: {chunks:?}");
+                    assert!(ch.end > ch.start && ch.end - ch.start <= 4);
+                    at = ch.end;
+                }
+                assert_eq!(at, r.end);
+            }
+            assert_eq!(at, 69);
+        }
+    }
+
+    #[test]
+    fn chunk_files_are_named_by_their_runs() {
+        assert_eq!(tables::chunk_path(Path::new("o"), &(16..24)), Path::new("o/chunks/chunk-000000016-000000023.parquet"));
+        assert_eq!(show_runs(&(16..24)), "runs 16-23");
+        assert_eq!(show_runs_verb(&(7..8)), "run 7 is");
     }
 
     #[test]
@@ -1355,26 +1458,33 @@ mod tests {
 
     #[test]
     fn merge_names_the_missing_and_unfinished_shards() {
-        // 8 chunks, 4 shards of 2 chunks: shard 2 killed after one chunk (chunk 6 missing),
-        // shard 4 never started (chunks 4 and 8 missing).
+        // 32 runs in chunks of 4, 4 shards of 8 runs (2 chunks): shard 2 killed after one
+        // chunk (runs 12-15 missing), shard 4 never started (runs 24-31 missing).
         let g = vec![given(1, 4, true, 2), given(2, 4, false, 1), given(3, 4, true, 2)];
-        let e = unfinished_shards(8, &[3, 5, 7], &g).unwrap();
-        assert!(e.contains("3 of 8 chunks are missing: chunks 4, 6, 8"), "{e}");
+        let e = unfinished_shards(32, 4, &[12..16, 24..32], &g).unwrap();
+        assert!(e.contains("12 of 32 runs are missing: runs 12-15, runs 24-31"), "{e}");
         assert!(e.contains("shard 2/4 (out/shards/2) is unfinished: 1 of 2 chunks done"), "{e}");
         assert!(e.contains("adcs-mc run c.json --shard 2/4 --out out/shards/2 --resume"), "{e}");
-        assert!(e.contains("shard 4/4 is missing: no directory given for it (2 chunk(s))"), "{e}");
+        assert!(e.contains("shard 4/4 is missing: no directory given for it (runs 24-31)"), "{e}");
         assert!(!e.contains("shard 1/4") && !e.contains("shard 3/4"), "{e}");
-        // Every chunk there, but one shard's run never completed (killed while finishing).
+        // Every run there, but one shard's run never completed (killed while finishing).
         let g = vec![given(1, 2, true, 1), given(2, 2, false, 1)];
-        let e = unfinished_shards(2, &[], &g).unwrap();
+        let e = unfinished_shards(8, 4, &[], &g).unwrap();
         assert!(e.contains("shard 2/2 (out/shards/2) is unfinished: 1 of 1 chunks done"), "{e}");
         assert!(!e.contains("missing"), "{e}");
         // All done.
         let g = vec![given(2, 2, true, 1), given(1, 2, true, 1)];
-        assert!(unfinished_shards(2, &[], &g).is_none());
-        // Shards of different N: chunks are named, not shards.
+        assert!(unfinished_shards(8, 4, &[], &g).is_none());
+        // Shards of different N: runs are named, not shards.
         let g = vec![given(1, 2, true, 2), given(2, 4, true, 1)];
-        let e = unfinished_shards(4, &[3], &g).unwrap();
-        assert!(e.contains("1 of 4 chunks are missing: chunks 4"), "{e}");
+        let e = unfinished_shards(16, 4, &[12..16], &g).unwrap();
+        assert!(e.contains("4 of 16 runs are missing: runs 12-15)"), "{e}");
+        assert!(!e.contains("shard 4/4"), "{e}");
+        // With 2 runs and N = 4 shards 1 and 3 are empty, shard 2 has run 0, shard 4 run 1:
+        // an empty shard is never reported missing.
+        let g = vec![given(4, 4, true, 1)];
+        let e = unfinished_shards(2, 4, &[0..1], &g).unwrap();
+        assert!(e.contains("shard 2/4 is missing: no directory given for it (run 0)"), "{e}");
+        assert!(!e.contains("shard 1/4") && !e.contains("shard 3/4"), "{e}");
     }
 }

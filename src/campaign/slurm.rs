@@ -15,7 +15,7 @@
 //! were written for, so an edited campaign fails the task at once instead of running a
 //! shard of another campaign.
 
-use crate::campaign::runner::{sha256_hex, RunError, TOOL_VERSION};
+use crate::campaign::runner::{sha256_hex, RunError, Shard, TOOL_VERSION};
 use crate::campaign::spec::Campaign;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -161,13 +161,17 @@ pub fn array_script(bin: &Path, campaign: &Path, sha256: &str, c: &Campaign, out
     let n = o.shards;
     let log = format!("{}/task-%a-job-%A.out", sbatch_path(&out.join("slurm").join("logs"), "--out")?);
     let shards = out.join("shards");
-    let per = |k: u64| (0..c.chunk_count()).filter(|ch| ch % n == k - 1).map(|ch| c.chunk_runs(ch).count() as u64).sum::<u64>();
+    let per = |k: u64| {
+        let r = Shard { index: k, count: n }.runs(c.total_runs());
+        r.end - r.start
+    };
     let (lo, hi) = (1..=n).map(per).fold((u64::MAX, 0), |(lo, hi), r| (lo.min(r), hi.max(r)));
     let q = |p: &Path| shell_quote(&p.display().to_string());
     Ok(format!(
         r#"#!/bin/bash
 # adcs-mc campaign "{name}" as a Slurm job array of {n} tasks, written by `adcs-mc slurm`
-# (adcs-mc {version}). {total} runs in {chunks} chunks of up to {cs}; each task runs {per_task}.
+# (adcs-mc {version}). {total} runs; each task runs {per_task} (contiguous run indices, in
+# chunks of up to {cs}).
 #
 # Task K runs shard K/{n} of the campaign into {shards_dir}/K and resumes whatever that
 # shard already finished, so a failed or cancelled task is resubmitted on its own:
@@ -191,7 +195,6 @@ exec {bin} run "$CAMPAIGN" --shard "$K/{n}" --out {shards}/"$K" --threads {cpus}
         name = c.name,
         version = TOOL_VERSION,
         total = c.total_runs(),
-        chunks = c.chunk_count(),
         cs = c.chunk_size,
         per_task = if lo == hi { format!("{lo} runs") } else { format!("{lo} to {hi} runs") },
         shards_dir = shards.display(),

@@ -602,10 +602,10 @@ impl Campaign {
         self.total_runs().div_ceil(self.chunk_size)
     }
 
-    /// Run indices of chunk `c`.
-    pub fn chunk_runs(&self, c: u64) -> std::ops::Range<u64> {
-        let start = c * self.chunk_size;
-        start..(start + self.chunk_size).min(self.total_runs())
+    /// The chunks of the runs `runs`: consecutive ranges of `chunk_size` runs from its
+    /// start, the last one shorter (none for an empty range).
+    pub fn chunks_of(&self, runs: std::ops::Range<u64>) -> Vec<std::ops::Range<u64>> {
+        (runs.start..runs.end).step_by(self.chunk_size as usize).map(|s| s..(s + self.chunk_size).min(runs.end)).collect()
     }
 
     /// Value indices of each axis at grid point `g` (last axis fastest).

@@ -183,13 +183,14 @@ pub fn chunks_dir(out: &Path) -> PathBuf {
     out.join("chunks")
 }
 
-/// Path of chunk `c` (numbered from 1 in file names, for people).
-pub fn chunk_path(out: &Path, c: u64) -> PathBuf {
-    chunks_dir(out).join(format!("chunk-{:06}.parquet", c + 1))
+/// Path of the chunk of runs `runs` (half-open, not empty): named by its first and last
+/// run index, so that the chunks of any shards can sit side by side in one directory.
+pub fn chunk_path(out: &Path, runs: &std::ops::Range<u64>) -> PathBuf {
+    chunks_dir(out).join(format!("chunk-{:09}-{:09}.parquet", runs.start, runs.end - 1))
 }
 
 /// Writes the records of one chunk atomically ([`write_parquet_atomic`]).
-pub fn write_chunk(out: &Path, c: u64, cols: &[ColumnDef], recs: &[RunRecord]) -> Result<(), TableError> {
+pub fn write_chunk(out: &Path, c: &std::ops::Range<u64>, cols: &[ColumnDef], recs: &[RunRecord]) -> Result<(), TableError> {
     let rows: Vec<Vec<Cell>> = recs.iter().map(RunRecord::cells).collect();
     let path = chunk_path(out, c);
     let mut df = frame(cols, &rows).map_err(|source| TableError::Polars { path: path.display().to_string(), source })?;

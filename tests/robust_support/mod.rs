@@ -104,13 +104,29 @@ pub fn wait_until(child: &mut Guard, limit: Duration, what: &str, mut cond: impl
     }
 }
 
-/// Chunks listed in `chunks/finished.json` (empty if there is none).
-pub fn listed_chunks(out: &Path) -> Vec<u64> {
-    std::fs::read_to_string(out.join("chunks/finished.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["chunks"].as_array().map(|a| a.iter().filter_map(|x| x.as_u64()).collect()))
-        .unwrap_or_default()
+/// Chunks listed in `chunks/finished.json` (empty if there is none), as 0-based chunk
+/// numbers of an unsharded run in chunks of `chunk_size` (the file lists half-open run
+/// ranges `[start, end]`; each must start on a chunk boundary).
+pub fn listed_chunks(out: &Path, chunk_size: u64) -> Vec<u64> {
+    let v: serde_json::Value = match std::fs::read_to_string(out.join("chunks/finished.json")) {
+        Ok(t) => serde_json::from_str(&t).unwrap_or_else(|e| panic!("finished.json under its final name is not JSON: {e}")),
+        Err(_) => return Vec::new(),
+    };
+    v["chunks"]
+        .as_array()
+        .expect("a chunks array")
+        .iter()
+        .map(|x| {
+            let start = x[0].as_u64().expect("a run range [start, end]");
+            assert_eq!(start % chunk_size, 0, "chunk {x} does not start on a chunk boundary");
+            start / chunk_size
+        })
+        .collect()
+}
+
+/// File name of the 0-based chunk `ch` of an unsharded run in chunks of `chunk_size`.
+pub fn chunk_file(ch: u64, chunk_size: u64, total_runs: u64) -> String {
+    format!("chunk-{:09}-{:09}.parquet", ch * chunk_size, ((ch + 1) * chunk_size).min(total_runs) - 1)
 }
 
 pub fn manifest(out: &Path) -> serde_json::Value {
@@ -124,7 +140,7 @@ pub fn manifest(out: &Path) -> serde_json::Value {
 pub fn check_invariants(out: &Path, chunk_size: u64, total_runs: u64) -> Vec<u64> {
     let m = manifest(out);
     assert_eq!(m["chunk_size"], chunk_size);
-    let listed = listed_chunks(out);
+    let listed = listed_chunks(out, chunk_size);
     for e in std::fs::read_dir(out.join("chunks")).into_iter().flatten().flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
         if name.starts_with("chunk-") {
@@ -132,7 +148,7 @@ pub fn check_invariants(out: &Path, chunk_size: u64, total_runs: u64) -> Vec<u64
         }
     }
     for ch in &listed {
-        let p = out.join(format!("chunks/chunk-{:06}.parquet", ch + 1));
+        let p = out.join("chunks").join(chunk_file(*ch, chunk_size, total_runs));
         let df = read_frame(&p).unwrap_or_else(|e| panic!("listed chunk {ch}: {e}"));
         let ids: Vec<u64> = df.column("run_id").unwrap().u64().unwrap().into_no_null_iter().collect();
         let want: Vec<u64> = (ch * chunk_size..((ch + 1) * chunk_size).min(total_runs)).collect();
