@@ -143,14 +143,34 @@ pub fn sin_cos_small(x: f64) -> (f64, f64) {
 /// `q(t+dt) = [cos(|w| dt/2) I4 + sin(|w| dt/2)/|w| Omega(w)] q` (Markley & Crassidis
 /// eq. 3.17 written for scalar-last quaternions).
 pub fn quat_propagate(q: &Quat, w: &Vector3<f64>, dt: f64) -> Quat {
-    let wn = w.norm();
-    let half = 0.5 * wn * dt;
-    let (sin_h, cos_h) = sin_cos_small(half);
-    // sin(x)/|w| with its series for tiny rates, where the ratio tends to dt/2.
-    let s_over_w = if half > 1e-8 { sin_h / wn } else { 0.5 * dt * (1.0 - half * half / 6.0) };
-    let mut out = q * cos_h + quat_derivative(q, w) * (2.0 * s_over_w);
-    out /= out.norm();
-    out
+    Propagator::new(w, dt).apply(q)
+}
+
+/// [`quat_propagate`] for one rate and interval, applied to several quaternions with
+/// one trigonometric evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct Propagator {
+    w: Vector3<f64>,
+    cos_h: f64,
+    /// 2 sin(|w| dt/2) / |w|.
+    k: f64,
+}
+
+impl Propagator {
+    pub fn new(w: &Vector3<f64>, dt: f64) -> Self {
+        let wn = w.norm();
+        let half = 0.5 * wn * dt;
+        let (sin_h, cos_h) = sin_cos_small(half);
+        // sin(x)/|w| with its series for tiny rates, where the ratio tends to dt/2.
+        let s_over_w = if half > 1e-8 { sin_h / wn } else { 0.5 * dt * (1.0 - half * half / 6.0) };
+        Self { w: *w, cos_h, k: 2.0 * s_over_w }
+    }
+
+    pub fn apply(&self, q: &Quat) -> Quat {
+        let mut out = q * self.cos_h + quat_derivative(q, &self.w) * self.k;
+        out /= out.norm();
+        out
+    }
 }
 
 /// Shuster's quaternion product `p (x) q`, scalar last, so that `A(p (x) q) = A(p) A(q)`.

@@ -24,7 +24,7 @@ fn environment_matches_the_independent_reference() {
         let d = [
             (e.r_n - v3(r, "r_x")).norm(),
             (e.v_n - v3(r, "v_x")).norm(),
-            (e.gmst_rad - r[c("gmst_rad")]).abs(),
+            (e.gmst_rad() - r[c("gmst_rad")]).abs(),
             (e.b_n - v3(r, "bN_x")).norm() * 1e9,
             angle(&e.sun_n, &v3(r, "sun_x")),
             ((e.sun_n.norm() - v3(r, "sun_x").norm()) / e.sun_n.norm()).abs(),

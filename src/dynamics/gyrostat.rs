@@ -55,15 +55,23 @@ pub fn angular_acceleration(
     plant.inertia_inv * (t_ext - w.cross(&h_body) - plant.wheel_axes * h_dot)
 }
 
+/// The state derivative; `idle` says that every wheel momentum and torque is zero over
+/// the step (all of detumbling), where the wheel terms are exactly zero and skipped.
 #[inline]
 fn deriv<F: FnMut(&Quat, &Vector3<f64>) -> Vector3<f64>>(
     plant: &Plant,
     s: &State,
     h_dot: &Vector4<f64>,
+    idle: bool,
     torque: &mut F,
 ) -> Deriv {
     let t = torque(&s.q, &s.w);
-    Deriv { q: quat_derivative(&s.q, &s.w), w: angular_acceleration(plant, &s.w, &s.h, h_dot, &t), h: *h_dot }
+    let w_dot = if idle {
+        plant.inertia_inv * (t - s.w.cross(&(plant.inertia * s.w)))
+    } else {
+        angular_acceleration(plant, &s.w, &s.h, h_dot, &t)
+    };
+    Deriv { q: quat_derivative(&s.q, &s.w), w: w_dot, h: *h_dot }
 }
 
 #[inline]
@@ -82,10 +90,11 @@ pub fn rk4_step<F: FnMut(&Quat, &Vector3<f64>) -> Vector3<f64>>(
     dt: f64,
     mut torque: F,
 ) -> (State, f64) {
-    let k1 = deriv(plant, s, h_dot, &mut torque);
-    let k2 = deriv(plant, &advance(s, &k1, 0.5 * dt), h_dot, &mut torque);
-    let k3 = deriv(plant, &advance(s, &k2, 0.5 * dt), h_dot, &mut torque);
-    let k4 = deriv(plant, &advance(s, &k3, dt), h_dot, &mut torque);
+    let idle = *h_dot == Vector4::zeros() && s.h == Vector4::zeros();
+    let k1 = deriv(plant, s, h_dot, idle, &mut torque);
+    let k2 = deriv(plant, &advance(s, &k1, 0.5 * dt), h_dot, idle, &mut torque);
+    let k3 = deriv(plant, &advance(s, &k2, 0.5 * dt), h_dot, idle, &mut torque);
+    let k4 = deriv(plant, &advance(s, &k3, dt), h_dot, idle, &mut torque);
     let c = dt / 6.0;
     let mut out = State {
         q: s.q + (k1.q + k2.q * 2.0 + k3.q * 2.0 + k4.q) * c,

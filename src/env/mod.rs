@@ -34,6 +34,13 @@ use orbit::KeplerOrbit;
 use sun::SunModel;
 use time::Epoch;
 
+impl EnvSample {
+    /// GMST in [0, 2 pi), rad (reduced on demand: the simulator itself never needs it).
+    pub fn gmst_rad(&self) -> f64 {
+        self.gmst_unwrapped_rad.rem_euclid(std::f64::consts::TAU)
+    }
+}
+
 /// The environment at one instant, in N unless named otherwise. SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EnvSample {
@@ -42,8 +49,8 @@ pub struct EnvSample {
     pub v_n: Vector3<f64>,
     /// Velocity relative to the (co-rotating) air, m/s.
     pub v_rel_n: Vector3<f64>,
-    /// GMST, rad.
-    pub gmst_rad: f64,
+    /// GMST, rad, continued past 2 pi (see [`EnvSample::gmst_rad`]).
+    pub gmst_unwrapped_rad: f64,
     /// Geomagnetic field in N, T.
     pub b_n: Vector3<f64>,
     /// Earth-to-Sun vector, m.
@@ -287,7 +294,7 @@ impl Environment {
             r_n,
             v_n,
             v_rel_n,
-            gmst_rad: slow.gmst_unwrapped.rem_euclid(std::f64::consts::TAU),
+            gmst_unwrapped_rad: slow.gmst_unwrapped,
             b_n: slow.b_n,
             sun_n,
             sun_dir_sc_n: to_sun / d,

@@ -74,6 +74,10 @@ impl ReactionWheels {
     /// Clamps the commanded wheel torques for a step of `dt` from momenta `h`.
     pub fn apply(&self, cmd: &Vector4<f64>, h: &Vector4<f64>, dt: f64) -> WheelActuation {
         let mut out = Vector4::zeros();
+        // Idle wheels (all of detumbling): nothing to clamp. The loop below gives the same.
+        if *cmd == Vector4::zeros() && h.amax() <= self.max_momentum_nms {
+            return WheelActuation { h_dot: out, torque_saturated: false, momentum_saturated: false };
+        }
         let (mut ts, mut ms) = (false, false);
         for i in 0..self.count {
             let mut u = cmd[i];

@@ -17,7 +17,7 @@
 use crate::dynamics::gyrostat::{rk4_step, Plant, State};
 use crate::dynamics::torques;
 use crate::env::{EnvError, EnvSample, Environment};
-use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Quat};
+use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
     default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target_attitude, sun_tracking_torque,
@@ -137,6 +137,30 @@ impl Held {
 
     fn body_now(&self) -> Vector3<f64> {
         self.rot * self.body
+    }
+}
+
+/// Due every `period` steps from step 0: `tick()` at steps 0, 1, 2, ... is true exactly
+/// when `k % period == 0`, without an integer division per step.
+struct Every {
+    period: u64,
+    left: u64,
+}
+
+impl Every {
+    fn new(period: u64) -> Self {
+        Self { period, left: 0 }
+    }
+
+    #[inline]
+    fn tick(&mut self) -> bool {
+        if self.left == 0 {
+            self.left = self.period - 1;
+            true
+        } else {
+            self.left -= 1;
+            false
+        }
     }
 }
 
@@ -315,6 +339,9 @@ impl Simulator {
         let mut t_end = 0.0;
         let mut det_err = f64::NAN;
 
+        let (mut gyro_due, mut mag_due) = (Every::new(sched.gyro), Every::new(sched.magnetometer));
+        let (mut horizon_due, mut sun_due) = (Every::new(sched.horizon), Every::new(sched.sun_sensor));
+        let (mut fsw_every, mut sample_due) = (Every::new(sched.fsw), Every::new(sched.sample));
         for k in 0..=self.steps {
             let t = k as f64 * dt;
             t_end = t;
@@ -324,23 +351,23 @@ impl Simulator {
             let sun_b = a * env.sun_dir_sc_n;
 
             // Sensors (true state at t_k).
-            if k % sched.gyro == 0 {
+            if gyro_due.tick() {
                 fsw.w_meas = gyro.sample(&x.w);
             }
-            if k % sched.magnetometer == 0 {
+            if mag_due.tick() {
                 fsw.b_meas = mag.sample(&b_b);
             }
-            if k % sched.horizon == 0 {
+            if horizon_due.tick() {
                 let nadir_n = -env.r_n.normalize();
                 fsw.nadir = horizon.sample(&(a * nadir_n), true).map(|v| Held::new(v, nadir_n, t));
             }
-            if k % sched.sun_sensor == 0 {
+            if sun_due.tick() {
                 fsw.sun = sun_sensor.sample(&sun_b, !env.eclipse).map(|v| Held::new(v, env.sun_dir_sc_n, t));
                 fsw.sun_fresh = fsw.sun.is_some();
             }
 
             // Flight software.
-            let fsw_due = k % sched.fsw == 0;
+            let fsw_due = fsw_every.tick();
             if fsw_due {
                 self.fsw_cycle(&mut fsw, k, t, fsw_dt, &env, &x, w_sun, w_nadir);
                 // The estimate refers to the cycle's time: its error is measured then and
@@ -355,7 +382,8 @@ impl Simulator {
             // Truth-side diagnostics (the pointing angle only where it is used).
             let rate = x.w.norm();
             let in_window = fsw.modes.tracking_since.is_some_and(|t0| t >= t0 + settle);
-            let recording = traj.is_some() && (k % sched.sample == 0 || k == self.steps);
+            let sample_now = sample_due.tick();
+            let recording = traj.is_some() && (sample_now || k == self.steps);
             let pointing =
                 if in_window || recording { angle_between(&Vector3::x(), &sun_b).to_degrees() } else { f64::NAN };
             if recording {
@@ -400,9 +428,17 @@ impl Simulator {
             let p_srp = if dist.solar_radiation { env.p_srp } else { 0.0 };
             // Residual and commanded dipoles act on the same field: one cross product.
             let dipole = if dist.residual_dipole { m_app + self.spacecraft.residual_dipole_am2 } else { m_app };
+            // The first stage is at the step's own attitude: its matrix, field and Sun
+            // direction are `a`, `b_b` and `sun_b` from above (the same arithmetic).
+            let mut first = true;
             let (next, qnorm) = rk4_step(&plant, &x, &wheel.h_dot, dt, |q, _w| {
-                let a = attitude_matrix(q);
-                let mut tq = torques::magnetic(&dipole, &(a * env.b_n));
+                let (a, b, sun) = if std::mem::take(&mut first) {
+                    (a, b_b, Some(sun_b))
+                } else {
+                    let a = attitude_matrix(q);
+                    (a, a * env.b_n, None)
+                };
+                let mut tq = torques::magnetic(&dipole, &b);
                 if gg_k != 0.0 {
                     tq += torques::gravity_gradient_scaled(&(a * env.r_n), plant.inertia, gg_k);
                 }
@@ -410,7 +446,7 @@ impl Simulator {
                     tq += torques::drag_along(faces, &(a * v_hat_n), drag_q);
                 }
                 if p_srp != 0.0 {
-                    tq += torques::solar_radiation(faces, &(a * env.sun_dir_sc_n), p_srp);
+                    tq += torques::solar_radiation(faces, &sun.unwrap_or_else(|| a * env.sun_dir_sc_n), p_srp);
                 }
                 tq
             });
@@ -498,12 +534,13 @@ impl Simulator {
         // 1. Propagate the estimate and carry the held vectors over the last interval at
         //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
         let w_mid = if k > 0 { 0.5 * (fsw.w_prev + fsw.w_meas) } else { fsw.w_meas };
+        let over_cycle = Propagator::new(&w_mid, fsw_dt);
         if k > 0 {
             if let Some(q) = fsw.q_est {
-                fsw.q_est = Some(quat_propagate(&q, &w_mid, fsw_dt));
+                fsw.q_est = Some(over_cycle.apply(&q));
             }
         }
-        let cycle = attitude_matrix(&quat_propagate(&quat_identity(), &w_mid, fsw_dt));
+        let cycle = attitude_matrix(&over_cycle.apply(&quat_identity()));
         for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
             held.carry(&w_mid, t, (&cycle, fsw_dt));
         }
