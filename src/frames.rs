@@ -22,6 +22,25 @@ pub fn quat_identity() -> Quat {
     Vector4::new(0.0, 0.0, 0.0, 1.0)
 }
 
+/// `m v` written out (the stages of RK4 run it a dozen times each): the same sums in the
+/// same order as nalgebra's product, `(m_i0 v_0 + m_i1 v_1) + m_i2 v_2`, so the results
+/// are bit for bit those of `m * v`, in fewer instructions (no vector shuffles).
+#[inline(always)]
+pub fn mat_vec(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    let (x, y, z) = (v.x, v.y, v.z);
+    Vector3::new(
+        m[(0, 0)] * x + m[(0, 1)] * y + m[(0, 2)] * z,
+        m[(1, 0)] * x + m[(1, 1)] * y + m[(1, 2)] * z,
+        m[(2, 0)] * x + m[(2, 1)] * y + m[(2, 2)] * z,
+    )
+}
+
+/// `a x b` written out, the same operations as nalgebra's `cross`.
+#[inline(always)]
+pub fn cross(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
+}
+
 /// Cross-product matrix: `skew(a) b = a x b`.
 #[inline]
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
@@ -38,9 +57,24 @@ pub fn vee(s: &Matrix3<f64>) -> Vector3<f64> {
 /// formula is used as is, callers keep `q` normalised.
 #[inline]
 pub fn attitude_matrix(q: &Quat) -> Matrix3<f64> {
-    let v = Vector3::new(q[0], q[1], q[2]);
-    let s = q[3];
-    Matrix3::identity() * (s * s - v.norm_squared()) + v * v.transpose() * 2.0 - skew(&v) * (2.0 * s)
+    // Written out entry by entry (it runs at every RK4 stage); the same operations as
+    // `I (s^2 - |v|^2) + 2 v v^T - 2 s [v x]`.
+    let (x, y, z, s) = (q[0], q[1], q[2], q[3]);
+    let c = s * s - (x * x + y * y + z * z);
+    let s2 = 2.0 * s;
+    let (xy, xz, yz) = ((x * y) * 2.0, (x * z) * 2.0, (y * z) * 2.0);
+    let (sx, sy, sz) = (x * s2, y * s2, z * s2);
+    Matrix3::new(
+        c + (x * x) * 2.0,
+        xy + sz,
+        xz - sy,
+        xy - sz,
+        c + (y * y) * 2.0,
+        yz + sx,
+        xz + sy,
+        yz - sx,
+        c + (z * z) * 2.0,
+    )
 }
 
 /// Quaternion of an attitude matrix (Shepperd's method, numerically safe for every

@@ -17,7 +17,7 @@
 use crate::dynamics::gyrostat::{rk4_step, Plant, State};
 use crate::dynamics::torques;
 use crate::env::{EnvError, EnvSample, Environment};
-use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
+use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, mat_vec, quat_identity, quat_propagate, Propagator, Quat};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
     default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target_attitude, sun_tracking_torque,
@@ -436,17 +436,17 @@ impl Simulator {
                     (a, b_b, Some(sun_b))
                 } else {
                     let a = attitude_matrix(q);
-                    (a, a * env.b_n, None)
+                    (a, mat_vec(&a, &env.b_n), None)
                 };
                 let mut tq = torques::magnetic(&dipole, &b);
                 if gg_k != 0.0 {
-                    tq += torques::gravity_gradient_scaled(&(a * env.r_n), plant.inertia, gg_k);
+                    tq += torques::gravity_gradient_scaled(&mat_vec(&a, &env.r_n), plant.inertia, gg_k);
                 }
                 if drag_q != 0.0 {
-                    tq += torques::drag_along(faces, &(a * v_hat_n), drag_q);
+                    tq += torques::drag_along(faces, &mat_vec(&a, &v_hat_n), drag_q);
                 }
                 if p_srp != 0.0 {
-                    tq += torques::solar_radiation(faces, &sun.unwrap_or_else(|| a * env.sun_dir_sc_n), p_srp);
+                    tq += torques::solar_radiation(faces, &sun.unwrap_or_else(|| mat_vec(&a, &env.sun_dir_sc_n)), p_srp);
                 }
                 tq
             });
