@@ -35,12 +35,6 @@ pub fn mat_vec(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     )
 }
 
-/// `a x b` written out, the same operations as nalgebra's `cross`.
-#[inline(always)]
-pub fn cross(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
-}
-
 /// Cross-product matrix: `skew(a) b = a x b`.
 #[inline]
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
@@ -269,6 +263,29 @@ mod tests {
     }
 
     /// A(q) of a unit quaternion is orthonormal with determinant +1 (to round-off).
+    /// The written-out forms are the library expressions operation for operation: equal
+    /// bit for bit (not just within round-off) on unit and non-unit quaternions (RK4's
+    /// stages are not normalised) and on arbitrary matrices and vectors.
+    #[test]
+    fn written_out_products_equal_the_library_bit_for_bit() {
+        let mut x = 0.3_f64;
+        let mut next = || {
+            x = (x * 7919.0 + 0.1234).fract();
+            x * 2.0 - 1.0
+        };
+        for _ in 0..2000 {
+            let q = Vector4::new(next(), next(), next(), next()) * (1.0 + 0.1 * next());
+            let v = Vector3::new(q[0], q[1], q[2]);
+            let s = q[3];
+            let lib = Matrix3::identity() * (s * s - v.norm_squared()) + v * v.transpose() * 2.0 - skew(&v) * (2.0 * s);
+            let mine = attitude_matrix(&q);
+            assert!(lib.iter().zip(mine.iter()).all(|(a, b)| a == b), "{q:?}: {lib} vs {mine}");
+            let m = Matrix3::from_fn(|_, _| next() * 1e3);
+            let u = Vector3::new(next(), next(), next()) * 1e-5;
+            assert_eq!(mat_vec(&m, &u), m * u);
+        }
+    }
+
     #[test]
     fn attitude_matrix_is_a_rotation() {
         for q in some_quats() {
