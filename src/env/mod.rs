@@ -253,13 +253,22 @@ impl Environment {
         self.sun_at(&self.epoch.plus_seconds(t_s), t_s)
     }
 
-    /// Velocity of the Sun relative to the Earth in N at `t_s`, m/s: analytic for the
-    /// circular model, a central difference over +-60 s for the almanac (relative error
-    /// ~1e-9, far below the model's own accuracy).
+    /// Velocity of the Sun relative to the Earth in N at `t_s`, m/s (analytic for both
+    /// models).
     pub fn sun_velocity(&self, t_s: f64) -> Vector3<f64> {
+        self.sun_motion(t_s).1
+    }
+
+    /// Position (m), velocity (m/s) and acceleration (m/s^2) of the Sun relative to the
+    /// Earth in N at `t_s`: analytic for the circular model (`a = -n^2 R`); for the
+    /// almanac its formulas differentiated in time ([`sun::sun_almanac_motion`]).
+    pub fn sun_motion(&self, t_s: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
         match self.sun {
-            SunModel::Circular => sun::sun_circular_velocity(t_s),
-            SunModel::Almanac => (self.sun_position(t_s + 60.0) - self.sun_position(t_s - 60.0)) / 120.0,
+            SunModel::Circular => {
+                let r = sun::sun_circular(t_s);
+                (r, sun::sun_circular_velocity(t_s), -r * (sun::CIRCULAR_SUN_RATE * sun::CIRCULAR_SUN_RATE))
+            }
+            SunModel::Almanac => sun::sun_almanac_motion(self.epoch.plus_seconds(t_s).julian_date()),
         }
     }
 

@@ -46,6 +46,58 @@ pub fn sun_almanac(jd: f64) -> Vector3<f64> {
     Vector3::new(r * cl, r * eps.cos() * sl, r * eps.sin() * sl)
 }
 
+/// A quantity with its first and second time derivatives (forward-mode differentiation),
+/// so that the almanac's formulas give the Sun's velocity and acceleration exactly.
+#[derive(Debug, Clone, Copy)]
+struct Jet {
+    v: f64,
+    d: f64,
+    dd: f64,
+}
+
+impl Jet {
+    /// `c0 + c1 x`.
+    fn affine(c0: f64, c1: f64, x: Jet) -> Jet {
+        Jet { v: c0 + c1 * x.v, d: c1 * x.d, dd: c1 * x.dd }
+    }
+    fn scale(self, k: f64) -> Jet {
+        Jet { v: self.v * k, d: self.d * k, dd: self.dd * k }
+    }
+    fn add(self, o: Jet) -> Jet {
+        Jet { v: self.v + o.v, d: self.d + o.d, dd: self.dd + o.dd }
+    }
+    fn mul(self, o: Jet) -> Jet {
+        Jet { v: self.v * o.v, d: self.d * o.v + self.v * o.d, dd: self.dd * o.v + 2.0 * self.d * o.d + self.v * o.dd }
+    }
+    fn sin_cos(self) -> (Jet, Jet) {
+        let (s, c) = self.v.sin_cos();
+        let d2 = self.d * self.d;
+        (
+            Jet { v: s, d: c * self.d, dd: c * self.dd - s * d2 },
+            Jet { v: c, d: -s * self.d, dd: -s * self.dd - c * d2 },
+        )
+    }
+}
+
+/// Position (m), velocity (m/s) and acceleration (m/s^2) of the Sun relative to the
+/// Earth in N from the Almanac formulas at Julian date `jd`: the formulas of
+/// [`sun_almanac`] differentiated twice in time (forward mode; `dn/dt = 1/86400` per s).
+pub fn sun_almanac_motion(jd: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let n = Jet { v: jd - 2451545.0, d: 1.0 / 86400.0, dd: 0.0 };
+    let deg = std::f64::consts::PI / 180.0;
+    let l = Jet::affine(280.460, 0.9856474, n);
+    let g = Jet::affine(357.528, 0.9856003, n).scale(deg);
+    let (sg, cg) = g.sin_cos();
+    let (s2g, c2g) = g.scale(2.0).sin_cos();
+    let lambda = l.add(sg.scale(1.915)).add(s2g.scale(0.020)).scale(deg);
+    let eps = Jet::affine(23.439, -4.0e-7, n).scale(deg);
+    let r = Jet::affine(1.00014, -0.01671, cg).add(c2g.scale(-0.00014)).scale(AU);
+    let (sl, cl) = lambda.sin_cos();
+    let (se, ce) = eps.sin_cos();
+    let (x, y, z) = (r.mul(cl), r.mul(ce).mul(sl), r.mul(se).mul(sl));
+    (Vector3::new(x.v, y.v, z.v), Vector3::new(x.d, y.d, z.d), Vector3::new(x.dd, y.dd, z.dd))
+}
+
 /// Earth-to-Sun vector in N (m) from the seed's circular model, `t_s` after the epoch.
 pub fn sun_circular(t_s: f64) -> Vector3<f64> {
     let (s, c) = (CIRCULAR_SUN_RATE * t_s).sin_cos();
@@ -77,6 +129,34 @@ pub fn solar_pressure(d_m: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The differentiated almanac: its position is the almanac's (to round-off: the
+    /// formulas are regrouped), and its velocity and acceleration match central
+    /// differences of the almanac. A Julian date near 2.46e6 resolves only 5e-10 day
+    /// (40 us), which moves a +-60 s difference by ~3e-7 relative and ruins a second
+    /// difference over +-60 s (~10 %); so the velocity is differenced over +-0.1 day
+    /// (truncation (n h)^2 / 6 = 5e-7 relative at n = 2e-7 rad/s) and the acceleration
+    /// over +-0.5 day (truncation (n h)^2 / 12 = 6e-6): bounds of 2e-6 and 1e-4
+    /// relative. The acceleration is also the inverse-square pull towards the Sun within
+    /// the series' own truncation (~1e-2).
+    #[test]
+    fn almanac_motion_is_the_derivative_of_the_almanac() {
+        for jd in [2451545.0, 2460754.876, 2461000.25, 2462000.5] {
+            let (p, v, a) = sun_almanac_motion(jd);
+            assert!((p - sun_almanac(jd)).norm() < 1e-14 * p.norm(), "{jd}");
+            let diff = |h_day: f64| {
+                let (m, c, q) = (sun_almanac(jd - h_day), sun_almanac(jd), sun_almanac(jd + h_day));
+                let h = h_day * 86400.0;
+                ((q - m) / (2.0 * h), (q - c * 2.0 + m) / (h * h))
+            };
+            let (v_fd, _) = diff(0.1);
+            let (_, a_fd) = diff(0.5);
+            assert!((v - v_fd).norm() < 2e-6 * v.norm(), "{jd}: {v} vs {v_fd}");
+            assert!((a - a_fd).norm() < 1e-4 * a.norm(), "{jd}: {a} vs {a_fd}");
+            let pull = -p * (1.32712440018e20 / p.norm().powi(3));
+            assert!((a - pull).norm() < 2e-2 * pull.norm(), "{jd}: {a} vs {pull}");
+        }
+    }
 
     /// At the 2025 March equinox (20 March 09:01 UTC) the Sun's ecliptic longitude is
     /// 0 by definition; the low-precision series is good to ~0.01 deg, so the angle from

@@ -89,6 +89,36 @@ pub fn sun_target_attitude(r_s: &Vector3<f64>, v_s: &Vector3<f64>) -> Matrix3<f6
     Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()])
 }
 
+/// Target frame `A_d` and its rate `w_d` (target-frame components) from the
+/// spacecraft-to-Sun vector `r_s`, the Sun's velocity `v_s` and their time derivatives,
+/// with the frame's derivative written out instead of differenced (seed algorithm 2):
+///
+/// ```text
+/// x = r_s/|r_s|,  x' = (r_s' - x (x . r_s')) / |r_s|
+/// n = r_s x v_s,  n' = r_s' x v_s + r_s x v_s',  z = n/|n|,  z' = (n' - z (z . n')) / |n|
+/// y = z x x,      y' = z' x x + z x x'
+/// W = -A_d' A_d^T,  w_d = [-W23, W13, -W12] = [y' . z, -x' . z, x' . y]
+/// ```
+pub fn sun_target(
+    r_s: &Vector3<f64>,
+    r_s_dot: &Vector3<f64>,
+    v_s: &Vector3<f64>,
+    v_s_dot: &Vector3<f64>,
+) -> (Matrix3<f64>, Vector3<f64>) {
+    let rn = r_s.norm();
+    let x = r_s / rn;
+    let x_dot = (r_s_dot - x * x.dot(r_s_dot)) / rn;
+    let n = r_s.cross(v_s);
+    let n_dot = r_s_dot.cross(v_s) + r_s.cross(v_s_dot);
+    let nn = n.norm();
+    let z = n / nn;
+    let z_dot = (n_dot - z * z.dot(&n_dot)) / nn;
+    let y = z.cross(&x);
+    let y_dot = z_dot.cross(&x) + z.cross(&x_dot);
+    let a_d = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+    (a_d, Vector3::new(y_dot.dot(&z), -x_dot.dot(&z), x_dot.dot(&y)))
+}
+
 /// Target rate `w_d` (target-frame components) from `A_d` at `t - h` and `t + h`:
 /// `W = -dA_d/dt A_d^T` by central difference, `w_d = [-W23, W13, -W12]` (seed alg. 2).
 pub fn target_rate(a_minus: &Matrix3<f64>, a_0: &Matrix3<f64>, a_plus: &Matrix3<f64>, h: f64) -> Vector3<f64> {
@@ -212,6 +242,52 @@ mod tests {
         };
         let wd = target_rate(&frame(9.0), &frame(10.0), &frame(11.0), 1.0);
         assert!((wd - Vector3::new(0.0, 0.0, rate)).norm() < 1e-8, "{wd}");
+    }
+
+    /// The analytic target rate against the central difference of the frame itself, for
+    /// the frame spinning at a known rate and for a Sun at 1 AU seen from a low orbit
+    /// (parallax: w_d ~ 1e-7 rad/s). The difference of sin(w t) over +-h has the
+    /// truncation error w^3 h^2 / 6 (1.3e-9 rad/s at w = 2e-3, h = 1 s; 2e-13 rad/s for the
+    /// parallax at the orbital rate 1.1e-3 rad/s and w_d ~ 1e-6), so 2e-9 and 1e-12 bound
+    /// the gaps; the frames agree to round-off.
+    #[test]
+    fn analytic_target_rate_matches_the_difference_of_frames() {
+        const RATE: f64 = 2e-3;
+        let spin = |t: f64| {
+            let (s, c) = (RATE * t).sin_cos();
+            let r = Vector3::new(c, s, 0.0);
+            let v = Vector3::new(-s, c, 0.0);
+            (r, v * RATE, v, -r * RATE)
+        };
+        let orbit = |t: f64| {
+            // Earth-to-Sun vector and velocity (1 AU, one year), spacecraft on a 7000 km
+            // inclined circular orbit.
+            let (n_sun, n_sc, au, rs) = (1.99e-7, 1.07e-3, 1.496e11, 7.0e6);
+            let (ss, cs) = (n_sun * t).sin_cos();
+            let (so, co) = (n_sc * t).sin_cos();
+            let i: f64 = 0.9;
+            let sun = Vector3::new(cs, ss * 0.917, ss * 0.398) * au;
+            let sun_v = Vector3::new(-ss, cs * 0.917, cs * 0.398) * (au * n_sun);
+            let sun_a = -sun * (n_sun * n_sun);
+            let r = Vector3::new(co, so * i.cos(), so * i.sin()) * rs;
+            let v = Vector3::new(-so, co * i.cos(), co * i.sin()) * (rs * n_sc);
+            (sun - r, sun_v - v, sun_v, sun_a)
+        };
+        type Motion = fn(f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+        for (motion, tol) in [(spin as Motion, 2e-9), (orbit as Motion, 1e-12)] {
+            for t in [0.0, 777.0, 2500.0, 5000.0] {
+                let (r, rd, v, vd) = motion(t);
+                let (a_d, w_d) = sun_target(&r, &rd, &v, &vd);
+                let frame = |t: f64| {
+                    let (r, _, v, _) = motion(t);
+                    sun_target_attitude(&r, &v)
+                };
+                assert!((a_d - frame(t)).norm() < 1e-15);
+                let fd = target_rate(&frame(t - 1.0), &frame(t), &frame(t + 1.0), 1.0);
+                assert!((w_d - fd).norm() < tol, "t {t}: analytic {w_d} vs difference {fd}");
+                assert!(w_d.norm() > 1e3 * tol, "a rate to compare: {w_d}");
+            }
+        }
     }
 
     /// With a perfect wheel the body torque -A dh/dt - w x A h equals u.

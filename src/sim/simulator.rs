@@ -20,8 +20,8 @@ use crate::env::{EnvError, EnvSample, Environment};
 use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, mat_vec, quat_identity, quat_propagate, Propagator, Quat};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
-    default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target_attitude, sun_tracking_torque,
-    target_rate, wheel_command, DipoleSaturation, RateTerm, TrackingGains,
+    default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target, sun_tracking_torque,
+    wheel_command, DipoleSaturation, RateTerm, TrackingGains,
 };
 use crate::fsw::determination::{determine, Method, Observation};
 use crate::fsw::modes::{Mode, ModeLogic};
@@ -258,10 +258,12 @@ impl Simulator {
         (self.steps / self.schedule.sample) as usize + 2
     }
 
-    /// Target attitude matrix at `t` (seed algorithm 2) from the onboard models.
-    fn target(&self, t: f64) -> Matrix3<f64> {
-        let r = self.env.orbit.state_at(t).r_n;
-        sun_target_attitude(&(self.env.sun_position(t) - r), &self.env.sun_velocity(t))
+    /// Target attitude matrix and rate at `t` (seed algorithm 2) from the onboard models:
+    /// the spacecraft's position and velocity of the step's environment sample and the
+    /// Sun's position, velocity and acceleration ([`Environment::sun_motion`]).
+    fn target(&self, t: f64, env: &EnvSample) -> (Matrix3<f64>, Vector3<f64>) {
+        let (sun, sun_v, sun_a) = self.env.sun_motion(t);
+        sun_target(&(sun - env.r_n), &(sun_v - env.v_n), &sun_v, &sun_a)
     }
 
     /// Runs the scenario to its end (or divergence). With `traj`, rows are appended to it.
@@ -596,11 +598,11 @@ impl Simulator {
                 }
             }
         }
-        self.control(fsw, k, t, x);
+        self.control(fsw, k, t, x, env);
     }
 
     /// Mode logic and control law of one flight-software cycle.
-    fn control(&self, fsw: &mut Fsw, k: u64, t: f64, x: &State) {
+    fn control(&self, fsw: &mut Fsw, k: u64, t: f64, x: &State, env: &EnvSample) {
         let mode = fsw.modes.update(t, fsw.w_meas.norm());
         fsw.mtq_saturated = false;
         match mode {
@@ -626,9 +628,7 @@ impl Simulator {
                 let w = fsw.w_meas;
                 let u = match fsw.q_est {
                     Some(q) => {
-                        let h = 1.0;
-                        let a_d = self.target(t);
-                        let w_d = target_rate(&self.target(t - h), &a_d, &self.target(t + h), h);
+                        let (a_d, w_d) = self.target(t, env);
                         sun_tracking_torque(&self.tracking, inertia, &attitude_matrix(&q), &a_d, &w, &w_d)
                     }
                     // No attitude yet: damp the rate until the first fix.
