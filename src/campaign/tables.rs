@@ -203,8 +203,17 @@ pub fn write_parquet_atomic(df: &mut DataFrame, path: &Path) -> Result<(), Table
     crate::sim::parquet::write_frame_atomic(df, path)
 }
 
+/// Rows per row group of `runs.parquet`. Parquet writers keep every row group's metadata
+/// until the footer is written (polars 0.55: ~140 kB per group of 59 columns), so one
+/// group per 256-run chunk made the merge's memory grow by ~0.9 kB a run (115 MiB at
+/// 100 000 runs); groups of 16 384 rows cost ~9 MB per million runs and hold at most
+/// ~15 MB of rows in memory. Groups start at multiples of this run count, so a merged
+/// and an unsharded table are laid out alike.
+pub const ROW_GROUP_ROWS: usize = 16_384;
+
 /// Streams the chunk files `chunks` (in order) into one Parquet file at `path` (written
-/// to a temporary name, synced, renamed), calling `each` on every chunk's frame.
+/// to a temporary name, synced, renamed), calling `each` on every chunk's frame. Rows are
+/// regrouped into row groups of [`ROW_GROUP_ROWS`].
 pub fn assemble(
     chunk_files: &[PathBuf],
     path: &Path,
@@ -217,23 +226,52 @@ pub fn assemble(
     let file = std::fs::File::create(&tmp).map_err(io)?;
     let mut writer: Option<polars::io::parquet::write::BatchedWriter<&std::fs::File>> = None;
     let mut rows = 0u64;
+    let mut written = 0u64;
+    let mut pending: Option<DataFrame> = None;
     let result = (|| {
-        for cf in chunk_files {
-            let df = read_frame(cf)?;
-            each(&df)?;
+        // Writes `group` (one row group) through the writer, created on first use.
+        let mut write = |group: DataFrame, written: &mut u64| -> Result<(), TableError> {
+            let mut group = group;
+            group.rechunk_mut();
             if writer.is_none() {
                 writer = Some(
                     ParquetWriter::new(&file)
                         .with_compression(ParquetCompression::Zstd(None))
-                        .batched(&df.schema())
+                        .batched(&group.schema())
                         .map_err(pol)?,
                 );
             }
-            writer.as_mut().expect("writer").write_batch(&df).map_err(pol)?;
-            if rows == 0 {
+            writer.as_mut().expect("writer").write_batch(&group).map_err(pol)?;
+            if *written == 0 {
                 fsio::mid_write(path, &file).map_err(io)?;
             }
+            *written += group.height() as u64;
+            Ok(())
+        };
+        for cf in chunk_files {
+            let df = read_frame(cf)?;
+            each(&df)?;
             rows += df.height() as u64;
+            let mut buf = match pending.take() {
+                None => df,
+                Some(mut b) => {
+                    b.vstack_mut(&df).map_err(pol)?;
+                    b
+                }
+            };
+            loop {
+                let room = ROW_GROUP_ROWS - (written % ROW_GROUP_ROWS as u64) as usize;
+                if buf.height() < room {
+                    break;
+                }
+                let rest = buf.slice(room as i64, buf.height() - room);
+                write(buf.slice(0, room), &mut written)?;
+                buf = rest;
+            }
+            pending = (buf.height() > 0).then_some(buf);
+        }
+        if let Some(buf) = pending.take() {
+            write(buf, &mut written)?;
         }
         match &writer {
             Some(w) => {
@@ -303,4 +341,51 @@ pub fn frames_identical(a: &DataFrame, b: &DataFrame) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chunk(start: u64, len: u64) -> DataFrame {
+        let runs: Vec<u64> = (start..start + len).collect();
+        let x: Vec<f64> = runs.iter().map(|r| *r as f64 * 0.5).collect();
+        let s: Vec<String> = runs.iter().map(|r| format!("r{r}")).collect();
+        DataFrame::new(len as usize, vec![Column::new("run".into(), runs), Column::new("x".into(), x), Column::new("s".into(), s)]).unwrap()
+    }
+
+    #[test]
+    fn assemble_regroups_rows_at_fixed_run_multiples_and_keeps_them_in_order() {
+        // Chunks that straddle group boundaries (10 000 + 10 000 + 20 000 + 7 rows): the
+        // table must hold the 40 007 rows in order, cut into groups of ROW_GROUP_ROWS
+        // from run 0 whatever the chunk sizes, so that a merge of shards and an unsharded
+        // run are laid out alike.
+        let dir = std::env::temp_dir().join(format!("adcs-mc-assemble-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut files = vec![];
+        let mut start = 0;
+        for (i, len) in [10_000u64, 10_000, 20_000, 7].into_iter().enumerate() {
+            let f = dir.join(format!("c{i}.parquet"));
+            write_parquet_atomic(&mut chunk(start, len), &f).unwrap();
+            files.push(f);
+            start += len;
+        }
+        let mut seen = vec![];
+        let out = dir.join("runs.parquet");
+        let rows = assemble(&files, &out, |df| {
+            seen.push(df.height());
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(rows, 40_007);
+        assert_eq!(seen, [10_000, 10_000, 20_000, 7], "every chunk passed once, in order");
+        let back = read_frame(&out).unwrap();
+        frames_identical(&back, &chunk(0, 40_007)).unwrap();
+        let mut reader = ParquetReader::new(std::fs::File::open(&out).unwrap());
+        let groups: Vec<usize> = reader.get_metadata().unwrap().row_groups.iter().map(|g| g.num_rows()).collect();
+        let g = ROW_GROUP_ROWS;
+        assert_eq!(groups, [g, g, 40_007 - 2 * g]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
