@@ -225,13 +225,11 @@ pub fn assemble(
     let tmp = fsio::temp_path(path);
     let file = std::fs::File::create(&tmp).map_err(io)?;
     let mut writer: Option<polars::io::parquet::write::BatchedWriter<&std::fs::File>> = None;
-    let mut rows = 0u64;
     let mut written = 0u64;
     let mut pending: Option<DataFrame> = None;
     let result = (|| {
         // Writes `group` (one row group) through the writer, created on first use.
-        let mut write = |group: DataFrame, written: &mut u64| -> Result<(), TableError> {
-            let mut group = group;
+        let mut write = |mut group: DataFrame, written: &mut u64| -> Result<(), TableError> {
             group.rechunk_mut();
             if writer.is_none() {
                 writer = Some(
@@ -251,7 +249,6 @@ pub fn assemble(
         for cf in chunk_files {
             let df = read_frame(cf)?;
             each(&df)?;
-            rows += df.height() as u64;
             let mut buf = match pending.take() {
                 None => df,
                 Some(mut b) => {
@@ -288,7 +285,7 @@ pub fn assemble(
         return Err(e);
     }
     fsio::commit(&tmp, path).map_err(io)?;
-    Ok(rows)
+    Ok(written)
 }
 
 /// A column of a frame as f64 values (null -> NaN).
