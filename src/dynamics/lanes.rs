@@ -1,0 +1,249 @@
+//! Numbers for one run (`f64`) or for several runs side by side ([`Lanes`]), so that the
+//! integration step ([`crate::dynamics::step`]) is written once and serves a single run
+//! and a batch of runs in SIMD registers.
+//!
+//! Both do the same IEEE-754 operations in the same order on every lane: `+ - * /` and
+//! `sqrt` are correctly rounded in scalar and vector units alike, nothing is fused (Rust
+//! never contracts `a * b + c` into an FMA), and branches become per-lane selects of the
+//! same two values. A run's result therefore does not depend on whether it was stepped
+//! alone or in a batch, on which runs shared its batch, nor on the CPU's vector width
+//! (tested bit for bit in `step` and in `tests/batch_equals_single.rs`).
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A real number of the integration step: `f64`, or `N` runs' values in [`Lanes`].
+pub trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// A per-lane truth value.
+    type Mask: Copy;
+    fn splat(x: f64) -> Self;
+    fn abs(self) -> Self;
+    fn sqrt(self) -> Self;
+    /// `self < 0` on each lane.
+    fn is_negative(self) -> Self::Mask;
+    /// `self != 0` on each lane (NaN is non-zero, as for `f64`).
+    fn is_nonzero(self) -> Self::Mask;
+    /// `a` where the mask is true, `b` elsewhere.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// The mask is true on some lane (work that no lane needs is skipped).
+    fn any(m: Self::Mask) -> bool;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn is_negative(self) -> bool {
+        self < 0.0
+    }
+    #[inline(always)]
+    fn is_nonzero(self) -> bool {
+        self != 0.0
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m { a } else { b }
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+}
+
+/// `N` values, one per run, operated on lane by lane. The loops below compile to packed
+/// instructions (2 lanes a register with the baseline x86-64 target, 4 with AVX2, 8 with
+/// AVX-512 where [`crate::dynamics::step`] selects it at run time).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+pub struct Lanes<const N: usize>(pub [f64; N]);
+
+macro_rules! lanewise_binary {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<const N: usize> $tr for Lanes<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                let mut r = [0.0; N];
+                for i in 0..N {
+                    r[i] = self.0[i] $op o.0[i];
+                }
+                Lanes(r)
+            }
+        }
+    };
+}
+lanewise_binary!(Add, add, +);
+lanewise_binary!(Sub, sub, -);
+lanewise_binary!(Mul, mul, *);
+lanewise_binary!(Div, div, /);
+
+impl<const N: usize> Neg for Lanes<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        let mut r = [0.0; N];
+        for i in 0..N {
+            r[i] = -self.0[i];
+        }
+        Lanes(r)
+    }
+}
+
+impl<const N: usize> Real for Lanes<N> {
+    type Mask = [bool; N];
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Lanes([x; N])
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        let mut r = [0.0; N];
+        for i in 0..N {
+            r[i] = self.0[i].abs();
+        }
+        Lanes(r)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let mut r = [0.0; N];
+        for i in 0..N {
+            r[i] = self.0[i].sqrt();
+        }
+        Lanes(r)
+    }
+    #[inline(always)]
+    fn is_negative(self) -> [bool; N] {
+        let mut m = [false; N];
+        for i in 0..N {
+            m[i] = self.0[i] < 0.0;
+        }
+        m
+    }
+    #[inline(always)]
+    fn is_nonzero(self) -> [bool; N] {
+        let mut m = [false; N];
+        for i in 0..N {
+            m[i] = self.0[i] != 0.0;
+        }
+        m
+    }
+    #[inline(always)]
+    fn select(m: [bool; N], a: Self, b: Self) -> Self {
+        let mut r = [0.0; N];
+        for i in 0..N {
+            r[i] = if m[i] { a.0[i] } else { b.0[i] };
+        }
+        Lanes(r)
+    }
+    #[inline(always)]
+    fn any(m: [bool; N]) -> bool {
+        m.iter().any(|b| *b)
+    }
+}
+
+/// A structure of numbers whose lane `i` can be written from, and read back as, the same
+/// structure of `f64` (gathering runs into a batch and scattering the results).
+pub trait Lane: Sized {
+    type One;
+    /// Every lane set to `v`.
+    fn broadcast(v: &Self::One) -> Self;
+    fn set_lane(&mut self, i: usize, v: &Self::One);
+    fn lane(&self, i: usize) -> Self::One;
+}
+
+impl<const N: usize> Lane for Lanes<N> {
+    type One = f64;
+    #[inline(always)]
+    fn broadcast(v: &f64) -> Self {
+        Lanes([*v; N])
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: &f64) {
+        self.0[i] = *v;
+    }
+    #[inline(always)]
+    fn lane(&self, i: usize) -> f64 {
+        self.0[i]
+    }
+}
+
+impl<T: Lane, const K: usize> Lane for [T; K] {
+    type One = [T::One; K];
+    #[inline(always)]
+    fn broadcast(v: &Self::One) -> Self {
+        std::array::from_fn(|k| T::broadcast(&v[k]))
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: &Self::One) {
+        for (a, b) in self.iter_mut().zip(v) {
+            a.set_lane(i, b);
+        }
+    }
+    #[inline(always)]
+    fn lane(&self, i: usize) -> Self::One {
+        std::array::from_fn(|k| self[k].lane(i))
+    }
+}
+
+/// Implements [`Lane`] for a struct generic over its number type, field by field.
+macro_rules! lane_struct {
+    ($name:ident { $($field:ident),* $(,)? }) => {
+        impl<const N: usize> $crate::dynamics::lanes::Lane for $name<$crate::dynamics::lanes::Lanes<N>> {
+            type One = $name<f64>;
+            #[inline(always)]
+            fn broadcast(v: &$name<f64>) -> Self {
+                $name { $( $field: $crate::dynamics::lanes::Lane::broadcast(&v.$field), )* }
+            }
+            #[inline(always)]
+            fn set_lane(&mut self, i: usize, v: &$name<f64>) {
+                $( $crate::dynamics::lanes::Lane::set_lane(&mut self.$field, i, &v.$field); )*
+            }
+            #[inline(always)]
+            fn lane(&self, i: usize) -> $name<f64> {
+                $name { $( $field: $crate::dynamics::lanes::Lane::lane(&self.$field, i), )* }
+            }
+        }
+    };
+}
+pub(crate) use lane_struct;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each lane computes exactly what `f64` computes, special values included.
+    #[test]
+    fn lanes_equal_f64_bit_for_bit() {
+        let xs = [1.5, -0.0, 0.0, -2.25, f64::MIN_POSITIVE, 1e300, f64::NAN, f64::INFINITY];
+        let ys = [3.0, 0.0, -0.0, 1e-300, 7.0, 1e300, 2.0, -1.0];
+        let (a, b) = (Lanes(xs), Lanes(ys));
+        let same = |l: Lanes<8>, f: &dyn Fn(f64, f64) -> f64| {
+            for i in 0..8 {
+                assert_eq!(l.0[i].to_bits(), f(xs[i], ys[i]).to_bits(), "lane {i}");
+            }
+        };
+        same(a + b, &|x, y| x + y);
+        same(a - b, &|x, y| x - y);
+        same(a * b, &|x, y| x * y);
+        same(a / b, &|x, y| x / y);
+        same(-a, &|x, _| -x);
+        same(a.abs(), &|x, _| x.abs());
+        same(a.sqrt(), &|x, _| x.sqrt());
+        same(Lanes::select(a.is_negative(), a, b), &|x, y| if x < 0.0 { x } else { y });
+        same(Lanes::select(a.is_nonzero(), a, b), &|x, y| if x != 0.0 { x } else { y });
+        assert!(Lanes::<8>::any(a.is_negative()));
+        assert!(!Lanes::<8>::any(Lanes([1.0; 8]).is_negative()));
+    }
+}

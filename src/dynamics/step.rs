@@ -1,0 +1,563 @@
+//! The simulator's integration step: one classical RK4 step of the gyrostat
+//! ([`crate::dynamics::gyrostat`], seed eqs. 7, 28-29) with every attitude-dependent
+//! torque recomputed at each stage ([`crate::dynamics::torques`]: magnetic, gravity
+//! gradient, drag, solar radiation), written once over [`Real`] so that it steps one run
+//! (`f64`) or a batch of runs in SIMD lanes ([`Lanes`]) with the same operations.
+//!
+//! At each stage, with the stage's attitude matrix `A = A(q)`:
+//! ```text
+//! T = (m_cmd + m_res) x (A b_N)                               magnetic
+//!   + k_gg (A r_N) x (I A r_N),          k_gg = 3 mu / |r|^5   gravity gradient
+//!   - q_d (sum_axes arm_f A_f |c|) x c,  c = A v_hat_N         drag (exposed face per axis)
+//!   - P [(sum arm_f A_f |s| (1 - rho_s)) x s
+//!        + sum (arm_f x n_f) A_f |s| (2 rho_s |s| + 2/3 rho_d)], s = A s_N   SRP
+//! dw/dt = I^-1 (T - w x (I w + A_w h) - A_w dh/dt),   dq/dt = 1/2 Omega(w) q
+//! ```
+//! The attitude-independent factors (k_gg, q_d = rho C_D |v|^2 / 2, P with the eclipse,
+//! the unit flow) are formed once per step by the caller; a factor of zero switches its
+//! torque off exactly as the scalar formulas' guards do.
+//!
+//! Every expression repeats, operation for operation, the nalgebra forms of
+//! [`crate::dynamics::gyrostat::rk4_step`] and the torque functions (`(m_i0 v_0 + m_i1
+//! v_1) + m_i2 v_2` products, nalgebra's cross product and 4-vector norm): the `f64`
+//! instance is bit for bit the textbook step (tested below), and each lane of a batch is
+//! bit for bit the `f64` instance.
+
+use crate::dynamics::lanes::{lane_struct, Lanes, Real};
+use crate::spacecraft::Face;
+use nalgebra::{Matrix3, Matrix3x4};
+
+/// A 3-vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V3<T> {
+    pub x: T,
+    pub y: T,
+    pub z: T,
+}
+lane_struct!(V3 { x, y, z });
+
+impl<T: Real> V3<T> {
+    #[inline(always)]
+    pub fn splat(v: [f64; 3]) -> Self {
+        V3 { x: T::splat(v[0]), y: T::splat(v[1]), z: T::splat(v[2]) }
+    }
+    #[inline(always)]
+    fn zero() -> Self {
+        V3::splat([0.0; 3])
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        V3 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        V3 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
+    }
+    #[inline(always)]
+    fn scale(self, k: T) -> Self {
+        V3 { x: self.x * k, y: self.y * k, z: self.z * k }
+    }
+    /// nalgebra's order: `(a_y b_z - a_z b_y, a_z b_x - a_x b_z, a_x b_y - a_y b_x)`.
+    #[inline(always)]
+    fn cross(self, b: Self) -> Self {
+        V3 { x: self.y * b.z - self.z * b.y, y: self.z * b.x - self.x * b.z, z: self.x * b.y - self.y * b.x }
+    }
+    #[inline(always)]
+    fn select(m: [T::Mask; 3], a: Self, b: Self) -> Self {
+        V3 { x: T::select(m[0], a.x, b.x), y: T::select(m[1], a.y, b.y), z: T::select(m[2], a.z, b.z) }
+    }
+    #[inline(always)]
+    fn select_all(m: T::Mask, a: Self, b: Self) -> Self {
+        V3::select([m; 3], a, b)
+    }
+    #[inline(always)]
+    fn get(&self, i: usize) -> T {
+        [self.x, self.y, self.z][i]
+    }
+}
+
+/// A 3x3 matrix, row by row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct M3<T> {
+    pub r: [V3<T>; 3],
+}
+lane_struct!(M3 { r });
+
+impl<T: Real> M3<T> {
+    pub fn from_matrix(m: &Matrix3<f64>) -> Self {
+        M3 { r: std::array::from_fn(|i| V3::splat([m[(i, 0)], m[(i, 1)], m[(i, 2)]])) }
+    }
+    /// `m v` as nalgebra forms it: `(m_i0 v_0 + m_i1 v_1) + m_i2 v_2`.
+    #[inline(always)]
+    fn mul(&self, v: V3<T>) -> V3<T> {
+        let row = |r: &V3<T>| r.x * v.x + r.y * v.y + r.z * v.z;
+        V3 { x: row(&self.r[0]), y: row(&self.r[1]), z: row(&self.r[2]) }
+    }
+}
+
+/// A face of the box with the factors its torques use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceK<T> {
+    pub arm: V3<T>,
+    pub area: T,
+    pub one_minus_rho_s: T,
+    pub two_rho_s: T,
+    pub two_thirds_rho_d: T,
+    pub arm_cross_normal: V3<T>,
+}
+lane_struct!(FaceK { arm, area, one_minus_rho_s, two_rho_s, two_thirds_rho_d, arm_cross_normal });
+
+/// What is fixed for a run: mass properties, wheel axes (columns of A_w) and faces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Body<T> {
+    pub inertia: M3<T>,
+    pub inertia_inv: M3<T>,
+    /// Wheel axes in B: `axes[j]` is column j of A_w (a zero column for an absent wheel).
+    pub axes: [V3<T>; 4],
+    pub faces: [FaceK<T>; 6],
+}
+lane_struct!(Body { inertia, inertia_inv, axes, faces });
+
+impl Body<f64> {
+    pub fn new(inertia: &Matrix3<f64>, inertia_inv: &Matrix3<f64>, axes: &Matrix3x4<f64>, faces: &[Face; 6]) -> Self {
+        let v = |v: &nalgebra::Vector3<f64>| V3::splat([v.x, v.y, v.z]);
+        Body {
+            inertia: M3::from_matrix(inertia),
+            inertia_inv: M3::from_matrix(inertia_inv),
+            axes: std::array::from_fn(|j| V3::splat([axes[(0, j)], axes[(1, j)], axes[(2, j)]])),
+            // The same values the scalar formulas form on the fly: 1 - rho_s, 2 rho_s and
+            // 2/3 rho_d are each one correctly rounded operation either way.
+            faces: std::array::from_fn(|i| {
+                let f = &faces[i];
+                FaceK {
+                    arm: v(&f.arm_m),
+                    area: f.area_m2,
+                    one_minus_rho_s: 1.0 - f.rho_s,
+                    two_rho_s: 2.0 * f.rho_s,
+                    two_thirds_rho_d: 2.0 / 3.0 * f.rho_d,
+                    arm_cross_normal: v(&f.arm_cross_normal),
+                }
+            }),
+        }
+    }
+}
+
+/// The state and everything held over one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInput<T> {
+    /// q_BN, scalar last.
+    pub q: [T; 4],
+    /// Body rate, rad/s.
+    pub w: V3<T>,
+    /// Wheel momenta, N m s.
+    pub h: [T; 4],
+    /// Wheel torque command held over the step, N m.
+    pub h_dot: [T; 4],
+    pub dt: T,
+    /// Residual plus applied magnetorquer dipole, A m^2.
+    pub dipole: V3<T>,
+    /// Field, position, unit flow and spacecraft-to-Sun unit vector in N.
+    pub b_n: V3<T>,
+    pub r_n: V3<T>,
+    pub v_hat_n: V3<T>,
+    pub sun_n: V3<T>,
+    /// 3 mu / |r|^5 (0: gravity gradient off).
+    pub gg_k: T,
+    /// rho C_D |v_rel|^2 / 2 (0: drag off).
+    pub drag_q: T,
+    /// Solar pressure with the eclipse (0: off or in shadow).
+    pub p_srp: T,
+}
+lane_struct!(StepInput { q, w, h, h_dot, dt, dipole, b_n, r_n, v_hat_n, sun_n, gg_k, drag_q, p_srp });
+
+/// The state after the step, with the quaternion's norm before renormalisation (the
+/// caller watches it for numerical trouble).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutput<T> {
+    pub q: [T; 4],
+    pub w: V3<T>,
+    pub h: [T; 4],
+    pub q_norm: T,
+}
+lane_struct!(StepOutput { q, w, h, q_norm });
+
+#[inline(always)]
+fn attitude_matrix<T: Real>(q: &[T; 4]) -> M3<T> {
+    // The operations of `frames::attitude_matrix`.
+    let [x, y, z, s] = *q;
+    let two = T::splat(2.0);
+    let c = s * s - (x * x + y * y + z * z);
+    let s2 = two * s;
+    let (xy, xz, yz) = ((x * y) * two, (x * z) * two, (y * z) * two);
+    let (sx, sy, sz) = (x * s2, y * s2, z * s2);
+    M3 {
+        r: [
+            V3 { x: c + (x * x) * two, y: xy + sz, z: xz - sy },
+            V3 { x: xy - sz, y: c + (y * y) * two, z: yz + sx },
+            V3 { x: xz + sy, y: yz - sx, z: c + (z * z) * two },
+        ],
+    }
+}
+
+/// `(lever, faces)` of the exposed face on each axis of the unit vector `u`: for each
+/// component `c != 0`, the face on its side (`+` face for `c > 0`).
+#[inline(always)]
+fn exposed<T: Real>(faces: &[FaceK<T>; 6], u: &V3<T>, axis: usize) -> (T, FaceK<T>) {
+    let c = u.get(axis);
+    let neg = c.is_negative();
+    let (p, m) = (&faces[2 * axis], &faces[2 * axis + 1]);
+    let sel = |a: T, b: T| T::select(neg, b, a);
+    let f = FaceK {
+        arm: V3::select_all(neg, m.arm, p.arm),
+        area: sel(p.area, m.area),
+        one_minus_rho_s: sel(p.one_minus_rho_s, m.one_minus_rho_s),
+        two_rho_s: sel(p.two_rho_s, m.two_rho_s),
+        two_thirds_rho_d: sel(p.two_thirds_rho_d, m.two_thirds_rho_d),
+        arm_cross_normal: V3::select_all(neg, m.arm_cross_normal, p.arm_cross_normal),
+    };
+    (c, f)
+}
+
+/// Drag torque for the unit flow `v` in B (`torques::drag_along`).
+#[inline(always)]
+fn drag<T: Real>(faces: &[FaceK<T>; 6], v: &V3<T>, q: T) -> V3<T> {
+    let mut lever = V3::zero();
+    for axis in 0..3 {
+        let (c, f) = exposed(faces, v, axis);
+        let with = lever.add(f.arm.scale(f.area * c.abs()));
+        lever = V3::select_all(c.is_nonzero(), with, lever);
+    }
+    lever.cross(*v).scale(-q)
+}
+
+/// Solar radiation torque for the unit Sun vector `s` in B (`torques::solar_radiation`).
+#[inline(always)]
+fn solar_radiation<T: Real>(faces: &[FaceK<T>; 6], s: &V3<T>, p: T) -> V3<T> {
+    let (mut lever, mut normal_part) = (V3::zero(), V3::zero());
+    for axis in 0..3 {
+        let (comp, f) = exposed(faces, s, axis);
+        let c = comp.abs();
+        let ac = f.area * c;
+        let nz = comp.is_nonzero();
+        lever = V3::select_all(nz, lever.add(f.arm.scale(ac * f.one_minus_rho_s)), lever);
+        let k = ac * (f.two_rho_s * c + f.two_thirds_rho_d);
+        normal_part = V3::select_all(nz, normal_part.add(f.arm_cross_normal.scale(k)), normal_part);
+    }
+    lever.cross(*s).add(normal_part).scale(-p)
+}
+
+/// Which torques some lane needs (a zero factor leaves a torque out on its lane).
+#[derive(Clone, Copy)]
+struct On<T: Real> {
+    gg: T::Mask,
+    drag: T::Mask,
+    srp: T::Mask,
+}
+
+/// Total external torque at a stage's attitude.
+#[inline(always)]
+fn torque<T: Real>(body: &Body<T>, s: &StepInput<T>, on: &On<T>, q: &[T; 4]) -> V3<T> {
+    let a = attitude_matrix(q);
+    let mut tq = s.dipole.cross(a.mul(s.b_n));
+    if T::any(on.gg) {
+        let r = a.mul(s.r_n);
+        let gg = r.cross(body.inertia.mul(r)).scale(s.gg_k);
+        tq = V3::select_all(on.gg, tq.add(gg), tq);
+    }
+    if T::any(on.drag) {
+        let d = drag(&body.faces, &a.mul(s.v_hat_n), s.drag_q);
+        tq = V3::select_all(on.drag, tq.add(d), tq);
+    }
+    if T::any(on.srp) {
+        let sr = solar_radiation(&body.faces, &a.mul(s.sun_n), s.p_srp);
+        tq = V3::select_all(on.srp, tq.add(sr), tq);
+    }
+    tq
+}
+
+/// `A_w h` for a 4-vector: `((a_0 h_0 + a_1 h_1) + a_2 h_2) + a_3 h_3` row by row.
+#[inline(always)]
+fn axes_mul<T: Real>(axes: &[V3<T>; 4], h: &[T; 4]) -> V3<T> {
+    let row = |i: usize| axes[0].get(i) * h[0] + axes[1].get(i) * h[1] + axes[2].get(i) * h[2] + axes[3].get(i) * h[3];
+    V3 { x: row(0), y: row(1), z: row(2) }
+}
+
+struct Deriv<T> {
+    q: [T; 4],
+    w: V3<T>,
+}
+
+/// The state derivative at a stage (`gyrostat::deriv`): `idle` (every wheel momentum and
+/// torque zero) leaves the wheel terms out, as the scalar step does.
+#[inline(always)]
+fn deriv<T: Real>(body: &Body<T>, s: &StepInput<T>, on: &On<T>, idle: bool, q: &[T; 4], w: &V3<T>, h: &[T; 4]) -> Deriv<T> {
+    let t = torque(body, s, on, q);
+    let w = *w;
+    let w_dot = if idle {
+        body.inertia_inv.mul(t.sub(w.cross(body.inertia.mul(w))))
+    } else {
+        let h_body = body.inertia.mul(w).add(axes_mul(&body.axes, h));
+        body.inertia_inv.mul(t.sub(w.cross(h_body)).sub(axes_mul(&body.axes, &s.h_dot)))
+    };
+    let half = T::splat(0.5);
+    let qd = [
+        half * (w.z * q[1] - w.y * q[2] + w.x * q[3]),
+        half * (-w.z * q[0] + w.x * q[2] + w.y * q[3]),
+        half * (w.y * q[0] - w.x * q[1] + w.z * q[3]),
+        half * (-w.x * q[0] - w.y * q[1] - w.z * q[2]),
+    ];
+    Deriv { q: qd, w: w_dot }
+}
+
+#[inline(always)]
+fn axpy4<T: Real>(a: &[T; 4], d: &[T; 4], k: T) -> [T; 4] {
+    [a[0] + d[0] * k, a[1] + d[1] * k, a[2] + d[2] * k, a[3] + d[3] * k]
+}
+
+/// One RK4 step (`gyrostat::rk4_step` with the simulator's stage torque). `idle`: every
+/// lane's wheels are idle over the step.
+#[inline(always)]
+pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<T> {
+    let on = On::<T> { gg: s.gg_k.is_nonzero(), drag: s.drag_q.is_nonzero(), srp: s.p_srp.is_nonzero() };
+    let dt = s.dt;
+    let half = T::splat(0.5) * dt;
+    let hd = s.h_dot;
+    let k1 = deriv(body, s, &on, idle, &s.q, &s.w, &s.h);
+    let (q2, w2, h2) = (axpy4(&s.q, &k1.q, half), s.w.add(k1.w.scale(half)), axpy4(&s.h, &hd, half));
+    let k2 = deriv(body, s, &on, idle, &q2, &w2, &h2);
+    let (q3, w3, h3) = (axpy4(&s.q, &k2.q, half), s.w.add(k2.w.scale(half)), axpy4(&s.h, &hd, half));
+    let k3 = deriv(body, s, &on, idle, &q3, &w3, &h3);
+    let (q4, w4, h4) = (axpy4(&s.q, &k3.q, dt), s.w.add(k3.w.scale(dt)), axpy4(&s.h, &hd, dt));
+    let k4 = deriv(body, s, &on, idle, &q4, &w4, &h4);
+    let c = dt / T::splat(6.0);
+    let two = T::splat(2.0);
+    let comb = |a: T, b: T, cc: T, d: T| a + b * two + cc * two + d;
+    let q: [T; 4] = std::array::from_fn(|i| s.q[i] + comb(k1.q[i], k2.q[i], k3.q[i], k4.q[i]) * c);
+    let w = V3 {
+        x: s.w.x + comb(k1.w.x, k2.w.x, k3.w.x, k4.w.x) * c,
+        y: s.w.y + comb(k1.w.y, k2.w.y, k3.w.y, k4.w.y) * c,
+        z: s.w.z + comb(k1.w.z, k2.w.z, k3.w.z, k4.w.z) * c,
+    };
+    let h: [T; 4] = std::array::from_fn(|i| s.h[i] + comb(hd[i], hd[i], hd[i], hd[i]) * c);
+    // nalgebra's 4-vector norm: (q0^2 + q2^2) + (q1^2 + q3^2).
+    let norm = ((q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3])).sqrt();
+    StepOutput { q: q.map(|v| v / norm), w, h, q_norm: norm }
+}
+
+/// Runs per batch: 8 doubles fill one AVX-512 register (two AVX2 ones, four SSE2 ones).
+pub const LANES: usize = 8;
+pub type Batch = Lanes<LANES>;
+
+/// The instruction set a batch step is compiled for. All give the same bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// The build's own target (baseline x86-64: SSE2).
+    Baseline,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Isa {
+    /// The widest this CPU has, or the one `ADCS_MC_ISA=baseline|avx2|avx512` names if
+    /// the CPU has it (benchmarks compare them; the results are the same).
+    pub fn detect() -> Isa {
+        let all = Isa::available();
+        let wanted = std::env::var("ADCS_MC_ISA").ok();
+        all.iter().copied().find(|i| wanted.as_deref() == Some(i.name())).unwrap_or(*all.last().expect("baseline"))
+    }
+
+    /// Every instruction set this CPU can run, narrowest first.
+    pub fn available() -> Vec<Isa> {
+        #[allow(unused_mut)]
+        let mut v = vec![Isa::Baseline];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                v.push(Isa::Avx2);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                v.push(Isa::Avx512);
+            }
+        }
+        v
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "baseline",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => "avx2",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => "avx512",
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rk4_avx2(body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
+    rk4(body, s, idle)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn rk4_avx512(body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
+    rk4(body, s, idle)
+}
+
+/// One RK4 step of a batch, compiled for `isa` (which must be in [`Isa::available`]).
+pub fn rk4_batch(isa: Isa, body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
+    match isa {
+        Isa::Baseline => rk4(body, s, idle),
+        // SAFETY: `Isa::available` listed the feature only if this CPU has it.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { rk4_avx2(body, s, idle) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { rk4_avx512(body, s, idle) },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::gyrostat::{rk4_step, Plant, State};
+    use crate::dynamics::lanes::Lane;
+    use crate::dynamics::torques;
+    use crate::frames::{attitude_matrix as a_of, mat_vec};
+    use crate::spacecraft::{Optical, Spacecraft};
+    use nalgebra::{Vector3, Vector4};
+    use rand::{Rng, SeedableRng};
+
+    /// A dispersed-looking spacecraft and step, with each torque switched on or off.
+    fn case(rng: &mut rand_chacha::ChaCha8Rng, wheels: bool) -> (Spacecraft, Matrix3x4<f64>, StepInput<f64>) {
+        let mut u = |a: f64, b: f64| a + (b - a) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64);
+        let diag = Vector3::new(0.0975 * u(0.9, 1.1), 0.075 * u(0.9, 1.1), 0.0375 * u(0.9, 1.1));
+        let mut inertia = Matrix3::from_diagonal(&diag);
+        let (ixy, ixz) = (u(-1e-3, 1e-3), u(-1e-3, 1e-3));
+        inertia[(0, 1)] = ixy;
+        inertia[(1, 0)] = ixy;
+        inertia[(0, 2)] = ixz;
+        inertia[(2, 0)] = ixz;
+        let sc = Spacecraft::rectangular_box(
+            9.0,
+            inertia,
+            Vector3::new(u(-0.02, 0.02), u(-0.02, 0.02), u(-0.02, 0.02)),
+            Vector3::new(0.1, 0.2, 0.3),
+            Optical { rho_s: 0.5, rho_d: 0.1 },
+            Optical { rho_s: 0.1, rho_d: 0.2 },
+            (u(0.0, 6.0) as usize).min(5),
+            2.2,
+            Vector3::zeros(),
+        );
+        let mut axes = Matrix3x4::zeros();
+        for j in 0..3 {
+            axes[(j, j)] = 1.0;
+        }
+        let s3 = 1.0 / 3f64.sqrt();
+        for i in 0..3 {
+            axes[(i, 3)] = s3;
+        }
+        let unit = |u: &mut dyn FnMut(f64, f64) -> f64| {
+            let v = Vector3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)).normalize();
+            [v.x, v.y, v.z]
+        };
+        let q = Vector4::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)).normalize();
+        let (hw, hdw) = if wheels { (1e-3, 1e-4) } else { (0.0, 0.0) };
+        let r = 6.9e6 * u(0.99, 1.01);
+        let sw = |u: &mut dyn FnMut(f64, f64) -> f64, on: f64| if u(0.0, 1.0) < 0.8 { on } else { 0.0 };
+        let s = StepInput {
+            q: [q.x, q.y, q.z, q.w],
+            w: V3::splat([u(-0.5, 0.5), u(-0.5, 0.5), u(-0.5, 0.5)]),
+            h: std::array::from_fn(|_| hw * u(-1.0, 1.0)),
+            h_dot: std::array::from_fn(|_| hdw * u(-1.0, 1.0)),
+            dt: 0.1,
+            dipole: V3::splat([u(-0.2, 0.2), u(-0.2, 0.2), u(-0.2, 0.2)]),
+            b_n: V3::splat([u(-4e-5, 4e-5), u(-4e-5, 4e-5), u(-4e-5, 4e-5)]),
+            r_n: V3::splat(unit(&mut u)).scale(r),
+            v_hat_n: V3::splat(unit(&mut u)),
+            sun_n: V3::splat(unit(&mut u)),
+            gg_k: sw(&mut u, torques::gravity_gradient_factor(r)),
+            drag_q: sw(&mut u, 0.5 * 1e-13 * 2.2 * 7.6e3 * 7.6e3),
+            p_srp: sw(&mut u, 4.56e-6),
+        };
+        (sc, axes, s)
+    }
+
+    fn nv(v: &V3<f64>) -> Vector3<f64> {
+        Vector3::new(v.x, v.y, v.z)
+    }
+
+    /// The textbook step: `gyrostat::rk4_step` with the torque functions of `torques`.
+    fn textbook(sc: &Spacecraft, axes: &Matrix3x4<f64>, s: &StepInput<f64>) -> StepOutput<f64> {
+        let plant = Plant { inertia: &sc.inertia, inertia_inv: &sc.inertia_inv, wheel_axes: axes };
+        let x = State { q: Vector4::from(s.q), w: nv(&s.w), h: Vector4::from(s.h) };
+        let (b_n, r_n, v_n, sun_n, m) = (nv(&s.b_n), nv(&s.r_n), nv(&s.v_hat_n), nv(&s.sun_n), nv(&s.dipole));
+        let (next, norm) = rk4_step(&plant, &x, &Vector4::from(s.h_dot), s.dt, |q, _| {
+            let a = a_of(q);
+            let mut t = torques::magnetic(&m, &mat_vec(&a, &b_n));
+            if s.gg_k != 0.0 {
+                t += torques::gravity_gradient_scaled(&mat_vec(&a, &r_n), &sc.inertia, s.gg_k);
+            }
+            if s.drag_q != 0.0 {
+                t += torques::drag_along(&sc.faces, &mat_vec(&a, &v_n), s.drag_q);
+            }
+            if s.p_srp != 0.0 {
+                t += torques::solar_radiation(&sc.faces, &mat_vec(&a, &sun_n), s.p_srp);
+            }
+            t
+        });
+        StepOutput { q: next.q.into(), w: V3::splat(next.w.into()), h: next.h.into(), q_norm: norm }
+    }
+
+    fn bits(o: &StepOutput<f64>) -> Vec<u64> {
+        o.q.iter().chain(&[o.w.x, o.w.y, o.w.z]).chain(&o.h).chain(&[o.q_norm]).map(|v| v.to_bits()).collect()
+    }
+
+    fn idle_of(s: &StepInput<f64>) -> bool {
+        s.h.iter().chain(&s.h_dot).all(|v| *v == 0.0)
+    }
+
+    /// Tolerance: none. The `f64` step is the textbook step (nalgebra forms, the torque
+    /// functions, `rk4_step`) bit for bit, with and without wheels, every torque on or off,
+    /// flows and Sun vectors along an axis (a zero component picks no face).
+    #[test]
+    fn the_step_is_the_textbook_step_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for n in 0..4000 {
+            let (sc, axes, mut s) = case(&mut rng, n % 3 == 0);
+            if n % 7 == 0 {
+                s.q = [0.0, 0.0, 0.0, 1.0];
+                s.v_hat_n = V3::splat([0.0, -1.0, 0.0]);
+                s.sun_n = V3::splat([1.0, 0.0, 0.0]);
+            }
+            let body = Body::new(&sc.inertia, &sc.inertia_inv, &axes, &sc.faces);
+            assert_eq!(bits(&rk4(&body, &s, idle_of(&s))), bits(&textbook(&sc, &axes, &s)), "case {n}");
+        }
+    }
+
+    /// Tolerance: none. Each lane of a batch equals the `f64` step bit for bit on every
+    /// instruction set this CPU has, for batches mixing torques switched on and off.
+    #[test]
+    fn every_lane_of_a_batch_is_the_single_step_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for n in 0..300 {
+            let wheels = n % 2 == 0;
+            let cases: Vec<_> = (0..LANES).map(|_| case(&mut rng, wheels)).collect();
+            let mut body = Body::<Batch>::broadcast(&Body::new(&cases[0].0.inertia, &cases[0].0.inertia_inv, &cases[0].1, &cases[0].0.faces));
+            let mut s = StepInput::<Batch>::broadcast(&cases[0].2);
+            for (i, (sc, axes, si)) in cases.iter().enumerate() {
+                body.set_lane(i, &Body::new(&sc.inertia, &sc.inertia_inv, axes, &sc.faces));
+                s.set_lane(i, si);
+            }
+            for isa in Isa::available() {
+                let out = rk4_batch(isa, &body, &s, !wheels);
+                for (i, (sc, axes, si)) in cases.iter().enumerate() {
+                    let b1 = Body::new(&sc.inertia, &sc.inertia_inv, axes, &sc.faces);
+                    assert_eq!(bits(&out.lane(i)), bits(&rk4(&b1, si, !wheels)), "batch {n} lane {i} {isa:?}");
+                }
+            }
+        }
+    }
+}
