@@ -6,6 +6,8 @@
 //! named by `ADCS_MC_BENCH_OUT` if set.
 
 use adcs_mc::dynamics::gyrostat::{rk4_step, Plant, State};
+use adcs_mc::dynamics::lanes::Lane;
+use adcs_mc::dynamics::step::{self, Batch, Body, Isa, StepInput, LANES, V3};
 use adcs_mc::dynamics::torques;
 use adcs_mc::env::igrf::{model, IgrfGeneration};
 use adcs_mc::env::Environment;
@@ -101,6 +103,46 @@ fn main() {
             x = black_box(next);
         }),
     ));
+
+    // The simulator's step (dynamics::step) on one run and on a batch of LANES runs, per
+    // run, for each instruction set this CPU has (the same bits on all of them).
+    let body = Body::new(&inertia, &inertia_inv, &axes, &sc.faces);
+    let v3 = |v: &Vector3<f64>| V3::splat([v.x, v.y, v.z]);
+    let input = StepInput {
+        q: [0.1, 0.2, 0.3, 0.9].map(|c| c / 0.95f64.sqrt()),
+        w: V3::splat([0.1; 3]),
+        h: [0.0; 4],
+        h_dot: [0.0; 4],
+        dt: 0.1,
+        dipole: v3(&(m_app + sc.residual_dipole_am2)),
+        b_n: v3(&e.b_n),
+        r_n: v3(&e.r_n),
+        v_hat_n: v3(&v_hat),
+        sun_n: v3(&e.sun_dir_sc_n),
+        gg_k,
+        drag_q,
+        p_srp: e.p_srp,
+    };
+    let mut one = input;
+    rows.push((
+        "simulator step, one run (f64)".into(),
+        time(15, 20_000, || {
+            let o = step::rk4(&body, black_box(&one), true);
+            one.q = o.q;
+            one.w = o.w;
+        }),
+    ));
+    let body_b = Body::<Batch>::broadcast(&body);
+    for isa in Isa::available() {
+        let mut b = StepInput::<Batch>::broadcast(&input);
+        let (med, lo, hi) = time(15, 5_000, || {
+            let o = step::rk4_batch(isa, &body_b, black_box(&b), true);
+            b.q = o.q;
+            b.w = o.w;
+        });
+        let per = |x: f64| x / LANES as f64;
+        rows.push((format!("simulator step, batch of {LANES} runs ({}), per run", isa.name()), (per(med), per(lo), per(hi))));
+    }
 
     // One full detumbling run of the reference scenario (one orbit, all models, noise on),
     // without and with the time history.

@@ -31,7 +31,8 @@ use crate::fsio;
 use crate::sim::parquet::{read_frame, TableError};
 use crate::sim::record::{RunOutcome, Status, Trajectory};
 use crate::sim::scenario::{self, Scenario};
-use crate::sim::simulator::Simulator;
+use crate::dynamics::step::LANES;
+use crate::sim::simulator::{run_batch, Simulator};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
@@ -341,30 +342,75 @@ impl Plan {
         cells
     }
 
-    /// Builds and runs `run` (with its time history when `traj` is given). Invalid
-    /// dispersed parameters and panics become records with status `error` and a reason.
-    pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
+    /// Builds `run`'s simulator. Invalid dispersed parameters and panics become records
+    /// with status `error` and a reason.
+    fn prepare(&self, run: u64) -> Result<(Vec<Cell>, Simulator), RunRecord> {
         let built = std::panic::catch_unwind(|| self.build_run(run));
         let built = match built {
             Ok(b) => b,
-            Err(p) => return error_record(self.bare_inputs(run), format!("panic while drawing the dispersions: {}", panic_message(&p))),
+            Err(p) => return Err(error_record(self.bare_inputs(run), format!("panic while drawing the dispersions: {}", panic_message(&p)))),
         };
         let scenario = match built.scenario {
             Ok(s) => s,
-            Err(e) => return error_record(built.inputs, format!("invalid dispersed parameters: {e}")),
+            Err(e) => return Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
         };
         let inject = self.inject_panic == Some(run);
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let result = std::panic::catch_unwind(|| {
             if inject {
                 panic!("injected test panic in run {run}");
             }
-            Simulator::new(&scenario).map(|sim| sim.run(traj))
-        }));
+            Simulator::new(&scenario)
+        });
         match result {
-            Ok(Ok(o)) => record(built.inputs, o),
-            Ok(Err(e)) => error_record(built.inputs, format!("invalid dispersed parameters: {e}")),
-            Err(p) => error_record(built.inputs, format!("panic: {}", panic_message(&p))),
+            Ok(Ok(sim)) => Ok((built.inputs, sim)),
+            Ok(Err(e)) => Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
+            Err(p) => Err(error_record(built.inputs, format!("panic: {}", panic_message(&p)))),
         }
+    }
+
+    /// Builds and runs `run` (with its time history when `traj` is given). Invalid
+    /// dispersed parameters and panics become records with status `error` and a reason.
+    pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
+        match self.prepare(run) {
+            Ok((inputs, sim)) => run_alone(inputs, &sim, traj),
+            Err(rec) => rec,
+        }
+    }
+
+    /// Builds and runs `runs` side by side ([`run_batch`]): the same records, bit for bit,
+    /// as [`Plan::execute`] of each (tested). A panic inside the batch is isolated by
+    /// running its runs again one by one, so that only the run that panics is an error.
+    pub fn execute_batch(&self, runs: &[u64]) -> Vec<RunRecord> {
+        let mut recs: Vec<Option<RunRecord>> = vec![None; runs.len()];
+        let mut ready = Vec::with_capacity(runs.len());
+        for (j, run) in runs.iter().enumerate() {
+            match self.prepare(*run) {
+                Ok((inputs, sim)) => ready.push((j, inputs, sim)),
+                Err(rec) => recs[j] = Some(rec),
+            }
+        }
+        let sims: Vec<&Simulator> = ready.iter().map(|r| &r.2).collect();
+        match std::panic::catch_unwind(|| run_batch(&sims)) {
+            Ok(outcomes) => {
+                for ((j, inputs, _), o) in ready.into_iter().zip(outcomes) {
+                    recs[j] = Some(record(inputs, o));
+                }
+            }
+            Err(_) => {
+                for (j, inputs, sim) in ready {
+                    recs[j] = Some(run_alone(inputs, &sim, None));
+                }
+            }
+        }
+        recs.into_iter().map(|r| r.expect("every run recorded")).collect()
+    }
+}
+
+/// Runs one built run, a panic becoming an error record.
+fn run_alone(inputs: Vec<Cell>, sim: &Simulator, traj: Option<&mut Trajectory>) -> RunRecord {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| sim.run(traj))) {
+        Ok(o) => record(inputs, o),
+        Err(p) => error_record(inputs, format!("panic: {}", panic_message(&p))),
     }
 }
 
@@ -997,16 +1043,17 @@ fn execute_chunks(
                             if stop.load(Ordering::Relaxed) || signalled() != 0 {
                                 break;
                             }
-                            let k = next.fetch_add(1, Ordering::Relaxed);
+                            // A batch of consecutive pending runs shares its integration steps.
+                            let k = next.fetch_add(LANES as u64, Ordering::Relaxed);
                             if k >= to_run {
                                 break;
                             }
-                            let run = run_at(k);
+                            let runs: Vec<u64> = (k..to_run.min(k + LANES as u64)).map(run_at).collect();
                             if let Some(ms) = test_run_delay_ms() {
-                                std::thread::sleep(std::time::Duration::from_millis(ms));
+                                std::thread::sleep(std::time::Duration::from_millis(ms * runs.len() as u64));
                             }
-                            let rec = plan.execute(run, None);
-                            if tx.send((run, rec)).is_err() {
+                            let recs = plan.execute_batch(&runs);
+                            if runs.into_iter().zip(recs).any(|r| tx.send(r).is_err()) {
                                 break;
                             }
                         }

@@ -28,6 +28,9 @@ pub trait Real:
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// The mask is true on some lane (work that no lane needs is skipped).
     fn any(m: Self::Mask) -> bool;
+    /// The mask as one `bool` when there is one lane (`f64`): a choice between two
+    /// structures is then one branch instead of a select per field.
+    fn one(m: Self::Mask) -> Option<bool>;
 }
 
 impl Real for f64 {
@@ -60,11 +63,15 @@ impl Real for f64 {
     fn any(m: bool) -> bool {
         m
     }
+    #[inline(always)]
+    fn one(m: bool) -> Option<bool> {
+        Some(m)
+    }
 }
 
 /// `N` values, one per run, operated on lane by lane. The loops below compile to packed
-/// instructions (2 lanes a register with the baseline x86-64 target, 4 with AVX2, 8 with
-/// AVX-512 where [`crate::dynamics::step`] selects it at run time).
+/// instructions (2 lanes a register with the baseline x86-64 target, 4 with AVX2 where
+/// [`crate::dynamics::step`] selects it at run time).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
 pub struct Lanes<const N: usize>(pub [f64; N]);
@@ -150,6 +157,10 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn any(m: [bool; N]) -> bool {
         m.iter().any(|b| *b)
+    }
+    #[inline(always)]
+    fn one(_: [bool; N]) -> Option<bool> {
+        None
     }
 }
 

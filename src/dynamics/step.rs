@@ -68,7 +68,16 @@ impl<T: Real> V3<T> {
     }
     #[inline(always)]
     fn select_all(m: T::Mask, a: Self, b: Self) -> Self {
-        V3::select([m; 3], a, b)
+        match T::one(m) {
+            Some(m) => {
+                if m {
+                    a
+                } else {
+                    b
+                }
+            }
+            None => V3::select([m; 3], a, b),
+        }
     }
     #[inline(always)]
     fn get(&self, i: usize) -> T {
@@ -90,8 +99,8 @@ impl<T: Real> M3<T> {
     /// `m v` as nalgebra forms it: `(m_i0 v_0 + m_i1 v_1) + m_i2 v_2`.
     #[inline(always)]
     fn mul(&self, v: V3<T>) -> V3<T> {
-        let row = |r: &V3<T>| r.x * v.x + r.y * v.y + r.z * v.z;
-        V3 { x: row(&self.r[0]), y: row(&self.r[1]), z: row(&self.r[2]) }
+        let [a, b, c] = &self.r;
+        V3 { x: a.x * v.x + a.y * v.y + a.z * v.z, y: b.x * v.x + b.y * v.y + b.z * v.z, z: c.x * v.x + c.y * v.y + c.z * v.z }
     }
 }
 
@@ -199,23 +208,42 @@ fn attitude_matrix<T: Real>(q: &[T; 4]) -> M3<T> {
     }
 }
 
-/// `(lever, faces)` of the exposed face on each axis of the unit vector `u`: for each
-/// component `c != 0`, the face on its side (`+` face for `c > 0`).
+/// The face exposed on one axis: a reference for one lane, a lane-by-lane selection for
+/// several. (No closures here: they need not be inlined into the vector-compiled step.)
+enum Exposed<'a, T> {
+    Ref(&'a FaceK<T>),
+    Own(FaceK<T>),
+}
+
+impl<T> Exposed<'_, T> {
+    #[inline(always)]
+    fn get(&self) -> &FaceK<T> {
+        match self {
+            Exposed::Ref(f) => f,
+            Exposed::Own(f) => f,
+        }
+    }
+}
+
+/// The component `c` of the unit vector `u` on `axis` and the face on its side (`+` face
+/// for `c > 0`).
 #[inline(always)]
-fn exposed<T: Real>(faces: &[FaceK<T>; 6], u: &V3<T>, axis: usize) -> (T, FaceK<T>) {
+fn exposed<'a, T: Real>(faces: &'a [FaceK<T>; 6], u: &V3<T>, axis: usize) -> (T, Exposed<'a, T>) {
     let c = u.get(axis);
     let neg = c.is_negative();
     let (p, m) = (&faces[2 * axis], &faces[2 * axis + 1]);
-    let sel = |a: T, b: T| T::select(neg, b, a);
-    let f = FaceK {
+    if let Some(neg) = T::one(neg) {
+        return (c, Exposed::Ref(if neg { m } else { p }));
+    }
+    let face = FaceK {
         arm: V3::select_all(neg, m.arm, p.arm),
-        area: sel(p.area, m.area),
-        one_minus_rho_s: sel(p.one_minus_rho_s, m.one_minus_rho_s),
-        two_rho_s: sel(p.two_rho_s, m.two_rho_s),
-        two_thirds_rho_d: sel(p.two_thirds_rho_d, m.two_thirds_rho_d),
+        area: T::select(neg, m.area, p.area),
+        one_minus_rho_s: T::select(neg, m.one_minus_rho_s, p.one_minus_rho_s),
+        two_rho_s: T::select(neg, m.two_rho_s, p.two_rho_s),
+        two_thirds_rho_d: T::select(neg, m.two_thirds_rho_d, p.two_thirds_rho_d),
         arm_cross_normal: V3::select_all(neg, m.arm_cross_normal, p.arm_cross_normal),
     };
-    (c, f)
+    (c, Exposed::Own(face))
 }
 
 /// Drag torque for the unit flow `v` in B (`torques::drag_along`).
@@ -224,8 +252,8 @@ fn drag<T: Real>(faces: &[FaceK<T>; 6], v: &V3<T>, q: T) -> V3<T> {
     let mut lever = V3::zero();
     for axis in 0..3 {
         let (c, f) = exposed(faces, v, axis);
-        let with = lever.add(f.arm.scale(f.area * c.abs()));
-        lever = V3::select_all(c.is_nonzero(), with, lever);
+        let f = f.get();
+        lever = V3::select_all(c.is_nonzero(), lever.add(f.arm.scale(f.area * c.abs())), lever);
     }
     lever.cross(*v).scale(-q)
 }
@@ -236,11 +264,12 @@ fn solar_radiation<T: Real>(faces: &[FaceK<T>; 6], s: &V3<T>, p: T) -> V3<T> {
     let (mut lever, mut normal_part) = (V3::zero(), V3::zero());
     for axis in 0..3 {
         let (comp, f) = exposed(faces, s, axis);
+        let f = f.get();
         let c = comp.abs();
         let ac = f.area * c;
         let nz = comp.is_nonzero();
-        lever = V3::select_all(nz, lever.add(f.arm.scale(ac * f.one_minus_rho_s)), lever);
         let k = ac * (f.two_rho_s * c + f.two_thirds_rho_d);
+        lever = V3::select_all(nz, lever.add(f.arm.scale(ac * f.one_minus_rho_s)), lever);
         normal_part = V3::select_all(nz, normal_part.add(f.arm_cross_normal.scale(k)), normal_part);
     }
     lever.cross(*s).add(normal_part).scale(-p)
@@ -278,8 +307,12 @@ fn torque<T: Real>(body: &Body<T>, s: &StepInput<T>, on: &On<T>, q: &[T; 4]) -> 
 /// `A_w h` for a 4-vector: `((a_0 h_0 + a_1 h_1) + a_2 h_2) + a_3 h_3` row by row.
 #[inline(always)]
 fn axes_mul<T: Real>(axes: &[V3<T>; 4], h: &[T; 4]) -> V3<T> {
-    let row = |i: usize| axes[0].get(i) * h[0] + axes[1].get(i) * h[1] + axes[2].get(i) * h[2] + axes[3].get(i) * h[3];
-    V3 { x: row(0), y: row(1), z: row(2) }
+    let [a, b, c, d] = axes;
+    V3 {
+        x: a.x * h[0] + b.x * h[1] + c.x * h[2] + d.x * h[3],
+        y: a.y * h[0] + b.y * h[1] + c.y * h[2] + d.y * h[3],
+        z: a.z * h[0] + b.z * h[1] + c.z * h[2] + d.z * h[3],
+    }
 }
 
 struct Deriv<T> {
@@ -331,37 +364,50 @@ pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<
     let k4 = deriv(body, s, &on, idle, &q4, &w4, &h4);
     let c = dt / T::splat(6.0);
     let two = T::splat(2.0);
-    let comb = |a: T, b: T, cc: T, d: T| a + b * two + cc * two + d;
-    let q: [T; 4] = std::array::from_fn(|i| s.q[i] + comb(k1.q[i], k2.q[i], k3.q[i], k4.q[i]) * c);
+    let q = [
+        s.q[0] + (k1.q[0] + k2.q[0] * two + k3.q[0] * two + k4.q[0]) * c,
+        s.q[1] + (k1.q[1] + k2.q[1] * two + k3.q[1] * two + k4.q[1]) * c,
+        s.q[2] + (k1.q[2] + k2.q[2] * two + k3.q[2] * two + k4.q[2]) * c,
+        s.q[3] + (k1.q[3] + k2.q[3] * two + k3.q[3] * two + k4.q[3]) * c,
+    ];
     let w = V3 {
-        x: s.w.x + comb(k1.w.x, k2.w.x, k3.w.x, k4.w.x) * c,
-        y: s.w.y + comb(k1.w.y, k2.w.y, k3.w.y, k4.w.y) * c,
-        z: s.w.z + comb(k1.w.z, k2.w.z, k3.w.z, k4.w.z) * c,
+        x: s.w.x + (k1.w.x + k2.w.x * two + k3.w.x * two + k4.w.x) * c,
+        y: s.w.y + (k1.w.y + k2.w.y * two + k3.w.y * two + k4.w.y) * c,
+        z: s.w.z + (k1.w.z + k2.w.z * two + k3.w.z * two + k4.w.z) * c,
     };
-    let h: [T; 4] = std::array::from_fn(|i| s.h[i] + comb(hd[i], hd[i], hd[i], hd[i]) * c);
+    // dh/dt is the same at every stage; the sum is formed as the scalar step forms it.
+    let h = [
+        s.h[0] + (hd[0] + hd[0] * two + hd[0] * two + hd[0]) * c,
+        s.h[1] + (hd[1] + hd[1] * two + hd[1] * two + hd[1]) * c,
+        s.h[2] + (hd[2] + hd[2] * two + hd[2] * two + hd[2]) * c,
+        s.h[3] + (hd[3] + hd[3] * two + hd[3] * two + hd[3]) * c,
+    ];
     // nalgebra's 4-vector norm: (q0^2 + q2^2) + (q1^2 + q3^2).
     let norm = ((q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3])).sqrt();
-    StepOutput { q: q.map(|v| v / norm), w, h, q_norm: norm }
+    StepOutput { q: [q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm], w, h, q_norm: norm }
 }
 
-/// Runs per batch: 8 doubles fill one AVX-512 register (two AVX2 ones, four SSE2 ones).
-pub const LANES: usize = 8;
+/// Runs per batch: 4 doubles fill an AVX2 register. 8 and 16 lanes were measured slower
+/// per run (`cargo bench --bench core`: the stage keeps more values live than there are
+/// registers).
+pub const LANES: usize = 4;
 pub type Batch = Lanes<LANES>;
 
-/// The instruction set a batch step is compiled for. All give the same bits.
+/// The instruction set a batch step is compiled for. Both give the same bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
-    /// The build's own target (baseline x86-64: SSE2).
+    /// The build's own target (baseline x86-64: SSE2, two lanes a register).
     Baseline,
+    /// AVX2, chosen at run time where the CPU has it. (AVX-512 was measured too: no faster
+    /// than AVX2 per step and 14 % slower over a whole campaign on the Xeon of
+    /// `reports/bench.md`, so it is not used.)
     #[cfg(target_arch = "x86_64")]
     Avx2,
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
 }
 
 impl Isa {
-    /// The widest this CPU has, or the one `ADCS_MC_ISA=baseline|avx2|avx512` names if
-    /// the CPU has it (benchmarks compare them; the results are the same).
+    /// The widest this CPU has, or the one `ADCS_MC_ISA=baseline|avx2` names if the CPU
+    /// has it (benchmarks compare them; the results are the same).
     pub fn detect() -> Isa {
         let all = Isa::available();
         let wanted = std::env::var("ADCS_MC_ISA").ok();
@@ -373,13 +419,8 @@ impl Isa {
         #[allow(unused_mut)]
         let mut v = vec![Isa::Baseline];
         #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                v.push(Isa::Avx2);
-            }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                v.push(Isa::Avx512);
-            }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            v.push(Isa::Avx2);
         }
         v
     }
@@ -389,8 +430,6 @@ impl Isa {
             Isa::Baseline => "baseline",
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => "avx2",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => "avx512",
         }
     }
 }
@@ -401,21 +440,13 @@ fn rk4_avx2(body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<
     rk4(body, s, idle)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn rk4_avx512(body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
-    rk4(body, s, idle)
-}
-
 /// One RK4 step of a batch, compiled for `isa` (which must be in [`Isa::available`]).
 pub fn rk4_batch(isa: Isa, body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
     match isa {
         Isa::Baseline => rk4(body, s, idle),
-        // SAFETY: `Isa::available` listed the feature only if this CPU has it.
+        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { rk4_avx2(body, s, idle) },
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { rk4_avx512(body, s, idle) },
     }
 }
 

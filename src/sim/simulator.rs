@@ -14,10 +14,12 @@
 //!
 //! Nothing here allocates per step, and nothing does I/O.
 
-use crate::dynamics::gyrostat::{rk4_step, Plant, State};
+use crate::dynamics::gyrostat::State;
+use crate::dynamics::lanes::Lane;
+use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES, V3};
 use crate::dynamics::torques;
 use crate::env::{EnvError, EnvSample, Environment};
-use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, mat_vec, quat_identity, quat_propagate, Propagator, Quat};
+use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
     default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target, sun_tracking_torque,
@@ -266,35 +268,166 @@ impl Simulator {
         sun_target(&(sun - env.r_n), &(sun_v - env.v_n), &sun_v, &sun_a)
     }
 
+    /// What the integration step needs of the run's body: mass properties, wheel axes
+    /// and faces.
+    pub fn body(&self) -> Body<f64> {
+        Body::new(&self.spacecraft.inertia, &self.spacecraft.inertia_inv, &self.wheels.axes, &self.spacecraft.faces)
+    }
+
     /// Runs the scenario to its end (or divergence). With `traj`, rows are appended to it.
-    pub fn run(&self, mut traj: Option<&mut Trajectory>) -> RunOutcome {
-        let s = &self.scenario;
+    pub fn run(&self, traj: Option<&mut Trajectory>) -> RunOutcome {
+        let mut run = Run::new(self, traj);
+        let body = self.body();
+        while let Some(input) = run.begin_step() {
+            let out = step::rk4(&body, &input, wheels_idle(&input));
+            run.end_step(&out);
+        }
+        run.outcome()
+    }
+}
+
+/// Every wheel momentum and torque is zero over the step (all of detumbling): the step
+/// leaves the wheel terms out.
+fn wheels_idle(s: &StepInput<f64>) -> bool {
+    s.h.iter().chain(&s.h_dot).all(|v| *v == 0.0)
+}
+
+/// Runs several scenarios to their ends, [`step::LANES`] at a time, their integration
+/// steps sharing SIMD registers ([`crate::dynamics::step`]); everything else of a run
+/// (environment, sensors, flight software, checks) is stepped run by run as in
+/// [`Simulator::run`]. Each outcome is bit for bit the one `run(None)` gives (tested), so
+/// a campaign's results do not depend on how its runs were grouped. The scenarios may
+/// differ in anything, their lengths and steps included: a run that ends leaves its lane
+/// idle until the group's last run ends.
+pub fn run_batch(sims: &[&Simulator]) -> Vec<RunOutcome> {
+    run_batch_with(Isa::detect(), sims)
+}
+
+/// [`run_batch`] with the batch step compiled for `isa` (one of [`Isa::available`]).
+pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
+    let mut outcomes = Vec::with_capacity(sims.len());
+    for group in sims.chunks(LANES) {
+        if group.len() == 1 {
+            outcomes.push(group[0].run(None));
+            continue;
+        }
+        let mut runs: Vec<Run> = group.iter().map(|s| Run::new(s, None)).collect();
+        // Lanes without a run (a short last group) compute lane 0's step and are ignored.
+        let first = group[0].body();
+        let mut body = Body::<Batch>::broadcast(&first);
+        for (i, s) in group.iter().enumerate() {
+            body.set_lane(i, &s.body());
+        }
+        let mut input: Option<StepInput<Batch>> = None;
+        let mut active = [false; LANES];
+        active[..group.len()].fill(true);
+        loop {
+            let mut idle = [false; LANES];
+            for (i, run) in runs.iter_mut().enumerate() {
+                if !active[i] {
+                    continue;
+                }
+                match run.begin_step() {
+                    Some(one) => {
+                        idle[i] = wheels_idle(&one);
+                        match input.as_mut() {
+                            Some(b) => b.set_lane(i, &one),
+                            None => input = Some(StepInput::broadcast(&one)),
+                        }
+                    }
+                    None => active[i] = false,
+                }
+            }
+            let Some(b) = input.as_ref() else { break };
+            let live = |i: &usize| active[*i];
+            if !(0..LANES).any(|i| live(&i)) {
+                break;
+            }
+            let all_idle = (0..LANES).filter(live).all(|i| idle[i]);
+            let none_idle = (0..LANES).filter(live).all(|i| !idle[i]);
+            let out = step::rk4_batch(isa, &body, b, all_idle);
+            // Mixed: the lanes with idle wheels take the idle form of the step, as alone.
+            let out_idle = (!all_idle && !none_idle).then(|| step::rk4_batch(isa, &body, b, true));
+            for (i, run) in runs.iter_mut().enumerate() {
+                if active[i] {
+                    let o = match &out_idle {
+                        Some(oi) if idle[i] => oi.lane(i),
+                        _ => out.lane(i),
+                    };
+                    run.end_step(&o);
+                }
+            }
+        }
+        outcomes.extend(runs.into_iter().map(Run::outcome));
+    }
+    outcomes
+}
+
+/// One run in progress: the loop of [`Simulator::run`] cut at the integration step, so
+/// that runs can be stepped alone or side by side.
+struct Run<'a> {
+    sim: &'a Simulator,
+    traj: Option<&'a mut Trajectory>,
+    gyro: Gyro,
+    mag: Magnetometer,
+    sun_sensor: VectorSensor,
+    horizon: VectorSensor,
+    /// Optimal Wahba weights of the Sun sensor and the horizon sensor.
+    w_sun: f64,
+    w_nadir: f64,
+    /// Success threshold on |w| and divergence limit, rad/s.
+    thr: f64,
+    max_rate: f64,
+    fsw_dt: f64,
+    settle: f64,
+    x: State,
+    fsw: Fsw,
+    sum: Summary,
+    status: Status,
+    reason: String,
+    t_end: f64,
+    det_err: f64,
+    gyro_due: Every,
+    mag_due: Every,
+    horizon_due: Every,
+    sun_due: Every,
+    fsw_every: Every,
+    sample_due: Every,
+    /// The step being taken.
+    k: u64,
+    /// The run has ended (last step recorded, or diverged).
+    over: bool,
+}
+
+impl<'a> Run<'a> {
+    fn new(sim: &'a Simulator, traj: Option<&'a mut Trajectory>) -> Self {
+        let s = &sim.scenario;
         let sn = &s.sensors;
         let seed = s.simulation.seed;
         let noise = sn.noise;
-        let dt = self.dt;
-        let sched = self.schedule;
+        let dt = sim.dt;
+        let sched = sim.schedule;
         let on = |x: f64| if noise { x } else { 0.0 };
-        let mut gyro = Gyro::new(
+        let gyro = Gyro::new(
             on(sn.gyro.noise_density),
             on(sn.gyro.bias_walk),
             sched.gyro as f64 * dt,
             Vector3::from(sn.gyro.initial_bias_rad_s),
             sensors::stream(seed, sensors::STREAM_GYRO),
         );
-        let mut mag = Magnetometer::new(
+        let mag = Magnetometer::new(
             on(sn.magnetometer.noise_density),
             sn.magnetometer.rate_hz,
             Vector3::from(sn.magnetometer.bias),
             sensors::stream(seed, sensors::STREAM_MAGNETOMETER),
         );
-        let mut sun_sensor = VectorSensor::new(
+        let sun_sensor = VectorSensor::new(
             on(sn.sun_sensor.sigma_deg.to_radians()),
             Vector3::from(sn.sun_sensor.boresight),
             sn.sun_sensor.fov_half_angle_deg.map(f64::to_radians),
             sensors::stream(seed, sensors::STREAM_SUN),
         );
-        let mut horizon = VectorSensor::new(
+        let horizon = VectorSensor::new(
             on(sn.horizon_sensor.sigma_deg.to_radians()),
             Vector3::from(sn.horizon_sensor.boresight),
             sn.horizon_sensor.fov_half_angle_deg.map(f64::to_radians),
@@ -304,20 +437,7 @@ impl Simulator {
         // weights stay finite and keep their ratio).
         let w_sun = 1.0 / sn.sun_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
         let w_nadir = 1.0 / sn.horizon_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
-
-        let plant = Plant {
-            inertia: &self.spacecraft.inertia,
-            inertia_inv: &self.spacecraft.inertia_inv,
-            wheel_axes: &self.wheels.axes,
-        };
-        let dist = &s.disturbances;
-        let thr = s.criteria.final_rate_deg_s.to_radians();
-        let max_rate = s.simulation.max_rate_deg_s.to_radians();
-        let fsw_dt = sched.fsw as f64 * dt;
-        let settle = s.criteria.tracking_settle_s;
-
-        let mut x = self.initial_state();
-        let mut fsw = Fsw {
+        let fsw = Fsw {
             w_meas: Vector3::zeros(),
             w_prev: Vector3::zeros(),
             b_meas: Vector3::zeros(),
@@ -326,160 +446,192 @@ impl Simulator {
             nadir: None,
             last_sun_fix: None,
             q_est: None,
-            modes: ModeLogic::new(
-                s.mission.mode,
-                s.mission.handover_rate_deg_s.to_radians(),
-                s.mission.handover_dwell_s,
-            ),
+            modes: ModeLogic::new(s.mission.mode, s.mission.handover_rate_deg_s.to_radians(), s.mission.handover_dwell_s),
             m_cmd: Vector3::zeros(),
             hdot_cmd: Vector4::zeros(),
             mtq_saturated: false,
         };
-        let mut sum = Summary::default();
-        let mut status = Status::Ok;
-        let mut reason = String::new();
-        let mut t_end = 0.0;
-        let mut det_err = f64::NAN;
+        Run {
+            sim,
+            traj,
+            gyro,
+            mag,
+            sun_sensor,
+            horizon,
+            w_sun,
+            w_nadir,
+            thr: s.criteria.final_rate_deg_s.to_radians(),
+            max_rate: s.simulation.max_rate_deg_s.to_radians(),
+            fsw_dt: sched.fsw as f64 * dt,
+            settle: s.criteria.tracking_settle_s,
+            x: sim.initial_state(),
+            fsw,
+            sum: Summary::default(),
+            status: Status::Ok,
+            reason: String::new(),
+            t_end: 0.0,
+            det_err: f64::NAN,
+            gyro_due: Every::new(sched.gyro),
+            mag_due: Every::new(sched.magnetometer),
+            horizon_due: Every::new(sched.horizon),
+            sun_due: Every::new(sched.sun_sensor),
+            fsw_every: Every::new(sched.fsw),
+            sample_due: Every::new(sched.sample),
+            k: 0,
+            over: false,
+        }
+    }
 
-        let (mut gyro_due, mut mag_due) = (Every::new(sched.gyro), Every::new(sched.magnetometer));
-        let (mut horizon_due, mut sun_due) = (Every::new(sched.horizon), Every::new(sched.sun_sensor));
-        let (mut fsw_every, mut sample_due) = (Every::new(sched.fsw), Every::new(sched.sample));
-        for k in 0..=self.steps {
-            let t = k as f64 * dt;
-            t_end = t;
-            let env = self.env.sample(t);
-            let a = attitude_matrix(&x.q);
-            let b_b = a * env.b_n;
-            let sun_b = a * env.sun_dir_sc_n;
+    /// Steps 1-5 of the loop at t_k (environment, sensors, flight software, actuators,
+    /// recording and the step's summary), then what the integration step needs: the
+    /// state and everything held over the step. None once the run has ended.
+    fn begin_step(&mut self) -> Option<StepInput<f64>> {
+        if self.over {
+            return None;
+        }
+        let sim = self.sim;
+        let (k, dt) = (self.k, sim.dt);
+        let x = self.x;
+        let t = k as f64 * dt;
+        self.t_end = t;
+        let env = sim.env.sample(t);
+        let a = attitude_matrix(&x.q);
+        let b_b = a * env.b_n;
+        let sun_b = a * env.sun_dir_sc_n;
+        let fsw = &mut self.fsw;
 
-            // Sensors (true state at t_k).
-            if gyro_due.tick() {
-                fsw.w_meas = gyro.sample(&x.w);
-            }
-            if mag_due.tick() {
-                fsw.b_meas = mag.sample(&b_b);
-            }
-            if horizon_due.tick() {
-                let nadir_n = -env.r_n.normalize();
-                fsw.nadir = horizon.sample(&(a * nadir_n), true).map(|v| Held::new(v, nadir_n, t));
-            }
-            if sun_due.tick() {
-                fsw.sun = sun_sensor.sample(&sun_b, !env.eclipse).map(|v| Held::new(v, env.sun_dir_sc_n, t));
-                fsw.sun_fresh = fsw.sun.is_some();
-            }
-
-            // Flight software.
-            let fsw_due = fsw_every.tick();
-            if fsw_due {
-                self.fsw_cycle(&mut fsw, k, t, fsw_dt, &env, &x, w_sun, w_nadir);
-                // The estimate refers to the cycle's time: its error is measured then and
-                // held until the next cycle.
-                det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
-            }
-
-            // Actuators.
-            let (m_app, mtq_sat) = self.magnetorquers.apply(&fsw.m_cmd);
-            let wheel = self.wheels.apply(&fsw.hdot_cmd, &x.h, dt);
-
-            // Truth-side diagnostics (the pointing angle only where it is used).
-            let rate = x.w.norm();
-            let in_window = fsw.modes.tracking_since.is_some_and(|t0| t >= t0 + settle);
-            let sample_now = sample_due.tick();
-            let recording = traj.is_some() && (sample_now || k == self.steps);
-            let pointing =
-                if in_window || recording { angle_between(&Vector3::x(), &sun_b).to_degrees() } else { f64::NAN };
-            if recording {
-                if let Some(tr) = traj.as_deref_mut() {
-                    self.record(tr, &x, &env, &fsw, &b_b, &sun_b, &m_app, &wheel.h_dot, pointing, det_err);
-                }
-            }
-            if k == self.steps {
-                break;
-            }
-
-            // Summary of this step (the interval [t_k, t_k+1)).
-            if rate >= thr {
-                sum.last_above_step = Some(k);
-            }
-            sum.peak_dipole = sum.peak_dipole.max(m_app.norm());
-            sum.mtq_sat_steps += u64::from(mtq_sat || fsw.mtq_saturated);
-            sum.wheel_peak = sum.wheel_peak.max(x.h.amax());
-            sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
-            sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
-            if fsw_due {
-                sum.det_run.push(det_err);
-            }
-            if in_window {
-                sum.pointing.push(pointing);
-                if fsw_due {
-                    sum.det.push(det_err);
-                }
-            }
-
-            // Dynamics. What does not depend on the attitude is formed once per step; each
-            // RK4 stage only rotates the environment's directions into its own attitude.
-            let faces = &self.spacecraft.faces;
-            let gg_k = if dist.gravity_gradient { torques::gravity_gradient_factor(env.r_n.norm()) } else { 0.0 };
-            let v_rel = env.v_rel_n.norm();
-            let drag_q = if dist.drag && v_rel > 0.0 {
-                0.5 * env.rho * self.spacecraft.drag_coefficient * v_rel * v_rel
-            } else {
-                0.0
-            };
-            let v_hat_n = if v_rel > 0.0 { env.v_rel_n / v_rel } else { Vector3::zeros() };
-            let p_srp = if dist.solar_radiation { env.p_srp } else { 0.0 };
-            // Residual and commanded dipoles act on the same field: one cross product.
-            let dipole = if dist.residual_dipole { m_app + self.spacecraft.residual_dipole_am2 } else { m_app };
-            // The first stage is at the step's own attitude: its matrix, field and Sun
-            // direction are `a`, `b_b` and `sun_b` from above (the same arithmetic).
-            let mut first = true;
-            let (next, qnorm) = rk4_step(&plant, &x, &wheel.h_dot, dt, |q, _w| {
-                let (a, b, sun) = if std::mem::take(&mut first) {
-                    (a, b_b, Some(sun_b))
-                } else {
-                    let a = attitude_matrix(q);
-                    (a, mat_vec(&a, &env.b_n), None)
-                };
-                let mut tq = torques::magnetic(&dipole, &b);
-                if gg_k != 0.0 {
-                    tq += torques::gravity_gradient_scaled(&mat_vec(&a, &env.r_n), plant.inertia, gg_k);
-                }
-                if drag_q != 0.0 {
-                    tq += torques::drag_along(faces, &mat_vec(&a, &v_hat_n), drag_q);
-                }
-                if p_srp != 0.0 {
-                    tq += torques::solar_radiation(faces, &sun.unwrap_or_else(|| mat_vec(&a, &env.sun_dir_sc_n)), p_srp);
-                }
-                tq
-            });
-            // A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too).
-            let finite = (next.q.sum() + next.w.sum() + next.h.sum()).is_finite();
-            if !finite {
-                status = Status::Diverged;
-                reason = format!("non-finite state at t = {:.1} s", t + dt);
-            } else if (qnorm - 1.0).abs() > 1e-6 {
-                status = Status::Diverged;
-                reason = format!("quaternion norm drifted to {qnorm:.9} in one step at t = {:.1} s", t + dt);
-            } else if next.w.norm() > max_rate {
-                status = Status::Diverged;
-                reason = format!(
-                    "rate {:.1} deg/s above simulation.max_rate_deg_s = {} at t = {:.1} s",
-                    next.w.norm().to_degrees(),
-                    s.simulation.max_rate_deg_s,
-                    t + dt
-                );
-            }
-            if status != Status::Ok {
-                t_end = t + dt;
-                // Keep the last finite state for the summary.
-                if finite {
-                    x = next;
-                }
-                break;
-            }
-            x = next;
+        // Sensors (true state at t_k).
+        if self.gyro_due.tick() {
+            fsw.w_meas = self.gyro.sample(&x.w);
+        }
+        if self.mag_due.tick() {
+            fsw.b_meas = self.mag.sample(&b_b);
+        }
+        if self.horizon_due.tick() {
+            let nadir_n = -env.r_n.normalize();
+            fsw.nadir = self.horizon.sample(&(a * nadir_n), true).map(|v| Held::new(v, nadir_n, t));
+        }
+        if self.sun_due.tick() {
+            fsw.sun = self.sun_sensor.sample(&sun_b, !env.eclipse).map(|v| Held::new(v, env.sun_dir_sc_n, t));
+            fsw.sun_fresh = fsw.sun.is_some();
         }
 
+        // Flight software.
+        let fsw_due = self.fsw_every.tick();
+        if fsw_due {
+            sim.fsw_cycle(fsw, k, t, self.fsw_dt, &env, &x, self.w_sun, self.w_nadir);
+            // The estimate refers to the cycle's time: its error is measured then and held
+            // until the next cycle.
+            self.det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
+        }
+        let det_err = self.det_err;
+
+        // Actuators.
+        let (m_app, mtq_sat) = sim.magnetorquers.apply(&fsw.m_cmd);
+        let wheel = sim.wheels.apply(&fsw.hdot_cmd, &x.h, dt);
+
+        // Truth-side diagnostics (the pointing angle only where it is used).
+        let rate = x.w.norm();
+        let in_window = fsw.modes.tracking_since.is_some_and(|t0| t >= t0 + self.settle);
+        let sample_now = self.sample_due.tick();
+        let recording = self.traj.is_some() && (sample_now || k == sim.steps);
+        let pointing = if in_window || recording { angle_between(&Vector3::x(), &sun_b).to_degrees() } else { f64::NAN };
+        if recording {
+            if let Some(tr) = self.traj.as_deref_mut() {
+                sim.record(tr, &x, &env, fsw, &b_b, &sun_b, &m_app, &wheel.h_dot, pointing, det_err);
+            }
+        }
+        if k == sim.steps {
+            self.over = true;
+            return None;
+        }
+
+        // Summary of this step (the interval [t_k, t_k+1)).
+        let sum = &mut self.sum;
+        if rate >= self.thr {
+            sum.last_above_step = Some(k);
+        }
+        sum.peak_dipole = sum.peak_dipole.max(m_app.norm());
+        sum.mtq_sat_steps += u64::from(mtq_sat || fsw.mtq_saturated);
+        sum.wheel_peak = sum.wheel_peak.max(x.h.amax());
+        sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
+        sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
+        if fsw_due {
+            sum.det_run.push(det_err);
+        }
+        if in_window {
+            sum.pointing.push(pointing);
+            if fsw_due {
+                sum.det.push(det_err);
+            }
+        }
+
+        // What the dynamics holds over the step: the attitude-independent factors of the
+        // torques, formed once; each RK4 stage rotates the directions into its attitude.
+        let dist = &sim.scenario.disturbances;
+        let v_rel = env.v_rel_n.norm();
+        let v_hat_n = if v_rel > 0.0 { env.v_rel_n / v_rel } else { Vector3::zeros() };
+        // Residual and commanded dipoles act on the same field: one cross product.
+        let dipole = if dist.residual_dipole { m_app + sim.spacecraft.residual_dipole_am2 } else { m_app };
+        let v3 = |v: &Vector3<f64>| V3 { x: v.x, y: v.y, z: v.z };
+        Some(StepInput {
+            q: x.q.into(),
+            w: v3(&x.w),
+            h: x.h.into(),
+            h_dot: wheel.h_dot.into(),
+            dt,
+            dipole: v3(&dipole),
+            b_n: v3(&env.b_n),
+            r_n: v3(&env.r_n),
+            v_hat_n: v3(&v_hat_n),
+            sun_n: v3(&env.sun_dir_sc_n),
+            gg_k: if dist.gravity_gradient { torques::gravity_gradient_factor(env.r_n.norm()) } else { 0.0 },
+            drag_q: if dist.drag && v_rel > 0.0 { 0.5 * env.rho * sim.spacecraft.drag_coefficient * v_rel * v_rel } else { 0.0 },
+            p_srp: if dist.solar_radiation { env.p_srp } else { 0.0 },
+        })
+    }
+
+    /// Step 6's result: the checks for numerical trouble, then the new state.
+    fn end_step(&mut self, out: &StepOutput<f64>) {
+        let sim = self.sim;
+        let t = self.k as f64 * sim.dt;
+        let next = State { q: out.q.into(), w: Vector3::new(out.w.x, out.w.y, out.w.z), h: out.h.into() };
+        let q_norm = out.q_norm;
+        // A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too).
+        let finite = (next.q.sum() + next.w.sum() + next.h.sum()).is_finite();
+        if !finite {
+            self.status = Status::Diverged;
+            self.reason = format!("non-finite state at t = {:.1} s", t + sim.dt);
+        } else if (q_norm - 1.0).abs() > 1e-6 {
+            self.status = Status::Diverged;
+            self.reason = format!("quaternion norm drifted to {q_norm:.9} in one step at t = {:.1} s", t + sim.dt);
+        } else if next.w.norm() > self.max_rate {
+            self.status = Status::Diverged;
+            self.reason = format!(
+                "rate {:.1} deg/s above simulation.max_rate_deg_s = {} at t = {:.1} s",
+                next.w.norm().to_degrees(),
+                sim.scenario.simulation.max_rate_deg_s,
+                t + sim.dt
+            );
+        }
+        if self.status != Status::Ok {
+            self.t_end = t + sim.dt;
+            self.over = true;
+            // Keep the last finite state for the summary.
+            if finite {
+                self.x = next;
+            }
+            return;
+        }
+        self.x = next;
+        self.k += 1;
+    }
+
+    /// The run's outcome once it has ended.
+    fn outcome(self) -> RunOutcome {
+        let s = &self.sim.scenario;
+        let dt = self.sim.dt;
+        let (x, sum, status, thr) = (&self.x, &self.sum, self.status, self.thr);
         let final_rate = x.w.norm();
         let detumble_time_s = if status != Status::Ok || final_rate >= thr {
             f64::NAN
@@ -489,7 +641,7 @@ impl Simulator {
         let pt = sum.pointing.finish();
         let de = sum.det.finish();
         let mut passed = status == Status::Ok && final_rate < thr;
-        if fsw.modes.tracking_since.is_some() || s.mission.mode != crate::sim::scenario::MissionMode::Detumble {
+        if self.fsw.modes.tracking_since.is_some() || s.mission.mode != crate::sim::scenario::MissionMode::Detumble {
             if let Some(maxp) = s.criteria.max_pointing_error_deg {
                 passed &= pt.count > 0 && pt.max <= maxp;
             }
@@ -499,9 +651,9 @@ impl Simulator {
         }
         RunOutcome {
             status,
-            reason,
+            reason: self.reason,
             passed,
-            duration_s: t_end,
+            duration_s: self.t_end,
             final_rate_deg_s: final_rate.to_degrees(),
             detumble_time_s,
             peak_dipole_Am2: sum.peak_dipole,
@@ -509,7 +661,7 @@ impl Simulator {
             wheel_peak_momentum_Nms: sum.wheel_peak.max(x.h.amax()),
             wheel_torque_saturated_s: sum.wheel_torque_sat_steps as f64 * dt,
             wheel_momentum_saturated_s: sum.wheel_mom_sat_steps as f64 * dt,
-            tracking_start_s: fsw.modes.tracking_since.unwrap_or(f64::NAN),
+            tracking_start_s: self.fsw.modes.tracking_since.unwrap_or(f64::NAN),
             pointing_err_mean_deg: pt.mean,
             pointing_err_rms_deg: pt.rms,
             pointing_err_max_deg: pt.max,
@@ -519,6 +671,9 @@ impl Simulator {
             det_err_run_rms_deg: sum.det_run.finish().rms,
         }
     }
+}
+
+impl Simulator {
 
     /// One flight-software cycle at step `k`.
     #[allow(clippy::too_many_arguments)]
