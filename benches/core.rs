@@ -13,7 +13,7 @@ use adcs_mc::env::igrf::{model, IgrfGeneration};
 use adcs_mc::env::Environment;
 use adcs_mc::frames::attitude_matrix;
 use adcs_mc::sim::scenario::Scenario;
-use adcs_mc::sim::simulator::Simulator;
+use adcs_mc::sim::simulator::{run_batch_with, Simulator};
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 use std::hint::black_box;
 use std::time::Instant;
@@ -153,6 +153,21 @@ fn main() {
             black_box(s.run(None));
         }),
     ));
+    // The same run as a campaign steps it: LANES runs side by side (seeds differ), per run.
+    for isa in Isa::available() {
+        let (med, lo, hi) = time(5, 1, || {
+            let sims: Vec<Simulator> = (0..LANES as u64)
+                .map(|seed| {
+                    let mut s = Scenario::default();
+                    s.simulation.seed = seed;
+                    Simulator::new(&s).unwrap()
+                })
+                .collect();
+            black_box(run_batch_with(isa, &sims.iter().collect::<Vec<_>>()));
+        });
+        let per = |x: f64| x / LANES as f64;
+        rows.push((format!("one detumbling run in a batch of {LANES} ({}), per run", isa.name()), (per(med), per(lo), per(hi))));
+    }
     let mut exact_run = Scenario::default();
     exact_run.environment.interpolation_step_s = None;
     rows.push((

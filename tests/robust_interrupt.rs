@@ -22,9 +22,11 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::Duration;
 
-/// 24 runs of 600 s in 8 chunks of 3.
+/// 48 runs of 600 s in 16 chunks of 3: a signal stops the campaign after the runs in
+/// flight (2 threads x a batch of 4), so it must have several batches more than that for a
+/// second interruption to leave work undone.
 const CAMPAIGN: &str = r#"{
-  "name": "interrupt", "seed": 7, "runs_per_point": 12, "chunk_size": 3,
+  "name": "interrupt", "seed": 7, "runs_per_point": 24, "chunk_size": 3,
   "base": { "set": { "simulation.duration_s": 600 } },
   "grid": [ { "field": "initial.rate_deg_s", "values": [5, 15] } ],
   "dispersions": [ { "field": "initial.axis", "dist": "unit_vector" },
@@ -32,8 +34,8 @@ const CAMPAIGN: &str = r#"{
                    { "field": "environment.density_scale", "dist": "log_uniform", "low": 0.5, "high": 2 } ]
 }"#;
 const CHUNK: u64 = 3;
-const RUNS: u64 = 24;
-const CHUNKS: u64 = 8;
+const RUNS: u64 = 48;
+const CHUNKS: u64 = 16;
 const DELAY: (&str, &str) = ("ADCS_MC_TEST_RUN_DELAY_MS", "40");
 const LIMIT: Duration = Duration::from_secs(120);
 

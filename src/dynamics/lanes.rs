@@ -7,7 +7,9 @@
 //! never contracts `a * b + c` into an FMA), and branches become per-lane selects of the
 //! same two values. A run's result therefore does not depend on whether it was stepped
 //! alone or in a batch, on which runs shared its batch, nor on the CPU's vector width
-//! (tested bit for bit in `step` and in `tests/batch_equals_single.rs`).
+//! (tested bit for bit in `step` and in `tests/batch_equals_single.rs`). The one freedom
+//! IEEE-754 leaves, the sign and payload of a NaN, does not reach a result: a non-finite
+//! state ends the run as diverged.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -234,7 +236,8 @@ pub(crate) use lane_struct;
 mod tests {
     use super::*;
 
-    /// Each lane computes exactly what `f64` computes, special values included.
+    /// Each lane computes exactly what `f64` computes, signed zeros, infinities and
+    /// subnormal inputs included (NaN results: any NaN).
     #[test]
     fn lanes_equal_f64_bit_for_bit() {
         let xs = [1.5, -0.0, 0.0, -2.25, f64::MIN_POSITIVE, 1e300, f64::NAN, f64::INFINITY];
@@ -242,7 +245,12 @@ mod tests {
         let (a, b) = (Lanes(xs), Lanes(ys));
         let same = |l: Lanes<8>, f: &dyn Fn(f64, f64) -> f64| {
             for i in 0..8 {
-                assert_eq!(l.0[i].to_bits(), f(xs[i], ys[i]).to_bits(), "lane {i}");
+                let (got, want) = (l.0[i], f(xs[i], ys[i]));
+                // A NaN's sign and payload are not specified by IEEE-754 (the CPU and the
+                // compiler's constant folding differ); any NaN marks the run diverged.
+                if !(got.is_nan() && want.is_nan()) {
+                    assert_eq!(got.to_bits(), want.to_bits(), "lane {i}");
+                }
             }
         };
         same(a + b, &|x, y| x + y);
