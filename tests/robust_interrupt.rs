@@ -230,3 +230,37 @@ fn ctrl_c_and_sigterm_stop_cleanly_and_say_how_to_resume() {
     same_table(&out.join("runs.parquet"), &clean.join("runs.parquet"));
     same_table(&out.join("summary.parquet"), &clean.join("summary.parquet"));
 }
+
+/// Two processes on one `--out`: while a campaign runs, a second `run` on the directory
+/// (with --resume, with --force, or afresh) and a `merge` into it are refused with exit
+/// code 1 and a message that names the directory and what to do; the running campaign
+/// finishes unharmed. After it has ended the directory is free again (the lock dies with
+/// its process, so a killed campaign never blocks `--resume`: the SIGKILL test above
+/// resumes after every kill).
+#[test]
+fn a_second_process_on_the_same_out_is_refused_while_the_first_runs() {
+    let clean = clean();
+    let dir = scratch("interrupt_busy");
+    let f = campaign_file(&dir);
+    let out = dir.join("out");
+    let (fs, os) = (f.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
+    let mut first = Guard::spawn(&run_args(&fs, &os, false), &[DELAY]);
+    wait_until(&mut first, LIMIT, "the manifest was written", || out.join("manifest.json").exists());
+    let mut force = run_args(&fs, &os, false);
+    force.push("--force");
+    let merge = vec!["merge", clean.to_str().unwrap(), "--out", &os];
+    for args in [run_args(&fs, &os, true), force, run_args(&fs, &os, false), merge] {
+        let o = adcs(&args, &[]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(&format!("{os}: another adcs-mc process is writing this directory")), "{args:?}: {err}");
+        assert!(err.contains("--resume"), "{err}");
+    }
+    assert!(first.exited().is_none(), "the first campaign must still be running for the refusals to mean anything");
+    let (status, err) = first.wait();
+    assert_eq!(status, Some(0), "{err}");
+    same_table(&out.join("runs.parquet"), &clean.join("runs.parquet"));
+    same_table(&out.join("summary.parquet"), &clean.join("summary.parquet"));
+    let o = adcs(&run_args(&fs, &os, true), &[]);
+    assert_eq!(o.status.code(), Some(0), "free again once the first has ended: {}", stderr(&o));
+}

@@ -61,6 +61,11 @@ pub enum RunError {
     /// A signal stopped the campaign (the runs in flight were finished first).
     #[error("interrupted by {signal}")]
     Interrupted { signal: String, number: i32 },
+    /// Another process holds the output directory's lock.
+    #[error(
+        "{path}: another adcs-mc process is writing this directory; wait for it to finish, or stop it (Ctrl-C) and continue with --resume, or choose another --out"
+    )]
+    Busy { path: String },
     /// The campaign stopped before its end (`cause`); the `saved_runs` runs of the
     /// chunks listed as finished are kept and `--resume` continues from them.
     #[error("{cause}")]
@@ -617,6 +622,21 @@ fn check_out(out: &Path, force: bool, resume_hint: &str) -> Result<DirState, Run
     }
 }
 
+/// Holds the output directory `dir` for this process: an exclusive advisory lock
+/// (`flock`) on the directory itself, so that two campaigns (or a campaign and a merge)
+/// never write one directory at once. The kernel releases it when the process ends,
+/// however it ends, so a killed campaign leaves no stale lock in the way of `--resume`.
+/// None when `dir` does not exist yet, or where the file system cannot lock (some network
+/// file systems): the work goes on unlocked there.
+fn lock_dir(dir: &Path) -> Result<Option<std::fs::File>, RunError> {
+    let Ok(f) = std::fs::File::open(dir) else { return Ok(None) };
+    match f.try_lock() {
+        Ok(()) => Ok(Some(f)),
+        Err(std::fs::TryLockError::WouldBlock) => Err(RunError::Busy { path: dir.display().to_string() }),
+        Err(std::fs::TryLockError::Error(_)) => Ok(None),
+    }
+}
+
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
     fsio::write_atomic(path, bytes).map_err(write_err(path))
 }
@@ -839,6 +859,9 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
     // with an empty table.
     let shard_now = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
     let mut previous_wall = 0.0;
+    // Held to the end of the campaign: from before the directory is looked at when it
+    // exists, from its creation otherwise (below).
+    let early_lock = lock_dir(out)?;
     let state = if opts.resume {
         let st = dir_state(out)?;
         match st {
@@ -898,6 +921,7 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
     let body = || -> Result<Finished, RunError> {
         // Nothing was written up to here.
         std::fs::create_dir_all(out).map_err(write_err(out))?;
+        let _late_lock = if early_lock.is_none() { lock_dir(out)? } else { None };
         fsio::remove_stale_temporaries(out);
         let mut manifest = ident.clone();
         manifest["tool"] = json!("adcs-mc");
@@ -1260,11 +1284,13 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
             }
         }
     }
+    let early_lock = lock_dir(out)?;
     if check_out(out, force, "use ")? == DirState::Campaign {
         remove_results(out)?;
     }
     let cd = tables::chunks_dir(out);
     std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
+    let _late_lock = if early_lock.is_none() { lock_dir(out)? } else { None };
     write_atomic(&out.join("campaign.json"), text.as_bytes())?;
     write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
     for (start, (end, dir)) in &owner {
