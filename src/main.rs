@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 #[derive(Parser)]
-#[command(name = "adcs-mc", version, about = "CubeSat attitude control simulator and Monte Carlo robustness campaigns")]
+#[command(name = "adcs-mc", version = concat!(env!("CARGO_PKG_VERSION"), " (build ", env!("ADCS_MC_BUILD_ID"), ")"), about = "CubeSat attitude control simulator and Monte Carlo robustness campaigns")]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -2,7 +2,7 @@
 //! keeps what was written (and `--resume` then completes the campaign exactly); an
 //! existing directory is never overwritten without `--force`, and `--force` never
 //! deletes files that are not a campaign's; `--resume` with a changed campaign file,
-//! seed, base scenario or tool version is refused with what differs, and changes
+//! seed, base scenario, tool version or build is refused with what differs, and changes
 //! nothing.
 //!
 //! How the failures are produced:
@@ -267,6 +267,17 @@ fn resume_refuses_a_changed_campaign_and_says_what_differs() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains(&format!("  - tool version: adcs-mc \"0.0.1\" there, \"{version}\" now")), "{}", stderr(&o));
     assert!(snapshot(&out) == before_v);
+    std::fs::write(&mp, &original).unwrap();
+
+    // Another build of the same version wrote the directory (build.rs: ADCS_MC_BUILD_ID).
+    let build = original.split("\"tool_build\": \"").nth(1).and_then(|r| r.split('"').next()).expect("manifest names the build").to_string();
+    assert_eq!(build.len(), 16, "a 64-bit hash in hex: {build}");
+    std::fs::write(&mp, original.replace(&format!("\"tool_build\": \"{build}\""), "\"tool_build\": \"0123456789abcdef\"")).unwrap();
+    let before_b = snapshot(&out);
+    let o = adcs(&["run", &f, "--out", &os, "--resume"], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains(&format!("  - tool build: \"0123456789abcdef\" there, \"{build}\" now")), "{}", stderr(&o));
+    assert!(snapshot(&out) == before_b);
     std::fs::write(&mp, &original).unwrap();
 
     // The base scenario file changed under an unchanged campaign file.

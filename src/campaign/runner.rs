@@ -131,6 +131,10 @@ fn table_write_err(target: &Path) -> impl Fn(TableError) -> RunError + '_ {
 
 /// The version recorded in manifests; shards of different versions are not merged.
 pub const TOOL_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// This build's identity (`build.rs`: a hash of the sources that compute results, the
+/// embedded coefficients, the locked dependencies and the compiler). Two builds with one
+/// version number can differ in their results; resuming and merging need the same build.
+pub const TOOL_BUILD: &str = env!("ADCS_MC_BUILD_ID");
 
 /// SHA-256 of bytes, hex.
 pub fn sha256_hex(bytes: &[u8]) -> String {
@@ -648,12 +652,13 @@ fn identity(c: &Campaign, text: &str) -> Value {
         "base_scenario_sha256": sha256_hex(serde_json::to_string(&c.base).expect("json").as_bytes()),
         "seed": c.seed,
         "tool_version": TOOL_VERSION,
+        "tool_build": TOOL_BUILD,
         "total_runs": c.total_runs(),
         "chunk_size": c.chunk_size,
     })
 }
 
-const IDENTITY_KEYS: [&str; 6] = ["campaign_sha256", "base_scenario_sha256", "seed", "tool_version", "total_runs", "chunk_size"];
+const IDENTITY_KEYS: [&str; 7] = ["campaign_sha256", "base_scenario_sha256", "seed", "tool_version", "tool_build", "total_runs", "chunk_size"];
 
 /// A JSON value in at most `n` characters.
 fn brief(v: Option<&Value>, n: usize) -> String {
@@ -712,6 +717,13 @@ fn identity_differences(dir: &Path, m: &Value, ident: &Value, text: &str, base: 
             "tool version: adcs-mc {} {l0}, {} {l1} (another version may compute other results)",
             brief(Some(&m["tool_version"]), 40),
             brief(Some(&ident["tool_version"]), 40)
+        ));
+    }
+    if m["tool_build"] != ident["tool_build"] && m["tool_version"] == ident["tool_version"] {
+        d.push(format!(
+            "tool build: {} {l0}, {} {l1} (the same version built from other sources, dependencies or compiler may compute other results;              use the build that wrote it)",
+            brief(Some(&m["tool_build"]), 40),
+            brief(Some(&ident["tool_build"]), 40)
         ));
     }
     if m["campaign_sha256"] != ident["campaign_sha256"] {
@@ -1003,7 +1015,7 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         let facts = RunFacts {
             campaign_file: campaign_file.to_string(),
             sha256: ident["campaign_sha256"].as_str().unwrap_or("").to_string(),
-            tool_version: TOOL_VERSION.into(),
+            tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
             threads,
             wall_time_s: previous_wall + wall,
             runs: total_mine,
@@ -1315,7 +1327,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     let facts = RunFacts {
         campaign_file: first["campaign_file"].as_str().unwrap_or("").to_string(),
         sha256: manifest["campaign_sha256"].as_str().unwrap_or("").to_string(),
-        tool_version: TOOL_VERSION.into(),
+        tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
         threads: threads_max as usize,
         wall_time_s: wall_sum,
         runs: c.total_runs(),
