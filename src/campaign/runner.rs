@@ -220,7 +220,8 @@ pub struct Plan {
     pub campaign: Campaign,
     pub columns: Vec<ColumnDef>,
     lhs: Option<LhsTable>,
-    /// Test hook: this run panics inside the worker (to test panic isolation).
+    /// Test hook: this run panics while it runs (inside its batch, then again when the
+    /// batch's runs are re-run alone), to test panic isolation.
     pub inject_panic: Option<u64>,
 }
 
@@ -363,14 +364,7 @@ impl Plan {
             Ok(s) => s,
             Err(e) => return Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
         };
-        let inject = self.inject_panic == Some(run);
-        let result = std::panic::catch_unwind(|| {
-            if inject {
-                panic!("injected test panic in run {run}");
-            }
-            Simulator::new(&scenario)
-        });
-        match result {
+        match std::panic::catch_unwind(|| Simulator::new(&scenario)) {
             Ok(Ok(sim)) => Ok((built.inputs, sim)),
             Ok(Err(e)) => Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
             Err(p) => Err(error_record(built.inputs, format!("panic: {}", panic_message(&p)))),
@@ -381,7 +375,7 @@ impl Plan {
     /// dispersed parameters and panics become records with status `error` and a reason.
     pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
         match self.prepare(run) {
-            Ok((inputs, sim)) => run_alone(inputs, &sim, traj),
+            Ok((inputs, sim)) => run_alone(inputs, &sim, traj, self.inject_panic.filter(|r| *r == run)),
             Err(rec) => rec,
         }
     }
@@ -399,7 +393,15 @@ impl Plan {
             }
         }
         let sims: Vec<&Simulator> = ready.iter().map(|r| &r.2).collect();
-        match std::panic::catch_unwind(|| run_batch(&sims)) {
+        let injected = |j: usize| self.inject_panic.filter(|r| *r == runs[j]);
+        let in_batch = ready.iter().any(|r| injected(r.0).is_some());
+        let batch = std::panic::catch_unwind(|| {
+            if in_batch {
+                panic!("injected test panic in a batch");
+            }
+            run_batch(&sims)
+        });
+        match batch {
             Ok(outcomes) => {
                 for ((j, inputs, _), o) in ready.into_iter().zip(outcomes) {
                     recs[j] = Some(record(inputs, o));
@@ -407,7 +409,7 @@ impl Plan {
             }
             Err(_) => {
                 for (j, inputs, sim) in ready {
-                    recs[j] = Some(run_alone(inputs, &sim, None));
+                    recs[j] = Some(run_alone(inputs, &sim, None, injected(j)));
                 }
             }
         }
@@ -415,9 +417,16 @@ impl Plan {
     }
 }
 
-/// Runs one built run, a panic becoming an error record.
-fn run_alone(inputs: Vec<Cell>, sim: &Simulator, traj: Option<&mut Trajectory>) -> RunRecord {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| sim.run(traj))) {
+/// Runs one built run, a panic becoming an error record (`inject`: run `Some(id)` raises
+/// the test hook's panic inside the run).
+fn run_alone(inputs: Vec<Cell>, sim: &Simulator, traj: Option<&mut Trajectory>, inject: Option<u64>) -> RunRecord {
+    let run = || {
+        if let Some(id) = inject {
+            panic!("injected test panic in run {id}");
+        }
+        sim.run(traj)
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
         Ok(o) => record(inputs, o),
         Err(p) => error_record(inputs, format!("panic: {}", panic_message(&p))),
     }
