@@ -312,7 +312,8 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
             continue;
         }
         let mut runs: Vec<Run> = group.iter().map(|s| Run::new(s, None)).collect();
-        // Lanes without a run (a short last group) compute lane 0's step and are ignored.
+        // Lanes without a run (a short last group) carry a copy of the first input taken
+        // and are ignored; a lane whose run has ended keeps its last input.
         let first = group[0].body();
         let mut body = Body::<Batch>::broadcast(&first);
         for (i, s) in group.iter().enumerate() {
