@@ -13,7 +13,7 @@
 //! 6. one RK4 step with every attitude-dependent torque recomputed at each stage.
 //!
 //! Nothing here allocates per step, and nothing does I/O. A run is the loop state
-//! [`Run`], cut before step 6 so that campaigns can step four runs side by side and take
+//! `Run`, cut before step 6 so that campaigns can step four runs side by side and take
 //! their RK4 steps together in SIMD lanes ([`run_batch`]); steps 1-5 and the checks after
 //! the step stay run by run.
 
