@@ -107,18 +107,17 @@ fn main() {
     // The simulator's step (dynamics::step) on one run and on a batch of LANES runs, per
     // run, for each instruction set this CPU has (the same bits on all of them).
     let body = Body::new(&inertia, &inertia_inv, &axes, &sc.faces);
-    let v3 = |v: &Vector3<f64>| V3::splat([v.x, v.y, v.z]);
     let input = StepInput {
         q: [0.1, 0.2, 0.3, 0.9].map(|c| c / 0.95f64.sqrt()),
         w: V3::splat([0.1; 3]),
         h: [0.0; 4],
         h_dot: [0.0; 4],
         dt: 0.1,
-        dipole: v3(&(m_app + sc.residual_dipole_am2)),
-        b_n: v3(&e.b_n),
-        r_n: v3(&e.r_n),
-        v_hat_n: v3(&v_hat),
-        sun_n: v3(&e.sun_dir_sc_n),
+        dipole: V3::from(&(m_app + sc.residual_dipole_am2)),
+        b_n: V3::from(&e.b_n),
+        r_n: V3::from(&e.r_n),
+        v_hat_n: V3::from(&v_hat),
+        sun_n: V3::from(&e.sun_dir_sc_n),
         gg_k,
         drag_q,
         p_srp: e.p_srp,

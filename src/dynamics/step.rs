@@ -25,7 +25,7 @@
 
 use crate::dynamics::lanes::{lane_struct, Lanes, Real};
 use crate::spacecraft::Face;
-use nalgebra::{Matrix3, Matrix3x4};
+use nalgebra::{Matrix3, Matrix3x4, Vector3};
 
 /// A 3-vector.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,6 +85,20 @@ impl<T: Real> V3<T> {
     }
 }
 
+impl From<&Vector3<f64>> for V3<f64> {
+    #[inline(always)]
+    fn from(v: &Vector3<f64>) -> Self {
+        V3 { x: v.x, y: v.y, z: v.z }
+    }
+}
+
+impl From<V3<f64>> for Vector3<f64> {
+    #[inline(always)]
+    fn from(v: V3<f64>) -> Self {
+        Vector3::new(v.x, v.y, v.z)
+    }
+}
+
 /// A 3x3 matrix, row by row.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct M3<T> {
@@ -129,7 +143,6 @@ lane_struct!(Body { inertia, inertia_inv, axes, faces });
 
 impl Body<f64> {
     pub fn new(inertia: &Matrix3<f64>, inertia_inv: &Matrix3<f64>, axes: &Matrix3x4<f64>, faces: &[Face; 6]) -> Self {
-        let v = |v: &nalgebra::Vector3<f64>| V3::splat([v.x, v.y, v.z]);
         Body {
             inertia: M3::from_matrix(inertia),
             inertia_inv: M3::from_matrix(inertia_inv),
@@ -139,12 +152,12 @@ impl Body<f64> {
             faces: std::array::from_fn(|i| {
                 let f = &faces[i];
                 FaceK {
-                    arm: v(&f.arm_m),
+                    arm: (&f.arm_m).into(),
                     area: f.area_m2,
                     one_minus_rho_s: 1.0 - f.rho_s,
                     two_rho_s: 2.0 * f.rho_s,
                     two_thirds_rho_d: 2.0 / 3.0 * f.rho_d,
-                    arm_cross_normal: v(&f.arm_cross_normal),
+                    arm_cross_normal: (&f.arm_cross_normal).into(),
                 }
             }),
         }
@@ -408,10 +421,14 @@ pub enum Isa {
 impl Isa {
     /// The widest this CPU has, or the one `ADCS_MC_ISA=baseline|avx2` names if the CPU
     /// has it (benchmarks compare them; the results are the same).
+    /// Decided once per process.
     pub fn detect() -> Isa {
-        let all = Isa::available();
-        let wanted = std::env::var("ADCS_MC_ISA").ok();
-        all.iter().copied().find(|i| wanted.as_deref() == Some(i.name())).unwrap_or(*all.last().expect("baseline"))
+        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *ISA.get_or_init(|| {
+            let all = Isa::available();
+            let wanted = std::env::var("ADCS_MC_ISA").ok();
+            all.iter().copied().find(|i| wanted.as_deref() == Some(i.name())).unwrap_or(*all.last().expect("baseline"))
+        })
     }
 
     /// Every instruction set this CPU can run, narrowest first.
@@ -458,7 +475,7 @@ mod tests {
     use crate::dynamics::torques;
     use crate::frames::{attitude_matrix as a_of, mat_vec};
     use crate::spacecraft::{Optical, Spacecraft};
-    use nalgebra::{Vector3, Vector4};
+    use nalgebra::Vector4;
     use rand::{Rng, SeedableRng};
 
     /// A dispersed-looking spacecraft and step, with each torque switched on or off.
@@ -517,7 +534,7 @@ mod tests {
     }
 
     fn nv(v: &V3<f64>) -> Vector3<f64> {
-        Vector3::new(v.x, v.y, v.z)
+        (*v).into()
     }
 
     /// The textbook step: `gyrostat::rk4_step` with the torque functions of `torques`.

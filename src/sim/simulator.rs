@@ -19,7 +19,7 @@
 
 use crate::dynamics::gyrostat::State;
 use crate::dynamics::lanes::Lane;
-use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES, V3};
+use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES};
 use crate::dynamics::torques;
 use crate::env::{EnvError, EnvSample, Environment};
 use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
@@ -317,9 +317,8 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
         let mut runs: Vec<Run> = group.iter().map(|s| Run::new(s, None)).collect();
         // Lanes without a run (a short last group) carry a copy of the first input taken
         // and are ignored; a lane whose run has ended keeps its last input.
-        let first = group[0].body();
-        let mut body = Body::<Batch>::broadcast(&first);
-        for (i, s) in group.iter().enumerate() {
+        let mut body = Body::<Batch>::broadcast(&group[0].body());
+        for (i, s) in group.iter().enumerate().skip(1) {
             body.set_lane(i, &s.body());
         }
         let mut input: Option<StepInput<Batch>> = None;
@@ -577,18 +576,17 @@ impl<'a> Run<'a> {
         let v_hat_n = if v_rel > 0.0 { env.v_rel_n / v_rel } else { Vector3::zeros() };
         // Residual and commanded dipoles act on the same field: one cross product.
         let dipole = if dist.residual_dipole { m_app + sim.spacecraft.residual_dipole_am2 } else { m_app };
-        let v3 = |v: &Vector3<f64>| V3 { x: v.x, y: v.y, z: v.z };
         Some(StepInput {
             q: x.q.into(),
-            w: v3(&x.w),
+            w: (&x.w).into(),
             h: x.h.into(),
             h_dot: wheel.h_dot.into(),
             dt,
-            dipole: v3(&dipole),
-            b_n: v3(&env.b_n),
-            r_n: v3(&env.r_n),
-            v_hat_n: v3(&v_hat_n),
-            sun_n: v3(&env.sun_dir_sc_n),
+            dipole: (&dipole).into(),
+            b_n: (&env.b_n).into(),
+            r_n: (&env.r_n).into(),
+            v_hat_n: (&v_hat_n).into(),
+            sun_n: (&env.sun_dir_sc_n).into(),
             gg_k: if dist.gravity_gradient { torques::gravity_gradient_factor(env.r_n.norm()) } else { 0.0 },
             drag_q: if dist.drag && v_rel > 0.0 { 0.5 * env.rho * sim.spacecraft.drag_coefficient * v_rel * v_rel } else { 0.0 },
             p_srp: if dist.solar_radiation { env.p_srp } else { 0.0 },
@@ -599,7 +597,7 @@ impl<'a> Run<'a> {
     fn end_step(&mut self, out: &StepOutput<f64>) {
         let sim = self.sim;
         let t = self.k as f64 * sim.dt;
-        let next = State { q: out.q.into(), w: Vector3::new(out.w.x, out.w.y, out.w.z), h: out.h.into() };
+        let next = State { q: out.q.into(), w: out.w.into(), h: out.h.into() };
         let q_norm = out.q_norm;
         // A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too).
         let finite = (next.q.sum() + next.w.sum() + next.h.sum()).is_finite();
