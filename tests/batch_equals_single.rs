@@ -102,3 +102,53 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
         assert_eq!(b, &alone[(i + 3) % sims.len()], "rotated");
     }
 }
+
+/// Runs on the same node grid and step sample their environments together, lane by lane
+/// (`env::BatchEnvironment`): runs that differ in everything the nodes hold (orbit, phase,
+/// epoch, field model, height model, density scale) must still equal their single runs bit
+/// for bit, in a full batch and a partial one, and next to a run that cannot share (its air
+/// does not co-rotate, so its batch samples run by run).
+#[test]
+fn runs_sampling_their_environments_together_equal_single_runs_bit_for_bit() {
+    use adcs_mc::sim::scenario::{FieldModelKind, HeightModel};
+    let mut v = Vec::new();
+    let mut add = |f: &dyn Fn(&mut Scenario)| {
+        let mut s = Scenario::default();
+        s.simulation.duration_orbits = 0.3;
+        s.initial.rate_deg_s = 12.0;
+        f(&mut s);
+        v.push(s);
+    };
+    add(&|_| {});
+    add(&|s| s.orbit.true_anomaly_deg = 137.0);
+    add(&|s| {
+        s.orbit.true_anomaly_deg = 250.0;
+        s.environment.density_scale = 1.9;
+        s.simulation.seed = 3;
+    });
+    add(&|s| {
+        s.orbit.inclination_deg = 51.6;
+        s.orbit.raan_deg = 300.0;
+        s.environment.magnetic_field = FieldModelKind::Igrf13;
+        s.epoch_utc = "2024-06-21T12:00:00Z".into();
+    });
+    add(&|s| {
+        s.environment.height = HeightModel::Spherical;
+        s.orbit.true_anomaly_deg = 20.0;
+        s.sensors.noise = false;
+    });
+    add(&|s| s.environment.corotating_atmosphere = false);
+    let sims: Vec<Simulator> = v.iter().map(|s| Simulator::new(s).expect("valid scenario")).collect();
+    let alone = outcomes_alone(&sims);
+    let refs: Vec<&Simulator> = sims.iter().collect();
+    let orders: [Vec<usize>; 3] = [(0..6).collect(), vec![5, 0, 1, 2, 3, 4], vec![4, 3, 2, 1, 5, 0]];
+    for isa in Isa::available() {
+        for order in &orders {
+            let group: Vec<&Simulator> = order.iter().map(|i| refs[*i]).collect();
+            let batched = run_batch_with(isa, &group);
+            for (b, i) in batched.iter().zip(order) {
+                assert_eq!(format!("{b:?}"), alone[*i], "run {i} in order {order:?} on {isa:?}");
+            }
+        }
+    }
+}

@@ -11,6 +11,7 @@
 //! IEEE-754 leaves, the sign and payload of a NaN, does not reach a result: a non-finite
 //! state ends the run as diverged.
 
+use nalgebra::Vector3;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// A real number of the integration step: `f64`, or `N` runs' values in [`Lanes`].
@@ -26,6 +27,13 @@ pub trait Real:
     fn is_negative(self) -> Self::Mask;
     /// `self != 0` on each lane (NaN is non-zero, as for `f64`).
     fn is_nonzero(self) -> Self::Mask;
+    /// `self < o` on each lane (false where either is NaN, as for `f64`).
+    fn lt(self, o: Self) -> Self::Mask;
+    /// Both masks true, lane by lane.
+    fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// `f` applied to each lane's value (functions of the platform's libm, `exp` and the
+    /// like, which have no lane-wise form that gives the same bits).
+    fn map(self, f: impl Fn(f64) -> f64) -> Self;
     /// `a` where the mask is true, `b` elsewhere.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// The mask is true on some lane (work that no lane needs is skipped).
@@ -58,6 +66,18 @@ impl Real for f64 {
         self != 0.0
     }
     #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn and(a: bool, b: bool) -> bool {
+        a && b
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        f(self)
+    }
+    #[inline(always)]
     fn select(m: bool, a: Self, b: Self) -> Self {
         if m { a } else { b }
     }
@@ -75,7 +95,7 @@ impl Real for f64 {
 /// instructions (2 lanes a register with the baseline x86-64 target, 4 with AVX2 where
 /// [`crate::dynamics::step`] selects it at run time).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C, align(64))]
+#[repr(C, align(32))]
 pub struct Lanes<const N: usize>(pub [f64; N]);
 
 macro_rules! lanewise_binary {
@@ -147,6 +167,30 @@ impl<const N: usize> Real for Lanes<N> {
             m[i] = self.0[i] != 0.0;
         }
         m
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> [bool; N] {
+        let mut m = [false; N];
+        for i in 0..N {
+            m[i] = self.0[i] < o.0[i];
+        }
+        m
+    }
+    #[inline(always)]
+    fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {
+        let mut m = [false; N];
+        for i in 0..N {
+            m[i] = a[i] && b[i];
+        }
+        m
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        let mut r = [0.0; N];
+        for i in 0..N {
+            r[i] = f(self.0[i]);
+        }
+        Lanes(r)
     }
     #[inline(always)]
     fn select(m: [bool; N], a: Self, b: Self) -> Self {
@@ -232,6 +276,93 @@ macro_rules! lane_struct {
 }
 pub(crate) use lane_struct;
 
+/// A 3-vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V3<T> {
+    pub x: T,
+    pub y: T,
+    pub z: T,
+}
+lane_struct!(V3 { x, y, z });
+
+impl<T: Real> V3<T> {
+    #[inline(always)]
+    pub fn splat(v: [f64; 3]) -> Self {
+        V3 { x: T::splat(v[0]), y: T::splat(v[1]), z: T::splat(v[2]) }
+    }
+    #[inline(always)]
+    pub fn zero() -> Self {
+        V3::splat([0.0; 3])
+    }
+    #[inline(always)]
+    pub fn add(self, o: Self) -> Self {
+        V3 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
+    }
+    #[inline(always)]
+    pub fn sub(self, o: Self) -> Self {
+        V3 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
+    }
+    #[inline(always)]
+    pub fn scale(self, k: T) -> Self {
+        V3 { x: self.x * k, y: self.y * k, z: self.z * k }
+    }
+    /// nalgebra's order: `(a_y b_z - a_z b_y, a_z b_x - a_x b_z, a_x b_y - a_y b_x)`.
+    #[inline(always)]
+    pub fn cross(self, b: Self) -> Self {
+        V3 { x: self.y * b.z - self.z * b.y, y: self.z * b.x - self.x * b.z, z: self.x * b.y - self.y * b.x }
+    }
+    #[inline(always)]
+    pub fn select(m: [T::Mask; 3], a: Self, b: Self) -> Self {
+        V3 { x: T::select(m[0], a.x, b.x), y: T::select(m[1], a.y, b.y), z: T::select(m[2], a.z, b.z) }
+    }
+    #[inline(always)]
+    pub fn select_all(m: T::Mask, a: Self, b: Self) -> Self {
+        match T::one(m) {
+            Some(m) => {
+                if m {
+                    a
+                } else {
+                    b
+                }
+            }
+            None => V3::select([m; 3], a, b),
+        }
+    }
+    /// nalgebra's 3-vector dot product: `(a_x b_x + a_y b_y) + a_z b_z`.
+    #[inline(always)]
+    pub fn dot(self, b: Self) -> T {
+        self.x * b.x + self.y * b.y + self.z * b.z
+    }
+    /// nalgebra's 3-vector norm, `sqrt((x^2 + y^2) + z^2)`.
+    #[inline(always)]
+    pub fn norm(self) -> T {
+        self.dot(self).sqrt()
+    }
+    /// Each component divided by `k` (nalgebra's `v / k`).
+    #[inline(always)]
+    pub fn div(self, k: T) -> Self {
+        V3 { x: self.x / k, y: self.y / k, z: self.z / k }
+    }
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> T {
+        [self.x, self.y, self.z][i]
+    }
+}
+
+impl From<&Vector3<f64>> for V3<f64> {
+    #[inline(always)]
+    fn from(v: &Vector3<f64>) -> Self {
+        V3 { x: v.x, y: v.y, z: v.z }
+    }
+}
+
+impl From<V3<f64>> for Vector3<f64> {
+    #[inline(always)]
+    fn from(v: V3<f64>) -> Self {
+        Vector3::new(v.x, v.y, v.z)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -262,7 +393,37 @@ mod tests {
         same(a.sqrt(), &|x, _| x.sqrt());
         same(Lanes::select(a.is_negative(), a, b), &|x, y| if x < 0.0 { x } else { y });
         same(Lanes::select(a.is_nonzero(), a, b), &|x, y| if x != 0.0 { x } else { y });
+        same(Lanes::select(a.lt(b), a, b), &|x, y| if x < y { x } else { y });
+        same(Lanes::select(Lanes::<8>::and(a.lt(b), b.is_nonzero()), a, b), &|x, y| if x < y && y != 0.0 { x } else { y });
+        same(a.map(f64::exp), &|x, _| x.exp());
         assert!(Lanes::<8>::any(a.is_negative()));
         assert!(!Lanes::<8>::any(Lanes([1.0; 8]).is_negative()));
+    }
+
+    /// The small-vector products repeat nalgebra's operations bit for bit (random vectors
+    /// over many magnitudes, so that any reordering of a sum would show).
+    #[test]
+    fn vector_products_equal_nalgebra_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut v = || {
+            let mut c = || rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-8..8));
+            Vector3::new(c(), c(), c())
+        };
+        for _ in 0..10_000 {
+            let (a, b) = (v(), v());
+            let k = a.x;
+            let (p, q) = (V3::<f64>::from(&a), V3::<f64>::from(&b));
+            assert_eq!(p.dot(q).to_bits(), a.dot(&b).to_bits());
+            assert_eq!(p.norm().to_bits(), a.norm().to_bits());
+            let same = |x: V3<f64>, y: Vector3<f64>| {
+                assert_eq!([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()], [y.x.to_bits(), y.y.to_bits(), y.z.to_bits()])
+            };
+            same(p.cross(q), a.cross(&b));
+            same(p.div(k), a / k);
+            same(p.scale(k), a * k);
+            same(p.add(q), a + b);
+            same(p.sub(q), a - b);
+        }
     }
 }

@@ -24,80 +24,9 @@
 //! bit for bit the `f64` instance.
 
 use crate::dynamics::lanes::{lane_struct, Lanes, Real};
+pub use crate::dynamics::lanes::V3;
 use crate::spacecraft::Face;
-use nalgebra::{Matrix3, Matrix3x4, Vector3};
-
-/// A 3-vector.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct V3<T> {
-    pub x: T,
-    pub y: T,
-    pub z: T,
-}
-lane_struct!(V3 { x, y, z });
-
-impl<T: Real> V3<T> {
-    #[inline(always)]
-    pub fn splat(v: [f64; 3]) -> Self {
-        V3 { x: T::splat(v[0]), y: T::splat(v[1]), z: T::splat(v[2]) }
-    }
-    #[inline(always)]
-    fn zero() -> Self {
-        V3::splat([0.0; 3])
-    }
-    #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        V3 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
-    }
-    #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        V3 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
-    }
-    #[inline(always)]
-    fn scale(self, k: T) -> Self {
-        V3 { x: self.x * k, y: self.y * k, z: self.z * k }
-    }
-    /// nalgebra's order: `(a_y b_z - a_z b_y, a_z b_x - a_x b_z, a_x b_y - a_y b_x)`.
-    #[inline(always)]
-    fn cross(self, b: Self) -> Self {
-        V3 { x: self.y * b.z - self.z * b.y, y: self.z * b.x - self.x * b.z, z: self.x * b.y - self.y * b.x }
-    }
-    #[inline(always)]
-    fn select(m: [T::Mask; 3], a: Self, b: Self) -> Self {
-        V3 { x: T::select(m[0], a.x, b.x), y: T::select(m[1], a.y, b.y), z: T::select(m[2], a.z, b.z) }
-    }
-    #[inline(always)]
-    fn select_all(m: T::Mask, a: Self, b: Self) -> Self {
-        match T::one(m) {
-            Some(m) => {
-                if m {
-                    a
-                } else {
-                    b
-                }
-            }
-            None => V3::select([m; 3], a, b),
-        }
-    }
-    #[inline(always)]
-    fn get(&self, i: usize) -> T {
-        [self.x, self.y, self.z][i]
-    }
-}
-
-impl From<&Vector3<f64>> for V3<f64> {
-    #[inline(always)]
-    fn from(v: &Vector3<f64>) -> Self {
-        V3 { x: v.x, y: v.y, z: v.z }
-    }
-}
-
-impl From<V3<f64>> for Vector3<f64> {
-    #[inline(always)]
-    fn from(v: V3<f64>) -> Self {
-        Vector3::new(v.x, v.y, v.z)
-    }
-}
+use nalgebra::{Matrix3, Matrix3x4};
 
 /// A 3x3 matrix, row by row.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -475,7 +404,7 @@ mod tests {
     use crate::dynamics::torques;
     use crate::frames::{attitude_matrix as a_of, mat_vec};
     use crate::spacecraft::{Optical, Spacecraft};
-    use nalgebra::Vector4;
+    use nalgebra::{Vector3, Vector4};
     use rand::{Rng, SeedableRng};
 
     /// A dispersed-looking spacecraft and step, with each torque switched on or off.

@@ -26,6 +26,7 @@ pub mod sun;
 pub mod time;
 
 use crate::constants::{OMEGA_EARTH, R_EARTH};
+use crate::dynamics::lanes::{lane_struct, Lane, Lanes, Real, V3};
 use crate::frames::r3;
 use crate::sim::scenario::{FieldModelKind, HeightModel, Scenario};
 use igrf::{Coefficients, IgrfGeneration};
@@ -77,28 +78,235 @@ pub struct Environment {
     pub height: HeightModel,
     pub corotating_atmosphere: bool,
     /// Interpolation nodes of the slow quantities (None: exact at every step).
-    nodes: Option<Nodes>,
+    nodes: Option<Nodes<f64>>,
 }
 
-/// The slow, expensive quantities at one node.
+/// The slow, expensive quantities at one node, for one run (`f64`) or for a batch of runs
+/// side by side ([`Lanes`]: lane i holds run i's node).
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Slow {
-    r_n: Vector3<f64>,
-    v_n: Vector3<f64>,
+pub(crate) struct Slow<T> {
+    r_n: V3<T>,
+    v_n: V3<T>,
     /// Two-body acceleration, the derivative of v_n.
-    a_n: Vector3<f64>,
-    b_n: Vector3<f64>,
-    sun_n: Vector3<f64>,
-    h_m: f64,
+    a_n: V3<T>,
+    b_n: V3<T>,
+    sun_n: V3<T>,
+    h_m: T,
     /// GMST unwrapped (continuous across 2 pi) so that it interpolates.
-    gmst_unwrapped: f64,
+    gmst_unwrapped: T,
 }
+lane_struct!(Slow { r_n, v_n, a_n, b_n, sun_n, h_m, gmst_unwrapped });
 
 /// Nodes `t_j = j h` for j = -1 ..= n + 2, enough for the cubic on [0, n h].
 #[derive(Debug, Clone, PartialEq)]
-struct Nodes {
+struct Nodes<T> {
     h: f64,
-    slow: Vec<Slow>,
+    slow: Vec<Slow<T>>,
+}
+
+/// [`EnvSample`] over a number type: one run's, or a batch's lane by lane.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Sample<T: Real> {
+    pub t_s: T,
+    pub r_n: V3<T>,
+    pub v_n: V3<T>,
+    pub v_rel_n: V3<T>,
+    pub gmst_unwrapped_rad: T,
+    pub b_n: V3<T>,
+    pub sun_n: V3<T>,
+    pub sun_dir_sc_n: V3<T>,
+    pub eclipse: T::Mask,
+    pub p_srp: T,
+    pub h_m: T,
+    pub rho: T,
+}
+
+impl From<&Sample<f64>> for EnvSample {
+    fn from(s: &Sample<f64>) -> Self {
+        EnvSample {
+            t_s: s.t_s,
+            r_n: s.r_n.into(),
+            v_n: s.v_n.into(),
+            v_rel_n: s.v_rel_n.into(),
+            gmst_unwrapped_rad: s.gmst_unwrapped_rad,
+            b_n: s.b_n.into(),
+            sun_n: s.sun_n.into(),
+            sun_dir_sc_n: s.sun_dir_sc_n.into(),
+            eclipse: s.eclipse,
+            p_srp: s.p_srp,
+            h_m: s.h_m,
+            rho: s.rho,
+        }
+    }
+}
+
+impl<const N: usize> Lane for Sample<Lanes<N>> {
+    type One = Sample<f64>;
+    fn broadcast(v: &Sample<f64>) -> Self {
+        Sample {
+            t_s: Lane::broadcast(&v.t_s),
+            r_n: Lane::broadcast(&v.r_n),
+            v_n: Lane::broadcast(&v.v_n),
+            v_rel_n: Lane::broadcast(&v.v_rel_n),
+            gmst_unwrapped_rad: Lane::broadcast(&v.gmst_unwrapped_rad),
+            b_n: Lane::broadcast(&v.b_n),
+            sun_n: Lane::broadcast(&v.sun_n),
+            sun_dir_sc_n: Lane::broadcast(&v.sun_dir_sc_n),
+            eclipse: [v.eclipse; N],
+            p_srp: Lane::broadcast(&v.p_srp),
+            h_m: Lane::broadcast(&v.h_m),
+            rho: Lane::broadcast(&v.rho),
+        }
+    }
+    fn set_lane(&mut self, i: usize, v: &Sample<f64>) {
+        self.t_s.set_lane(i, &v.t_s);
+        self.r_n.set_lane(i, &v.r_n);
+        self.v_n.set_lane(i, &v.v_n);
+        self.v_rel_n.set_lane(i, &v.v_rel_n);
+        self.gmst_unwrapped_rad.set_lane(i, &v.gmst_unwrapped_rad);
+        self.b_n.set_lane(i, &v.b_n);
+        self.sun_n.set_lane(i, &v.sun_n);
+        self.sun_dir_sc_n.set_lane(i, &v.sun_dir_sc_n);
+        self.eclipse[i] = v.eclipse;
+        self.p_srp.set_lane(i, &v.p_srp);
+        self.h_m.set_lane(i, &v.h_m);
+        self.rho.set_lane(i, &v.rho);
+    }
+    fn lane(&self, i: usize) -> Sample<f64> {
+        Sample {
+            t_s: self.t_s.lane(i),
+            r_n: self.r_n.lane(i),
+            v_n: self.v_n.lane(i),
+            v_rel_n: self.v_rel_n.lane(i),
+            gmst_unwrapped_rad: self.gmst_unwrapped_rad.lane(i),
+            b_n: self.b_n.lane(i),
+            sun_n: self.sun_n.lane(i),
+            sun_dir_sc_n: self.sun_dir_sc_n.lane(i),
+            eclipse: self.eclipse[i],
+            p_srp: self.p_srp.lane(i),
+            h_m: self.h_m.lane(i),
+            rho: self.rho.lane(i),
+        }
+    }
+}
+
+/// The slow quantities at `t_s` interpolated from the nodes (module doc): the weights
+/// depend on the time only, so a batch whose runs share the nodes' times shares them.
+/// The operations are those of the nalgebra forms this replaced, in the same order.
+#[inline(always)]
+fn interpolate<T: Real>(nodes: &Nodes<T>, t_s: f64) -> Slow<T> {
+    let x = t_s / nodes.h;
+    let j = (x.floor() as i64).clamp(0, nodes.slow.len() as i64 - 4) as usize;
+    let u = x - j as f64;
+    // Node j sits at index j + 1 (the table starts at j = -1).
+    let f = &nodes.slow[j..j + 4];
+    if u == 0.0 {
+        return f[1];
+    }
+    let w = [
+        -u * (u - 1.0) * (u - 2.0) / 6.0,
+        (u + 1.0) * (u - 1.0) * (u - 2.0) / 2.0,
+        -(u + 1.0) * u * (u - 2.0) / 2.0,
+        (u + 1.0) * u * (u - 1.0) / 6.0,
+    ];
+    // Hermite basis on [t_j, t_j+1] for the orbit.
+    let (u2, u3) = (u * u, u * u * u);
+    let (h00, h10, h01, h11) = (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, 3.0 * u2 - 2.0 * u3, u3 - u2);
+    let (p, q, dt) = (&f[1], &f[2], nodes.h);
+    let k = T::splat;
+    let (h00, h10, h01, h11) = (k(h00), k(h10 * dt), k(h01), k(h11 * dt));
+    let mut out = Slow {
+        r_n: p.r_n.scale(h00).add(p.v_n.scale(h10)).add(q.r_n.scale(h01)).add(q.v_n.scale(h11)),
+        v_n: p.v_n.scale(h00).add(p.a_n.scale(h10)).add(q.v_n.scale(h01)).add(q.a_n.scale(h11)),
+        a_n: V3::zero(),
+        b_n: V3::zero(),
+        sun_n: V3::zero(),
+        h_m: k(0.0),
+        gmst_unwrapped: k(0.0),
+    };
+    for (wi, fi) in w.iter().zip(f) {
+        let wi = k(*wi);
+        out.b_n = out.b_n.add(fi.b_n.scale(wi));
+        out.sun_n = out.sun_n.add(fi.sun_n.scale(wi));
+        out.h_m = out.h_m + fi.h_m * wi;
+        out.gmst_unwrapped = out.gmst_unwrapped + fi.gmst_unwrapped * wi;
+    }
+    out
+}
+
+/// Everything at `t_s` from the slow quantities there: shadow (`sun::in_eclipse`),
+/// pressure (`sun::solar_pressure`), density and the flow, with those functions'
+/// operations (tested bit for bit against them).
+#[inline(always)]
+fn finish<T: Real>(slow: &Slow<T>, t_s: f64, density_scale: T, corotating: bool) -> Sample<T> {
+    let (r_n, v_n, sun_n) = (slow.r_n, slow.v_n, slow.sun_n);
+    let to_sun = sun_n.sub(r_n);
+    let d = to_sun.norm();
+    let s = sun_n.div(sun_n.norm());
+    let along = r_n.dot(s);
+    let eclipse = T::and(along.lt(T::splat(0.0)), r_n.sub(s.scale(along)).norm().lt(T::splat(R_EARTH)));
+    let x = T::splat(crate::constants::AU) / d;
+    let p_srp = T::select(eclipse, T::splat(0.0), T::splat(crate::constants::P_SUN_1AU) * (x * x));
+    let rho = slow.h_m.map(atmosphere::density) * density_scale;
+    let v_rel_n = if corotating { v_n.sub(V3::splat([0.0, 0.0, OMEGA_EARTH]).cross(r_n)) } else { v_n };
+    Sample {
+        t_s: T::splat(t_s),
+        r_n,
+        v_n,
+        v_rel_n,
+        gmst_unwrapped_rad: slow.gmst_unwrapped,
+        b_n: slow.b_n,
+        sun_n,
+        sun_dir_sc_n: to_sun.div(d),
+        eclipse,
+        p_srp,
+        h_m: slow.h_m,
+        rho,
+    }
+}
+
+/// The environments of a batch of runs whose samples fall at the same times on the same
+/// node grid (they may differ in orbit, epoch, field, density scale: everything that is in
+/// the nodes), their nodes interleaved lane by lane so that a batch samples all its runs'
+/// environments at once.
+#[derive(Debug, Clone)]
+pub(crate) struct BatchEnvironment<const N: usize> {
+    nodes: Nodes<Lanes<N>>,
+    density_scale: Lanes<N>,
+    corotating: bool,
+}
+
+impl<const N: usize> BatchEnvironment<N> {
+    /// None unless every environment (at most `N`; missing lanes repeat the first) is
+    /// interpolated on the same node grid with the same air model.
+    pub(crate) fn new(envs: &[&Environment]) -> Option<Self> {
+        let first = envs.first()?;
+        let n0 = first.nodes.as_ref()?;
+        if envs.len() > N
+            || envs.iter().any(|e| {
+                e.corotating_atmosphere != first.corotating_atmosphere
+                    || e.nodes.as_ref().is_none_or(|n| n.h != n0.h || n.slow.len() != n0.slow.len())
+            })
+        {
+            return None;
+        }
+        let mut slow: Vec<Slow<Lanes<N>>> = n0.slow.iter().map(Lane::broadcast).collect();
+        let mut density_scale = Lanes::broadcast(&first.density_scale);
+        for (i, e) in envs.iter().enumerate().skip(1) {
+            let nodes = e.nodes.as_ref().expect("checked");
+            for (b, one) in slow.iter_mut().zip(&nodes.slow) {
+                b.set_lane(i, one);
+            }
+            density_scale.set_lane(i, &e.density_scale);
+        }
+        Some(Self { nodes: Nodes { h: n0.h, slow }, density_scale, corotating: first.corotating_atmosphere })
+    }
+
+    /// Every run's [`Environment::sample`] at `t_s`, lane by lane, bit for bit.
+    #[inline(always)]
+    pub(crate) fn sample(&self, t_s: f64) -> Sample<Lanes<N>> {
+        finish(&interpolate(&self.nodes, t_s), t_s, self.density_scale, self.corotating)
+    }
 }
 
 /// Errors building the environment.
@@ -145,7 +353,7 @@ impl Environment {
     }
 
     /// The exact slow quantities at `t_s`.
-    fn slow_exact(&self, t_s: f64) -> Slow {
+    fn slow_exact(&self, t_s: f64) -> Slow<f64> {
         let at = self.epoch.plus_seconds(t_s);
         let gmst = at.gmst_rad();
         let st = self.orbit.state_at(t_s);
@@ -157,66 +365,25 @@ impl Environment {
             HeightModel::Spherical => r_n.norm() - R_EARTH,
         };
         Slow {
-            r_n,
-            v_n: st.v_n,
-            a_n,
-            b_n: self.field_n(&coeffs, &r_n, gmst),
-            sun_n: self.sun_at(&at, t_s),
+            r_n: (&r_n).into(),
+            v_n: (&st.v_n).into(),
+            a_n: (&a_n).into(),
+            b_n: (&self.field_n(&coeffs, &r_n, gmst)).into(),
+            sun_n: (&self.sun_at(&at, t_s)).into(),
             h_m,
             gmst_unwrapped: gmst,
         }
     }
 
-    fn build_nodes(&self, h: f64, duration_s: f64) -> Nodes {
+    fn build_nodes(&self, h: f64, duration_s: f64) -> Nodes<f64> {
         let n = (duration_s / h).ceil() as i64;
-        let mut slow: Vec<Slow> = (-1..=n + 2).map(|j| self.slow_exact(j as f64 * h)).collect();
+        let mut slow: Vec<Slow<f64>> = (-1..=n + 2).map(|j| self.slow_exact(j as f64 * h)).collect();
         for j in 1..slow.len() {
             let prev = slow[j - 1].gmst_unwrapped;
             let g = &mut slow[j].gmst_unwrapped;
             *g += std::f64::consts::TAU * ((prev - *g) / std::f64::consts::TAU).round();
         }
         Nodes { h, slow }
-    }
-
-    /// The slow quantities at `t_s`: exact, or interpolated from the nodes.
-    fn slow_at(&self, t_s: f64) -> Slow {
-        let Some(nodes) = &self.nodes else {
-            return self.slow_exact(t_s);
-        };
-        let x = t_s / nodes.h;
-        let j = (x.floor() as i64).clamp(0, nodes.slow.len() as i64 - 4) as usize;
-        let u = x - j as f64;
-        // Node j sits at index j + 1 (the table starts at j = -1).
-        let f = &nodes.slow[j..j + 4];
-        let w = [
-            -u * (u - 1.0) * (u - 2.0) / 6.0,
-            (u + 1.0) * (u - 1.0) * (u - 2.0) / 2.0,
-            -(u + 1.0) * u * (u - 2.0) / 2.0,
-            (u + 1.0) * u * (u - 1.0) / 6.0,
-        ];
-        if u == 0.0 {
-            return f[1];
-        }
-        // Hermite basis on [t_j, t_j+1] for the orbit.
-        let (u2, u3) = (u * u, u * u * u);
-        let (h00, h10, h01, h11) = (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, 3.0 * u2 - 2.0 * u3, u3 - u2);
-        let (p, q, dt) = (&f[1], &f[2], nodes.h);
-        let mut out = Slow {
-            r_n: p.r_n * h00 + p.v_n * (h10 * dt) + q.r_n * h01 + q.v_n * (h11 * dt),
-            v_n: p.v_n * h00 + p.a_n * (h10 * dt) + q.v_n * h01 + q.a_n * (h11 * dt),
-            a_n: Vector3::zeros(),
-            b_n: Vector3::zeros(),
-            sun_n: Vector3::zeros(),
-            h_m: 0.0,
-            gmst_unwrapped: 0.0,
-        };
-        for (wi, fi) in w.iter().zip(f) {
-            out.b_n += fi.b_n * *wi;
-            out.sun_n += fi.sun_n * *wi;
-            out.h_m += fi.h_m * wi;
-            out.gmst_unwrapped += fi.gmst_unwrapped * wi;
-        }
-        out
     }
 
     /// Coefficients at `t_s`, with the date clamped into the model's validity (the run's
@@ -285,33 +452,16 @@ impl Environment {
 
     /// Everything at `t_s` after the epoch.
     pub fn sample(&self, t_s: f64) -> EnvSample {
-        let slow = self.slow_at(t_s);
-        let (r_n, v_n) = (slow.r_n, slow.v_n);
-        let sun_n = slow.sun_n;
-        let to_sun = sun_n - r_n;
-        let d = to_sun.norm();
-        let eclipse = sun::in_eclipse(&r_n, &sun_n);
-        let p_srp = if eclipse { 0.0 } else { sun::solar_pressure(d) };
-        let rho = atmosphere::density(slow.h_m) * self.density_scale;
-        let v_rel_n = if self.corotating_atmosphere {
-            v_n - Vector3::new(0.0, 0.0, OMEGA_EARTH).cross(&r_n)
-        } else {
-            v_n
+        EnvSample::from(&self.sample_k(t_s))
+    }
+
+    /// [`Environment::sample`] in the form a batch gathers ([`BatchEnvironment`]).
+    pub(crate) fn sample_k(&self, t_s: f64) -> Sample<f64> {
+        let slow = match &self.nodes {
+            Some(nodes) => interpolate(nodes, t_s),
+            None => self.slow_exact(t_s),
         };
-        EnvSample {
-            t_s,
-            r_n,
-            v_n,
-            v_rel_n,
-            gmst_unwrapped_rad: slow.gmst_unwrapped,
-            b_n: slow.b_n,
-            sun_n,
-            sun_dir_sc_n: to_sun / d,
-            eclipse,
-            p_srp,
-            h_m: slow.h_m,
-            rho,
-        }
+        finish(&slow, t_s, self.density_scale, self.corotating_atmosphere)
     }
 
     /// Unit geomagnetic dipole axis in N at the epoch: `p_N = R3(GMST)^T p_E`,
@@ -319,5 +469,95 @@ impl Environment {
     pub fn dipole_axis_n_at_epoch(&self) -> Vector3<f64> {
         let c = self.coefficients(0.0).expect("checked at construction");
         r3(self.epoch.gmst_rad()).transpose() * igrf::dipole_axis_ecef(&c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn bits(e: &EnvSample) -> Vec<u64> {
+        let mut v = vec![e.t_s, e.gmst_unwrapped_rad, e.p_srp, e.h_m, e.rho, f64::from(u8::from(e.eclipse))];
+        for x in [e.r_n, e.v_n, e.v_rel_n, e.b_n, e.sun_n, e.sun_dir_sc_n] {
+            v.extend(x.iter());
+        }
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    fn env_of(f: &dyn Fn(&mut Scenario)) -> Environment {
+        let mut s = Scenario::default();
+        f(&mut s);
+        Environment::from_scenario(&s, 6000.0).expect("valid")
+    }
+
+    /// The shadow and pressure of `finish` are `sun::in_eclipse` and `sun::solar_pressure`
+    /// bit for bit (random positions about the Earth, many in the shadow cylinder, and
+    /// Sun vectors of both models' sizes).
+    #[test]
+    fn finish_repeats_the_scalar_shadow_and_pressure() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut shadowed, n) = (0, 20_000);
+        for _ in 0..n {
+            let mut unit = || Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let (s_dir, r) = (unit().normalize(), unit() * 8.0e6);
+            let sun = s_dir * crate::constants::AU * (0.98 + 0.04 * rng.random::<f64>());
+            let slow = Slow {
+                r_n: (&r).into(),
+                v_n: V3::splat([7.5e3, 0.0, 0.0]),
+                a_n: V3::zero(),
+                b_n: V3::zero(),
+                sun_n: (&sun).into(),
+                h_m: 5.0e5,
+                gmst_unwrapped: 0.0,
+            };
+            let s = finish(&slow, 0.0, 1.0, true);
+            let ecl = sun::in_eclipse(&r, &sun);
+            assert_eq!(s.eclipse, ecl);
+            let p = if ecl { 0.0 } else { sun::solar_pressure((sun - r).norm()) };
+            assert_eq!(s.p_srp.to_bits(), p.to_bits());
+            assert_eq!(s.rho.to_bits(), atmosphere::density(5.0e5).to_bits());
+            shadowed += usize::from(ecl);
+        }
+        assert!(shadowed > n / 10, "the shadow is exercised: {shadowed}");
+    }
+
+    /// A batch of environments on one node grid samples each lane as its environment alone
+    /// does, bit for bit, at random times and at the nodes themselves; environments that
+    /// cannot share a grid (exact path, other spacing or length, other air model) are
+    /// refused.
+    #[test]
+    fn a_batch_samples_every_environment_as_alone_bit_for_bit() {
+        let envs = [
+            env_of(&|_| {}),
+            env_of(&|s| s.orbit.true_anomaly_deg = 200.0),
+            env_of(&|s| {
+                s.environment.density_scale = 0.6;
+                s.environment.magnetic_field = crate::sim::scenario::FieldModelKind::Igrf13;
+                s.epoch_utc = "2023-03-01T00:00:00Z".into();
+            }),
+        ];
+        let refs: Vec<&Environment> = envs.iter().collect();
+        let batch = BatchEnvironment::<4>::new(&refs).expect("one grid");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let times = (0..2000).map(|_| rng.random_range(0.0..6000.0)).chain((0..40).map(|j| j as f64 * 5.0));
+        for t in times {
+            let b = batch.sample(t);
+            for (i, e) in envs.iter().enumerate() {
+                assert_eq!(bits(&EnvSample::from(&b.lane(i))), bits(&e.sample(t)), "lane {i} at {t} s");
+            }
+            // The missing lane repeats the first.
+            assert_eq!(bits(&EnvSample::from(&b.lane(3))), bits(&envs[0].sample(t)));
+        }
+        let exact = env_of(&|s| s.environment.interpolation_step_s = None);
+        let coarse = env_of(&|s| s.environment.interpolation_step_s = Some(10.0));
+        let still_air = env_of(&|s| s.environment.corotating_atmosphere = false);
+        let mut s = Scenario::default();
+        s.simulation.duration_s = Some(100.0);
+        let short = Environment::from_scenario(&s, 100.0).expect("valid");
+        for other in [&exact, &coarse, &still_air, &short] {
+            assert!(BatchEnvironment::<4>::new(&[&envs[0], other]).is_none());
+        }
+        assert!(BatchEnvironment::<2>::new(&refs).is_none(), "more environments than lanes");
     }
 }

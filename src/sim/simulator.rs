@@ -18,10 +18,10 @@
 //! the step stay run by run.
 
 use crate::dynamics::gyrostat::State;
-use crate::dynamics::lanes::Lane;
+use crate::dynamics::lanes::{lane_struct, Lane, Real, V3};
 use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES};
 use crate::dynamics::torques;
-use crate::env::{EnvError, EnvSample, Environment};
+use crate::env::{BatchEnvironment, EnvError, EnvSample, Environment, Sample};
 use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
@@ -281,11 +281,165 @@ impl Simulator {
     pub fn run(&self, traj: Option<&mut Trajectory>) -> RunOutcome {
         let mut run = Run::new(self, traj);
         let body = self.body();
-        while let Some(input) = run.begin_step() {
+        let switches = self.switches();
+        while let Some(t) = run.next_time() {
+            let env = self.env.sample_k(t);
+            let Some(part) = run.begin_step(&EnvSample::from(&env)) else { break };
+            let input = part.with(held_env(&env, &switches));
             let out = step::rk4(&body, &input, wheels_idle(&input));
             run.end_step(&out);
         }
         run.outcome()
+    }
+
+    /// The run's part of the step input for its initial state (fills a batch's lanes
+    /// before the runs set theirs).
+    fn initial_part(&self) -> RunPart {
+        let x = self.initial_state();
+        RunPart { q: x.q.into(), w: (&x.w).into(), h: x.h.into(), h_dot: [0.0; 4], dt: self.dt, dipole: V3::zero() }
+    }
+
+    /// Which disturbance torques the run models, as the step's factors take them.
+    fn switches(&self) -> Switches<f64> {
+        let d = &self.scenario.disturbances;
+        let on = |b: bool| if b { 1.0 } else { 0.0 };
+        Switches {
+            gg: on(d.gravity_gradient),
+            drag: on(d.drag),
+            srp: on(d.solar_radiation),
+            drag_coefficient: self.spacecraft.drag_coefficient,
+        }
+    }
+}
+
+/// The disturbance torques a run models (1 on, 0 off) and its drag coefficient.
+#[derive(Debug, Clone, Copy)]
+struct Switches<T> {
+    gg: T,
+    drag: T,
+    srp: T,
+    drag_coefficient: T,
+}
+lane_struct!(Switches { gg, drag, srp, drag_coefficient });
+
+/// What the dynamics holds over a step of the environment: the attitude-independent
+/// factors of the torques, formed once; each RK4 stage rotates the directions into its
+/// attitude. Written over [`Real`] so that a batch forms its runs' factors in lanes with
+/// the operations a run alone uses.
+#[derive(Debug, Clone, Copy)]
+struct HeldEnv<T> {
+    b_n: V3<T>,
+    r_n: V3<T>,
+    v_hat_n: V3<T>,
+    sun_n: V3<T>,
+    gg_k: T,
+    drag_q: T,
+    p_srp: T,
+}
+
+#[inline(always)]
+fn held_env<T: Real>(env: &Sample<T>, on: &Switches<T>) -> HeldEnv<T> {
+    let zero = T::splat(0.0);
+    let v_rel = env.v_rel_n.norm();
+    let moving = zero.lt(v_rel);
+    let r = env.r_n.norm();
+    let r2 = r * r;
+    HeldEnv {
+        b_n: env.b_n,
+        r_n: env.r_n,
+        v_hat_n: V3::select_all(moving, env.v_rel_n.div(v_rel), V3::zero()),
+        sun_n: env.sun_dir_sc_n,
+        // torques::gravity_gradient_factor
+        gg_k: T::select(on.gg.is_nonzero(), T::splat(3.0 * crate::constants::MU_EARTH) / (r2 * r2 * r), zero),
+        drag_q: T::select(
+            T::and(on.drag.is_nonzero(), moving),
+            T::splat(0.5) * env.rho * on.drag_coefficient * v_rel * v_rel,
+            zero,
+        ),
+        p_srp: T::select(on.srp.is_nonzero(), env.p_srp, zero),
+    }
+}
+
+/// A batch's environments at `t_s` into `env`, and what its step holds of them into
+/// `input`, compiled for `isa` (lanes fill AVX2 registers where the CPU has them; the same
+/// bits either way). Results are written in place: a function compiled for other features
+/// is not inlined, and returning these structures would copy them.
+fn batch_env(
+    isa: Isa,
+    shared: &BatchEnvironment<LANES>,
+    t_s: f64,
+    on: &Switches<Batch>,
+    env: &mut Sample<Batch>,
+    input: &mut StepInput<Batch>,
+) {
+    #[inline(always)]
+    fn both(shared: &BatchEnvironment<LANES>, t_s: f64, on: &Switches<Batch>, env: &mut Sample<Batch>, input: &mut StepInput<Batch>) {
+        *env = shared.sample(t_s);
+        held_env(env, on).store(input);
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn both_avx2(shared: &BatchEnvironment<LANES>, t_s: f64, on: &Switches<Batch>, env: &mut Sample<Batch>, input: &mut StepInput<Batch>) {
+        both(shared, t_s, on, env, input)
+    }
+    match isa {
+        Isa::Baseline => both(shared, t_s, on, env, input),
+        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { both_avx2(shared, t_s, on, env, input) },
+    }
+}
+
+impl<T: Copy> HeldEnv<T> {
+    #[inline(always)]
+    fn store(&self, s: &mut StepInput<T>) {
+        (s.b_n, s.r_n, s.v_hat_n, s.sun_n, s.gg_k, s.drag_q, s.p_srp) =
+            (self.b_n, self.r_n, self.v_hat_n, self.sun_n, self.gg_k, self.drag_q, self.p_srp);
+    }
+}
+
+/// The run's own part of the step's input: its state, wheel command and dipole.
+#[derive(Debug, Clone, Copy)]
+struct RunPart {
+    q: [f64; 4],
+    w: V3<f64>,
+    h: [f64; 4],
+    h_dot: [f64; 4],
+    dt: f64,
+    dipole: V3<f64>,
+}
+
+impl RunPart {
+    fn with(&self, e: HeldEnv<f64>) -> StepInput<f64> {
+        StepInput {
+            q: self.q,
+            w: self.w,
+            h: self.h,
+            h_dot: self.h_dot,
+            dt: self.dt,
+            dipole: self.dipole,
+            b_n: e.b_n,
+            r_n: e.r_n,
+            v_hat_n: e.v_hat_n,
+            sun_n: e.sun_n,
+            gg_k: e.gg_k,
+            drag_q: e.drag_q,
+            p_srp: e.p_srp,
+        }
+    }
+
+    /// Lane `i` of a batch's input.
+    fn set_lane(&self, b: &mut StepInput<Batch>, i: usize) {
+        b.q.set_lane(i, &self.q);
+        b.w.set_lane(i, &self.w);
+        b.h.set_lane(i, &self.h);
+        b.h_dot.set_lane(i, &self.h_dot);
+        b.dt.set_lane(i, &self.dt);
+        b.dipole.set_lane(i, &self.dipole);
+    }
+
+    fn idle(&self) -> bool {
+        self.h.iter().chain(&self.h_dot).all(|v| *v == 0.0)
     }
 }
 
@@ -315,42 +469,65 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
             continue;
         }
         let mut runs: Vec<Run> = group.iter().map(|s| Run::new(s, None)).collect();
-        // Lanes without a run (a short last group) carry a copy of the first input taken
-        // and are ignored; a lane whose run has ended keeps its last input.
+        // Lanes without a run (a short last group) repeat the first run and are ignored; a
+        // lane whose run has ended keeps its last input.
         let mut body = Body::<Batch>::broadcast(&group[0].body());
+        let mut switches = Switches::<Batch>::broadcast(&group[0].switches());
         for (i, s) in group.iter().enumerate().skip(1) {
             body.set_lane(i, &s.body());
+            switches.set_lane(i, &s.switches());
         }
-        let mut input: Option<StepInput<Batch>> = None;
+        // Runs that step at the same times on the same environment nodes sample their
+        // environments together, lane by lane; others sample theirs one by one.
+        let envs: Vec<&Environment> = group.iter().map(|s| &s.env).collect();
+        let shared = if group.iter().all(|s| s.dt == group[0].dt) { BatchEnvironment::<LANES>::new(&envs) } else { None };
+        // The first step's input fills every lane until the runs set theirs.
+        let first = group[0].env.sample_k(0.0);
+        let mut env = Sample::<Batch>::broadcast(&first);
+        let mut input = StepInput::<Batch>::broadcast(&group[0].initial_part().with(held_env(&first, &group[0].switches())));
         let mut active = [false; LANES];
         active[..group.len()].fill(true);
         loop {
+            let times: [Option<f64>; LANES] =
+                std::array::from_fn(|i| if active[i] { runs[i].next_time() } else { None });
+            let Some(t0) = times.iter().flatten().next().copied() else { break };
+            match &shared {
+                Some(b) => {
+                    debug_assert!(times.iter().flatten().all(|t| *t == t0));
+                    batch_env(isa, b, t0, &switches, &mut env, &mut input);
+                }
+                None => {
+                    for (i, t) in times.iter().enumerate() {
+                        if let Some(t) = t {
+                            env.set_lane(i, &group[i].env.sample_k(*t));
+                        }
+                    }
+                    held_env(&env, &switches).store(&mut input);
+                }
+            }
             let mut idle = [false; LANES];
             for (i, run) in runs.iter_mut().enumerate() {
-                if !active[i] {
+                if times[i].is_none() {
+                    active[i] = false;
                     continue;
                 }
-                match run.begin_step() {
-                    Some(one) => {
-                        idle[i] = wheels_idle(&one);
-                        match input.as_mut() {
-                            Some(b) => b.set_lane(i, &one),
-                            None => input = Some(StepInput::broadcast(&one)),
-                        }
+                match run.begin_step(&EnvSample::from(&env.lane(i))) {
+                    Some(part) => {
+                        idle[i] = part.idle();
+                        part.set_lane(&mut input, i);
                     }
                     None => active[i] = false,
                 }
             }
-            let Some(b) = input.as_ref() else { break };
             let live = |i: &usize| active[*i];
             if !(0..LANES).any(|i| live(&i)) {
                 break;
             }
             let all_idle = (0..LANES).filter(live).all(|i| idle[i]);
             let none_idle = (0..LANES).filter(live).all(|i| !idle[i]);
-            let out = step::rk4_batch(isa, &body, b, all_idle);
+            let out = step::rk4_batch(isa, &body, &input, all_idle);
             // Mixed: the lanes with idle wheels take the idle form of the step, as alone.
-            let out_idle = (!all_idle && !none_idle).then(|| step::rk4_batch(isa, &body, b, true));
+            let out_idle = (!all_idle && !none_idle).then(|| step::rk4_batch(isa, &body, &input, true));
             for (i, run) in runs.iter_mut().enumerate() {
                 if active[i] {
                     let o = match &out_idle {
@@ -485,10 +662,16 @@ impl<'a> Run<'a> {
         }
     }
 
-    /// Steps 1-5 of the loop at t_k (environment, sensors, flight software, actuators,
-    /// recording and the step's summary), then what the integration step needs: the
-    /// state and everything held over the step. None once the run has ended.
-    fn begin_step(&mut self) -> Option<StepInput<f64>> {
+    /// The time of the next step, t_k; None once the run has ended.
+    fn next_time(&self) -> Option<f64> {
+        (!self.over).then(|| self.k as f64 * self.sim.dt)
+    }
+
+    /// Steps 2-5 of the loop at t_k given the environment there (sensors, flight
+    /// software, actuators, recording and the step's summary), then the run's part of
+    /// what the integration step needs: the state, the wheel command and the dipole. None
+    /// once the run has ended.
+    fn begin_step(&mut self, env: &EnvSample) -> Option<RunPart> {
         if self.over {
             return None;
         }
@@ -496,8 +679,8 @@ impl<'a> Run<'a> {
         let (k, dt) = (self.k, sim.dt);
         let x = self.x;
         let t = k as f64 * dt;
+        debug_assert_eq!(t, env.t_s);
         self.t_end = t;
-        let env = sim.env.sample(t);
         let a = attitude_matrix(&x.q);
         let b_b = a * env.b_n;
         let sun_b = a * env.sun_dir_sc_n;
@@ -522,7 +705,7 @@ impl<'a> Run<'a> {
         // Flight software.
         let fsw_due = self.fsw_every.tick();
         if fsw_due {
-            sim.fsw_cycle(fsw, k, t, self.fsw_dt, &env, &x, self.w_sun, self.w_nadir);
+            sim.fsw_cycle(fsw, k, t, self.fsw_dt, env, &x, self.w_sun, self.w_nadir);
             // The estimate refers to the cycle's time: its error is measured then and held
             // until the next cycle.
             self.det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
@@ -541,7 +724,7 @@ impl<'a> Run<'a> {
         let pointing = if in_window || recording { angle_between(&Vector3::x(), &sun_b).to_degrees() } else { f64::NAN };
         if recording {
             if let Some(tr) = self.traj.as_deref_mut() {
-                sim.record(tr, &x, &env, fsw, &b_b, &sun_b, &m_app, &wheel.h_dot, pointing, det_err);
+                sim.record(tr, &x, env, fsw, &b_b, &sun_b, &m_app, &wheel.h_dot, pointing, det_err);
             }
         }
         if k == sim.steps {
@@ -569,28 +752,9 @@ impl<'a> Run<'a> {
             }
         }
 
-        // What the dynamics holds over the step: the attitude-independent factors of the
-        // torques, formed once; each RK4 stage rotates the directions into its attitude.
-        let dist = &sim.scenario.disturbances;
-        let v_rel = env.v_rel_n.norm();
-        let v_hat_n = if v_rel > 0.0 { env.v_rel_n / v_rel } else { Vector3::zeros() };
         // Residual and commanded dipoles act on the same field: one cross product.
-        let dipole = if dist.residual_dipole { m_app + sim.spacecraft.residual_dipole_am2 } else { m_app };
-        Some(StepInput {
-            q: x.q.into(),
-            w: (&x.w).into(),
-            h: x.h.into(),
-            h_dot: wheel.h_dot.into(),
-            dt,
-            dipole: (&dipole).into(),
-            b_n: (&env.b_n).into(),
-            r_n: (&env.r_n).into(),
-            v_hat_n: (&v_hat_n).into(),
-            sun_n: (&env.sun_dir_sc_n).into(),
-            gg_k: if dist.gravity_gradient { torques::gravity_gradient_factor(env.r_n.norm()) } else { 0.0 },
-            drag_q: if dist.drag && v_rel > 0.0 { 0.5 * env.rho * sim.spacecraft.drag_coefficient * v_rel * v_rel } else { 0.0 },
-            p_srp: if dist.solar_radiation { env.p_srp } else { 0.0 },
-        })
+        let dipole = if sim.scenario.disturbances.residual_dipole { m_app + sim.spacecraft.residual_dipole_am2 } else { m_app };
+        Some(RunPart { q: x.q.into(), w: (&x.w).into(), h: x.h.into(), h_dot: wheel.h_dot.into(), dt, dipole: (&dipole).into() })
     }
 
     /// Step 6's result: the checks for numerical trouble, then the new state.
