@@ -121,16 +121,20 @@ pub struct StepInput<T> {
 }
 lane_struct!(StepInput { q, w, h, h_dot, dt, dipole, b_n, r_n, v_hat_n, sun_n, gg_k, drag_q, p_srp });
 
-/// The state after the step, with the quaternion's norm before renormalisation (the
-/// caller watches it for numerical trouble).
+/// The state after the step, with what the caller watches for numerical trouble: the
+/// quaternion's norm before renormalisation, the new rate's magnitude, and the sum of
+/// every state component (non-finite if any component is: inf - inf is NaN too), each
+/// formed as nalgebra forms it (`w.norm()`, `q.sum() + w.sum() + h.sum()`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutput<T> {
     pub q: [T; 4],
     pub w: V3<T>,
     pub h: [T; 4],
     pub q_norm: T,
+    pub w_norm: T,
+    pub state_sum: T,
 }
-lane_struct!(StepOutput { q, w, h, q_norm });
+lane_struct!(StepOutput { q, w, h, q_norm, w_norm, state_sum });
 
 #[inline(always)]
 fn attitude_matrix<T: Real>(q: &[T; 4]) -> M3<T> {
@@ -326,7 +330,13 @@ pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<
     ];
     // nalgebra's 4-vector norm: (q0^2 + q2^2) + (q1^2 + q3^2).
     let norm = ((q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3])).sqrt();
-    StepOutput { q: [q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm], w, h, q_norm: norm }
+    let q = [q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm];
+    // nalgebra's sums fold from zero.
+    let zero = T::splat(0.0);
+    let sum = (((zero + q[0]) + q[1]) + q[2]) + q[3];
+    let sum = sum + (((zero + w.x) + w.y) + w.z);
+    let sum = sum + ((((zero + h[0]) + h[1]) + h[2]) + h[3]);
+    StepOutput { q, w, h, q_norm: norm, w_norm: w.norm(), state_sum: sum }
 }
 
 /// Runs per batch: 4 doubles fill an AVX2 register. 8 and 16 lanes were measured slower
@@ -485,11 +495,23 @@ mod tests {
             }
             t
         });
-        StepOutput { q: next.q.into(), w: V3::splat(next.w.into()), h: next.h.into(), q_norm: norm }
+        StepOutput {
+            q: next.q.into(),
+            w: V3::splat(next.w.into()),
+            h: next.h.into(),
+            q_norm: norm,
+            w_norm: next.w.norm(),
+            state_sum: next.q.sum() + next.w.sum() + next.h.sum(),
+        }
     }
 
     fn bits(o: &StepOutput<f64>) -> Vec<u64> {
-        o.q.iter().chain(&[o.w.x, o.w.y, o.w.z]).chain(&o.h).chain(&[o.q_norm]).map(|v| v.to_bits()).collect()
+        o.q.iter()
+            .chain(&[o.w.x, o.w.y, o.w.z])
+            .chain(&o.h)
+            .chain(&[o.q_norm, o.w_norm, o.state_sum])
+            .map(|v| v.to_bits())
+            .collect()
     }
 
     fn idle_of(s: &StepInput<f64>) -> bool {

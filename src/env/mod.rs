@@ -17,6 +17,10 @@
 //! Eclipse, pressure, density and the co-rotating air are computed from the interpolated
 //! values at every step. The measured effect on the reference runs is in
 //! `docs/performance.md`; `null` selects the exact path.
+//!
+//! The interpolation and what follows it are written once over [`Real`]: one run samples
+//! in `f64`, and a batch of runs on the same node grid samples all its runs at once in
+//! SIMD lanes ([`BatchEnvironment`]), each lane bit for bit the run's own sample (tested).
 
 pub mod atmosphere;
 pub mod geodesy;

@@ -286,7 +286,7 @@ impl Simulator {
             let env = self.env.sample_k(t);
             let Some(part) = run.begin_step(&EnvSample::from(&env)) else { break };
             let input = part.with(held_env(&env, &switches));
-            let out = step::rk4(&body, &input, wheels_idle(&input));
+            let out = step::rk4(&body, &input, part.idle());
             run.end_step(&out);
         }
         run.outcome()
@@ -438,15 +438,11 @@ impl RunPart {
         b.dipole.set_lane(i, &self.dipole);
     }
 
+    /// Every wheel momentum and torque is zero over the step (all of detumbling): the
+    /// step leaves the wheel terms out.
     fn idle(&self) -> bool {
         self.h.iter().chain(&self.h_dot).all(|v| *v == 0.0)
     }
-}
-
-/// Every wheel momentum and torque is zero over the step (all of detumbling): the step
-/// leaves the wheel terms out.
-fn wheels_idle(s: &StepInput<f64>) -> bool {
-    s.h.iter().chain(&s.h_dot).all(|v| *v == 0.0)
 }
 
 /// Runs several scenarios to their ends, [`step::LANES`] at a time, their integration
@@ -763,19 +759,20 @@ impl<'a> Run<'a> {
         let t = self.k as f64 * sim.dt;
         let next = State { q: out.q.into(), w: out.w.into(), h: out.h.into() };
         let q_norm = out.q_norm;
-        // A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too).
-        let finite = (next.q.sum() + next.w.sum() + next.h.sum()).is_finite();
+        // A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too);
+        // the step forms the sum and |w| (in lanes for a batch).
+        let finite = out.state_sum.is_finite();
         if !finite {
             self.status = Status::Diverged;
             self.reason = format!("non-finite state at t = {:.1} s", t + sim.dt);
         } else if (q_norm - 1.0).abs() > 1e-6 {
             self.status = Status::Diverged;
             self.reason = format!("quaternion norm drifted to {q_norm:.9} in one step at t = {:.1} s", t + sim.dt);
-        } else if next.w.norm() > self.max_rate {
+        } else if out.w_norm > self.max_rate {
             self.status = Status::Diverged;
             self.reason = format!(
                 "rate {:.1} deg/s above simulation.max_rate_deg_s = {} at t = {:.1} s",
-                next.w.norm().to_degrees(),
+                out.w_norm.to_degrees(),
                 sim.scenario.simulation.max_rate_deg_s,
                 t + sim.dt
             );
@@ -1031,5 +1028,45 @@ impl Simulator {
         tr.mode.push(fsw.modes.mode.name());
         tr.eclipse.push(env.eclipse);
         tr.sun_visible.push(fsw.sun.is_some());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The step's torque factors formed over `Real` are the scalar formulas they replaced
+    /// (`torques::gravity_gradient_factor`, the unit flow, `rho C_D v^2 / 2`, the switches),
+    /// bit for bit, for random environments with every switch on and off and the flow at
+    /// rest.
+    #[test]
+    fn held_environment_factors_are_the_scalar_formulas_bit_for_bit() {
+        let sim = Simulator::new(&Scenario::default()).expect("reference scenario");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        for n in 0..5_000 {
+            let mut env = sim.env.sample_k(rng.random_range(0.0..5000.0));
+            if n % 7 == 0 {
+                env.v_rel_n = V3::zero();
+            }
+            env.rho = env.rho * rng.random_range(0.1..10.0);
+            let on = |b: bool| if b { 1.0 } else { 0.0 };
+            let (gg, drag, srp) = (n % 2 == 0, n % 3 != 0, n % 5 != 0);
+            let cd = rng.random_range(1.5..2.5);
+            let h = held_env(&env, &Switches { gg: on(gg), drag: on(drag), srp: on(srp), drag_coefficient: cd });
+            let e = EnvSample::from(&env);
+            let v_rel = e.v_rel_n.norm();
+            let v_hat = if v_rel > 0.0 { e.v_rel_n / v_rel } else { Vector3::zeros() };
+            let want = [
+                if gg { torques::gravity_gradient_factor(e.r_n.norm()) } else { 0.0 },
+                if drag && v_rel > 0.0 { 0.5 * e.rho * cd * v_rel * v_rel } else { 0.0 },
+                if srp { e.p_srp } else { 0.0 },
+                v_hat.x,
+                v_hat.y,
+                v_hat.z,
+            ];
+            let got = [h.gg_k, h.drag_q, h.p_srp, h.v_hat_n.x, h.v_hat_n.y, h.v_hat_n.z];
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "case {n}");
+        }
     }
 }
