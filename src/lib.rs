@@ -2,7 +2,7 @@
 //! the Monte Carlo campaign engine around it.
 //!
 //! Data flows one way: scenario -> [`sim::simulator::Simulator`] -> run outcome and time
-//! history -> tables. The environment ([`env`]) does not depend on attitude; the flight
+//! history -> tables. The environment ([`env`](mod@env)) does not depend on attitude; the flight
 //! software ([`fsw`]) sees only sensor outputs; the dynamics ([`dynamics`]) move the true
 //! state. Conventions are stated once in [`frames`]: SI units, `q_BN` scalar last,
 //! `v_B = A_BN v_N`.

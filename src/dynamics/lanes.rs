@@ -1,6 +1,7 @@
-//! Numbers for one run (`f64`) or for several runs side by side ([`Lanes`]), so that the
-//! integration step ([`crate::dynamics::step`]) is written once and serves a single run
-//! and a batch of runs in SIMD registers.
+//! Numbers for one run (`f64`) or for several runs side by side ([`Lanes`]), and the
+//! 3-vector [`V3`] over them, so that the integration step ([`crate::dynamics::step`]) and
+//! the environment's sampling ([`crate::env`]) are written once and serve a single run and
+//! a batch of runs in SIMD registers.
 //!
 //! Both do the same IEEE-754 operations in the same order on every lane: `+ - * /` and
 //! `sqrt` are correctly rounded in scalar and vector units alike, nothing is fused (Rust
@@ -93,7 +94,8 @@ impl Real for f64 {
 
 /// `N` values, one per run, operated on lane by lane. The loops below compile to packed
 /// instructions (2 lanes a register with the baseline x86-64 target, 4 with AVX2 where
-/// [`crate::dynamics::step`] selects it at run time).
+/// [`crate::dynamics::step`] selects it at run time). Aligned to 32 bytes, one AVX2
+/// register of four lanes (64 made every four-lane value twice its size).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(32))]
 pub struct Lanes<const N: usize>(pub [f64; N]);

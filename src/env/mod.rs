@@ -20,7 +20,7 @@
 //!
 //! The interpolation and what follows it are written once over [`Real`]: one run samples
 //! in `f64`, and a batch of runs on the same node grid samples all its runs at once in
-//! SIMD lanes ([`BatchEnvironment`]), each lane bit for bit the run's own sample (tested).
+//! SIMD lanes (`BatchEnvironment`), each lane bit for bit the run's own sample (tested).
 
 pub mod atmosphere;
 pub mod geodesy;
@@ -459,7 +459,7 @@ impl Environment {
         EnvSample::from(&self.sample_k(t_s))
     }
 
-    /// [`Environment::sample`] in the form a batch gathers ([`BatchEnvironment`]).
+    /// [`Environment::sample`] in the form a batch gathers (`BatchEnvironment`).
     pub(crate) fn sample_k(&self, t_s: f64) -> Sample<f64> {
         let slow = match &self.nodes {
             Some(nodes) => interpolate(nodes, t_s),
