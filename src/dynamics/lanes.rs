@@ -238,6 +238,23 @@ impl<const N: usize> Lane for Lanes<N> {
     }
 }
 
+/// A mask of `N` lanes ([`Real::Mask`] of [`Lanes`]), one truth value per run.
+impl<const N: usize> Lane for [bool; N] {
+    type One = bool;
+    #[inline(always)]
+    fn broadcast(v: &bool) -> Self {
+        [*v; N]
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: &bool) {
+        self[i] = *v;
+    }
+    #[inline(always)]
+    fn lane(&self, i: usize) -> bool {
+        self[i]
+    }
+}
+
 impl<T: Lane, const K: usize> Lane for [T; K] {
     type One = [T::One; K];
     #[inline(always)]

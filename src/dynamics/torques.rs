@@ -10,6 +10,7 @@
 //! - Magnetic: `T = m x b_B` for the residual dipole and the magnetorquers alike.
 
 use crate::constants::MU_EARTH;
+use crate::dynamics::lanes::Real;
 use crate::spacecraft::Face;
 use nalgebra::{Matrix3, Vector3};
 
@@ -19,11 +20,12 @@ pub fn gravity_gradient(r_b: &Vector3<f64>, inertia: &Matrix3<f64>) -> Vector3<f
     gravity_gradient_scaled(r_b, inertia, gravity_gradient_factor(r_b.norm()))
 }
 
-/// `3 mu / |r|^5`: attitude-independent, so the integrator computes it once per step.
-#[inline]
-pub fn gravity_gradient_factor(r: f64) -> f64 {
+/// `3 mu / |r|^5`: attitude-independent, so the integrator computes it once per step
+/// (over [`Real`]: for one run or lane by lane for a batch).
+#[inline(always)]
+pub fn gravity_gradient_factor<T: Real>(r: T) -> T {
     let r2 = r * r;
-    3.0 * MU_EARTH / (r2 * r2 * r)
+    T::splat(3.0 * MU_EARTH) / (r2 * r2 * r)
 }
 
 /// Gravity-gradient torque with the factor `k = 3 mu / |r|^5` given.

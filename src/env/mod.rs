@@ -144,55 +144,7 @@ impl From<&Sample<f64>> for EnvSample {
     }
 }
 
-impl<const N: usize> Lane for Sample<Lanes<N>> {
-    type One = Sample<f64>;
-    fn broadcast(v: &Sample<f64>) -> Self {
-        Sample {
-            t_s: Lane::broadcast(&v.t_s),
-            r_n: Lane::broadcast(&v.r_n),
-            v_n: Lane::broadcast(&v.v_n),
-            v_rel_n: Lane::broadcast(&v.v_rel_n),
-            gmst_unwrapped_rad: Lane::broadcast(&v.gmst_unwrapped_rad),
-            b_n: Lane::broadcast(&v.b_n),
-            sun_n: Lane::broadcast(&v.sun_n),
-            sun_dir_sc_n: Lane::broadcast(&v.sun_dir_sc_n),
-            eclipse: [v.eclipse; N],
-            p_srp: Lane::broadcast(&v.p_srp),
-            h_m: Lane::broadcast(&v.h_m),
-            rho: Lane::broadcast(&v.rho),
-        }
-    }
-    fn set_lane(&mut self, i: usize, v: &Sample<f64>) {
-        self.t_s.set_lane(i, &v.t_s);
-        self.r_n.set_lane(i, &v.r_n);
-        self.v_n.set_lane(i, &v.v_n);
-        self.v_rel_n.set_lane(i, &v.v_rel_n);
-        self.gmst_unwrapped_rad.set_lane(i, &v.gmst_unwrapped_rad);
-        self.b_n.set_lane(i, &v.b_n);
-        self.sun_n.set_lane(i, &v.sun_n);
-        self.sun_dir_sc_n.set_lane(i, &v.sun_dir_sc_n);
-        self.eclipse[i] = v.eclipse;
-        self.p_srp.set_lane(i, &v.p_srp);
-        self.h_m.set_lane(i, &v.h_m);
-        self.rho.set_lane(i, &v.rho);
-    }
-    fn lane(&self, i: usize) -> Sample<f64> {
-        Sample {
-            t_s: self.t_s.lane(i),
-            r_n: self.r_n.lane(i),
-            v_n: self.v_n.lane(i),
-            v_rel_n: self.v_rel_n.lane(i),
-            gmst_unwrapped_rad: self.gmst_unwrapped_rad.lane(i),
-            b_n: self.b_n.lane(i),
-            sun_n: self.sun_n.lane(i),
-            sun_dir_sc_n: self.sun_dir_sc_n.lane(i),
-            eclipse: self.eclipse[i],
-            p_srp: self.p_srp.lane(i),
-            h_m: self.h_m.lane(i),
-            rho: self.rho.lane(i),
-        }
-    }
-}
+lane_struct!(Sample { t_s, r_n, v_n, v_rel_n, gmst_unwrapped_rad, b_n, sun_n, sun_dir_sc_n, eclipse, p_srp, h_m, rho });
 
 /// The slow quantities at `t_s` interpolated from the nodes (module doc): the weights
 /// depend on the time only, so a batch whose runs share the nodes' times shares them.
@@ -238,19 +190,15 @@ fn interpolate<T: Real>(nodes: &Nodes<T>, t_s: f64) -> Slow<T> {
     out
 }
 
-/// Everything at `t_s` from the slow quantities there: shadow (`sun::in_eclipse`),
-/// pressure (`sun::solar_pressure`), density and the flow, with those functions'
-/// operations (tested bit for bit against them).
+/// Everything at `t_s` from the slow quantities there: shadow, pressure, density and the
+/// flow.
 #[inline(always)]
 fn finish<T: Real>(slow: &Slow<T>, t_s: f64, density_scale: T, corotating: bool) -> Sample<T> {
     let (r_n, v_n, sun_n) = (slow.r_n, slow.v_n, slow.sun_n);
     let to_sun = sun_n.sub(r_n);
     let d = to_sun.norm();
-    let s = sun_n.div(sun_n.norm());
-    let along = r_n.dot(s);
-    let eclipse = T::and(along.lt(T::splat(0.0)), r_n.sub(s.scale(along)).norm().lt(T::splat(R_EARTH)));
-    let x = T::splat(crate::constants::AU) / d;
-    let p_srp = T::select(eclipse, T::splat(0.0), T::splat(crate::constants::P_SUN_1AU) * (x * x));
+    let eclipse = sun::in_eclipse(&r_n, &sun_n);
+    let p_srp = T::select(eclipse, T::splat(0.0), sun::solar_pressure(d));
     let rho = slow.h_m.map(atmosphere::density) * density_scale;
     let v_rel_n = if corotating { v_n.sub(V3::splat([0.0, 0.0, OMEGA_EARTH]).cross(r_n)) } else { v_n };
     Sample {
@@ -493,37 +441,6 @@ mod tests {
         let mut s = Scenario::default();
         f(&mut s);
         Environment::from_scenario(&s, 6000.0).expect("valid")
-    }
-
-    /// The shadow and pressure of `finish` are `sun::in_eclipse` and `sun::solar_pressure`
-    /// bit for bit (random positions about the Earth, many in the shadow cylinder, and
-    /// Sun vectors of both models' sizes).
-    #[test]
-    fn finish_repeats_the_scalar_shadow_and_pressure() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let (mut shadowed, n) = (0, 20_000);
-        for _ in 0..n {
-            let mut unit = || Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
-            let (s_dir, r) = (unit().normalize(), unit() * 8.0e6);
-            let sun = s_dir * crate::constants::AU * (0.98 + 0.04 * rng.random::<f64>());
-            let slow = Slow {
-                r_n: (&r).into(),
-                v_n: V3::splat([7.5e3, 0.0, 0.0]),
-                a_n: V3::zero(),
-                b_n: V3::zero(),
-                sun_n: (&sun).into(),
-                h_m: 5.0e5,
-                gmst_unwrapped: 0.0,
-            };
-            let s = finish(&slow, 0.0, 1.0, true);
-            let ecl = sun::in_eclipse(&r, &sun);
-            assert_eq!(s.eclipse, ecl);
-            let p = if ecl { 0.0 } else { sun::solar_pressure((sun - r).norm()) };
-            assert_eq!(s.p_srp.to_bits(), p.to_bits());
-            assert_eq!(s.rho.to_bits(), atmosphere::density(5.0e5).to_bits());
-            shadowed += usize::from(ecl);
-        }
-        assert!(shadowed > n / 10, "the shadow is exercised: {shadowed}");
     }
 
     /// A batch of environments on one node grid samples each lane as its environment alone

@@ -16,6 +16,7 @@
 //! `|r - (r . s_E) s_E| < R_E`, with `s_E` the unit Earth-to-Sun vector.
 
 use crate::constants::{AU, P_SUN_1AU, R_EARTH};
+use crate::dynamics::lanes::{Real, V3};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -114,16 +115,20 @@ pub fn sun_circular_velocity(t_s: f64) -> Vector3<f64> {
 }
 
 /// True when the spacecraft at `r_n` is inside the cylindrical shadow of the Earth,
-/// `sun_n` being the Earth-to-Sun vector.
-pub fn in_eclipse(r_n: &Vector3<f64>, sun_n: &Vector3<f64>) -> bool {
-    let s = sun_n.normalize();
-    let along = r_n.dot(&s);
-    along < 0.0 && (r_n - s * along).norm() < R_EARTH
+/// `sun_n` being the Earth-to-Sun vector: `r . s < 0` and `|r - (r . s) s| < R_E` with
+/// `s = sun_n / |sun_n|`. Over [`Real`]: for one run or lane by lane for a batch.
+#[inline(always)]
+pub fn in_eclipse<T: Real>(r_n: &V3<T>, sun_n: &V3<T>) -> T::Mask {
+    let s = sun_n.div(sun_n.norm());
+    let along = r_n.dot(s);
+    T::and(along.lt(T::splat(0.0)), r_n.sub(s.scale(along)).norm().lt(T::splat(R_EARTH)))
 }
 
 /// Solar radiation pressure (N/m^2) at distance `d_m` from the Sun: `P (AU / d)^2`.
-pub fn solar_pressure(d_m: f64) -> f64 {
-    P_SUN_1AU * (AU / d_m).powi(2)
+#[inline(always)]
+pub fn solar_pressure<T: Real>(d_m: T) -> T {
+    let x = T::splat(AU) / d_m;
+    T::splat(P_SUN_1AU) * (x * x)
 }
 
 #[cfg(test)]
@@ -198,16 +203,40 @@ mod tests {
     /// off-axis by more than R_E (lit), on the day side (lit), just inside the edge.
     #[test]
     fn cylindrical_shadow_hand_cases() {
-        let sun = Vector3::new(AU, 0.0, 0.0);
-        assert!(in_eclipse(&Vector3::new(-7.0e6, 0.0, 0.0), &sun));
-        assert!(!in_eclipse(&Vector3::new(-7.0e6, R_EARTH + 1.0, 0.0), &sun));
-        assert!(in_eclipse(&Vector3::new(-7.0e6, 0.0, R_EARTH - 1.0), &sun));
-        assert!(!in_eclipse(&Vector3::new(7.0e6, 0.0, 0.0), &sun));
+        let sun = V3::<f64>::splat([AU, 0.0, 0.0]);
+        let at = |x: f64, y: f64, z: f64| in_eclipse(&V3::<f64>::splat([x, y, z]), &sun);
+        assert!(at(-7.0e6, 0.0, 0.0));
+        assert!(!at(-7.0e6, R_EARTH + 1.0, 0.0));
+        assert!(at(-7.0e6, 0.0, R_EARTH - 1.0));
+        assert!(!at(7.0e6, 0.0, 0.0));
     }
 
     #[test]
     fn pressure_scales_with_inverse_square() {
         assert!((solar_pressure(AU) - 1361.0 / 299792458.0).abs() < 1e-20);
         assert!((solar_pressure(2.0 * AU) - 0.25 * 1361.0 / 299792458.0).abs() < 1e-20);
+    }
+
+    /// The shadow and pressure over `Real` are the nalgebra forms they replaced
+    /// (`normalize`, `dot`, `norm`, `powi(2)`), bit for bit, on random geometries about
+    /// the Earth (over a tenth of them in the shadow) and Sun distances of both models.
+    #[test]
+    fn shadow_and_pressure_equal_their_nalgebra_forms_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut shadowed, n) = (0, 20_000);
+        for _ in 0..n {
+            let mut unit = || Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let (s_dir, r) = (unit().normalize(), unit() * 8.0e6);
+            let sun = s_dir * AU * (0.98 + 0.04 * rng.random::<f64>());
+            let s = sun.normalize();
+            let along = r.dot(&s);
+            let want = along < 0.0 && (r - s * along).norm() < R_EARTH;
+            assert_eq!(in_eclipse(&V3::from(&r), &V3::from(&sun)), want);
+            let d = (sun - r).norm();
+            assert_eq!(solar_pressure(d).to_bits(), (P_SUN_1AU * (AU / d).powi(2)).to_bits());
+            shadowed += usize::from(want);
+        }
+        assert!(shadowed > n / 10, "the shadow is exercised: {shadowed}");
     }
 }

@@ -342,15 +342,12 @@ fn held_env<T: Real>(env: &Sample<T>, on: &Switches<T>) -> HeldEnv<T> {
     let zero = T::splat(0.0);
     let v_rel = env.v_rel_n.norm();
     let moving = zero.lt(v_rel);
-    let r = env.r_n.norm();
-    let r2 = r * r;
     HeldEnv {
         b_n: env.b_n,
         r_n: env.r_n,
         v_hat_n: V3::select_all(moving, env.v_rel_n.div(v_rel), V3::zero()),
         sun_n: env.sun_dir_sc_n,
-        // torques::gravity_gradient_factor
-        gg_k: T::select(on.gg.is_nonzero(), T::splat(3.0 * crate::constants::MU_EARTH) / (r2 * r2 * r), zero),
+        gg_k: T::select(on.gg.is_nonzero(), torques::gravity_gradient_factor(env.r_n.norm()), zero),
         drag_q: T::select(
             T::and(on.drag.is_nonzero(), moving),
             T::splat(0.5) * env.rho * on.drag_coefficient * v_rel * v_rel,
@@ -1037,7 +1034,7 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     /// The step's torque factors formed over `Real` are the scalar formulas they replaced
-    /// (`torques::gravity_gradient_factor`, the unit flow, `rho C_D v^2 / 2`, the switches),
+    /// (the unit flow, `rho C_D v^2 / 2`, the switches on `3 mu / r^5` and the pressure),
     /// bit for bit, for random environments with every switch on and off and the flow at
     /// rest.
     #[test]
