@@ -104,29 +104,24 @@ pub(crate) fn shepperd<T: Real>(a: &[[T; 3]; 3]) -> [T; 4] {
     let m2 = best.lt(a[1][1]);
     let best = T::select(m2, a[1][1], best);
     let m3 = best.lt(a[2][2]);
-    // (Functions, not closures, so that they are inlined into a batch's AVX2 code.)
-    #[inline(always)]
-    fn pick<T: Real>(m: (T::Mask, T::Mask, T::Mask), c0: T, c1: T, c2: T, c3: T) -> T {
-        T::select(m.2, c3, T::select(m.1, c2, T::select(m.0, c1, c0)))
-    }
-    let m = (m1, m2, m3);
-    let x = pick(m, one + tr, one + two * a[0][0] - tr, one + two * a[1][1] - tr, one + two * a[2][2] - tr);
+    let pick = |c0: T, c1: T, c2: T, c3: T| T::select(m3, c3, T::select(m2, c2, T::select(m1, c1, c0)));
+    let x = pick(one + tr, one + two * a[0][0] - tr, one + two * a[1][1] - tr, one + two * a[2][2] - tr);
     let s = T::splat(0.5) * x.sqrt();
     let f = T::splat(0.25) / s;
     let (d12, d20, d01) = (a[1][2] - a[2][1], a[2][0] - a[0][2], a[0][1] - a[1][0]);
     let (p01, p02, p12) = (a[0][1] + a[1][0], a[0][2] + a[2][0], a[1][2] + a[2][1]);
     let q = [
-        pick(m, d12 * f, s, p01 * f, p02 * f),
-        pick(m, d20 * f, p01 * f, s, p12 * f),
-        pick(m, d01 * f, p02 * f, p12 * f, s),
-        pick(m, s, d12 * f, d20 * f, d01 * f),
+        pick(d12 * f, s, p01 * f, p02 * f),
+        pick(d20 * f, p01 * f, s, p12 * f),
+        pick(d01 * f, p02 * f, p12 * f, s),
+        pick(s, d12 * f, d20 * f, d01 * f),
     ];
     // nalgebra's normalize: divided by the root of its 4-vector dot product, which sums
     // (q1^2 + q3^2) + (q2^2 + q4^2).
     let n = ((q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3])).sqrt();
-    let q = [q[0] / n, q[1] / n, q[2] / n, q[3] / n];
+    let q = q.map(|c| c / n);
     let neg = q[3].is_negative();
-    [T::select(neg, -q[0], q[0]), T::select(neg, -q[1], q[1]), T::select(neg, -q[2], q[2]), T::select(neg, -q[3], q[3])]
+    q.map(|c| T::select(neg, -c, c))
 }
 
 /// `Omega(w)` of the kinematics `dq/dt = 1/2 Omega(w) q` (seed eq. 7).

@@ -291,27 +291,18 @@ impl<T: Real> Frame<T> {
     /// [`MIN_VECTOR_NORM`], more than [`MIN_SIN_SEPARATION`] apart.
     #[inline(always)]
     fn valid(&self, v1: &V3<T>, v2: &V3<T>) -> T::Mask {
-        #[inline(always)]
-        fn finite<T: Real>(v: &V3<T>) -> T::Mask {
-            T::and(v.x.is_finite(), T::and(v.y.is_finite(), v.z.is_finite()))
-        }
-        let (min_norm, min_sin) = (T::splat(MIN_VECTOR_NORM), T::splat(MIN_SIN_SEPARATION));
-        let lengths = T::and(min_norm.lt(self.n1), min_norm.lt(self.n2));
-        T::and(T::and(finite(v1), finite(v2)), T::and(lengths, min_sin.lt(self.sin)))
+        let finite = |v: &V3<T>| T::and(v.x.is_finite(), T::and(v.y.is_finite(), v.z.is_finite()));
+        let above = |x: T, min: f64| T::splat(min).lt(x);
+        let lengths = T::and(above(self.n1, MIN_VECTOR_NORM), above(self.n2, MIN_VECTOR_NORM));
+        T::and(T::and(finite(v1), finite(v2)), T::and(lengths, above(self.sin, MIN_SIN_SEPARATION)))
     }
 }
 
 /// `[b1 b2 b3] [n1 n2 n3]^T` row by row, with nalgebra's sums for the product of the two
 /// frame matrices: `A_ij = (b1_i n1_j + b2_i n2_j) + b3_i n3_j` (tested bit for bit).
-/// (Written with `inline(always)` functions only: neither closures nor `array::from_fn`
-/// are always inlined into the batch's AVX2 code, and what is not runs without AVX2.)
 #[inline(always)]
 fn triad_rows<T: Real>(b: &[V3<T>; 3], n: &[V3<T>; 3]) -> [[T; 3]; 3] {
-    #[inline(always)]
-    fn e<T: Real>(b: &[V3<T>; 3], n: &[V3<T>; 3], i: usize, j: usize) -> T {
-        b[0].get(i) * n[0].get(j) + b[1].get(i) * n[1].get(j) + b[2].get(i) * n[2].get(j)
-    }
-    [[e(b, n, 0, 0), e(b, n, 0, 1), e(b, n, 0, 2)], [e(b, n, 1, 0), e(b, n, 1, 1), e(b, n, 1, 2)], [e(b, n, 2, 0), e(b, n, 2, 1), e(b, n, 2, 2)]]
+    std::array::from_fn(|i| std::array::from_fn(|j| b[0].get(i) * n[0].get(j) + b[1].get(i) * n[1].get(j) + b[2].get(i) * n[2].get(j)))
 }
 
 fn finite(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<(), DeterminationError> {

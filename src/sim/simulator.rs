@@ -147,74 +147,52 @@ struct Solved {
 }
 
 /// A batch's fix requests solved together: the Sun fixes of its runs and their
-/// acquisition fixes side by side in four or eight lanes (AVX2 where the CPU has it),
-/// each lane bit for bit [`FixRequest::solve`] (tested in `fsw::determination`). The
-/// square roots and divisions of TRIAD and Shepperd's quaternion form one dependent chain
-/// per fix; in lanes the chains advance together. A lone request is solved alone.
+/// acquisition fixes side by side in eight lanes (AVX2 where the CPU has it), each lane
+/// bit for bit [`FixRequest::solve`] (tested in `fsw::determination`). The square roots
+/// and divisions of TRIAD and Shepperd's quaternion form one dependent chain per fix;
+/// in lanes eight chains advance together.
 fn solve_fixes(isa: Isa, fixes: &[Fixes; LANES], min_sep_sin: &[f64; LANES]) -> [Solved; LANES] {
-    // Requests packed in order, each with its run and kind (true: the Sun fix).
-    let mut slots = [(0, false); 2 * LANES];
-    let mut requests = [None; 2 * LANES];
-    let mut mins = [0.0; 2 * LANES];
-    let mut n = 0;
-    for (i, f) in fixes.iter().enumerate() {
-        for (sun, r) in [(true, f.sun), (false, f.acquisition)] {
-            if r.is_some() {
-                (slots[n], requests[n], mins[n]) = ((i, sun), r, min_sep_sin[i]);
-                n += 1;
-            }
-        }
-    }
-    let results: [Option<Quat>; 2 * LANES] = match n {
-        0 => [None; 2 * LANES],
-        1 => std::array::from_fn(|j| requests[j].and_then(|r| r.solve(mins[j]))),
-        2..=LANES => fixes_in_lanes::<LANES, { 2 * LANES }>(isa, &requests, &mins),
-        _ => fixes_in_lanes::<{ 2 * LANES }, { 2 * LANES }>(isa, &requests, &mins),
-    };
+    type Fix8 = Lanes<{ 2 * LANES }>;
+    let requests: [Option<FixRequest>; 2 * LANES] =
+        std::array::from_fn(|j| if j < LANES { fixes[j].sun } else { fixes[j - LANES].acquisition });
     let mut out = [Solved::default(); LANES];
-    for (&(i, sun), fix) in slots.iter().zip(results).take(n) {
-        if sun {
-            out[i].sun = fix;
-        } else {
-            out[i].acquisition = Some(fix);
-        }
+    if requests.iter().all(Option::is_none) {
+        return out;
     }
-    out
-}
-
-/// The first `N` of `requests` (`N <= M`) solved in `N` lanes ([`triad_fix`]); lanes
-/// without a request solve a valid stand-in whose result is dropped.
-fn fixes_in_lanes<const N: usize, const M: usize>(isa: Isa, requests: &[Option<FixRequest>; M], mins: &[f64; M]) -> [Option<Quat>; M] {
+    // Lanes without a request solve a valid stand-in, ignored.
     let idle = FixRequest { b1: Vector3::x(), b2: Vector3::y(), r1: Vector3::x(), r2: Vector3::y() };
-    let mut v = [V3::<Lanes<N>>::broadcast(&V3::zero()); 4];
-    for j in 0..N {
-        let r = requests[j].as_ref().unwrap_or(&idle);
+    let mut v = [V3::<Fix8>::broadcast(&V3::zero()); 4];
+    for (j, r) in requests.iter().enumerate() {
+        let r = r.as_ref().unwrap_or(&idle);
         for (k, x) in [r.b1, r.b2, r.r1, r.r2].iter().enumerate() {
             v[k].set_lane(j, &x.into());
         }
     }
-    let mut min = Lanes([0.0; N]);
-    min.0.copy_from_slice(&mins[..N]);
+    let min = Lanes(std::array::from_fn(|j| min_sep_sin[j % LANES]));
     #[inline(always)]
-    fn solve<const N: usize>(v: &[V3<Lanes<N>>; 4], min: Lanes<N>, q: &mut [Lanes<N>; 4], ok: &mut [bool; N]) {
+    fn solve(v: &[V3<Fix8>; 4], min: Fix8, q: &mut [Fix8; 4], ok: &mut [bool; 2 * LANES]) {
         (*q, *ok) = triad_fix(v[0], v[1], v[2], v[3], min);
     }
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn solve_avx2<const N: usize>(v: &[V3<Lanes<N>>; 4], min: Lanes<N>, q: &mut [Lanes<N>; 4], ok: &mut [bool; N]) {
+    fn solve_avx2(v: &[V3<Fix8>; 4], min: Fix8, q: &mut [Fix8; 4], ok: &mut [bool; 2 * LANES]) {
         solve(v, min, q, ok)
     }
-    let (mut q, mut ok) = ([Lanes([0.0; N]); 4], [false; N]);
+    let (mut q, mut ok) = ([Fix8::splat(0.0); 4], [false; 2 * LANES]);
     match isa {
         Isa::Baseline => solve(&v, min, &mut q, &mut ok),
         // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { solve_avx2(&v, min, &mut q, &mut ok) },
     }
-    let mut out = [None; M];
-    for j in 0..N {
-        if requests[j].is_some() && ok[j] {
-            out[j] = Some(Vector4::new(q[0].0[j], q[1].0[j], q[2].0[j], q[3].0[j]));
+    for (j, r) in requests.iter().enumerate() {
+        if r.is_some() {
+            let fix = ok[j].then(|| Vector4::new(q[0].0[j], q[1].0[j], q[2].0[j], q[3].0[j]));
+            if j < LANES {
+                out[j].sun = fix;
+            } else {
+                out[j - LANES].acquisition = Some(fix);
+            }
         }
     }
     out
