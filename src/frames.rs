@@ -12,7 +12,6 @@
 //! (scalar first, Hamilton product) is never used so that no boundary can mix the two.
 //! Composition follows Shuster's product, `A(p (x) q) = A(p) A(q)`.
 
-use crate::dynamics::lanes::Real;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 /// Scalar-last quaternion `[q1, q2, q3, q4]`.
@@ -73,55 +72,61 @@ pub fn attitude_matrix(q: &Quat) -> Matrix3<f64> {
 }
 
 /// Quaternion of an attitude matrix (Shepperd's method, numerically safe for every
-/// rotation), normalised, with the sign chosen so that `q4 >= 0`; see [`shepperd`].
+/// rotation), normalised, with the sign chosen so that `q4 >= 0`.
 pub fn quat_from_matrix(a: &Matrix3<f64>) -> Quat {
-    Vector4::from(shepperd(&std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]))))
-}
-
-/// Shepperd's method over [`Real`] (one attitude, or one per lane of a batch), with the
-/// matrix given row by row. Of `4 q4^2 = 1 + tr A` and `4 qk^2 = 1 + 2 A_kk - tr A`, the
-/// largest (the first of equals) is taken under the square root, and the other three
-/// components come from sums and differences of the off-diagonal entries divided by it:
-///
-/// ```text
-/// 4 q4 q1 = A23 - A32,  4 q4 q2 = A31 - A13,  4 q4 q3 = A12 - A21,
-/// 4 q1 q2 = A12 + A21,  4 q1 q3 = A13 + A31,  4 q2 q3 = A23 + A32.
-/// ```
-///
-/// A batch forms the four cases' candidates and selects each lane's: the same operations
-/// on the chosen values as the single case alone, so each lane is bit for bit the `f64`
-/// result (tested against the branching form).
-#[inline(always)]
-pub(crate) fn shepperd<T: Real>(a: &[[T; 3]; 3]) -> [T; 4] {
-    let one = T::splat(1.0);
-    let two = T::splat(2.0);
-    // nalgebra's trace, (A11 + A22) + A33 (its leading 0 + A11 changes no value that
-    // is used: -0 and +0 give the same square roots and comparisons).
-    let tr = a[0][0] + a[1][1] + a[2][2];
-    // Index of the largest of [tr, A11, A22, A33], the first of equals (strict >).
-    let m1 = tr.lt(a[0][0]);
-    let best = T::select(m1, a[0][0], tr);
-    let m2 = best.lt(a[1][1]);
-    let best = T::select(m2, a[1][1], best);
-    let m3 = best.lt(a[2][2]);
-    let pick = |c0: T, c1: T, c2: T, c3: T| T::select(m3, c3, T::select(m2, c2, T::select(m1, c1, c0)));
-    let x = pick(one + tr, one + two * a[0][0] - tr, one + two * a[1][1] - tr, one + two * a[2][2] - tr);
-    let s = T::splat(0.5) * x.sqrt();
-    let f = T::splat(0.25) / s;
-    let (d12, d20, d01) = (a[1][2] - a[2][1], a[2][0] - a[0][2], a[0][1] - a[1][0]);
-    let (p01, p02, p12) = (a[0][1] + a[1][0], a[0][2] + a[2][0], a[1][2] + a[2][1]);
-    let q = [
-        pick(d12 * f, s, p01 * f, p02 * f),
-        pick(d20 * f, p01 * f, s, p12 * f),
-        pick(d01 * f, p02 * f, p12 * f, s),
-        pick(s, d12 * f, d20 * f, d01 * f),
-    ];
-    // nalgebra's normalize: divided by the root of its 4-vector dot product, which sums
-    // (q1^2 + q3^2) + (q2^2 + q4^2).
-    let n = ((q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3])).sqrt();
-    let q = q.map(|c| c / n);
-    let neg = q[3].is_negative();
-    q.map(|c| T::select(neg, -c, c))
+    let tr = a.trace();
+    // Pick the largest of 4 q4^2, 4 q1^2, 4 q2^2, 4 q3^2 to divide by.
+    let cands = [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]];
+    let mut i = 0;
+    for k in 1..4 {
+        if cands[k] > cands[i] {
+            i = k;
+        }
+    }
+    let q = match i {
+        0 => {
+            let s = 0.5 * (1.0 + tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                (a[(1, 2)] - a[(2, 1)]) * f,
+                (a[(2, 0)] - a[(0, 2)]) * f,
+                (a[(0, 1)] - a[(1, 0)]) * f,
+                s,
+            )
+        }
+        1 => {
+            let s = 0.5 * (1.0 + 2.0 * a[(0, 0)] - tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                s,
+                (a[(0, 1)] + a[(1, 0)]) * f,
+                (a[(0, 2)] + a[(2, 0)]) * f,
+                (a[(1, 2)] - a[(2, 1)]) * f,
+            )
+        }
+        2 => {
+            let s = 0.5 * (1.0 + 2.0 * a[(1, 1)] - tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                (a[(0, 1)] + a[(1, 0)]) * f,
+                s,
+                (a[(1, 2)] + a[(2, 1)]) * f,
+                (a[(2, 0)] - a[(0, 2)]) * f,
+            )
+        }
+        _ => {
+            let s = 0.5 * (1.0 + 2.0 * a[(2, 2)] - tr).sqrt();
+            let f = 0.25 / s;
+            Vector4::new(
+                (a[(0, 2)] + a[(2, 0)]) * f,
+                (a[(1, 2)] + a[(2, 1)]) * f,
+                s,
+                (a[(0, 1)] - a[(1, 0)]) * f,
+            )
+        }
+    };
+    let q = q.normalize();
+    if q[3] < 0.0 { -q } else { q }
 }
 
 /// `Omega(w)` of the kinematics `dq/dt = 1/2 Omega(w) q` (seed eq. 7).
@@ -244,66 +249,8 @@ pub fn r1(angle: f64) -> Matrix3<f64> {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
-
-    /// The branching form of Shepperd's method that `shepperd` replaced: the oracle of
-    /// its bit-for-bit test.
-    pub(crate) fn quat_from_matrix_branching(a: &Matrix3<f64>) -> Quat {
-        let tr = a.trace();
-        // Pick the largest of 4 q4^2, 4 q1^2, 4 q2^2, 4 q3^2 to divide by.
-        let cands = [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]];
-        let mut i = 0;
-        for k in 1..4 {
-            if cands[k] > cands[i] {
-                i = k;
-            }
-        }
-        let q = match i {
-            0 => {
-                let s = 0.5 * (1.0 + tr).sqrt();
-                let f = 0.25 / s;
-                Vector4::new(
-                    (a[(1, 2)] - a[(2, 1)]) * f,
-                    (a[(2, 0)] - a[(0, 2)]) * f,
-                    (a[(0, 1)] - a[(1, 0)]) * f,
-                    s,
-                )
-            }
-            1 => {
-                let s = 0.5 * (1.0 + 2.0 * a[(0, 0)] - tr).sqrt();
-                let f = 0.25 / s;
-                Vector4::new(
-                    s,
-                    (a[(0, 1)] + a[(1, 0)]) * f,
-                    (a[(0, 2)] + a[(2, 0)]) * f,
-                    (a[(1, 2)] - a[(2, 1)]) * f,
-                )
-            }
-            2 => {
-                let s = 0.5 * (1.0 + 2.0 * a[(1, 1)] - tr).sqrt();
-                let f = 0.25 / s;
-                Vector4::new(
-                    (a[(0, 1)] + a[(1, 0)]) * f,
-                    s,
-                    (a[(1, 2)] + a[(2, 1)]) * f,
-                    (a[(2, 0)] - a[(0, 2)]) * f,
-                )
-            }
-            _ => {
-                let s = 0.5 * (1.0 + 2.0 * a[(2, 2)] - tr).sqrt();
-                let f = 0.25 / s;
-                Vector4::new(
-                    (a[(0, 2)] + a[(2, 0)]) * f,
-                    (a[(1, 2)] + a[(2, 1)]) * f,
-                    s,
-                    (a[(0, 1)] - a[(1, 0)]) * f,
-                )
-            }
-        };
-        let q = q.normalize();
-        if q[3] < 0.0 { -q } else { q }
-    }
 
     fn some_quats() -> Vec<Quat> {
         vec![
@@ -356,50 +303,6 @@ pub(crate) mod tests {
         let vb = a * Vector3::x();
         assert!((vb - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-15);
         assert!((a - r3(std::f64::consts::FRAC_PI_2)).norm() < 1e-15);
-    }
-
-    /// Shepperd's method over `Real` is the branching form bit for bit, in `f64` and in
-    /// each lane of a batch: on rotation matrices of random attitudes (each of the four
-    /// cases is taken: near-identity, and half turns about each axis), on the same
-    /// matrices with a perturbation of 1e-9 (TRIAD's matrices are orthonormal only to
-    /// round-off), on ties between diagonal entries, and on arbitrary matrices.
-    #[test]
-    fn shepperd_in_lanes_equals_the_branching_form_bit_for_bit() {
-        use crate::dynamics::lanes::Lanes;
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let mut mats = vec![Matrix3::identity(), Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0)];
-        mats.push(Matrix3::new(0.5, 0.1, 0.2, 0.3, 0.5, 0.4, 0.7, 0.8, 0.5));
-        for _ in 0..4000 {
-            let q = Vector4::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
-            let mut a = attitude_matrix(&q.normalize());
-            mats.push(a);
-            a[(rng.random_range(0..3), rng.random_range(0..3))] += 1e-9 * rng.random_range(-1.0..1.0);
-            mats.push(a);
-            mats.push(Matrix3::from_fn(|_, _| rng.random_range(-1.0..1.0)));
-        }
-        let mut cases = [0usize; 4];
-        let bits = |q: &Quat| q.map(f64::to_bits);
-        for chunk in mats.chunks_exact(4) {
-            let mut rows = [[Lanes([0.0; 4]); 3]; 3];
-            for (l, a) in chunk.iter().enumerate() {
-                let want = quat_from_matrix_branching(a);
-                assert_eq!(bits(&quat_from_matrix(a)), bits(&want), "{a}");
-                for i in 0..3 {
-                    for j in 0..3 {
-                        rows[i][j].0[l] = a[(i, j)];
-                    }
-                }
-                let c = [a.trace(), a[(0, 0)], a[(1, 1)], a[(2, 2)]];
-                cases[(1..4).fold(0, |b, k| if c[k] > c[b] { k } else { b })] += 1;
-            }
-            let q = shepperd(&rows);
-            for (l, a) in chunk.iter().enumerate() {
-                let got = Vector4::from(q.map(|c| c.0[l]));
-                assert_eq!(bits(&got), bits(&quat_from_matrix_branching(a)), "lane {l}: {a}");
-            }
-        }
-        assert!(cases.iter().all(|n| *n > 100), "every case taken: {cases:?}");
     }
 
     #[test]

@@ -30,10 +30,6 @@ pub trait Real:
     fn is_nonzero(self) -> Self::Mask;
     /// `self < o` on each lane (false where either is NaN, as for `f64`).
     fn lt(self, o: Self) -> Self::Mask;
-    /// `self >= o` on each lane (false where either is NaN, as for `f64`).
-    fn ge(self, o: Self) -> Self::Mask;
-    /// Neither NaN nor infinite, lane by lane.
-    fn is_finite(self) -> Self::Mask;
     /// Both masks true, lane by lane.
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// `f` applied to each lane's value (functions of the platform's libm, `exp` and the
@@ -73,14 +69,6 @@ impl Real for f64 {
     #[inline(always)]
     fn lt(self, o: Self) -> bool {
         self < o
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> bool {
-        self >= o
-    }
-    #[inline(always)]
-    fn is_finite(self) -> bool {
-        f64::is_finite(self)
     }
     #[inline(always)]
     fn and(a: bool, b: bool) -> bool {
@@ -187,22 +175,6 @@ impl<const N: usize> Real for Lanes<N> {
         let mut m = [false; N];
         for i in 0..N {
             m[i] = self.0[i] < o.0[i];
-        }
-        m
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> [bool; N] {
-        let mut m = [false; N];
-        for i in 0..N {
-            m[i] = self.0[i] >= o.0[i];
-        }
-        m
-    }
-    #[inline(always)]
-    fn is_finite(self) -> [bool; N] {
-        let mut m = [false; N];
-        for i in 0..N {
-            m[i] = self.0[i].is_finite();
         }
         m
     }
@@ -441,8 +413,6 @@ mod tests {
         same(Lanes::select(a.is_negative(), a, b), &|x, y| if x < 0.0 { x } else { y });
         same(Lanes::select(a.is_nonzero(), a, b), &|x, y| if x != 0.0 { x } else { y });
         same(Lanes::select(a.lt(b), a, b), &|x, y| if x < y { x } else { y });
-        same(Lanes::select(a.ge(b), a, b), &|x, y| if x >= y { x } else { y });
-        same(Lanes::select(a.is_finite(), a, b), &|x, y| if x.is_finite() { x } else { y });
         same(Lanes::select(Lanes::<8>::and(a.lt(b), b.is_nonzero()), a, b), &|x, y| if x < y && y != 0.0 { x } else { y });
         same(a.map(f64::exp), &|x, _| x.exp());
         assert!(Lanes::<8>::any(a.is_negative()));

@@ -80,8 +80,7 @@
 use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::lanes::{Real, V3};
-use crate::frames::{Quat, attitude_matrix, quat_compose, quat_from_matrix, quat_propagate, shepperd};
+use crate::frames::{Quat, attitude_matrix, quat_compose, quat_from_matrix, quat_propagate};
 
 /// Smallest accepted `sin` of the angle between two observation directions (in each of
 /// the body and reference sets). Below it the rotation about their common direction is
@@ -265,92 +264,19 @@ fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, 
     Ok(v / n)
 }
 
-/// TRIAD's orthonormal triad of a pair over [`Real`] (one pair, or one per lane), with
-/// the lengths its checks need: `t1 = v1 / |v1|`, `t2 = t1 x u2 / |t1 x u2|` with
-/// `u2 = v2 / |v2|`, `t3 = t1 x t2`, and `sin = |t1 x u2|`.
-struct Frame<T> {
-    cols: [V3<T>; 3],
-    n1: T,
-    n2: T,
-    sin: T,
-}
-
-#[inline(always)]
-fn frame_of<T: Real>(v1: V3<T>, v2: V3<T>) -> Frame<T> {
-    let n1 = v1.norm();
-    let t1 = v1.div(n1);
-    let n2 = v2.norm();
-    let c = t1.cross(v2.div(n2));
-    let sin = c.norm();
-    let t2 = c.div(sin);
-    Frame { cols: [t1, t2, t1.cross(t2)], n1, n2, sin }
-}
-
-impl<T: Real> Frame<T> {
-    /// The checks of [`triad_frame`] as a mask: finite inputs, both longer than
-    /// [`MIN_VECTOR_NORM`], more than [`MIN_SIN_SEPARATION`] apart.
-    #[inline(always)]
-    fn valid(&self, v1: &V3<T>, v2: &V3<T>) -> T::Mask {
-        let finite = |v: &V3<T>| T::and(v.x.is_finite(), T::and(v.y.is_finite(), v.z.is_finite()));
-        let above = |x: T, min: f64| T::splat(min).lt(x);
-        let lengths = T::and(above(self.n1, MIN_VECTOR_NORM), above(self.n2, MIN_VECTOR_NORM));
-        T::and(T::and(finite(v1), finite(v2)), T::and(lengths, above(self.sin, MIN_SIN_SEPARATION)))
+/// The right-handed orthonormal triad `[v1, v1 x v2 / |.|, v1 x (v1 x v2) / |.|]` as
+/// the columns of a matrix.
+fn triad_frame(v1: &Vector3<f64>, v2: &Vector3<f64>, set: VectorSet) -> Result<Matrix3<f64>, DeterminationError> {
+    let t1 = unit(v1, 0, set)?;
+    let u2 = unit(v2, 1, set)?;
+    let c = t1.cross(&u2);
+    let sin_angle = c.norm();
+    if !(sin_angle > MIN_SIN_SEPARATION) {
+        return Err(DeterminationError::ParallelVectors { set, sin_angle });
     }
-}
-
-/// `[b1 b2 b3] [n1 n2 n3]^T` row by row, with nalgebra's sums for the product of the two
-/// frame matrices: `A_ij = (b1_i n1_j + b2_i n2_j) + b3_i n3_j` (tested bit for bit).
-#[inline(always)]
-fn triad_rows<T: Real>(b: &[V3<T>; 3], n: &[V3<T>; 3]) -> [[T; 3]; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| b[0].get(i) * n[0].get(j) + b[1].get(i) * n[1].get(j) + b[2].get(i) * n[2].get(j)))
-}
-
-fn finite(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<(), DeterminationError> {
-    if v.x.is_finite() && v.y.is_finite() && v.z.is_finite() {
-        Ok(())
-    } else {
-        Err(DeterminationError::NonFiniteVector { index, set, vector: [v.x, v.y, v.z] })
-    }
-}
-
-/// The right-handed orthonormal triad `[v1, v1 x v2 / |.|, v1 x (v1 x v2) / |.|]` (see
-/// [`frame_of`]), or why there is none, checked in argument order.
-fn triad_frame(v1: &Vector3<f64>, v2: &Vector3<f64>, set: VectorSet) -> Result<[V3<f64>; 3], DeterminationError> {
-    let f = frame_of::<f64>(v1.into(), v2.into());
-    finite(v1, 0, set)?;
-    if !(f.n1 > MIN_VECTOR_NORM) {
-        return Err(DeterminationError::ZeroVector { index: 0, set, norm: f.n1 });
-    }
-    finite(v2, 1, set)?;
-    if !(f.n2 > MIN_VECTOR_NORM) {
-        return Err(DeterminationError::ZeroVector { index: 1, set, norm: f.n2 });
-    }
-    if !(f.sin > MIN_SIN_SEPARATION) {
-        return Err(DeterminationError::ParallelVectors { set, sin_angle: f.sin });
-    }
-    Ok(f.cols)
-}
-
-/// sin of the angle between two vectors, `|a x b| / (|a| |b|)` (0 when either is zero),
-/// over [`Real`].
-#[inline(always)]
-pub(crate) fn separation_sin<T: Real>(a: V3<T>, b: V3<T>) -> T {
-    let d = a.norm() * b.norm();
-    let zero = T::splat(0.0);
-    T::select(zero.lt(d), a.cross(b).norm() / d, zero)
-}
-
-/// The flight software's TRIAD fix over [`Real`] (one run, or one per lane of a batch):
-/// the attitude from the first pair `b1`/`r1` (matched exactly) and the second `b2`/`r2`,
-/// and whether there is one: the body directions at least `min_sep_sin` apart (see
-/// [`separation_sin`]) and [`triad`]'s checks passed. Each lane is bit for bit
-/// `triad(b1, b2, r1, r2)` where that is `Ok` and the separation holds (tested).
-#[inline(always)]
-pub(crate) fn triad_fix<T: Real>(b1: V3<T>, b2: V3<T>, r1: V3<T>, r2: V3<T>, min_sep_sin: T) -> ([T; 4], T::Mask) {
-    let separated = separation_sin(b1, b2).ge(min_sep_sin);
-    let (fb, fr) = (frame_of(b1, b2), frame_of(r1, r2));
-    let ok = T::and(separated, T::and(fb.valid(&b1, &b2), fr.valid(&r1, &r2)));
-    (shepperd(&triad_rows(&fb.cols, &fr.cols)), ok)
+    let t2 = c / sin_angle;
+    let t3 = t1.cross(&t2);
+    Ok(Matrix3::from_columns(&[t1, t2, t3]))
 }
 
 /// TRIAD attitude matrix `A_BN` (seed algorithm 1). `body1`/`ref1` are the first, most
@@ -365,8 +291,7 @@ pub fn triad_matrix(
 ) -> Result<Matrix3<f64>, DeterminationError> {
     let mb = triad_frame(body1, body2, VectorSet::Body)?;
     let mn = triad_frame(ref1, ref2, VectorSet::Reference)?;
-    let a = triad_rows(&mb, &mn);
-    Ok(Matrix3::from_fn(|i, j| a[i][j]))
+    Ok(mb * mn.transpose())
 }
 
 /// TRIAD attitude quaternion `q_BN` (`q4 >= 0`); see [`triad_matrix`].
@@ -713,101 +638,6 @@ mod tests {
         fn quat(&mut self) -> Quat {
             canonical(Vector4::new(self.normal(), self.normal(), self.normal(), self.normal()))
         }
-    }
-
-    /// The nalgebra form of TRIAD that the `Real` form replaced (frames as matrices of
-    /// `unit` columns, their product, the branching Shepperd), and the simulator's former
-    /// separation check: the oracles of the bit-for-bit test below.
-    fn triad_nalgebra(b1: &Vector3<f64>, b2: &Vector3<f64>, r1: &Vector3<f64>, r2: &Vector3<f64>) -> Result<Quat, DeterminationError> {
-        let frame = |v1: &Vector3<f64>, v2: &Vector3<f64>, set| -> Result<Matrix3<f64>, DeterminationError> {
-            let t1 = unit(v1, 0, set)?;
-            let u2 = unit(v2, 1, set)?;
-            let c = t1.cross(&u2);
-            let sin_angle = c.norm();
-            if !(sin_angle > MIN_SIN_SEPARATION) {
-                return Err(DeterminationError::ParallelVectors { set, sin_angle });
-            }
-            let t2 = c / sin_angle;
-            Ok(Matrix3::from_columns(&[t1, t2, t1.cross(&t2)]))
-        };
-        let a = frame(b1, b2, VectorSet::Body)? * frame(r1, r2, VectorSet::Reference)?.transpose();
-        Ok(crate::frames::tests::quat_from_matrix_branching(&a))
-    }
-
-    fn separation_sin_nalgebra(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-        let d = a.norm() * b.norm();
-        if d > 0.0 { a.cross(b).norm() / d } else { 0.0 }
-    }
-
-    /// TRIAD over `Real` is the nalgebra form bit for bit: `triad` (errors included) and
-    /// the flight software's fix in `f64` and in each of eight lanes, whose mask is true
-    /// exactly where the separation check and `triad` both pass. Inputs: random
-    /// directions of random lengths (1e-13 to 1e5: field in tesla, unit directions),
-    /// pairs 1e-7 to 20 deg apart (around the 10 deg separation limit and TRIAD's own
-    /// 1e-6), zero, NaN and infinite vectors.
-    #[test]
-    fn triad_fix_in_lanes_equals_the_nalgebra_form_bit_for_bit() {
-        use crate::dynamics::lanes::Lanes;
-        let mut rng = Rng::new(41);
-        let min_sep = 10f64.to_radians().sin();
-        let vector = |rng: &mut Rng, other: &Vector3<f64>| -> Vector3<f64> {
-            let len = 10f64.powf(rng.uniform() * 18.0 - 13.0);
-            match (rng.next_u64() % 40) as u32 {
-                0 => Vector3::zeros(),
-                1 => Vector3::new(f64::NAN, 1.0, 0.0),
-                2 => Vector3::new(0.0, f64::INFINITY, 1.0),
-                3..=14 => {
-                    // Near the other direction: 1e-7 to 20 deg away.
-                    let angle = 10f64.powf(rng.uniform() * 8.3 - 7.0).to_radians();
-                    let axis = other.cross(&rng.unit_vector()).normalize();
-                    let q = quat_from_axis_angle(&axis, angle);
-                    attitude_matrix(&q) * other.normalize() * len
-                }
-                _ => rng.unit_vector() * len,
-            }
-        };
-        let (mut passed, mut failed) = (0, 0);
-        for _ in 0..3000 {
-            let mut lanes = [[Lanes([0.0; 8]); 3]; 4];
-            let mut want = Vec::new();
-            for l in 0..8 {
-                let b1 = rng.unit_vector() * 10f64.powf(rng.uniform() * 6.0 - 5.0);
-                let b2 = vector(&mut rng, &b1);
-                let r1 = rng.unit_vector();
-                let r2 = vector(&mut rng, &r1);
-                let old = triad_nalgebra(&b1, &b2, &r1, &r2);
-                let bits = |q: &Quat| q.map(f64::to_bits);
-                match (&old, triad(&b1, &b2, &r1, &r2)) {
-                    (Ok(a), Ok(b)) => assert_eq!(bits(a), bits(&b)),
-                    (Err(a), Err(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}")),
-                    (a, b) => panic!("{a:?} vs {b:?}"),
-                }
-                let fix = if separation_sin_nalgebra(&b1, &b2) >= min_sep { old.ok() } else { None };
-                let (q1, ok1) = triad_fix::<f64>((&b1).into(), (&b2).into(), (&r1).into(), (&r2).into(), min_sep);
-                assert_eq!(ok1, fix.is_some(), "{b1} {b2} {r1} {r2}");
-                if let Some(q) = fix {
-                    assert_eq!(q1.map(f64::to_bits), <[u64; 4]>::from(bits(&q)));
-                    passed += 1;
-                } else {
-                    failed += 1;
-                }
-                for (k, v) in [b1, b2, r1, r2].iter().enumerate() {
-                    for c in 0..3 {
-                        lanes[k][c].0[l] = v[c];
-                    }
-                }
-                want.push(fix);
-            }
-            let v = |k: usize| V3 { x: lanes[k][0], y: lanes[k][1], z: lanes[k][2] };
-            let (q, ok) = triad_fix(v(0), v(1), v(2), v(3), Lanes::splat(min_sep));
-            for (l, w) in want.iter().enumerate() {
-                assert_eq!(ok[l], w.is_some(), "lane {l}");
-                if let Some(w) = w {
-                    assert_eq!(q.map(|c| c.0[l].to_bits()), <[u64; 4]>::from(w.map(f64::to_bits)), "lane {l}");
-                }
-            }
-        }
-        assert!(passed > 4000 && failed > 4000, "{passed} fixes, {failed} refused");
     }
 
     /// Test attitudes: identity, hand-picked, exact and near 180-degree rotations

@@ -18,7 +18,7 @@
 //! the step stay run by run.
 
 use crate::dynamics::gyrostat::State;
-use crate::dynamics::lanes::{lane_struct, Lane, Lanes, Real, V3};
+use crate::dynamics::lanes::{lane_struct, Lane, Real, V3};
 use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES};
 use crate::dynamics::torques;
 use crate::env::{BatchEnvironment, EnvError, EnvSample, Environment, Sample};
@@ -28,7 +28,7 @@ use crate::fsw::control::{
     default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target, sun_tracking_torque,
     wheel_command, DipoleSaturation, RateTerm, TrackingGains,
 };
-use crate::fsw::determination::{determine, separation_sin, triad, triad_fix, Method, Observation};
+use crate::fsw::determination::{determine, Method, Observation};
 use crate::fsw::modes::{Mode, ModeLogic};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
 use crate::sim::record::{RunOutcome, StatsAcc, Status, Trajectory, NCOLS};
@@ -101,117 +101,9 @@ struct Fsw {
 }
 
 /// sin of the angle between two vectors, |a x b| / (|a| |b|) (0 for a zero vector).
-fn separation(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    separation_sin::<f64>(a.into(), b.into())
-}
-
-/// A TRIAD fix the flight software asks for: two body directions, the first matched
-/// exactly, and their reference directions ([`triad_fix`]).
-#[derive(Debug, Clone, Copy)]
-struct FixRequest {
-    b1: Vector3<f64>,
-    b2: Vector3<f64>,
-    r1: Vector3<f64>,
-    r2: Vector3<f64>,
-}
-
-impl FixRequest {
-    /// The fix alone: the attitude, or None when the body directions are within the
-    /// least separation or TRIAD refuses them.
-    fn solve(&self, min_sep_sin: f64) -> Option<Quat> {
-        if separation(&self.b1, &self.b2) >= min_sep_sin {
-            triad(&self.b1, &self.b2, &self.r1, &self.r2).ok()
-        } else {
-            None
-        }
-    }
-}
-
-/// The TRIAD fixes a flight-software cycle may take, asked for by the first half of a
-/// step and solved before its second half (by a batch in lanes, [`solve_fixes`]): the
-/// Sun/nadir fix, and the magnetometer/nadir acquisition fix wherever it can be needed
-/// if the Sun fix is not made.
-#[derive(Debug, Clone, Copy, Default)]
-struct Fixes {
-    sun: Option<FixRequest>,
-    acquisition: Option<FixRequest>,
-}
-
-/// What became of them: the Sun fix's attitude (None: none asked for, or refused), and
-/// the acquisition fix's when it was solved ahead (None: not solved; the second half
-/// solves it if it is needed).
-#[derive(Debug, Clone, Copy, Default)]
-struct Solved {
-    sun: Option<Quat>,
-    acquisition: Option<Option<Quat>>,
-}
-
-/// A batch's fix requests solved together: the Sun fixes of its runs and their
-/// acquisition fixes side by side in eight lanes (AVX2 where the CPU has it), each lane
-/// bit for bit [`FixRequest::solve`] (tested in `fsw::determination`). The square roots
-/// and divisions of TRIAD and Shepperd's quaternion form one dependent chain per fix;
-/// in lanes eight chains advance together.
-fn solve_fixes(isa: Isa, fixes: &[Fixes; LANES], min_sep_sin: &[f64; LANES]) -> [Solved; LANES] {
-    type Fix8 = Lanes<{ 2 * LANES }>;
-    let requests: [Option<FixRequest>; 2 * LANES] =
-        std::array::from_fn(|j| if j < LANES { fixes[j].sun } else { fixes[j - LANES].acquisition });
-    let mut out = [Solved::default(); LANES];
-    if requests.iter().all(Option::is_none) {
-        return out;
-    }
-    // Lanes without a request solve a valid stand-in, ignored.
-    let idle = FixRequest { b1: Vector3::x(), b2: Vector3::y(), r1: Vector3::x(), r2: Vector3::y() };
-    let mut v = [V3::<Fix8>::broadcast(&V3::zero()); 4];
-    for (j, r) in requests.iter().enumerate() {
-        let r = r.as_ref().unwrap_or(&idle);
-        for (k, x) in [r.b1, r.b2, r.r1, r.r2].iter().enumerate() {
-            v[k].set_lane(j, &x.into());
-        }
-    }
-    let min = Lanes(std::array::from_fn(|j| min_sep_sin[j % LANES]));
-    #[inline(always)]
-    fn solve(v: &[V3<Fix8>; 4], min: Fix8, q: &mut [Fix8; 4], ok: &mut [bool; 2 * LANES]) {
-        (*q, *ok) = triad_fix(v[0], v[1], v[2], v[3], min);
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn solve_avx2(v: &[V3<Fix8>; 4], min: Fix8, q: &mut [Fix8; 4], ok: &mut [bool; 2 * LANES]) {
-        solve(v, min, q, ok)
-    }
-    let (mut q, mut ok) = ([Fix8::splat(0.0); 4], [false; 2 * LANES]);
-    match isa {
-        Isa::Baseline => solve(&v, min, &mut q, &mut ok),
-        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { solve_avx2(&v, min, &mut q, &mut ok) },
-    }
-    for (j, r) in requests.iter().enumerate() {
-        if r.is_some() {
-            let fix = ok[j].then(|| Vector4::new(q[0].0[j], q[1].0[j], q[2].0[j], q[3].0[j]));
-            if j < LANES {
-                out[j].sun = fix;
-            } else {
-                out[j - LANES].acquisition = Some(fix);
-            }
-        }
-    }
-    out
-}
-
-/// The magnetometer/nadir fix of acquisition: the measured field against the onboard
-/// model, and the held nadir carried to now.
-fn acquisition_request(fsw: &Fsw, nadir: &Held, env: &EnvSample) -> FixRequest {
-    FixRequest { b1: fsw.b_meas, b2: nadir.body_now(), r1: env.b_n, r2: nadir.reference }
-}
-
-/// What the first half of a step hands its second half ([`Run::sense`], [`Run::act`]):
-/// the field and the Sun direction in the body frame, and whether the flight software
-/// runs this step.
-#[derive(Debug, Clone, Copy, Default)]
-struct Stage {
-    b_b: Vector3<f64>,
-    sun_b: Vector3<f64>,
-    fsw_due: bool,
+fn separation_sin(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = a.norm() * b.norm();
+    if d > 0.0 { a.cross(b).norm() / d } else { 0.0 }
 }
 
 /// A unit-vector measurement the flight software holds between samples, carried into the
@@ -588,7 +480,6 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
         let mut input = StepInput::<Batch>::broadcast(&group[0].initial_part().with(held_env(&first, &group[0].switches())));
         let mut active = [false; LANES];
         active[..group.len()].fill(true);
-        let min_sep_sin: [f64; LANES] = std::array::from_fn(|i| group[i.min(group.len() - 1)].min_separation_sin);
         loop {
             let times: [Option<f64>; LANES] =
                 std::array::from_fn(|i| if active[i] { runs[i].next_time() } else { None });
@@ -607,27 +498,13 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
                     held_env(&env, &switches).store(&mut input);
                 }
             }
-            // The first halves of the runs' steps, their fixes solved together, the
-            // second halves.
-            let mut fixes = [Fixes::default(); LANES];
-            let samples: [EnvSample; LANES] = std::array::from_fn(|i| EnvSample::from(&env.lane(i)));
+            let mut idle = [false; LANES];
             for (i, run) in runs.iter_mut().enumerate() {
                 if times[i].is_none() {
                     active[i] = false;
                     continue;
                 }
-                match run.sense(&samples[i]) {
-                    Some(f) => fixes[i] = f,
-                    None => active[i] = false,
-                }
-            }
-            let solved = solve_fixes(isa, &fixes, &min_sep_sin);
-            let mut idle = [false; LANES];
-            for (i, run) in runs.iter_mut().enumerate() {
-                if !active[i] {
-                    continue;
-                }
-                match run.act(&samples[i], &fixes[i], solved[i]) {
+                match run.begin_step(&EnvSample::from(&env.lane(i))) {
                     Some(part) => {
                         idle[i] = part.idle();
                         part.set_lane(&mut input, i);
@@ -689,8 +566,6 @@ struct Run<'a> {
     sun_due: Every,
     fsw_every: Every,
     sample_due: Every,
-    /// What the step's first half hands its second.
-    stage: Stage,
     /// The step being taken.
     k: u64,
     /// The run has ended (last step recorded, or diverged).
@@ -775,7 +650,6 @@ impl<'a> Run<'a> {
             sun_due: Every::new(sched.sun_sensor),
             fsw_every: Every::new(sched.fsw),
             sample_due: Every::new(sched.sample),
-            stage: Stage::default(),
             k: 0,
             over: false,
         }
@@ -789,18 +663,8 @@ impl<'a> Run<'a> {
     /// Steps 2-5 of the loop at t_k given the environment there (sensors, flight
     /// software, actuators, recording and the step's summary), then the run's part of
     /// what the integration step needs: the state, the wheel command and the dipole. None
-    /// once the run has ended. The step's TRIAD fixes are solved alone here; a batch
-    /// takes the two halves of the step apart and solves its runs' fixes together.
+    /// once the run has ended.
     fn begin_step(&mut self, env: &EnvSample) -> Option<RunPart> {
-        let fixes = self.sense(env)?;
-        let min = self.sim.min_separation_sin;
-        let solved = Solved { sun: fixes.sun.and_then(|r| r.solve(min)), acquisition: None };
-        self.act(env, &fixes, solved)
-    }
-
-    /// The first half of [`Run::begin_step`]: the sensors, and when the flight software
-    /// is due its propagation and the fixes it asks for. None once the run has ended.
-    fn sense(&mut self, env: &EnvSample) -> Option<Fixes> {
         if self.over {
             return None;
         }
@@ -831,24 +695,10 @@ impl<'a> Run<'a> {
             fsw.sun_fresh = fsw.sun.is_some();
         }
 
-        // Flight software, up to its fixes.
+        // Flight software.
         let fsw_due = self.fsw_every.tick();
-        self.stage = Stage { b_b, sun_b, fsw_due };
-        Some(if fsw_due { sim.fsw_prepare(fsw, k, t, self.fsw_dt, env, self.w_sun, self.w_nadir) } else { Fixes::default() })
-    }
-
-    /// The second half of [`Run::begin_step`], given the fixes that [`Run::sense`] asked
-    /// for as solved: the rest of the flight-software cycle, the actuators, recording
-    /// and the summary, and the run's part of the step input.
-    fn act(&mut self, env: &EnvSample, fixes: &Fixes, solved: Solved) -> Option<RunPart> {
-        let sim = self.sim;
-        let (k, dt) = (self.k, sim.dt);
-        let x = self.x;
-        let t = k as f64 * dt;
-        let Stage { b_b, sun_b, fsw_due } = self.stage;
-        let fsw = &mut self.fsw;
         if fsw_due {
-            sim.fsw_finish(fsw, k, t, env, &x, fixes, solved);
+            sim.fsw_cycle(fsw, k, t, self.fsw_dt, env, &x, self.w_sun, self.w_nadir);
             // The estimate refers to the cycle's time: its error is measured then and held
             // until the next cycle.
             self.det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
@@ -985,12 +835,19 @@ impl<'a> Run<'a> {
 
 impl Simulator {
 
-    /// The first part of a flight-software cycle at step `k`: the estimate and the held
-    /// samples propagated, and the TRIAD fixes of the cycle asked for (other
-    /// determination methods are solved here, alone). [`Simulator::fsw_finish`] ends the
-    /// cycle with the fixes solved.
+    /// One flight-software cycle at step `k`.
     #[allow(clippy::too_many_arguments)]
-    fn fsw_prepare(&self, fsw: &mut Fsw, k: u64, t: f64, fsw_dt: f64, env: &EnvSample, w_sun: f64, w_nadir: f64) -> Fixes {
+    fn fsw_cycle(
+        &self,
+        fsw: &mut Fsw,
+        k: u64,
+        t: f64,
+        fsw_dt: f64,
+        env: &EnvSample,
+        x: &State,
+        w_sun: f64,
+        w_nadir: f64,
+    ) {
         // 1. Propagate the estimate and carry the held vectors over the last interval at
         //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
         let w_mid = if k > 0 { 0.5 * (fsw.w_prev + fsw.w_meas) } else { fsw.w_meas };
@@ -1005,22 +862,18 @@ impl Simulator {
             held.carry(&w_mid, t, (&cycle, fsw_dt));
         }
         fsw.w_prev = fsw.w_meas;
-        let mut fixes = Fixes::default();
         // 2. Determination with a fresh Sun sample and the nadir, both carried to now.
         if fsw.sun_fresh {
             fsw.sun_fresh = false;
             if let (Some(sun), Some(nadir)) = (fsw.sun, fsw.nadir) {
                 let (sun_b, nb) = (sun.body_now(), nadir.body_now());
-                if self.method == Method::Triad {
-                    fixes.sun = Some(FixRequest { b1: sun_b, b2: nb, r1: sun.reference, r2: nadir.reference });
-                } else if separation(&sun_b, &nb) >= self.min_separation_sin {
-                    // Near the subsolar point the Sun and nadir are nearly collinear and
-                    // the rotation about them is unobservable (TRIAD's error grows as
-                    // 1/sin(angle)): then no fix is made and the estimate is propagated
-                    // with the gyro. TRIAD's requests are checked the same way.
+                // Near the subsolar point the Sun and nadir are nearly collinear and the
+                // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
+                // Then no fix is made and the estimate is propagated with the gyro.
+                if separation_sin(&sun_b, &nb) >= self.min_separation_sin {
                     let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
                     let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
-                    let result = if self.scenario.fsw.use_magnetometer {
+                    let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
                         let b_sigma = (self.scenario.sensors.magnetometer.noise_density
                             * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
                         .max(1e-9)
@@ -1037,50 +890,26 @@ impl Simulator {
                 }
             }
         }
-        // 3's fix, asked for wherever it can be needed: acquisition as it stands before
-        // this cycle's Sun fix (a Sun fix made now ends acquisition), or no Sun sample.
-        if self.acquiring(fsw, t, env) || self.sunless(fsw) {
-            fixes.acquisition = fsw.nadir.map(|n| acquisition_request(fsw, &n, env));
-        }
-        fixes
-    }
-
-    /// Acquisition: until the first Sun fix, the flight software takes coarse fixes from
-    /// the magnetometer against the onboard field model and the nadir vector, so that
-    /// tracking can turn the Sun into the Sun sensor's view; the same when the Sun has
-    /// been lost: the onboard ephemeris says the Sun is up (no eclipse) but no Sun fix
-    /// has been made for fsw.reacquire_after_s, e.g. because an estimate that drifted in
-    /// the eclipse pointed the Sun sensor away.
-    fn acquiring(&self, fsw: &Fsw, t: f64, env: &EnvSample) -> bool {
+        // 3. Acquisition: until the first Sun fix, take coarse fixes from the magnetometer
+        //    against the onboard field model and the nadir vector, so that tracking can turn
+        //    the Sun into the Sun sensor's view; the same when the Sun has been lost.
+        // Optionally the same fixes replace pure gyro propagation whenever the Sun is out
+        // of view later on (fsw.without_sun), which bounds the drift of an unestimated
+        // gyro bias through eclipses.
+        // Lost: the onboard ephemeris says the Sun is up (no eclipse) but no Sun fix has
+        // been made for fsw.reacquire_after_s, e.g. because an estimate that drifted in the
+        // eclipse pointed the Sun sensor away: acquire again.
         let lost = fsw.last_sun_fix.is_some_and(|t0| !env.eclipse && t - t0 > self.scenario.fsw.reacquire_after_s);
-        (fsw.last_sun_fix.is_none() || lost) && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir
-    }
-
-    /// Optionally the same fixes replace pure gyro propagation whenever the Sun is out of
-    /// view (fsw.without_sun), which bounds the drift of an unestimated gyro bias
-    /// through eclipses.
-    fn sunless(&self, fsw: &Fsw) -> bool {
-        fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir
-    }
-
-    /// The rest of the flight-software cycle that [`Simulator::fsw_prepare`] began, with
-    /// its fixes solved: the Sun fix taken, the acquisition fix where it is needed, the
-    /// mode logic and the control law.
-    #[allow(clippy::too_many_arguments)]
-    fn fsw_finish(&self, fsw: &mut Fsw, k: u64, t: f64, env: &EnvSample, x: &State, fixes: &Fixes, solved: Solved) {
-        if let Some(q) = solved.sun {
-            fsw.q_est = Some(q);
-            fsw.last_sun_fix = Some(t);
-        }
-        // 3. Acquisition or no Sun sample (above): a magnetometer/nadir fix.
-        if self.acquiring(fsw, t, env) || self.sunless(fsw) {
+        let acquiring = (fsw.last_sun_fix.is_none() || lost)
+            && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
+        let sunless = fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
+        if acquiring || sunless {
             if let Some(nadir) = fsw.nadir {
-                let fix = match solved.acquisition {
-                    Some(fix) => fix,
-                    None => fixes.acquisition.unwrap_or_else(|| acquisition_request(fsw, &nadir, env)).solve(self.min_separation_sin),
-                };
-                if let Some(q) = fix {
-                    fsw.q_est = Some(q);
+                let nb = nadir.body_now();
+                if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin {
+                    if let Ok(q) = crate::fsw::determination::triad(&fsw.b_meas, &nb, &env.b_n, &nadir.reference) {
+                        fsw.q_est = Some(q);
+                    }
                 }
             }
         }
