@@ -30,6 +30,11 @@ pub fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     rng
 }
 
+/// Inlined into the samplers, and they into the run loop: a 3-vector returned through
+/// memory and read back with packed loads stalled on store forwarding after each call
+/// (`perf annotate`; 3.4 % of a campaign's time for this one, 1.7 % more for the
+/// samplers).
+#[inline(always)]
 fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng))
 }
@@ -63,6 +68,7 @@ impl Gyro {
         Self { sigma_sample: sigma_n / dt_s.sqrt(), sigma_bias_step: sigma_b * dt_s.sqrt(), bias: bias0, rng }
     }
 
+    #[inline(always)]
     pub fn sample(&mut self, w: &Vector3<f64>) -> Vector3<f64> {
         let mut out = w + self.bias;
         if self.sigma_sample > 0.0 {
@@ -90,6 +96,7 @@ impl Magnetometer {
         Self { sigma: density * (rate_hz / 2.0).sqrt(), bias, rng }
     }
 
+    #[inline(always)]
     pub fn sample(&mut self, b_b: &Vector3<f64>) -> Vector3<f64> {
         let mut out = b_b + self.bias;
         if self.sigma > 0.0 {
