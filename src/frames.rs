@@ -73,6 +73,7 @@ pub fn attitude_matrix(q: &Quat) -> Matrix3<f64> {
 
 /// Quaternion of an attitude matrix (Shepperd's method, numerically safe for every
 /// rotation), normalised, with the sign chosen so that `q4 >= 0`.
+#[inline(always)]
 pub fn quat_from_matrix(a: &Matrix3<f64>) -> Quat {
     let tr = a.trace();
     // Pick the largest of 4 q4^2, 4 q1^2, 4 q2^2, 4 q3^2 to divide by.
