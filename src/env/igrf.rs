@@ -113,6 +113,9 @@ pub struct IgrfModel {
     generation: IgrfGeneration,
     epochs: Vec<f64>,
     sets: Vec<Coefficients>,
+    /// `sets[i + 1] - sets[i]`, entry by entry: the interpolation's differences, formed
+    /// once (the same values it formed at every call).
+    diffs: Vec<Coefficients>,
     first: f64,
     last: f64,
 }
@@ -190,10 +193,24 @@ fn parse_shc(text: &str, generation: IgrfGeneration) -> IgrfModel {
         rows += 1;
     }
     assert_eq!(rows, nmax * (nmax + 2), "IGRF .shc row count");
+    let diffs = sets
+        .windows(2)
+        .map(|ab| {
+            let mut d = ab[1];
+            for n in 0..N1 {
+                for m in 0..N1 {
+                    d.g[n][m] -= ab[0].g[n][m];
+                    d.h[n][m] -= ab[0].h[n][m];
+                }
+            }
+            d
+        })
+        .collect();
     IgrfModel {
         generation,
         epochs,
         sets,
+        diffs,
         first,
         last,
     }
@@ -242,16 +259,15 @@ impl IgrfModel {
             .take_while(|&&t| t <= decimal_year)
             .count();
         let w = (decimal_year - e[i]) / (e[i + 1] - e[i]);
-        let (a, b) = (&self.sets[i], &self.sets[i + 1]);
-        let mut c = Coefficients {
-            nmax: a.nmax.max(b.nmax),
-            g: [[0.0; N1]; N1],
-            h: [[0.0; N1]; N1],
-        };
-        for n in 1..=c.nmax {
-            for m in 0..=n {
-                c.g[n][m] = a.g[n][m] + w * (b.g[n][m] - a.g[n][m]);
-                c.h[n][m] = a.h[n][m] + w * (b.h[n][m] - a.h[n][m]);
+        // a + w (b - a) on every entry: the entries outside 1 <= n <= nmax, m <= n are
+        // zero in both sets and stay zero. Whole arrays, without per-degree bounds, and
+        // without zeroing a result first (a node of the environment takes one).
+        let (a, d) = (&self.sets[i], &self.diffs[i]);
+        let mut c = Coefficients { nmax: a.nmax.max(self.sets[i + 1].nmax), g: a.g, h: a.h };
+        for n in 0..N1 {
+            for m in 0..N1 {
+                c.g[n][m] += w * d.g[n][m];
+                c.h[n][m] += w * d.h[n][m];
             }
         }
         Ok(c)
@@ -476,6 +492,38 @@ mod tests {
         // Linear interpolation: midway 2025..2030 is the mean (to rounding).
         let mid = m.coefficients_at(2027.5).unwrap();
         assert!((mid.g[1][0] - (-29350.0 - 29287.0) / 2.0).abs() < 1e-9);
+    }
+
+    /// The interpolation is `a + w (b - a)` of the two epochs' sets, entry by entry and
+    /// bit for bit, with the other entries zero: at every epoch, at interval ends and at
+    /// 2 000 dates in between, for both generations.
+    #[test]
+    fn coefficients_are_the_linear_interpolation_bit_for_bit() {
+        for generation in [IgrfGeneration::Igrf14, IgrfGeneration::Igrf13] {
+            let m = model(generation);
+            let (first, last) = m.validity();
+            let mut years: Vec<f64> = m.epochs().to_vec();
+            years.extend((0..2000).map(|k| first + (last - first) * (k as f64 + 0.37) / 2000.0));
+            years.push(last);
+            for year in years {
+                let c = m.coefficients_at(year).unwrap();
+                let e = m.epochs();
+                let i = e[1..e.len() - 1].iter().take_while(|&&t| t <= year).count();
+                let (a, b) = (&m.sets[i], &m.sets[i + 1]);
+                let w = (year - e[i]) / (e[i + 1] - e[i]);
+                assert_eq!(c.nmax, a.nmax.max(b.nmax));
+                for n in 0..N1 {
+                    for mm in 0..N1 {
+                        let (g, h) = if n >= 1 && n <= c.nmax && mm <= n {
+                            (a.g[n][mm] + w * (b.g[n][mm] - a.g[n][mm]), a.h[n][mm] + w * (b.h[n][mm] - a.h[n][mm]))
+                        } else {
+                            (0.0, 0.0)
+                        };
+                        assert_eq!((c.g[n][mm].to_bits(), c.h[n][mm].to_bits()), (g.to_bits(), h.to_bits()), "{year} n={n} m={mm}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
