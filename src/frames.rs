@@ -35,6 +35,13 @@ pub fn mat_vec(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     )
 }
 
+/// `a b` written out with nalgebra's sums, `c_ij = (a_i0 b_0j + a_i1 b_1j) + a_i2 b_2j`:
+/// bit for bit `a * b` (tested), inlined where nalgebra's general product is a call.
+#[inline(always)]
+pub fn mat_mul(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)])
+}
+
 /// Cross-product matrix: `skew(a) b = a x b`.
 #[inline]
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
@@ -284,6 +291,8 @@ mod tests {
             let m = Matrix3::from_fn(|_, _| next() * 1e3);
             let u = Vector3::new(next(), next(), next()) * 1e-5;
             assert_eq!(mat_vec(&m, &u), m * u);
+            let n = Matrix3::from_fn(|_, _| next() * 1e-2);
+            assert_eq!(mat_mul(&m, &n).map(f64::to_bits), (m * n).map(f64::to_bits));
         }
     }
 

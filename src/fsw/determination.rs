@@ -80,7 +80,7 @@
 use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::frames::{Quat, attitude_matrix, quat_compose, quat_from_matrix, quat_propagate};
+use crate::frames::{Quat, attitude_matrix, mat_mul, quat_compose, quat_from_matrix, quat_propagate};
 
 /// Smallest accepted `sin` of the angle between two observation directions (in each of
 /// the body and reference sets). Below it the rotation about their common direction is
@@ -296,7 +296,8 @@ pub fn triad_matrix(
 ) -> Result<Matrix3<f64>, DeterminationError> {
     let mb = triad_frame(body1, body2, VectorSet::Body)?;
     let mn = triad_frame(ref1, ref2, VectorSet::Reference)?;
-    Ok(mb * mn.transpose())
+    // Written out: nalgebra's general product is a call here (1-3 % of a campaign's time).
+    Ok(mat_mul(&mb, &mn.transpose()))
 }
 
 /// TRIAD attitude quaternion `q_BN` (`q4 >= 0`); see [`triad_matrix`].
