@@ -1055,7 +1055,13 @@ mod tests {
             let v_rel = e.v_rel_n.norm();
             let v_hat = if v_rel > 0.0 { e.v_rel_n / v_rel } else { Vector3::zeros() };
             let want = [
-                if gg { torques::gravity_gradient_factor(e.r_n.norm()) } else { 0.0 },
+                // 3 mu / r^5 as the scalar step formed it before the factor went over Real.
+                if gg {
+                    let r = e.r_n.norm();
+                    3.0 * crate::constants::MU_EARTH / (r * r * (r * r) * r)
+                } else {
+                    0.0
+                },
                 if drag && v_rel > 0.0 { 0.5 * e.rho * cd * v_rel * v_rel } else { 0.0 },
                 if srp { e.p_srp } else { 0.0 },
                 v_hat.x,
