@@ -207,6 +207,22 @@ impl Propagator {
         out /= out.norm();
         out
     }
+
+    /// `apply(&quat_identity())` bit for bit for finite rates (tested), without the
+    /// products with the identity's zeros that the compiler must keep (`x * 0` may be
+    /// `-0` or NaN). For `cos_h > 0` (a turn of less than pi) each vector part there is
+    /// `+0 + (w_i / 2) k`, since the other terms are zeros, and the scalar part `cos_h`;
+    /// larger turns take `apply`, where the signs of the zeros differ.
+    #[inline]
+    pub fn rotation(&self) -> Quat {
+        if !(self.cos_h > 0.0) {
+            return self.apply(&quat_identity());
+        }
+        let (w, k) = (&self.w, self.k);
+        let mut out = Vector4::new((0.5 * w.x) * k + 0.0, (0.5 * w.y) * k + 0.0, (0.5 * w.z) * k + 0.0, self.cos_h);
+        out /= out.norm();
+        out
+    }
 }
 
 /// Shuster's quaternion product `p (x) q`, scalar last, so that `A(p (x) q) = A(p) A(q)`.
@@ -259,6 +275,31 @@ pub fn r1(angle: f64) -> Matrix3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `Propagator::rotation` is `apply` to the identity bit for bit: random rates of
+    /// every size the simulator sees, rates with zero components of both signs, the
+    /// series branch and the library branch of the half angle, both signs of `cos_h`.
+    #[test]
+    fn propagator_rotation_is_apply_to_the_identity_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let comps = [0.0, -0.0, 1e-12, -3e-5, 0.4, -1.0, 30.0];
+        for i in 0..50_000 {
+            let w = Vector3::from_fn(|_, _| {
+                if rng.random::<f64>() < 0.3 {
+                    comps[rng.random_range(0..comps.len())]
+                } else {
+                    (rng.random::<f64>() - 0.5) * 10f64.powf(rng.random_range(-9.0..1.5))
+                }
+            });
+            let dt = [0.1, 0.2, 0.05, 1.0][i % 4];
+            let p = Propagator::new(&w, dt);
+            let (a, b) = (p.rotation(), p.apply(&quat_identity()));
+            for j in 0..4 {
+                assert_eq!(a[j].to_bits(), b[j].to_bits(), "w = {w:?}, dt = {dt}: {a:?} vs {b:?}");
+            }
+        }
+    }
 
     fn some_quats() -> Vec<Quat> {
         vec![

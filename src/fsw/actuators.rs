@@ -75,7 +75,7 @@ impl ReactionWheels {
     pub fn apply(&self, cmd: &Vector4<f64>, h: &Vector4<f64>, dt: f64) -> WheelActuation {
         let mut out = Vector4::zeros();
         // Idle wheels (all of detumbling): nothing to clamp. The loop below gives the same.
-        if *cmd == Vector4::zeros() && h.amax() <= self.max_momentum_nms {
+        if cmd.iter().all(|c| *c == 0.0) && max_abs4(h) <= self.max_momentum_nms {
             return WheelActuation { h_dot: out, torque_saturated: false, momentum_saturated: false };
         }
         let (mut ts, mut ms) = (false, false);
@@ -96,9 +96,31 @@ impl ReactionWheels {
     }
 }
 
+/// `max |h_i|`, the same value as nalgebra's `amax` (a maximum of absolute values does not
+/// depend on the order it is taken in), written out: `amax` is a fold the compiler left as
+/// a loop in the run loop.
+#[inline(always)]
+pub fn max_abs4(h: &Vector4<f64>) -> f64 {
+    h[0].abs().max(h[1].abs()).max(h[2].abs().max(h[3].abs()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `max_abs4` is nalgebra's `amax` bit for bit, zeros of both signs included.
+    #[test]
+    fn max_abs4_is_amax() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let pick = [0.0, -0.0, 1e-300, -2.5, 57e-3, -57e-3];
+        for _ in 0..20_000 {
+            let h = Vector4::from_fn(|_, _| {
+                if rng.random::<f64>() < 0.3 { pick[rng.random_range(0..pick.len())] } else { rng.random::<f64>() - 0.5 }
+            });
+            assert_eq!(max_abs4(&h).to_bits(), h.amax().to_bits(), "{h:?}");
+        }
+    }
 
     #[test]
     fn magnetorquer_clamps_each_axis() {

@@ -732,7 +732,7 @@ impl<'a> Run<'a> {
         }
         sum.peak_dipole = sum.peak_dipole.max(m_app.norm());
         sum.mtq_sat_steps += u64::from(mtq_sat || fsw.mtq_saturated);
-        sum.wheel_peak = sum.wheel_peak.max(x.h.amax());
+        sum.wheel_peak = sum.wheel_peak.max(crate::fsw::actuators::max_abs4(&x.h));
         sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
         sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
         if fsw_due {
@@ -857,7 +857,7 @@ impl Simulator {
                 fsw.q_est = Some(over_cycle.apply(&q));
             }
         }
-        let cycle = attitude_matrix(&over_cycle.apply(&quat_identity()));
+        let cycle = attitude_matrix(&over_cycle.rotation());
         for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
             held.carry(&w_mid, t, (&cycle, fsw_dt));
         }
