@@ -132,8 +132,26 @@ impl<const N: usize> Neg for Lanes<N> {
     }
 }
 
+/// A truth value per lane in the form vector compares produce and blends consume: all
+/// bits set where true, none where false. (`[bool; N]` cost a conversion at every select.)
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(C, align(32))]
+pub struct LaneMask<const N: usize>(pub [u64; N]);
+
+impl<const N: usize> LaneMask<N> {
+    #[inline(always)]
+    fn of(b: bool) -> u64 {
+        if b { u64::MAX } else { 0 }
+    }
+    /// Lane `i` as a `bool`.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> bool {
+        self.0[i] != 0
+    }
+}
+
 impl<const N: usize> Real for Lanes<N> {
-    type Mask = [bool; N];
+    type Mask = LaneMask<N>;
     #[inline(always)]
     fn splat(x: f64) -> Self {
         Lanes([x; N])
@@ -155,36 +173,36 @@ impl<const N: usize> Real for Lanes<N> {
         Lanes(r)
     }
     #[inline(always)]
-    fn is_negative(self) -> [bool; N] {
-        let mut m = [false; N];
+    fn is_negative(self) -> LaneMask<N> {
+        let mut m = [0; N];
         for i in 0..N {
-            m[i] = self.0[i] < 0.0;
+            m[i] = LaneMask::<N>::of(self.0[i] < 0.0);
         }
-        m
+        LaneMask(m)
     }
     #[inline(always)]
-    fn is_nonzero(self) -> [bool; N] {
-        let mut m = [false; N];
+    fn is_nonzero(self) -> LaneMask<N> {
+        let mut m = [0; N];
         for i in 0..N {
-            m[i] = self.0[i] != 0.0;
+            m[i] = LaneMask::<N>::of(self.0[i] != 0.0);
         }
-        m
+        LaneMask(m)
     }
     #[inline(always)]
-    fn lt(self, o: Self) -> [bool; N] {
-        let mut m = [false; N];
+    fn lt(self, o: Self) -> LaneMask<N> {
+        let mut m = [0; N];
         for i in 0..N {
-            m[i] = self.0[i] < o.0[i];
+            m[i] = LaneMask::<N>::of(self.0[i] < o.0[i]);
         }
-        m
+        LaneMask(m)
     }
     #[inline(always)]
-    fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {
-        let mut m = [false; N];
+    fn and(a: LaneMask<N>, b: LaneMask<N>) -> LaneMask<N> {
+        let mut m = [0; N];
         for i in 0..N {
-            m[i] = a[i] && b[i];
+            m[i] = a.0[i] & b.0[i];
         }
-        m
+        LaneMask(m)
     }
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
@@ -195,19 +213,24 @@ impl<const N: usize> Real for Lanes<N> {
         Lanes(r)
     }
     #[inline(always)]
-    fn select(m: [bool; N], a: Self, b: Self) -> Self {
+    fn select(m: LaneMask<N>, a: Self, b: Self) -> Self {
+        // The bits of `a` where the mask is set, of `b` elsewhere: exactly one of the two.
         let mut r = [0.0; N];
         for i in 0..N {
-            r[i] = if m[i] { a.0[i] } else { b.0[i] };
+            r[i] = f64::from_bits((a.0[i].to_bits() & m.0[i]) | (b.0[i].to_bits() & !m.0[i]));
         }
         Lanes(r)
     }
     #[inline(always)]
-    fn any(m: [bool; N]) -> bool {
-        m.iter().any(|b| *b)
+    fn any(m: LaneMask<N>) -> bool {
+        let mut acc = 0;
+        for i in 0..N {
+            acc |= m.0[i];
+        }
+        acc != 0
     }
     #[inline(always)]
-    fn one(_: [bool; N]) -> Option<bool> {
+    fn one(_: LaneMask<N>) -> Option<bool> {
         None
     }
 }
@@ -239,19 +262,19 @@ impl<const N: usize> Lane for Lanes<N> {
 }
 
 /// A mask of `N` lanes ([`Real::Mask`] of [`Lanes`]), one truth value per run.
-impl<const N: usize> Lane for [bool; N] {
+impl<const N: usize> Lane for LaneMask<N> {
     type One = bool;
     #[inline(always)]
     fn broadcast(v: &bool) -> Self {
-        [*v; N]
+        LaneMask([LaneMask::<N>::of(*v); N])
     }
     #[inline(always)]
     fn set_lane(&mut self, i: usize, v: &bool) {
-        self[i] = *v;
+        self.0[i] = LaneMask::<N>::of(*v);
     }
     #[inline(always)]
     fn lane(&self, i: usize) -> bool {
-        self[i]
+        self.get(i)
     }
 }
 
@@ -417,6 +440,15 @@ mod tests {
         same(a.map(f64::exp), &|x, _| x.exp());
         assert!(Lanes::<8>::any(a.is_negative()));
         assert!(!Lanes::<8>::any(Lanes([1.0; 8]).is_negative()));
+        // A mask set lane by lane reads back lane by lane, and selects that lane only.
+        let mut m = LaneMask::<8>::broadcast(&false);
+        assert!(!Lanes::<8>::any(m));
+        m.set_lane(3, &true);
+        assert!(m.lane(3) && !m.lane(2) && Lanes::<8>::any(m));
+        let picked = Lanes::select(m, Lanes([1.0; 8]), Lanes([-0.0; 8]));
+        for i in 0..8 {
+            assert_eq!(picked.0[i].to_bits(), if i == 3 { 1f64.to_bits() } else { (-0f64).to_bits() });
+        }
     }
 
     /// The small-vector products repeat nalgebra's operations bit for bit (random vectors
