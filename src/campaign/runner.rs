@@ -32,7 +32,7 @@ use crate::sim::parquet::{read_frame, TableError};
 use crate::sim::record::{RunOutcome, Status, Trajectory};
 use crate::sim::scenario::{self, Scenario};
 use crate::dynamics::step::LANES;
-use crate::sim::simulator::{run_batch, Simulator};
+use crate::sim::simulator::{run_batch, SimError, Simulator};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
@@ -355,20 +355,44 @@ impl Plan {
     /// Builds `run`'s simulator. Invalid dispersed parameters and panics become records
     /// with status `error` and a reason.
     fn prepare(&self, run: u64) -> Result<(Vec<Cell>, Simulator), RunRecord> {
+        let (inputs, scenario) = self.scenario_of(run)?;
+        match std::panic::catch_unwind(|| Simulator::new(&scenario)) {
+            Ok(built) => simulator_or_record(inputs, built),
+            Err(p) => Err(error_record(inputs, format!("panic: {}", panic_message(&p)))),
+        }
+    }
+
+    /// `run`'s dispersed scenario and its input cells.
+    fn scenario_of(&self, run: u64) -> Result<(Vec<Cell>, Scenario), RunRecord> {
         let built = std::panic::catch_unwind(|| self.build_run(run));
         let built = match built {
             Ok(b) => b,
             Err(p) => return Err(error_record(self.bare_inputs(run), format!("panic while drawing the dispersions: {}", panic_message(&p)))),
         };
-        let scenario = match built.scenario {
-            Ok(s) => s,
-            Err(e) => return Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
-        };
-        match std::panic::catch_unwind(|| Simulator::new(&scenario)) {
-            Ok(Ok(sim)) => Ok((built.inputs, sim)),
-            Ok(Err(e)) => Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
-            Err(p) => Err(error_record(built.inputs, format!("panic: {}", panic_message(&p)))),
+        match built.scenario {
+            Ok(s) => Ok((built.inputs, s)),
+            Err(e) => Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
         }
+    }
+
+    /// [`Plan::prepare`] of each of `runs`, the simulators built together
+    /// ([`Simulator::new_batch`]: the same simulators, their environments' nodes built
+    /// several runs at a time). A panic while building them falls back to building run by
+    /// run, so that only the run that panics is an error.
+    fn prepare_batch(&self, runs: &[u64]) -> Vec<Result<(Vec<Cell>, Simulator), RunRecord>> {
+        let staged: Vec<Result<(Vec<Cell>, Scenario), RunRecord>> = runs.iter().map(|r| self.scenario_of(*r)).collect();
+        let scenarios: Vec<&Scenario> = staged.iter().filter_map(|s| s.as_ref().ok().map(|(_, sc)| sc)).collect();
+        let Ok(sims) = std::panic::catch_unwind(|| Simulator::new_batch(&scenarios)) else {
+            return runs.iter().map(|r| self.prepare(*r)).collect();
+        };
+        let mut sims = sims.into_iter();
+        staged
+            .into_iter()
+            .map(|st| {
+                let (inputs, _) = st?;
+                simulator_or_record(inputs, sims.next().expect("one simulator per scenario"))
+            })
+            .collect()
     }
 
     /// Builds and runs `run` (with its time history when `traj` is given). Invalid
@@ -386,8 +410,8 @@ impl Plan {
     pub fn execute_batch(&self, runs: &[u64]) -> Vec<RunRecord> {
         let mut recs: Vec<Option<RunRecord>> = vec![None; runs.len()];
         let mut ready = Vec::with_capacity(runs.len());
-        for (j, run) in runs.iter().enumerate() {
-            match self.prepare(*run) {
+        for (j, prepared) in self.prepare_batch(runs).into_iter().enumerate() {
+            match prepared {
                 Ok((inputs, sim)) => ready.push((j, inputs, sim)),
                 Err(rec) => recs[j] = Some(rec),
             }
@@ -414,6 +438,14 @@ impl Plan {
             }
         }
         recs.into_iter().map(|r| r.expect("every run recorded")).collect()
+    }
+}
+
+/// A built simulator, or the record of a scenario its models refused.
+fn simulator_or_record(inputs: Vec<Cell>, built: Result<Simulator, SimError>) -> Result<(Vec<Cell>, Simulator), RunRecord> {
+    match built {
+        Ok(sim) => Ok((inputs, sim)),
+        Err(e) => Err(error_record(inputs, format!("invalid dispersed parameters: {e}"))),
     }
 }
 

@@ -39,6 +39,8 @@
 //! time between Jan-1 epochs, which differs by up to ~0.2 nT.
 
 use crate::env::geodesy;
+use crate::dynamics::lanes::{Lanes, Real};
+use crate::dynamics::step::{Batch, Isa, LANES};
 use nalgebra::Vector3;
 use std::sync::OnceLock;
 
@@ -331,62 +333,95 @@ impl Coefficients {
 
     /// Spherical-harmonic synthesis from direction cosines; returns T.
     #[inline]
-    #[allow(clippy::needless_range_loop)] // n indexes rn, ka, kb, g, h together
     fn synth(&self, r: f64, ct: f64, st: f64, cp: f64, sp: f64) -> (f64, f64, f64) {
+        self.synth_t(r, ct, st, cp, sp)
+    }
+
+    /// [`Coefficients::field_ecef`] at several positions at once, the synthesis taken in
+    /// SIMD lanes (AVX2 where `isa` says so): each result is `field_ecef` of its position
+    /// bit for bit (tested), since every lane performs the same operations in the same
+    /// order. The environment's nodes of a batch of runs take it.
+    pub(crate) fn field_ecef_lanes(&self, isa: Isa, r_ecef: &[Vector3<f64>; LANES]) -> [Vector3<f64>; LANES] {
+        let mut inp = [[0.0; LANES]; 5];
+        for (i, r_e) in r_ecef.iter().enumerate() {
+            let (x, y, z) = (r_e.x, r_e.y, r_e.z);
+            let p = x.hypot(y);
+            let r = p.hypot(z);
+            let (ct, st) = (z / r, p / r);
+            let (cp, sp) = if p > 0.0 { (x / p, y / p) } else { (1.0, 0.0) };
+            for (k, v) in [r, ct, st, cp, sp].into_iter().enumerate() {
+                inp[k][i] = v;
+            }
+        }
+        let mut out = [Lanes([0.0; LANES]); 3];
+        synth_batch(isa, self, &inp, &mut out);
+        std::array::from_fn(|i| {
+            let (br, bt, bp) = (out[0].0[i], out[1].0[i], out[2].0[i]);
+            let (ct, st, cp, sp) = (inp[1][i], inp[2][i], inp[3][i], inp[4][i]);
+            let bxy = br * st + bt * ct;
+            Vector3::new(bxy * cp - bp * sp, bxy * sp + bp * cp, br * ct - bt * st)
+        })
+    }
+
+    /// The synthesis over a number type: one position (`f64`) or one per lane.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // n indexes rn, ka, kb, g, h together
+    fn synth_t<T: Real>(&self, r: T, ct: T, st: T, cp: T, sp: T) -> (T, T, T) {
         let t = tables();
         let nmax = self.nmax;
+        let k = T::splat;
         // rn[n] = (a/r)^(n+2)
-        let ratio = REFERENCE_RADIUS_M / r;
-        let mut rn = [0.0; N1];
+        let ratio = k(REFERENCE_RADIUS_M) / r;
+        let mut rn = [k(0.0); N1];
         rn[0] = ratio * ratio;
         for n in 1..=nmax {
             rn[n] = rn[n - 1] * ratio;
         }
-        let (mut br, mut bt, mut bp) = (0.0, 0.0, 0.0);
+        let (mut br, mut bt, mut bp) = (k(0.0), k(0.0), k(0.0));
         // m = 0: ordinary P and dP/dθ.
         {
-            let (mut p2, mut p1, mut d2, mut d1) = (0.0, 1.0, 0.0, 0.0); // P_{n-2}, P_{n-1}, derivatives
+            let (mut p2, mut p1, mut d2, mut d1) = (k(0.0), k(1.0), k(0.0), k(0.0)); // P_{n-2}, P_{n-1}, derivatives
             for n in 1..=nmax {
-                let (a, b) = (t.ka[n][0], t.kb[n][0]);
+                let (a, b) = (k(t.ka[n][0]), k(t.kb[n][0]));
                 let p = a * ct * p1 - b * p2;
                 let d = a * (ct * d1 - st * p1) - b * d2;
-                let g = self.g[n][0];
-                br += (n + 1) as f64 * rn[n] * g * p;
-                bt -= rn[n] * g * d;
+                let g = k(self.g[n][0]);
+                br = br + k((n + 1) as f64) * rn[n] * g * p;
+                bt = bt - rn[n] * g * d;
                 (p2, p1, d2, d1) = (p1, p, d1, d);
             }
         }
         // m >= 1: Q = P / sin θ.
         let st2 = st * st;
-        let (mut cm, mut sm) = (1.0, 0.0); // cos mφ, sin mφ
-        let mut qmm = 1.0; // Q_m^m
+        let (mut cm, mut sm) = (k(1.0), k(0.0)); // cos mφ, sin mφ
+        let mut qmm = k(1.0); // Q_m^m
         for m in 1..=nmax {
             (cm, sm) = (cm * cp - sm * sp, sm * cp + cm * sp);
             if m >= 2 {
-                qmm *= t.knn[m] * st;
+                qmm = qmm * (k(t.knn[m]) * st);
             }
-            let mf = m as f64;
-            let (mut q2, mut q1) = (0.0, qmm);
-            let (mut d2, mut d1) = (0.0, mf * ct * qmm);
+            let mf = k(m as f64);
+            let (mut q2, mut q1) = (k(0.0), qmm);
+            let (mut d2, mut d1) = (k(0.0), mf * ct * qmm);
             let mut n = m;
             loop {
                 // accumulate degree n with Q = q1, dP = d1
-                let (g, h) = (self.g[n][m], self.h[n][m]);
+                let (g, h) = (k(self.g[n][m]), k(self.h[n][m]));
                 let gc = g * cm + h * sm;
-                br += (n + 1) as f64 * rn[n] * gc * st * q1;
-                bt -= rn[n] * gc * d1;
-                bp += rn[n] * mf * (g * sm - h * cm) * q1;
+                br = br + k((n + 1) as f64) * rn[n] * gc * st * q1;
+                bt = bt - rn[n] * gc * d1;
+                bp = bp + rn[n] * mf * (g * sm - h * cm) * q1;
                 n += 1;
                 if n > nmax {
                     break;
                 }
-                let (a, b) = (t.ka[n][m], t.kb[n][m]);
+                let (a, b) = (k(t.ka[n][m]), k(t.kb[n][m]));
                 let q = a * ct * q1 - b * q2;
                 let d = a * (ct * d1 - st2 * q1) - b * d2;
                 (q2, q1, d2, d1) = (q1, q, d1, d);
             }
         }
-        (br * NT, bt * NT, bp * NT)
+        (br * k(NT), bt * k(NT), bp * k(NT))
     }
 
     /// Dipole vector m = [g₁¹, h₁¹, g₁⁰] (nT) in ECEF: the n = 1 field is
@@ -394,6 +429,27 @@ impl Coefficients {
     /// roughly toward geographic south).
     pub fn dipole_vector_nt(&self) -> Vector3<f64> {
         Vector3::new(self.g[1][1], self.h[1][1], self.g[1][0])
+    }
+}
+
+/// [`Coefficients::synth_t`] over [`LANES`] positions (`inp`: r, cos θ, sin θ, cos φ,
+/// sin φ lane by lane), written into `out` (B_r, B_θ, B_φ), compiled for `isa`.
+fn synth_batch(isa: Isa, c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
+    #[inline(always)]
+    fn run(c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
+        let (br, bt, bp) = c.synth_t(Lanes(inp[0]), Lanes(inp[1]), Lanes(inp[2]), Lanes(inp[3]), Lanes(inp[4]));
+        *out = [br, bt, bp];
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn run_avx2(c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
+        run(c, inp, out)
+    }
+    match isa {
+        Isa::Baseline => run(c, inp, out),
+        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { run_avx2(c, inp, out) },
     }
 }
 

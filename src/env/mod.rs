@@ -31,6 +31,7 @@ pub mod time;
 
 use crate::constants::{OMEGA_EARTH, R_EARTH};
 use crate::dynamics::lanes::{lane_struct, Lane, Lanes, Real, V3};
+use crate::dynamics::step::{Isa, LANES};
 use crate::frames::r3;
 use crate::sim::scenario::{FieldModelKind, HeightModel, Scenario};
 use igrf::{Coefficients, IgrfGeneration};
@@ -106,6 +107,62 @@ lane_struct!(Slow { r_n, v_n, a_n, b_n, sun_n, h_m, gmst_unwrapped });
 struct Nodes<T> {
     h: f64,
     slow: Vec<Slow<T>>,
+}
+
+/// A node without its field ([`Environment::slow_but_field`]).
+struct NodeBase {
+    slow: Slow<f64>,
+    /// The node's rotation N -> ECEF, `R3(GMST)`.
+    rot: nalgebra::Matrix3<f64>,
+    r_e: Vector3<f64>,
+    date: f64,
+}
+
+impl NodeBase {
+    /// The node with the field `b_e` (ECEF, T) rotated into N.
+    fn with_field(self, b_e: &Vector3<f64>) -> Slow<f64> {
+        Slow { b_n: (&(self.rot.transpose() * b_e)).into(), ..self.slow }
+    }
+}
+
+/// GMST unwrapped from node to node, so that it interpolates across 2 pi.
+fn unwrap_gmst(mut slow: Vec<Slow<f64>>) -> Vec<Slow<f64>> {
+    for j in 1..slow.len() {
+        let prev = slow[j - 1].gmst_unwrapped;
+        let g = &mut slow[j].gmst_unwrapped;
+        *g += std::f64::consts::TAU * ((prev - *g) / std::f64::consts::TAU).round();
+    }
+    slow
+}
+
+/// The nodes of 2 to [`LANES`] environments on the same grid (`h`, `duration_s`) whose
+/// fields are synthesised: node by node, each run's orbit, Sun and height alone, the
+/// coefficients once where the runs' dates agree, and the synthesis in lanes
+/// ([`Coefficients::field_ecef_lanes`]), which gives each run's field bit for bit.
+fn build_nodes_together(isa: Isa, envs: &[&Environment], h: f64, duration_s: f64) -> Vec<Nodes<f64>> {
+    let k = envs.len();
+    debug_assert!((2..=LANES).contains(&k));
+    let n = (duration_s / h).ceil() as i64;
+    let mut slows: Vec<Vec<Slow<f64>>> = vec![Vec::with_capacity((n + 4) as usize); k];
+    for j in -1..=n + 2 {
+        let t = j as f64 * h;
+        let bases: Vec<NodeBase> = envs.iter().map(|e| e.slow_but_field(t)).collect();
+        let shared = envs.iter().zip(&bases).all(|(e, b)| {
+            e.generation() == envs[0].generation() && b.date.to_bits() == bases[0].date.to_bits()
+        });
+        let fields: Vec<Vector3<f64>> = if shared {
+            let coeffs = envs[0].coefficients_at_date(bases[0].date);
+            // Lanes without a run repeat the first run's position.
+            let r_e: [Vector3<f64>; LANES] = std::array::from_fn(|i| if i < k { bases[i].r_e } else { bases[0].r_e });
+            coeffs.field_ecef_lanes(isa, &r_e)[..k].to_vec()
+        } else {
+            envs.iter().zip(&bases).map(|(e, b)| e.coefficients_at_date(b.date).field_ecef(&b.r_e)).collect()
+        };
+        for ((s, b), f) in slows.iter_mut().zip(bases).zip(fields) {
+            s.push(b.with_field(&f));
+        }
+    }
+    slows.into_iter().map(|s| Nodes { h, slow: unwrap_gmst(s) }).collect()
 }
 
 /// [`EnvSample`] over a number type: one run's, or a batch's lane by lane.
@@ -274,6 +331,51 @@ impl Environment {
     /// Builds the models and checks that the field model covers the whole run
     /// `[0, duration_s]`.
     pub fn from_scenario(s: &Scenario, duration_s: f64) -> Result<Self, EnvError> {
+        let (mut env, plan) = Self::without_nodes(s, duration_s)?;
+        if let Some((h, d)) = plan {
+            env.nodes = Some(env.build_nodes(h, d));
+        }
+        Ok(env)
+    }
+
+    /// The environments of several scenarios, each what [`Environment::from_scenario`]
+    /// gives bit for bit (tested), their interpolation nodes built [`LANES`] runs at a
+    /// time where the runs share the nodes' times and field coefficients (the field's
+    /// synthesis, the largest part of a node, then runs in SIMD lanes).
+    pub fn from_scenarios(isa: Isa, scenarios: &[(&Scenario, f64)]) -> Vec<Result<Self, EnvError>> {
+        let mut built: Vec<Result<(Self, Option<(f64, f64)>), EnvError>> =
+            scenarios.iter().map(|(s, d)| Self::without_nodes(s, *d)).collect();
+        let mut waiting: Vec<&mut (Self, Option<(f64, f64)>)> =
+            built.iter_mut().filter_map(|b| b.as_mut().ok()).filter(|(_, plan)| plan.is_some()).collect();
+        // Consecutive runs with the same node grid and a field that is synthesised.
+        let mut start = 0;
+        while start < waiting.len() {
+            let plan = waiting[start].1;
+            let lanes_ok = |e: &Environment| e.field != FieldModelKind::Dipole;
+            let mut end = start + 1;
+            while end < waiting.len() && end - start < LANES && waiting[end].1 == plan && lanes_ok(&waiting[end].0) {
+                end += 1;
+            }
+            let (h, d) = plan.expect("waiting");
+            if end - start >= 2 && lanes_ok(&waiting[start].0) {
+                let group: Vec<&Environment> = waiting[start..end].iter().map(|w| &w.0).collect();
+                let nodes = build_nodes_together(isa, &group, h, d);
+                for (w, n) in waiting[start..end].iter_mut().zip(nodes) {
+                    w.0.nodes = Some(n);
+                }
+            } else {
+                for w in &mut waiting[start..end] {
+                    w.0.nodes = Some(w.0.build_nodes(h, d));
+                }
+            }
+            start = end;
+        }
+        built.into_iter().map(|b| b.map(|(e, _)| e)).collect()
+    }
+
+    /// The models without their nodes, and the nodes' step and span if they are to be
+    /// built.
+    fn without_nodes(s: &Scenario, duration_s: f64) -> Result<(Self, Option<(f64, f64)>), EnvError> {
         let epoch = Epoch::parse_iso8601(&s.epoch_utc)?;
         let o = &s.orbit;
         let orbit = KeplerOrbit::new(
@@ -284,7 +386,7 @@ impl Environment {
             o.arg_perigee_deg.to_radians(),
             o.true_anomaly_deg.to_radians(),
         );
-        let mut env = Self {
+        let env = Self {
             epoch,
             orbit,
             field: s.environment.magnetic_field,
@@ -298,54 +400,60 @@ impl Environment {
         // nodes just outside it use the clamped date).
         env.coefficients(0.0)?;
         env.coefficients(duration_s)?;
-        if let Some(h) = s.environment.interpolation_step_s {
-            env.nodes = Some(env.build_nodes(h, duration_s));
-        }
-        Ok(env)
+        Ok((env, s.environment.interpolation_step_s.map(|h| (h, duration_s))))
     }
 
     /// The exact slow quantities at `t_s`.
     fn slow_exact(&self, t_s: f64) -> Slow<f64> {
+        let pre = self.slow_but_field(t_s);
+        let coeffs = self.coefficients_at_date(pre.date);
+        let b_e = match self.field {
+            FieldModelKind::Dipole => igrf::dipole_field_ecef(&coeffs, &pre.r_e),
+            _ => coeffs.field_ecef(&pre.r_e),
+        };
+        pre.with_field(&b_e)
+    }
+
+    /// Everything of a node but the field, and what the field needs: the rotation to
+    /// ECEF ([`Environment::field_n`]'s), the ECEF position and the coefficients' date.
+    fn slow_but_field(&self, t_s: f64) -> NodeBase {
         let at = self.epoch.plus_seconds(t_s);
         let gmst = at.gmst_rad();
         let st = self.orbit.state_at(t_s);
         let r_n = st.r_n;
         let a_n = -r_n * (crate::constants::MU_EARTH / r_n.norm().powi(3));
-        let coeffs = self.coefficients_clamped(t_s);
         let h_m = match self.height {
             HeightModel::Geodetic => geodesy::geodetic_height(&r_n),
             HeightModel::Spherical => r_n.norm() - R_EARTH,
         };
-        Slow {
+        let rot = r3(gmst);
+        let slow = Slow {
             r_n: (&r_n).into(),
             v_n: (&st.v_n).into(),
             a_n: (&a_n).into(),
-            b_n: (&self.field_n(&coeffs, &r_n, gmst)).into(),
+            b_n: V3 { x: 0.0, y: 0.0, z: 0.0 },
             sun_n: (&self.sun_at(&at, t_s)).into(),
             h_m,
             gmst_unwrapped: gmst,
-        }
+        };
+        NodeBase { slow, r_e: rot * r_n, rot, date: self.coefficient_date(t_s) }
     }
 
     fn build_nodes(&self, h: f64, duration_s: f64) -> Nodes<f64> {
         let n = (duration_s / h).ceil() as i64;
-        let mut slow: Vec<Slow<f64>> = (-1..=n + 2).map(|j| self.slow_exact(j as f64 * h)).collect();
-        for j in 1..slow.len() {
-            let prev = slow[j - 1].gmst_unwrapped;
-            let g = &mut slow[j].gmst_unwrapped;
-            *g += std::f64::consts::TAU * ((prev - *g) / std::f64::consts::TAU).round();
-        }
-        Nodes { h, slow }
+        Nodes { h, slow: unwrap_gmst((-1..=n + 2).map(|j| self.slow_exact(j as f64 * h)).collect()) }
     }
 
-    /// Coefficients at `t_s`, with the date clamped into the model's validity (the run's
+    /// The coefficients' date at `t_s`, clamped into the model's validity (the run's
     /// interval is checked at construction, so the clamp only keeps this total).
-    fn coefficients_clamped(&self, t_s: f64) -> Coefficients {
-        self.coefficients(t_s).unwrap_or_else(|_| {
-            let m = igrf::model(self.generation());
-            let (a, b) = m.validity();
-            m.coefficients_at(self.epoch.plus_seconds(t_s).decimal_year().clamp(a, b)).expect("clamped date is valid")
-        })
+    fn coefficient_date(&self, t_s: f64) -> f64 {
+        let (a, b) = igrf::model(self.generation()).validity();
+        let d = self.epoch.plus_seconds(t_s).decimal_year();
+        if d >= a && d <= b { d } else { d.clamp(a, b) }
+    }
+
+    fn coefficients_at_date(&self, date: f64) -> Coefficients {
+        igrf::model(self.generation()).coefficients_at(date).expect("clamped date is valid")
     }
 
     fn sun_at(&self, at: &Epoch, t_s: f64) -> Vector3<f64> {
@@ -441,6 +549,53 @@ mod tests {
         let mut s = Scenario::default();
         f(&mut s);
         Environment::from_scenario(&s, 6000.0).expect("valid")
+    }
+
+    /// Environments built together are those built alone, to the bit (compared through
+    /// their debug form, which prints every `f64` exactly): runs that share the grid and
+    /// the coefficients (their fields synthesised in lanes), runs whose epochs or field
+    /// generations differ (coefficients per run), a dipole field, the exact path, another
+    /// grid, groups cut short, and a scenario the field model refuses, with every
+    /// instruction set.
+    #[test]
+    fn environments_built_together_are_those_built_alone_bit_for_bit() {
+        use crate::sim::scenario::{FieldModelKind, HeightModel};
+        let variants: Vec<Box<dyn Fn(&mut Scenario)>> = vec![
+            Box::new(|_| {}),
+            Box::new(|s| s.orbit.true_anomaly_deg = 200.0),
+            Box::new(|s| s.orbit.true_anomaly_deg = 75.5),
+            Box::new(|s| s.environment.height = HeightModel::Spherical),
+            Box::new(|s| s.epoch_utc = "2023-03-01T00:00:00Z".into()),
+            Box::new(|s| s.environment.magnetic_field = FieldModelKind::Igrf13),
+            Box::new(|s| s.orbit.inclination_deg = 51.6),
+            Box::new(|s| s.environment.magnetic_field = FieldModelKind::Dipole),
+            Box::new(|s| s.orbit.raan_deg = 10.0),
+            Box::new(|s| s.environment.interpolation_step_s = None),
+            Box::new(|s| s.environment.interpolation_step_s = Some(10.0)),
+            Box::new(|s| s.epoch_utc = "1890-01-01T00:00:00Z".into()),
+            Box::new(|s| s.orbit.true_anomaly_deg = 300.0),
+            Box::new(|s| s.orbit.eccentricity = 0.01),
+        ];
+        let scenarios: Vec<Scenario> = variants
+            .iter()
+            .map(|f| {
+                let mut s = Scenario::default();
+                f(&mut s);
+                s
+            })
+            .collect();
+        let alone: Vec<String> =
+            scenarios.iter().map(|s| format!("{:?}", Environment::from_scenario(s, 6000.0).map_err(|e| e.to_string()))).collect();
+        assert!(alone[11].starts_with("Err"), "the 1890 epoch is outside the field model");
+        for isa in Isa::available() {
+            for take in [scenarios.len(), 5, 3, 2] {
+                let spans: Vec<(&Scenario, f64)> = scenarios[..take].iter().map(|s| (s, 6000.0)).collect();
+                let together = Environment::from_scenarios(isa, &spans);
+                for (i, e) in together.into_iter().enumerate() {
+                    assert_eq!(format!("{:?}", e.map_err(|e| e.to_string())), alone[i], "{} run {i} of {take}", isa.name());
+                }
+            }
+        }
     }
 
     /// A batch of environments on one node grid samples each lane as its environment alone

@@ -187,10 +187,38 @@ impl Simulator {
     /// Validates the scenario and builds every model.
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
         scenario.validate()?;
+        let env = Environment::from_scenario(scenario, scenario.step_count() as f64 * scenario.simulation.step_s)?;
+        Self::with_env(scenario, env)
+    }
+
+    /// [`Simulator::new`] of each scenario, the same simulators bit for bit (tested), with
+    /// the environments' interpolation nodes built several runs at a time
+    /// ([`Environment::from_scenarios`]). A campaign builds its batches so.
+    pub fn new_batch(scenarios: &[&Scenario]) -> Vec<Result<Self, SimError>> {
+        let valid: Vec<Result<(), SimError>> = scenarios.iter().map(|s| s.validate().map_err(SimError::from)).collect();
+        let spans: Vec<(&Scenario, f64)> = scenarios
+            .iter()
+            .zip(&valid)
+            .filter(|(_, v)| v.is_ok())
+            .map(|(s, _)| (*s, s.step_count() as f64 * s.simulation.step_s))
+            .collect();
+        let mut envs = Environment::from_scenarios(Isa::detect(), &spans).into_iter();
+        scenarios
+            .iter()
+            .zip(valid)
+            .map(|(s, v)| {
+                v?;
+                let env = envs.next().expect("one environment per valid scenario")?;
+                Self::with_env(s, env)
+            })
+            .collect()
+    }
+
+    /// The models of a validated scenario around its environment.
+    fn with_env(scenario: &Scenario, env: Environment) -> Result<Self, SimError> {
         let s = scenario;
         let dt = s.simulation.step_s;
         let steps = s.step_count();
-        let env = Environment::from_scenario(s, steps as f64 * dt)?;
         let sc = &s.spacecraft;
         let spacecraft = Spacecraft::rectangular_box(
             sc.mass_kg,
