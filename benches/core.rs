@@ -152,16 +152,19 @@ fn main() {
             black_box(s.run(None));
         }),
     ));
-    // The same run as a campaign steps it: LANES runs side by side (seeds differ), per run.
+    // The same run as a campaign builds and steps it: LANES runs side by side (seeds
+    // differ), their environments built together, per run.
     for isa in Isa::available() {
         let (med, lo, hi) = time(5, 1, || {
-            let sims: Vec<Simulator> = (0..LANES as u64)
+            let scenarios: Vec<Scenario> = (0..LANES as u64)
                 .map(|seed| {
                     let mut s = Scenario::default();
                     s.simulation.seed = seed;
-                    Simulator::new(&s).unwrap()
+                    s
                 })
                 .collect();
+            let sims: Vec<Simulator> =
+                Simulator::new_batch(&scenarios.iter().collect::<Vec<_>>()).into_iter().map(|s| s.unwrap()).collect();
             black_box(run_batch_with(isa, &sims.iter().collect::<Vec<_>>()));
         });
         let per = |x: f64| x / LANES as f64;

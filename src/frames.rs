@@ -249,9 +249,22 @@ pub fn quat_from_axis_angle(axis: &Vector3<f64>, angle: f64) -> Quat {
 /// Angle (rad, in [0, pi]) of the rotation between two attitudes, i.e. of `A(a) A(b)^T`.
 /// Uses atan2 of the error quaternion, accurate for tiny and large angles alike.
 pub fn attitude_error_angle(a: &Quat, b: &Quat) -> f64 {
+    let (v, s) = attitude_error_parts(a, b);
+    attitude_error_from_parts(v, s)
+}
+
+/// The parts of [`attitude_error_angle`]: `|e_13|` and `|e_4|` of the error quaternion
+/// `e = a (x) b*`.
+#[inline]
+pub fn attitude_error_parts(a: &Quat, b: &Quat) -> (f64, f64) {
     let e = quat_compose(a, &quat_conjugate(b));
-    let v = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
-    2.0 * v.atan2(e[3].abs())
+    ((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt(), e[3].abs())
+}
+
+/// [`attitude_error_angle`] from its parts: `2 atan2(|e_13|, |e_4|)`.
+#[inline]
+pub fn attitude_error_from_parts(v: f64, s: f64) -> f64 {
+    2.0 * v.atan2(s)
 }
 
 /// Angle (rad) between two non-zero vectors, accurate near 0 and pi.

@@ -22,7 +22,7 @@ use crate::dynamics::lanes::{lane_struct, Lane, Real, V3};
 use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES};
 use crate::dynamics::torques;
 use crate::env::{BatchEnvironment, EnvError, EnvSample, Environment, Sample};
-use crate::frames::{angle_between, attitude_error_angle, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
+use crate::frames::{angle_between, attitude_error_angle, attitude_error_from_parts, attitude_error_parts, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
     default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target, sun_tracking_torque,
@@ -489,7 +489,7 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
             outcomes.push(group[0].run(None));
             continue;
         }
-        let mut runs: Vec<Run> = group.iter().map(|s| Run::new(s, None)).collect();
+        let mut runs: Vec<Run> = group.iter().map(|s| Run { defer_knowledge: true, ..Run::new(s, None) }).collect();
         // Lanes without a run (a short last group) repeat the first run and are ignored; a
         // lane whose run has ended keeps its last input.
         let mut body = Body::<Batch>::broadcast(&group[0].body());
@@ -540,6 +540,9 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
                     None => active[i] = false,
                 }
             }
+            for run in runs.iter_mut() {
+                run.finish_knowledge();
+            }
             let live = |i: &usize| active[*i];
             if !(0..LANES).any(|i| live(&i)) {
                 break;
@@ -588,6 +591,13 @@ struct Run<'a> {
     reason: String,
     t_end: f64,
     det_err: f64,
+    /// In a batch, the knowledge error of this step's cycle is finished after every run's
+    /// first half ([`Run::finish_knowledge`]): its `atan2`, a call into the C library, then
+    /// runs back to back for the batch instead of inside each run's step.
+    defer_knowledge: bool,
+    /// The cycle's error-quaternion parts (`|e_13|`, `|e_4|`) and whether the error is in
+    /// the tracking window, until they are finished.
+    pending_knowledge: Option<(f64, f64, bool)>,
     gyro_due: Every,
     mag_due: Every,
     horizon_due: Every,
@@ -672,6 +682,8 @@ impl<'a> Run<'a> {
             reason: String::new(),
             t_end: 0.0,
             det_err: f64::NAN,
+            defer_knowledge: false,
+            pending_knowledge: None,
             gyro_due: Every::new(sched.gyro),
             mag_due: Every::new(sched.magnetometer),
             horizon_due: Every::new(sched.horizon),
@@ -729,7 +741,14 @@ impl<'a> Run<'a> {
             sim.fsw_cycle(fsw, k, t, self.fsw_dt, env, &x, self.w_sun, self.w_nadir);
             // The estimate refers to the cycle's time: its error is measured then and held
             // until the next cycle.
-            self.det_err = fsw.q_est.map(|q| attitude_error_angle(&q, &x.q).to_degrees()).unwrap_or(f64::NAN);
+            match fsw.q_est {
+                Some(q) if self.defer_knowledge => {
+                    let (v, s4) = attitude_error_parts(&q, &x.q);
+                    self.pending_knowledge = Some((v, s4, false));
+                }
+                Some(q) => self.det_err = attitude_error_angle(&q, &x.q).to_degrees(),
+                None => self.det_err = f64::NAN,
+            }
         }
         let det_err = self.det_err;
 
@@ -750,6 +769,7 @@ impl<'a> Run<'a> {
         }
         if k == sim.steps {
             self.over = true;
+            self.pending_knowledge = None;
             return None;
         }
 
@@ -763,12 +783,15 @@ impl<'a> Run<'a> {
         sum.wheel_peak = sum.wheel_peak.max(crate::fsw::actuators::max_abs4(&x.h));
         sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
         sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
-        if fsw_due {
+        if let Some(p) = &mut self.pending_knowledge {
+            // Pushed by `finish_knowledge`, in the order below.
+            p.2 = in_window;
+        } else if fsw_due {
             sum.det_run.push(det_err);
         }
         if in_window {
             sum.pointing.push(pointing);
-            if fsw_due {
+            if fsw_due && self.pending_knowledge.is_none() {
                 sum.det.push(det_err);
             }
         }
@@ -776,6 +799,19 @@ impl<'a> Run<'a> {
         // Residual and commanded dipoles act on the same field: one cross product.
         let dipole = if sim.scenario.disturbances.residual_dipole { m_app + sim.spacecraft.residual_dipole_am2 } else { m_app };
         Some(RunPart { q: x.q.into(), w: (&x.w).into(), h: x.h.into(), h_dot: wheel.h_dot.into(), dt, dipole: (&dipole).into() })
+    }
+
+    /// The knowledge error of a deferred cycle ([`Run::defer_knowledge`]): the same
+    /// angle, bit for bit, and the same statistics as when it is taken in the step.
+    fn finish_knowledge(&mut self) {
+        if let Some((v, s4, in_window)) = self.pending_knowledge.take() {
+            let det_err = attitude_error_from_parts(v, s4).to_degrees();
+            self.det_err = det_err;
+            self.sum.det_run.push(det_err);
+            if in_window {
+                self.sum.det.push(det_err);
+            }
+        }
     }
 
     /// Step 6's result: the checks for numerical trouble, then the new state.
