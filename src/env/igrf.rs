@@ -320,15 +320,9 @@ impl Coefficients {
     /// On the polar axis the spherical frame is taken at longitude 0, which gives the
     /// correct (continuous) Cartesian field.
     pub fn field_ecef(&self, r_ecef: &Vector3<f64>) -> Vector3<f64> {
-        let (x, y, z) = (r_ecef.x, r_ecef.y, r_ecef.z);
-        let p = x.hypot(y);
-        let r = p.hypot(z);
-        let (ct, st) = (z / r, p / r);
-        let (cp, sp) = if p > 0.0 { (x / p, y / p) } else { (1.0, 0.0) };
+        let [r, ct, st, cp, sp] = spherical_of(r_ecef);
         let (br, bt, bp) = self.synth(r, ct, st, cp, sp);
-        // B = B_r r̂ + B_θ θ̂ + B_φ φ̂.
-        let bxy = br * st + bt * ct;
-        Vector3::new(bxy * cp - bp * sp, bxy * sp + bp * cp, br * ct - bt * st)
+        ecef_of(br, bt, bp, [ct, st, cp, sp])
     }
 
     /// Spherical-harmonic synthesis from direction cosines; returns T.
@@ -344,23 +338,13 @@ impl Coefficients {
     pub(crate) fn field_ecef_lanes(&self, isa: Isa, r_ecef: &[Vector3<f64>; LANES]) -> [Vector3<f64>; LANES] {
         let mut inp = [[0.0; LANES]; 5];
         for (i, r_e) in r_ecef.iter().enumerate() {
-            let (x, y, z) = (r_e.x, r_e.y, r_e.z);
-            let p = x.hypot(y);
-            let r = p.hypot(z);
-            let (ct, st) = (z / r, p / r);
-            let (cp, sp) = if p > 0.0 { (x / p, y / p) } else { (1.0, 0.0) };
-            for (k, v) in [r, ct, st, cp, sp].into_iter().enumerate() {
+            for (k, v) in spherical_of(r_e).into_iter().enumerate() {
                 inp[k][i] = v;
             }
         }
         let mut out = [Lanes([0.0; LANES]); 3];
         synth_batch(isa, self, &inp, &mut out);
-        std::array::from_fn(|i| {
-            let (br, bt, bp) = (out[0].0[i], out[1].0[i], out[2].0[i]);
-            let (ct, st, cp, sp) = (inp[1][i], inp[2][i], inp[3][i], inp[4][i]);
-            let bxy = br * st + bt * ct;
-            Vector3::new(bxy * cp - bp * sp, bxy * sp + bp * cp, br * ct - bt * st)
-        })
+        std::array::from_fn(|i| ecef_of(out[0].0[i], out[1].0[i], out[2].0[i], [inp[1][i], inp[2][i], inp[3][i], inp[4][i]]))
     }
 
     /// The synthesis over a number type: one position (`f64`) or one per lane.
@@ -430,6 +414,26 @@ impl Coefficients {
     pub fn dipole_vector_nt(&self) -> Vector3<f64> {
         Vector3::new(self.g[1][1], self.h[1][1], self.g[1][0])
     }
+}
+
+/// Radius and direction cosines `[r, cos θ, sin θ, cos φ, sin φ]` of an ECEF position.
+/// On the polar axis the spherical frame is taken at longitude 0.
+#[inline(always)]
+fn spherical_of(r_ecef: &Vector3<f64>) -> [f64; 5] {
+    let (x, y, z) = (r_ecef.x, r_ecef.y, r_ecef.z);
+    let p = x.hypot(y);
+    let r = p.hypot(z);
+    let (ct, st) = (z / r, p / r);
+    let (cp, sp) = if p > 0.0 { (x / p, y / p) } else { (1.0, 0.0) };
+    [r, ct, st, cp, sp]
+}
+
+/// `B = B_r r̂ + B_θ θ̂ + B_φ φ̂` in ECEF, from the direction cosines
+/// `[cos θ, sin θ, cos φ, sin φ]`.
+#[inline(always)]
+fn ecef_of(br: f64, bt: f64, bp: f64, [ct, st, cp, sp]: [f64; 4]) -> Vector3<f64> {
+    let bxy = br * st + bt * ct;
+    Vector3::new(bxy * cp - bp * sp, bxy * sp + bp * cp, br * ct - bt * st)
 }
 
 /// [`Coefficients::synth_t`] over [`LANES`] positions (`inp`: r, cos θ, sin θ, cos φ,

@@ -144,19 +144,18 @@ fn build_nodes_together(isa: Isa, envs: &[&Environment], h: f64, duration_s: f64
     debug_assert!((2..=LANES).contains(&k));
     let n = (duration_s / h).ceil() as i64;
     let mut slows: Vec<Vec<Slow<f64>>> = vec![Vec::with_capacity((n + 4) as usize); k];
+    let one_generation = envs.iter().all(|e| e.generation() == envs[0].generation());
     for j in -1..=n + 2 {
         let t = j as f64 * h;
         let bases: Vec<NodeBase> = envs.iter().map(|e| e.slow_but_field(t)).collect();
-        let shared = envs.iter().zip(&bases).all(|(e, b)| {
-            e.generation() == envs[0].generation() && b.date.to_bits() == bases[0].date.to_bits()
-        });
+        let shared = one_generation && bases.iter().all(|b| b.date.to_bits() == bases[0].date.to_bits());
         let fields: Vec<Vector3<f64>> = if shared {
             let coeffs = envs[0].coefficients_at_date(bases[0].date);
             // Lanes without a run repeat the first run's position.
             let r_e: [Vector3<f64>; LANES] = std::array::from_fn(|i| if i < k { bases[i].r_e } else { bases[0].r_e });
             coeffs.field_ecef_lanes(isa, &r_e)[..k].to_vec()
         } else {
-            envs.iter().zip(&bases).map(|(e, b)| e.coefficients_at_date(b.date).field_ecef(&b.r_e)).collect()
+            envs.iter().zip(&bases).map(|(e, b)| e.field_ecef(&e.coefficients_at_date(b.date), &b.r_e)).collect()
         };
         for ((s, b), f) in slows.iter_mut().zip(bases).zip(fields) {
             s.push(b.with_field(&f));
@@ -353,11 +352,13 @@ impl Environment {
             let plan = waiting[start].1;
             let lanes_ok = |e: &Environment| e.field != FieldModelKind::Dipole;
             let mut end = start + 1;
-            while end < waiting.len() && end - start < LANES && waiting[end].1 == plan && lanes_ok(&waiting[end].0) {
-                end += 1;
+            if lanes_ok(&waiting[start].0) {
+                while end < waiting.len() && end - start < LANES && waiting[end].1 == plan && lanes_ok(&waiting[end].0) {
+                    end += 1;
+                }
             }
             let (h, d) = plan.expect("waiting");
-            if end - start >= 2 && lanes_ok(&waiting[start].0) {
+            if end - start >= 2 {
                 let group: Vec<&Environment> = waiting[start..end].iter().map(|w| &w.0).collect();
                 let nodes = build_nodes_together(isa, &group, h, d);
                 for (w, n) in waiting[start..end].iter_mut().zip(nodes) {
@@ -406,11 +407,7 @@ impl Environment {
     /// The exact slow quantities at `t_s`.
     fn slow_exact(&self, t_s: f64) -> Slow<f64> {
         let pre = self.slow_but_field(t_s);
-        let coeffs = self.coefficients_at_date(pre.date);
-        let b_e = match self.field {
-            FieldModelKind::Dipole => igrf::dipole_field_ecef(&coeffs, &pre.r_e),
-            _ => coeffs.field_ecef(&pre.r_e),
-        };
+        let b_e = self.field_ecef(&self.coefficients_at_date(pre.date), &pre.r_e);
         pre.with_field(&b_e)
     }
 
@@ -502,12 +499,16 @@ impl Environment {
     /// Geomagnetic field in N (T) at position `r_n` and time `t_s` with GMST `gmst`.
     pub fn field_n(&self, coeffs: &Coefficients, r_n: &Vector3<f64>, gmst: f64) -> Vector3<f64> {
         let rot = r3(gmst);
-        let r_e = rot * r_n;
-        let b_e = match self.field {
-            FieldModelKind::Dipole => igrf::dipole_field_ecef(coeffs, &r_e),
-            _ => coeffs.field_ecef(&r_e),
-        };
-        rot.transpose() * b_e
+        rot.transpose() * self.field_ecef(coeffs, &(rot * r_n))
+    }
+
+    /// Geomagnetic field in ECEF (T) at the ECEF position `r_e`, of this environment's
+    /// field model.
+    fn field_ecef(&self, coeffs: &Coefficients, r_e: &Vector3<f64>) -> Vector3<f64> {
+        match self.field {
+            FieldModelKind::Dipole => igrf::dipole_field_ecef(coeffs, r_e),
+            _ => coeffs.field_ecef(r_e),
+        }
     }
 
     /// Everything at `t_s` after the epoch.
