@@ -162,13 +162,18 @@ pub fn quat_derivative(q: &Quat, w: &Vector3<f64>) -> Quat {
 /// `(sin x, cos x)`, by Taylor series for |x| < 0.05 (the first neglected terms, x^9/9!
 /// and x^10/10!, are below 1e-17 there) and by `sin_cos` otherwise. The simulator's
 /// per-step rotations (|w| dt / 2 ~ 1e-2, sensor noise ~ 1e-3 rad) are all small, and this
-/// is several times cheaper than the library call.
+/// is several times cheaper than the library call. The coefficients are products with the
+/// reciprocals rather than quotients: a division occupies the divider about four times as
+/// long as a product, and the flight software's step is short of it. A product differs
+/// from the quotient by at most half an ulp of a term below 4e-4 next to 1, so it changes
+/// `s` by one ulp in about 2e-5 of arguments and `c` in none of 10^7 (measured), and the
+/// campaigns' and `sim`'s results came out byte for byte those of the quotients.
 #[inline]
 pub fn sin_cos_small(x: f64) -> (f64, f64) {
     if x.abs() < 0.05 {
         let x2 = x * x;
-        let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
-        let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+        let s = x * (1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0))));
+        let c = 1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
         (s, c)
     } else {
         x.sin_cos()
@@ -429,6 +434,26 @@ mod tests {
             assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "{x}");
         }
         assert_eq!(sin_cos_small(0.3), 0.3f64.sin_cos());
+    }
+
+    /// The reciprocal products stay within one ulp of the quotients they replaced
+    /// (`x2 / 6` and so on) over the series' range.
+    #[test]
+    fn small_angle_series_products_are_the_quotients_to_an_ulp() {
+        let quotients = |x: f64| {
+            let x2 = x * x;
+            let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
+            let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+            (s, c)
+        };
+        let ulps = |a: f64, b: f64| (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs();
+        for k in 1..=100_000 {
+            let x = k as f64 * 0.05 / 100_000.0 * 0.99999;
+            for x in [x, -x] {
+                let ((s, c), (sq, cq)) = (sin_cos_small(x), quotients(x));
+                assert!(ulps(s, sq) <= 1 && ulps(c, cq) <= 1, "{x}: {s} {sq} {c} {cq}");
+            }
+        }
     }
 
     #[test]
