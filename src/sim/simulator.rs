@@ -173,7 +173,10 @@ impl Every {
 #[derive(Default)]
 struct Summary {
     last_above_step: Option<u64>,
-    peak_dipole: f64,
+    /// The peak |m|^2: nalgebra's norm is the square root of its `norm_squared`, and a
+    /// correctly rounded square root is monotonic, so the root of the peak is the peak
+    /// norm bit for bit, with one root a run instead of one a step.
+    peak_dipole_sq: f64,
     mtq_sat_steps: u64,
     wheel_peak: f64,
     wheel_torque_sat_steps: u64,
@@ -585,6 +588,8 @@ struct Run<'a> {
     fsw_dt: f64,
     settle: f64,
     x: State,
+    /// |x.w|: the step forms it for its checks, so the next step's statistics reuse it.
+    rate: f64,
     fsw: Fsw,
     sum: Summary,
     status: Status,
@@ -676,6 +681,7 @@ impl<'a> Run<'a> {
             fsw_dt: sched.fsw as f64 * dt,
             settle: s.criteria.tracking_settle_s,
             x: sim.initial_state(),
+            rate: sim.initial_state().w.norm(),
             fsw,
             sum: Summary::default(),
             status: Status::Ok,
@@ -757,7 +763,7 @@ impl<'a> Run<'a> {
         let wheel = sim.wheels.apply(&fsw.hdot_cmd, &x.h, dt);
 
         // Truth-side diagnostics (the pointing angle only where it is used).
-        let rate = x.w.norm();
+        let rate = self.rate;
         let in_window = fsw.modes.tracking_since.is_some_and(|t0| t >= t0 + self.settle);
         let sample_now = self.sample_due.tick();
         let recording = self.traj.is_some() && (sample_now || k == sim.steps);
@@ -778,7 +784,7 @@ impl<'a> Run<'a> {
         if rate >= self.thr {
             sum.last_above_step = Some(k);
         }
-        sum.peak_dipole = sum.peak_dipole.max(m_app.norm());
+        sum.peak_dipole_sq = sum.peak_dipole_sq.max(m_app.norm_squared());
         sum.mtq_sat_steps += u64::from(mtq_sat || fsw.mtq_saturated);
         sum.wheel_peak = sum.wheel_peak.max(crate::fsw::actuators::max_abs4(&x.h));
         sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
@@ -848,6 +854,7 @@ impl<'a> Run<'a> {
             return;
         }
         self.x = next;
+        self.rate = out.w_norm;
         self.k += 1;
     }
 
@@ -880,7 +887,7 @@ impl<'a> Run<'a> {
             duration_s: self.t_end,
             final_rate_deg_s: final_rate.to_degrees(),
             detumble_time_s,
-            peak_dipole_Am2: sum.peak_dipole,
+            peak_dipole_Am2: sum.peak_dipole_sq.sqrt(),
             mtq_saturated_s: sum.mtq_sat_steps as f64 * dt,
             wheel_peak_momentum_Nms: sum.wheel_peak.max(x.h.amax()),
             wheel_torque_saturated_s: sum.wheel_torque_sat_steps as f64 * dt,
