@@ -152,3 +152,23 @@ fn runs_sampling_their_environments_together_equal_single_runs_bit_for_bit() {
         }
     }
 }
+
+/// A single run compiled for each instruction set (`Simulator::run_with`: with AVX2 the
+/// scalar code of the run is VEX-encoded and may be packed differently) gives the same
+/// outcome and the same recorded history, bit for bit, as on the baseline target.
+#[test]
+fn single_runs_are_the_same_on_every_instruction_set() {
+    use adcs_mc::sim::record::Trajectory;
+    let sims: Vec<Simulator> = scenarios().iter().map(|s| Simulator::new(s).expect("valid scenario")).collect();
+    let once = |sim: &Simulator, isa: Isa| {
+        let mut tr = Trajectory::default();
+        let o = sim.run_with(isa, Some(&mut tr));
+        format!("{o:?} {tr:?}")
+    };
+    for (i, sim) in sims.iter().enumerate() {
+        let base = once(sim, Isa::Baseline);
+        for isa in Isa::available() {
+            assert_eq!(once(sim, isa), base, "run {i} on {isa:?}");
+        }
+    }
+}

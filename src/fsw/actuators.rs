@@ -18,6 +18,7 @@ pub struct Magnetorquers {
 
 impl Magnetorquers {
     /// Applied dipole for a command, and whether any rod was clamped.
+    #[inline(always)]
     pub fn apply(&self, cmd: &Vector3<f64>) -> (Vector3<f64>, bool) {
         let mut out = *cmd;
         let mut sat = false;
@@ -72,6 +73,7 @@ impl ReactionWheels {
     }
 
     /// Clamps the commanded wheel torques for a step of `dt` from momenta `h`.
+    #[inline(always)]
     pub fn apply(&self, cmd: &Vector4<f64>, h: &Vector4<f64>, dt: f64) -> WheelActuation {
         let mut out = Vector4::zeros();
         // Idle wheels (all of detumbling): nothing to clamp. The loop below gives the same.

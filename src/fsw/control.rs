@@ -52,6 +52,7 @@ pub fn geomagnetic_inclination(orbit_normal_n: &Vector3<f64>, dipole_axis_n: &Ve
 }
 
 /// Commanded dipole of the detumbling law and whether it was saturated.
+#[inline(always)]
 pub fn detumble_dipole(
     gain: f64,
     w_m: &Vector3<f64>,

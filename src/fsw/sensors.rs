@@ -40,6 +40,7 @@ fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
 }
 
 /// Rotates `v` by the rotation vector `theta` (Rodrigues' formula, exact).
+#[inline(always)]
 pub fn rotate_by_vector(v: &Vector3<f64>, theta: &Vector3<f64>) -> Vector3<f64> {
     let a = theta.norm();
     if a == 0.0 {
@@ -126,6 +127,7 @@ impl VectorSensor {
 
     /// Measurement of the true unit vector `u_b`, or `None` when blind (`visible` false or
     /// outside the field of view).
+    #[inline(always)]
     pub fn sample(&mut self, u_b: &Vector3<f64>, visible: bool) -> Option<Vector3<f64>> {
         if !visible {
             return None;

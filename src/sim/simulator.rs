@@ -310,6 +310,27 @@ impl Simulator {
 
     /// Runs the scenario to its end (or divergence). With `traj`, rows are appended to it.
     pub fn run(&self, traj: Option<&mut Trajectory>) -> RunOutcome {
+        self.run_with(Isa::detect(), traj)
+    }
+
+    /// [`Simulator::run`] compiled for `isa` (one of [`Isa::available`]), as a batch's
+    /// group is (`run_group`): the same operations, so the same results, on each.
+    pub fn run_with(&self, isa: Isa, traj: Option<&mut Trajectory>) -> RunOutcome {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn avx2(sim: &Simulator, traj: Option<&mut Trajectory>) -> RunOutcome {
+            sim.run_for(traj)
+        }
+        match isa {
+            Isa::Baseline => self.run_for(traj),
+            // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { avx2(self, traj) },
+        }
+    }
+
+    #[inline(always)]
+    fn run_for(&self, traj: Option<&mut Trajectory>) -> RunOutcome {
         let mut run = Run::new(self, traj);
         let body = self.body();
         let switches = self.switches();
@@ -489,9 +510,35 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
     let mut outcomes = Vec::with_capacity(sims.len());
     for group in sims.chunks(LANES) {
         if group.len() == 1 {
-            outcomes.push(group[0].run(None));
+            outcomes.push(group[0].run_with(isa, None));
             continue;
         }
+        outcomes.extend(run_group(isa, group));
+    }
+    outcomes
+}
+
+/// One group of at most [`LANES`] runs stepped side by side, compiled for `isa` as a
+/// whole: with AVX2 the runs' own scalar code (sensors, flight software, checks, inlined
+/// here) is encoded with VEX's three-operand instructions too, which need none of the
+/// register copies that SSE2's two-operand forms do. The same operations either way.
+fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn avx2(group: &[&Simulator]) -> Vec<RunOutcome> {
+        run_group_for(Isa::Avx2, group)
+    }
+    match isa {
+        Isa::Baseline => run_group_for(isa, group),
+        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { avx2(group) },
+    }
+}
+
+#[inline(always)]
+fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
+    {
         let mut runs: Vec<Run> = group.iter().map(|s| Run { defer_knowledge: true, ..Run::new(s, None) }).collect();
         // Lanes without a run (a short last group) repeat the first run and are ignored; a
         // lane whose run has ended keeps its last input.
@@ -565,9 +612,8 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
                 }
             }
         }
-        outcomes.extend(runs.into_iter().map(Run::outcome));
+        runs.into_iter().map(Run::outcome).collect()
     }
-    outcomes
 }
 
 /// One run in progress: the loop of [`Simulator::run`] cut at the integration step, so
@@ -710,6 +756,7 @@ impl<'a> Run<'a> {
     /// software, actuators, recording and the step's summary), then the run's part of
     /// what the integration step needs: the state, the wheel command and the dipole. None
     /// once the run has ended.
+    #[inline(always)]
     fn begin_step(&mut self, env: &EnvSample) -> Option<RunPart> {
         if self.over {
             return None;
@@ -809,6 +856,7 @@ impl<'a> Run<'a> {
 
     /// The knowledge error of a deferred cycle ([`Run::defer_knowledge`]): the same
     /// angle, bit for bit, and the same statistics as when it is taken in the step.
+    #[inline(always)]
     fn finish_knowledge(&mut self) {
         if let Some((v, s4, in_window)) = self.pending_knowledge.take() {
             let det_err = attitude_error_from_parts(v, s4).to_degrees();
@@ -821,6 +869,7 @@ impl<'a> Run<'a> {
     }
 
     /// Step 6's result: the checks for numerical trouble, then the new state.
+    #[inline(always)]
     fn end_step(&mut self, out: &StepOutput<f64>) {
         let sim = self.sim;
         let t = self.k as f64 * sim.dt;
