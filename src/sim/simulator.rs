@@ -538,82 +538,80 @@ fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
 
 #[inline(always)]
 fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
-    {
-        let mut runs: Vec<Run> = group.iter().map(|s| Run { defer_knowledge: true, ..Run::new(s, None) }).collect();
-        // Lanes without a run (a short last group) repeat the first run and are ignored; a
-        // lane whose run has ended keeps its last input.
-        let mut body = Body::<Batch>::broadcast(&group[0].body());
-        let mut switches = Switches::<Batch>::broadcast(&group[0].switches());
-        for (i, s) in group.iter().enumerate().skip(1) {
-            body.set_lane(i, &s.body());
-            switches.set_lane(i, &s.switches());
-        }
-        // Runs that step at the same times on the same environment nodes sample their
-        // environments together, lane by lane; others sample theirs one by one.
-        let envs: Vec<&Environment> = group.iter().map(|s| &s.env).collect();
-        let shared = if group.iter().all(|s| s.dt == group[0].dt) { BatchEnvironment::<LANES>::new(&envs) } else { None };
-        // The first step's input fills every lane until the runs set theirs.
-        let first = group[0].env.sample_k(0.0);
-        let mut env = Sample::<Batch>::broadcast(&first);
-        let mut input = StepInput::<Batch>::broadcast(&group[0].initial_part().with(held_env(&first, &group[0].switches())));
-        let mut active = [false; LANES];
-        active[..group.len()].fill(true);
-        loop {
-            let times: [Option<f64>; LANES] =
-                std::array::from_fn(|i| if active[i] { runs[i].next_time() } else { None });
-            let Some(t0) = times.iter().flatten().next().copied() else { break };
-            match &shared {
-                Some(b) => {
-                    debug_assert!(times.iter().flatten().all(|t| *t == t0));
-                    batch_env(isa, b, t0, &switches, &mut env, &mut input);
-                }
-                None => {
-                    for (i, t) in times.iter().enumerate() {
-                        if let Some(t) = t {
-                            env.set_lane(i, &group[i].env.sample_k(*t));
-                        }
-                    }
-                    held_env(&env, &switches).store(&mut input);
-                }
-            }
-            let mut idle = [false; LANES];
-            for (i, run) in runs.iter_mut().enumerate() {
-                if times[i].is_none() {
-                    active[i] = false;
-                    continue;
-                }
-                match run.begin_step(&EnvSample::from(&env.lane(i))) {
-                    Some(part) => {
-                        idle[i] = part.idle();
-                        part.set_lane(&mut input, i);
-                    }
-                    None => active[i] = false,
-                }
-            }
-            for run in runs.iter_mut() {
-                run.finish_knowledge();
-            }
-            let live = |i: &usize| active[*i];
-            if !(0..LANES).any(|i| live(&i)) {
-                break;
-            }
-            let all_idle = (0..LANES).filter(live).all(|i| idle[i]);
-            let none_idle = (0..LANES).filter(live).all(|i| !idle[i]);
-            let out = step::rk4_batch(isa, &body, &input, all_idle);
-            // Mixed: the lanes with idle wheels take the idle form of the step, as alone.
-            let out_idle = (!all_idle && !none_idle).then(|| step::rk4_batch(isa, &body, &input, true));
-            for (i, run) in runs.iter_mut().enumerate() {
-                if active[i] {
-                    let o = match &out_idle {
-                        Some(oi) if idle[i] => oi.lane(i),
-                        _ => out.lane(i),
-                    };
-                    run.end_step(&o);
-                }
-            }
-        }
-        runs.into_iter().map(Run::outcome).collect()
+    let mut runs: Vec<Run> = group.iter().map(|s| Run { defer_knowledge: true, ..Run::new(s, None) }).collect();
+    // Lanes without a run (a short last group) repeat the first run and are ignored; a
+    // lane whose run has ended keeps its last input.
+    let mut body = Body::<Batch>::broadcast(&group[0].body());
+    let mut switches = Switches::<Batch>::broadcast(&group[0].switches());
+    for (i, s) in group.iter().enumerate().skip(1) {
+        body.set_lane(i, &s.body());
+        switches.set_lane(i, &s.switches());
     }
+    // Runs that step at the same times on the same environment nodes sample their
+    // environments together, lane by lane; others sample theirs one by one.
+    let envs: Vec<&Environment> = group.iter().map(|s| &s.env).collect();
+    let shared = if group.iter().all(|s| s.dt == group[0].dt) { BatchEnvironment::<LANES>::new(&envs) } else { None };
+    // The first step's input fills every lane until the runs set theirs.
+    let first = group[0].env.sample_k(0.0);
+    let mut env = Sample::<Batch>::broadcast(&first);
+    let mut input = StepInput::<Batch>::broadcast(&group[0].initial_part().with(held_env(&first, &group[0].switches())));
+    let mut active = [false; LANES];
+    active[..group.len()].fill(true);
+    loop {
+        let times: [Option<f64>; LANES] =
+            std::array::from_fn(|i| if active[i] { runs[i].next_time() } else { None });
+        let Some(t0) = times.iter().flatten().next().copied() else { break };
+        match &shared {
+            Some(b) => {
+                debug_assert!(times.iter().flatten().all(|t| *t == t0));
+                batch_env(isa, b, t0, &switches, &mut env, &mut input);
+            }
+            None => {
+                for (i, t) in times.iter().enumerate() {
+                    if let Some(t) = t {
+                        env.set_lane(i, &group[i].env.sample_k(*t));
+                    }
+                }
+                held_env(&env, &switches).store(&mut input);
+            }
+        }
+        let mut idle = [false; LANES];
+        for (i, run) in runs.iter_mut().enumerate() {
+            if times[i].is_none() {
+                active[i] = false;
+                continue;
+            }
+            match run.begin_step(&EnvSample::from(&env.lane(i))) {
+                Some(part) => {
+                    idle[i] = part.idle();
+                    part.set_lane(&mut input, i);
+                }
+                None => active[i] = false,
+            }
+        }
+        for run in runs.iter_mut() {
+            run.finish_knowledge();
+        }
+        let live = |i: &usize| active[*i];
+        if !(0..LANES).any(|i| live(&i)) {
+            break;
+        }
+        let all_idle = (0..LANES).filter(live).all(|i| idle[i]);
+        let none_idle = (0..LANES).filter(live).all(|i| !idle[i]);
+        let out = step::rk4_batch(isa, &body, &input, all_idle);
+        // Mixed: the lanes with idle wheels take the idle form of the step, as alone.
+        let out_idle = (!all_idle && !none_idle).then(|| step::rk4_batch(isa, &body, &input, true));
+        for (i, run) in runs.iter_mut().enumerate() {
+            if active[i] {
+                let o = match &out_idle {
+                    Some(oi) if idle[i] => oi.lane(i),
+                    _ => out.lane(i),
+                };
+                run.end_step(&o);
+            }
+        }
+    }
+    runs.into_iter().map(Run::outcome).collect()
 }
 
 /// One run in progress: the loop of [`Simulator::run`] cut at the integration step, so
@@ -699,6 +697,7 @@ impl<'a> Run<'a> {
         // weights stay finite and keep their ratio).
         let w_sun = 1.0 / sn.sun_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
         let w_nadir = 1.0 / sn.horizon_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
+        let x0 = sim.initial_state();
         let fsw = Fsw {
             w_meas: Vector3::zeros(),
             w_prev: Vector3::zeros(),
@@ -726,8 +725,8 @@ impl<'a> Run<'a> {
             max_rate: s.simulation.max_rate_deg_s.to_radians(),
             fsw_dt: sched.fsw as f64 * dt,
             settle: s.criteria.tracking_settle_s,
-            x: sim.initial_state(),
-            rate: sim.initial_state().w.norm(),
+            rate: x0.w.norm(),
+            x: x0,
             fsw,
             sum: Summary::default(),
             status: Status::Ok,
@@ -955,8 +954,12 @@ impl<'a> Run<'a> {
 
 impl Simulator {
 
-    /// One flight-software cycle at step `k`.
+    /// One flight-software cycle at step `k`. Out of line and compiled for the baseline
+    /// target even in a group compiled for AVX2 (`run_group`): inlined there, or compiled
+    /// for AVX2 on its own, it ran 4-5 % slower over a campaign though it took 3.5 % fewer
+    /// instructions (docs/performance.md).
     #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
     fn fsw_cycle(
         &self,
         fsw: &mut Fsw,
