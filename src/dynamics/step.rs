@@ -352,8 +352,11 @@ pub enum Isa {
     Baseline,
     /// AVX2, chosen at run time where the CPU has it. (AVX-512 was measured too: no faster
     /// than AVX2 per step and 14 % slower over a whole campaign on the Xeon of
-    /// `reports/bench.md`, so it is not used.)
+    /// `reports/bench.md`, so it is not used.) Not constructible outside this crate, so
+    /// that the only way to it is [`Isa::available`] or [`Isa::detect`], which check the
+    /// CPU: the dispatch to AVX2 code is unsafe on a CPU without it.
     #[cfg(target_arch = "x86_64")]
+    #[non_exhaustive]
     Avx2,
 }
 
