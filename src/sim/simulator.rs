@@ -519,9 +519,11 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
 }
 
 /// One group of at most [`LANES`] runs stepped side by side, compiled for `isa` as a
-/// whole: with AVX2 the runs' own scalar code (sensors, flight software, checks, inlined
-/// here) is encoded with VEX's three-operand instructions too, which need none of the
-/// register copies that SSE2's two-operand forms do. The same operations either way.
+/// whole: with AVX2 the runs' own scalar code inlined here (sensors, detumbling law,
+/// clamps, statistics, checks) is encoded with VEX's three-operand instructions too, which
+/// need none of the register copies that SSE2's two-operand forms do. The flight-software
+/// cycle stays out of line for the baseline target ([`Simulator::fsw_cycle`]). The same
+/// operations either way.
 fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
