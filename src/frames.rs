@@ -12,6 +12,7 @@
 //! (scalar first, Hamilton product) is never used so that no boundary can mix the two.
 //! Composition follows Shuster's product, `A(p (x) q) = A(p) A(q)`.
 
+use crate::dynamics::lanes::Real;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 /// Scalar-last quaternion `[q1, q2, q3, q4]`.
@@ -266,10 +267,75 @@ pub fn attitude_error_parts(a: &Quat, b: &Quat) -> (f64, f64) {
     ((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt(), e[3].abs())
 }
 
-/// [`attitude_error_angle`] from its parts: `2 atan2(|e_13|, |e_4|)`.
-#[inline]
-pub fn attitude_error_from_parts(v: f64, s: f64) -> f64 {
-    2.0 * v.atan2(s)
+/// [`attitude_error_angle`] from its parts: `2 atan2(|e_13|, |e_4|)` ([`atan2_nonneg`]),
+/// for one run's `f64` or a batch's lanes alike.
+#[inline(always)]
+pub fn attitude_error_from_parts<T: Real>(v: T, s: T) -> T {
+    T::splat(2.0) * atan2_nonneg(v, s)
+}
+
+/// fdlibm's `atan` (FreeBSD msun `s_atan.c`, Sun Microsystems 1993, as ported by the
+/// `libm` crate): the break points of its argument intervals, `atan` of their centres
+/// (high and low parts) and the coefficients of its odd polynomial on `[0, 7/16]`.
+const ATAN_BREAKS: [f64; 4] = [0.4375, 0.6875, 1.1875, 2.4375];
+const ATAN_HI: [f64; 4] = [4.63647609000806093515e-01, 7.85398163397448278999e-01, 9.82793723247329054082e-01, 1.57079632679489655800e+00];
+const ATAN_LO: [f64; 4] = [2.26987774529616870924e-17, 3.06161699786838301793e-17, 1.39033110312309984516e-17, 6.12323399573676603587e-17];
+const ATAN_T: [f64; 11] = [
+    3.33333333333329318027e-01,
+    -1.99999999998764832476e-01,
+    1.42857142725034663711e-01,
+    -1.11111104054623557880e-01,
+    9.09088713343650656196e-02,
+    -7.69187620504482999495e-02,
+    6.66107313738753120669e-02,
+    -5.83357013379057348645e-02,
+    4.97687799461593236017e-02,
+    -3.65315727442169155270e-02,
+    1.62858201153657823623e-02,
+];
+
+/// The value of the interval that `m` (the tests `t < ATAN_BREAKS[i]`) puts each lane in:
+/// `v[0]` below the first break point, ..., `v[4]` above the last.
+#[inline(always)]
+fn atan_interval<T: Real>(m: &[T::Mask; 4], v: [f64; 5]) -> T {
+    let c = T::splat;
+    T::select(m[0], c(v[0]), T::select(m[1], c(v[1]), T::select(m[2], c(v[2]), T::select(m[3], c(v[3]), c(v[4])))))
+}
+
+/// `atan2(y, x)` for `y >= 0`, `x >= 0`, not both zero (the attitude error's parts), for
+/// one run's `f64` or a batch's lanes: fdlibm's `atan` of `t = y / x` with its interval
+/// chosen per lane by selects instead of branches. Each interval's reduction is the one
+/// fdlibm writes, as `(a t - b) / (c + d t)` with the interval's `a, b, c, d` (`1 t`, `0 t`
+/// and `0 + t` are exact), and its sum `hi - ((x s - lo) - x)` is fdlibm's `x - x s` on the
+/// first interval with `hi = lo = 0`; its early returns (`t < 2^-27`, `t >= 2^66`) give
+/// what the general formula gives. So the result is bit for bit `libm::atan(y / x)`
+/// (tested), which is within one ulp of `atan(y / x)`; the quotient adds at most half an
+/// ulp. Against the C library's `atan2`: at most one ulp apart (tested). A batch takes
+/// its four runs' angles in lanes with it instead of four calls into the C library (about
+/// 105 instructions each): 1.5 % fewer instructions a campaign run, no measurable change
+/// in time; and the knowledge error no longer depends on the platform's C library.
+#[inline(always)]
+pub fn atan2_nonneg<T: Real>(y: T, x: T) -> T {
+    let t = y / x;
+    let c = T::splat;
+    let b = ATAN_BREAKS;
+    let m = [t.lt(c(b[0])), t.lt(c(b[1])), t.lt(c(b[2])), t.lt(c(b[3]))];
+    // (2t - 1)/(2 + t), (t - 1)/(1 + t), (t - 1.5)/(1 + 1.5t), -1/t; t itself below 7/16.
+    let num_a = atan_interval::<T>(&m, [1.0, 2.0, 1.0, 1.0, 0.0]);
+    let num_b = atan_interval::<T>(&m, [0.0, 1.0, 1.0, 1.5, 1.0]);
+    let den_c = atan_interval::<T>(&m, [1.0, 2.0, 1.0, 1.0, 0.0]);
+    let den_d = atan_interval::<T>(&m, [0.0, 1.0, 1.0, 1.5, 1.0]);
+    // Above the last break the numerator is -1 itself: `0 t` would be NaN for t = inf (x = 0).
+    let num = T::select(m[3], num_a * t - num_b, c(-1.0));
+    let xr = num / (den_c + den_d * t);
+    let hi = atan_interval::<T>(&m, [0.0, ATAN_HI[0], ATAN_HI[1], ATAN_HI[2], ATAN_HI[3]]);
+    let lo = atan_interval::<T>(&m, [0.0, ATAN_LO[0], ATAN_LO[1], ATAN_LO[2], ATAN_LO[3]]);
+    let a = ATAN_T;
+    let z = xr * xr;
+    let w = z * z;
+    let s1 = z * (c(a[0]) + w * (c(a[2]) + w * (c(a[4]) + w * (c(a[6]) + w * (c(a[8]) + w * c(a[10]))))));
+    let s2 = w * (c(a[1]) + w * (c(a[3]) + w * (c(a[5]) + w * (c(a[7]) + w * c(a[9])))));
+    hi - ((xr * (s1 + s2) - lo) - xr)
 }
 
 /// Angle (rad) between two non-zero vectors, accurate near 0 and pi.
@@ -452,6 +518,61 @@ mod tests {
             for x in [x, -x] {
                 let ((s, c), (sq, cq)) = (sin_cos_small(x), quotients(x));
                 assert!(ulps(s, sq) <= 1 && ulps(c, cq) <= 1, "{x}: {s} {sq} {c} {cq}");
+            }
+        }
+    }
+
+    /// The arguments `atan2_nonneg` is tested on: the parts of random error quaternions
+    /// (angles from 1e-12 rad to pi), quotients log-uniform over 2^-70..2^80, every break
+    /// point of fdlibm's intervals with its neighbours, zero and x = 0 (an infinite
+    /// quotient).
+    fn atan2_arguments() -> Vec<(f64, f64)> {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let mut args = vec![(0.0, 1.0), (1.0, 0.0), (1.0, 1.0), (1e-300, 1.0), (1.0, 1e-300)];
+        for _ in 0..400_000 {
+            let angle = 10f64.powf(rng.random_range(-12.0..0.5)).min(std::f64::consts::PI);
+            let (s, c) = (0.5 * angle).sin_cos();
+            args.push((s.abs(), c.abs()));
+            let t = 2f64.powf(rng.random_range(-70.0..80.0));
+            let x = rng.random_range(0.1..10.0);
+            args.push((t * x, x));
+        }
+        for b in ATAN_BREAKS {
+            for t in [b.next_down().next_down(), b.next_down(), b, b.next_up(), b.next_up().next_up()] {
+                args.push((t, 1.0));
+                args.push((t * 3.0, 3.0));
+            }
+        }
+        args
+    }
+
+    /// `atan2_nonneg` is fdlibm's `atan` of the quotient bit for bit (the `libm` crate's
+    /// port), alone and in every lane of a batch, and at most one ulp from the C library's
+    /// `atan2` (correctly rounded in nearly every case): the quotient's rounding and
+    /// fdlibm's own error (under one ulp) stay within that here.
+    #[test]
+    fn atan2_nonneg_is_fdlibm_atan_bit_for_bit_and_within_an_ulp_of_the_c_library() {
+        use crate::dynamics::lanes::Lanes;
+        let ulps = |a: f64, b: f64| (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs();
+        let args = atan2_arguments();
+        let mut off_by_one = 0usize;
+        for (y, x) in &args {
+            let (y, x) = (*y, *x);
+            let ours = atan2_nonneg(y, x);
+            assert_eq!(ours.to_bits(), libm::atan(y / x).to_bits(), "atan2_nonneg({y:e}, {x:e})");
+            let d = ulps(ours, y.atan2(x));
+            assert!(d <= 1, "atan2_nonneg({y:e}, {x:e}) = {ours:e}, C library {:e}: {d} ulps", y.atan2(x));
+            off_by_one += d as usize;
+        }
+        // Not a bound, a check that the comparison above saw both kinds of result.
+        assert!(off_by_one > 0 && off_by_one < args.len() / 2, "{off_by_one} of {}", args.len());
+        for c in args.chunks_exact(4) {
+            let y = Lanes([c[0].0, c[1].0, c[2].0, c[3].0]);
+            let x = Lanes([c[0].1, c[1].1, c[2].1, c[3].1]);
+            let lanes = atan2_nonneg(y, x);
+            for i in 0..4 {
+                assert_eq!(lanes.0[i].to_bits(), atan2_nonneg(c[i].0, c[i].1).to_bits(), "lane {i} of {c:?}");
             }
         }
     }

@@ -18,7 +18,7 @@
 //! the step stay run by run.
 
 use crate::dynamics::gyrostat::State;
-use crate::dynamics::lanes::{lane_struct, Lane, Real, V3};
+use crate::dynamics::lanes::{lane_struct, Lane, Lanes, Real, V3};
 use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES};
 use crate::dynamics::torques;
 use crate::env::{BatchEnvironment, EnvError, EnvSample, Environment, Sample};
@@ -591,8 +591,19 @@ fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
                 None => active[i] = false,
             }
         }
-        for run in runs.iter_mut() {
-            run.finish_knowledge();
+        // The cycle's knowledge errors, the four runs' angles in lanes.
+        if runs.iter().any(|r| r.pending_knowledge.is_some()) {
+            // Lanes without a pending error take the identity's parts (0, 1).
+            let (mut v, mut s4) = (Lanes([0.0; LANES]), Lanes([1.0; LANES]));
+            for (i, run) in runs.iter().enumerate() {
+                if let Some(p) = &run.pending_knowledge {
+                    (v.0[i], s4.0[i]) = (p.0, p.1);
+                }
+            }
+            let angle: Batch = attitude_error_from_parts(v, s4);
+            for (i, run) in runs.iter_mut().enumerate() {
+                run.finish_knowledge(angle.0[i]);
+            }
         }
         let live = |i: &usize| active[*i];
         if !(0..LANES).any(|i| live(&i)) {
@@ -643,8 +654,8 @@ struct Run<'a> {
     t_end: f64,
     det_err: f64,
     /// In a batch, the knowledge error of this step's cycle is finished after every run's
-    /// first half ([`Run::finish_knowledge`]): its `atan2`, a call into the C library, then
-    /// runs back to back for the batch instead of inside each run's step.
+    /// first half ([`Run::finish_knowledge`]): its angle is then taken for the batch's runs
+    /// together in lanes instead of inside each run's step.
     defer_knowledge: bool,
     /// The cycle's error-quaternion parts (`|e_13|`, `|e_4|`) and whether the error is in
     /// the tracking window, until they are finished.
@@ -855,12 +866,13 @@ impl<'a> Run<'a> {
         Some(RunPart { q: x.q.into(), w: (&x.w).into(), h: x.h.into(), h_dot: wheel.h_dot.into(), dt, dipole: (&dipole).into() })
     }
 
-    /// The knowledge error of a deferred cycle ([`Run::defer_knowledge`]): the same
-    /// angle, bit for bit, and the same statistics as when it is taken in the step.
+    /// The knowledge error of a deferred cycle ([`Run::defer_knowledge`]) given its angle
+    /// (rad, [`attitude_error_from_parts`] of the pending parts, formed for the batch):
+    /// the same angle, bit for bit, and the same statistics as when it is taken in the step.
     #[inline(always)]
-    fn finish_knowledge(&mut self) {
-        if let Some((v, s4, in_window)) = self.pending_knowledge.take() {
-            let det_err = attitude_error_from_parts(v, s4).to_degrees();
+    fn finish_knowledge(&mut self, angle_rad: f64) {
+        if let Some((_, _, in_window)) = self.pending_knowledge.take() {
+            let det_err = angle_rad.to_degrees();
             self.det_err = det_err;
             self.sum.det_run.push(det_err);
             if in_window {
