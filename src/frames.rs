@@ -92,50 +92,21 @@ pub fn quat_from_matrix(a: &Matrix3<f64>) -> Quat {
             i = k;
         }
     }
-    let q = match i {
-        0 => {
-            let s = 0.5 * (1.0 + tr).sqrt();
-            let f = 0.25 / s;
-            Vector4::new(
-                (a[(1, 2)] - a[(2, 1)]) * f,
-                (a[(2, 0)] - a[(0, 2)]) * f,
-                (a[(0, 1)] - a[(1, 0)]) * f,
-                s,
-            )
-        }
-        1 => {
-            let s = 0.5 * (1.0 + 2.0 * a[(0, 0)] - tr).sqrt();
-            let f = 0.25 / s;
-            Vector4::new(
-                s,
-                (a[(0, 1)] + a[(1, 0)]) * f,
-                (a[(0, 2)] + a[(2, 0)]) * f,
-                (a[(1, 2)] - a[(2, 1)]) * f,
-            )
-        }
-        2 => {
-            let s = 0.5 * (1.0 + 2.0 * a[(1, 1)] - tr).sqrt();
-            let f = 0.25 / s;
-            Vector4::new(
-                (a[(0, 1)] + a[(1, 0)]) * f,
-                s,
-                (a[(1, 2)] + a[(2, 1)]) * f,
-                (a[(2, 0)] - a[(0, 2)]) * f,
-            )
-        }
-        _ => {
-            let s = 0.5 * (1.0 + 2.0 * a[(2, 2)] - tr).sqrt();
-            let f = 0.25 / s;
-            Vector4::new(
-                (a[(0, 2)] + a[(2, 0)]) * f,
-                (a[(1, 2)] + a[(2, 1)]) * f,
-                s,
-                (a[(0, 1)] - a[(1, 0)]) * f,
-            )
-        }
-    };
+    // Every case's radicand and products are formed and the case's are picked by index,
+    // without a branch: the case depends on the attitude, which a predictor cannot guess,
+    // and a mispredicted branch at the end of TRIAD's chain of square roots and divisions
+    // discards the work issued after it. The same operations on the same values as a
+    // branch per case, so the same bits.
+    let r = [1.0 + tr, 1.0 + 2.0 * a[(0, 0)] - tr, 1.0 + 2.0 * a[(1, 1)] - tr, 1.0 + 2.0 * a[(2, 2)] - tr][i];
+    let s = 0.5 * r.sqrt();
+    let f = 0.25 / s;
+    let (d12, d20, d01) = ((a[(1, 2)] - a[(2, 1)]) * f, (a[(2, 0)] - a[(0, 2)]) * f, (a[(0, 1)] - a[(1, 0)]) * f);
+    let (s01, s02, s12) = ((a[(0, 1)] + a[(1, 0)]) * f, (a[(0, 2)] + a[(2, 0)]) * f, (a[(1, 2)] + a[(2, 1)]) * f);
+    let q = Vector4::new([d12, s, s01, s02][i], [d20, s01, s, s12][i], [d01, s02, s12, s][i], [s, d12, d20, d01][i]);
     let q = q.normalize();
-    if q[3] < 0.0 { -q } else { q }
+    // -q where q4 < 0, as an exact sign flip without a branch.
+    let flip = ((q[3] < 0.0) as u64) << 63;
+    q.map(|c| f64::from_bits(c.to_bits() ^ flip))
 }
 
 /// `Omega(w)` of the kinematics `dq/dt = 1/2 Omega(w) q` (seed eq. 7).
@@ -575,6 +546,73 @@ mod tests {
                 assert_eq!(lanes.0[i].to_bits(), atan2_nonneg(c[i].0, c[i].1).to_bits(), "lane {i} of {c:?}");
             }
         }
+    }
+
+    /// The branch-free Shepperd's method gives the bits of one branch per case (the form
+    /// it replaced, written here), on random rotations of every angle and rotations near
+    /// the identity and near pi about each axis, so that each of the four cases and both
+    /// signs of the quaternion are taken.
+    #[test]
+    fn shepperd_without_branches_equals_the_branch_per_case_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        fn by_branches(a: &Matrix3<f64>) -> Quat {
+            let tr = a.trace();
+            let cands = [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]];
+            let mut i = 0;
+            for k in 1..4 {
+                if cands[k] > cands[i] {
+                    i = k;
+                }
+            }
+            let q = match i {
+                0 => {
+                    let s = 0.5 * (1.0 + tr).sqrt();
+                    let f = 0.25 / s;
+                    Vector4::new((a[(1, 2)] - a[(2, 1)]) * f, (a[(2, 0)] - a[(0, 2)]) * f, (a[(0, 1)] - a[(1, 0)]) * f, s)
+                }
+                1 => {
+                    let s = 0.5 * (1.0 + 2.0 * a[(0, 0)] - tr).sqrt();
+                    let f = 0.25 / s;
+                    Vector4::new(s, (a[(0, 1)] + a[(1, 0)]) * f, (a[(0, 2)] + a[(2, 0)]) * f, (a[(1, 2)] - a[(2, 1)]) * f)
+                }
+                2 => {
+                    let s = 0.5 * (1.0 + 2.0 * a[(1, 1)] - tr).sqrt();
+                    let f = 0.25 / s;
+                    Vector4::new((a[(0, 1)] + a[(1, 0)]) * f, s, (a[(1, 2)] + a[(2, 1)]) * f, (a[(2, 0)] - a[(0, 2)]) * f)
+                }
+                _ => {
+                    let s = 0.5 * (1.0 + 2.0 * a[(2, 2)] - tr).sqrt();
+                    let f = 0.25 / s;
+                    Vector4::new((a[(0, 2)] + a[(2, 0)]) * f, (a[(1, 2)] + a[(2, 1)]) * f, s, (a[(0, 1)] - a[(1, 0)]) * f)
+                }
+            };
+            let q = q.normalize();
+            if q[3] < 0.0 { -q } else { q }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut cases = [0usize; 4];
+        let mut negative = 0;
+        for k in 0..200_000 {
+            let axis = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let angle = match k % 4 {
+                0 => rng.random_range(0.0..std::f64::consts::PI),
+                1 => rng.random_range(0.0..1e-6),
+                _ => std::f64::consts::PI - rng.random_range(0.0..1e-3),
+            };
+            let a = attitude_matrix(&quat_from_axis_angle(&axis, angle));
+            let (ours, theirs) = (quat_from_matrix(&a), by_branches(&a));
+            for c in 0..4 {
+                assert_eq!(ours[c].to_bits(), theirs[c].to_bits(), "{a:?}");
+            }
+            let tr = a.trace();
+            let i = [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]].iter().enumerate().fold(0, |b, (j, v)| if *v > [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]][b] { j } else { b });
+            cases[i] += 1;
+            // The sign of q4 before the flip (positive in case 0).
+            let q4 = [1.0, a[(1, 2)] - a[(2, 1)], a[(2, 0)] - a[(0, 2)], a[(0, 1)] - a[(1, 0)]][i];
+            negative += usize::from(q4 < 0.0);
+        }
+        assert!(cases.iter().all(|n| *n > 1_000), "{cases:?}");
+        assert!(negative > 1_000, "{negative}");
     }
 
     #[test]
