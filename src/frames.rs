@@ -170,19 +170,27 @@ pub struct Propagator {
 }
 
 impl Propagator {
+    /// For a half angle `x = |w| dt / 2` below 0.05 (every rate up to 57 deg/s at the
+    /// flight software's 0.1 s) `cos x` and `k = dt sin(x) / x` come from their series in
+    /// `x^2 = (w . w) dt^2 / 4` (those of [`sin_cos_small`], exact to round-off there), so
+    /// that no square root or division stands at the head of the flight software's chain
+    /// each cycle; larger turns take the library's `sin_cos` of `x` and divide by `|w|`.
     pub fn new(w: &Vector3<f64>, dt: f64) -> Self {
+        let x2 = w.norm_squared() * (0.25 * dt * dt);
+        if x2 < 0.0025 {
+            let sinc = 1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0)));
+            let cos_h = 1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
+            return Self { w: *w, cos_h, k: dt * sinc };
+        }
         let wn = w.norm();
-        let half = 0.5 * wn * dt;
-        let (sin_h, cos_h) = sin_cos_small(half);
-        // sin(x)/|w| with its series for tiny rates, where the ratio tends to dt/2.
-        let s_over_w = if half > 1e-8 { sin_h / wn } else { 0.5 * dt * (1.0 - half * half / 6.0) };
-        Self { w: *w, cos_h, k: 2.0 * s_over_w }
+        let (sin_h, cos_h) = (0.5 * wn * dt).sin_cos();
+        Self { w: *w, cos_h, k: 2.0 * (sin_h / wn) }
     }
 
+    /// Normalised with one division and four products (the cycle is short of the divider).
     pub fn apply(&self, q: &Quat) -> Quat {
-        let mut out = q * self.cos_h + quat_derivative(q, &self.w) * self.k;
-        out /= out.norm();
-        out
+        let out = q * self.cos_h + quat_derivative(q, &self.w) * self.k;
+        out * (1.0 / out.norm())
     }
 
     /// `apply(&quat_identity())` bit for bit for finite rates (tested), without the
@@ -196,9 +204,8 @@ impl Propagator {
             return self.apply(&quat_identity());
         }
         let (w, k) = (&self.w, self.k);
-        let mut out = Vector4::new((0.5 * w.x) * k + 0.0, (0.5 * w.y) * k + 0.0, (0.5 * w.z) * k + 0.0, self.cos_h);
-        out /= out.norm();
-        out
+        let out = Vector4::new((0.5 * w.x) * k + 0.0, (0.5 * w.y) * k + 0.0, (0.5 * w.z) * k + 0.0, self.cos_h);
+        out * (1.0 / out.norm())
     }
 }
 
@@ -613,6 +620,33 @@ mod tests {
         }
         assert!(cases.iter().all(|n| *n > 1_000), "{cases:?}");
         assert!(negative > 1_000, "{negative}");
+    }
+
+    /// The propagator's series (half angles below 0.05) against the library's sine and
+    /// cosine of the half angle and the quotient by |w|: within 2 ulp of those (which are
+    /// within about an ulp of the exact values), over random rates of every size up to the
+    /// series' limit and zero; the exact limit `k = dt` at zero rate.
+    #[test]
+    fn propagator_series_agree_with_the_library_to_round_off() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let dt = 0.1;
+        let zero = Propagator::new(&Vector3::zeros(), dt);
+        assert_eq!((zero.cos_h, zero.k), (1.0, dt));
+        for _ in 0..200_000 {
+            let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let half = 10f64.powf(rng.random_range(-12.0..(0.05f64).log10()));
+            let w = dir.normalize() * (2.0 * half / dt);
+            let p = Propagator::new(&w, dt);
+            let x = 0.5 * w.norm() * dt;
+            if x >= 0.05 {
+                continue;
+            }
+            let (s, c) = x.sin_cos();
+            let k = 2.0 * (s / w.norm());
+            assert!((p.cos_h - c).abs() <= 2.0 * f64::EPSILON * c, "{x}: {} {c}", p.cos_h);
+            assert!((p.k - k).abs() <= 2.0 * f64::EPSILON * k, "{x}: {} {k}", p.k);
+        }
     }
 
     #[test]

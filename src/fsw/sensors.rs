@@ -39,15 +39,23 @@ fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
     Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng))
 }
 
-/// Rotates `v` by the rotation vector `theta` (Rodrigues' formula, exact).
+/// Rotates `v` by the rotation vector `theta` (Rodrigues' formula, exact):
+/// `v cos a + (theta x v) sin(a)/a + theta (theta . v) (1 - cos a)/a^2`, `a = |theta|`.
+/// For `a < 0.05` (every sensor's noise) the three factors come from their series in
+/// `a^2` (those of [`crate::frames::sin_cos_small`], exact to round-off there), without
+/// the square root and divisions of `theta / a` in the sensor's chain.
 #[inline(always)]
 pub fn rotate_by_vector(v: &Vector3<f64>, theta: &Vector3<f64>) -> Vector3<f64> {
-    let a = theta.norm();
-    if a == 0.0 {
-        return *v;
+    let a2 = theta.norm_squared();
+    if a2 < 0.0025 {
+        let sinc = 1.0 - a2 * (1.0 / 6.0) * (1.0 - a2 * (1.0 / 20.0) * (1.0 - a2 * (1.0 / 42.0)));
+        let versine_over_a2 = 0.5 * (1.0 - a2 * (1.0 / 12.0) * (1.0 - a2 * (1.0 / 30.0) * (1.0 - a2 * (1.0 / 56.0))));
+        let c = 1.0 - a2 * versine_over_a2;
+        return v * c + theta.cross(v) * sinc + theta * (theta.dot(v) * versine_over_a2);
     }
+    let a = a2.sqrt();
     let k = theta / a;
-    let (s, c) = crate::frames::sin_cos_small(a);
+    let (s, c) = a.sin_cos();
     v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
 }
 
@@ -139,7 +147,8 @@ impl VectorSensor {
         }
         if self.sigma_rad > 0.0 {
             let theta = normal3(&mut self.rng) * (self.sigma_rad * std::f64::consts::FRAC_1_SQRT_2);
-            Some(rotate_by_vector(u_b, &theta).normalize())
+            let m = rotate_by_vector(u_b, &theta);
+            Some(m * (1.0 / m.norm()))
         } else {
             Some(*u_b)
         }
@@ -225,6 +234,30 @@ mod tests {
         assert_eq!(a, b);
         assert_ne!(a, c);
         assert_ne!(a, d);
+    }
+
+    /// Rodrigues' series (angles below 0.05 rad) against the formula with the unit axis
+    /// and the library's sine and cosine: within 4e-16 on unit vectors (a few ulps of
+    /// components of size 1; both are exact to round-off), over random vectors and
+    /// rotation vectors from 1e-9 rad to the series' limit.
+    #[test]
+    fn rodrigues_series_agree_with_the_axis_form() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut r = || Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        for k in 0..100_000 {
+            let v = r().normalize();
+            let theta = r().normalize() * 10f64.powf(-9.0 + 7.69 * (k as f64 / 100_000.0));
+            let a = theta.norm();
+            if a >= 0.05 {
+                continue;
+            }
+            let e = theta / a;
+            let (s, c) = a.sin_cos();
+            let exact = v * c + e.cross(&v) * s + e * (e.dot(&v) * (1.0 - c));
+            assert!((rotate_by_vector(&v, &theta) - exact).amax() <= 4e-16, "{theta:?}");
+        }
+        assert_eq!(rotate_by_vector(&Vector3::new(0.3, -0.4, 0.5), &Vector3::zeros()), Vector3::new(0.3, -0.4, 0.5));
     }
 
     /// Rodrigues: rotating x by pi/2 about z gives y.
