@@ -252,9 +252,9 @@ pub fn determine(method: Method, obs: &[Observation]) -> Result<Quat, Determinat
     }
 }
 
-/// Validate a vector and return it normalised.
+/// Validate a vector and return its length.
 #[inline(always)]
-fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, DeterminationError> {
+fn checked_norm(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<f64, DeterminationError> {
     if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
         return Err(DeterminationError::NonFiniteVector { index, set, vector: [v.x, v.y, v.z] });
     }
@@ -262,7 +262,13 @@ fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, 
     if !(n > MIN_VECTOR_NORM) {
         return Err(DeterminationError::ZeroVector { index, set, norm: n });
     }
-    Ok(v / n)
+    Ok(n)
+}
+
+/// Validate a vector and return it normalised.
+#[inline(always)]
+fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, DeterminationError> {
+    checked_norm(v, index, set).map(|n| v / n)
 }
 
 /// The right-handed orthonormal triad `[v1, v1 x v2 / |.|, v1 x (v1 x v2) / |.|]` as
@@ -272,13 +278,17 @@ fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, 
 #[inline(always)]
 fn triad_frame(v1: &Vector3<f64>, v2: &Vector3<f64>, set: VectorSet) -> Result<Matrix3<f64>, DeterminationError> {
     let t1 = unit(v1, 0, set)?;
-    let u2 = unit(v2, 1, set)?;
-    let c = t1.cross(&u2);
-    let sin_angle = c.norm();
-    if !(sin_angle > MIN_SIN_SEPARATION) {
-        return Err(DeterminationError::ParallelVectors { set, sin_angle });
+    let n2 = checked_norm(v2, 1, set)?;
+    // The second axis from the vectors as they are, so that it does not wait for the
+    // first axis's normalisation (TRIAD's chain of roots and divisions is on the flight
+    // software's critical path); the separation test uses the lengths instead.
+    let c = v1.cross(v2);
+    let c_norm = c.norm();
+    let n12 = v1.norm() * n2;
+    if !(c_norm > MIN_SIN_SEPARATION * n12) {
+        return Err(DeterminationError::ParallelVectors { set, sin_angle: c_norm / n12 });
     }
-    let t2 = c / sin_angle;
+    let t2 = c / c_norm;
     let t3 = t1.cross(&t2);
     Ok(Matrix3::from_columns(&[t1, t2, t3]))
 }
@@ -731,6 +741,36 @@ mod tests {
         // The second vector is off by 0.05 rad in the s-n plane: TRIAD's estimate does not
         // change at all (only the plane matters), so it matches the true attitude.
         assert!(attitude_error_angle(&quat_from_matrix(&at), &q) < 1e-14);
+    }
+
+    /// The frame's second axis taken from the vectors as they are equals the textbook
+    /// `t1 x u2 / |t1 x u2|` (both unit) to round-off on random pairs of any lengths (1e-6
+    /// to 1e3, a field in tesla among them) and separations from 1e-4 rad to 3 rad: within
+    /// 4e-16 (a few ulps of unit components) times 1/sin of the separation, the factor by
+    /// which either form's rounding is amplified in the cross product's direction. The
+    /// separation test still refuses parallel and antiparallel pairs with their sine.
+    #[test]
+    fn triad_frame_from_unnormalised_vectors_is_the_textbook_frame() {
+        let mut rng = Rng::new(17);
+        for k in 0..50_000 {
+            let scale = |r: &mut Rng| 10f64.powf(-6.0 + 9.0 * r.uniform());
+            let v1 = rng.unit_vector() * scale(&mut rng);
+            let sep = 10f64.powf(-4.0 + 4.0 * rng.uniform()) * if k % 2 == 0 { 1.0 } else { 3.0 };
+            let axis = v1.cross(&rng.unit_vector()).normalize();
+            let v2 = quat_rotate_about(&axis, sep, &v1).normalize() * scale(&mut rng);
+            let f = triad_frame(&v1, &v2, VectorSet::Body).unwrap();
+            let (t1, u2) = (v1.normalize(), v2.normalize());
+            let t2 = t1.cross(&u2).normalize();
+            let textbook = Matrix3::from_columns(&[t1, t2, t1.cross(&t2)]);
+            assert!((f - textbook).amax() <= 4e-16 / sep.sin().min(1.0) + 4e-16, "{v1:?} {v2:?}: {f} {textbook}");
+        }
+        let x = Vector3::x() * 3e-5;
+        for v2 in [Vector3::x() * 2.0, -Vector3::x()] {
+            match triad_frame(&x, &v2, VectorSet::Reference) {
+                Err(DeterminationError::ParallelVectors { sin_angle, .. }) => assert!(sin_angle < 1e-15, "{sin_angle}"),
+                other => panic!("{other:?}"),
+            }
+        }
     }
 
     /// Rotate each body vector by a random small rotation of per-axis sigma
