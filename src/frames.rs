@@ -131,22 +131,30 @@ pub fn quat_derivative(q: &Quat, w: &Vector3<f64>) -> Quat {
     )
 }
 
-/// `(sin x, cos x)`, by Taylor series for |x| < 0.05 (the first neglected terms, x^9/9!
-/// and x^10/10!, are below 1e-17 there) and by `sin_cos` otherwise. The simulator's
-/// per-step rotations (|w| dt / 2 ~ 1e-2, sensor noise ~ 1e-3 rad) are all small, and this
-/// is several times cheaper than the library call. The coefficients are products with the
+/// `sin(x) / x` and `(1 - cos x) / x^2` from their Taylor series in `x^2`, for `x^2 <
+/// 0.0025` (|x| < 0.05: the first neglected terms, x^8/9! and x^8/10!, are at most
+/// 1.1e-16 and 1.1e-17 relative there, half an ulp and less). The simulator's small rotations (the flight software's propagator,
+/// `|w| dt / 2 ~ 1e-2`, and the sensors' noise, ~1e-3 rad) take them from `x^2`, without
+/// the square root of `|x|` or a division by it. The coefficients are products with the
 /// reciprocals rather than quotients: a division occupies the divider about four times as
 /// long as a product, and the flight software's step is short of it. A product differs
-/// from the quotient by at most half an ulp of a term below 4e-4 next to 1, so it changes
-/// `s` by one ulp in about 2e-5 of arguments and `c` in none of 10^7 (measured), and the
-/// campaigns' and `sim`'s results came out byte for byte those of the quotients.
+/// from the quotient by at most half an ulp of a term below 4e-4 next to 1 (tested
+/// through [`sin_cos_small`]).
+#[inline(always)]
+pub fn small_angle_series(x2: f64) -> (f64, f64) {
+    let sinc = 1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0)));
+    let versine_over_x2 = 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
+    (sinc, versine_over_x2)
+}
+
+/// `(sin x, cos x)`: `x sinc` and `1 - x^2 versine/x^2` from [`small_angle_series`] for
+/// |x| < 0.05, `sin_cos` otherwise.
 #[inline]
 pub fn sin_cos_small(x: f64) -> (f64, f64) {
     if x.abs() < 0.05 {
         let x2 = x * x;
-        let s = x * (1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0))));
-        let c = 1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
-        (s, c)
+        let (sinc, v) = small_angle_series(x2);
+        (x * sinc, 1.0 - x2 * v)
     } else {
         x.sin_cos()
     }
@@ -172,15 +180,14 @@ pub struct Propagator {
 impl Propagator {
     /// For a half angle `x = |w| dt / 2` below 0.05 (every rate up to 57 deg/s at the
     /// flight software's 0.1 s) `cos x` and `k = dt sin(x) / x` come from their series in
-    /// `x^2 = (w . w) dt^2 / 4` (those of [`sin_cos_small`], exact to round-off there), so
+    /// `x^2 = (w . w) dt^2 / 4` ([`small_angle_series`], exact to round-off there), so
     /// that no square root or division stands at the head of the flight software's chain
     /// each cycle; larger turns take the library's `sin_cos` of `x` and divide by `|w|`.
     pub fn new(w: &Vector3<f64>, dt: f64) -> Self {
         let x2 = w.norm_squared() * (0.25 * dt * dt);
         if x2 < 0.0025 {
-            let sinc = 1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0)));
-            let cos_h = 1.0 - x2 * 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
-            return Self { w: *w, cos_h, k: dt * sinc };
+            let (sinc, v) = small_angle_series(x2);
+            return Self { w: *w, cos_h: 1.0 - x2 * v, k: dt * sinc };
         }
         let wn = w.norm();
         let (sin_h, cos_h) = (0.5 * wn * dt).sin_cos();

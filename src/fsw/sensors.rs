@@ -42,14 +42,13 @@ fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
 /// Rotates `v` by the rotation vector `theta` (Rodrigues' formula, exact):
 /// `v cos a + (theta x v) sin(a)/a + theta (theta . v) (1 - cos a)/a^2`, `a = |theta|`.
 /// For `a < 0.05` (every sensor's noise) the three factors come from their series in
-/// `a^2` (those of [`crate::frames::sin_cos_small`], exact to round-off there), without
+/// `a^2` ([`crate::frames::small_angle_series`], exact to round-off there), without
 /// the square root and divisions of `theta / a` in the sensor's chain.
 #[inline(always)]
 pub fn rotate_by_vector(v: &Vector3<f64>, theta: &Vector3<f64>) -> Vector3<f64> {
     let a2 = theta.norm_squared();
     if a2 < 0.0025 {
-        let sinc = 1.0 - a2 * (1.0 / 6.0) * (1.0 - a2 * (1.0 / 20.0) * (1.0 - a2 * (1.0 / 42.0)));
-        let versine_over_a2 = 0.5 * (1.0 - a2 * (1.0 / 12.0) * (1.0 - a2 * (1.0 / 30.0) * (1.0 - a2 * (1.0 / 56.0))));
+        let (sinc, versine_over_a2) = crate::frames::small_angle_series(a2);
         let c = 1.0 - a2 * versine_over_a2;
         return v * c + theta.cross(v) * sinc + theta * (theta.dot(v) * versine_over_a2);
     }
