@@ -290,7 +290,7 @@ fn atan_interval<T: Real>(m: &[T::Mask; 4], v: [f64; 5]) -> T {
 /// `atan2(y, x)` for `y >= 0`, `x >= 0`, not both zero (the attitude error's parts), for
 /// one run's `f64` or a batch's lanes: fdlibm's `atan` of `t = y / x` with its interval
 /// chosen per lane by selects instead of branches. Each interval's reduction is the one
-/// fdlibm writes, as `(a t - b) / (c + d t)` with the interval's `a, b, c, d` (`1 t`, `0 t`
+/// fdlibm writes, as `(a t - b) / (a + b t)` with the interval's `a, b` (`1 t`, `0 t`
 /// and `0 + t` are exact), and its sum `hi - ((x s - lo) - x)` is fdlibm's `x - x s` on the
 /// first interval with `hi = lo = 0`; its early returns (`t < 2^-27`, `t >= 2^66`) give
 /// what the general formula gives. So the result is bit for bit `libm::atan(y / x)`
@@ -305,14 +305,13 @@ pub fn atan2_nonneg<T: Real>(y: T, x: T) -> T {
     let c = T::splat;
     let b = ATAN_BREAKS;
     let m = [t.lt(c(b[0])), t.lt(c(b[1])), t.lt(c(b[2])), t.lt(c(b[3]))];
-    // (2t - 1)/(2 + t), (t - 1)/(1 + t), (t - 1.5)/(1 + 1.5t), -1/t; t itself below 7/16.
-    let num_a = atan_interval::<T>(&m, [1.0, 2.0, 1.0, 1.0, 0.0]);
-    let num_b = atan_interval::<T>(&m, [0.0, 1.0, 1.0, 1.5, 1.0]);
-    let den_c = atan_interval::<T>(&m, [1.0, 2.0, 1.0, 1.0, 0.0]);
-    let den_d = atan_interval::<T>(&m, [0.0, 1.0, 1.0, 1.5, 1.0]);
+    // (2t - 1)/(2 + t), (t - 1)/(1 + t), (t - 1.5)/(1 + 1.5t), -1/t; t itself below 7/16:
+    // each is (a t - b) / (a + b t) with the interval's a and b.
+    let ka = atan_interval::<T>(&m, [1.0, 2.0, 1.0, 1.0, 0.0]);
+    let kb = atan_interval::<T>(&m, [0.0, 1.0, 1.0, 1.5, 1.0]);
     // Above the last break the numerator is -1 itself: `0 t` would be NaN for t = inf (x = 0).
-    let num = T::select(m[3], num_a * t - num_b, c(-1.0));
-    let xr = num / (den_c + den_d * t);
+    let num = T::select(m[3], ka * t - kb, c(-1.0));
+    let xr = num / (ka + kb * t);
     let hi = atan_interval::<T>(&m, [0.0, ATAN_HI[0], ATAN_HI[1], ATAN_HI[2], ATAN_HI[3]]);
     let lo = atan_interval::<T>(&m, [0.0, ATAN_LO[0], ATAN_LO[1], ATAN_LO[2], ATAN_LO[3]]);
     let a = ATAN_T;
@@ -569,7 +568,8 @@ mod tests {
     #[test]
     fn shepperd_without_branches_equals_the_branch_per_case_bit_for_bit() {
         use rand::{RngExt, SeedableRng};
-        fn by_branches(a: &Matrix3<f64>) -> Quat {
+        /// The quaternion and the case taken.
+        fn by_branches(a: &Matrix3<f64>) -> (Quat, usize) {
             let tr = a.trace();
             let cands = [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]];
             let mut i = 0;
@@ -601,7 +601,7 @@ mod tests {
                 }
             };
             let q = q.normalize();
-            if q[3] < 0.0 { -q } else { q }
+            (if q[3] < 0.0 { -q } else { q }, i)
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut cases = [0usize; 4];
@@ -614,12 +614,10 @@ mod tests {
                 _ => std::f64::consts::PI - rng.random_range(0.0..1e-3),
             };
             let a = attitude_matrix(&quat_from_axis_angle(&axis, angle));
-            let (ours, theirs) = (quat_from_matrix(&a), by_branches(&a));
+            let (ours, (theirs, i)) = (quat_from_matrix(&a), by_branches(&a));
             for c in 0..4 {
                 assert_eq!(ours[c].to_bits(), theirs[c].to_bits(), "{a:?}");
             }
-            let tr = a.trace();
-            let i = [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]].iter().enumerate().fold(0, |b, (j, v)| if *v > [tr, a[(0, 0)], a[(1, 1)], a[(2, 2)]][b] { j } else { b });
             cases[i] += 1;
             // The sign of q4 before the flip (positive in case 0).
             let q4 = [1.0, a[(1, 2)] - a[(2, 1)], a[(2, 0)] - a[(0, 2)], a[(0, 1)] - a[(1, 0)]][i];

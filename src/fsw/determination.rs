@@ -277,14 +277,15 @@ fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, 
 // through memory stalled on store forwarding (paired campaigns: 3.4 % of the time).
 #[inline(always)]
 fn triad_frame(v1: &Vector3<f64>, v2: &Vector3<f64>, set: VectorSet) -> Result<Matrix3<f64>, DeterminationError> {
-    let t1 = unit(v1, 0, set)?;
+    let n1 = checked_norm(v1, 0, set)?;
+    let t1 = v1 / n1;
     let n2 = checked_norm(v2, 1, set)?;
     // The second axis from the vectors as they are, so that it does not wait for the
     // first axis's normalisation (TRIAD's chain of roots and divisions is on the flight
     // software's critical path); the separation test uses the lengths instead.
     let c = v1.cross(v2);
     let c_norm = c.norm();
-    let n12 = v1.norm() * n2;
+    let n12 = n1 * n2;
     if !(c_norm > MIN_SIN_SEPARATION * n12) {
         return Err(DeterminationError::ParallelVectors { set, sin_angle: c_norm / n12 });
     }
