@@ -248,23 +248,8 @@ pub fn attitude_error_angle(a: &Quat, b: &Quat) -> f64 {
 /// `e = a (x) b*`.
 #[inline]
 pub fn attitude_error_parts(a: &Quat, b: &Quat) -> (f64, f64) {
-    attitude_error_parts_of(&[a[0], a[1], a[2], a[3]], &[b[0], b[1], b[2], b[3]])
-}
-
-/// [`attitude_error_parts`] written over [`Real`], so that a batch takes its runs' parts in
-/// lanes: the operations of `quat_compose(a, &quat_conjugate(b))` (nalgebra's
-/// `(qv p4 + pv q4) - pv x qv` and `p4 q4 - pv . qv`) and of the 3-vector norm.
-#[inline(always)]
-pub fn attitude_error_parts_of<T: Real>(a: &[T; 4], b: &[T; 4]) -> (T, T) {
-    let (p, q) = (a, [-b[0], -b[1], -b[2], b[3]]);
-    let cross = [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
-    let e = [
-        (q[0] * p[3] + p[0] * q[3]) - cross[0],
-        (q[1] * p[3] + p[1] * q[3]) - cross[1],
-        (q[2] * p[3] + p[2] * q[3]) - cross[2],
-    ];
-    let e4 = p[3] * q[3] - ((p[0] * q[0] + p[1] * q[1]) + p[2] * q[2]);
-    ((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt(), e4.abs())
+    let e = quat_compose(a, &quat_conjugate(b));
+    ((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt(), e[3].abs())
 }
 
 /// [`attitude_error_angle`] from its parts: `2 atan2(|e_13|, |e_4|)` ([`atan2_nonneg`]),
@@ -380,28 +365,6 @@ mod tests {
             let (a, b) = (p.rotation(), p.apply(&quat_identity()));
             for j in 0..4 {
                 assert_eq!(a[j].to_bits(), b[j].to_bits(), "w = {w:?}, dt = {dt}: {a:?} vs {b:?}");
-            }
-        }
-    }
-
-    /// The knowledge error's parts written over `Real` are those of the library's
-    /// `quat_compose(a, conj(b))` and norm bit for bit, for one run and in lanes.
-    #[test]
-    fn attitude_error_parts_are_the_library_forms_bit_for_bit() {
-        use crate::dynamics::lanes::Lanes;
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let mut quat = || Vector4::from_fn(|_, _| rng.random::<f64>() - 0.5) * 3.0;
-        for _ in 0..20_000 {
-            let (a, b) = ([quat(), quat(), quat(), quat()], [quat(), quat(), quat(), quat()]);
-            let lanes = |q: &[Quat; 4]| std::array::from_fn::<Lanes<4>, 4, _>(|c| Lanes(std::array::from_fn(|l| q[l][c])));
-            let (v4, s4) = attitude_error_parts_of(&lanes(&a), &lanes(&b));
-            for l in 0..4 {
-                let e = quat_compose(&a[l], &quat_conjugate(&b[l]));
-                let lib = (Vector3::new(e[0], e[1], e[2]).norm(), e[3].abs());
-                let one = attitude_error_parts(&a[l], &b[l]);
-                assert_eq!((one.0.to_bits(), one.1.to_bits()), (lib.0.to_bits(), lib.1.to_bits()), "{:?} {:?}", a[l], b[l]);
-                assert_eq!((v4.0[l].to_bits(), s4.0[l].to_bits()), (lib.0.to_bits(), lib.1.to_bits()));
             }
         }
     }

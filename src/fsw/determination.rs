@@ -80,7 +80,6 @@
 use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::lanes::{Real, V3};
 use crate::frames::{Quat, attitude_matrix, mat_mul, quat_compose, quat_from_matrix, quat_propagate};
 
 /// Smallest accepted `sin` of the angle between two observation directions (in each of
@@ -321,62 +320,6 @@ pub fn triad(
     ref2: &Vector3<f64>,
 ) -> Result<Quat, DeterminationError> {
     triad_matrix(body1, body2, ref1, ref2).map(|a| quat_from_matrix(&a))
-}
-
-/// [`triad`] for several runs at once, lane by lane (a batch's acquisition fixes; written
-/// over [`Real`]): each lane's quaternion, and where the lane's fix is valid (where
-/// [`triad`] returns `Ok`; elsewhere the quaternion is meaningless). The same operations
-/// on the same values as [`triad_frame`], [`mat_mul`] and [`quat_from_matrix`], so the
-/// same bits (tested). Shepperd's case is picked per lane by selects, each later case
-/// overriding, as the scalar loop keeps the first largest candidate.
-#[inline(always)]
-pub fn triad_lanes<T: Real>(body1: V3<T>, body2: V3<T>, ref1: V3<T>, ref2: V3<T>) -> ([T; 4], T::Mask) {
-    let (b, ok_b) = triad_frame_lanes(body1, body2);
-    let (n, ok_n) = triad_frame_lanes(ref1, ref2);
-    // A = [b1 b2 b3] [n1 n2 n3]^T: a_ij = (b1_i n1_j + b2_i n2_j) + b3_i n3_j.
-    let a = |i: usize, j: usize| b[0].get(i) * n[0].get(j) + b[1].get(i) * n[1].get(j) + b[2].get(i) * n[2].get(j);
-    let (a00, a01, a02) = (a(0, 0), a(0, 1), a(0, 2));
-    let (a10, a11, a12) = (a(1, 0), a(1, 1), a(1, 2));
-    let (a20, a21, a22) = (a(2, 0), a(2, 1), a(2, 2));
-    // nalgebra's trace folds from zero.
-    let tr = ((T::splat(0.0) + a00) + a11) + a22;
-    let (one, two) = (T::splat(1.0), T::splat(2.0));
-    // The case of each lane: the last candidate that beat the best so far.
-    let m1 = tr.lt(a00);
-    let best = T::select(m1, a00, tr);
-    let m2 = best.lt(a11);
-    let best = T::select(m2, a11, best);
-    let m3 = best.lt(a22);
-    let pick = |c: [T; 4]| T::select(m3, c[3], T::select(m2, c[2], T::select(m1, c[1], c[0])));
-    let r = pick([one + tr, one + two * a00 - tr, one + two * a11 - tr, one + two * a22 - tr]);
-    let s = T::splat(0.5) * r.sqrt();
-    let f = T::splat(0.25) / s;
-    let (d12, d20, d01) = ((a12 - a21) * f, (a20 - a02) * f, (a01 - a10) * f);
-    let (s01, s02, s12) = ((a01 + a10) * f, (a02 + a20) * f, (a12 + a21) * f);
-    let q = [pick([d12, s, s01, s02]), pick([d20, s01, s, s12]), pick([d01, s02, s12, s]), pick([s, d12, d20, d01])];
-    // nalgebra's 4-vector norm: (q0^2 + q2^2) + (q1^2 + q3^2).
-    let norm = ((q[0] * q[0] + q[2] * q[2]) + (q[1] * q[1] + q[3] * q[3])).sqrt();
-    let q = q.map(|c| c / norm);
-    let neg = q[3].is_negative();
-    (q.map(|c| T::select(neg, -c, c)), T::and(ok_b, ok_n))
-}
-
-/// [`triad_frame`]'s axes `[t1, t2, t3]` lane by lane, and where they are valid.
-#[inline(always)]
-fn triad_frame_lanes<T: Real>(v1: V3<T>, v2: V3<T>) -> ([V3<T>; 3], T::Mask) {
-    let inf = T::splat(f64::INFINITY);
-    let min_norm = T::splat(MIN_VECTOR_NORM);
-    let finite = |v: V3<T>| T::and(T::and(v.x.abs().lt(inf), v.y.abs().lt(inf)), v.z.abs().lt(inf));
-    let n1 = v1.norm();
-    let t1 = v1.div(n1);
-    let n2 = v2.norm();
-    let c = v1.cross(v2);
-    let c_norm = c.norm();
-    let n12 = n1 * n2;
-    let ok = T::and(T::and(finite(v1), min_norm.lt(n1)), T::and(finite(v2), min_norm.lt(n2)));
-    let ok = T::and(ok, (T::splat(MIN_SIN_SEPARATION) * n12).lt(c_norm));
-    let t2 = c.div(c_norm);
-    ([t1, t2, t1.cross(t2)], ok)
 }
 
 /// Largest `sin` of the angle between any two of the (unit) vectors picked by `get`.
@@ -829,66 +772,6 @@ mod tests {
                 other => panic!("{other:?}"),
             }
         }
-    }
-
-    /// Every lane of [`triad_lanes`] is bit for bit the scalar [`triad`] where that is
-    /// `Ok`, and invalid where it is an error: random pairs at every separation and scale
-    /// (all four of Shepperd's cases and both signs occur), and degenerate lanes (zero,
-    /// tiny, non-finite and parallel vectors in either set) beside valid ones.
-    #[test]
-    fn triad_in_lanes_is_the_scalar_triad_bit_for_bit() {
-        use crate::dynamics::lanes::{LaneMask, Lanes};
-        let mut rng = Rng::new(29);
-        let degenerate = [
-            Vector3::zeros(),
-            Vector3::x() * 1e-13,
-            Vector3::new(f64::NAN, 0.0, 1.0),
-            Vector3::new(0.0, f64::INFINITY, 1.0),
-        ];
-        let mut cases = [0usize; 4];
-        let (mut valid, mut invalid) = (0, 0);
-        for k in 0..6_000 {
-            let mut ins = [[Vector3::zeros(); 4]; 4];
-            for (lane, v) in ins.iter_mut().enumerate() {
-                let scale = |r: &mut Rng| 10f64.powf(-3.0 + 6.0 * r.uniform());
-                let q = rng.quat();
-                let r1 = rng.unit_vector() * scale(&mut rng);
-                let r2 = if rng.uniform() < 0.1 { -r1 * 2.0 } else { rng.unit_vector() * scale(&mut rng) };
-                let a = attitude_matrix(&q);
-                *v = [a * r1 * 1.5, a * r2, r1, r2];
-                if (k + lane) % 7 == 0 {
-                    v[(k / 7) % 4] = degenerate[(k / 28) % 4];
-                }
-            }
-            let lanes = |j: usize| {
-                let mut b = V3 { x: Lanes([0.0; 4]), y: Lanes([0.0; 4]), z: Lanes([0.0; 4]) };
-                for (lane, v) in ins.iter().enumerate() {
-                    (b.x.0[lane], b.y.0[lane], b.z.0[lane]) = (v[j].x, v[j].y, v[j].z);
-                }
-                b
-            };
-            let (q, ok): ([Lanes<4>; 4], LaneMask<4>) = triad_lanes(lanes(0), lanes(1), lanes(2), lanes(3));
-            for (lane, v) in ins.iter().enumerate() {
-                match triad(&v[0], &v[1], &v[2], &v[3]) {
-                    Ok(qs) => {
-                        assert!(ok.get(lane), "{v:?}");
-                        for c in 0..4 {
-                            assert_eq!(q[c].0[lane].to_bits(), qs[c].to_bits(), "{v:?}: {qs:?}");
-                        }
-                        let m = attitude_matrix(&qs);
-                        let d = [m.trace(), m[(0, 0)], m[(1, 1)], m[(2, 2)]];
-                        cases[(0..4).fold(0, |i, j| if d[j] > d[i] { j } else { i })] += 1;
-                        valid += 1;
-                    }
-                    Err(_) => {
-                        assert!(!ok.get(lane), "{v:?}");
-                        invalid += 1;
-                    }
-                }
-            }
-        }
-        assert!(cases.iter().all(|&c| c > 1000), "{cases:?}");
-        assert!(invalid > 3_000 && valid > 15_000, "{valid} {invalid}");
     }
 
     /// Rotate each body vector by a random small rotation of per-axis sigma

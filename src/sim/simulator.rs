@@ -22,17 +22,17 @@ use crate::dynamics::lanes::{lane_struct, Lane, Lanes, Real, V3};
 use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES};
 use crate::dynamics::torques;
 use crate::env::{BatchEnvironment, EnvError, EnvSample, Environment, Sample};
-use crate::frames::{angle_between, attitude_error_angle, attitude_error_from_parts, attitude_error_parts_of, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
+use crate::frames::{angle_between, attitude_error_angle, attitude_error_from_parts, attitude_error_parts, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
     default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target, sun_tracking_torque,
     wheel_command, DipoleSaturation, RateTerm, TrackingGains,
 };
-use crate::fsw::determination::{determine, triad_lanes, Method, Observation};
+use crate::fsw::determination::{determine, Method, Observation};
 use crate::fsw::modes::{Mode, ModeLogic};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
 use crate::sim::record::{RunOutcome, StatsAcc, Status, Trajectory, NCOLS};
-use crate::sim::scenario::{period_in_steps, Acquisition, MissionMode, Scenario, ScenarioError, WithoutSun};
+use crate::sim::scenario::{period_in_steps, Acquisition, Scenario, ScenarioError, WithoutSun};
 use crate::spacecraft::{face_index, Optical, Spacecraft};
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -98,11 +98,6 @@ struct Fsw {
     m_cmd: Vector3<f64>,
     hdot_cmd: Vector4<f64>,
     mtq_saturated: bool,
-    /// In a batch of detumbling runs, acquisition fixes are left for the batch to solve in
-    /// lanes ([`Fsw::pending_fix`]): nothing later in the cycle reads the estimate.
-    defer_fixes: bool,
-    /// A deferred acquisition fix's vectors: body 1, body 2, reference 1, reference 2.
-    pending_fix: Option<[Vector3<f64>; 4]>,
 }
 
 /// sin of the angle between two vectors, |a x b| / (|a| |b|) (0 for a zero vector).
@@ -545,7 +540,7 @@ fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
 
 #[inline(always)]
 fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
-    let mut runs: Vec<Run> = group.iter().map(|s| Run::deferred(s)).collect();
+    let mut runs: Vec<Run> = group.iter().map(|s| Run { defer_knowledge: true, ..Run::new(s, None) }).collect();
     // Lanes without a run (a short last group) repeat the first run and are ignored; a
     // lane whose run has ended keeps its last input.
     let mut body = Body::<Batch>::broadcast(&group[0].body());
@@ -596,11 +591,19 @@ fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
                 None => active[i] = false,
             }
         }
-        if runs.iter().any(|r| r.fsw.pending_fix.is_some()) {
-            solve_fixes(&mut runs);
-        }
+        // The cycle's knowledge errors, the four runs' angles in lanes.
         if runs.iter().any(|r| r.pending_knowledge.is_some()) {
-            finish_knowledge(&mut runs);
+            // Lanes without a pending error take the identity's parts (0, 1).
+            let (mut v, mut s4) = (Lanes([0.0; LANES]), Lanes([1.0; LANES]));
+            for (i, run) in runs.iter().enumerate() {
+                if let Some(p) = &run.pending_knowledge {
+                    (v.0[i], s4.0[i]) = (p.0, p.1);
+                }
+            }
+            let angle: Batch = attitude_error_from_parts(v, s4);
+            for (i, run) in runs.iter_mut().enumerate() {
+                run.finish_knowledge(angle.0[i]);
+            }
         }
         let live = |i: &usize| active[*i];
         if !(0..LANES).any(|i| live(&i)) {
@@ -651,12 +654,12 @@ struct Run<'a> {
     t_end: f64,
     det_err: f64,
     /// In a batch, the knowledge error of this step's cycle is finished after every run's
-    /// first half ([`Run::finish_knowledge`]): it is then taken for the batch's runs
-    /// together in lanes, after their deferred fixes, instead of inside each run's step.
+    /// first half ([`Run::finish_knowledge`]): its angle is then taken for the batch's runs
+    /// together in lanes instead of inside each run's step.
     defer_knowledge: bool,
-    /// The cycle's knowledge error is due (with whether it is in the tracking window)
-    /// until it is finished.
-    pending_knowledge: Option<bool>,
+    /// The cycle's error-quaternion parts (`|e_13|`, `|e_4|`) and whether the error is in
+    /// the tracking window, until they are finished.
+    pending_knowledge: Option<(f64, f64, bool)>,
     gyro_due: Every,
     mag_due: Every,
     horizon_due: Every,
@@ -669,60 +672,7 @@ struct Run<'a> {
     over: bool,
 }
 
-/// The batch's deferred acquisition fixes ([`Fsw::pending_fix`]), solved together in
-/// lanes ([`triad_lanes`], bit for bit the scalar TRIAD): the fixes' chains of square
-/// roots and divisions overlap instead of running one after another. Lanes without a fix
-/// repeat another lane's and are ignored.
-#[inline(always)]
-fn solve_fixes(runs: &mut [Run]) {
-    let first = runs.iter().find_map(|r| r.fsw.pending_fix).expect("a pending fix");
-    let v: [V3<Batch>; 4] = std::array::from_fn(|j| {
-        let mut vj = V3::broadcast(&(&first[j]).into());
-        for (i, run) in runs.iter().enumerate() {
-            if let Some(f) = &run.fsw.pending_fix {
-                vj.set_lane(i, &(&f[j]).into());
-            }
-        }
-        vj
-    });
-    let (q, ok) = triad_lanes(v[0], v[1], v[2], v[3]);
-    for (i, run) in runs.iter_mut().enumerate() {
-        if run.fsw.pending_fix.take().is_some() && ok.get(i) {
-            run.fsw.q_est = Some(Vector4::new(q[0].0[i], q[1].0[i], q[2].0[i], q[3].0[i]));
-        }
-    }
-}
-
-/// The batch's due knowledge errors ([`Run::pending_knowledge`]), the runs' error
-/// quaternions and angles in lanes. Lanes without an estimate take the identity and are
-/// finished without an angle.
-#[inline(always)]
-fn finish_knowledge(runs: &mut [Run]) {
-    let (mut est, mut truth) = ([Lanes([0.0; LANES]); 4], [Lanes([0.0; LANES]); 4]);
-    for (i, run) in runs.iter().enumerate() {
-        let q = run.fsw.q_est.unwrap_or_else(quat_identity);
-        for c in 0..4 {
-            (est[c].0[i], truth[c].0[i]) = (q[c], run.x.q[c]);
-        }
-    }
-    let (v, s4) = attitude_error_parts_of(&est, &truth);
-    let angle: Batch = attitude_error_from_parts(v, s4);
-    for (i, run) in runs.iter_mut().enumerate() {
-        let a = run.fsw.q_est.is_some().then_some(angle.0[i]);
-        run.finish_knowledge(a);
-    }
-}
-
 impl<'a> Run<'a> {
-    /// A run of a batch: its knowledge errors finished for the batch, and, when it only
-    /// detumbles (no law reads the estimate), its acquisition fixes too.
-    fn deferred(sim: &'a Simulator) -> Self {
-        let mut run = Run::new(sim, None);
-        run.defer_knowledge = true;
-        run.fsw.defer_fixes = sim.scenario.mission.mode == MissionMode::Detumble;
-        run
-    }
-
     fn new(sim: &'a Simulator, traj: Option<&'a mut Trajectory>) -> Self {
         let s = &sim.scenario;
         let sn = &s.sensors;
@@ -774,8 +724,6 @@ impl<'a> Run<'a> {
             m_cmd: Vector3::zeros(),
             hdot_cmd: Vector4::zeros(),
             mtq_saturated: false,
-            defer_fixes: false,
-            pending_fix: None,
         };
         Run {
             sim,
@@ -859,8 +807,9 @@ impl<'a> Run<'a> {
             // The estimate refers to the cycle's time: its error is measured then and held
             // until the next cycle.
             match fsw.q_est {
-                _ if self.defer_knowledge && (fsw.q_est.is_some() || fsw.pending_fix.is_some()) => {
-                    self.pending_knowledge = Some(false);
+                Some(q) if self.defer_knowledge => {
+                    let (v, s4) = attitude_error_parts(&q, &x.q);
+                    self.pending_knowledge = Some((v, s4, false));
                 }
                 Some(q) => self.det_err = attitude_error_angle(&q, &x.q).to_degrees(),
                 None => self.det_err = f64::NAN,
@@ -886,7 +835,6 @@ impl<'a> Run<'a> {
         if k == sim.steps {
             self.over = true;
             self.pending_knowledge = None;
-            self.fsw.pending_fix = None;
             return None;
         }
 
@@ -902,7 +850,7 @@ impl<'a> Run<'a> {
         sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
         if let Some(p) = &mut self.pending_knowledge {
             // Pushed by `finish_knowledge`, in the order below.
-            *p = in_window;
+            p.2 = in_window;
         } else if fsw_due {
             sum.det_run.push(det_err);
         }
@@ -919,13 +867,12 @@ impl<'a> Run<'a> {
     }
 
     /// The knowledge error of a deferred cycle ([`Run::defer_knowledge`]) given its angle
-    /// (rad, [`attitude_error_from_parts`] of the estimate's parts, formed for the batch;
-    /// None without an estimate): the same angle, bit for bit, and the same statistics as
-    /// when it is taken in the step.
+    /// (rad, [`attitude_error_from_parts`] of the pending parts, formed for the batch):
+    /// the same angle, bit for bit, and the same statistics as when it is taken in the step.
     #[inline(always)]
-    fn finish_knowledge(&mut self, angle_rad: Option<f64>) {
-        if let Some(in_window) = self.pending_knowledge.take() {
-            let det_err = angle_rad.map_or(f64::NAN, f64::to_degrees);
+    fn finish_knowledge(&mut self, angle_rad: f64) {
+        if let Some((_, _, in_window)) = self.pending_knowledge.take() {
+            let det_err = angle_rad.to_degrees();
             self.det_err = det_err;
             self.sum.det_run.push(det_err);
             if in_window {
@@ -987,7 +934,7 @@ impl<'a> Run<'a> {
         let pt = sum.pointing.finish();
         let de = sum.det.finish();
         let mut passed = status == Status::Ok && final_rate < thr;
-        if self.fsw.modes.tracking_since.is_some() || s.mission.mode != MissionMode::Detumble {
+        if self.fsw.modes.tracking_since.is_some() || s.mission.mode != crate::sim::scenario::MissionMode::Detumble {
             if let Some(maxp) = s.criteria.max_pointing_error_deg {
                 passed &= pt.count > 0 && pt.max <= maxp;
             }
@@ -1097,9 +1044,7 @@ impl Simulator {
             if let Some(nadir) = fsw.nadir {
                 let nb = nadir.body_now();
                 if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin {
-                    if fsw.defer_fixes {
-                        fsw.pending_fix = Some([fsw.b_meas, nb, env.b_n, nadir.reference]);
-                    } else if let Ok(q) = crate::fsw::determination::triad(&fsw.b_meas, &nb, &env.b_n, &nadir.reference) {
+                    if let Ok(q) = crate::fsw::determination::triad(&fsw.b_meas, &nb, &env.b_n, &nadir.reference) {
                         fsw.q_est = Some(q);
                     }
                 }
