@@ -5,15 +5,15 @@
 //! `reports/bench.md`). Output: one Markdown table on stdout, and JSON lines to the file
 //! named by `ADCS_MC_BENCH_OUT` if set.
 
-use adcs_mc::dynamics::gyrostat::{rk4_step, Plant, State};
+use adcs_mc::dynamics::gyrostat::{Plant, State, rk4_step};
 use adcs_mc::dynamics::lanes::Lane;
-use adcs_mc::dynamics::step::{self, Batch, Body, Isa, StepInput, LANES, V3};
+use adcs_mc::dynamics::step::{self, Batch, Body, Isa, LANES, StepInput, V3};
 use adcs_mc::dynamics::torques;
-use adcs_mc::env::igrf::{model, IgrfGeneration};
 use adcs_mc::env::Environment;
+use adcs_mc::env::igrf::{IgrfGeneration, model};
 use adcs_mc::frames::attitude_matrix;
 use adcs_mc::sim::scenario::Scenario;
-use adcs_mc::sim::simulator::{run_batch_with, Simulator};
+use adcs_mc::sim::simulator::{Simulator, run_batch_with};
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 use std::hint::black_box;
 use std::time::Instant;
@@ -82,9 +82,17 @@ fn main() {
     let inertia: Matrix3<f64> = sc.inertia;
     let inertia_inv = sc.inertia_inv;
     let axes: Matrix3x4<f64> = sim.wheels.axes;
-    let plant = Plant { inertia: &inertia, inertia_inv: &inertia_inv, wheel_axes: &axes };
+    let plant = Plant {
+        inertia: &inertia,
+        inertia_inv: &inertia_inv,
+        wheel_axes: &axes,
+    };
     let e = env_fast.sample(1234.5);
-    let mut x = State { q: Vector4::new(0.1, 0.2, 0.3, 0.9).normalize(), w: Vector3::new(0.1, 0.1, 0.1), h: Vector4::zeros() };
+    let mut x = State {
+        q: Vector4::new(0.1, 0.2, 0.3, 0.9).normalize(),
+        w: Vector3::new(0.1, 0.1, 0.1),
+        h: Vector4::zeros(),
+    };
     let m_app = Vector3::new(0.31, -0.2, 0.34);
     let gg_k = torques::gravity_gradient_factor(e.r_n.norm());
     let v = e.v_rel_n.norm();
@@ -140,7 +148,13 @@ fn main() {
             b.w = o.w;
         });
         let per = |x: f64| x / LANES as f64;
-        rows.push((format!("simulator step, batch of {LANES} runs ({}), per run", isa.name()), (per(med), per(lo), per(hi))));
+        rows.push((
+            format!(
+                "simulator step, batch of {LANES} runs ({}), per run",
+                isa.name()
+            ),
+            (per(med), per(lo), per(hi)),
+        ));
     }
 
     // One full detumbling run of the reference scenario (one orbit, all models, noise on),
@@ -163,12 +177,20 @@ fn main() {
                     s
                 })
                 .collect();
-            let sims: Vec<Simulator> =
-                Simulator::new_batch(&scenarios.iter().collect::<Vec<_>>()).into_iter().map(|s| s.unwrap()).collect();
+            let sims: Vec<Simulator> = Simulator::new_batch(&scenarios.iter().collect::<Vec<_>>())
+                .into_iter()
+                .map(|s| s.unwrap())
+                .collect();
             black_box(run_batch_with(isa, &sims.iter().collect::<Vec<_>>()));
         });
         let per = |x: f64| x / LANES as f64;
-        rows.push((format!("one detumbling run in a batch of {LANES} ({}), per run", isa.name()), (per(med), per(lo), per(hi))));
+        rows.push((
+            format!(
+                "one detumbling run in a batch of {LANES} ({}), per run",
+                isa.name()
+            ),
+            (per(med), per(lo), per(hi)),
+        ));
     }
     let mut exact_run = Scenario::default();
     exact_run.environment.interpolation_step_s = None;
@@ -197,7 +219,10 @@ fn main() {
     if let Ok(path) = std::env::var("ADCS_MC_BENCH_OUT") {
         let lines: Vec<String> = rows
             .iter()
-            .map(|(n, (m, lo, hi))| serde_json::json!({"benchmark": n, "median_s": m, "min_s": lo, "max_s": hi}).to_string())
+            .map(|(n, (m, lo, hi))| {
+                serde_json::json!({"benchmark": n, "median_s": m, "min_s": lo, "max_s": hi})
+                    .to_string()
+            })
             .collect();
         std::fs::write(&path, lines.join("\n") + "\n").expect("write benchmark output");
     }

@@ -9,7 +9,10 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
     #[error("{path}: {source}")]
-    Read { path: String, source: std::io::Error },
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{file}: {source}")]
     Scenario { file: String, source: ScenarioError },
     #[error("{0}")]
@@ -33,11 +36,15 @@ pub struct SimOverrides {
 pub fn parse_axis(s: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 3 {
-        return Err(format!("expected three comma-separated numbers like 1,1,1, got \"{s}\""));
+        return Err(format!(
+            "expected three comma-separated numbers like 1,1,1, got \"{s}\""
+        ));
     }
     let mut out = [0.0; 3];
     for (i, p) in parts.iter().enumerate() {
-        out[i] = p.parse::<f64>().map_err(|_| format!("\"{p}\" in \"{s}\" is not a number"))?;
+        out[i] = p
+            .parse::<f64>()
+            .map_err(|_| format!("\"{p}\" in \"{s}\" is not a number"))?;
         if !out[i].is_finite() {
             return Err(format!("\"{p}\" in \"{s}\" is not a finite number"));
         }
@@ -47,16 +54,23 @@ pub fn parse_axis(s: &str) -> Result<[f64; 3], String> {
 
 /// The scenario from an optional JSON file plus overrides, validated.
 pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario, InputError> {
-    let label = file.map(|p| p.display().to_string()).unwrap_or_else(|| "built-in reference scenario".into());
+    let label = file
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| "built-in reference scenario".into());
     let mut v: Value = match file {
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|source| InputError::Read { path: p.display().to_string(), source })?;
+            let text = std::fs::read_to_string(p).map_err(|source| InputError::Read {
+                path: p.display().to_string(),
+                source,
+            })?;
             serde_json::from_str(&text).map_err(|e| {
                 let (path, message) = scenario::json_syntax_error(&text, &e);
                 InputError::Scenario {
                     file: label.clone(),
-                    source: ScenarioError::Parse { path: path.unwrap_or_else(|| "(file)".into()), message },
+                    source: ScenarioError::Parse {
+                        path: path.unwrap_or_else(|| "(file)".into()),
+                        message,
+                    },
                 }
             })?
         }
@@ -67,7 +81,12 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
         sets.push(format!("initial.rate_deg_s={}", json_num(r)));
     }
     if let Some(a) = o.axis {
-        sets.push(format!("initial.axis=[{},{},{}]", json_num(a[0]), json_num(a[1]), json_num(a[2])));
+        sets.push(format!(
+            "initial.axis=[{},{},{}]",
+            json_num(a[0]),
+            json_num(a[1]),
+            json_num(a[2])
+        ));
     }
     if o.no_noise {
         sets.push("sensors.noise=false".into());
@@ -86,7 +105,10 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
         sets.push(format!("simulation.seed={s}"));
     }
     sets.extend(o.sets.iter().cloned());
-    let err = |source| InputError::Scenario { file: label.clone(), source };
+    let err = |source| InputError::Scenario {
+        file: label.clone(),
+        source,
+    };
     scenario::apply_overrides(&mut v, &sets).map_err(err)?;
     let s = scenario::from_value(v).map_err(err)?;
     s.validate().map_err(err)?;
@@ -96,5 +118,9 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
 /// A finite number as JSON; NaN and infinities become strings so that validation names
 /// them instead of the JSON parser failing obscurely.
 fn json_num(x: f64) -> String {
-    if x.is_finite() { format!("{x:?}") } else { format!("\"{x}\"") }
+    if x.is_finite() {
+        format!("{x:?}")
+    } else {
+        format!("\"{x}\"")
+    }
 }

@@ -97,12 +97,30 @@ pub fn quat_from_matrix(a: &Matrix3<f64>) -> Quat {
     // and a mispredicted branch at the end of TRIAD's chain of square roots and divisions
     // discards the work issued after it. The same operations on the same values as a
     // branch per case, so the same bits.
-    let r = [1.0 + tr, 1.0 + 2.0 * a[(0, 0)] - tr, 1.0 + 2.0 * a[(1, 1)] - tr, 1.0 + 2.0 * a[(2, 2)] - tr][i];
+    let r = [
+        1.0 + tr,
+        1.0 + 2.0 * a[(0, 0)] - tr,
+        1.0 + 2.0 * a[(1, 1)] - tr,
+        1.0 + 2.0 * a[(2, 2)] - tr,
+    ][i];
     let s = 0.5 * r.sqrt();
     let f = 0.25 / s;
-    let (d12, d20, d01) = ((a[(1, 2)] - a[(2, 1)]) * f, (a[(2, 0)] - a[(0, 2)]) * f, (a[(0, 1)] - a[(1, 0)]) * f);
-    let (s01, s02, s12) = ((a[(0, 1)] + a[(1, 0)]) * f, (a[(0, 2)] + a[(2, 0)]) * f, (a[(1, 2)] + a[(2, 1)]) * f);
-    let q = Vector4::new([d12, s, s01, s02][i], [d20, s01, s, s12][i], [d01, s02, s12, s][i], [s, d12, d20, d01][i]);
+    let (d12, d20, d01) = (
+        (a[(1, 2)] - a[(2, 1)]) * f,
+        (a[(2, 0)] - a[(0, 2)]) * f,
+        (a[(0, 1)] - a[(1, 0)]) * f,
+    );
+    let (s01, s02, s12) = (
+        (a[(0, 1)] + a[(1, 0)]) * f,
+        (a[(0, 2)] + a[(2, 0)]) * f,
+        (a[(1, 2)] + a[(2, 1)]) * f,
+    );
+    let q = Vector4::new(
+        [d12, s, s01, s02][i],
+        [d20, s01, s, s12][i],
+        [d01, s02, s12, s][i],
+        [s, d12, d20, d01][i],
+    );
     let q = q.normalize();
     // -q where q4 < 0, as an exact sign flip without a branch.
     let flip = ((q[3] < 0.0) as u64) << 63;
@@ -143,7 +161,8 @@ pub fn quat_derivative(q: &Quat, w: &Vector3<f64>) -> Quat {
 #[inline(always)]
 pub fn small_angle_series(x2: f64) -> (f64, f64) {
     let sinc = 1.0 - x2 * (1.0 / 6.0) * (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0)));
-    let versine_over_x2 = 0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
+    let versine_over_x2 =
+        0.5 * (1.0 - x2 * (1.0 / 12.0) * (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0))));
     (sinc, versine_over_x2)
 }
 
@@ -187,11 +206,19 @@ impl Propagator {
         let x2 = w.norm_squared() * (0.25 * dt * dt);
         if x2 < 0.0025 {
             let (sinc, v) = small_angle_series(x2);
-            return Self { w: *w, cos_h: 1.0 - x2 * v, k: dt * sinc };
+            return Self {
+                w: *w,
+                cos_h: 1.0 - x2 * v,
+                k: dt * sinc,
+            };
         }
         let wn = w.norm();
         let (sin_h, cos_h) = (0.5 * wn * dt).sin_cos();
-        Self { w: *w, cos_h, k: 2.0 * (sin_h / wn) }
+        Self {
+            w: *w,
+            cos_h,
+            k: 2.0 * (sin_h / wn),
+        }
     }
 
     /// Normalised with one division and four products (the cycle is short of the divider).
@@ -211,7 +238,12 @@ impl Propagator {
             return self.apply(&quat_identity());
         }
         let (w, k) = (&self.w, self.k);
-        let out = Vector4::new((0.5 * w.x) * k + 0.0, (0.5 * w.y) * k + 0.0, (0.5 * w.z) * k + 0.0, self.cos_h);
+        let out = Vector4::new(
+            (0.5 * w.x) * k + 0.0,
+            (0.5 * w.y) * k + 0.0,
+            (0.5 * w.z) * k + 0.0,
+            self.cos_h,
+        );
         out * (1.0 / out.norm())
     }
 }
@@ -263,8 +295,18 @@ pub fn attitude_error_from_parts<T: Real>(v: T, s: T) -> T {
 /// `libm` crate): the break points of its argument intervals, `atan` of their centres
 /// (high and low parts) and the coefficients of its odd polynomial on `[0, 7/16]`.
 const ATAN_BREAKS: [f64; 4] = [0.4375, 0.6875, 1.1875, 2.4375];
-const ATAN_HI: [f64; 4] = [4.63647609000806093515e-01, 7.85398163397448278999e-01, 9.82793723247329054082e-01, 1.57079632679489655800e+00];
-const ATAN_LO: [f64; 4] = [2.26987774529616870924e-17, 3.06161699786838301793e-17, 1.39033110312309984516e-17, 6.12323399573676603587e-17];
+const ATAN_HI: [f64; 4] = [
+    4.63647609000806093515e-01,
+    7.85398163397448278999e-01,
+    9.82793723247329054082e-01,
+    1.57079632679489655800e+00,
+];
+const ATAN_LO: [f64; 4] = [
+    2.26987774529616870924e-17,
+    3.06161699786838301793e-17,
+    1.39033110312309984516e-17,
+    6.12323399573676603587e-17,
+];
 const ATAN_T: [f64; 11] = [
     3.33333333333329318027e-01,
     -1.99999999998764832476e-01,
@@ -284,7 +326,15 @@ const ATAN_T: [f64; 11] = [
 #[inline(always)]
 fn atan_interval<T: Real>(m: &[T::Mask; 4], v: [f64; 5]) -> T {
     let c = T::splat;
-    T::select(m[0], c(v[0]), T::select(m[1], c(v[1]), T::select(m[2], c(v[2]), T::select(m[3], c(v[3]), c(v[4])))))
+    T::select(
+        m[0],
+        c(v[0]),
+        T::select(
+            m[1],
+            c(v[1]),
+            T::select(m[2], c(v[2]), T::select(m[3], c(v[3]), c(v[4]))),
+        ),
+    )
 }
 
 /// `atan2(y, x)` for `y >= 0`, `x >= 0`, not both zero (the attitude error's parts), for
@@ -317,7 +367,8 @@ pub fn atan2_nonneg<T: Real>(y: T, x: T) -> T {
     let a = ATAN_T;
     let z = xr * xr;
     let w = z * z;
-    let s1 = z * (c(a[0]) + w * (c(a[2]) + w * (c(a[4]) + w * (c(a[6]) + w * (c(a[8]) + w * c(a[10]))))));
+    let s1 = z
+        * (c(a[0]) + w * (c(a[2]) + w * (c(a[4]) + w * (c(a[6]) + w * (c(a[8]) + w * c(a[10]))))));
     let s2 = w * (c(a[1]) + w * (c(a[3]) + w * (c(a[5]) + w * (c(a[7]) + w * c(a[9])))));
     hi - ((xr * (s1 + s2) - lo) - xr)
 }
@@ -364,7 +415,11 @@ mod tests {
             let p = Propagator::new(&w, dt);
             let (a, b) = (p.rotation(), p.apply(&quat_identity()));
             for j in 0..4 {
-                assert_eq!(a[j].to_bits(), b[j].to_bits(), "w = {w:?}, dt = {dt}: {a:?} vs {b:?}");
+                assert_eq!(
+                    a[j].to_bits(),
+                    b[j].to_bits(),
+                    "w = {w:?}, dt = {dt}: {a:?} vs {b:?}"
+                );
             }
         }
     }
@@ -394,9 +449,13 @@ mod tests {
             let q = Vector4::new(next(), next(), next(), next()) * (1.0 + 0.1 * next());
             let v = Vector3::new(q[0], q[1], q[2]);
             let s = q[3];
-            let lib = Matrix3::identity() * (s * s - v.norm_squared()) + v * v.transpose() * 2.0 - skew(&v) * (2.0 * s);
+            let lib = Matrix3::identity() * (s * s - v.norm_squared()) + v * v.transpose() * 2.0
+                - skew(&v) * (2.0 * s);
             let mine = attitude_matrix(&q);
-            assert!(lib.iter().zip(mine.iter()).all(|(a, b)| a == b), "{q:?}: {lib} vs {mine}");
+            assert!(
+                lib.iter().zip(mine.iter()).all(|(a, b)| a == b),
+                "{q:?}: {lib} vs {mine}"
+            );
             let m = Matrix3::from_fn(|_, _| next() * 1e3);
             let u = Vector3::new(next(), next(), next()) * 1e-5;
             assert_eq!(mat_vec(&m, &u), m * u);
@@ -449,7 +508,10 @@ mod tests {
     fn vee_inverts_skew() {
         let v = Vector3::new(0.3, -2.0, 5.0);
         assert_eq!(vee(&skew(&v)), v);
-        assert!((skew(&v) * Vector3::new(1.0, 2.0, 3.0) - v.cross(&Vector3::new(1.0, 2.0, 3.0))).norm() < 1e-15);
+        assert!(
+            (skew(&v) * Vector3::new(1.0, 2.0, 3.0) - v.cross(&Vector3::new(1.0, 2.0, 3.0))).norm()
+                < 1e-15
+        );
     }
 
     /// The derivative written out by components equals 1/2 Omega(w) q.
@@ -480,7 +542,10 @@ mod tests {
         for k in -1000..=1000 {
             let x = k as f64 * 0.05 / 1000.0 * 0.9999;
             let (s, c) = sin_cos_small(x);
-            assert!((s - x.sin()).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-300), "{x}");
+            assert!(
+                (s - x.sin()).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-300),
+                "{x}"
+            );
             assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "{x}");
         }
         assert_eq!(sin_cos_small(0.3), 0.3f64.sin_cos());
@@ -501,7 +566,10 @@ mod tests {
             let x = k as f64 * 0.05 / 100_000.0 * 0.99999;
             for x in [x, -x] {
                 let ((s, c), (sq, cq)) = (sin_cos_small(x), quotients(x));
-                assert!(ulps(s, sq) <= 1 && ulps(c, cq) <= 1, "{x}: {s} {sq} {c} {cq}");
+                assert!(
+                    ulps(s, sq) <= 1 && ulps(c, cq) <= 1,
+                    "{x}: {s} {sq} {c} {cq}"
+                );
             }
         }
     }
@@ -513,9 +581,17 @@ mod tests {
     fn atan2_arguments() -> Vec<(f64, f64)> {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
-        let mut args = vec![(0.0, 1.0), (1.0, 0.0), (1.0, 1.0), (1e-300, 1.0), (1.0, 1e-300)];
+        let mut args = vec![
+            (0.0, 1.0),
+            (1.0, 0.0),
+            (1.0, 1.0),
+            (1e-300, 1.0),
+            (1.0, 1e-300),
+        ];
         for _ in 0..400_000 {
-            let angle = 10f64.powf(rng.random_range(-12.0..0.5)).min(std::f64::consts::PI);
+            let angle = 10f64
+                .powf(rng.random_range(-12.0..0.5))
+                .min(std::f64::consts::PI);
             let (s, c) = (0.5 * angle).sin_cos();
             args.push((s.abs(), c.abs()));
             let t = 2f64.powf(rng.random_range(-70.0..80.0));
@@ -523,7 +599,13 @@ mod tests {
             args.push((t * x, x));
         }
         for b in ATAN_BREAKS {
-            for t in [b.next_down().next_down(), b.next_down(), b, b.next_up(), b.next_up().next_up()] {
+            for t in [
+                b.next_down().next_down(),
+                b.next_down(),
+                b,
+                b.next_up(),
+                b.next_up().next_up(),
+            ] {
                 args.push((t, 1.0));
                 args.push((t * 3.0, 3.0));
             }
@@ -544,19 +626,35 @@ mod tests {
         for (y, x) in &args {
             let (y, x) = (*y, *x);
             let ours = atan2_nonneg(y, x);
-            assert_eq!(ours.to_bits(), libm::atan(y / x).to_bits(), "atan2_nonneg({y:e}, {x:e})");
+            assert_eq!(
+                ours.to_bits(),
+                libm::atan(y / x).to_bits(),
+                "atan2_nonneg({y:e}, {x:e})"
+            );
             let d = ulps(ours, y.atan2(x));
-            assert!(d <= 1, "atan2_nonneg({y:e}, {x:e}) = {ours:e}, C library {:e}: {d} ulps", y.atan2(x));
+            assert!(
+                d <= 1,
+                "atan2_nonneg({y:e}, {x:e}) = {ours:e}, C library {:e}: {d} ulps",
+                y.atan2(x)
+            );
             off_by_one += d as usize;
         }
         // Not a bound, a check that the comparison above saw both kinds of result.
-        assert!(off_by_one > 0 && off_by_one < args.len() / 2, "{off_by_one} of {}", args.len());
+        assert!(
+            off_by_one > 0 && off_by_one < args.len() / 2,
+            "{off_by_one} of {}",
+            args.len()
+        );
         for c in args.chunks_exact(4) {
             let y = Lanes([c[0].0, c[1].0, c[2].0, c[3].0]);
             let x = Lanes([c[0].1, c[1].1, c[2].1, c[3].1]);
             let lanes = atan2_nonneg(y, x);
             for i in 0..4 {
-                assert_eq!(lanes.0[i].to_bits(), atan2_nonneg(c[i].0, c[i].1).to_bits(), "lane {i} of {c:?}");
+                assert_eq!(
+                    lanes.0[i].to_bits(),
+                    atan2_nonneg(c[i].0, c[i].1).to_bits(),
+                    "lane {i} of {c:?}"
+                );
             }
         }
     }
@@ -582,22 +680,42 @@ mod tests {
                 0 => {
                     let s = 0.5 * (1.0 + tr).sqrt();
                     let f = 0.25 / s;
-                    Vector4::new((a[(1, 2)] - a[(2, 1)]) * f, (a[(2, 0)] - a[(0, 2)]) * f, (a[(0, 1)] - a[(1, 0)]) * f, s)
+                    Vector4::new(
+                        (a[(1, 2)] - a[(2, 1)]) * f,
+                        (a[(2, 0)] - a[(0, 2)]) * f,
+                        (a[(0, 1)] - a[(1, 0)]) * f,
+                        s,
+                    )
                 }
                 1 => {
                     let s = 0.5 * (1.0 + 2.0 * a[(0, 0)] - tr).sqrt();
                     let f = 0.25 / s;
-                    Vector4::new(s, (a[(0, 1)] + a[(1, 0)]) * f, (a[(0, 2)] + a[(2, 0)]) * f, (a[(1, 2)] - a[(2, 1)]) * f)
+                    Vector4::new(
+                        s,
+                        (a[(0, 1)] + a[(1, 0)]) * f,
+                        (a[(0, 2)] + a[(2, 0)]) * f,
+                        (a[(1, 2)] - a[(2, 1)]) * f,
+                    )
                 }
                 2 => {
                     let s = 0.5 * (1.0 + 2.0 * a[(1, 1)] - tr).sqrt();
                     let f = 0.25 / s;
-                    Vector4::new((a[(0, 1)] + a[(1, 0)]) * f, s, (a[(1, 2)] + a[(2, 1)]) * f, (a[(2, 0)] - a[(0, 2)]) * f)
+                    Vector4::new(
+                        (a[(0, 1)] + a[(1, 0)]) * f,
+                        s,
+                        (a[(1, 2)] + a[(2, 1)]) * f,
+                        (a[(2, 0)] - a[(0, 2)]) * f,
+                    )
                 }
                 _ => {
                     let s = 0.5 * (1.0 + 2.0 * a[(2, 2)] - tr).sqrt();
                     let f = 0.25 / s;
-                    Vector4::new((a[(0, 2)] + a[(2, 0)]) * f, (a[(1, 2)] + a[(2, 1)]) * f, s, (a[(0, 1)] - a[(1, 0)]) * f)
+                    Vector4::new(
+                        (a[(0, 2)] + a[(2, 0)]) * f,
+                        (a[(1, 2)] + a[(2, 1)]) * f,
+                        s,
+                        (a[(0, 1)] - a[(1, 0)]) * f,
+                    )
                 }
             };
             let q = q.normalize();
@@ -607,7 +725,11 @@ mod tests {
         let mut cases = [0usize; 4];
         let mut negative = 0;
         for k in 0..200_000 {
-            let axis = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let axis = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
             let angle = match k % 4 {
                 0 => rng.random_range(0.0..std::f64::consts::PI),
                 1 => rng.random_range(0.0..1e-6),
@@ -620,7 +742,12 @@ mod tests {
             }
             cases[i] += 1;
             // The sign of q4 before the flip (positive in case 0).
-            let q4 = [1.0, a[(1, 2)] - a[(2, 1)], a[(2, 0)] - a[(0, 2)], a[(0, 1)] - a[(1, 0)]][i];
+            let q4 = [
+                1.0,
+                a[(1, 2)] - a[(2, 1)],
+                a[(2, 0)] - a[(0, 2)],
+                a[(0, 1)] - a[(1, 0)],
+            ][i];
             negative += usize::from(q4 < 0.0);
         }
         assert!(cases.iter().all(|n| *n > 1_000), "{cases:?}");
@@ -639,7 +766,11 @@ mod tests {
         let zero = Propagator::new(&Vector3::zeros(), dt);
         assert_eq!((zero.cos_h, zero.k), (1.0, dt));
         for _ in 0..200_000 {
-            let dir = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let dir = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
             let half = 10f64.powf(rng.random_range(-12.0..(0.05f64).log10()));
             let w = dir.normalize() * (2.0 * half / dt);
             let p = Propagator::new(&w, dt);
@@ -649,8 +780,16 @@ mod tests {
             }
             let (s, c) = x.sin_cos();
             let k = 2.0 * (s / w.norm());
-            assert!((p.cos_h - c).abs() <= 2.0 * f64::EPSILON * c, "{x}: {} {c}", p.cos_h);
-            assert!((p.k - k).abs() <= 2.0 * f64::EPSILON * k, "{x}: {} {k}", p.k);
+            assert!(
+                (p.cos_h - c).abs() <= 2.0 * f64::EPSILON * c,
+                "{x}: {} {c}",
+                p.cos_h
+            );
+            assert!(
+                (p.k - k).abs() <= 2.0 * f64::EPSILON * k,
+                "{x}: {} {k}",
+                p.k
+            );
         }
     }
 

@@ -27,8 +27,14 @@ use std::sync::{Mutex, OnceLock};
 
 /// The temporary name used while `path` is written.
 pub fn temp_path(path: &Path) -> PathBuf {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     dir.join(format!(".{name}.tmp-{}", std::process::id()))
 }
 
@@ -59,7 +65,11 @@ pub fn remove_stale_temporaries(dir: &Path) {
 /// Renames the finished temporary over `path` and syncs the directory.
 pub fn commit(tmp: &Path, path: &Path) -> std::io::Result<()> {
     std::fs::rename(tmp, path)?;
-    sync_dir(path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new(".")));
+    sync_dir(
+        path.parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new(".")),
+    );
     Ok(())
 }
 
@@ -107,7 +117,11 @@ fn hooks() -> &'static [Hook] {
         if let Ok(s) = std::env::var("ADCS_MC_TEST_PAUSE_WRITE") {
             if let Some((target, marker)) = s.split_once('@') {
                 let (name, occurrence) = parse_target(target);
-                v.push(Hook { name, occurrence, action: Action::Pause(PathBuf::from(marker)) });
+                v.push(Hook {
+                    name,
+                    occurrence,
+                    action: Action::Pause(PathBuf::from(marker)),
+                });
             }
         }
         if let Ok(s) = std::env::var("ADCS_MC_TEST_FAIL_WRITE") {
@@ -119,7 +133,11 @@ fn hooks() -> &'static [Hook] {
                     "EACCES" => 13,
                     _ => 5,
                 };
-                v.push(Hook { name, occurrence, action: Action::Fail(code) });
+                v.push(Hook {
+                    name,
+                    occurrence,
+                    action: Action::Fail(code),
+                });
             }
         }
         v
@@ -134,7 +152,10 @@ pub fn mid_write(path: &Path, f: &std::fs::File) -> std::io::Result<()> {
         return Ok(());
     }
     static COUNTS: Mutex<Option<HashMap<usize, u32>>> = Mutex::new(None);
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     for (i, h) in hooks.iter().enumerate() {
         let matches = match h.name.strip_suffix('*') {
             Some(prefix) => name.starts_with(prefix),

@@ -8,10 +8,10 @@
 //! `v_B = A_BN v_N`.
 
 pub mod campaign;
+pub mod cli;
 pub mod constants;
 pub mod dynamics;
 pub mod env;
-pub mod cli;
 pub mod frames;
 pub mod fsio;
 pub mod fsw;

@@ -2,22 +2,22 @@
 //! and maps failures to exit codes: 0 success, 1 a runtime failure (I/O), 2 bad input,
 //! 3 a campaign whose requirement fails (so that CI can gate on it).
 
-use adcs_mc::cli::{build_scenario, parse_axis, InputError, SimOverrides};
+use adcs_mc::campaign::runner::{self, RunError, RunOptions, Shard};
+use adcs_mc::campaign::slurm;
+use adcs_mc::campaign::spec::Campaign;
+use adcs_mc::cli::{InputError, SimOverrides, build_scenario, parse_axis};
 use adcs_mc::env::igrf::{self, IgrfGeneration};
 use adcs_mc::env::time::Epoch;
 use adcs_mc::report::{self, PlotError};
 use adcs_mc::sim::parquet::write_trajectory;
-use adcs_mc::sim::record::{outcome_json, Trajectory};
+use adcs_mc::sim::record::{Trajectory, outcome_json};
 use adcs_mc::sim::simulator::Simulator;
-use adcs_mc::campaign::runner::{self, RunError, RunOptions, Shard};
-use adcs_mc::campaign::slurm;
-use adcs_mc::campaign::spec::Campaign;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 #[derive(Parser)]
 #[command(name = "adcs-mc", version = concat!(env!("CARGO_PKG_VERSION"), " (build ", env!("ADCS_MC_BUILD_ID"), ")"), about = "CubeSat attitude control simulator and Monte Carlo robustness campaigns")]
@@ -168,9 +168,7 @@ enum Command {
         shard: Option<String>,
     },
     /// Check a campaign file and print what it would run.
-    Validate {
-        campaign: PathBuf,
-    },
+    Validate { campaign: PathBuf },
     /// Re-run one case of a finished campaign with its full time history.
     Rerun {
         /// The campaign's output directory.
@@ -231,7 +229,10 @@ fn run_error(e: RunError) -> ExitCode {
 
 /// A path as a shell word.
 fn shell_word(s: &str) -> String {
-    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "_./-=:,+@%".contains(c)) {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_./-=:,+@%".contains(c))
+    {
         s.to_string()
     } else {
         format!("'{}'", s.replace('\'', "'\\''"))
@@ -269,16 +270,25 @@ fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
                         let _ = writeln!(
                             err,
                             "\n{}: stopping after the runs in flight; finished chunks are kept (press Ctrl-C again to stop at once)",
-                            if sig == SIGINT { "interrupted" } else { "terminated" }
+                            if sig == SIGINT {
+                                "interrupted"
+                            } else {
+                                "terminated"
+                            }
                         );
                     } else {
-                        let _ = writeln!(err, "stopped at once; the finished chunks are kept; continue with:\n  {resume}");
+                        let _ = writeln!(
+                            err,
+                            "stopped at once; the finished chunks are kept; continue with:\n  {resume}"
+                        );
                         std::process::exit(128 + sig);
                     }
                 }
             });
         }
-        Err(e) => eprintln!("warning: no clean stop on Ctrl-C ({e}); finished chunks are kept all the same"),
+        Err(e) => eprintln!(
+            "warning: no clean stop on Ctrl-C ({e}); finished chunks are kept all the same"
+        ),
     }
     flag
 }
@@ -286,7 +296,14 @@ fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
 /// Reports a campaign that stopped before its end and maps it to the exit code: 128 +
 /// the signal for a signal (130 for Ctrl-C), 1 for an I/O failure.
 fn incomplete_error(e: RunError, out: &Path, resume: &str) -> ExitCode {
-    let RunError::Incomplete { cause, saved_runs, total_runs, saved_chunks, total_chunks } = &e else {
+    let RunError::Incomplete {
+        cause,
+        saved_runs,
+        total_runs,
+        saved_chunks,
+        total_chunks,
+    } = &e
+    else {
         return run_error(e);
     };
     eprintln!("error: {cause}");
@@ -297,7 +314,11 @@ fn incomplete_error(e: RunError, out: &Path, resume: &str) -> ExitCode {
     if *saved_chunks == 0 && !out.join("manifest.json").exists() {
         return code; // nothing was started
     }
-    let when = if cause.signal().is_some() { "" } else { " once the problem is fixed," };
+    let when = if cause.signal().is_some() {
+        ""
+    } else {
+        " once the problem is fixed,"
+    };
     eprintln!(
         "{saved_chunks} of {total_chunks} chunks ({saved_runs} of {total_runs} runs) are finished and kept in {};{when} continue with:\n  {resume}",
         out.display()
@@ -360,9 +381,10 @@ fn input_error(e: impl std::fmt::Display) -> ExitCode {
 /// for I/O and drawing failures.
 fn plot_error(e: PlotError) -> ExitCode {
     match e {
-        PlotError::MissingColumn { .. } | PlotError::Column { .. } | PlotError::Option(_) | PlotError::Input(_) => {
-            input_error(e)
-        }
+        PlotError::MissingColumn { .. }
+        | PlotError::Column { .. }
+        | PlotError::Option(_)
+        | PlotError::Input(_) => input_error(e),
         e => {
             eprintln!("error: {e}");
             ExitCode::from(1)
@@ -373,7 +395,18 @@ fn plot_error(e: PlotError) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Sim { scenario, rate_deg_s, axis, no_noise, orbits, mode, sample_s, seed, sets, out } => {
+        Command::Sim {
+            scenario,
+            rate_deg_s,
+            axis,
+            no_noise,
+            orbits,
+            mode,
+            sample_s,
+            seed,
+            sets,
+            out,
+        } => {
             let o = SimOverrides {
                 rate_deg_s,
                 axis,
@@ -416,8 +449,19 @@ fn main() -> ExitCode {
             println!("{}", serde_json::to_string_pretty(&j).expect("json"));
             ExitCode::SUCCESS
         }
-        Command::Plot { traj, out, format, scenario, sets, width, height } => {
-            let o = SimOverrides { sets, ..Default::default() };
+        Command::Plot {
+            traj,
+            out,
+            format,
+            scenario,
+            sets,
+            width,
+            height,
+        } => {
+            let o = SimOverrides {
+                sets,
+                ..Default::default()
+            };
             let s = match build_scenario(scenario.as_deref(), &o) {
                 Ok(s) => s,
                 Err(e) => return input_error(e),
@@ -426,7 +470,10 @@ fn main() -> ExitCode {
                 Some(p) => format!("limits of {}", p.display()),
                 None => "limits of the reference scenario".to_string(),
             };
-            let label = traj.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let label = traj
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             let opts = report::PlotOptions {
                 format: format.into(),
                 width,
@@ -435,7 +482,9 @@ fn main() -> ExitCode {
             };
             let result = adcs_mc::sim::parquet::read_frame(&traj)
                 .map_err(PlotError::from)
-                .and_then(|df| report::plot_trajectory(&df, &report::Limits::from_scenario(&s), &out, &opts));
+                .and_then(|df| {
+                    report::plot_trajectory(&df, &report::Limits::from_scenario(&s), &out, &opts)
+                });
             match result {
                 Ok(files) => {
                     for f in files {
@@ -447,7 +496,10 @@ fn main() -> ExitCode {
             }
         }
         Command::Report { dir, out, format } => {
-            let opts = report::ReportOptions { format: format.into(), ..Default::default() };
+            let opts = report::ReportOptions {
+                format: format.into(),
+                ..Default::default()
+            };
             match report::write_report(&dir, out.as_deref(), &opts) {
                 Ok(files) => {
                     for f in files {
@@ -459,7 +511,10 @@ fn main() -> ExitCode {
             }
         }
         Command::Scenario { scenario, sets } => {
-            let o = SimOverrides { sets, ..Default::default() };
+            let o = SimOverrides {
+                sets,
+                ..Default::default()
+            };
             match build_scenario(scenario.as_deref(), &o) {
                 Ok(s) => {
                     println!("{}", serde_json::to_string_pretty(&s).expect("json"));
@@ -468,15 +523,25 @@ fn main() -> ExitCode {
                 Err(e) => input_error(e),
             }
         }
-        Command::Field { date, lat_deg, lon_deg, alt_km, model } => {
+        Command::Field {
+            date,
+            lat_deg,
+            lon_deg,
+            alt_km,
+            model,
+        } => {
             let epoch = match Epoch::parse_iso8601(&date) {
                 Ok(e) => e,
                 Err(e) => return input_error(InputError::Argument(format!("--date: {e}"))),
             };
             let year = epoch.decimal_year();
             let result = match model {
-                FieldModelArg::Igrf14 => igrf::field_ned_geodetic(IgrfGeneration::Igrf14, year, lat_deg, lon_deg, alt_km),
-                FieldModelArg::Igrf13 => igrf::field_ned_geodetic(IgrfGeneration::Igrf13, year, lat_deg, lon_deg, alt_km),
+                FieldModelArg::Igrf14 => {
+                    igrf::field_ned_geodetic(IgrfGeneration::Igrf14, year, lat_deg, lon_deg, alt_km)
+                }
+                FieldModelArg::Igrf13 => {
+                    igrf::field_ned_geodetic(IgrfGeneration::Igrf13, year, lat_deg, lon_deg, alt_km)
+                }
                 FieldModelArg::Dipole => igrf::dipole_ned_geodetic(year, lat_deg, lon_deg, alt_km),
             };
             match result {
@@ -500,7 +565,14 @@ fn main() -> ExitCode {
             println!("{}: ok", campaign.display());
             ExitCode::SUCCESS
         }
-        Command::Run { campaign, out, threads, resume, force, shard } => {
+        Command::Run {
+            campaign,
+            out,
+            threads,
+            resume,
+            force,
+            shard,
+        } => {
             let shard_text = shard.clone();
             let shard = match shard.as_deref().map(Shard::parse).transpose() {
                 Ok(s) => s,
@@ -518,7 +590,9 @@ fn main() -> ExitCode {
                 shard,
                 progress: std::io::stderr().is_terminal(),
                 // Hidden test hook: make this run panic inside its worker.
-                inject_panic: std::env::var("ADCS_MC_TEST_PANIC_RUN").ok().and_then(|v| v.parse().ok()),
+                inject_panic: std::env::var("ADCS_MC_TEST_PANIC_RUN")
+                    .ok()
+                    .and_then(|v| v.parse().ok()),
                 interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
             };
             match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
@@ -526,7 +600,16 @@ fn main() -> ExitCode {
                 Err(e) => incomplete_error(e, &out, &resume_cmd),
             }
         }
-        Command::Slurm { campaign, out, shards, partition, time, cpus_per_task, submit, tasks } => {
+        Command::Slurm {
+            campaign,
+            out,
+            shards,
+            partition,
+            time,
+            cpus_per_task,
+            submit,
+            tasks,
+        } => {
             let (c, text) = match load_campaign(&campaign) {
                 Ok(c) => c,
                 Err(code) => return code,
@@ -538,7 +621,12 @@ fn main() -> ExitCode {
                     return ExitCode::from(1);
                 }
             };
-            let opts = slurm::SlurmOptions { shards, partition, time, cpus_per_task };
+            let opts = slurm::SlurmOptions {
+                shards,
+                partition,
+                time,
+                cpus_per_task,
+            };
             let scripts = match slurm::write_scripts(&bin, &campaign, &text, &c, &out, &opts) {
                 Ok(s) => s,
                 Err(e) => return run_error(e),
@@ -553,16 +641,33 @@ fn main() -> ExitCode {
             println!("wrote {}", scripts.array.display());
             println!("wrote {}", scripts.merge.display());
             if !submit {
-                println!("submit with: adcs-mc slurm {} --out {} --shards {shards} --submit (same options)", campaign.display(), out.display());
-                println!("or by hand:  A=$(sbatch --parsable {}) && sbatch --dependency=afterany:$A {}", scripts.array.display(), scripts.merge.display());
+                println!(
+                    "submit with: adcs-mc slurm {} --out {} --shards {shards} --submit (same options)",
+                    campaign.display(),
+                    out.display()
+                );
+                println!(
+                    "or by hand:  A=$(sbatch --parsable {}) && sbatch --dependency=afterany:$A {}",
+                    scripts.array.display(),
+                    scripts.merge.display()
+                );
                 return ExitCode::SUCCESS;
             }
             match slurm::submit(&scripts, shards, tasks.as_deref(), &slurm::sbatch_program()) {
                 Ok(j) => {
                     println!("array job: {} (tasks {} of {shards})", j.array_job, j.tasks);
                     println!("merge job: {} (after every task has ended)", j.merge_job);
-                    println!("watch: squeue -j {},{}; logs in {}", j.array_job, j.merge_job, scripts.logs.display());
-                    println!("a failed task K: adcs-mc slurm {} --out {} --shards {shards} --submit --tasks K", campaign.display(), out.display());
+                    println!(
+                        "watch: squeue -j {},{}; logs in {}",
+                        j.array_job,
+                        j.merge_job,
+                        scripts.logs.display()
+                    );
+                    println!(
+                        "a failed task K: adcs-mc slurm {} --out {} --shards {shards} --submit --tasks K",
+                        campaign.display(),
+                        out.display()
+                    );
                     ExitCode::SUCCESS
                 }
                 Err(e) => run_error(e),
@@ -591,7 +696,10 @@ fn main() -> ExitCode {
             }
             match r.comparison {
                 Ok(None) => {
-                    eprintln!("run {run_id}: outcome identical to the stored row, bit for bit; time history in {}", out.display());
+                    eprintln!(
+                        "run {run_id}: outcome identical to the stored row, bit for bit; time history in {}",
+                        out.display()
+                    );
                     ExitCode::SUCCESS
                 }
                 Ok(Some(diff)) => {

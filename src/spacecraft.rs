@@ -50,7 +50,9 @@ pub struct Spacecraft {
 
 /// Index of a face in [`Spacecraft::faces`] from its name ("+x", "-x", ... "-z").
 pub fn face_index(name: &str) -> Option<usize> {
-    ["+x", "-x", "+y", "-y", "+z", "-z"].iter().position(|n| *n == name)
+    ["+x", "-x", "+y", "-y", "+z", "-z"]
+        .iter()
+        .position(|n| *n == name)
 }
 
 impl Spacecraft {
@@ -96,7 +98,15 @@ impl Spacecraft {
             }
         }
         let inertia_inv = inertia.try_inverse().unwrap_or_else(Matrix3::zeros);
-        Self { mass_kg, inertia, inertia_inv, com_offset_m, faces, drag_coefficient, residual_dipole_am2 }
+        Self {
+            mass_kg,
+            inertia,
+            inertia_inv,
+            com_offset_m,
+            faces,
+            drag_coefficient,
+            residual_dipole_am2,
+        }
     }
 
     /// Smallest principal moment of inertia, kg m^2.
@@ -118,8 +128,14 @@ mod tests {
             Matrix3::from_diagonal(&Vector3::new(0.0975, 0.0750, 0.0375)),
             Vector3::new(0.018, 0.018, 0.018),
             Vector3::new(0.1, 0.2, 0.3),
-            Optical { rho_s: 0.5, rho_d: 0.1 },
-            Optical { rho_s: 0.1, rho_d: 0.1 },
+            Optical {
+                rho_s: 0.5,
+                rho_d: 0.1,
+            },
+            Optical {
+                rho_s: 0.1,
+                rho_d: 0.1,
+            },
             0,
             2.2,
             Vector3::new(0.01, 0.01, 0.01),

@@ -9,7 +9,7 @@
 
 use adcs_mc::dynamics::step::{Isa, LANES};
 use adcs_mc::sim::scenario::{MissionMode, Scenario};
-use adcs_mc::sim::simulator::{run_batch, run_batch_with, Simulator};
+use adcs_mc::sim::simulator::{Simulator, run_batch, run_batch_with};
 
 /// Scenarios that differ in everything a lane can differ in: rates, axes, attitudes,
 /// seeds, noise, mission mode (idle and spinning wheels in one batch), torques on and
@@ -78,13 +78,25 @@ fn outcomes_alone(sims: &[Simulator]) -> Vec<String> {
 
 #[test]
 fn batched_runs_equal_single_runs_bit_for_bit() {
-    let sims: Vec<Simulator> = scenarios().iter().map(|s| Simulator::new(s).expect("valid scenario")).collect();
-    assert!(sims.len() > 2 * LANES, "several full batches and a partial one");
+    let sims: Vec<Simulator> = scenarios()
+        .iter()
+        .map(|s| Simulator::new(s).expect("valid scenario"))
+        .collect();
+    assert!(
+        sims.len() > 2 * LANES,
+        "several full batches and a partial one"
+    );
     let alone = outcomes_alone(&sims);
-    assert!(alone.iter().any(|o| o.contains("Diverged")), "one run diverges");
+    assert!(
+        alone.iter().any(|o| o.contains("Diverged")),
+        "one run diverges"
+    );
     let refs: Vec<&Simulator> = sims.iter().collect();
     for isa in Isa::available() {
-        let batched: Vec<String> = run_batch_with(isa, &refs).iter().map(|o| format!("{o:?}")).collect();
+        let batched: Vec<String> = run_batch_with(isa, &refs)
+            .iter()
+            .map(|o| format!("{o:?}"))
+            .collect();
         for (i, (b, a)) in batched.iter().zip(&alone).enumerate() {
             assert_eq!(b, a, "run {i} on {isa:?}");
         }
@@ -94,10 +106,24 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
     rev.reverse();
     let batched: Vec<String> = run_batch(&rev).iter().map(|o| format!("{o:?}")).collect();
     for (i, b) in batched.iter().enumerate() {
-        assert_eq!(b, &alone[sims.len() - 1 - i], "reversed, run {}", sims.len() - 1 - i);
+        assert_eq!(
+            b,
+            &alone[sims.len() - 1 - i],
+            "reversed, run {}",
+            sims.len() - 1 - i
+        );
     }
-    let rotated: Vec<&Simulator> = refs.iter().cycle().skip(3).take(refs.len()).copied().collect();
-    let batched: Vec<String> = run_batch(&rotated).iter().map(|o| format!("{o:?}")).collect();
+    let rotated: Vec<&Simulator> = refs
+        .iter()
+        .cycle()
+        .skip(3)
+        .take(refs.len())
+        .copied()
+        .collect();
+    let batched: Vec<String> = run_batch(&rotated)
+        .iter()
+        .map(|o| format!("{o:?}"))
+        .collect();
     for (i, b) in batched.iter().enumerate() {
         assert_eq!(b, &alone[(i + 3) % sims.len()], "rotated");
     }
@@ -138,16 +164,27 @@ fn runs_sampling_their_environments_together_equal_single_runs_bit_for_bit() {
         s.sensors.noise = false;
     });
     add(&|s| s.environment.corotating_atmosphere = false);
-    let sims: Vec<Simulator> = v.iter().map(|s| Simulator::new(s).expect("valid scenario")).collect();
+    let sims: Vec<Simulator> = v
+        .iter()
+        .map(|s| Simulator::new(s).expect("valid scenario"))
+        .collect();
     let alone = outcomes_alone(&sims);
     let refs: Vec<&Simulator> = sims.iter().collect();
-    let orders: [Vec<usize>; 3] = [(0..6).collect(), vec![5, 0, 1, 2, 3, 4], vec![4, 3, 2, 1, 5, 0]];
+    let orders: [Vec<usize>; 3] = [
+        (0..6).collect(),
+        vec![5, 0, 1, 2, 3, 4],
+        vec![4, 3, 2, 1, 5, 0],
+    ];
     for isa in Isa::available() {
         for order in &orders {
             let group: Vec<&Simulator> = order.iter().map(|i| refs[*i]).collect();
             let batched = run_batch_with(isa, &group);
             for (b, i) in batched.iter().zip(order) {
-                assert_eq!(format!("{b:?}"), alone[*i], "run {i} in order {order:?} on {isa:?}");
+                assert_eq!(
+                    format!("{b:?}"),
+                    alone[*i],
+                    "run {i} in order {order:?} on {isa:?}"
+                );
             }
         }
     }
@@ -159,7 +196,10 @@ fn runs_sampling_their_environments_together_equal_single_runs_bit_for_bit() {
 #[test]
 fn single_runs_are_the_same_on_every_instruction_set() {
     use adcs_mc::sim::record::Trajectory;
-    let sims: Vec<Simulator> = scenarios().iter().map(|s| Simulator::new(s).expect("valid scenario")).collect();
+    let sims: Vec<Simulator> = scenarios()
+        .iter()
+        .map(|s| Simulator::new(s).expect("valid scenario"))
+        .collect();
     let once = |sim: &Simulator, isa: Isa| {
         let mut tr = Trajectory::default();
         let o = sim.run_with(isa, Some(&mut tr));

@@ -14,7 +14,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn tmp(name: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("campaign_runs").join(name);
+    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("campaign_runs")
+        .join(name);
     let _ = std::fs::remove_dir_all(&p);
     std::fs::create_dir_all(p.parent().unwrap()).unwrap();
     p
@@ -61,8 +63,22 @@ fn same_file(a: &Path, b: &Path) {
 fn one_and_several_threads_give_identical_tables() {
     let a = tmp("threads1");
     let b = tmp("threads3");
-    run(SMALL, &a, RunOptions { threads: Some(1), ..Default::default() });
-    run(SMALL, &b, RunOptions { threads: Some(3), ..Default::default() });
+    run(
+        SMALL,
+        &a,
+        RunOptions {
+            threads: Some(1),
+            ..Default::default()
+        },
+    );
+    run(
+        SMALL,
+        &b,
+        RunOptions {
+            threads: Some(3),
+            ..Default::default()
+        },
+    );
     same_file(&a.join("runs.parquet"), &b.join("runs.parquet"));
     same_file(&a.join("summary.parquet"), &b.join("summary.parquet"));
     let df = read_frame(&a.join("runs.parquet")).unwrap();
@@ -91,7 +107,8 @@ fn one_and_several_threads_give_identical_tables() {
         assert!(df.column(c).is_ok(), "no column {c}");
     }
     // The manifest records the hash, the seed and the thread count.
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(b.join("manifest.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(m["threads"], 3);
     assert_eq!(m["seed"], 42);
     assert_eq!(m["campaign_sha256"].as_str().unwrap().len(), 64);
@@ -101,32 +118,74 @@ fn one_and_several_threads_give_identical_tables() {
 #[test]
 fn shards_union_equals_the_unsharded_campaign() {
     let full = tmp("shard_full");
-    run(SMALL, &full, RunOptions { threads: Some(2), ..Default::default() });
+    run(
+        SMALL,
+        &full,
+        RunOptions {
+            threads: Some(2),
+            ..Default::default()
+        },
+    );
     let mut dirs = Vec::new();
     for k in 1..=3 {
         let d = tmp(&format!("shard_{k}"));
-        let f = run(SMALL, &d, RunOptions { threads: Some(1), shard: Some(Shard { index: k, count: 3 }), ..Default::default() });
-        assert!(f.verdict.is_none(), "a partial shard must not give a verdict");
+        let f = run(
+            SMALL,
+            &d,
+            RunOptions {
+                threads: Some(1),
+                shard: Some(Shard { index: k, count: 3 }),
+                ..Default::default()
+            },
+        );
+        assert!(
+            f.verdict.is_none(),
+            "a partial shard must not give a verdict"
+        );
         dirs.push(d);
     }
     // 27 runs: shards hold runs 0-8, 9-17 and 18-26.
-    let rows: Vec<usize> = dirs.iter().map(|d| read_frame(&d.join("runs.parquet")).unwrap().height()).collect();
+    let rows: Vec<usize> = dirs
+        .iter()
+        .map(|d| read_frame(&d.join("runs.parquet")).unwrap().height())
+        .collect();
     assert_eq!(rows, vec![9, 9, 9]);
     let merged = tmp("shard_merged");
     let f = runner::merge(&dirs, &merged, false).unwrap();
     assert_eq!(f.points.len(), 3);
     same_file(&full.join("runs.parquet"), &merged.join("runs.parquet"));
-    same_file(&full.join("summary.parquet"), &merged.join("summary.parquet"));
+    same_file(
+        &full.join("summary.parquet"),
+        &merged.join("summary.parquet"),
+    );
     // Missing shards and foreign shards are refused.
-    let e = runner::merge(&dirs[..2], &tmp("shard_incomplete"), false).unwrap_err().to_string();
+    let e = runner::merge(&dirs[..2], &tmp("shard_incomplete"), false)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("9 of 27 runs are missing: runs 18-26"), "{e}");
     let other = tmp("shard_other_seed");
     let text = SMALL.replace("\"seed\": 42", "\"seed\": 43");
-    run(&text, &other, RunOptions { threads: Some(1), shard: Some(Shard { index: 1, count: 3 }), ..Default::default() });
-    let e = runner::merge(&[other, dirs[1].clone(), dirs[2].clone()], &tmp("shard_mixed"), false).unwrap_err().to_string();
+    run(
+        &text,
+        &other,
+        RunOptions {
+            threads: Some(1),
+            shard: Some(Shard { index: 1, count: 3 }),
+            ..Default::default()
+        },
+    );
+    let e = runner::merge(
+        &[other, dirs[1].clone(), dirs[2].clone()],
+        &tmp("shard_mixed"),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("a different campaign"), "{e}");
     // An existing non-empty output is refused without --force.
-    let e = runner::merge(&dirs, &merged, false).unwrap_err().to_string();
+    let e = runner::merge(&dirs, &merged, false)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("exists and is not empty"), "{e}");
     runner::merge(&dirs, &merged, true).unwrap();
 }
@@ -134,24 +193,58 @@ fn shards_union_equals_the_unsharded_campaign() {
 #[test]
 fn rerun_reproduces_a_run_to_the_bit_with_its_time_history() {
     let out = tmp("rerun");
-    run(SMALL, &out, RunOptions { threads: Some(2), ..Default::default() });
+    run(
+        SMALL,
+        &out,
+        RunOptions {
+            threads: Some(2),
+            ..Default::default()
+        },
+    );
     for id in [0, 13, 26] {
         let r = runner::rerun(&out, id).unwrap();
         assert_eq!(r.comparison, Ok(None), "run {id}");
-        assert!(r.trajectory.len() > 290, "run {id}: {} rows", r.trajectory.len());
+        assert!(
+            r.trajectory.len() > 290,
+            "run {id}: {} rows",
+            r.trajectory.len()
+        );
     }
     // Through the CLI, from the stored copy only.
     let traj = out.join("traj13.parquet");
     let o = Command::new(env!("CARGO_BIN_EXE_adcs-mc"))
-        .args(["rerun", out.to_str().unwrap(), "13", "--out", traj.to_str().unwrap()])
+        .args([
+            "rerun",
+            out.to_str().unwrap(),
+            "13",
+            "--out",
+            traj.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(String::from_utf8_lossy(&o.stderr).contains("bit for bit"));
     let df = read_frame(&traj).unwrap();
     let runs = read_frame(&out.join("runs.parquet")).unwrap();
-    let final_rate = runs.column("final_rate_deg_s").unwrap().f64().unwrap().get(13).unwrap();
-    let last = df.column("rate_deg_s").unwrap().f64().unwrap().last().unwrap();
+    let final_rate = runs
+        .column("final_rate_deg_s")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .get(13)
+        .unwrap();
+    let last = df
+        .column("rate_deg_s")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .last()
+        .unwrap();
     assert_eq!(last.to_bits(), final_rate.to_bits());
 }
 
@@ -170,16 +263,41 @@ fn failing_runs_are_recorded_and_the_campaign_goes_on() {
         "t.json",
         text,
         &out,
-        &RunOptions { threads: Some(2), inject_panic: Some(7), ..Default::default() },
+        &RunOptions {
+            threads: Some(2),
+            inject_panic: Some(7),
+            ..Default::default()
+        },
     )
     .unwrap();
     let df = read_frame(&out.join("runs.parquet")).unwrap();
     assert_eq!(df.height(), 12);
-    let status: Vec<String> = df.column("status").unwrap().str().unwrap().iter().map(|s| s.unwrap().to_string()).collect();
-    let reason: Vec<String> = df.column("reason").unwrap().str().unwrap().iter().map(|s| s.unwrap().to_string()).collect();
+    let status: Vec<String> = df
+        .column("status")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|s| s.unwrap().to_string())
+        .collect();
+    let reason: Vec<String> = df
+        .column("reason")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|s| s.unwrap().to_string())
+        .collect();
     assert_eq!(status[7], "error");
-    assert!(reason[7].contains("panic: injected test panic in run 7"), "{}", reason[7]);
-    let invalid = reason.iter().filter(|r| r.contains("invalid dispersed parameters: spacecraft.com_offset_m")).count();
+    assert!(
+        reason[7].contains("panic: injected test panic in run 7"),
+        "{}",
+        reason[7]
+    );
+    let invalid = reason
+        .iter()
+        .filter(|r| r.contains("invalid dispersed parameters: spacecraft.com_offset_m"))
+        .count();
     assert!(invalid >= 1, "{reason:?}");
     assert!(status.iter().any(|s| s == "ok"));
     assert_eq!(f.points[0].errors as usize, 1 + invalid);
@@ -187,7 +305,10 @@ fn failing_runs_are_recorded_and_the_campaign_goes_on() {
 
 #[test]
 fn latin_hypercube_runs_do_not_depend_on_order() {
-    let text = SMALL.replace("\"runs_per_point\": 9,", "\"runs_per_point\": 9, \"sampling\": \"latin_hypercube\",");
+    let text = SMALL.replace(
+        "\"runs_per_point\": 9,",
+        "\"runs_per_point\": 9, \"sampling\": \"latin_hypercube\",",
+    );
     let plan = Plan::new(campaign(&text));
     let forward: Vec<_> = (0..27).map(|i| plan.build_run(i).inputs).collect();
     let backward: Vec<_> = (0..27).rev().map(|i| plan.build_run(i).inputs).collect();
@@ -210,27 +331,90 @@ fn exit_codes_and_output_directory_rules() {
     )
     .unwrap();
     let out = dir.join("out");
-    let o = Command::new(bin).args(["run", failing.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
-    assert_eq!(o.status.code(), Some(3), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(bin)
+        .args([
+            "run",
+            failing.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(String::from_utf8_lossy(&o.stdout).contains("**FAILED**"));
     // Non-empty --out without --force or --resume: bad input -> 2.
-    let o = Command::new(bin).args(["run", failing.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    let o = Command::new(bin)
+        .args([
+            "run",
+            failing.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("exists and is not empty"));
-    let o = Command::new(bin).args(["run", failing.to_str().unwrap(), "--out", out.to_str().unwrap(), "--force"]).output().unwrap();
+    let o = Command::new(bin)
+        .args([
+            "run",
+            failing.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(3));
     // --resume of a finished campaign runs nothing and gives the same verdict.
-    let o = Command::new(bin).args(["run", failing.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"]).output().unwrap();
+    let o = Command::new(bin)
+        .args([
+            "run",
+            failing.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--resume",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(3));
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(m["runs_executed"], 0);
     // A different campaign cannot resume into that directory.
     let other = dir.join("other.json");
-    std::fs::write(&other, r#"{"seed": 2, "runs_per_point": 2, "base": {"set": {"simulation.duration_s": 60}}}"#).unwrap();
-    let o = Command::new(bin).args(["run", other.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume"]).output().unwrap();
+    std::fs::write(
+        &other,
+        r#"{"seed": 2, "runs_per_point": 2, "base": {"set": {"simulation.duration_s": 60}}}"#,
+    )
+    .unwrap();
+    let o = Command::new(bin)
+        .args([
+            "run",
+            other.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--resume",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("a different campaign"));
-    let o = Command::new(bin).args(["run", failing.to_str().unwrap(), "--out", dir.join("o2").to_str().unwrap(), "--shard", "4/3"]).output().unwrap();
+    let o = Command::new(bin)
+        .args([
+            "run",
+            failing.to_str().unwrap(),
+            "--out",
+            dir.join("o2").to_str().unwrap(),
+            "--shard",
+            "4/3",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
 
@@ -252,7 +436,14 @@ fn killed_and_resumed_equals_uninterrupted() {
     let bin = env!("CARGO_BIN_EXE_adcs-mc");
     let killed = dir.join("killed");
     let mut child = Command::new(bin)
-        .args(["run", file.to_str().unwrap(), "--out", killed.to_str().unwrap(), "--threads", "1"])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            killed.to_str().unwrap(),
+            "--threads",
+            "1",
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -271,26 +462,60 @@ fn killed_and_resumed_equals_uninterrupted() {
         if let Some(st) = child.try_wait().unwrap() {
             panic!("the campaign finished ({st}) before it could be killed");
         }
-        assert!(start.elapsed().as_secs() < 300, "no chunk finished in 300 s");
+        assert!(
+            start.elapsed().as_secs() < 300,
+            "no chunk finished in 300 s"
+        );
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
-    assert!(!killed.join("runs.parquet").exists(), "killed before the end, so no runs.parquet yet");
+    assert!(
+        !killed.join("runs.parquet").exists(),
+        "killed before the end, so no runs.parquet yet"
+    );
     let o = Command::new(bin)
-        .args(["run", file.to_str().unwrap(), "--out", killed.to_str().unwrap(), "--threads", "2", "--resume"])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            killed.to_str().unwrap(),
+            "--threads",
+            "2",
+            "--resume",
+        ])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(killed.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(killed.join("manifest.json")).unwrap())
+            .unwrap();
     let executed = m["runs_executed"].as_u64().unwrap();
-    assert!(executed < 48 && executed % 4 == 0, "resume ran {executed} runs");
+    assert!(
+        executed < 48 && executed % 4 == 0,
+        "resume ran {executed} runs"
+    );
     let clean = dir.join("clean");
     let o = Command::new(bin)
-        .args(["run", file.to_str().unwrap(), "--out", clean.to_str().unwrap(), "--threads", "2"])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            clean.to_str().unwrap(),
+            "--threads",
+            "2",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0));
     same_file(&killed.join("runs.parquet"), &clean.join("runs.parquet"));
-    same_file(&killed.join("summary.parquet"), &clean.join("summary.parquet"));
+    same_file(
+        &killed.join("summary.parquet"),
+        &clean.join("summary.parquet"),
+    );
 }

@@ -10,7 +10,7 @@ use adcs_mc::campaign::dispersion::*;
 use adcs_mc::campaign::runner::Plan;
 use adcs_mc::campaign::spec::Campaign;
 use adcs_mc::campaign::streams;
-use adcs_mc::campaign::summary::{wilson_interval, Z95};
+use adcs_mc::campaign::summary::{Z95, wilson_interval};
 use adcs_mc::campaign::tables::Cell;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use rand::SeedableRng;
@@ -26,7 +26,10 @@ fn rng(k: u64) -> ChaCha8Rng {
 fn mean_var(x: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
     let m = x.iter().sum::<f64>() / n;
-    (m, x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0))
+    (
+        m,
+        x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0),
+    )
 }
 
 /// Kolmogorov-Smirnov statistic of samples against a CDF.
@@ -53,7 +56,13 @@ fn draws(d: &Scalar, seed: u64) -> Vec<f64> {
 fn uniform_normal_truncated_and_log_uniform_moments() {
     let sn = (N as f64).sqrt();
     // Uniform(2, 5): mean 3.5, variance 9/12, and uniform by KS.
-    let x = draws(&Scalar::Uniform { low: 2.0, high: 5.0 }, 1);
+    let x = draws(
+        &Scalar::Uniform {
+            low: 2.0,
+            high: 5.0,
+        },
+        1,
+    );
     let (m, v) = mean_var(&x);
     assert!((m - 3.5).abs() < 5.0 * (0.75f64).sqrt() / sn, "{m}");
     assert!((v - 0.75).abs() < 5.0 * 0.75 * (0.8f64).sqrt() / sn, "{v}"); // var of s^2 = (mu4 - s^4)/n, mu4 = 1.8 s^4
@@ -61,7 +70,13 @@ fn uniform_normal_truncated_and_log_uniform_moments() {
     assert!(ks(x, |t| (t - 2.0) / 3.0) < KS_CRIT / sn);
 
     // Normal(1, 2): mean, variance (se of s^2 = s^2 sqrt(2/n)), skewness 0, kurtosis 3.
-    let x = draws(&Scalar::Normal { mean: 1.0, sigma: 2.0 }, 2);
+    let x = draws(
+        &Scalar::Normal {
+            mean: 1.0,
+            sigma: 2.0,
+        },
+        2,
+    );
     let (m, v) = mean_var(&x);
     assert!((m - 1.0).abs() < 5.0 * 2.0 / sn, "{m}");
     assert!((v - 4.0).abs() < 5.0 * 4.0 * (2.0f64).sqrt() / sn, "{v}");
@@ -72,16 +87,31 @@ fn uniform_normal_truncated_and_log_uniform_moments() {
     assert!(ks(x, |t| norm_cdf((t - 1.0) / 2.0)) < KS_CRIT / sn);
 
     // Truncated normal on [mean - sigma, mean + 2 sigma]: inside the bounds, analytic mean.
-    let d = Scalar::TruncatedNormal { mean: 0.0, sigma: 1.0, low: -1.0, high: 2.0 };
+    let d = Scalar::TruncatedNormal {
+        mean: 0.0,
+        sigma: 1.0,
+        low: -1.0,
+        high: 2.0,
+    };
     let x = draws(&d, 3);
     assert!(x.iter().all(|v| (-1.0..=2.0).contains(v)));
     let (m, _) = mean_var(&x);
-    assert!((m - d.mean().unwrap()).abs() < 5.0 / sn, "{m} vs {}", d.mean().unwrap());
+    assert!(
+        (m - d.mean().unwrap()).abs() < 5.0 / sn,
+        "{m} vs {}",
+        d.mean().unwrap()
+    );
     let (pa, pb) = (norm_cdf(-1.0), norm_cdf(2.0));
     assert!(ks(x, |t| (norm_cdf(t) - pa) / (pb - pa)) < KS_CRIT / sn);
 
     // Log-uniform(0.5, 2): ln x uniform on [ln 0.5, ln 2].
-    let x = draws(&Scalar::LogUniform { low: 0.5, high: 2.0 }, 4);
+    let x = draws(
+        &Scalar::LogUniform {
+            low: 0.5,
+            high: 2.0,
+        },
+        4,
+    );
     assert!(x.iter().all(|v| (0.5..=2.0).contains(v)));
     let (a, b) = (0.5f64.ln(), 2.0f64.ln());
     assert!(ks(x.iter().map(|v| v.ln()).collect(), |t| (t - a) / (b - a)) < KS_CRIT / sn);
@@ -89,7 +119,10 @@ fn uniform_normal_truncated_and_log_uniform_moments() {
 
 #[test]
 fn choice_frequencies_follow_the_weights() {
-    let d = Scalar::Choice { values: vec!["a".into(), "b".into(), "c".into()], weights: vec![1.0, 2.0, 7.0] };
+    let d = Scalar::Choice {
+        values: vec!["a".into(), "b".into(), "c".into()],
+        weights: vec![1.0, 2.0, 7.0],
+    };
     let mut r = rng(5);
     let mut counts = [0usize; 3];
     for _ in 0..N {
@@ -113,11 +146,20 @@ fn unit_vectors_are_uniform_on_the_sphere() {
         let (m, var) = mean_var(&c);
         // Each coordinate of a uniform point on S^2 is uniform on [-1, 1] (Archimedes):
         // mean 0, variance 1/3, and KS against (t + 1) / 2.
-        assert!(m.abs() < 5.0 * (1.0f64 / 3.0).sqrt() / sn, "axis {k}: mean {m}");
-        assert!((var - 1.0 / 3.0).abs() < 5.0 * 0.2981 / sn, "axis {k}: var {var}"); // sd of x^2 = sqrt(1/5 - 1/9)
+        assert!(
+            m.abs() < 5.0 * (1.0f64 / 3.0).sqrt() / sn,
+            "axis {k}: mean {m}"
+        );
+        assert!(
+            (var - 1.0 / 3.0).abs() < 5.0 * 0.2981 / sn,
+            "axis {k}: var {var}"
+        ); // sd of x^2 = sqrt(1/5 - 1/9)
         assert!(ks(c, |t| (t + 1.0) / 2.0) < KS_CRIT / sn, "axis {k}");
     }
-    assert!(v.iter().all(|u| ((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt() - 1.0).abs() < 1e-12));
+    assert!(
+        v.iter()
+            .all(|u| ((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt() - 1.0).abs() < 1e-12)
+    );
     // Azimuth about z uniform on (-pi, pi].
     let az: Vec<f64> = v.iter().map(|u| u[1].atan2(u[0])).collect();
     assert!(ks(az, |t| (t + std::f64::consts::PI) / std::f64::consts::TAU) < KS_CRIT / sn);
@@ -128,9 +170,15 @@ fn random_rotations_are_uniform() {
     let mut r = rng(7);
     let sn = (N as f64).sqrt();
     let qs: Vec<[f64; 4]> = (0..N).map(|_| random_quaternion(&mut r)).collect();
-    assert!(qs.iter().all(|q| (q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12));
+    assert!(
+        qs.iter()
+            .all(|q| (q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12)
+    );
     // Haar measure: the rotation angle theta = 2 acos|q4| has CDF (theta - sin theta) / pi.
-    let angles: Vec<f64> = qs.iter().map(|q| 2.0 * q[3].abs().min(1.0).acos()).collect();
+    let angles: Vec<f64> = qs
+        .iter()
+        .map(|q| 2.0 * q[3].abs().min(1.0).acos())
+        .collect();
     assert!(ks(angles, |t| (t - t.sin()) / std::f64::consts::PI) < KS_CRIT / sn);
     // Each component squared has mean 1/4 (uniform on S^3).
     for k in 0..4 {
@@ -158,7 +206,10 @@ fn inertia_draws_are_always_physical() {
     // A wide scale (+-30 %) so that many draws break the triangle inequality
     // (0.075 + 0.0375 = 0.1125 vs 0.0975) and must be redrawn.
     let d = InertiaDispersion {
-        moment_scale: Scalar::Uniform { low: 0.7, high: 1.3 },
+        moment_scale: Scalar::Uniform {
+            low: 0.7,
+            high: 1.3,
+        },
         axis_rotation_sigma_deg: 3.0,
         max_redraws: 1000,
     };
@@ -174,7 +225,10 @@ fn inertia_draws_are_always_physical() {
         assert_eq!(m, m.transpose());
         let e = m.symmetric_eigenvalues();
         assert!(e.min() > 0.0);
-        assert!(e[0] < e[1] + e[2] && e[1] < e[0] + e[2] && e[2] < e[0] + e[1], "{e:?}");
+        assert!(
+            e[0] < e[1] + e[2] && e[1] < e[0] + e[2] && e[2] < e[0] + e[1],
+            "{e:?}"
+        );
         sc.spacecraft.inertia_kg_m2 = draw.matrix;
         sc.validate().unwrap();
     }
@@ -186,9 +240,19 @@ fn inertia_draws_are_always_physical() {
     // |theta| / sigma is chi-distributed with 3 degrees of freedom: mean 2 sqrt(2 / pi).
     let (m, _) = mean_var(&angles);
     let expect = 3.0 * 2.0 * (2.0 / std::f64::consts::PI).sqrt();
-    assert!((m - expect).abs() < 5.0 * 3.0 * 0.6734 / (N as f64).sqrt(), "{m} vs {expect}"); // sd of chi_3 = 0.6734
+    assert!(
+        (m - expect).abs() < 5.0 * 3.0 * 0.6734 / (N as f64).sqrt(),
+        "{m} vs {expect}"
+    ); // sd of chi_3 = 0.6734
     // An impossible dispersion is an error, not a loop.
-    let bad = InertiaDispersion { moment_scale: Scalar::Uniform { low: 0.01, high: 100.0 }, axis_rotation_sigma_deg: 0.0, max_redraws: 0 };
+    let bad = InertiaDispersion {
+        moment_scale: Scalar::Uniform {
+            low: 0.01,
+            high: 100.0,
+        },
+        axis_rotation_sigma_deg: 0.0,
+        max_redraws: 0,
+    };
     let mut errors = 0;
     for _ in 0..100 {
         errors += bad.sample(&frame, &mut r).is_err() as u32;
@@ -222,18 +286,37 @@ fn latin_hypercube_fills_every_stratum_once_per_grid_point() {
         };
         // Probabilities of each dimension: one per stratum [k/50, (k+1)/50).
         for (name, to_p) in [
-            ("environment_density_scale", Box::new(|x: f64| x - 0.5) as Box<dyn Fn(f64) -> f64>),
-            ("orbit_true_anomaly_deg", Box::new(|x: f64| norm_cdf(x / 10.0))),
-            ("spacecraft_com_offset_x_m", Box::new(|x: f64| (x + 0.01) / 0.02)),
-            ("spacecraft_com_offset_z_m", Box::new(|x: f64| (x + 0.01) / 0.02)),
+            (
+                "environment_density_scale",
+                Box::new(|x: f64| x - 0.5) as Box<dyn Fn(f64) -> f64>,
+            ),
+            (
+                "orbit_true_anomaly_deg",
+                Box::new(|x: f64| norm_cdf(x / 10.0)),
+            ),
+            (
+                "spacecraft_com_offset_x_m",
+                Box::new(|x: f64| (x + 0.01) / 0.02),
+            ),
+            (
+                "spacecraft_com_offset_z_m",
+                Box::new(|x: f64| (x + 0.01) / 0.02),
+            ),
         ] {
             let k = col(name);
-            let mut strata: Vec<usize> = runs.iter().map(|r| (to_p(num(r, k)) * 50.0).floor() as usize).collect();
+            let mut strata: Vec<usize> = runs
+                .iter()
+                .map(|r| (to_p(num(r, k)) * 50.0).floor() as usize)
+                .collect();
             if name == "environment_density_scale" {
                 perms.push(strata.clone());
             }
             strata.sort();
-            assert_eq!(strata, (0..50).collect::<Vec<_>>(), "grid point {g}, {name}");
+            assert_eq!(
+                strata,
+                (0..50).collect::<Vec<_>>(),
+                "grid point {g}, {name}"
+            );
         }
     }
     // Different grid points use different permutations (from lhs_rng(seed, g)).
@@ -261,7 +344,10 @@ fn wilson_interval_known_values() {
         (1, 29, 0.0061, 0.1718, 5e-5),
     ] {
         let (l, h) = wilson_interval(x, n, Z95);
-        assert!((l - lo).abs() < tol && (h - hi).abs() < tol, "{x}/{n}: [{l}, {h}] vs [{lo}, {hi}]");
+        assert!(
+            (l - lo).abs() < tol && (h - hi).abs() < tol,
+            "{x}/{n}: [{l}, {h}] vs [{lo}, {hi}]"
+        );
     }
     let (l, h) = wilson_interval(0, 0, Z95);
     assert!(l.is_nan() && h.is_nan());

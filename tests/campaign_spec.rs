@@ -154,7 +154,10 @@ fn bad_campaign_files_name_the_field() {
     for (text, expected) in &cases {
         match parse(text) {
             Ok(_) => panic!("accepted a bad campaign (expected `{expected}`):\n{text}"),
-            Err(e) => assert!(e.contains(expected), "campaign:\n{text}\nerror:    {e}\nexpected: {expected}"),
+            Err(e) => assert!(
+                e.contains(expected),
+                "campaign:\n{text}\nerror:    {e}\nexpected: {expected}"
+            ),
         }
     }
 }
@@ -163,8 +166,17 @@ fn bad_campaign_files_name_the_field() {
 fn validate_exit_codes() {
     let bin = env!("CARGO_BIN_EXE_adcs-mc");
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let ok = std::process::Command::new(bin).arg("validate").arg(root.join("campaigns/ci_gate.json")).output().unwrap();
-    assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stderr));
+    let ok = std::process::Command::new(bin)
+        .arg("validate")
+        .arg(root.join("campaigns/ci_gate.json"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        ok.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
     let out = String::from_utf8_lossy(&ok.stdout);
     assert!(out.contains("grid initial.rate_deg_s"), "{out}");
     assert!(out.contains("requirement:"), "{out}");
@@ -172,10 +184,18 @@ fn validate_exit_codes() {
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.json");
     std::fs::write(&bad, r#"{"seed": 1, "runs_per_point": 4, "dispersions": [{"field": "initial.axis", "dist": "unit_vectr"}]}"#).unwrap();
-    let e = std::process::Command::new(bin).arg("validate").arg(&bad).output().unwrap();
+    let e = std::process::Command::new(bin)
+        .arg("validate")
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert_eq!(e.status.code(), Some(2));
     let err = String::from_utf8_lossy(&e.stderr);
-    assert!(err.contains("dispersions[0].dist = \"unit_vectr\"") && err.contains("did you mean \"unit_vector\"?"), "{err}");
+    assert!(
+        err.contains("dispersions[0].dist = \"unit_vectr\"")
+            && err.contains("did you mean \"unit_vector\"?"),
+        "{err}"
+    );
 }
 
 /// A campaign of 100 000 runs is planned without running anything: 391 chunks of 256,

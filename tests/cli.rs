@@ -19,7 +19,12 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn stdout_json(o: &Output) -> serde_json::Value {
-    assert!(o.status.success(), "exit {:?}: {}", o.status, String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
     serde_json::from_slice(&o.stdout).expect("stdout is one JSON object")
 }
 
@@ -31,7 +36,14 @@ fn sim_writes_outcome_and_time_history() {
     // A folder that does not exist yet, as in the README's first command.
     let _ = std::fs::remove_dir_all(dir.join("new"));
     let out = dir.join("new/folder/traj.parquet");
-    let o = run(&["sim", "--no-noise", "--sample-s", "10", "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "sim",
+        "--no-noise",
+        "--sample-s",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let j = stdout_json(&o);
     assert_eq!(j["status"], "ok");
     assert_eq!(j["passed"], true);
@@ -41,22 +53,57 @@ fn sim_writes_outcome_and_time_history() {
     // 0, 10, ..., 5800 s and the final state at 5801.3 s.
     assert_eq!(df.height(), 582);
     for c in [
-        "t_s", "w_x_rad_s", "w_y_rad_s", "w_z_rad_s", "q1", "q2", "q3", "q4", "b_x_T", "b_y_T", "b_z_T", "m_x_Am2",
-        "m_y_Am2", "m_z_Am2", "tau_gg_x_Nm", "tau_drag_x_Nm", "tau_srp_x_Nm", "tau_res_x_Nm", "tau_mtq_x_Nm",
-        "tau_mtq_z_Nm", "h_rw1_Nms", "pointing_err_deg", "det_err_deg", "mode", "eclipse",
+        "t_s",
+        "w_x_rad_s",
+        "w_y_rad_s",
+        "w_z_rad_s",
+        "q1",
+        "q2",
+        "q3",
+        "q4",
+        "b_x_T",
+        "b_y_T",
+        "b_z_T",
+        "m_x_Am2",
+        "m_y_Am2",
+        "m_z_Am2",
+        "tau_gg_x_Nm",
+        "tau_drag_x_Nm",
+        "tau_srp_x_Nm",
+        "tau_res_x_Nm",
+        "tau_mtq_x_Nm",
+        "tau_mtq_z_Nm",
+        "h_rw1_Nms",
+        "pointing_err_deg",
+        "det_err_deg",
+        "mode",
+        "eclipse",
     ] {
         assert!(df.column(c).is_ok(), "missing column {c}");
     }
     // q_BN stays unit in every row (renormalised each step; round-off 1e-15).
     let q: Vec<Vec<f64>> = ["q1", "q2", "q3", "q4"]
         .iter()
-        .map(|c| df.column(c).unwrap().f64().unwrap().into_no_null_iter().collect())
+        .map(|c| {
+            df.column(c)
+                .unwrap()
+                .f64()
+                .unwrap()
+                .into_no_null_iter()
+                .collect()
+        })
         .collect();
     for i in 0..df.height() {
         let n = (q[0][i].powi(2) + q[1][i].powi(2) + q[2][i].powi(2) + q[3][i].powi(2)).sqrt();
         assert!((n - 1.0).abs() < 1e-12, "row {i}: |q| = {n}");
     }
-    let t: Vec<f64> = df.column("t_s").unwrap().f64().unwrap().into_no_null_iter().collect();
+    let t: Vec<f64> = df
+        .column("t_s")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
     assert_eq!(t[1], 10.0);
     assert!((t[581] - 5801.3).abs() < 1e-9);
     let mode = df.column("mode").unwrap();
@@ -67,10 +114,24 @@ fn sim_writes_outcome_and_time_history() {
 /// (ppigrf's time interpolation differs from the decimal-year rule by up to 0.2 nT).
 #[test]
 fn field_matches_independent_vectors() {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/igrf_vectors.csv")).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/igrf_vectors.csv"
+    ))
+    .unwrap();
     for line in text.lines().skip(1).take(6) {
         let f: Vec<&str> = line.split(',').collect();
-        let o = run(&["field", "--date", f[0], "--lat-deg", f[1], "--lon-deg", f[2], "--alt-km", f[3]]);
+        let o = run(&[
+            "field",
+            "--date",
+            f[0],
+            "--lat-deg",
+            f[1],
+            "--lon-deg",
+            f[2],
+            "--alt-km",
+            f[3],
+        ]);
         let j = stdout_json(&o);
         for (k, idx) in [("north_nT", 4), ("east_nT", 5), ("down_nT", 6)] {
             let want: f64 = f[idx].parse().unwrap();
@@ -84,7 +145,17 @@ fn field_matches_independent_vectors() {
 
 #[test]
 fn field_models_and_errors() {
-    let base = ["field", "--date", "2024-06-01", "--lat-deg", "45", "--lon-deg", "10", "--alt-km", "600"];
+    let base = [
+        "field",
+        "--date",
+        "2024-06-01",
+        "--lat-deg",
+        "45",
+        "--lon-deg",
+        "10",
+        "--alt-km",
+        "600",
+    ];
     let a = stdout_json(&run(&base));
     let mut args = base.to_vec();
     args.extend(["--model", "igrf13"]);
@@ -98,10 +169,30 @@ fn field_models_and_errors() {
     // The dipole is within ~20 % of the full field's magnitude at 600 km.
     let r = c["total_nT"].as_f64().unwrap() / a["total_nT"].as_f64().unwrap();
     assert!((0.8..1.2).contains(&r), "{r}");
-    let o = run(&["field", "--date", "2031-01-01", "--lat-deg", "0", "--lon-deg", "0", "--alt-km", "0"]);
+    let o = run(&[
+        "field",
+        "--date",
+        "2031-01-01",
+        "--lat-deg",
+        "0",
+        "--lon-deg",
+        "0",
+        "--alt-km",
+        "0",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("outside the validity of IGRF-14"));
-    let o = run(&["field", "--date", "2025-02-30", "--lat-deg", "0", "--lon-deg", "0", "--alt-km", "0"]);
+    let o = run(&[
+        "field",
+        "--date",
+        "2025-02-30",
+        "--lat-deg",
+        "0",
+        "--lon-deg",
+        "0",
+        "--alt-km",
+        "0",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--date"));
 }
@@ -112,25 +203,62 @@ fn field_models_and_errors() {
 fn bad_input_is_rejected_with_a_clear_message() {
     let dir = tmp("bad");
     let bad_file = dir.join("bad.json");
-    std::fs::write(&bad_file, r#"{"spacecraft": {"inertia_kg_m2": [[0.1, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]}}"#).unwrap();
+    std::fs::write(
+        &bad_file,
+        r#"{"spacecraft": {"inertia_kg_m2": [[0.1, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]}}"#,
+    )
+    .unwrap();
     let nan_file = dir.join("nan.json");
     std::fs::write(&nan_file, r#"{"spacecraft": {"mass_kg": NaN}}"#).unwrap();
     let f = bad_file.to_str().unwrap();
     let n = nan_file.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["--set", "spacecraft.mass_kgg=3"], "spacecraft.mass_kgg: unknown field (did you mean `mass_kg`?)"),
-        (vec!["--set", "simulation.step_s=0"], "simulation.step_s = 0: expected a positive number"),
-        (vec!["--set", "simulation.step_s=-0.1"], "simulation.step_s = -0.1: expected a positive number"),
-        (vec!["--set", "spacecraft.mass_kg=-9"], "spacecraft.mass_kg = -9: expected a positive number"),
+        (
+            vec!["--set", "spacecraft.mass_kgg=3"],
+            "spacecraft.mass_kgg: unknown field (did you mean `mass_kg`?)",
+        ),
+        (
+            vec!["--set", "simulation.step_s=0"],
+            "simulation.step_s = 0: expected a positive number",
+        ),
+        (
+            vec!["--set", "simulation.step_s=-0.1"],
+            "simulation.step_s = -0.1: expected a positive number",
+        ),
+        (
+            vec!["--set", "spacecraft.mass_kg=-9"],
+            "spacecraft.mass_kg = -9: expected a positive number",
+        ),
         (vec!["--scenario", f], "triangle inequality"),
         (vec!["--scenario", n], "nan.json"),
-        (vec!["--set", "spacecraft.inertia_kg_m2=[[0.1,0,0],[0,-0.1,0],[0,0,0.1]]"], "positive definite"),
-        (vec!["--axis", "0,0,0"], "initial.axis = [0, 0, 0]: expected a non-zero vector"),
-        (vec!["--set", "orbit.eccentricity=\"high\""], "orbit.eccentricity: invalid type"),
-        (vec!["--set", "mission.mode=spin"], "mission.mode: unknown variant `spin`"),
-        (vec!["--scenario", "/nonexistent/scenario.json"], "/nonexistent/scenario.json"),
+        (
+            vec![
+                "--set",
+                "spacecraft.inertia_kg_m2=[[0.1,0,0],[0,-0.1,0],[0,0,0.1]]",
+            ],
+            "positive definite",
+        ),
+        (
+            vec!["--axis", "0,0,0"],
+            "initial.axis = [0, 0, 0]: expected a non-zero vector",
+        ),
+        (
+            vec!["--set", "orbit.eccentricity=\"high\""],
+            "orbit.eccentricity: invalid type",
+        ),
+        (
+            vec!["--set", "mission.mode=spin"],
+            "mission.mode: unknown variant `spin`",
+        ),
+        (
+            vec!["--scenario", "/nonexistent/scenario.json"],
+            "/nonexistent/scenario.json",
+        ),
         (vec!["--set", "noequals"], "expected key=value"),
-        (vec!["--sample-s", "0.15"], "simulation.sample_s = 0.15: expected a whole multiple"),
+        (
+            vec!["--sample-s", "0.15"],
+            "simulation.sample_s = 0.15: expected a whole multiple",
+        ),
     ];
     for (extra, expected) in cases {
         let out = dir.join("never.parquet");
@@ -139,7 +267,10 @@ fn bad_input_is_rejected_with_a_clear_message() {
         let o = run(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
-        assert!(err.contains(expected), "{extra:?}: expected {expected:?} in {err:?}");
+        assert!(
+            err.contains(expected),
+            "{extra:?}: expected {expected:?} in {err:?}"
+        );
         assert!(!out.exists(), "{extra:?} wrote an output");
     }
     // clap's own argument errors also exit with 2.

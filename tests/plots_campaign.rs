@@ -6,7 +6,9 @@
 //! stated size, labels present, ink on the PNG) and the index must hold the facts, the
 //! table and the embedded images.
 
-use adcs_mc::report::campaign::{pretty, wilson95, write_report, ReportOptions, SENSITIVITY_ROW_PX};
+use adcs_mc::report::campaign::{
+    ReportOptions, SENSITIVITY_ROW_PX, pretty, wilson95, write_report,
+};
 use adcs_mc::report::style::Format;
 use adcs_mc::sim::parquet::write_frame_atomic;
 use adcs_mc::sim::scenario::{MissionMode, Scenario};
@@ -87,7 +89,11 @@ fn campaign_dir(name: &str, outcome: Outcome, tracking: bool) -> PathBuf {
         status.push("ok");
         reason.push("");
         passed.push(pass);
-        let fr = if pass { 0.1 + 0.3 * u(i, 3) } else { 0.6 + 2.0 * u(i, 3) };
+        let fr = if pass {
+            0.1 + 0.3 * u(i, 3)
+        } else {
+            0.6 + 2.0 * u(i, 3)
+        };
         final_rate.push(Some(fr));
         detumble.push(pass.then(|| 1500.0 + 150.0 * RATES[g] + 800.0 * u(i, 4)));
         wheel.push(Some(if tracking { 0.01 + 0.04 * u(i, 5) } else { 0.0 }));
@@ -133,9 +139,14 @@ fn campaign_dir(name: &str, outcome: Outcome, tracking: bool) -> PathBuf {
     let mut s_cols: Vec<Vec<f64>> = vec![Vec::new(); 5];
     let mut counts: Vec<[u64; 2]> = Vec::new();
     for (g, r) in RATES.iter().enumerate() {
-        let x = (0..n).filter(|i| grid_point[*i] as usize == g && passed[*i]).count() as u64;
+        let x = (0..n)
+            .filter(|i| grid_point[*i] as usize == g && passed[*i])
+            .count() as u64;
         let (lo, hi) = wilson95(x, PER_POINT as u64);
-        for (k, v) in [*r, x as f64 / PER_POINT as f64, lo, hi, 0.2].into_iter().enumerate() {
+        for (k, v) in [*r, x as f64 / PER_POINT as f64, lo, hi, 0.2]
+            .into_iter()
+            .enumerate()
+        {
             s_cols[k].push(v);
         }
         counts.push([PER_POINT as u64, x]);
@@ -147,10 +158,22 @@ fn campaign_dir(name: &str, outcome: Outcome, tracking: bool) -> PathBuf {
         vec![
             Column::new("grid_point".into(), (0..pts as u32).collect::<Vec<u32>>()),
             Column::new("initial_rate_deg_s".into(), s_cols[0].clone()),
-            Column::new("runs".into(), counts.iter().map(|c| c[0]).collect::<Vec<u64>>()),
-            Column::new("passes".into(), counts.iter().map(|c| c[1]).collect::<Vec<u64>>()),
-            Column::new("failures".into(), counts.iter().map(|c| c[0] - c[1]).collect::<Vec<u64>>()),
-            Column::new("ok".into(), counts.iter().map(|c| c[0]).collect::<Vec<u64>>()),
+            Column::new(
+                "runs".into(),
+                counts.iter().map(|c| c[0]).collect::<Vec<u64>>(),
+            ),
+            Column::new(
+                "passes".into(),
+                counts.iter().map(|c| c[1]).collect::<Vec<u64>>(),
+            ),
+            Column::new(
+                "failures".into(),
+                counts.iter().map(|c| c[0] - c[1]).collect::<Vec<u64>>(),
+            ),
+            Column::new(
+                "ok".into(),
+                counts.iter().map(|c| c[0]).collect::<Vec<u64>>(),
+            ),
             Column::new("diverged".into(), vec![0u64; pts]),
             Column::new("errors".into(), vec![0u64; pts]),
             Column::new("pass_rate".into(), s_cols[1].clone()),
@@ -162,14 +185,25 @@ fn campaign_dir(name: &str, outcome: Outcome, tracking: bool) -> PathBuf {
             Column::new("detumble_time_p50_s".into(), vec![Some(3000.0); pts]),
             Column::new("detumble_time_p90_s".into(), vec![None::<f64>; pts]),
             Column::new("detumble_time_p99_s".into(), vec![None::<f64>; pts]),
-            Column::new("meets_requirement".into(), s_cols[1].iter().map(|p| Some(*p >= req)).collect::<Vec<_>>()),
+            Column::new(
+                "meets_requirement".into(),
+                s_cols[1]
+                    .iter()
+                    .map(|p| Some(*p >= req))
+                    .collect::<Vec<_>>(),
+            ),
         ],
     )
     .unwrap();
     write_frame_atomic(&mut summary, &dir.join("summary.parquet")).unwrap();
 
     let passes = passed.iter().filter(|p| **p).count();
-    let holds = s_cols[1].iter().zip(RATES).take_while(|(p, r)| **p >= req && *r <= 20.0).last().map(|(_, r)| r);
+    let holds = s_cols[1]
+        .iter()
+        .zip(RATES)
+        .take_while(|(p, r)| **p >= req && *r <= 20.0)
+        .last()
+        .map(|(_, r)| r);
     let manifest = json!({
         "campaign_sha256": "00ff", "seed": 4242, "tool_version": "0.1.0", "total_runs": n, "chunk_size": 10,
         "tool": "adcs-mc", "name": name, "campaign_file": format!("campaigns/{name}.json"), "shard": null,
@@ -180,10 +214,19 @@ fn campaign_dir(name: &str, outcome: Outcome, tracking: bool) -> PathBuf {
                          "up_to": { "field": "initial.rate_deg_s", "value": 20.0 }, "evaluated": true,
                          "passed": holds == Some(20.0), "holds_up_to": holds, "failing_grid_points": [] },
     });
-    std::fs::write(dir.join("manifest.json"), serde_json::to_string_pretty(&manifest).unwrap()).unwrap();
-    let campaign = json!({ "name": name, "description": format!("A test campaign ({name})."), "seed": 4242 });
+    std::fs::write(
+        dir.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest).unwrap(),
+    )
+    .unwrap();
+    let campaign =
+        json!({ "name": name, "description": format!("A test campaign ({name})."), "seed": 4242 });
     std::fs::write(dir.join("campaign.json"), campaign.to_string()).unwrap();
-    std::fs::write(dir.join("base_scenario.json"), serde_json::to_string(&base).unwrap()).unwrap();
+    std::fs::write(
+        dir.join("base_scenario.json"),
+        serde_json::to_string(&base).unwrap(),
+    )
+    .unwrap();
     let md = format!(
         "# Robustness: {name}\n\nA test campaign.\n\n| initial.rate_deg_s | runs | pass rate |\n|---:|---:|---:|\n{}\nRequirement: observed pass rate >= 0.9 up to 20: **{}**.\n",
         RATES
@@ -191,7 +234,11 @@ fn campaign_dir(name: &str, outcome: Outcome, tracking: bool) -> PathBuf {
             .zip(&counts)
             .map(|(r, c)| format!("| {r} | {} | {} / {} |\n", c[0], c[1], c[0]))
             .collect::<String>(),
-        if holds == Some(20.0) { "PASSED" } else { "FAILED" }
+        if holds == Some(20.0) {
+            "PASSED"
+        } else {
+            "FAILED"
+        }
     );
     std::fs::write(dir.join("robustness.md"), md).unwrap();
     dir
@@ -206,24 +253,43 @@ fn png_size(path: &Path) -> (u32, u32) {
 }
 
 fn ink(path: &Path) -> f64 {
-    let mut r = png::Decoder::new(std::fs::File::open(path).unwrap()).read_info().unwrap();
+    let mut r = png::Decoder::new(std::fs::File::open(path).unwrap())
+        .read_info()
+        .unwrap();
     let mut buf = vec![0; r.output_buffer_size()];
     let info = r.next_frame(&mut buf).unwrap();
     let ch = info.color_type.samples();
     let px = &buf[..info.buffer_size()];
-    px.chunks(ch).filter(|p| p[..3].iter().any(|v| *v < 235)).count() as f64 / (px.len() / ch) as f64
+    px.chunks(ch)
+        .filter(|p| p[..3].iter().any(|v| *v < 235))
+        .count() as f64
+        / (px.len() / ch) as f64
 }
 
 fn svg(path: &Path, w: u32, h: u32) -> String {
     let s = std::fs::read_to_string(path).unwrap();
-    assert!(s.starts_with(&format!("<svg width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\"")), "{}", path.display());
+    assert!(
+        s.starts_with(&format!(
+            "<svg width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\""
+        )),
+        "{}",
+        path.display()
+    );
     s
 }
 
 /// Renders the report in both formats and checks every figure; returns the report
 /// directory.
 fn check_report(dir: &Path, figures: &[&str]) -> PathBuf {
-    let files = write_report(dir, None, &ReportOptions { format: Format::Both, ..Default::default() }).unwrap();
+    let files = write_report(
+        dir,
+        None,
+        &ReportOptions {
+            format: Format::Both,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let out = dir.join("report");
     assert_eq!(files.len(), 2 * figures.len() + 2, "{files:?}");
     for stem in figures {
@@ -234,15 +300,26 @@ fn check_report(dir: &Path, figures: &[&str]) -> PathBuf {
         svg(&out.join(format!("{stem}.svg")), w, h);
     }
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), figures.len(), "every image embedded");
-    assert!(!html.contains("src=\"http") && !html.contains(".png\""), "the HTML refers to no other file");
+    assert_eq!(
+        html.matches("src=\"data:image/png;base64,").count(),
+        figures.len(),
+        "every image embedded"
+    );
+    assert!(
+        !html.contains("src=\"http") && !html.contains(".png\""),
+        "the HTML refers to no other file"
+    );
     out
 }
 
 /// The stated size: 1200 x 700, and for the sensitivity page 1600 wide with a row of
 /// four panels per four inputs (these campaigns disperse four inputs: one row).
 fn size(stem: &str) -> (u32, u32) {
-    if stem == "sensitivity" { (1600, SENSITIVITY_ROW_PX + 100) } else { (1200, 700) }
+    if stem == "sensitivity" {
+        (1600, SENSITIVITY_ROW_PX + 100)
+    } else {
+        (1200, 700)
+    }
 }
 
 fn text(out: &Path, stem: &str) -> String {
@@ -266,17 +343,51 @@ fn mixed_campaign_report() {
     let out = check_report(&dir, &DETUMBLE_FIGURES);
     has(
         &text(&out, "pass_rate"),
-        &["Pass rate (%)", "Initial tumble rate (deg/s)", "requirement ≥ 90 % (observed)", "95 % interval (Wilson)", "requirement PASSED"],
+        &[
+            "Pass rate (%)",
+            "Initial tumble rate (deg/s)",
+            "requirement ≥ 90 % (observed)",
+            "95 % interval (Wilson)",
+            "requirement PASSED",
+        ],
         "pass_rate",
     );
-    has(&text(&out, "final_rate"), &["Final |ω| (deg/s)", "criterion 0.5 deg/s", "passed (", "failed ("], "final_rate");
-    has(&text(&out, "detumble_time"), &["Runs detumbled (%)", "Time to detumble (min)", "5 deg/s: 100 % of 40"], "detumble_time");
+    has(
+        &text(&out, "final_rate"),
+        &[
+            "Final |ω| (deg/s)",
+            "criterion 0.5 deg/s",
+            "passed (",
+            "failed (",
+        ],
+        "final_rate",
+    );
+    has(
+        &text(&out, "detumble_time"),
+        &[
+            "Runs detumbled (%)",
+            "Time to detumble (min)",
+            "5 deg/s: 100 % of 40",
+        ],
+        "detumble_time",
+    );
     let sens = text(&out, "sensitivity");
-    has(&sens, &["axis x", "com offset x (m)", "the 40 runs at the 1 grid point(s) with both passes and failures"], "sensitivity");
+    has(
+        &sens,
+        &[
+            "axis x",
+            "com offset x (m)",
+            "the 40 runs at the 1 grid point(s) with both passes and failures",
+        ],
+        "sensitivity",
+    );
     // The planted dependence ranks first.
     let first = sens.find("axis x · p").expect("axis x panel");
     for other in ["axis y · p", "axis z · p", "com offset x (m) · p"] {
-        assert!(sens.find(other).is_none_or(|k| k > first), "{other} before axis x");
+        assert!(
+            sens.find(other).is_none_or(|k| k > first),
+            "{other} before axis x"
+        );
     }
     let md = std::fs::read_to_string(out.join("index.md")).unwrap();
     has(
@@ -295,7 +406,15 @@ fn mixed_campaign_report() {
         "index.md",
     );
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
-    has(&html, &["<h1>Campaign report: mixed</h1>", "<th class=\"r\">initial.rate_deg_s</th>", "<strong>PASSED</strong>"], "index.html");
+    has(
+        &html,
+        &[
+            "<h1>Campaign report: mixed</h1>",
+            "<th class=\"r\">initial.rate_deg_s</th>",
+            "<strong>PASSED</strong>",
+        ],
+        "index.html",
+    );
 }
 
 /// Every run passed: nothing to attribute, yet no figure is empty.
@@ -303,9 +422,21 @@ fn mixed_campaign_report() {
 fn all_pass_campaign_report() {
     let dir = campaign_dir("all_pass", Outcome::AllPass, false);
     let out = check_report(&dir, &DETUMBLE_FIGURES);
-    has(&text(&out, "sensitivity"), &["every run passed: no failure to attribute"], "sensitivity");
-    has(&text(&out, "final_rate"), &["passed (160)", "failed (0)"], "final_rate");
-    has(&text(&out, "detumble_time"), &["30 deg/s: 100 % of 40"], "detumble_time");
+    has(
+        &text(&out, "sensitivity"),
+        &["every run passed: no failure to attribute"],
+        "sensitivity",
+    );
+    has(
+        &text(&out, "final_rate"),
+        &["passed (160)", "failed (0)"],
+        "final_rate",
+    );
+    has(
+        &text(&out, "detumble_time"),
+        &["30 deg/s: 100 % of 40"],
+        "detumble_time",
+    );
 }
 
 /// Every run failed: the requirement fails, no run detumbles, no figure is empty.
@@ -313,10 +444,26 @@ fn all_pass_campaign_report() {
 fn all_fail_campaign_report() {
     let dir = campaign_dir("all_fail", Outcome::AllFail, false);
     let out = check_report(&dir, &DETUMBLE_FIGURES);
-    has(&text(&out, "sensitivity"), &["every run failed"], "sensitivity");
-    has(&text(&out, "pass_rate"), &["requirement FAILED"], "pass_rate");
-    has(&text(&out, "detumble_time"), &["5 deg/s: 0 % of 40"], "detumble_time");
-    has(&text(&out, "final_rate"), &["passed (0)", "failed (160)"], "final_rate");
+    has(
+        &text(&out, "sensitivity"),
+        &["every run failed"],
+        "sensitivity",
+    );
+    has(
+        &text(&out, "pass_rate"),
+        &["requirement FAILED"],
+        "pass_rate",
+    );
+    has(
+        &text(&out, "detumble_time"),
+        &["5 deg/s: 0 % of 40"],
+        "detumble_time",
+    );
+    has(
+        &text(&out, "final_rate"),
+        &["passed (0)", "failed (160)"],
+        "final_rate",
+    );
 }
 
 /// A tracking campaign adds the pointing-error distribution and the wheel momentum
@@ -327,8 +474,20 @@ fn tracking_campaign_report() {
     let mut figs = DETUMBLE_FIGURES.to_vec();
     figs.extend(["pointing_error", "wheel_momentum"]);
     let out = check_report(&dir, &figs);
-    has(&text(&out, "pointing_error"), &["Steady pointing error (deg)", "requirement ≤ 5 deg", "mean over the window"], "pointing");
-    has(&text(&out, "wheel_momentum"), &["Peak wheel momentum (mN m s)", "momentum limit 57 mN m s"], "wheels");
+    has(
+        &text(&out, "pointing_error"),
+        &[
+            "Steady pointing error (deg)",
+            "requirement ≤ 5 deg",
+            "mean over the window",
+        ],
+        "pointing",
+    );
+    has(
+        &text(&out, "wheel_momentum"),
+        &["Peak wheel momentum (mN m s)", "momentum limit 57 mN m s"],
+        "wheels",
+    );
 }
 
 /// What is not a finished campaign directory is an input error naming the file; the
@@ -338,7 +497,18 @@ fn not_a_campaign_directory() {
     let dir = tmp("empty");
     let e = write_report(&dir, None, &ReportOptions::default()).unwrap_err();
     assert!(e.to_string().contains("manifest.json"), "{e}");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_adcs-mc")).args(["report", dir.to_str().unwrap()]).output().unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(pretty("sensors_gyro_initial_bias_x_rad_s"), "gyro initial bias x (rad/s)");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_adcs-mc"))
+        .args(["report", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(
+        pretty("sensors_gyro_initial_bias_x_rad_s"),
+        "gyro initial bias x (rad/s)"
+    );
 }

@@ -35,11 +35,18 @@ fn environment_matches_the_independent_reference() {
         for i in 0..9 {
             worst[i] = worst[i].max(d[i]);
         }
-        assert_eq!(e.eclipse, r[c("eclipse")] > 0.5, "eclipse flag at t = {}", r[c("t_s")]);
+        assert_eq!(
+            e.eclipse,
+            r[c("eclipse")] > 0.5,
+            "eclipse flag at t = {}",
+            r[c("t_s")]
+        );
         eclipse_rows += usize::from(e.eclipse);
     }
-    eprintln!("worst: r {:.2e} m, v {:.2e} m/s, gmst {:.2e} rad, bN {:.2e} nT, sun dir {:.2e} rad, sun dist {:.2e} rel, P {:.2e} rel, h {:.2e} m, rho {:.2e} rel; {eclipse_rows} eclipse rows",
-        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[6], worst[7], worst[8]);
+    eprintln!(
+        "worst: r {:.2e} m, v {:.2e} m/s, gmst {:.2e} rad, bN {:.2e} nT, sun dir {:.2e} rad, sun dist {:.2e} rel, P {:.2e} rel, h {:.2e} m, rho {:.2e} rel; {eclipse_rows} eclipse rows",
+        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[6], worst[7], worst[8]
+    );
     // The orbit has a shadow pass (SSO at the equinox): make sure the flag was exercised.
     assert!(eclipse_rows > 100 && eclipse_rows < 300, "{eclipse_rows}");
     // Kepler's equation solved to machine precision on both sides: 1e-3 m and 1e-6 m/s

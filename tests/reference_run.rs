@@ -6,7 +6,7 @@
 //! a gap above 1e-3 deg/s here means a modelling difference.
 
 mod common;
-use adcs_mc::sim::record::{column_index, Trajectory};
+use adcs_mc::sim::record::{Trajectory, column_index};
 use adcs_mc::sim::scenario::Scenario;
 use adcs_mc::sim::simulator::Simulator;
 use common::{col, read_csv};
@@ -80,20 +80,39 @@ fn check_against_reference(s: &Scenario) {
     let mut worst: f64 = 0.0;
     for (k, r) in rows.iter().enumerate() {
         let mine = &tr.rows[k];
-        assert!((mine[t_col] - r[it]).abs() < 1e-9, "row {k}: t {} vs {}", mine[t_col], r[it]);
-        let w_ref = (r[iw].powi(2) + r[iw + 1].powi(2) + r[iw + 2].powi(2)).sqrt().to_degrees();
-        let w_me = (mine[w_col].powi(2) + mine[w_col + 1].powi(2) + mine[w_col + 2].powi(2)).sqrt().to_degrees();
+        assert!(
+            (mine[t_col] - r[it]).abs() < 1e-9,
+            "row {k}: t {} vs {}",
+            mine[t_col],
+            r[it]
+        );
+        let w_ref = (r[iw].powi(2) + r[iw + 1].powi(2) + r[iw + 2].powi(2))
+            .sqrt()
+            .to_degrees();
+        let w_me = (mine[w_col].powi(2) + mine[w_col + 1].powi(2) + mine[w_col + 2].powi(2))
+            .sqrt()
+            .to_degrees();
         worst = worst.max((w_ref - w_me).abs());
     }
-    eprintln!("worst |w| difference {worst:.3e} deg/s; final {:.6} deg/s", out.final_rate_deg_s);
+    eprintln!(
+        "worst |w| difference {worst:.3e} deg/s; final {:.6} deg/s",
+        out.final_rate_deg_s
+    );
     assert!(worst < 0.01, "worst |w| difference {worst} deg/s");
     // Regression guard, far inside the contract: we measured 2.2e-9 deg/s, the level of
     // agreement of two faithful implementations; 1e-6 leaves room for round-off from
     // reordered arithmetic while any modelling change (>= 5e-3 deg/s) fails.
-    assert!(worst < 1e-6, "worst |w| difference {worst} deg/s: a modelling change?");
+    assert!(
+        worst < 1e-6,
+        "worst |w| difference {worst} deg/s: a modelling change?"
+    );
     // Final |w| of the reference: 0.100533 deg/s at 5801.3 s.
     assert!((out.duration_s - 5801.3).abs() < 1e-9);
-    assert!((out.final_rate_deg_s - 0.100533).abs() < 1e-3, "{}", out.final_rate_deg_s);
+    assert!(
+        (out.final_rate_deg_s - 0.100533).abs() < 1e-3,
+        "{}",
+        out.final_rate_deg_s
+    );
     assert!(out.passed);
 
     // Torques and field at t = 0, 1e-3 relative per vector.
@@ -109,7 +128,11 @@ fn check_against_reference(s: &Scenario) {
         let b = column_index(mine).unwrap();
         let vr = nalgebra::Vector3::new(r0[a], r0[a + 1], r0[a + 2]);
         let vm = nalgebra::Vector3::new(tr.rows[0][b], tr.rows[0][b + 1], tr.rows[0][b + 2]);
-        let rel = if vr.norm() == 0.0 { vm.norm() } else { (vm - vr).norm() / vr.norm() };
+        let rel = if vr.norm() == 0.0 {
+            vm.norm()
+        } else {
+            (vm - vr).norm() / vr.norm()
+        };
         eprintln!("{theirs}: relative difference {rel:.3e}");
         assert!(rel < 1e-3, "{theirs}: {vm} vs {vr}");
     }
@@ -118,7 +141,10 @@ fn check_against_reference(s: &Scenario) {
     let a = col(&head, "m_x");
     let b = column_index("m_x_Am2").unwrap();
     for i in 0..3 {
-        assert!((tr.rows[3][b + i] - r30[a + i]).abs() < 1e-3 * 0.34, "m at 30 s");
+        assert!(
+            (tr.rows[3][b + i] - r30[a + i]).abs() < 1e-3 * 0.34,
+            "m at 30 s"
+        );
     }
 }
 
@@ -127,7 +153,11 @@ fn check_against_reference(s: &Scenario) {
 fn max_rate_gap(a: &Trajectory, b: &Trajectory) -> f64 {
     let j = column_index("w_x_rad_s").unwrap();
     let w = |r: &[f64]| nalgebra::Vector3::new(r[j], r[j + 1], r[j + 2]);
-    a.rows.iter().zip(&b.rows).map(|(x, y)| (w(x) - w(y)).norm().to_degrees()).fold(0.0, f64::max)
+    a.rows
+        .iter()
+        .zip(&b.rows)
+        .map(|(x, y)| (w(x) - w(y)).norm().to_degrees())
+        .fold(0.0, f64::max)
 }
 
 fn history(s: &Scenario) -> Trajectory {
@@ -151,12 +181,18 @@ fn sensitivities_match_the_reference_notes() {
     s.environment.height = adcs_mc::sim::scenario::HeightModel::Spherical;
     let gap = max_rate_gap(&base, &history(&s));
     eprintln!("spherical height: {gap:.4} deg/s");
-    assert!((0.0025..0.01).contains(&gap), "spherical height moved w by {gap}");
+    assert!(
+        (0.0025..0.01).contains(&gap),
+        "spherical height moved w by {gap}"
+    );
     let mut s = reference_scenario();
     s.control.detumble.wait_s = 30.1;
     let gap = max_rate_gap(&base, &history(&s));
     eprintln!("control one step late: {gap:.4} deg/s");
-    assert!((0.005..0.04).contains(&gap), "one step late moved w by {gap}");
+    assert!(
+        (0.005..0.04).contains(&gap),
+        "one step late moved w by {gap}"
+    );
 }
 
 /// The optional environment models run the reference mission and change it by amounts

@@ -20,7 +20,11 @@ const SCENARIOS: &[(&str, &str)] = &[
 
 /// (campaign file text, expected text of the error).
 fn campaign_cases() -> Vec<(String, &'static str)> {
-    let with = |body: &str| format!(r#"{{"seed": 1, "runs_per_point": 4, "grid": [{{"field": "initial.rate_deg_s", "values": [5, 10]}}], {body}}}"#);
+    let with = |body: &str| {
+        format!(
+            r#"{{"seed": 1, "runs_per_point": 4, "grid": [{{"field": "initial.rate_deg_s", "values": [5, 10]}}], {body}}}"#
+        )
+    };
     let scenario = |inline: &str| with(&format!(r#""base": {{"scenario": {inline}}}"#));
     vec![
         // Unknown keys, with a "did you mean".
@@ -106,13 +110,25 @@ fn bad_campaign_files_exit_2_name_the_path_and_write_nothing() {
         // that a file wrongly accepted is never run: some would run for hours).
         let v = adcs(&["validate", file.to_str().unwrap()], &[]);
         if v.status.code() != Some(2) || !stderr(&v).contains(expected) {
-            failures.push(format!("case {i}: validate: exit {:?}: {}\n  expected: {expected}", v.status.code(), stderr(&v).trim()));
+            failures.push(format!(
+                "case {i}: validate: exit {:?}: {}\n  expected: {expected}",
+                v.status.code(),
+                stderr(&v).trim()
+            ));
             if v.status.code() == Some(0) {
                 continue;
             }
         }
         let out = dir.join(format!("out_{i:02}"));
-        let o = adcs(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+        let o = adcs(
+            &[
+                "run",
+                file.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &[],
+        );
         let err = stderr(&o);
         if o.status.code() != Some(2) || !err.contains(expected) || out.exists() {
             failures.push(format!(
@@ -123,7 +139,13 @@ fn bad_campaign_files_exit_2_name_the_path_and_write_nothing() {
             ));
         }
     }
-    assert!(failures.is_empty(), "{} of {} bad files:\n{}", failures.len(), cases.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} bad files:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -139,7 +161,10 @@ fn bad_command_line_exits_2_and_writes_nothing() {
         (vec!["--shard", "0/2"], "--shard 0/2: expected 1 <= K <= N"),
         (vec!["--shard", "1/0"], "--shard 1/0: expected 1 <= K <= N"),
         (vec!["--shard", "2"], "--shard 2: expected K/N, e.g. 2/8"),
-        (vec!["--shard", "a/2"], "--shard a/2: K is not a positive integer"),
+        (
+            vec!["--shard", "a/2"],
+            "--shard a/2: K is not a positive integer",
+        ),
         // More shards than chunks is valid (issue 7: any N; such a shard has no run).
         (vec!["--threads", "0"], "--threads 0: expected at least 1"),
     ];
@@ -148,23 +173,55 @@ fn bad_command_line_exits_2_and_writes_nothing() {
         args.extend(extra.iter().copied());
         let r = adcs(&args, &[]);
         assert_eq!(r.status.code(), Some(2), "{extra:?}: {}", stderr(&r));
-        assert!(stderr(&r).contains(expected), "{extra:?}: expected `{expected}` in {}", stderr(&r));
+        assert!(
+            stderr(&r).contains(expected),
+            "{extra:?}: expected `{expected}` in {}",
+            stderr(&r)
+        );
         assert!(!out.exists(), "{extra:?} wrote {}", out.display());
     }
     // Scenario files given to `sim`: exit 2, no time history written.
     let traj = dir.join("traj.parquet");
     for (text, expected) in [
-        (r#"{"simulation": {"step_s": -0.1}}"#, "simulation.step_s = -0.1: expected a positive number"),
-        (r#"{"spacecraft": {"mass_kg": -1}}"#, "spacecraft.mass_kg = -1: expected a positive number"),
-        (r#"{"spacecraft": {"inertia_kg_m2": [[0.3, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]}}"#, "triangle inequality"),
-        (r#"{"spacecraft": {"dimensions_m": [0.1, 0.1, 0.1], "com_offset_m": [0, 0.07, 0]}}"#, "spacecraft.com_offset_m[1] = 0.07: expected a centre of mass inside the body"),
-        (r#"{"initial": {"rate_deg": 3}}"#, "initial.rate_deg: unknown field (did you mean `rate_deg_s`?)"),
+        (
+            r#"{"simulation": {"step_s": -0.1}}"#,
+            "simulation.step_s = -0.1: expected a positive number",
+        ),
+        (
+            r#"{"spacecraft": {"mass_kg": -1}}"#,
+            "spacecraft.mass_kg = -1: expected a positive number",
+        ),
+        (
+            r#"{"spacecraft": {"inertia_kg_m2": [[0.3, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]}}"#,
+            "triangle inequality",
+        ),
+        (
+            r#"{"spacecraft": {"dimensions_m": [0.1, 0.1, 0.1], "com_offset_m": [0, 0.07, 0]}}"#,
+            "spacecraft.com_offset_m[1] = 0.07: expected a centre of mass inside the body",
+        ),
+        (
+            r#"{"initial": {"rate_deg": 3}}"#,
+            "initial.rate_deg: unknown field (did you mean `rate_deg_s`?)",
+        ),
     ] {
         let s = dir.join("scenario.json");
         std::fs::write(&s, text).unwrap();
-        let r = adcs(&["sim", "--scenario", s.to_str().unwrap(), "--out", traj.to_str().unwrap()], &[]);
+        let r = adcs(
+            &[
+                "sim",
+                "--scenario",
+                s.to_str().unwrap(),
+                "--out",
+                traj.to_str().unwrap(),
+            ],
+            &[],
+        );
         assert_eq!(r.status.code(), Some(2), "{text}: {}", stderr(&r));
-        assert!(stderr(&r).contains(expected), "{text}: expected `{expected}` in {}", stderr(&r));
+        assert!(
+            stderr(&r).contains(expected),
+            "{text}: expected `{expected}` in {}",
+            stderr(&r)
+        );
         assert!(!traj.exists());
     }
 }

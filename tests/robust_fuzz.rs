@@ -22,27 +22,116 @@ use adcs_mc::campaign::spec::Campaign;
 use adcs_mc::sim::scenario::{self, Scenario};
 use proptest::prelude::*;
 use proptest::test_runner::Config;
-use serde_json::{json, Map, Value};
+use serde_json::{Map, Value, json};
 use std::path::Path;
 
 fn config(cases: u32) -> Config {
-    let cases = std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(cases);
-    Config { cases, max_shrink_iters: 2000, failure_persistence: None, ..Config::default() }
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(cases);
+    Config {
+        cases,
+        max_shrink_iters: 2000,
+        failure_persistence: None,
+        ..Config::default()
+    }
 }
 
 const WORDS: &[&str] = &[
-    "seed", "runs_per_point", "grid", "field", "values", "from", "to", "step", "dispersions", "dist", "low", "high",
-    "mean", "sigma", "sigmas", "weights", "value", "op", "components", "magnitude", "moment_scale",
-    "axis_rotation_sigma_deg", "max_redraws", "requirement", "min_pass_rate", "statistic", "up_to", "sampling",
-    "chunk_size", "base", "scenario", "set", "criteria", "name", "description", "uniform", "normal", "truncated_normal",
-    "log_uniform", "choice", "fixed", "unit_vector", "random_rotation", "inertia", "add", "scale", "same", "each",
-    "latin_hypercube", "random", "observed", "wilson_lower_95", "initial.rate_deg_s", "initial.axis", "initial.q_BN",
-    "spacecraft.inertia_kg_m2", "spacecraft.com_offset_m", "spacecraft.mass_kg", "epoch_utc", "mission.mode",
-    "control.detumble.gain_Nms", "simulation.seed", "simulation.step_s", "simulation.duration_s",
-    "environment.interpolation_step_s", "fsw.determination", "orbit.eccentricity", "spacecraft", "simulation",
-    "orbit", "initial", "mass_kg", "step_s", "duration_s", "rate_deg_s", "inertia_kg_m2", "com_offset_m",
-    "dimensions_m", "eccentricity", "semi_major_axis_m", "2025-03-20T09:01:00Z", "9999-12-31T23:59:59Z", "detumble",
-    "track", "mission", "triad", "q_method", "NaN", "Infinity", "", "a.b", "..", "\u{e9}\u{1F600}",
+    "seed",
+    "runs_per_point",
+    "grid",
+    "field",
+    "values",
+    "from",
+    "to",
+    "step",
+    "dispersions",
+    "dist",
+    "low",
+    "high",
+    "mean",
+    "sigma",
+    "sigmas",
+    "weights",
+    "value",
+    "op",
+    "components",
+    "magnitude",
+    "moment_scale",
+    "axis_rotation_sigma_deg",
+    "max_redraws",
+    "requirement",
+    "min_pass_rate",
+    "statistic",
+    "up_to",
+    "sampling",
+    "chunk_size",
+    "base",
+    "scenario",
+    "set",
+    "criteria",
+    "name",
+    "description",
+    "uniform",
+    "normal",
+    "truncated_normal",
+    "log_uniform",
+    "choice",
+    "fixed",
+    "unit_vector",
+    "random_rotation",
+    "inertia",
+    "add",
+    "scale",
+    "same",
+    "each",
+    "latin_hypercube",
+    "random",
+    "observed",
+    "wilson_lower_95",
+    "initial.rate_deg_s",
+    "initial.axis",
+    "initial.q_BN",
+    "spacecraft.inertia_kg_m2",
+    "spacecraft.com_offset_m",
+    "spacecraft.mass_kg",
+    "epoch_utc",
+    "mission.mode",
+    "control.detumble.gain_Nms",
+    "simulation.seed",
+    "simulation.step_s",
+    "simulation.duration_s",
+    "environment.interpolation_step_s",
+    "fsw.determination",
+    "orbit.eccentricity",
+    "spacecraft",
+    "simulation",
+    "orbit",
+    "initial",
+    "mass_kg",
+    "step_s",
+    "duration_s",
+    "rate_deg_s",
+    "inertia_kg_m2",
+    "com_offset_m",
+    "dimensions_m",
+    "eccentricity",
+    "semi_major_axis_m",
+    "2025-03-20T09:01:00Z",
+    "9999-12-31T23:59:59Z",
+    "detumble",
+    "track",
+    "mission",
+    "triad",
+    "q_method",
+    "NaN",
+    "Infinity",
+    "",
+    "a.b",
+    "..",
+    "\u{e9}\u{1F600}",
 ];
 
 fn word() -> impl Strategy<Value = String> {
@@ -55,11 +144,28 @@ fn word() -> impl Strategy<Value = String> {
 
 fn number() -> impl Strategy<Value = Value> {
     prop_oneof![
-        proptest::sample::select(vec![0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 1e-9, 1e9, 1e308, -1e308, 5e-324, 1e15, 0.1, 1e-300])
-            .prop_map(|x| json!(x)),
-        proptest::sample::select(vec![0i64, 1, 2, 3, -1, 10, 100, 10000, 1_000_000, i64::MAX, i64::MIN]).prop_map(|x| json!(x)),
+        proptest::sample::select(vec![
+            0.0, -0.0, 1.0, -1.0, 0.5, 2.0, 1e-9, 1e9, 1e308, -1e308, 5e-324, 1e15, 0.1, 1e-300
+        ])
+        .prop_map(|x| json!(x)),
+        proptest::sample::select(vec![
+            0i64,
+            1,
+            2,
+            3,
+            -1,
+            10,
+            100,
+            10000,
+            1_000_000,
+            i64::MAX,
+            i64::MIN
+        ])
+        .prop_map(|x| json!(x)),
         any::<u64>().prop_map(|x| json!(x)),
-        any::<f64>().prop_filter("finite", |x| x.is_finite()).prop_map(|x| json!(x)),
+        any::<f64>()
+            .prop_filter("finite", |x| x.is_finite())
+            .prop_map(|x| json!(x)),
         (0u32..50).prop_map(|x| json!(x)),
     ]
 }
@@ -74,7 +180,8 @@ fn json_value() -> impl Strategy<Value = Value> {
     leaf.prop_recursive(4, 48, 6, |inner| {
         prop_oneof![
             proptest::collection::vec(inner.clone(), 0..6).prop_map(Value::Array),
-            proptest::collection::vec((word(), inner), 0..6).prop_map(|kv| Value::Object(kv.into_iter().collect::<Map<_, _>>())),
+            proptest::collection::vec((word(), inner), 0..6)
+                .prop_map(|kv| Value::Object(kv.into_iter().collect::<Map<_, _>>())),
         ]
     })
 }
@@ -227,8 +334,17 @@ proptest! {
 fn number_pointers(v: &Value, at: String, out: &mut Vec<String>) {
     match v {
         Value::Number(_) => out.push(at),
-        Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| number_pointers(x, format!("{at}/{i}"), out)),
-        Value::Object(m) => m.iter().for_each(|(k, x)| number_pointers(x, format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")), out)),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| number_pointers(x, format!("{at}/{i}"), out)),
+        Value::Object(m) => m.iter().for_each(|(k, x)| {
+            number_pointers(
+                x,
+                format!("{at}/{}", k.replace('~', "~0").replace('/', "~1")),
+                out,
+            )
+        }),
         _ => {}
     }
 }

@@ -52,7 +52,17 @@ fn clean() -> &'static Path {
         let dir = scratch("interrupt_clean");
         let f = campaign_file(&dir);
         let out = dir.join("out");
-        let o = adcs(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"], &[]);
+        let o = adcs(
+            &[
+                "run",
+                f.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--threads",
+                "2",
+            ],
+            &[],
+        );
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         out
     })
@@ -73,7 +83,8 @@ fn temporaries(dir: &Path) -> Vec<(String, u64)> {
         .flatten()
         .filter_map(|e| {
             let n = e.file_name().to_string_lossy().into_owned();
-            (n.starts_with('.') && n.contains(".tmp-")).then(|| (n, e.metadata().map(|m| m.len()).unwrap_or(0)))
+            (n.starts_with('.') && n.contains(".tmp-"))
+                .then(|| (n, e.metadata().map(|m| m.len()).unwrap_or(0)))
         })
         .collect()
 }
@@ -84,7 +95,10 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
     let dir = scratch("interrupt_kills");
     let f = campaign_file(&dir);
     let out = dir.join("out");
-    let (fs, os) = (f.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
+    let (fs, os) = (
+        f.to_str().unwrap().to_string(),
+        out.to_str().unwrap().to_string(),
+    );
     let marker = dir.join("paused");
     let mut rng = Rng::from_env_or_time("ROBUST_KILL_SEED");
     let mut kills: Vec<String> = Vec::new();
@@ -110,7 +124,11 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
     ];
     for (i, when) in plan.iter().enumerate() {
         let resume = i > 0;
-        let listed_before = if resume { listed_chunks(&out, CHUNK).len() } else { 0 };
+        let listed_before = if resume {
+            listed_chunks(&out, CHUNK).len()
+        } else {
+            0
+        };
         let pending = CHUNKS as usize - listed_before;
         let _ = std::fs::remove_file(&marker);
         match when {
@@ -121,21 +139,41 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
                     continue;
                 }
                 let hook = format!("{name}@{}", marker.display());
-                let mut child = Guard::spawn(&run_args(&fs, &os, resume), &[DELAY, ("ADCS_MC_TEST_PAUSE_WRITE", &hook)]);
-                wait_until(&mut child, LIMIT, &format!("the write of {name} began"), || marker.exists());
+                let mut child = Guard::spawn(
+                    &run_args(&fs, &os, resume),
+                    &[DELAY, ("ADCS_MC_TEST_PAUSE_WRITE", &hook)],
+                );
+                wait_until(
+                    &mut child,
+                    LIMIT,
+                    &format!("the write of {name} began"),
+                    || marker.exists(),
+                );
                 child.kill();
                 let target = name.split('#').next().unwrap();
-                let where_ = if target.starts_with("chunk-") || target == "finished.json" { out.join("chunks") } else { out.clone() };
+                let where_ = if target.starts_with("chunk-") || target == "finished.json" {
+                    out.join("chunks")
+                } else {
+                    out.clone()
+                };
                 let temps = temporaries(&where_);
                 assert!(
-                    temps.iter().any(|(n, len)| n.starts_with(&format!(".{}", target.trim_end_matches('*'))) && *len > 0),
+                    temps.iter().any(|(n, len)| n
+                        .starts_with(&format!(".{}", target.trim_end_matches('*')))
+                        && *len > 0),
                     "step {i}: killed while writing {name}, but no partly written temporary: {temps:?}"
                 );
                 if *name == "chunk-000000003-000000005.parquet" {
-                    assert!(!out.join("chunks/chunk-000002.parquet").exists(), "the half-written chunk has its final name");
+                    assert!(
+                        !out.join("chunks/chunk-000002.parquet").exists(),
+                        "the half-written chunk has its final name"
+                    );
                 }
                 if *name == "runs.parquet" {
-                    assert!(!out.join("runs.parquet").exists(), "the half-written runs.parquet has its final name");
+                    assert!(
+                        !out.join("runs.parquet").exists(),
+                        "the half-written runs.parquet has its final name"
+                    );
                 }
                 kills.push(format!("while writing {name}"));
             }
@@ -144,7 +182,9 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
                     continue;
                 }
                 let mut child = Guard::spawn(&run_args(&fs, &os, resume), &[DELAY]);
-                wait_until(&mut child, LIMIT, "a chunk was listed", || listed_chunks(&out, CHUNK).len() > listed_before);
+                wait_until(&mut child, LIMIT, "a chunk was listed", || {
+                    listed_chunks(&out, CHUNK).len() > listed_before
+                });
                 let ms = rng.range(0, *max_ms);
                 std::thread::sleep(Duration::from_millis(ms));
                 if child.exited().is_some() {
@@ -171,28 +211,47 @@ fn killed_at_many_moments_and_resumed_equals_uninterrupted() {
         // their runs, and the campaign is not marked complete.
         if out.join("manifest.json").exists() {
             check_invariants(&out, CHUNK, RUNS);
-            assert_eq!(manifest(&out)["complete"], false, "step {i}: killed, yet marked complete");
+            assert_eq!(
+                manifest(&out)["complete"],
+                false,
+                "step {i}: killed, yet marked complete"
+            );
         }
     }
     eprintln!("SIGKILLs: {kills:?}");
     assert!(kills.len() >= 5, "only {} kills: {kills:?}", kills.len());
-    assert!(kills.iter().any(|k| k.contains("chunk-")), "no kill during a chunk write");
-    assert!(kills.iter().any(|k| k.contains("summary.parquet")), "no kill during the summary write");
+    assert!(
+        kills.iter().any(|k| k.contains("chunk-")),
+        "no kill during a chunk write"
+    );
+    assert!(
+        kills.iter().any(|k| k.contains("summary.parquet")),
+        "no kill during the summary write"
+    );
 
     let o = adcs(&run_args(&fs, &os, true), &[]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let m = manifest(&out);
     assert_eq!(m["complete"], true);
-    assert_eq!(m["runs_executed"], 0, "the last killed process had finished every chunk");
+    assert_eq!(
+        m["runs_executed"], 0,
+        "the last killed process had finished every chunk"
+    );
     assert_eq!(m["results"], manifest(clean)["results"]);
     assert_eq!(listed_chunks(&out, CHUNK), (0..CHUNKS).collect::<Vec<_>>());
-    assert!(temporaries(&out).is_empty() && temporaries(&out.join("chunks")).is_empty(), "temporaries left behind");
+    assert!(
+        temporaries(&out).is_empty() && temporaries(&out.join("chunks")).is_empty(),
+        "temporaries left behind"
+    );
     same_table(&out.join("runs.parquet"), &clean.join("runs.parquet"));
     same_table(&out.join("summary.parquet"), &clean.join("summary.parquet"));
 }
 
 fn signal(child: &Guard, sig: &str) {
-    let st = std::process::Command::new("kill").args(["-s", sig, &child.pid().to_string()]).status().unwrap();
+    let st = std::process::Command::new("kill")
+        .args(["-s", sig, &child.pid().to_string()])
+        .status()
+        .unwrap();
     assert!(st.success(), "kill -s {sig}");
 }
 
@@ -202,21 +261,35 @@ fn ctrl_c_and_sigterm_stop_cleanly_and_say_how_to_resume() {
     let dir = scratch("interrupt_sigint");
     let f = campaign_file(&dir);
     let out = dir.join("out");
-    let (fs, os) = (f.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
+    let (fs, os) = (
+        f.to_str().unwrap().to_string(),
+        out.to_str().unwrap().to_string(),
+    );
     let resume_cmd = format!("adcs-mc run {fs} --out {os} --resume");
 
-    for (k, (sig, code, name)) in [("INT", 130, "SIGINT (Ctrl-C)"), ("TERM", 143, "SIGTERM")].into_iter().enumerate() {
+    for (k, (sig, code, name)) in [("INT", 130, "SIGINT (Ctrl-C)"), ("TERM", 143, "SIGTERM")]
+        .into_iter()
+        .enumerate()
+    {
         let before = listed_chunks(&out, CHUNK).len();
         let mut child = Guard::spawn(&run_args(&fs, &os, k > 0), &[DELAY]);
-        wait_until(&mut child, LIMIT, "a chunk was listed", || listed_chunks(&out, CHUNK).len() > before);
+        wait_until(&mut child, LIMIT, "a chunk was listed", || {
+            listed_chunks(&out, CHUNK).len() > before
+        });
         signal(&child, sig);
         let (status, err) = child.wait();
         assert_eq!(status, Some(code), "{err}");
         assert!(err.contains(&format!("interrupted by {name}")), "{err}");
         assert!(err.contains("are finished and kept in"), "{err}");
-        assert!(err.contains(&resume_cmd), "the message must give the command that resumes:\n{err}");
+        assert!(
+            err.contains(&resume_cmd),
+            "the message must give the command that resumes:\n{err}"
+        );
         let listed = check_invariants(&out, CHUNK, RUNS);
-        assert!(listed.len() > before && listed.len() < CHUNKS as usize, "{sig}: chunks {listed:?}");
+        assert!(
+            listed.len() > before && listed.len() < CHUNKS as usize,
+            "{sig}: chunks {listed:?}"
+        );
         // The message counts what is on disk.
         let saved = format!("{} of {CHUNKS} chunks", listed.len());
         assert!(err.contains(&saved), "expected `{saved}` in:\n{err}");
@@ -226,7 +299,10 @@ fn ctrl_c_and_sigterm_stop_cleanly_and_say_how_to_resume() {
     let o = adcs(&run_args(&fs, &os, true), &[]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let executed = manifest(&out)["runs_executed"].as_u64().unwrap();
-    assert!(executed > 0 && executed < RUNS && executed % CHUNK == 0, "resume ran {executed} runs");
+    assert!(
+        executed > 0 && executed < RUNS && executed % CHUNK == 0,
+        "resume ran {executed} runs"
+    );
     same_table(&out.join("runs.parquet"), &clean.join("runs.parquet"));
     same_table(&out.join("summary.parquet"), &clean.join("summary.parquet"));
 }
@@ -243,24 +319,47 @@ fn a_second_process_on_the_same_out_is_refused_while_the_first_runs() {
     let dir = scratch("interrupt_busy");
     let f = campaign_file(&dir);
     let out = dir.join("out");
-    let (fs, os) = (f.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
+    let (fs, os) = (
+        f.to_str().unwrap().to_string(),
+        out.to_str().unwrap().to_string(),
+    );
     let mut first = Guard::spawn(&run_args(&fs, &os, false), &[DELAY]);
-    wait_until(&mut first, LIMIT, "the manifest was written", || out.join("manifest.json").exists());
+    wait_until(&mut first, LIMIT, "the manifest was written", || {
+        out.join("manifest.json").exists()
+    });
     let mut force = run_args(&fs, &os, false);
     force.push("--force");
     let merge = vec!["merge", clean.to_str().unwrap(), "--out", &os];
-    for args in [run_args(&fs, &os, true), force, run_args(&fs, &os, false), merge] {
+    for args in [
+        run_args(&fs, &os, true),
+        force,
+        run_args(&fs, &os, false),
+        merge,
+    ] {
         let o = adcs(&args, &[]);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
-        assert!(err.contains(&format!("{os}: another adcs-mc process is writing this directory")), "{args:?}: {err}");
+        assert!(
+            err.contains(&format!(
+                "{os}: another adcs-mc process is writing this directory"
+            )),
+            "{args:?}: {err}"
+        );
         assert!(err.contains("--resume"), "{err}");
     }
-    assert!(first.exited().is_none(), "the first campaign must still be running for the refusals to mean anything");
+    assert!(
+        first.exited().is_none(),
+        "the first campaign must still be running for the refusals to mean anything"
+    );
     let (status, err) = first.wait();
     assert_eq!(status, Some(0), "{err}");
     same_table(&out.join("runs.parquet"), &clean.join("runs.parquet"));
     same_table(&out.join("summary.parquet"), &clean.join("summary.parquet"));
     let o = adcs(&run_args(&fs, &os, true), &[]);
-    assert_eq!(o.status.code(), Some(0), "free again once the first has ended: {}", stderr(&o));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "free again once the first has ended: {}",
+        stderr(&o)
+    );
 }

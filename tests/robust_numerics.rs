@@ -31,21 +31,42 @@ const CAMPAIGN: &str = r#"{
 const PANIC_RUN: u64 = 6;
 
 fn strs(df: &polars::prelude::DataFrame, c: &str) -> Vec<String> {
-    df.column(c).unwrap().str().unwrap().iter().map(|s| s.unwrap_or("").to_string()).collect()
+    df.column(c)
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|s| s.unwrap_or("").to_string())
+        .collect()
 }
 
 fn f64s(df: &polars::prelude::DataFrame, c: &str) -> Vec<f64> {
-    df.column(c).unwrap().f64().unwrap().iter().map(|x| x.unwrap_or(f64::NAN)).collect()
+    df.column(c)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .iter()
+        .map(|x| x.unwrap_or(f64::NAN))
+        .collect()
 }
 
 fn u64s(df: &polars::prelude::DataFrame, c: &str) -> Vec<u64> {
-    let s = df.column(c).unwrap().as_materialized_series().cast(&polars::prelude::DataType::UInt64).unwrap();
+    let s = df
+        .column(c)
+        .unwrap()
+        .as_materialized_series()
+        .cast(&polars::prelude::DataType::UInt64)
+        .unwrap();
     s.u64().unwrap().into_no_null_iter().collect()
 }
 
 /// The time printed in a reason ("... at t = 0.1 s").
 fn reason_time(r: &str) -> Option<f64> {
-    r.rsplit_once("at t = ")?.1.trim_end_matches(" s").parse().ok()
+    r.rsplit_once("at t = ")?
+        .1
+        .trim_end_matches(" s")
+        .parse()
+        .ok()
 }
 
 #[test]
@@ -55,31 +76,71 @@ fn divergence_and_panics_are_recorded_and_counted_apart_from_failures() {
     std::fs::write(&f, CAMPAIGN).unwrap();
     let out = dir.join("out");
     let o = adcs(
-        &["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"],
+        &[
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "2",
+        ],
         &[("ADCS_MC_TEST_PANIC_RUN", &PANIC_RUN.to_string())],
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let runs = read_frame(&out.join("runs.parquet")).unwrap();
-    assert_eq!(u64s(&runs, "run_id"), (0..32).collect::<Vec<_>>(), "the campaign went on past every failure");
+    assert_eq!(
+        u64s(&runs, "run_id"),
+        (0..32).collect::<Vec<_>>(),
+        "the campaign went on past every failure"
+    );
     let (status, reason) = (strs(&runs, "status"), strs(&runs, "reason"));
-    let (rate, scale, dur) = (f64s(&runs, "initial_rate_deg_s"), f64s(&runs, "spacecraft_inertia_scale_x"), f64s(&runs, "duration_s"));
-    let passed: Vec<bool> = runs.column("passed").unwrap().bool().unwrap().iter().map(|b| b.unwrap_or(false)).collect();
+    let (rate, scale, dur) = (
+        f64s(&runs, "initial_rate_deg_s"),
+        f64s(&runs, "spacecraft_inertia_scale_x"),
+        f64s(&runs, "duration_s"),
+    );
+    let passed: Vec<bool> = runs
+        .column("passed")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .iter()
+        .map(|b| b.unwrap_or(false))
+        .collect();
     let (mut n_div, mut n_err, mut n_fail) = (0, 0, 0);
     for i in 0..32 {
-        let why = format!("run {i}: rate {} scale {} -> {} ({})", rate[i], scale[i], status[i], reason[i]);
+        let why = format!(
+            "run {i}: rate {} scale {} -> {} ({})",
+            rate[i], scale[i], status[i], reason[i]
+        );
         if i as u64 == PANIC_RUN {
             assert_eq!(status[i], "error", "{why}");
-            assert_eq!(reason[i], format!("panic: injected test panic in run {PANIC_RUN}"), "{why}");
+            assert_eq!(
+                reason[i],
+                format!("panic: injected test panic in run {PANIC_RUN}"),
+                "{why}"
+            );
             assert!(dur[i].is_nan(), "{why}: a run that panicked has no outcome");
             n_err += 1;
         } else if rate[i] == 50000.0 || scale[i] == 1e-9 {
             assert_eq!(status[i], "diverged", "{why}");
             assert!(
-                ["above simulation.max_rate_deg_s = 1000", "quaternion norm drifted", "non-finite state"].iter().any(|r| reason[i].contains(r)),
+                [
+                    "above simulation.max_rate_deg_s = 1000",
+                    "quaternion norm drifted",
+                    "non-finite state"
+                ]
+                .iter()
+                .any(|r| reason[i].contains(r)),
                 "{why}"
             );
-            let t = reason_time(&reason[i]).unwrap_or_else(|| panic!("{why}: no time in the reason"));
-            assert!((t - dur[i]).abs() < 0.051 && dur[i] < 30.0, "{why}: duration_s {}", dur[i]);
+            let t =
+                reason_time(&reason[i]).unwrap_or_else(|| panic!("{why}: no time in the reason"));
+            assert!(
+                (t - dur[i]).abs() < 0.051 && dur[i] < 30.0,
+                "{why}: duration_s {}",
+                dur[i]
+            );
             assert!(!passed[i]);
             n_div += 1;
         } else {
@@ -91,13 +152,19 @@ fn divergence_and_panics_are_recorded_and_counted_apart_from_failures() {
             n_fail += 1;
         }
     }
-    assert!(n_div >= 3 && n_fail >= 3, "the draws should give each kind several times: {n_div} diverged, {n_fail} ordinary failures");
+    assert!(
+        n_div >= 3 && n_fail >= 3,
+        "the draws should give each kind several times: {n_div} diverged, {n_fail} ordinary failures"
+    );
 
     // The summary keeps the kinds apart.
     let s = read_frame(&out.join("summary.parquet")).unwrap();
     let get = |c: &str| u64s(&s, c)[0];
     assert_eq!((get("runs"), get("passes"), get("failures")), (32, 0, 32));
-    assert_eq!((get("ok"), get("diverged"), get("errors")), (n_fail, n_div, n_err));
+    assert_eq!(
+        (get("ok"), get("diverged"), get("errors")),
+        (n_fail, n_div, n_err)
+    );
     let m = manifest(&out);
     assert_eq!(m["results"]["diverged"], n_div);
     assert_eq!(m["results"]["errors"], n_err);
@@ -120,7 +187,10 @@ fn a_dispersion_that_gives_zero_inertia_is_an_error_run_not_a_crash() {
     )
     .unwrap();
     let out = dir.join("out");
-    let o = adcs(&["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()], &[]);
+    let o = adcs(
+        &["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &[],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let runs = read_frame(&out.join("runs.parquet")).unwrap();
     assert_eq!(runs.height(), 4);
@@ -132,9 +202,20 @@ fn a_dispersion_that_gives_zero_inertia_is_an_error_run_not_a_crash() {
         );
     }
     let s = read_frame(&out.join("summary.parquet")).unwrap();
-    assert_eq!((u64s(&s, "errors")[0], u64s(&s, "diverged")[0], u64s(&s, "ok")[0]), (4, 0, 0));
+    assert_eq!(
+        (
+            u64s(&s, "errors")[0],
+            u64s(&s, "diverged")[0],
+            u64s(&s, "ok")[0]
+        ),
+        (4, 0, 0)
+    );
     // `validate` warns about it before anything runs.
     let v = adcs(&["validate", f.to_str().unwrap()], &[]);
     assert_eq!(v.status.code(), Some(0));
-    assert!(String::from_utf8_lossy(&v.stdout).contains("4 have invalid dispersed parameters"), "{}", String::from_utf8_lossy(&v.stdout));
+    assert!(
+        String::from_utf8_lossy(&v.stdout).contains("4 have invalid dispersed parameters"),
+        "{}",
+        String::from_utf8_lossy(&v.stdout)
+    );
 }

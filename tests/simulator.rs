@@ -2,7 +2,7 @@
 //! determinism. Each tolerance is argued where it is asserted.
 
 use adcs_mc::frames::attitude_matrix;
-use adcs_mc::sim::record::{column_index, Status, Trajectory};
+use adcs_mc::sim::record::{Status, Trajectory, column_index};
 use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Matrix3, Vector3, Vector4};
@@ -60,7 +60,12 @@ fn disturbance_switches_are_independent() {
     base.sensors.noise = false;
     base.simulation.duration_s = Some(1.0);
     let (_, all) = run(&base);
-    let names = ["tau_gg_x_Nm", "tau_drag_x_Nm", "tau_srp_x_Nm", "tau_res_x_Nm"];
+    let names = [
+        "tau_gg_x_Nm",
+        "tau_drag_x_Nm",
+        "tau_srp_x_Nm",
+        "tau_res_x_Nm",
+    ];
     for k in 0..names.len() {
         let mut s = base.clone();
         match k {
@@ -76,7 +81,10 @@ fn disturbance_switches_are_independent() {
             let a = v3(&tr.rows[0], other);
             if j == k {
                 assert_eq!(a.norm(), 0.0, "{other} should be off");
-                assert!(v3(&tr.rows[1], other).norm() == 0.0, "{other} should stay off");
+                assert!(
+                    v3(&tr.rows[1], other).norm() == 0.0,
+                    "{other} should stay off"
+                );
             } else {
                 assert_eq!(a, v3(&all.rows[0], other), "{other}");
             }
@@ -107,8 +115,16 @@ fn nominal_detumbling_succeeds() {
     s.sensors.noise = false;
     let (o, _) = run(&s);
     assert!(o.passed);
-    assert!((o.final_rate_deg_s - 0.1005).abs() < 1e-4, "{}", o.final_rate_deg_s);
-    assert!(o.detumble_time_s > 30.0 && o.detumble_time_s < 5801.3, "{}", o.detumble_time_s);
+    assert!(
+        (o.final_rate_deg_s - 0.1005).abs() < 1e-4,
+        "{}",
+        o.final_rate_deg_s
+    );
+    assert!(
+        o.detumble_time_s > 30.0 && o.detumble_time_s < 5801.3,
+        "{}",
+        o.detumble_time_s
+    );
     assert!(o.mtq_saturated_s > 0.0);
     // The per-axis clamp allows |m| up to |(0.31, 0.31, 0.34)| = 0.555 A m^2.
     assert!(o.peak_dipole_Am2 <= (0.31f64.powi(2) * 2.0 + 0.34f64.powi(2)).sqrt() + 1e-12);
@@ -131,7 +147,10 @@ fn sun_tracking_converges_through_eclipse() {
     assert_eq!(o.tracking_start_s, 0.0);
     assert!(o.pointing_err_max_deg < 0.01, "{}", o.pointing_err_max_deg);
     assert!(o.wheel_momentum_saturated_s == 0.0);
-    assert!(tr.eclipse.iter().filter(|e| **e).count() > 100, "the orbit has an eclipse");
+    assert!(
+        tr.eclipse.iter().filter(|e| **e).count() > 100,
+        "the orbit has an eclipse"
+    );
     assert!(tr.mode.iter().all(|m| *m == "track"));
 }
 
@@ -148,11 +167,19 @@ fn sun_tracking_with_noise_recovers_after_eclipse() {
     s.simulation.sample_s = 10.0;
     s.simulation.seed = 1;
     let (o, tr) = run(&s);
-    assert!(o.pointing_err_mean_deg < 10.0, "{}", o.pointing_err_mean_deg);
+    assert!(
+        o.pointing_err_mean_deg < 10.0,
+        "{}",
+        o.pointing_err_mean_deg
+    );
     let det = tr.column("det_err_deg").unwrap();
     let t = tr.column("t_s").unwrap();
-    let window_max =
-        det.iter().zip(&t).filter(|(_, t)| (4300.0..5000.0).contains(*t)).map(|(d, _)| *d).fold(0.0, f64::max);
+    let window_max = det
+        .iter()
+        .zip(&t)
+        .filter(|(_, t)| (4300.0..5000.0).contains(*t))
+        .map(|(d, _)| *d)
+        .fold(0.0, f64::max);
     assert!(window_max < 1.0, "{window_max}");
 }
 
@@ -193,13 +220,24 @@ fn divergence_is_detected_and_reported() {
     assert!(!o.passed);
     assert!(o.final_rate_deg_s.is_finite());
     // |w| itself is not an invariant of an asymmetric body (only H and E are): 120.9 after one step.
-    assert!(o.reason.starts_with("rate 12") && o.reason.ends_with("deg/s above simulation.max_rate_deg_s = 100 at t = 0.1 s")
-        || o.reason.contains("above simulation.max_rate_deg_s = 100 at t = 0.1 s"), "{}", o.reason);
+    assert!(
+        o.reason.starts_with("rate 12")
+            && o.reason
+                .ends_with("deg/s above simulation.max_rate_deg_s = 100 at t = 0.1 s")
+            || o.reason
+                .contains("above simulation.max_rate_deg_s = 100 at t = 0.1 s"),
+        "{}",
+        o.reason
+    );
     s.initial.rate_deg_s = 500.0;
     s.simulation.max_rate_deg_s = 1000.0;
     let (o, _) = run(&s);
     assert_eq!(o.status, Status::Diverged);
-    assert!(o.reason.starts_with("quaternion norm drifted"), "{}", o.reason);
+    assert!(
+        o.reason.starts_with("quaternion norm drifted"),
+        "{}",
+        o.reason
+    );
     assert!((o.duration_s - 0.1).abs() < 1e-12);
 }
 
@@ -224,7 +262,11 @@ fn options_run() {
         .unwrap();
         let s = adcs_mc::sim::scenario::from_value(v).unwrap();
         let (o, tr) = run(&s);
-        assert!(o.pointing_err_max_deg < 0.01, "{method}: {}", o.pointing_err_max_deg);
+        assert!(
+            o.pointing_err_max_deg < 0.01,
+            "{method}: {}",
+            o.pointing_err_max_deg
+        );
         // The fourth wheel shares the load (minimum-norm distribution).
         let h4 = tr.column("h_rw4_Nms").unwrap();
         assert!(h4.iter().any(|h| h.abs() > 1e-6), "{method}");
@@ -240,7 +282,17 @@ fn sensors_run_at_their_own_rates_with_zero_order_hold() {
     let s = Scenario::default();
     let sim = Simulator::new(&s).unwrap();
     let p = sim.schedule;
-    assert_eq!((p.gyro, p.magnetometer, p.fsw, p.sun_sensor, p.horizon, p.sample), (1, 1, 1, 2, 5, 10));
+    assert_eq!(
+        (
+            p.gyro,
+            p.magnetometer,
+            p.fsw,
+            p.sun_sensor,
+            p.horizon,
+            p.sample
+        ),
+        (1, 1, 1, 2, 5, 10)
+    );
     let mut s = Scenario::default();
     s.sensors.gyro.rate_hz = 1.0;
     s.simulation.sample_s = 0.1;
@@ -251,7 +303,12 @@ fn sensors_run_at_their_own_rates_with_zero_order_hold() {
     for k in 1..wm.len() - 1 {
         let sampled = (t[k] * 10.0).round() as u64 % 10 == 0;
         if !sampled {
-            assert_eq!(wm[k], wm[k - 1], "gyro changed between samples at t = {}", t[k]);
+            assert_eq!(
+                wm[k],
+                wm[k - 1],
+                "gyro changed between samples at t = {}",
+                t[k]
+            );
         }
     }
     // And it does change at its samples (noise on).
@@ -275,13 +332,19 @@ fn held_vectors_are_carried_with_the_gyro() {
     s.sensors.noise = false;
     s.simulation.duration_s = Some(600.0);
     let (o, _) = run(&s);
-    eprintln!("determination error RMS while tumbling: {:.2e} deg", o.det_err_run_rms_deg);
+    eprintln!(
+        "determination error RMS while tumbling: {:.2e} deg",
+        o.det_err_run_rms_deg
+    );
     assert!(o.det_err_run_rms_deg < 1e-3, "{}", o.det_err_run_rms_deg);
     // The same with the flight software at 5 Hz (samples and cycles no longer aligned).
     s.fsw.rate_hz = 5.0;
     s.sensors.sun_sensor.rate_hz = 10.0;
     let (o, _) = run(&s);
-    eprintln!("... with the flight software at 5 Hz: {:.2e} deg", o.det_err_run_rms_deg);
+    eprintln!(
+        "... with the flight software at 5 Hz: {:.2e} deg",
+        o.det_err_run_rms_deg
+    );
     assert!(o.det_err_run_rms_deg < 2e-2, "{}", o.det_err_run_rms_deg);
 }
 
@@ -300,7 +363,11 @@ fn sun_acquisition_from_outside_the_field_of_view() {
     assert!(o.pointing_err_max_deg < 0.01, "{}", o.pointing_err_max_deg);
     s.fsw.acquisition = adcs_mc::sim::scenario::Acquisition::None;
     let (o, _) = run(&s);
-    assert!(o.pointing_err_mean_deg > 60.0, "{}", o.pointing_err_mean_deg);
+    assert!(
+        o.pointing_err_mean_deg > 60.0,
+        "{}",
+        o.pointing_err_mean_deg
+    );
 }
 
 /// With the contract's gyro noise the unestimated bias walks the propagated estimate off
@@ -316,7 +383,10 @@ fn magnetometer_fixes_without_sun_bound_the_eclipse_drift() {
     let (gyro_only, _) = run(&s);
     s.fsw.without_sun = adcs_mc::sim::scenario::WithoutSun::MagnetometerNadir;
     let (with_mag, _) = run(&s);
-    eprintln!("pointing max {:.2} -> {:.2} deg", gyro_only.pointing_err_max_deg, with_mag.pointing_err_max_deg);
+    eprintln!(
+        "pointing max {:.2} -> {:.2} deg",
+        gyro_only.pointing_err_max_deg, with_mag.pointing_err_max_deg
+    );
     assert!(with_mag.pointing_err_max_deg < 0.5 * gyro_only.pointing_err_max_deg);
 }
 
@@ -338,14 +408,20 @@ fn lost_sun_is_reacquired_after_the_eclipse() {
     let tail = |tr: &Trajectory| {
         let p = tr.column("pointing_err_deg").unwrap();
         let t = tr.column("t_s").unwrap();
-        p.iter().zip(&t).filter(|(_, t)| (4300.0..5500.0).contains(*t)).map(|(p, _)| *p).fold(0.0, f64::max)
+        p.iter()
+            .zip(&t)
+            .filter(|(_, t)| (4300.0..5500.0).contains(*t))
+            .map(|(p, _)| *p)
+            .fold(0.0, f64::max)
     };
     let (_, tr) = run(&s);
     let recovered = tail(&tr);
     s.fsw.reacquire_after_s = 1e9;
     let (_, tr) = run(&s);
     let lost = tail(&tr);
-    eprintln!("pointing after the eclipse: {recovered:.3} deg with re-acquisition, {lost:.1} deg without");
+    eprintln!(
+        "pointing after the eclipse: {recovered:.3} deg with re-acquisition, {lost:.1} deg without"
+    );
     assert!(recovered < 1.0, "{recovered}");
     assert!(lost > 30.0, "{lost}");
 }

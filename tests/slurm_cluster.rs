@@ -37,7 +37,12 @@ fn log(t0: Instant, msg: &str) {
 }
 
 fn text(o: &Output) -> String {
-    format!("exit {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 /// Runs `args` under coreutils' `timeout` (SIGTERM after `secs`, SIGKILL 5 s later).
@@ -47,7 +52,8 @@ fn bounded(secs: u64, args: &[&str], env: &[(&str, &Path)]) -> Output {
     for (k, v) in env {
         c.env(k, v);
     }
-    c.output().unwrap_or_else(|e| panic!("cannot run {args:?} (through coreutils' timeout): {e}"))
+    c.output()
+        .unwrap_or_else(|e| panic!("cannot run {args:?} (through coreutils' timeout): {e}"))
 }
 
 /// A single-node cluster started for this test; stopped when dropped.
@@ -59,8 +65,20 @@ struct Cluster {
 impl Cluster {
     fn start(dir: &Path) -> Result<Cluster, String> {
         // Installing the packages can take minutes on a fresh machine; starting takes seconds.
-        let o = bounded(2400, &["bash", script().to_str().unwrap(), "start", dir.to_str().unwrap()], &[]);
-        let cluster = Cluster { dir: dir.to_path_buf(), conf: dir.join("slurm.conf") };
+        let o = bounded(
+            2400,
+            &[
+                "bash",
+                script().to_str().unwrap(),
+                "start",
+                dir.to_str().unwrap(),
+            ],
+            &[],
+        );
+        let cluster = Cluster {
+            dir: dir.to_path_buf(),
+            conf: dir.join("slurm.conf"),
+        };
         if !o.status.success() {
             return Err(text(&o));
         }
@@ -85,10 +103,22 @@ impl Cluster {
         let o = self.client(&["squeue", "-h", "-o", "%i %T", "-j", &ids.join(",")]);
         if !o.status.success() {
             // slurmctld not answering: not "ended"; the caller's time limit decides.
-            return vec![format!("(squeue failed: {})", String::from_utf8_lossy(&o.stderr).trim())];
+            return vec![format!(
+                "(squeue failed: {})",
+                String::from_utf8_lossy(&o.stderr).trim()
+            )];
         }
-        const ENDED: [&str; 9] =
-            ["COMPLETED", "FAILED", "CANCELLED", "TIMEOUT", "NODE_FAIL", "PREEMPTED", "BOOT_FAIL", "DEADLINE", "OUT_OF_MEMORY"];
+        const ENDED: [&str; 9] = [
+            "COMPLETED",
+            "FAILED",
+            "CANCELLED",
+            "TIMEOUT",
+            "NODE_FAIL",
+            "PREEMPTED",
+            "BOOT_FAIL",
+            "DEADLINE",
+            "OUT_OF_MEMORY",
+        ];
         String::from_utf8_lossy(&o.stdout)
             .lines()
             .map(|l| l.trim().to_string())
@@ -102,13 +132,25 @@ impl Cluster {
         loop {
             let a = self.active(ids);
             if a.is_empty() {
-                log(t0, &format!("jobs {} ended after {:.1} s", ids.join(","), start.elapsed().as_secs_f64()));
+                log(
+                    t0,
+                    &format!(
+                        "jobs {} ended after {:.1} s",
+                        ids.join(","),
+                        start.elapsed().as_secs_f64()
+                    ),
+                );
                 return;
             }
             if start.elapsed() > JOBS_LIMIT {
                 let q = self.client(&["squeue"]);
                 let i = self.client(&["sinfo", "-N", "-l"]);
-                panic!("jobs still active after {JOBS_LIMIT:?}: {a:?}\n{}\n{}\n{}", text(&q), text(&i), self.logs());
+                panic!(
+                    "jobs still active after {JOBS_LIMIT:?}: {a:?}\n{}\n{}\n{}",
+                    text(&q),
+                    text(&i),
+                    self.logs()
+                );
             }
             std::thread::sleep(Duration::from_millis(250));
         }
@@ -122,8 +164,17 @@ impl Cluster {
             .lines()
             .filter(|l| l.contains("JobId="))
             .map(|l| {
-                let field = |k: &str| l.split_whitespace().find_map(|w| w.strip_prefix(k)).unwrap_or("").to_string();
-                (field("ArrayTaskId=").parse().ok(), field("JobState="), field("ExitCode="))
+                let field = |k: &str| {
+                    l.split_whitespace()
+                        .find_map(|w| w.strip_prefix(k))
+                        .unwrap_or("")
+                        .to_string()
+                };
+                (
+                    field("ArrayTaskId=").parse().ok(),
+                    field("JobState="),
+                    field("ExitCode="),
+                )
             })
             .collect()
     }
@@ -133,7 +184,10 @@ impl Cluster {
         for f in ["log/slurmctld.log", "log/slurmd.log", "munge/munged.log"] {
             let t = std::fs::read_to_string(self.dir.join(f)).unwrap_or_default();
             let tail: Vec<&str> = t.lines().rev().take(30).collect();
-            s += &format!("----- {f} (last lines)\n{}\n", tail.into_iter().rev().collect::<Vec<_>>().join("\n"));
+            s += &format!(
+                "----- {f} (last lines)\n{}\n",
+                tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+            );
         }
         s
     }
@@ -142,12 +196,22 @@ impl Cluster {
 /// PIDs in the cluster's pid files whose process is alive and is that daemon.
 fn daemon_pids(dir: &Path) -> Vec<(u32, &'static str)> {
     let mut v = Vec::new();
-    for (f, name) in [("slurmd.pid", "slurmd"), ("slurmctld.pid", "slurmctld"), ("munge/munged.pid", "munged")] {
-        let Ok(t) = std::fs::read_to_string(dir.join(f)) else { continue };
-        let Ok(pid) = t.trim().parse::<u32>() else { continue };
+    for (f, name) in [
+        ("slurmd.pid", "slurmd"),
+        ("slurmctld.pid", "slurmctld"),
+        ("munge/munged.pid", "munged"),
+    ] {
+        let Ok(t) = std::fs::read_to_string(dir.join(f)) else {
+            continue;
+        };
+        let Ok(pid) = t.trim().parse::<u32>() else {
+            continue;
+        };
         let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
         let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-        let zombie = status.lines().any(|l| l.starts_with("State:") && l.contains('Z'));
+        let zombie = status
+            .lines()
+            .any(|l| l.starts_with("State:") && l.contains('Z'));
         if String::from_utf8_lossy(&cmd).contains(name) && !zombie {
             v.push((pid, name));
         }
@@ -158,7 +222,16 @@ fn daemon_pids(dir: &Path) -> Vec<(u32, &'static str)> {
 /// Stops the cluster of `dir`: the script's stop (jobs cancelled, daemons by PID, SIGKILL
 /// fallback, leftover job processes), then kill -9 of any daemon still alive.
 fn stop_cluster(dir: &Path) {
-    let o = bounded(90, &["bash", script().to_str().unwrap(), "stop", dir.to_str().unwrap()], &[]);
+    let o = bounded(
+        90,
+        &[
+            "bash",
+            script().to_str().unwrap(),
+            "stop",
+            dir.to_str().unwrap(),
+        ],
+        &[],
+    );
     eprintln!("{}", String::from_utf8_lossy(&o.stdout).trim_end());
     if !o.status.success() {
         eprintln!("slurm-local.sh stop: {}", text(&o));
@@ -169,7 +242,10 @@ fn stop_cluster(dir: &Path) {
     }
     std::thread::sleep(Duration::from_millis(200));
     let left = daemon_pids(dir);
-    assert!(left.is_empty() || std::thread::panicking(), "daemons still running after kill -9: {left:?}");
+    assert!(
+        left.is_empty() || std::thread::panicking(),
+        "daemons still running after kill -9: {left:?}"
+    );
 }
 
 impl Drop for Cluster {
@@ -181,16 +257,26 @@ impl Drop for Cluster {
 /// Clusters of earlier runs of this test whose process is gone (killed before its guard
 /// could run): stopped and removed.
 fn clean_earlier_runs(root: &Path) {
-    let Ok(rd) = std::fs::read_dir(root) else { return };
+    let Ok(rd) = std::fs::read_dir(root) else {
+        return;
+    };
     for e in rd.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        let Some(pid) = name.strip_prefix("run-").and_then(|p| p.parse::<u32>().ok()) else { continue };
+        let Some(pid) = name
+            .strip_prefix("run-")
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
         if pid != std::process::id() && Path::new(&format!("/proc/{pid}")).exists() {
             continue; // another run of this test, still going
         }
         let c = e.path().join("cluster");
         if c.join("slurm.conf").exists() {
-            eprintln!("stopping the cluster left by an earlier run in {}", c.display());
+            eprintln!(
+                "stopping the cluster left by an earlier run in {}",
+                c.display()
+            );
             stop_cluster(&c);
         }
         let _ = std::fs::remove_dir_all(e.path());
@@ -207,14 +293,21 @@ fn same_table(a: &Path, b: &Path) {
 
 /// The job ids that `adcs-mc slurm --submit` printed.
 fn submitted(o: &Output) -> (String, String) {
-    assert_eq!(o.status.code(), Some(0), "adcs-mc slurm --submit: {}", text(o));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "adcs-mc slurm --submit: {}",
+        text(o)
+    );
     let out = String::from_utf8_lossy(&o.stdout);
     let id = |prefix: &str| {
         out.lines()
             .find_map(|l| l.strip_prefix(prefix))
             .and_then(|r| r.split_whitespace().next())
             .filter(|w| w.parse::<u64>().is_ok())
-            .unwrap_or_else(|| panic!("no \"{prefix}ID\" in the output of adcs-mc slurm --submit:\n{out}"))
+            .unwrap_or_else(|| {
+                panic!("no \"{prefix}ID\" in the output of adcs-mc slurm --submit:\n{out}")
+            })
             .to_string()
     };
     (id("array job: "), id("merge job: "))
@@ -240,7 +333,10 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
     // another build of adcs-mc while the jobs run.
     let bin = scratch.join("adcs-mc");
     std::fs::copy(env!("CARGO_BIN_EXE_adcs-mc"), &bin).unwrap();
-    let help = Command::new(&bin).args(["slurm", "--help"]).output().unwrap();
+    let help = Command::new(&bin)
+        .args(["slurm", "--help"])
+        .output()
+        .unwrap();
     assert!(
         help.status.success(),
         "{} has no `slurm` subcommand: another build replaced the binary under test; run the test again",
@@ -251,7 +347,19 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
 
     // The direct, unsharded run to compare with.
     let direct = scratch.join("direct");
-    let o = bounded(600, &[bin.to_str().unwrap(), "run", campaign, "--out", direct.to_str().unwrap(), "--threads", "2"], &[]);
+    let o = bounded(
+        600,
+        &[
+            bin.to_str().unwrap(),
+            "run",
+            campaign,
+            "--out",
+            direct.to_str().unwrap(),
+            "--threads",
+            "2",
+        ],
+        &[],
+    );
     assert_eq!(o.status.code(), Some(0), "direct run: {}", text(&o));
     log(t0, "direct unsharded run done");
 
@@ -262,7 +370,7 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
             // that was itself stopped by its time limit.
             stop_cluster(&scratch.join("cluster"));
             panic!(
-            "\n\n*** SLURM COULD NOT BE STARTED, so the Slurm test FAILS (it does not pass silently). ***\n\
+                "\n\n*** SLURM COULD NOT BE STARTED, so the Slurm test FAILS (it does not pass silently). ***\n\
              scripts/slurm-local.sh start said:\n{e}\n\
              Set ADCS_MC_SKIP_SLURM=1 to skip this test on a machine without Slurm.\n"
             )
@@ -274,24 +382,52 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
     let out1 = scratch.join("p1");
     let (array, merge) = submitted(&cluster.adcs_mc(
         &bin,
-        &["slurm", campaign, "--out", out1.to_str().unwrap(), "--shards", "4", "--time", "10:00", "--submit"],
+        &[
+            "slurm",
+            campaign,
+            "--out",
+            out1.to_str().unwrap(),
+            "--shards",
+            "4",
+            "--time",
+            "10:00",
+            "--submit",
+        ],
     ));
     log(t0, &format!("submitted array {array} and merge {merge}"));
     cluster.wait_ended(&[array.clone(), merge.clone()], t0);
     let tasks = cluster.states(&array);
     assert_eq!(tasks.len() as u64, SHARDS, "{tasks:?}");
     for (k, state, exit) in &tasks {
-        assert!(state == "COMPLETED" && exit == "0:0", "task {k:?}: {state} {exit}\n{}", cluster.logs());
+        assert!(
+            state == "COMPLETED" && exit == "0:0",
+            "task {k:?}: {state} {exit}\n{}",
+            cluster.logs()
+        );
     }
     let m = cluster.states(&merge);
-    assert_eq!((m[0].1.as_str(), m[0].2.as_str()), ("COMPLETED", "0:0"), "merge job");
+    assert_eq!(
+        (m[0].1.as_str(), m[0].2.as_str()),
+        ("COMPLETED", "0:0"),
+        "merge job"
+    );
     same_table(&out1.join("runs.parquet"), &direct.join("runs.parquet"));
-    let (s1, s0) = (read_frame(&out1.join("summary.parquet")).unwrap(), read_frame(&direct.join("summary.parquet")).unwrap());
+    let (s1, s0) = (
+        read_frame(&out1.join("summary.parquet")).unwrap(),
+        read_frame(&direct.join("summary.parquet")).unwrap(),
+    );
     frames_identical(&s1, &s0).unwrap();
     let man = read_json(&out1.join("manifest.json")).unwrap();
     assert_eq!(man["merged_from"].as_array().map(|a| a.len()), Some(4));
-    assert!(std::fs::read_to_string(out1.join("robustness.md")).unwrap().contains("**PASSED**"));
-    log(t0, "phase 1: merged runs.parquet equals the direct run, row for row");
+    assert!(
+        std::fs::read_to_string(out1.join("robustness.md"))
+            .unwrap()
+            .contains("**PASSED**")
+    );
+    log(
+        t0,
+        "phase 1: merged runs.parquet equals the direct run, row for row",
+    );
 
     // 2. Again, with task 1 cancelled mid-run (after it started its shard, before the
     // shard's only chunk is done). If the task happens to finish before scancel lands,
@@ -299,11 +435,24 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
     let mut attempt = 0;
     let (out2, array2, merge2) = loop {
         attempt += 1;
-        assert!(attempt <= 3, "three times task 1 finished before it could be cancelled");
+        assert!(
+            attempt <= 3,
+            "three times task 1 finished before it could be cancelled"
+        );
         let out2 = scratch.join(format!("p2-{attempt}"));
         let (array2, merge2) = submitted(&cluster.adcs_mc(
             &bin,
-            &["slurm", campaign, "--out", out2.to_str().unwrap(), "--shards", "4", "--time", "10:00", "--submit"],
+            &[
+                "slurm",
+                campaign,
+                "--out",
+                out2.to_str().unwrap(),
+                "--shards",
+                "4",
+                "--time",
+                "10:00",
+                "--submit",
+            ],
         ));
         let m1 = out2.join("shards/1/manifest.json");
         let start = Instant::now();
@@ -311,50 +460,105 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
             if read_json(&m1).is_some() {
                 break;
             }
-            assert!(start.elapsed() < JOBS_LIMIT, "task 1 did not start in {JOBS_LIMIT:?}\n{}", cluster.logs());
+            assert!(
+                start.elapsed() < JOBS_LIMIT,
+                "task 1 did not start in {JOBS_LIMIT:?}\n{}",
+                cluster.logs()
+            );
             std::thread::sleep(Duration::from_millis(20));
         }
         let started = start.elapsed().as_secs_f64();
         let task1 = format!("{array2}_1");
         let o = cluster.client(&["scancel", &task1]);
         assert!(o.status.success(), "scancel {task1}: {}", text(&o));
-        log(t0, &format!("task {task1} started its shard {started:.2} s after submission; cancelled it ({:.2} s)", start.elapsed().as_secs_f64()));
+        log(
+            t0,
+            &format!(
+                "task {task1} started its shard {started:.2} s after submission; cancelled it ({:.2} s)",
+                start.elapsed().as_secs_f64()
+            ),
+        );
         cluster.wait_ended(&[array2.clone(), merge2.clone()], t0);
-        let complete = read_json(&m1).map(|m| m["complete"] == serde_json::json!(true)).unwrap_or(false);
+        let complete = read_json(&m1)
+            .map(|m| m["complete"] == serde_json::json!(true))
+            .unwrap_or(false);
         if complete {
-            log(t0, "task 1 had finished before scancel landed: trying again");
+            log(
+                t0,
+                "task 1 had finished before scancel landed: trying again",
+            );
             continue;
         }
         break (out2, array2, merge2);
     };
     let tasks = cluster.states(&array2);
     for (k, state, _) in &tasks {
-        let want = if *k == Some(1) { "CANCELLED" } else { "COMPLETED" };
+        let want = if *k == Some(1) {
+            "CANCELLED"
+        } else {
+            "COMPLETED"
+        };
         assert_eq!(state, want, "task {k:?}");
     }
     // The merge job ran after every task had ended and refused, naming the shard.
     let m = cluster.states(&merge2);
-    assert_eq!((m[0].1.as_str(), m[0].2.as_str()), ("FAILED", "2:0"), "the merge job with a cancelled shard");
-    let merge_log = std::fs::read_to_string(out2.join(format!("slurm/logs/merge-job-{merge2}.out"))).unwrap();
-    assert!(merge_log.contains("shard 1/4") && merge_log.contains("is unfinished"), "merge log:\n{merge_log}");
-    assert!(!out2.join("runs.parquet").exists(), "a refused merge wrote runs.parquet");
-    log(t0, "phase 2: the merge job refused the unfinished shard 1/4");
+    assert_eq!(
+        (m[0].1.as_str(), m[0].2.as_str()),
+        ("FAILED", "2:0"),
+        "the merge job with a cancelled shard"
+    );
+    let merge_log =
+        std::fs::read_to_string(out2.join(format!("slurm/logs/merge-job-{merge2}.out"))).unwrap();
+    assert!(
+        merge_log.contains("shard 1/4") && merge_log.contains("is unfinished"),
+        "merge log:\n{merge_log}"
+    );
+    assert!(
+        !out2.join("runs.parquet").exists(),
+        "a refused merge wrote runs.parquet"
+    );
+    log(
+        t0,
+        "phase 2: the merge job refused the unfinished shard 1/4",
+    );
 
     // Task 1 resubmitted on its own (resuming its shard), with a new merge job.
     let (array3, merge3) = submitted(&cluster.adcs_mc(
         &bin,
-        &["slurm", campaign, "--out", out2.to_str().unwrap(), "--shards", "4", "--time", "10:00", "--submit", "--tasks", "1"],
+        &[
+            "slurm",
+            campaign,
+            "--out",
+            out2.to_str().unwrap(),
+            "--shards",
+            "4",
+            "--time",
+            "10:00",
+            "--submit",
+            "--tasks",
+            "1",
+        ],
     ));
     cluster.wait_ended(&[array3.clone(), merge3.clone()], t0);
     let tasks = cluster.states(&array3);
     assert_eq!(tasks.len(), 1, "{tasks:?}");
-    assert_eq!((tasks[0].0, tasks[0].1.as_str(), tasks[0].2.as_str()), (Some(1), "COMPLETED", "0:0"));
+    assert_eq!(
+        (tasks[0].0, tasks[0].1.as_str(), tasks[0].2.as_str()),
+        (Some(1), "COMPLETED", "0:0")
+    );
     let m = cluster.states(&merge3);
-    assert_eq!((m[0].1.as_str(), m[0].2.as_str()), ("COMPLETED", "0:0"), "the second merge job");
+    assert_eq!(
+        (m[0].1.as_str(), m[0].2.as_str()),
+        ("COMPLETED", "0:0"),
+        "the second merge job"
+    );
     let shard1 = read_json(&out2.join("shards/1/manifest.json")).unwrap();
     assert_eq!(shard1["complete"], true);
     same_table(&out2.join("runs.parquet"), &direct.join("runs.parquet"));
-    log(t0, "phase 2: task 1 resubmitted; merged runs.parquet equals the direct run again");
+    log(
+        t0,
+        "phase 2: task 1 resubmitted; merged runs.parquet equals the direct run again",
+    );
 
     drop(cluster);
     assert!(daemon_pids(&scratch.join("cluster")).is_empty());

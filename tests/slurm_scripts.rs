@@ -13,7 +13,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn tmp(name: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("slurm_scripts").join(name);
+    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("slurm_scripts")
+        .join(name);
     let _ = std::fs::remove_dir_all(&p);
     std::fs::create_dir_all(p.parent().unwrap()).unwrap();
     p
@@ -38,7 +40,18 @@ fn tiny(cs: u64) -> String {
 
 fn run(text: &str, out: &Path, shard: Option<Shard>) -> runner::Finished {
     let c = Campaign::from_json_str(text, Path::new("."), "tiny", None).unwrap();
-    runner::run_campaign(c, "tiny.json", text, out, &RunOptions { threads: Some(1), shard, ..Default::default() }).unwrap()
+    runner::run_campaign(
+        c,
+        "tiny.json",
+        text,
+        out,
+        &RunOptions {
+            threads: Some(1),
+            shard,
+            ..Default::default()
+        },
+    )
+    .unwrap()
 }
 
 fn same_table(a: &Path, b: &Path) {
@@ -50,7 +63,8 @@ fn same_table(a: &Path, b: &Path) {
 
 fn set_manifest(dir: &Path, key: &str, value: serde_json::Value) {
     let p = dir.join("manifest.json");
-    let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
     m[key] = value;
     std::fs::write(&p, serde_json::to_string_pretty(&m).unwrap()).unwrap();
 }
@@ -72,7 +86,10 @@ fn union_of_n_shards_equals_the_unsharded_campaign_for_any_n_and_order() {
                 let f = run(&text, &d, Some(Shard { index: k, count: n }));
                 assert!(f.verdict.is_none() || n == 1);
                 let h = read_frame(&d.join("runs.parquet")).unwrap().height();
-                assert!(h as u64 == 7 / n || h as u64 == 7 / n + 1, "chunks of {cs}, shard {k}/{n}: {h} runs");
+                assert!(
+                    h as u64 == 7 / n || h as u64 == 7 / n + 1,
+                    "chunks of {cs}, shard {k}/{n}: {h} runs"
+                );
                 rows += h;
                 dirs.push(d);
             }
@@ -85,9 +102,20 @@ fn union_of_n_shards_equals_the_unsharded_campaign_for_any_n_and_order() {
             let f = runner::merge(&dirs, &merged, false).unwrap();
             assert_eq!(f.points.len(), 7);
             same_table(&full.join("runs.parquet"), &merged.join("runs.parquet"));
-            same_table(&full.join("summary.parquet"), &merged.join("summary.parquet"));
-            for file in ["robustness.md", "manifest.json", "campaign.json", "base_scenario.json"] {
-                assert!(merged.join(file).is_file(), "chunks of {cs}, {n} shards: no {file}");
+            same_table(
+                &full.join("summary.parquet"),
+                &merged.join("summary.parquet"),
+            );
+            for file in [
+                "robustness.md",
+                "manifest.json",
+                "campaign.json",
+                "base_scenario.json",
+            ] {
+                assert!(
+                    merged.join(file).is_file(),
+                    "chunks of {cs}, {n} shards: no {file}"
+                );
             }
         }
     }
@@ -107,7 +135,13 @@ fn merge_refuses_foreign_missing_and_unfinished_shards_and_names_them() {
     runner::merge(&dirs, &out, false).unwrap();
 
     // A missing shard: named, with the command that makes it.
-    let e = runner::merge(&[dirs[0].clone(), dirs[1].clone()], &tmp("refuse_missing"), false).unwrap_err().to_string();
+    let e = runner::merge(
+        &[dirs[0].clone(), dirs[1].clone()],
+        &tmp("refuse_missing"),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
     // 7 runs in 3 shards: runs 0-1, 2-3, 4-6.
     assert!(e.contains("3 of 7 runs are missing: runs 4-6"), "{e}");
     assert!(e.contains("shard 3/3 is missing: no directory given for it (runs 4-6); run it: adcs-mc run tiny.json --shard 3/3"), "{e}");
@@ -115,32 +149,89 @@ fn merge_refuses_foreign_missing_and_unfinished_shards_and_names_them() {
     // An unfinished shard (its run never completed): named, with the resume command,
     // even though its chunks are there.
     set_manifest(&dirs[1], "complete", serde_json::json!(false));
-    let e = runner::merge(&dirs, &tmp("refuse_unfinished"), false).unwrap_err().to_string();
-    assert!(e.contains(&format!("shard 2/3 ({}) is unfinished: 2 of 2 chunks done", dirs[1].display())), "{e}");
-    assert!(e.contains("--shard 2/3 --out") && e.contains("--resume"), "{e}");
+    let e = runner::merge(&dirs, &tmp("refuse_unfinished"), false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(&format!(
+            "shard 2/3 ({}) is unfinished: 2 of 2 chunks done",
+            dirs[1].display()
+        )),
+        "{e}"
+    );
+    assert!(
+        e.contains("--shard 2/3 --out") && e.contains("--resume"),
+        "{e}"
+    );
     set_manifest(&dirs[1], "complete", serde_json::json!(true));
 
     // A shard of another tool version, another seed, another campaign file.
     let other_version = tmp("refuse_version");
     run(&text, &other_version, Some(Shard { index: 3, count: 3 }));
     set_manifest(&other_version, "tool_version", serde_json::json!("0.0.1"));
-    let e = runner::merge(&[dirs[0].clone(), dirs[1].clone(), other_version], &tmp("refuse_v"), false).unwrap_err().to_string();
-    assert!(e.contains("a different campaign") && (e.contains("tool_version") || e.contains("tool version")), "{e}");
+    let e = runner::merge(
+        &[dirs[0].clone(), dirs[1].clone(), other_version],
+        &tmp("refuse_v"),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("a different campaign")
+            && (e.contains("tool_version") || e.contains("tool version")),
+        "{e}"
+    );
 
     let other_seed = tmp("refuse_seed");
-    run(&text.replace("\"seed\": 7", "\"seed\": 8"), &other_seed, Some(Shard { index: 3, count: 3 }));
-    let e = runner::merge(&[dirs[0].clone(), dirs[1].clone(), other_seed], &tmp("refuse_s"), false).unwrap_err().to_string();
+    run(
+        &text.replace("\"seed\": 7", "\"seed\": 8"),
+        &other_seed,
+        Some(Shard { index: 3, count: 3 }),
+    );
+    let e = runner::merge(
+        &[dirs[0].clone(), dirs[1].clone(), other_seed],
+        &tmp("refuse_s"),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("a different campaign"), "{e}");
 
     let other_text = tmp("refuse_text");
-    run(&text.replace("\"name\": \"tiny\"", "\"name\": \"tiny\", \"description\": \"edited\""), &other_text, Some(Shard { index: 3, count: 3 }));
-    let e = runner::merge(&[other_text, dirs[0].clone(), dirs[1].clone()], &tmp("refuse_t"), false).unwrap_err().to_string();
-    assert!(e.contains("a different campaign") && (e.contains("campaign_sha256") || e.contains("campaign file")), "{e}");
+    run(
+        &text.replace(
+            "\"name\": \"tiny\"",
+            "\"name\": \"tiny\", \"description\": \"edited\"",
+        ),
+        &other_text,
+        Some(Shard { index: 3, count: 3 }),
+    );
+    let e = runner::merge(
+        &[other_text, dirs[0].clone(), dirs[1].clone()],
+        &tmp("refuse_t"),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("a different campaign")
+            && (e.contains("campaign_sha256") || e.contains("campaign file")),
+        "{e}"
+    );
 
     // The same shard twice.
-    let e = runner::merge(&[dirs[0].clone(), dirs[0].clone(), dirs[1].clone(), dirs[2].clone()], &tmp("refuse_twice"), false)
-        .unwrap_err()
-        .to_string();
+    let e = runner::merge(
+        &[
+            dirs[0].clone(),
+            dirs[0].clone(),
+            dirs[1].clone(),
+            dirs[2].clone(),
+        ],
+        &tmp("refuse_twice"),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("is in both"), "{e}");
 }
 
@@ -168,7 +259,11 @@ fn bin() -> &'static str {
             std::fs::copy(env!("CARGO_BIN_EXE_adcs-mc"), &p).unwrap();
         }
         let help = Command::new(&p).args(["slurm", "--help"]).output().unwrap();
-        assert!(help.status.success(), "{} has no `slurm` subcommand: another build replaced it; run the test again", env!("CARGO_BIN_EXE_adcs-mc"));
+        assert!(
+            help.status.success(),
+            "{} has no `slurm` subcommand: another build replaced it; run the test again",
+            env!("CARGO_BIN_EXE_adcs-mc")
+        );
         p.to_str().unwrap().to_string()
     })
 }
@@ -185,13 +280,31 @@ fn generated_scripts_run_as_plain_bash_and_merge_to_the_unsharded_table() {
     write(&campaign, &tiny(2));
     let out = dir.join("out");
     let o = Command::new(bin())
-        .args(["slurm", campaign.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shards", "8", "--cpus-per-task", "2"])
+        .args([
+            "slurm",
+            campaign.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--shards",
+            "8",
+            "--cpus-per-task",
+            "2",
+        ])
         .args(["--partition", "batch", "--time", "0:30:00"])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // 7 runs, 8 shards: one task (shard 1, runs 0..0) has nothing to do, and says so.
-    assert!(String::from_utf8_lossy(&o.stderr).contains("1 task(s) will have no run to do"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("1 task(s) will have no run to do"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let array = std::fs::read_to_string(out.join("slurm/campaign.sbatch")).unwrap();
     let merge = std::fs::read_to_string(out.join("slurm/merge.sbatch")).unwrap();
     let abs_out = out.canonicalize().unwrap();
@@ -201,41 +314,104 @@ fn generated_scripts_run_as_plain_bash_and_merge_to_the_unsharded_table() {
         "#SBATCH --cpus-per-task=2",
         "#SBATCH --partition=batch",
         "#SBATCH --time=0:30:00",
-        &format!("#SBATCH --output={}/slurm/logs/task-%a-job-%A.out", abs_out.display()),
-        &format!("--shard \"$K/8\" --out {}/shards/\"$K\" --threads 2 --resume", abs_out.display()),
+        &format!(
+            "#SBATCH --output={}/slurm/logs/task-%a-job-%A.out",
+            abs_out.display()
+        ),
+        &format!(
+            "--shard \"$K/8\" --out {}/shards/\"$K\" --threads 2 --resume",
+            abs_out.display()
+        ),
     ] {
         assert!(array.contains(want), "no {want:?} in\n{array}");
     }
-    for want in ["#SBATCH --cpus-per-task=1", &format!("merge \"${{shards[@]}}\" --out {} --force", abs_out.display())] {
+    for want in [
+        "#SBATCH --cpus-per-task=1",
+        &format!(
+            "merge \"${{shards[@]}}\" --out {} --force",
+            abs_out.display()
+        ),
+    ] {
         assert!(merge.contains(want), "no {want:?} in\n{merge}");
     }
     assert!(out.join("slurm/logs").is_dir() && out.join("shards").is_dir());
 
     // The merge before any task ran: refused, exit code 2.
-    let m = Command::new("bash").arg(out.join("slurm/merge.sbatch")).output().unwrap();
-    assert_eq!(m.status.code(), Some(2), "{}", String::from_utf8_lossy(&m.stderr));
+    let m = Command::new("bash")
+        .arg(out.join("slurm/merge.sbatch"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        m.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&m.stderr)
+    );
     assert!(String::from_utf8_lossy(&m.stderr).contains("no task of the array has started"));
 
     // Tasks 8, 5, 3, 1, 4, 6 and 7 as Slurm (or GNU parallel) would run them; task 2 not
     // yet: the merge names it.
-    let task = |k: u64| Command::new("bash").arg(out.join("slurm/campaign.sbatch")).env("SLURM_ARRAY_TASK_ID", k.to_string()).output().unwrap();
+    let task = |k: u64| {
+        Command::new("bash")
+            .arg(out.join("slurm/campaign.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", k.to_string())
+            .output()
+            .unwrap()
+    };
     for k in [8, 5, 3, 1, 4, 6, 7] {
         let t = task(k);
-        assert_eq!(t.status.code(), Some(0), "task {k}: {}", String::from_utf8_lossy(&t.stderr));
+        assert_eq!(
+            t.status.code(),
+            Some(0),
+            "task {k}: {}",
+            String::from_utf8_lossy(&t.stderr)
+        );
     }
-    let m = Command::new("bash").arg(out.join("slurm/merge.sbatch")).output().unwrap();
+    let m = Command::new("bash")
+        .arg(out.join("slurm/merge.sbatch"))
+        .output()
+        .unwrap();
     assert_eq!(m.status.code(), Some(2));
     let err = String::from_utf8_lossy(&m.stderr);
-    assert!(err.contains("shard 2/8 is missing: no directory given for it (run 0)"), "{err}");
+    assert!(
+        err.contains("shard 2/8 is missing: no directory given for it (run 0)"),
+        "{err}"
+    );
     let t = task(2);
-    assert_eq!(t.status.code(), Some(0), "task 2: {}", String::from_utf8_lossy(&t.stderr));
+    assert_eq!(
+        t.status.code(),
+        Some(0),
+        "task 2: {}",
+        String::from_utf8_lossy(&t.stderr)
+    );
     // A task run again resumes (nothing to do) and succeeds.
     let t = task(3);
-    assert_eq!(t.status.code(), Some(0), "task 3 again: {}", String::from_utf8_lossy(&t.stderr));
-    let m = Command::new("bash").arg(out.join("slurm/merge.sbatch")).output().unwrap();
-    assert_eq!(m.status.code(), Some(0), "{}", String::from_utf8_lossy(&m.stderr));
+    assert_eq!(
+        t.status.code(),
+        Some(0),
+        "task 3 again: {}",
+        String::from_utf8_lossy(&t.stderr)
+    );
+    let m = Command::new("bash")
+        .arg(out.join("slurm/merge.sbatch"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        m.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&m.stderr)
+    );
     let full = dir.join("full");
-    let o = Command::new(bin()).args(["run", campaign.to_str().unwrap(), "--out", full.to_str().unwrap()]).output().unwrap();
+    let o = Command::new(bin())
+        .args([
+            "run",
+            campaign.to_str().unwrap(),
+            "--out",
+            full.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(0));
     same_table(&full.join("runs.parquet"), &out.join("runs.parquet"));
     same_table(&full.join("summary.parquet"), &out.join("summary.parquet"));
@@ -244,7 +420,10 @@ fn generated_scripts_run_as_plain_bash_and_merge_to_the_unsharded_table() {
     write(&campaign, &tiny(2).replace("\"seed\": 7", "\"seed\": 9"));
     let t = task(1);
     assert_eq!(t.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&t.stderr).contains("changed since adcs-mc slurm wrote this script"));
+    assert!(
+        String::from_utf8_lossy(&t.stderr)
+            .contains("changed since adcs-mc slurm wrote this script")
+    );
 }
 
 #[test]
@@ -263,58 +442,129 @@ fn submit_calls_sbatch_for_the_array_then_an_afterany_merge() {
             log = log.display()
         ),
     );
-    Command::new("chmod").args(["+x", fake.to_str().unwrap()]).status().unwrap();
+    Command::new("chmod")
+        .args(["+x", fake.to_str().unwrap()])
+        .status()
+        .unwrap();
     let out = dir.join("out");
     let slurm = |extra: &[&str]| {
         Command::new(bin())
-            .args(["slurm", campaign.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shards", "4"])
+            .args([
+                "slurm",
+                campaign.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--shards",
+                "4",
+            ])
             .args(extra)
             .env("ADCS_MC_SBATCH", &fake)
             .output()
             .unwrap()
     };
     let o = slurm(&["--submit"]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("array job: 101 (tasks 1-4 of 4)"), "{stdout}");
+    assert!(
+        stdout.contains("array job: 101 (tasks 1-4 of 4)"),
+        "{stdout}"
+    );
     assert!(stdout.contains("merge job: 102"), "{stdout}");
     // Resubmitting tasks 2 and 4: the array with only those, and a new merge after them.
     let o = slurm(&["--submit", "--tasks", "4,2"]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(String::from_utf8_lossy(&o.stdout).contains("array job: 103 (tasks 2,4 of 4)"));
-    let calls: Vec<String> = std::fs::read_to_string(&log).unwrap().lines().map(String::from).collect();
+    let calls: Vec<String> = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
     let abs = out.canonicalize().unwrap();
     assert_eq!(
         calls,
         vec![
-            format!("--parsable --array=1-4 {}/slurm/campaign.sbatch", abs.display()),
-            format!("--parsable --dependency=afterany:101 {}/slurm/merge.sbatch", abs.display()),
-            format!("--parsable --array=2,4 {}/slurm/campaign.sbatch", abs.display()),
-            format!("--parsable --dependency=afterany:103 {}/slurm/merge.sbatch", abs.display()),
+            format!(
+                "--parsable --array=1-4 {}/slurm/campaign.sbatch",
+                abs.display()
+            ),
+            format!(
+                "--parsable --dependency=afterany:101 {}/slurm/merge.sbatch",
+                abs.display()
+            ),
+            format!(
+                "--parsable --array=2,4 {}/slurm/campaign.sbatch",
+                abs.display()
+            ),
+            format!(
+                "--parsable --dependency=afterany:103 {}/slurm/merge.sbatch",
+                abs.display()
+            ),
         ]
     );
     // Bad input: exit code 2 and nothing submitted.
     for (args, msg) in [
-        (vec!["--submit", "--tasks", "5"], "tasks are numbered 1 to 4"),
+        (
+            vec!["--submit", "--tasks", "5"],
+            "tasks are numbered 1 to 4",
+        ),
         (vec!["--time", "1 day"], "expected one word"),
         (vec!["--tasks", "1"], "--submit"),
     ] {
         let o = slurm(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
-        assert!(String::from_utf8_lossy(&o.stderr).contains(msg), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(msg),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
     let o = Command::new(bin())
-        .args(["slurm", campaign.to_str().unwrap(), "--out", dir.join("a b").to_str().unwrap(), "--shards", "2"])
+        .args([
+            "slurm",
+            campaign.to_str().unwrap(),
+            "--out",
+            dir.join("a b").to_str().unwrap(),
+            "--shards",
+            "2",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot carry a path with spaces"));
-    let o = Command::new(bin()).args(["slurm", campaign.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shards", "0"]).output().unwrap();
+    let o = Command::new(bin())
+        .args([
+            "slurm",
+            campaign.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--shards",
+            "0",
+        ])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert_eq!(std::fs::read_to_string(&log).unwrap().lines().count(), 4);
     // A failing sbatch: its message, exit code 1.
     let o = Command::new(bin())
-        .args(["slurm", campaign.to_str().unwrap(), "--out", out.to_str().unwrap(), "--shards", "4", "--submit"])
+        .args([
+            "slurm",
+            campaign.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--shards",
+            "4",
+            "--submit",
+        ])
         .env("ADCS_MC_SBATCH", "/bin/false")
         .output()
         .unwrap();

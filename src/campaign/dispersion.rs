@@ -93,8 +93,13 @@ pub fn norm_inv_cdf(p: f64) -> f64 {
         -3.066479806614716e+01,
         2.506628277459239e+00,
     ];
-    const B: [f64; 5] =
-        [-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02, 6.680131188771972e+01, -1.328068155288572e+01];
+    const B: [f64; 5] = [
+        -5.447609879822406e+01,
+        1.615858368580409e+02,
+        -1.556989798598866e+02,
+        6.680131188771972e+01,
+        -1.328068155288572e+01,
+    ];
     const C: [f64; 6] = [
         -7.784894002430293e-03,
         -3.223964580411365e-01,
@@ -103,7 +108,12 @@ pub fn norm_inv_cdf(p: f64) -> f64 {
         4.374664141464968e+00,
         2.938163982698783e+00,
     ];
-    const D: [f64; 4] = [7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00, 3.754408661907416e+00];
+    const D: [f64; 4] = [
+        7.784695709041462e-03,
+        3.224671290700398e-01,
+        2.445134137142996e+00,
+        3.754408661907416e+00,
+    ];
     const P_LOW: f64 = 0.02425;
     let x = if p < P_LOW {
         let q = (-2.0 * p.ln()).sqrt();
@@ -130,13 +140,30 @@ pub fn norm_inv_cdf(p: f64) -> f64 {
 pub enum Scalar {
     /// Always this value (any JSON scalar or array matching the field).
     Fixed(Value),
-    Uniform { low: f64, high: f64 },
-    Normal { mean: f64, sigma: f64 },
+    Uniform {
+        low: f64,
+        high: f64,
+    },
+    Normal {
+        mean: f64,
+        sigma: f64,
+    },
     /// Normal (mean, sigma) restricted to [low, high] (either may be infinite).
-    TruncatedNormal { mean: f64, sigma: f64, low: f64, high: f64 },
-    LogUniform { low: f64, high: f64 },
+    TruncatedNormal {
+        mean: f64,
+        sigma: f64,
+        low: f64,
+        high: f64,
+    },
+    LogUniform {
+        low: f64,
+        high: f64,
+    },
     /// One of `values`, with probabilities proportional to `weights` (equal if absent).
-    Choice { values: Vec<Value>, weights: Vec<f64> },
+    Choice {
+        values: Vec<Value>,
+        weights: Vec<f64>,
+    },
 }
 
 impl Scalar {
@@ -170,7 +197,10 @@ impl Scalar {
                     }
                 }
                 // u * total rounded up to total: the last value with non-zero weight.
-                let last = weights.iter().rposition(|w| *w > 0.0).unwrap_or(values.len() - 1);
+                let last = weights
+                    .iter()
+                    .rposition(|w| *w > 0.0)
+                    .unwrap_or(values.len() - 1);
                 values[last].clone()
             }
             _ => Value::from(self.quantile_f64(u)),
@@ -182,19 +212,33 @@ impl Scalar {
         match self {
             Scalar::Uniform { low, high } => low + u * (high - low),
             Scalar::Normal { mean, sigma } => mean + sigma * norm_inv_cdf(u),
-            Scalar::TruncatedNormal { mean, sigma, low, high } => {
-                let (pa, pb) = (norm_cdf((low - mean) / sigma), norm_cdf((high - mean) / sigma));
+            Scalar::TruncatedNormal {
+                mean,
+                sigma,
+                low,
+                high,
+            } => {
+                let (pa, pb) = (
+                    norm_cdf((low - mean) / sigma),
+                    norm_cdf((high - mean) / sigma),
+                );
                 let x = mean + sigma * norm_inv_cdf(pa + u * (pb - pa));
                 x.clamp(*low, *high)
             }
             Scalar::LogUniform { low, high } => (low.ln() + u * (high.ln() - low.ln())).exp(),
-            Scalar::Fixed(_) | Scalar::Choice { .. } => self.quantile(u).as_f64().unwrap_or(f64::NAN),
+            Scalar::Fixed(_) | Scalar::Choice { .. } => {
+                self.quantile(u).as_f64().unwrap_or(f64::NAN)
+            }
         }
     }
 
     /// One draw with plain random sampling (one uniform; none for `Fixed`).
     pub fn sample(&self, rng: &mut ChaCha8Rng) -> Value {
-        if self.is_random() { self.quantile(uniform_open01(rng)) } else { self.quantile(0.5) }
+        if self.is_random() {
+            self.quantile(uniform_open01(rng))
+        } else {
+            self.quantile(0.5)
+        }
     }
 
     /// Mean and variance where they have a closed form (for tests and `validate`).
@@ -203,7 +247,12 @@ impl Scalar {
             Scalar::Uniform { low, high } => Some(0.5 * (low + high)),
             Scalar::Normal { mean, .. } => Some(*mean),
             Scalar::LogUniform { low, high } => Some((high - low) / (high.ln() - low.ln())),
-            Scalar::TruncatedNormal { mean, sigma, low, high } => {
+            Scalar::TruncatedNormal {
+                mean,
+                sigma,
+                low,
+                high,
+            } => {
                 let (a, b) = ((low - mean) / sigma, (high - mean) / sigma);
                 let z = norm_cdf(b) - norm_cdf(a);
                 Some(mean + sigma * (pdf(a) - pdf(b)) / z)
@@ -219,7 +268,12 @@ impl Scalar {
             Scalar::Fixed(v) => format!("fixed {v}"),
             Scalar::Uniform { low, high } => format!("uniform({low}, {high})"),
             Scalar::Normal { mean, sigma } => format!("normal(mean {mean}, sigma {sigma})"),
-            Scalar::TruncatedNormal { mean, sigma, low, high } => {
+            Scalar::TruncatedNormal {
+                mean,
+                sigma,
+                low,
+                high,
+            } => {
                 format!("truncated normal(mean {mean}, sigma {sigma}) on [{low}, {high}]")
             }
             Scalar::LogUniform { low, high } => format!("log-uniform({low}, {high})"),
@@ -264,7 +318,12 @@ pub fn random_quaternion(rng: &mut ChaCha8Rng) -> [f64; 4] {
     let u3 = uniform01(rng);
     let tau = std::f64::consts::TAU;
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    [a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos()]
+    [
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+        b * (tau * u3).cos(),
+    ]
 }
 
 /// Rotation matrix of the rotation vector `theta` (Rodrigues), exact for any angle.
@@ -366,7 +425,11 @@ pub fn valid_moments(l: &[f64; 3]) -> bool {
 
 impl InertiaDispersion {
     /// Draws a dispersed tensor about `frame` (see the module documentation).
-    pub fn sample(&self, frame: &PrincipalFrame, rng: &mut ChaCha8Rng) -> Result<InertiaDraw, InertiaError> {
+    pub fn sample(
+        &self,
+        frame: &PrincipalFrame,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<InertiaDraw, InertiaError> {
         let mut redraws = 0u32;
         let (scales, moments) = loop {
             let s = [
@@ -374,18 +437,28 @@ impl InertiaDispersion {
                 self.moment_scale.sample(rng).as_f64().unwrap_or(f64::NAN),
                 self.moment_scale.sample(rng).as_f64().unwrap_or(f64::NAN),
             ];
-            let l = [s[0] * frame.moments[0], s[1] * frame.moments[1], s[2] * frame.moments[2]];
+            let l = [
+                s[0] * frame.moments[0],
+                s[1] * frame.moments[1],
+                s[2] * frame.moments[2],
+            ];
             if valid_moments(&l) {
                 break (s, l);
             }
             if redraws >= self.max_redraws {
-                return Err(InertiaError::NoValidDraw { attempts: redraws + 1 });
+                return Err(InertiaError::NoValidDraw {
+                    attempts: redraws + 1,
+                });
             }
             redraws += 1;
         };
         let sigma = self.axis_rotation_sigma_deg.to_radians();
         let theta = if sigma > 0.0 {
-            Vector3::new(standard_normal(rng), standard_normal(rng), standard_normal(rng)) * sigma
+            Vector3::new(
+                standard_normal(rng),
+                standard_normal(rng),
+                standard_normal(rng),
+            ) * sigma
         } else {
             Vector3::zeros()
         };
@@ -397,7 +470,12 @@ impl InertiaDispersion {
                 *x = 0.5 * (m[(i, j)] + m[(j, i)]);
             }
         }
-        Ok(InertiaDraw { matrix: out, scales, rotation_deg: theta.norm().to_degrees(), redraws })
+        Ok(InertiaDraw {
+            matrix: out,
+            scales,
+            rotation_deg: theta.norm().to_degrees(),
+            redraws,
+        })
     }
 }
 
@@ -433,7 +511,11 @@ mod tests {
             (0.999, 3.090232306167814),
             (1e-10, -6.361340902404056),
         ] {
-            assert!((norm_inv_cdf(p) - x).abs() < 1e-12 * x.abs().max(1.0), "p {p}: {}", norm_inv_cdf(p));
+            assert!(
+                (norm_inv_cdf(p) - x).abs() < 1e-12 * x.abs().max(1.0),
+                "p {p}: {}",
+                norm_inv_cdf(p)
+            );
         }
     }
 

@@ -22,25 +22,27 @@
 //! directory, checks that their ranges tile `0..T` exactly and assembles them in run
 //! order, so the merged tables hold the same rows as an unsharded run.
 
-use crate::campaign::dispersion::{random_quaternion, unit_vector, uniform_open01, Scalar};
-use crate::campaign::spec::{get_at, set_at, Campaign, Components, DispersionKind, Op, Sampling, Shape, SpecError};
+use crate::campaign::dispersion::{Scalar, random_quaternion, uniform_open01, unit_vector};
+use crate::campaign::spec::{
+    Campaign, Components, DispersionKind, Op, Sampling, Shape, SpecError, get_at, set_at,
+};
 use crate::campaign::streams;
-use crate::campaign::summary::{self, json_cell, PointSummary, RequirementResult, RunFacts};
+use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts, json_cell};
 use crate::campaign::tables::{self, Cell, ColumnDef, RunRecord};
+use crate::dynamics::step::LANES;
 use crate::fsio;
-use crate::sim::parquet::{read_frame, TableError};
+use crate::sim::parquet::{TableError, read_frame};
 use crate::sim::record::{RunOutcome, Status, Trajectory};
 use crate::sim::scenario::{self, Scenario};
-use crate::dynamics::step::LANES;
-use crate::sim::simulator::{run_batch, SimError, Simulator};
+use crate::sim::simulator::{SimError, Simulator, run_batch};
 use rand_chacha::ChaCha8Rng;
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Errors of running, merging or rerunning a campaign.
@@ -50,10 +52,16 @@ pub enum RunError {
     #[error("{0}")]
     Input(String),
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     /// Writing, creating or removing a file of the output failed.
     #[error("cannot write {path}: {source}{}", io_hint(source))]
-    Write { path: String, source: std::io::Error },
+    Write {
+        path: String,
+        source: std::io::Error,
+    },
     #[error(transparent)]
     Table(TableError),
     #[error("{path}: {source}")]
@@ -69,7 +77,13 @@ pub enum RunError {
     /// The campaign stopped before its end (`cause`); the `saved_runs` runs of the
     /// chunks listed as finished are kept and `--resume` continues from them.
     #[error("{cause}")]
-    Incomplete { cause: Box<RunError>, saved_runs: u64, total_runs: u64, saved_chunks: u64, total_chunks: u64 },
+    Incomplete {
+        cause: Box<RunError>,
+        saved_runs: u64,
+        total_runs: u64,
+        saved_chunks: u64,
+        total_chunks: u64,
+    },
 }
 
 impl RunError {
@@ -92,9 +106,13 @@ impl From<TableError> for RunError {
     fn from(e: TableError) -> Self {
         match e {
             TableError::Io { path, source } => RunError::Io { path, source },
-            TableError::Polars { path, source: polars::prelude::PolarsError::IO { error, .. } } => {
-                RunError::Io { path, source: std::io::Error::new(error.kind(), error.to_string()) }
-            }
+            TableError::Polars {
+                path,
+                source: polars::prelude::PolarsError::IO { error, .. },
+            } => RunError::Io {
+                path,
+                source: std::io::Error::new(error.kind(), error.to_string()),
+            },
             e => RunError::Table(e),
         }
     }
@@ -114,17 +132,25 @@ fn io_hint(e: &std::io::Error) -> &'static str {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io { path: path.display().to_string(), source }
+    move |source| RunError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 fn write_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Write { path: path.display().to_string(), source }
+    move |source| RunError::Write {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// A table error of writing `target`: its I/O failures are write failures.
 fn table_write_err(target: &Path) -> impl Fn(TableError) -> RunError + '_ {
     move |e| match RunError::from(e) {
-        RunError::Io { path, source } if path == target.display().to_string() => RunError::Write { path, source },
+        RunError::Io { path, source } if path == target.display().to_string() => {
+            RunError::Write { path, source }
+        }
         e => e,
     }
 }
@@ -158,7 +184,9 @@ impl LhsTable {
         for g in 0..c.grid_points() {
             let mut rng = streams::lhs_rng(c.seed, g);
             for _ in 0..dims {
-                perms.extend(crate::campaign::dispersion::permutation(n as usize, &mut rng));
+                perms.extend(crate::campaign::dispersion::permutation(
+                    n as usize, &mut rng,
+                ));
             }
         }
         Self { dims, n, perms }
@@ -166,7 +194,9 @@ impl LhsTable {
 
     /// Strata of replicate `r` at grid point `g`, one per dimension.
     pub fn strata(&self, g: u64, r: u64) -> Vec<u32> {
-        (0..self.dims).map(|d| self.perms[((g as usize * self.dims + d) * self.n as usize) + r as usize]).collect()
+        (0..self.dims)
+            .map(|d| self.perms[((g as usize * self.dims + d) * self.n as usize) + r as usize])
+            .collect()
     }
 }
 
@@ -191,7 +221,11 @@ impl UniformSource {
     }
 
     fn draw(&mut self, d: &Scalar, rng: &mut ChaCha8Rng) -> Value {
-        if d.is_random() { d.quantile(self.next(rng)) } else { d.quantile(0.5) }
+        if d.is_random() {
+            d.quantile(self.next(rng))
+        } else {
+            d.quantile(0.5)
+        }
     }
 }
 
@@ -204,7 +238,13 @@ fn combine(op: Op, cur: &Value, x: &Value) -> Value {
 }
 
 fn num_cells(v: &Value) -> Vec<Cell> {
-    v.as_array().map(|a| a.iter().map(|x| Cell::F64(x.as_f64().unwrap_or(f64::NAN))).collect()).unwrap_or_default()
+    v.as_array()
+        .map(|a| {
+            a.iter()
+                .map(|x| Cell::F64(x.as_f64().unwrap_or(f64::NAN)))
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// A run's inputs and scenario (or why it cannot be built).
@@ -227,9 +267,15 @@ pub struct Plan {
 
 impl Plan {
     pub fn new(campaign: Campaign) -> Self {
-        let lhs = (campaign.sampling == Sampling::LatinHypercube && campaign.lhs_dims() > 0).then(|| LhsTable::new(&campaign));
+        let lhs = (campaign.sampling == Sampling::LatinHypercube && campaign.lhs_dims() > 0)
+            .then(|| LhsTable::new(&campaign));
         let columns = tables::run_columns(&campaign.input_columns());
-        Self { campaign, columns, lhs, inject_panic: None }
+        Self {
+            campaign,
+            columns,
+            lhs,
+            inject_panic: None,
+        }
     }
 
     /// Builds run `run`'s scenario and input cells.
@@ -246,15 +292,24 @@ impl Plan {
             set_at(&mut v, &a.field.parts, val);
         }
         let mut rng = streams::dispersion_rng(c.seed, run);
-        let mut src = UniformSource { strata: self.lhs.as_ref().map(|t| t.strata(g, r)), cursor: 0, n };
+        let mut src = UniformSource {
+            strata: self.lhs.as_ref().map(|t| t.strata(g, r)),
+            cursor: 0,
+            n,
+        };
         let mut error: Option<String> = None;
         for d in &c.dispersions {
             let cur = get_at(&v, &d.field.parts).cloned().unwrap_or(Value::Null);
             let (new, dc): (Option<Value>, Vec<Cell>) = match &d.kind {
-                DispersionKind::Scalar { dist, op, components } => match d.field.shape {
+                DispersionKind::Scalar {
+                    dist,
+                    op,
+                    components,
+                } => match d.field.shape {
                     Shape::Vector(len) => {
                         let curv = cur.as_array().cloned().unwrap_or_default();
-                        let same = (*components == Components::Same).then(|| src.draw(dist, &mut rng));
+                        let same =
+                            (*components == Components::Same).then(|| src.draw(dist, &mut rng));
                         let out: Vec<Value> = (0..len)
                             .map(|i| {
                                 let x = same.clone().unwrap_or_else(|| src.draw(dist, &mut rng));
@@ -276,16 +331,35 @@ impl Plan {
                     let x = src.draw(dist, &mut rng);
                     let curv = cur.as_array().cloned().unwrap_or_default();
                     let out = Value::Array(
-                        x.as_array().cloned().unwrap_or_default().iter().enumerate().map(|(i, xi)| combine(*op, curv.get(i).unwrap_or(&Value::Null), xi)).collect(),
+                        x.as_array()
+                            .cloned()
+                            .unwrap_or_default()
+                            .iter()
+                            .enumerate()
+                            .map(|(i, xi)| combine(*op, curv.get(i).unwrap_or(&Value::Null), xi))
+                            .collect(),
                     );
                     let cells = num_cells(&out);
                     (Some(out), cells)
                 }
                 DispersionKind::UnitVector { magnitude, op } => {
                     let u = unit_vector(&mut rng);
-                    let m = magnitude.as_ref().map(|m| m.sample(&mut rng).as_f64().unwrap_or(f64::NAN)).unwrap_or(1.0);
+                    let m = magnitude
+                        .as_ref()
+                        .map(|m| m.sample(&mut rng).as_f64().unwrap_or(f64::NAN))
+                        .unwrap_or(1.0);
                     let curv = cur.as_array().cloned().unwrap_or_default();
-                    let out = Value::Array((0..3).map(|i| combine(*op, curv.get(i).unwrap_or(&Value::Null), &Value::from(u[i] * m))).collect());
+                    let out = Value::Array(
+                        (0..3)
+                            .map(|i| {
+                                combine(
+                                    *op,
+                                    curv.get(i).unwrap_or(&Value::Null),
+                                    &Value::from(u[i] * m),
+                                )
+                            })
+                            .collect(),
+                    );
                     let cells = num_cells(&out);
                     (Some(out), cells)
                 }
@@ -300,12 +374,20 @@ impl Plan {
                     let base = cur.as_str().unwrap_or("");
                     match crate::env::time::Epoch::parse_iso8601(base) {
                         // Beyond ~10 000 years no date exists (and the seconds would overflow).
-                        Ok(e) if off.is_finite() && off.abs() <= crate::campaign::spec::MAX_EPOCH_OFFSET_S => {
+                        Ok(e)
+                            if off.is_finite()
+                                && off.abs() <= crate::campaign::spec::MAX_EPOCH_OFFSET_S =>
+                        {
                             let s = e.plus_seconds(off).to_iso8601();
-                            (Some(Value::String(s.clone())), vec![Cell::Str(s), Cell::F64(off)])
+                            (
+                                Some(Value::String(s.clone())),
+                                vec![Cell::Str(s), Cell::F64(off)],
+                            )
                         }
                         _ => {
-                            error.get_or_insert_with(|| format!("epoch_utc: cannot add {off} s to \"{base}\""));
+                            error.get_or_insert_with(|| {
+                                format!("epoch_utc: cannot add {off} s to \"{base}\"")
+                            });
                             (None, vec![Cell::Null, Cell::F64(off)])
                         }
                     }
@@ -314,7 +396,10 @@ impl Plan {
                     Ok(draw) => {
                         let m = draw.matrix;
                         let mut cells: Vec<Cell> =
-                            [m[0][0], m[1][1], m[2][2], m[0][1], m[0][2], m[1][2]].iter().map(|x| Cell::F64(*x)).collect();
+                            [m[0][0], m[1][1], m[2][2], m[0][1], m[0][2], m[1][2]]
+                                .iter()
+                                .map(|x| Cell::F64(*x))
+                                .collect();
                         cells.extend(draw.scales.iter().map(|x| Cell::F64(*x)));
                         cells.push(Cell::F64(draw.rotation_deg));
                         cells.push(Cell::U32(draw.redraws));
@@ -336,18 +421,29 @@ impl Plan {
         }
         let noise_seed = streams::noise_seed(c.seed, run);
         cells.push(Cell::U64(noise_seed));
-        set_at(&mut v, &["simulation".to_string(), "seed".to_string()], Value::from(noise_seed));
+        set_at(
+            &mut v,
+            &["simulation".to_string(), "seed".to_string()],
+            Value::from(noise_seed),
+        );
         let scenario = match error {
             Some(e) => Err(e),
             None => scenario::from_value(v).map_err(|e| e.to_string()),
         };
-        BuiltRun { inputs: cells, scenario }
+        BuiltRun {
+            inputs: cells,
+            scenario,
+        }
     }
 
     /// Input cells of a run that could not even be built (ids only).
     fn bare_inputs(&self, run: u64) -> Vec<Cell> {
         let n = self.campaign.runs_per_point;
-        let mut cells = vec![Cell::U64(run), Cell::U32((run / n) as u32), Cell::U32((run % n) as u32)];
+        let mut cells = vec![
+            Cell::U64(run),
+            Cell::U32((run / n) as u32),
+            Cell::U32((run % n) as u32),
+        ];
         cells.resize(self.campaign.input_columns().len(), Cell::Null);
         cells
     }
@@ -358,7 +454,10 @@ impl Plan {
         let (inputs, scenario) = self.scenario_of(run)?;
         match std::panic::catch_unwind(|| Simulator::new(&scenario)) {
             Ok(built) => simulator_or_record(inputs, built),
-            Err(p) => Err(error_record(inputs, format!("panic: {}", panic_message(&p)))),
+            Err(p) => Err(error_record(
+                inputs,
+                format!("panic: {}", panic_message(&p)),
+            )),
         }
     }
 
@@ -367,11 +466,19 @@ impl Plan {
         let built = std::panic::catch_unwind(|| self.build_run(run));
         let built = match built {
             Ok(b) => b,
-            Err(p) => return Err(error_record(self.bare_inputs(run), format!("panic while drawing the dispersions: {}", panic_message(&p)))),
+            Err(p) => {
+                return Err(error_record(
+                    self.bare_inputs(run),
+                    format!("panic while drawing the dispersions: {}", panic_message(&p)),
+                ));
+            }
         };
         match built.scenario {
             Ok(s) => Ok((built.inputs, s)),
-            Err(e) => Err(error_record(built.inputs, format!("invalid dispersed parameters: {e}"))),
+            Err(e) => Err(error_record(
+                built.inputs,
+                format!("invalid dispersed parameters: {e}"),
+            )),
         }
     }
 
@@ -380,8 +487,12 @@ impl Plan {
     /// several runs at a time). A panic while building them falls back to building run by
     /// run, so that only the run that panics is an error.
     fn prepare_batch(&self, runs: &[u64]) -> Vec<Result<(Vec<Cell>, Simulator), RunRecord>> {
-        let staged: Vec<Result<(Vec<Cell>, Scenario), RunRecord>> = runs.iter().map(|r| self.scenario_of(*r)).collect();
-        let scenarios: Vec<&Scenario> = staged.iter().filter_map(|s| s.as_ref().ok().map(|(_, sc)| sc)).collect();
+        let staged: Vec<Result<(Vec<Cell>, Scenario), RunRecord>> =
+            runs.iter().map(|r| self.scenario_of(*r)).collect();
+        let scenarios: Vec<&Scenario> = staged
+            .iter()
+            .filter_map(|s| s.as_ref().ok().map(|(_, sc)| sc))
+            .collect();
         let Ok(sims) = std::panic::catch_unwind(|| Simulator::new_batch(&scenarios)) else {
             return runs.iter().map(|r| self.prepare(*r)).collect();
         };
@@ -399,7 +510,9 @@ impl Plan {
     /// dispersed parameters and panics become records with status `error` and a reason.
     pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
         match self.prepare(run) {
-            Ok((inputs, sim)) => run_alone(inputs, &sim, traj, self.inject_panic.filter(|r| *r == run)),
+            Ok((inputs, sim)) => {
+                run_alone(inputs, &sim, traj, self.inject_panic.filter(|r| *r == run))
+            }
             Err(rec) => rec,
         }
     }
@@ -437,21 +550,34 @@ impl Plan {
                 }
             }
         }
-        recs.into_iter().map(|r| r.expect("every run recorded")).collect()
+        recs.into_iter()
+            .map(|r| r.expect("every run recorded"))
+            .collect()
     }
 }
 
 /// A built simulator, or the record of a scenario its models refused.
-fn simulator_or_record(inputs: Vec<Cell>, built: Result<Simulator, SimError>) -> Result<(Vec<Cell>, Simulator), RunRecord> {
+fn simulator_or_record(
+    inputs: Vec<Cell>,
+    built: Result<Simulator, SimError>,
+) -> Result<(Vec<Cell>, Simulator), RunRecord> {
     match built {
         Ok(sim) => Ok((inputs, sim)),
-        Err(e) => Err(error_record(inputs, format!("invalid dispersed parameters: {e}"))),
+        Err(e) => Err(error_record(
+            inputs,
+            format!("invalid dispersed parameters: {e}"),
+        )),
     }
 }
 
 /// Runs one built run, a panic becoming an error record (`inject`: run `Some(id)` raises
 /// the test hook's panic inside the run).
-fn run_alone(inputs: Vec<Cell>, sim: &Simulator, traj: Option<&mut Trajectory>, inject: Option<u64>) -> RunRecord {
+fn run_alone(
+    inputs: Vec<Cell>,
+    sim: &Simulator,
+    traj: Option<&mut Trajectory>,
+    inject: Option<u64>,
+) -> RunRecord {
     let run = || {
         if let Some(id) = inject {
             panic!("injected test panic in run {id}");
@@ -475,11 +601,23 @@ fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
 }
 
 fn record(inputs: Vec<Cell>, o: RunOutcome) -> RunRecord {
-    RunRecord { inputs, status: o.status.name().into(), reason: o.reason.clone(), passed: o.passed, outcome: Some(o) }
+    RunRecord {
+        inputs,
+        status: o.status.name().into(),
+        reason: o.reason.clone(),
+        passed: o.passed,
+        outcome: Some(o),
+    }
 }
 
 fn error_record(inputs: Vec<Cell>, reason: String) -> RunRecord {
-    RunRecord { inputs, status: Status::Error.name().into(), reason, passed: false, outcome: None }
+    RunRecord {
+        inputs,
+        status: Status::Error.name().into(),
+        reason,
+        passed: false,
+        outcome: None,
+    }
 }
 
 /// The K-th (1-based) of N shards: the contiguous runs of [`Shard::runs`].
@@ -492,9 +630,17 @@ pub struct Shard {
 impl Shard {
     /// Parses "K/N".
     pub fn parse(s: &str) -> Result<Shard, String> {
-        let (k, n) = s.split_once('/').ok_or_else(|| format!("--shard {s}: expected K/N, e.g. 2/8"))?;
-        let k: u64 = k.trim().parse().map_err(|_| format!("--shard {s}: K is not a positive integer"))?;
-        let n: u64 = n.trim().parse().map_err(|_| format!("--shard {s}: N is not a positive integer"))?;
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("--shard {s}: expected K/N, e.g. 2/8"))?;
+        let k: u64 = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard {s}: K is not a positive integer"))?;
+        let n: u64 = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard {s}: N is not a positive integer"))?;
         if n == 0 || k == 0 || k > n {
             return Err(format!("--shard {s}: expected 1 <= K <= N"));
         }
@@ -518,7 +664,11 @@ fn layout(c: &Campaign, shard: Option<Shard>) -> Vec<Range<u64>> {
 
 /// "runs 16-23 are" / "run 7 is".
 fn show_runs_verb(r: &Range<u64>) -> String {
-    format!("{} {}", show_runs(r), if r.end - r.start == 1 { "is" } else { "are" })
+    format!(
+        "{} {}",
+        show_runs(r),
+        if r.end - r.start == 1 { "is" } else { "are" }
+    )
 }
 
 /// "runs 16-23" (inclusive, for people) of a non-empty half-open range.
@@ -558,8 +708,14 @@ pub struct Finished {
 
 /// Files the tool writes in an output directory (and `--force` removes), the manifest
 /// last so that a `--force` killed half-way still leaves a campaign directory.
-const OWN_FILES: &[&str] =
-    &["runs.parquet", "summary.parquet", "robustness.md", "campaign.json", "base_scenario.json", "manifest.json"];
+const OWN_FILES: &[&str] = &[
+    "runs.parquet",
+    "summary.parquet",
+    "robustness.md",
+    "campaign.json",
+    "base_scenario.json",
+    "manifest.json",
+];
 
 /// The files a finished campaign writes at its end (stale while a campaign runs).
 const FINAL_FILES: &[&str] = &["runs.parquet", "summary.parquet", "robustness.md"];
@@ -584,7 +740,11 @@ fn only_temporaries(dir: &Path, allow_chunks: bool) -> Result<bool, RunError> {
         if fsio::is_temporary(&name) {
             continue;
         }
-        if allow_chunks && name == "chunks" && e.path().is_dir() && only_temporaries(&e.path(), false)? {
+        if allow_chunks
+            && name == "chunks"
+            && e.path().is_dir()
+            && only_temporaries(&e.path(), false)?
+        {
             continue;
         }
         return Ok(false);
@@ -608,7 +768,11 @@ fn dir_state(out: &Path) -> Result<DirState, RunError> {
         // shards, which the merge writes beside and never touches.
         return Ok(DirState::Fresh);
     }
-    Ok(if only_temporaries(out, true)? { DirState::Fresh } else { DirState::Foreign })
+    Ok(if only_temporaries(out, true)? {
+        DirState::Fresh
+    } else {
+        DirState::Foreign
+    })
 }
 
 /// A directory holding only `slurm/` and `shards/` (and temporaries): the layout that
@@ -674,10 +838,14 @@ fn check_out(out: &Path, force: bool, resume_hint: &str) -> Result<DirState, Run
 /// None when `dir` does not exist yet, or where the file system cannot lock (some network
 /// file systems): the work goes on unlocked there.
 fn lock_dir(dir: &Path) -> Result<Option<std::fs::File>, RunError> {
-    let Ok(f) = std::fs::File::open(dir) else { return Ok(None) };
+    let Ok(f) = std::fs::File::open(dir) else {
+        return Ok(None);
+    };
     match f.try_lock() {
         Ok(()) => Ok(Some(f)),
-        Err(std::fs::TryLockError::WouldBlock) => Err(RunError::Busy { path: dir.display().to_string() }),
+        Err(std::fs::TryLockError::WouldBlock) => Err(RunError::Busy {
+            path: dir.display().to_string(),
+        }),
         Err(std::fs::TryLockError::Error(_)) => Ok(None),
     }
 }
@@ -699,37 +867,84 @@ fn identity(c: &Campaign, text: &str) -> Value {
     })
 }
 
-const IDENTITY_KEYS: [&str; 7] = ["campaign_sha256", "base_scenario_sha256", "seed", "tool_version", "tool_build", "total_runs", "chunk_size"];
+const IDENTITY_KEYS: [&str; 7] = [
+    "campaign_sha256",
+    "base_scenario_sha256",
+    "seed",
+    "tool_version",
+    "tool_build",
+    "total_runs",
+    "chunk_size",
+];
 
 /// A JSON value in at most `n` characters.
 fn brief(v: Option<&Value>, n: usize) -> String {
     let Some(v) = v else { return "(absent)".into() };
     let s = v.to_string();
-    if s.chars().count() <= n { s } else { format!("{}...", s.chars().take(n).collect::<String>()) }
+    if s.chars().count() <= n {
+        s
+    } else {
+        format!("{}...", s.chars().take(n).collect::<String>())
+    }
 }
 
 /// The paths at which two JSON documents differ, as "path: A there, B now".
-pub fn json_differences(there: &Value, now: &Value, limit: usize, labels: (&str, &str)) -> Vec<String> {
-    fn walk(a: Option<&Value>, b: Option<&Value>, path: &str, out: &mut Vec<String>, total: &mut usize, limit: usize, labels: (&str, &str)) {
+pub fn json_differences(
+    there: &Value,
+    now: &Value,
+    limit: usize,
+    labels: (&str, &str),
+) -> Vec<String> {
+    fn walk(
+        a: Option<&Value>,
+        b: Option<&Value>,
+        path: &str,
+        out: &mut Vec<String>,
+        total: &mut usize,
+        limit: usize,
+        labels: (&str, &str),
+    ) {
         match (a, b) {
             (Some(Value::Object(x)), Some(Value::Object(y))) => {
                 let keys: BTreeSet<&String> = x.keys().chain(y.keys()).collect();
                 for k in keys {
-                    let seg = if k.is_empty() || k.contains(['.', '[', ']', ' ', '"']) { format!("\"{k}\"") } else { k.clone() };
-                    let p = if path.is_empty() { seg } else { format!("{path}.{seg}") };
+                    let seg = if k.is_empty() || k.contains(['.', '[', ']', ' ', '"']) {
+                        format!("\"{k}\"")
+                    } else {
+                        k.clone()
+                    };
+                    let p = if path.is_empty() {
+                        seg
+                    } else {
+                        format!("{path}.{seg}")
+                    };
                     walk(x.get(k), y.get(k), &p, out, total, limit, labels);
                 }
             }
             (Some(Value::Array(x)), Some(Value::Array(y))) if x.len() == y.len() => {
                 for (i, (p, q)) in x.iter().zip(y).enumerate() {
-                    walk(Some(p), Some(q), &format!("{path}[{i}]"), out, total, limit, labels);
+                    walk(
+                        Some(p),
+                        Some(q),
+                        &format!("{path}[{i}]"),
+                        out,
+                        total,
+                        limit,
+                        labels,
+                    );
                 }
             }
             (a, b) if a != b => {
                 *total += 1;
                 if out.len() < limit {
                     let p = if path.is_empty() { "(root)" } else { path };
-                    out.push(format!("{p}: {} {}, {} {}", brief(a, 60), labels.0, brief(b, 60), labels.1));
+                    out.push(format!(
+                        "{p}: {} {}, {} {}",
+                        brief(a, 60),
+                        labels.0,
+                        brief(b, 60),
+                        labels.1
+                    ));
                 }
             }
             _ => {}
@@ -737,7 +952,15 @@ pub fn json_differences(there: &Value, now: &Value, limit: usize, labels: (&str,
     }
     let mut out = Vec::new();
     let mut total = 0;
-    walk(Some(there), Some(now), "", &mut out, &mut total, limit, labels);
+    walk(
+        Some(there),
+        Some(now),
+        "",
+        &mut out,
+        &mut total,
+        limit,
+        labels,
+    );
     if total > out.len() {
         out.push(format!("... and {} more", total - out.len()));
     }
@@ -747,7 +970,14 @@ pub fn json_differences(there: &Value, now: &Value, limit: usize, labels: (&str,
 /// What differs between the campaign stored in `dir` (manifest `m`) and the one given
 /// now (identity `ident`, text `text`, resolved base `base`), in plain words; `labels`
 /// name the two sides ("there", "now").
-fn identity_differences(dir: &Path, m: &Value, ident: &Value, text: &str, base: &Value, labels: (&str, &str)) -> Vec<String> {
+fn identity_differences(
+    dir: &Path,
+    m: &Value,
+    ident: &Value,
+    text: &str,
+    base: &Value,
+    labels: (&str, &str),
+) -> Vec<String> {
     let (l0, l1) = labels;
     let mut d = Vec::new();
     if m["seed"] != ident["seed"] {
@@ -768,7 +998,9 @@ fn identity_differences(dir: &Path, m: &Value, ident: &Value, text: &str, base: 
         ));
     }
     if m["campaign_sha256"] != ident["campaign_sha256"] {
-        let stored = std::fs::read_to_string(dir.join("campaign.json")).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok());
+        let stored = std::fs::read_to_string(dir.join("campaign.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok());
         let given = serde_json::from_str::<Value>(text).ok();
         match (stored, given) {
             (Some(a), Some(b)) => {
@@ -792,14 +1024,25 @@ fn identity_differences(dir: &Path, m: &Value, ident: &Value, text: &str, base: 
     }
     if m["base_scenario_sha256"] != ident["base_scenario_sha256"] {
         match read_json(&dir.join("base_scenario.json")) {
-            Ok(a) => d.extend(json_differences(&a, base, 8, labels).into_iter().map(|x| format!("base scenario: {x}"))),
-            Err(_) => d.push(format!("base scenario: differs (no readable base_scenario.json {l0})")),
+            Ok(a) => d.extend(
+                json_differences(&a, base, 8, labels)
+                    .into_iter()
+                    .map(|x| format!("base scenario: {x}")),
+            ),
+            Err(_) => d.push(format!(
+                "base scenario: differs (no readable base_scenario.json {l0})"
+            )),
         }
     }
     if d.is_empty() {
         for k in ["total_runs", "chunk_size"] {
             if m[k] != ident[k] {
-                d.push(format!("{}: {} {l0}, {} {l1}", k.replace('_', " "), brief(Some(&m[k]), 40), brief(Some(&ident[k]), 40)));
+                d.push(format!(
+                    "{}: {} {l0}, {} {l1}",
+                    k.replace('_', " "),
+                    brief(Some(&m[k]), 40),
+                    brief(Some(&ident[k]), 40)
+                ));
             }
         }
     }
@@ -811,7 +1054,8 @@ fn identity_differences(dir: &Path, m: &Value, ident: &Value, text: &str, base: 
 
 fn read_json(path: &Path) -> Result<Value, RunError> {
     let text = std::fs::read_to_string(path).map_err(io_err(path))?;
-    serde_json::from_str(&text).map_err(|e| RunError::Input(format!("{}: not valid JSON: {e}", path.display())))
+    serde_json::from_str(&text)
+        .map_err(|e| RunError::Input(format!("{}: not valid JSON: {e}", path.display())))
 }
 
 fn finished_path(out: &Path) -> PathBuf {
@@ -824,7 +1068,9 @@ type Done = BTreeMap<u64, u64>;
 /// Chunks listed as finished (`{"chunks": [[start, end], ...]}`, half-open run ranges)
 /// whose files exist.
 fn read_finished(out: &Path) -> Done {
-    let Ok(v) = read_json(&finished_path(out)) else { return Done::new() };
+    let Ok(v) = read_json(&finished_path(out)) else {
+        return Done::new();
+    };
     let pair = |x: &Value| Some((x.get(0)?.as_u64()?, x.get(1)?.as_u64()?));
     v["chunks"]
         .as_array()
@@ -839,14 +1085,21 @@ fn read_finished(out: &Path) -> Done {
 
 fn write_finished(out: &Path, done: &Done) -> Result<(), RunError> {
     let v = json!({ "chunks": done.iter().map(|(s, e)| [*s, *e]).collect::<Vec<_>>() });
-    write_atomic(&finished_path(out), serde_json::to_string(&v).expect("json").as_bytes())
+    write_atomic(
+        &finished_path(out),
+        serde_json::to_string(&v).expect("json").as_bytes(),
+    )
 }
 
 /// Whether the chunk of runs `ch` in `out` is a readable table of exactly its runs with
 /// this campaign's columns.
 fn check_chunk(plan: &Plan, out: &Path, ch: &Range<u64>) -> Result<(), String> {
     let df = read_frame(&tables::chunk_path(out, ch)).map_err(|e| e.to_string())?;
-    let names: Vec<String> = df.get_column_names().iter().map(|n| n.to_string()).collect();
+    let names: Vec<String> = df
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
     let want: Vec<String> = plan.columns.iter().map(|c| c.name.clone()).collect();
     if names != want {
         return Err("its columns are not this campaign's".into());
@@ -861,7 +1114,12 @@ fn check_chunk(plan: &Plan, out: &Path, ch: &Range<u64>) -> Result<(), String> {
 fn machine() -> Value {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split_once(':')).map(|(_, m)| m.trim().to_string()))
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, m)| m.trim().to_string())
+        })
         .unwrap_or_default();
     json!({
         "cpu": cpu,
@@ -872,13 +1130,20 @@ fn machine() -> Value {
 }
 
 fn unix_time() -> f64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
 }
 
 /// Test hook `ADCS_MC_TEST_RUN_DELAY_MS` ([`fsio`]).
 fn test_run_delay_ms() -> Option<u64> {
     static D: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
-    *D.get_or_init(|| std::env::var("ADCS_MC_TEST_RUN_DELAY_MS").ok().and_then(|v| v.parse().ok()))
+    *D.get_or_init(|| {
+        std::env::var("ADCS_MC_TEST_RUN_DELAY_MS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+    })
 }
 
 fn signal_name(n: usize) -> String {
@@ -899,18 +1164,29 @@ fn signal_name(n: usize) -> String {
 /// ([`fsio`]), so a process killed at any moment leaves a directory that `--resume`
 /// continues. A failure after the start (disk full, read-only, a signal) is returned as
 /// [`RunError::Incomplete`] with what is kept.
-pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, opts: &RunOptions) -> Result<Finished, RunError> {
+pub fn run_campaign(
+    c: Campaign,
+    campaign_file: &str,
+    text: &str,
+    out: &Path,
+    opts: &RunOptions,
+) -> Result<Finished, RunError> {
     let started = Instant::now();
     let ident = identity(&c, text);
     let manifest_path = out.join("manifest.json");
     let threads = match opts.threads {
         Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),
         Some(t) => t,
-        None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        None => std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
     };
     // Any N is valid, more shards than runs included (issue 7): such a shard finishes
     // with an empty table.
-    let shard_now = opts.shard.map(|s| json!({"index": s.index, "count": s.count})).unwrap_or(Value::Null);
+    let shard_now = opts
+        .shard
+        .map(|s| json!({"index": s.index, "count": s.count}))
+        .unwrap_or(Value::Null);
     let mut previous_wall = 0.0;
     // Held to the end of the campaign: from before the directory is looked at when it
     // exists, from its creation otherwise (below).
@@ -925,7 +1201,11 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         }
         st
     } else {
-        check_out(out, opts.force, "use --resume to continue that campaign or ")?
+        check_out(
+            out,
+            opts.force,
+            "use --resume to continue that campaign or ",
+        )?
     };
     let resuming = opts.resume && state == DirState::Campaign;
     if resuming {
@@ -941,7 +1221,13 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
             )));
         }
         if m["shard"] != shard_now {
-            let show = |v: &Value| if v.is_null() { "none (the whole campaign)".to_string() } else { format!("{}/{}", v["index"], v["count"]) };
+            let show = |v: &Value| {
+                if v.is_null() {
+                    "none (the whole campaign)".to_string()
+                } else {
+                    format!("{}/{}", v["index"], v["count"])
+                }
+            };
             return Err(RunError::Input(format!(
                 "{}: --resume refused: the directory holds shard {} but this is shard {}",
                 out.display(),
@@ -962,7 +1248,9 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
             return cause;
         }
         let kept = read_finished(out);
-        let saved: Vec<usize> = (0..mine.len()).filter(|k| kept.get(&mine[*k].start) == Some(&mine[*k].end)).collect();
+        let saved: Vec<usize> = (0..mine.len())
+            .filter(|k| kept.get(&mine[*k].start) == Some(&mine[*k].end))
+            .collect();
         RunError::Incomplete {
             cause: Box::new(cause),
             saved_runs: saved.iter().map(|k| sizes[*k]).sum(),
@@ -974,7 +1262,11 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
     let body = || -> Result<Finished, RunError> {
         // Nothing was written up to here.
         std::fs::create_dir_all(out).map_err(write_err(out))?;
-        let _late_lock = if early_lock.is_none() { lock_dir(out)? } else { None };
+        let _late_lock = if early_lock.is_none() {
+            lock_dir(out)?
+        } else {
+            None
+        };
         fsio::remove_stale_temporaries(out);
         let mut manifest = ident.clone();
         manifest["tool"] = json!("adcs-mc");
@@ -983,7 +1275,12 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         manifest["shard"] = shard_now;
         manifest["complete"] = json!(false);
         manifest["total_wall_time_s"] = json!(previous_wall);
-        write_atomic(&manifest_path, serde_json::to_string_pretty(&manifest).expect("json").as_bytes())?;
+        write_atomic(
+            &manifest_path,
+            serde_json::to_string_pretty(&manifest)
+                .expect("json")
+                .as_bytes(),
+        )?;
         for f in FINAL_FILES {
             let p = out.join(f);
             if p.exists() {
@@ -994,7 +1291,12 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
         fsio::remove_stale_temporaries(&cd);
         write_atomic(&out.join("campaign.json"), text.as_bytes())?;
-        write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
+        write_atomic(
+            &out.join("base_scenario.json"),
+            serde_json::to_string_pretty(&c.base)
+                .expect("json")
+                .as_bytes(),
+        )?;
 
         let mut plan = Plan::new(c);
         plan.inject_panic = opts.inject_panic;
@@ -1004,7 +1306,10 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
                 let ch = start..end;
                 if !mine.contains(&ch) {
                     // Only a directory edited by hand can list a chunk of another layout.
-                    eprintln!("warning: {} is not a chunk of this directory's runs; ignored", tables::chunk_path(out, &ch).display());
+                    eprintln!(
+                        "warning: {} is not a chunk of this directory's runs; ignored",
+                        tables::chunk_path(out, &ch).display()
+                    );
                     continue;
                 }
                 match check_chunk(&plan, out, &ch) {
@@ -1018,7 +1323,11 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
                 }
             }
         }
-        let pending: Vec<Range<u64>> = mine.iter().filter(|ch| done.get(&ch.start) != Some(&ch.end)).cloned().collect();
+        let pending: Vec<Range<u64>> = mine
+            .iter()
+            .filter(|ch| done.get(&ch.start) != Some(&ch.end))
+            .cloned()
+            .collect();
         let total_mine: u64 = sizes.iter().sum();
         let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
         let pb = if opts.progress {
@@ -1039,8 +1348,20 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
-            .map_err(|e| RunError::Io { path: "(worker threads)".into(), source: std::io::Error::other(e.to_string()) })?;
-        let result = execute_chunks(&plan, &pending, out, done, &pool, threads, pb.as_ref(), opts.interrupt.as_deref());
+            .map_err(|e| RunError::Io {
+                path: "(worker threads)".into(),
+                source: std::io::Error::other(e.to_string()),
+            })?;
+        let result = execute_chunks(
+            &plan,
+            &pending,
+            out,
+            done,
+            &pool,
+            threads,
+            pb.as_ref(),
+            opts.interrupt.as_deref(),
+        );
         if let Some(pb) = &pb {
             pb.finish_and_clear();
         }
@@ -1049,10 +1370,17 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
         manifest["threads"] = json!(threads);
         manifest["runs_executed"] = json!(to_run);
         manifest["wall_time_s"] = json!(wall);
-        manifest["runs_per_s"] = json!(if wall > 0.0 { to_run as f64 / wall } else { 0.0 });
+        manifest["runs_per_s"] = json!(if wall > 0.0 {
+            to_run as f64 / wall
+        } else {
+            0.0
+        });
         manifest["total_wall_time_s"] = json!(previous_wall + wall);
         manifest["resumed"] = json!(resuming && to_run < total_mine);
-        let partial = opts.shard.filter(|s| s.count > 1).map(|s| format!("shard {}/{}", s.index, s.count));
+        let partial = opts
+            .shard
+            .filter(|s| s.count > 1)
+            .map(|s| format!("shard {}/{}", s.index, s.count));
         let facts = RunFacts {
             campaign_file: campaign_file.to_string(),
             sha256: ident["campaign_sha256"].as_str().unwrap_or("").to_string(),
@@ -1063,7 +1391,14 @@ pub fn run_campaign(c: Campaign, campaign_file: &str, text: &str, out: &Path, op
             partial: partial.clone(),
             machine: machine()["cpu"].as_str().unwrap_or("").to_string(),
         };
-        let mut f = finalize(&plan.campaign, out, &mine, manifest, &facts, partial.is_none())?;
+        let mut f = finalize(
+            &plan.campaign,
+            out,
+            &mine,
+            manifest,
+            &facts,
+            partial.is_none(),
+        )?;
         f.runs_executed = to_run;
         Ok(f)
     };
@@ -1096,7 +1431,12 @@ fn execute_chunks(
 ) -> Result<(), RunError> {
     // The k-th pending run is in the pending chunk `j` with `first[j] <= k < first[j + 1]`
     // (`first`: pending runs before each chunk).
-    let first: Vec<u64> = pending.iter().scan(0, |n, ch| Some(std::mem::replace(n, *n + ch.end - ch.start))).collect();
+    let first: Vec<u64> = pending
+        .iter()
+        .scan(0, |n, ch| {
+            Some(std::mem::replace(n, *n + ch.end - ch.start))
+        })
+        .collect();
     let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
     let run_at = |k: u64| {
         let j = first.partition_point(|f| *f <= k) - 1;
@@ -1125,9 +1465,12 @@ fn execute_chunks(
                             if k >= to_run {
                                 break;
                             }
-                            let runs: Vec<u64> = (k..to_run.min(k + LANES as u64)).map(run_at).collect();
+                            let runs: Vec<u64> =
+                                (k..to_run.min(k + LANES as u64)).map(run_at).collect();
                             if let Some(ms) = test_run_delay_ms() {
-                                std::thread::sleep(std::time::Duration::from_millis(ms * runs.len() as u64));
+                                std::thread::sleep(std::time::Duration::from_millis(
+                                    ms * runs.len() as u64,
+                                ));
                             }
                             let recs = plan.execute_batch(&runs);
                             if runs.into_iter().zip(recs).any(|r| tx.send(r).is_err()) {
@@ -1149,15 +1492,24 @@ fn execute_chunks(
             }
             let j = pending.partition_point(|ch| ch.end <= run);
             let range = &pending[j];
-            let slot = open.entry(j).or_insert_with(|| vec![None; (range.end - range.start) as usize]);
+            let slot = open
+                .entry(j)
+                .or_insert_with(|| vec![None; (range.end - range.start) as usize]);
             slot[(run - range.start) as usize] = Some(rec);
             if slot.iter().all(Option::is_some) {
-                let recs: Vec<RunRecord> = open.remove(&j).expect("open chunk").into_iter().map(|r| r.expect("complete")).collect();
+                let recs: Vec<RunRecord> = open
+                    .remove(&j)
+                    .expect("open chunk")
+                    .into_iter()
+                    .map(|r| r.expect("complete"))
+                    .collect();
                 let cp = tables::chunk_path(out, range);
-                let written = tables::write_chunk(out, range, &plan.columns, &recs).map_err(table_write_err(&cp)).and_then(|_| {
-                    done.insert(range.start, range.end);
-                    write_finished(out, &done)
-                });
+                let written = tables::write_chunk(out, range, &plan.columns, &recs)
+                    .map_err(table_write_err(&cp))
+                    .and_then(|_| {
+                        done.insert(range.start, range.end);
+                        write_finished(out, &done)
+                    });
                 if let Err(e) = written {
                     result = Err(e);
                     stop.store(true, Ordering::Relaxed);
@@ -1171,26 +1523,43 @@ fn execute_chunks(
     result?;
     let sig = signalled();
     if sig != 0 && received < to_run {
-        return Err(RunError::Interrupted { signal: signal_name(sig), number: sig as i32 });
+        return Err(RunError::Interrupted {
+            signal: signal_name(sig),
+            number: sig as i32,
+        });
     }
     Ok(())
 }
 
 /// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
 /// `summary.parquet`, `robustness.md` and the final `manifest.json`.
-fn finalize(c: &Campaign, out: &Path, chunks: &[Range<u64>], mut manifest: Value, facts: &RunFacts, evaluate: bool) -> Result<Finished, RunError> {
-    let files: Vec<PathBuf> = chunks.iter().map(|ch| tables::chunk_path(out, ch)).collect();
+fn finalize(
+    c: &Campaign,
+    out: &Path,
+    chunks: &[Range<u64>],
+    mut manifest: Value,
+    facts: &RunFacts,
+    evaluate: bool,
+) -> Result<Finished, RunError> {
+    let files: Vec<PathBuf> = chunks
+        .iter()
+        .map(|ch| tables::chunk_path(out, ch))
+        .collect();
     let mut accs = summary::new_accs(c);
     let runs_path = out.join("runs.parquet");
     let rows = if files.is_empty() {
         // A shard with no run (more shards than runs): its table has the columns and
         // no rows, so that every task of a job array ends the same way.
-        let mut df = tables::frame(&tables::run_columns(&c.input_columns()), &[]).map_err(summary::table_err(&runs_path))?;
+        let mut df = tables::frame(&tables::run_columns(&c.input_columns()), &[])
+            .map_err(summary::table_err(&runs_path))?;
         tables::write_parquet_atomic(&mut df, &runs_path).map_err(table_write_err(&runs_path))?;
         0
     } else {
         tables::assemble(&files, &runs_path, |df| {
-            summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars { path: runs_path.display().to_string(), source })
+            summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars {
+                path: runs_path.display().to_string(),
+                source,
+            })
         })
         .map_err(table_write_err(&runs_path))?
     };
@@ -1213,8 +1582,11 @@ fn finalize(c: &Campaign, out: &Path, chunks: &[Range<u64>], mut manifest: Value
     manifest["results"] = json!({
         "runs": rows, "passes": passes, "failures": rows - passes, "ok": ok, "diverged": div, "errors": err,
     });
-    manifest["interval"] = json!("Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction");
-    manifest["quantiles"] = json!("type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time");
+    manifest["interval"] =
+        json!("Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction");
+    manifest["quantiles"] = json!(
+        "type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time"
+    );
     manifest["requirement"] = match (&c.requirement, &verdict) {
         (None, _) => Value::Null,
         (Some(r), v) => json!({
@@ -1231,23 +1603,41 @@ fn finalize(c: &Campaign, out: &Path, chunks: &[Range<u64>], mut manifest: Value
         "runs": "runs.parquet", "summary": "summary.parquet", "table": "robustness.md",
         "campaign": "campaign.json", "base_scenario": "base_scenario.json", "chunks": "chunks/",
     });
-    write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest).expect("json").as_bytes())?;
-    Ok(Finished { points, verdict, manifest, runs_executed: 0, robustness_md: md })
+    write_atomic(
+        &out.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest)
+            .expect("json")
+            .as_bytes(),
+    )?;
+    Ok(Finished {
+        points,
+        verdict,
+        manifest,
+        runs_executed: 0,
+        robustness_md: md,
+    })
 }
 
 /// A campaign rebuilt from the copy stored in a results directory.
 pub fn load_from_dir(dir: &Path) -> Result<(Campaign, String, Value), RunError> {
     let mp = dir.join("manifest.json");
     if !mp.exists() {
-        return Err(RunError::Input(format!("{}: no manifest.json; not a campaign output directory", dir.display())));
+        return Err(RunError::Input(format!(
+            "{}: no manifest.json; not a campaign output directory",
+            dir.display()
+        )));
     }
     let manifest = read_json(&mp)?;
     let cp = dir.join("campaign.json");
     let text = std::fs::read_to_string(&cp).map_err(io_err(&cp))?;
     let base = read_json(&dir.join("base_scenario.json"))?;
     let name = manifest["name"].as_str().unwrap_or("campaign").to_string();
-    let c = Campaign::from_json_str(&text, dir, &name, Some(&base))
-        .map_err(|source| RunError::Spec { path: cp.display().to_string(), source })?;
+    let c = Campaign::from_json_str(&text, dir, &name, Some(&base)).map_err(|source| {
+        RunError::Spec {
+            path: cp.display().to_string(),
+            source,
+        }
+    })?;
     Ok((c, text, manifest))
 }
 
@@ -1265,10 +1655,17 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     let mut parts = Vec::new();
     let mut given: Vec<GivenShard> = Vec::new();
     for s in shards {
-        let m = read_json(&s.join("manifest.json"))
-            .map_err(|_| RunError::Input(format!("{}: no readable manifest.json; not a campaign output directory", s.display())))?;
+        let m = read_json(&s.join("manifest.json")).map_err(|_| {
+            RunError::Input(format!(
+                "{}: no readable manifest.json; not a campaign output directory",
+                s.display()
+            ))
+        })?;
         if IDENTITY_KEYS.iter().any(|k| m[*k] != first[*k]) {
-            let (l0, l1) = (format!("in {}", s.display()), format!("in {}", shards[0].display()));
+            let (l0, l1) = (
+                format!("in {}", s.display()),
+                format!("in {}", shards[0].display()),
+            );
             let diffs = identity_differences(s, &m, &first, &text, &c.base, (&l0, &l1));
             return Err(RunError::Input(format!(
                 "{}: a different campaign from {}; shards of one campaign must share campaign file, base scenario, seed, tool version and chunk size:\n  - {}",
@@ -1290,10 +1687,16 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         }
         given.push(GivenShard {
             dir: s.clone(),
-            shard: m["shard"]["index"].as_u64().zip(m["shard"]["count"].as_u64()).map(|(index, count)| Shard { index, count }),
+            shard: m["shard"]["index"]
+                .as_u64()
+                .zip(m["shard"]["count"].as_u64())
+                .map(|(index, count)| Shard { index, count }),
             complete: m["complete"] == json!(true),
             finished: finished.len() as u64,
-            campaign_file: m["campaign_file"].as_str().unwrap_or("CAMPAIGN.json").to_string(),
+            campaign_file: m["campaign_file"]
+                .as_str()
+                .unwrap_or("CAMPAIGN.json")
+                .to_string(),
         });
         let w = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
         wall_sum += w;
@@ -1343,9 +1746,18 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     }
     let cd = tables::chunks_dir(out);
     std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
-    let _late_lock = if early_lock.is_none() { lock_dir(out)? } else { None };
+    let _late_lock = if early_lock.is_none() {
+        lock_dir(out)?
+    } else {
+        None
+    };
     write_atomic(&out.join("campaign.json"), text.as_bytes())?;
-    write_atomic(&out.join("base_scenario.json"), serde_json::to_string_pretty(&c.base).expect("json").as_bytes())?;
+    write_atomic(
+        &out.join("base_scenario.json"),
+        serde_json::to_string_pretty(&c.base)
+            .expect("json")
+            .as_bytes(),
+    )?;
     for (start, (end, dir)) in &owner {
         let src = tables::chunk_path(dir, &(*start..*end));
         let dst = tables::chunk_path(out, &(*start..*end));
@@ -1364,10 +1776,17 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     manifest["wall_time_s"] = json!(wall_max);
     manifest["total_wall_time_s"] = json!(wall_sum);
     manifest["runs_executed"] = json!(0);
-    manifest["runs_per_s"] = json!(if wall_sum > 0.0 { c.total_runs() as f64 / wall_sum } else { 0.0 });
+    manifest["runs_per_s"] = json!(if wall_sum > 0.0 {
+        c.total_runs() as f64 / wall_sum
+    } else {
+        0.0
+    });
     let facts = RunFacts {
         campaign_file: first["campaign_file"].as_str().unwrap_or("").to_string(),
-        sha256: manifest["campaign_sha256"].as_str().unwrap_or("").to_string(),
+        sha256: manifest["campaign_sha256"]
+            .as_str()
+            .unwrap_or("")
+            .to_string(),
         tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
         threads: threads_max as usize,
         wall_time_s: wall_sum,
@@ -1395,29 +1814,62 @@ struct GivenShard {
 /// `cs`), naming each shard that is unfinished and, when the given shards are all K/N of
 /// one N, each shard that is missing; None if every run is there and every shard's run
 /// completed.
-fn unfinished_shards(total: u64, cs: u64, missing: &[Range<u64>], given: &[GivenShard]) -> Option<String> {
+fn unfinished_shards(
+    total: u64,
+    cs: u64,
+    missing: &[Range<u64>],
+    given: &[GivenShard],
+) -> Option<String> {
     let mut lines = Vec::new();
     for g in given.iter().filter(|g| !g.complete) {
         let what = match g.shard {
             Some(s) => {
                 let r = s.runs(total);
                 let mine = (r.end - r.start).div_ceil(cs);
-                format!("shard {}/{} ({}) is unfinished: {} of {mine} chunks done", s.index, s.count, g.dir.display(), g.finished)
+                format!(
+                    "shard {}/{} ({}) is unfinished: {} of {mine} chunks done",
+                    s.index,
+                    s.count,
+                    g.dir.display(),
+                    g.finished
+                )
             }
-            None => format!("{} is unfinished: {} of {} chunks done", g.dir.display(), g.finished, total.div_ceil(cs)),
+            None => format!(
+                "{} is unfinished: {} of {} chunks done",
+                g.dir.display(),
+                g.finished,
+                total.div_ceil(cs)
+            ),
         };
-        let shard_arg = g.shard.map(|s| format!(" --shard {}/{}", s.index, s.count)).unwrap_or_default();
-        lines.push(format!("{what}; resume it: adcs-mc run {}{shard_arg} --out {} --resume", g.campaign_file, g.dir.display()));
+        let shard_arg = g
+            .shard
+            .map(|s| format!(" --shard {}/{}", s.index, s.count))
+            .unwrap_or_default();
+        lines.push(format!(
+            "{what}; resume it: adcs-mc run {}{shard_arg} --out {} --resume",
+            g.campaign_file,
+            g.dir.display()
+        ));
     }
     let counts: BTreeSet<Option<u64>> = given.iter().map(|g| g.shard.map(|s| s.count)).collect();
     if let (1, Some(Some(n))) = (counts.len(), counts.first()) {
-        let present: BTreeSet<u64> = given.iter().filter_map(|g| g.shard.map(|s| s.index)).collect();
+        let present: BTreeSet<u64> = given
+            .iter()
+            .filter_map(|g| g.shard.map(|s| s.index))
+            .collect();
         for k in (1..=*n).filter(|k| !present.contains(k)) {
-            let r = Shard { index: k, count: *n }.runs(total);
+            let r = Shard {
+                index: k,
+                count: *n,
+            }
+            .runs(total);
             if r.is_empty() || !missing.iter().any(|m| m.start < r.end && r.start < m.end) {
                 continue;
             }
-            let file = given.first().map(|g| g.campaign_file.as_str()).unwrap_or("CAMPAIGN.json");
+            let file = given
+                .first()
+                .map(|g| g.campaign_file.as_str())
+                .unwrap_or("CAMPAIGN.json");
             lines.push(format!(
                 "shard {k}/{n} is missing: no directory given for it ({}); run it: adcs-mc run {file} --shard {k}/{n} --out DIR",
                 show_runs(&r)
@@ -1431,10 +1883,16 @@ fn unfinished_shards(total: u64, cs: u64, missing: &[Range<u64>], given: &[Given
     if !missing.is_empty() {
         let count: u64 = missing.iter().map(|m| m.end - m.start).sum();
         let list: Vec<String> = missing.iter().take(10).map(show_runs).collect();
-        head += &format!(" ({count} of {total} runs are missing: {}{})", list.join(", "), if missing.len() > 10 { ", ..." } else { "" });
+        head += &format!(
+            " ({count} of {total} runs are missing: {}{})",
+            list.join(", "),
+            if missing.len() > 10 { ", ..." } else { "" }
+        );
     }
     if lines.is_empty() {
-        lines.push("give the directories of all the shards (adcs-mc run --shard K/N), finished".into());
+        lines.push(
+            "give the directories of all the shards (adcs-mc run --shard K/N), finished".into(),
+        );
     }
     Some(format!("{head}:\n  - {}", lines.join("\n  - ")))
 }
@@ -1454,7 +1912,10 @@ pub struct Rerun {
 pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     let (c, _, _) = load_from_dir(dir)?;
     if run_id >= c.total_runs() {
-        return Err(RunError::Input(format!("run {run_id}: the campaign has runs 0 to {}", c.total_runs() - 1)));
+        return Err(RunError::Input(format!(
+            "run {run_id}: the campaign has runs 0 to {}",
+            c.total_runs() - 1
+        )));
     }
     let plan = Plan::new(c);
     let mut tr = Trajectory::default();
@@ -1467,13 +1928,24 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     let fresh = tables::frame(&plan.columns, &[record.cells()]).map_err(summary::table_err(dir))?;
     let comparison = stored_row(dir, run_id).and_then(|row| match row {
         Some(row) => Ok(tables::frames_identical(&row, &fresh).err()),
-        None => Err(format!("run {run_id} is not in {} (not run yet?)", dir.display())),
+        None => Err(format!(
+            "run {run_id} is not in {} (not run yet?)",
+            dir.display()
+        )),
     });
-    Ok(Rerun { record, trajectory: tr, comparison })
+    Ok(Rerun {
+        record,
+        trajectory: tr,
+        comparison,
+    })
 }
 
 fn stored_row(dir: &Path, run_id: u64) -> Result<Option<polars::prelude::DataFrame>, String> {
-    let chunk = read_finished(dir).range(..=run_id).next_back().filter(|(_, e)| run_id < **e).map(|(s, e)| *s..*e);
+    let chunk = read_finished(dir)
+        .range(..=run_id)
+        .next_back()
+        .filter(|(_, e)| run_id < **e)
+        .map(|(s, e)| *s..*e);
     let df = if let Some(ch) = chunk {
         let p = tables::chunk_path(dir, &ch);
         read_frame(&p).map_err(|e| e.to_string())?
@@ -1485,7 +1957,10 @@ fn stored_row(dir: &Path, run_id: u64) -> Result<Option<polars::prelude::DataFra
         read_frame(&rp).map_err(|e| e.to_string())?
     };
     let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
-    Ok(ids.iter().position(|i| *i == run_id).map(|k| df.slice(k as i64, 1)))
+    Ok(ids
+        .iter()
+        .position(|i| *i == run_id)
+        .map(|k| df.slice(k as i64, 1)))
 }
 
 #[cfg(test)]
@@ -1498,12 +1973,27 @@ mod tests {
         // totals near u64::MAX where total * K overflows u64.
         let big = [u64::MAX, u64::MAX - 1, 1 << 63, 10_000_000_007];
         for total in (0..=130u64).chain(big) {
-            let ns: Vec<u64> = if total > 130 { vec![1, 2, 3, 7, 1000, u64::MAX] } else { (1..=total + 6).collect() };
+            let ns: Vec<u64> = if total > 130 {
+                vec![1, 2, 3, 7, 1000, u64::MAX]
+            } else {
+                (1..=total + 6).collect()
+            };
             for n in ns {
                 let parts: Vec<Range<u64>> = if n > 10_000 {
-                    [1, 2, n / 2, n - 1, n].iter().map(|k| Shard { index: *k, count: n }.runs(total)).collect()
+                    [1, 2, n / 2, n - 1, n]
+                        .iter()
+                        .map(|k| {
+                            Shard {
+                                index: *k,
+                                count: n,
+                            }
+                            .runs(total)
+                        })
+                        .collect()
                 } else {
-                    (1..=n).map(|k| Shard { index: k, count: n }.runs(total)).collect()
+                    (1..=n)
+                        .map(|k| Shard { index: k, count: n }.runs(total))
+                        .collect()
                 };
                 // Disjoint and complete: shard 1 starts at 0, each starts where the
                 // previous ended, the last ends at `total` (checked when every shard is
@@ -1518,11 +2008,17 @@ mod tests {
                 // Balanced to within one run: every size is floor(total/N) or one more.
                 for p in &parts {
                     let len = p.end - p.start;
-                    assert!(len == total / n || len == total / n + 1, "total {total}, N {n}: {p:?}");
+                    assert!(
+                        len == total / n || len == total / n + 1,
+                        "total {total}, N {n}: {p:?}"
+                    );
                 }
                 // More shards than runs: exactly N - total empty shards.
                 if n > total && n <= 10_000 {
-                    assert_eq!(parts.iter().filter(|p| p.is_empty()).count() as u64, n - total);
+                    assert_eq!(
+                        parts.iter().filter(|p| p.is_empty()).count() as u64,
+                        n - total
+                    );
                 }
             }
         }
@@ -1544,7 +2040,11 @@ mod tests {
                 let s = Shard { index: k, count: n };
                 let r = s.runs(69);
                 let chunks = layout(&c, Some(s));
-                assert_eq!(chunks.len() as u64, (r.end - r.start).div_ceil(4), "N {n} K {k}");
+                assert_eq!(
+                    chunks.len() as u64,
+                    (r.end - r.start).div_ceil(4),
+                    "N {n} K {k}"
+                );
                 for ch in &chunks {
                     assert_eq!(ch.start, at, "N {n} K {k}: {chunks:?}");
                     assert!(ch.end > ch.start && ch.end - ch.start <= 4);
@@ -1558,7 +2058,10 @@ mod tests {
 
     #[test]
     fn chunk_files_are_named_by_their_runs() {
-        assert_eq!(tables::chunk_path(Path::new("o"), &(16..24)), Path::new("o/chunks/chunk-000000016-000000023.parquet"));
+        assert_eq!(
+            tables::chunk_path(Path::new("o"), &(16..24)),
+            Path::new("o/chunks/chunk-000000016-000000023.parquet")
+        );
         assert_eq!(show_runs(&(16..24)), "runs 16-23");
         assert_eq!(show_runs_verb(&(7..8)), "run 7 is");
     }
@@ -1586,17 +2089,36 @@ mod tests {
     fn merge_names_the_missing_and_unfinished_shards() {
         // 32 runs in chunks of 4, 4 shards of 8 runs (2 chunks): shard 2 killed after one
         // chunk (runs 12-15 missing), shard 4 never started (runs 24-31 missing).
-        let g = vec![given(1, 4, true, 2), given(2, 4, false, 1), given(3, 4, true, 2)];
+        let g = vec![
+            given(1, 4, true, 2),
+            given(2, 4, false, 1),
+            given(3, 4, true, 2),
+        ];
         let e = unfinished_shards(32, 4, &[12..16, 24..32], &g).unwrap();
-        assert!(e.contains("12 of 32 runs are missing: runs 12-15, runs 24-31"), "{e}");
-        assert!(e.contains("shard 2/4 (out/shards/2) is unfinished: 1 of 2 chunks done"), "{e}");
-        assert!(e.contains("adcs-mc run c.json --shard 2/4 --out out/shards/2 --resume"), "{e}");
-        assert!(e.contains("shard 4/4 is missing: no directory given for it (runs 24-31)"), "{e}");
+        assert!(
+            e.contains("12 of 32 runs are missing: runs 12-15, runs 24-31"),
+            "{e}"
+        );
+        assert!(
+            e.contains("shard 2/4 (out/shards/2) is unfinished: 1 of 2 chunks done"),
+            "{e}"
+        );
+        assert!(
+            e.contains("adcs-mc run c.json --shard 2/4 --out out/shards/2 --resume"),
+            "{e}"
+        );
+        assert!(
+            e.contains("shard 4/4 is missing: no directory given for it (runs 24-31)"),
+            "{e}"
+        );
         assert!(!e.contains("shard 1/4") && !e.contains("shard 3/4"), "{e}");
         // Every run there, but one shard's run never completed (killed while finishing).
         let g = vec![given(1, 2, true, 1), given(2, 2, false, 1)];
         let e = unfinished_shards(8, 4, &[], &g).unwrap();
-        assert!(e.contains("shard 2/2 (out/shards/2) is unfinished: 1 of 1 chunks done"), "{e}");
+        assert!(
+            e.contains("shard 2/2 (out/shards/2) is unfinished: 1 of 1 chunks done"),
+            "{e}"
+        );
         assert!(!e.contains("missing"), "{e}");
         // All done.
         let g = vec![given(2, 2, true, 1), given(1, 2, true, 1)];
@@ -1610,7 +2132,10 @@ mod tests {
         // an empty shard is never reported missing.
         let g = vec![given(4, 4, true, 1)];
         let e = unfinished_shards(2, 4, &[0..1], &g).unwrap();
-        assert!(e.contains("shard 2/4 is missing: no directory given for it (run 0)"), "{e}");
+        assert!(
+            e.contains("shard 2/4 is missing: no directory given for it (run 0)"),
+            "{e}"
+        );
         assert!(!e.contains("shard 1/4") && !e.contains("shard 3/4"), "{e}");
     }
 }

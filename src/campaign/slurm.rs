@@ -15,7 +15,7 @@
 //! were written for, so an edited campaign fails the task at once instead of running a
 //! shard of another campaign.
 
-use crate::campaign::runner::{sha256_hex, RunError, Shard, TOOL_VERSION};
+use crate::campaign::runner::{RunError, Shard, TOOL_VERSION, sha256_hex};
 use crate::campaign::spec::Campaign;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -54,12 +54,18 @@ fn input(msg: String) -> RunError {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io { path: path.display().to_string(), source }
+    move |source| RunError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// `s` as one word for bash (single quotes, `'` as `'\''`).
 pub fn shell_quote(s: &str) -> String {
-    if !s.is_empty() && s.bytes().all(|b| b.is_ascii_alphanumeric() || b"/._-+=:,@%".contains(&b)) {
+    if !s.is_empty()
+        && s.bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b"/._-+=:,@%".contains(&b))
+    {
         return s.to_string();
     }
     format!("'{}'", s.replace('\'', r"'\''"))
@@ -68,8 +74,12 @@ pub fn shell_quote(s: &str) -> String {
 /// A path as it can stand in an `#SBATCH` line (which sbatch reads without a shell):
 /// no whitespace, quotes or backslashes; `%` doubled (sbatch's file name patterns).
 fn sbatch_path(p: &Path, what: &str) -> Result<String, RunError> {
-    let s = p.to_str().ok_or_else(|| input(format!("{what} {}: not valid UTF-8", p.display())))?;
-    if s.chars().any(|c| c.is_whitespace() || c.is_control() || "'\"\\".contains(c)) {
+    let s = p
+        .to_str()
+        .ok_or_else(|| input(format!("{what} {}: not valid UTF-8", p.display())))?;
+    if s.chars()
+        .any(|c| c.is_whitespace() || c.is_control() || "'\"\\".contains(c))
+    {
         return Err(input(format!(
             "{what} {s}: Slurm's #SBATCH lines cannot carry a path with spaces, quotes or backslashes; choose another --out"
         )));
@@ -79,8 +89,14 @@ fn sbatch_path(p: &Path, what: &str) -> Result<String, RunError> {
 
 /// A value of an `#SBATCH` option given by the user: one word.
 fn sbatch_word(v: &str, what: &str) -> Result<String, RunError> {
-    if v.is_empty() || v.chars().any(|c| c.is_whitespace() || c.is_control() || "'\"\\#".contains(c)) {
-        return Err(input(format!("--{what} {v:?}: expected one word, as sbatch takes it (e.g. --{what} {})", if what == "time" { "1:00:00" } else { "batch" })));
+    if v.is_empty()
+        || v.chars()
+            .any(|c| c.is_whitespace() || c.is_control() || "'\"\\#".contains(c))
+    {
+        return Err(input(format!(
+            "--{what} {v:?}: expected one word, as sbatch takes it (e.g. --{what} {})",
+            if what == "time" { "1:00:00" } else { "batch" }
+        )));
     }
     Ok(v.to_string())
 }
@@ -104,10 +120,15 @@ pub fn parse_tasks(s: &str, n: u64) -> Result<String, String> {
             Some((a, b)) => (a.trim(), b.trim()),
             None => (part, part),
         };
-        let num = |x: &str| x.parse::<u64>().map_err(|_| format!("--tasks {s}: {part:?} is not a task number or a range A-B"));
+        let num = |x: &str| {
+            x.parse::<u64>()
+                .map_err(|_| format!("--tasks {s}: {part:?} is not a task number or a range A-B"))
+        };
         let (a, b) = (num(a)?, num(b)?);
         if a == 0 || b > n || a > b {
-            return Err(format!("--tasks {s}: tasks are numbered 1 to {n} (the shards)"));
+            return Err(format!(
+                "--tasks {s}: tasks are numbered 1 to {n} (the shards)"
+            ));
         }
         picked.extend(a..=b);
     }
@@ -120,7 +141,11 @@ pub fn parse_tasks(s: &str, n: u64) -> Result<String, String> {
         while j + 1 < v.len() && v[j + 1] == v[j] + 1 {
             j += 1;
         }
-        out.push(if i == j { v[i].to_string() } else { format!("{}-{}", v[i], v[j]) });
+        out.push(if i == j {
+            v[i].to_string()
+        } else {
+            format!("{}-{}", v[i], v[j])
+        });
         i = j + 1;
     }
     Ok(out.join(","))
@@ -146,7 +171,10 @@ pub fn parse_job_id(stdout: &str) -> Result<u64, String> {
 
 /// The header lines common to both scripts.
 fn common_sbatch(o: &SlurmOptions) -> Result<String, RunError> {
-    let mut s = format!("#SBATCH --ntasks=1\n#SBATCH --cpus-per-task={}\n", o.cpus_per_task);
+    let mut s = format!(
+        "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task={}\n",
+        o.cpus_per_task
+    );
     if let Some(p) = &o.partition {
         s += &format!("#SBATCH --partition={}\n", sbatch_word(p, "partition")?);
     }
@@ -157,15 +185,27 @@ fn common_sbatch(o: &SlurmOptions) -> Result<String, RunError> {
 }
 
 /// The job-array script: task K runs shard K/N into `out/shards/K`, resuming it.
-pub fn array_script(bin: &Path, campaign: &Path, sha256: &str, c: &Campaign, out: &Path, o: &SlurmOptions) -> Result<String, RunError> {
+pub fn array_script(
+    bin: &Path,
+    campaign: &Path,
+    sha256: &str,
+    c: &Campaign,
+    out: &Path,
+    o: &SlurmOptions,
+) -> Result<String, RunError> {
     let n = o.shards;
-    let log = format!("{}/task-%a-job-%A.out", sbatch_path(&out.join("slurm").join("logs"), "--out")?);
+    let log = format!(
+        "{}/task-%a-job-%A.out",
+        sbatch_path(&out.join("slurm").join("logs"), "--out")?
+    );
     let shards = out.join("shards");
     let per = |k: u64| {
         let r = Shard { index: k, count: n }.runs(c.total_runs());
         r.end - r.start
     };
-    let (lo, hi) = (1..=n).map(per).fold((u64::MAX, 0), |(lo, hi), r| (lo.min(r), hi.max(r)));
+    let (lo, hi) = (1..=n)
+        .map(per)
+        .fold((u64::MAX, 0), |(lo, hi), r| (lo.min(r), hi.max(r)));
     let q = |p: &Path| shell_quote(&p.display().to_string());
     Ok(format!(
         r#"#!/bin/bash
@@ -196,7 +236,11 @@ exec {bin} run "$CAMPAIGN" --shard "$K/{n}" --out {shards}/"$K" --threads {cpus}
         version = TOOL_VERSION,
         total = c.total_runs(),
         cs = c.chunk_size,
-        per_task = if lo == hi { format!("{lo} runs") } else { format!("{lo} to {hi} runs") },
+        per_task = if lo == hi {
+            format!("{lo} runs")
+        } else {
+            format!("{lo} to {hi} runs")
+        },
         shards_dir = shards.display(),
         array_path = out.join("slurm").join("campaign.sbatch").display(),
         merge_path = out.join("slurm").join("merge.sbatch").display(),
@@ -211,11 +255,22 @@ exec {bin} run "$CAMPAIGN" --shard "$K/{n}" --out {shards}/"$K" --threads {cpus}
 }
 
 /// The merge script: merges every shard directory into `out`.
-pub fn merge_script(bin: &Path, c: &Campaign, out: &Path, o: &SlurmOptions) -> Result<String, RunError> {
-    let log = format!("{}/merge-job-%j.out", sbatch_path(&out.join("slurm").join("logs"), "--out")?);
+pub fn merge_script(
+    bin: &Path,
+    c: &Campaign,
+    out: &Path,
+    o: &SlurmOptions,
+) -> Result<String, RunError> {
+    let log = format!(
+        "{}/merge-job-%j.out",
+        sbatch_path(&out.join("slurm").join("logs"), "--out")?
+    );
     let q = |p: &Path| shell_quote(&p.display().to_string());
     // The merge itself is light: one CPU whatever the tasks have.
-    let one = SlurmOptions { cpus_per_task: 1, ..o.clone() };
+    let one = SlurmOptions {
+        cpus_per_task: 1,
+        ..o.clone()
+    };
     Ok(format!(
         r#"#!/bin/bash
 # Merge of the {n} shards of adcs-mc campaign "{name}", written by `adcs-mc slurm` (adcs-mc {version}).
@@ -246,13 +301,30 @@ exec {bin} merge "${{shards[@]}}" --out {out} --force
 
 /// A job name from a campaign name: letters, digits, `_`, `-`, `.`.
 fn job_name(name: &str) -> String {
-    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || "_-.".contains(c) { c } else { '_' }).take(40).collect();
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "_-.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(40)
+        .collect();
     if s.is_empty() { "campaign".into() } else { s }
 }
 
 /// Writes `DIR/slurm/campaign.sbatch` and `DIR/slurm/merge.sbatch` for the campaign in
 /// `campaign_file` (text `text`, parsed `c`), run by the binary `bin`.
-pub fn write_scripts(bin: &Path, campaign_file: &Path, text: &str, c: &Campaign, out: &Path, o: &SlurmOptions) -> Result<Scripts, RunError> {
+pub fn write_scripts(
+    bin: &Path,
+    campaign_file: &Path,
+    text: &str,
+    c: &Campaign,
+    out: &Path,
+    o: &SlurmOptions,
+) -> Result<Scripts, RunError> {
     if o.shards == 0 {
         return Err(input("--shards 0: expected at least 1".into()));
     }
@@ -263,7 +335,10 @@ pub fn write_scripts(bin: &Path, campaign_file: &Path, text: &str, c: &Campaign,
     let campaign = absolute(campaign_file)?;
     let out = absolute(out)?;
     if out.is_file() {
-        return Err(input(format!("--out {}: is a file; --out names a directory", out.display())));
+        return Err(input(format!(
+            "--out {}: is a file; --out names a directory",
+            out.display()
+        )));
     }
     let sha = sha256_hex(text.as_bytes());
     let array = array_script(&bin, &campaign, &sha, c, &out, o)?;
@@ -274,13 +349,18 @@ pub fn write_scripts(bin: &Path, campaign_file: &Path, text: &str, c: &Campaign,
     std::fs::create_dir_all(&logs).map_err(io_err(&logs))?;
     let shards = out.join("shards");
     std::fs::create_dir_all(&shards).map_err(io_err(&shards))?;
-    let paths = Scripts { array: dir.join("campaign.sbatch"), merge: dir.join("merge.sbatch"), logs };
+    let paths = Scripts {
+        array: dir.join("campaign.sbatch"),
+        merge: dir.join("merge.sbatch"),
+        logs,
+    };
     for (p, body) in [(&paths.array, array), (&paths.merge, merge)] {
         std::fs::write(p, body).map_err(io_err(p))?;
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o755)).map_err(io_err(p))?;
+            std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o755))
+                .map_err(io_err(p))?;
         }
     }
     Ok(paths)
@@ -288,10 +368,22 @@ pub fn write_scripts(bin: &Path, campaign_file: &Path, text: &str, c: &Campaign,
 
 /// Runs `sbatch --parsable ARGS SCRIPT` and returns the job id.
 fn sbatch(sbatch: &str, args: &[String], script: &Path) -> Result<u64, RunError> {
-    let out = Command::new(sbatch).arg("--parsable").args(args).arg(script).output().map_err(|e| {
-        let hint = if e.kind() == std::io::ErrorKind::NotFound { " (is Slurm's sbatch on PATH? this must run where jobs are submitted)" } else { "" };
-        RunError::Io { path: format!("{sbatch}{hint}"), source: e }
-    })?;
+    let out = Command::new(sbatch)
+        .arg("--parsable")
+        .args(args)
+        .arg(script)
+        .output()
+        .map_err(|e| {
+            let hint = if e.kind() == std::io::ErrorKind::NotFound {
+                " (is Slurm's sbatch on PATH? this must run where jobs are submitted)"
+            } else {
+                ""
+            };
+            RunError::Io {
+                path: format!("{sbatch}{hint}"),
+                source: e,
+            }
+        })?;
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() {
@@ -300,24 +392,47 @@ fn sbatch(sbatch: &str, args: &[String], script: &Path) -> Result<u64, RunError>
             source: std::io::Error::other(format!("{}: {}", out.status, stderr.trim())),
         });
     }
-    parse_job_id(&stdout).map_err(|e| RunError::Io { path: sbatch.to_string(), source: std::io::Error::other(e) })
+    parse_job_id(&stdout).map_err(|e| RunError::Io {
+        path: sbatch.to_string(),
+        source: std::io::Error::other(e),
+    })
 }
 
 /// Submits the array (all its tasks, or the `tasks` list for a resubmission) and a merge
 /// job that runs after every submitted task has ended, whatever its state.
-pub fn submit(scripts: &Scripts, shards: u64, tasks: Option<&str>, sbatch_program: &str) -> Result<Submitted, RunError> {
+pub fn submit(
+    scripts: &Scripts,
+    shards: u64,
+    tasks: Option<&str>,
+    sbatch_program: &str,
+) -> Result<Submitted, RunError> {
     let tasks = match tasks {
         Some(t) => parse_tasks(t, shards).map_err(input)?,
         None => format!("1-{shards}"),
     };
-    let array_job = sbatch(sbatch_program, &[format!("--array={tasks}")], &scripts.array)?;
-    let merge_job = sbatch(sbatch_program, &[format!("--dependency=afterany:{array_job}")], &scripts.merge)?;
-    Ok(Submitted { array_job, merge_job, tasks })
+    let array_job = sbatch(
+        sbatch_program,
+        &[format!("--array={tasks}")],
+        &scripts.array,
+    )?;
+    let merge_job = sbatch(
+        sbatch_program,
+        &[format!("--dependency=afterany:{array_job}")],
+        &scripts.merge,
+    )?;
+    Ok(Submitted {
+        array_job,
+        merge_job,
+        tasks,
+    })
 }
 
 /// The `sbatch` to call: `$ADCS_MC_SBATCH` if set, else `sbatch` from PATH.
 pub fn sbatch_program() -> String {
-    std::env::var("ADCS_MC_SBATCH").ok().filter(|s| !s.is_empty()).unwrap_or_else(|| "sbatch".into())
+    std::env::var("ADCS_MC_SBATCH")
+        .ok()
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "sbatch".into())
 }
 
 #[cfg(test)]
@@ -350,7 +465,10 @@ mod tests {
         assert_eq!(shell_quote("/a b/it's"), r"'/a b/it'\''s'");
         assert_eq!(shell_quote(""), "''");
         assert!(sbatch_path(Path::new("/x y"), "--out").is_err());
-        assert_eq!(sbatch_path(Path::new("/x/100%"), "--out").unwrap(), "/x/100%%");
+        assert_eq!(
+            sbatch_path(Path::new("/x/100%"), "--out").unwrap(),
+            "/x/100%%"
+        );
         assert!(sbatch_word("1:00:00", "time").is_ok());
         assert!(sbatch_word("1 day", "time").is_err());
         assert_eq!(job_name("ci gate/1"), "ci_gate_1");

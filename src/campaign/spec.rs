@@ -28,7 +28,7 @@
 
 use crate::campaign::dispersion::{InertiaDispersion, PrincipalFrame, Scalar};
 use crate::campaign::tables::{ColType, ColumnDef};
-use crate::sim::scenario::{self, closest, Scenario, ScenarioError};
+use crate::sim::scenario::{self, Scenario, ScenarioError, closest};
 use serde_json::{Map, Value};
 use std::path::Path;
 
@@ -37,7 +37,10 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
     #[error("{path}: {source}")]
-    Read { path: String, source: std::io::Error },
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{message}")]
     Json { message: String },
     #[error("{path}: unknown field{hint}")]
@@ -45,15 +48,27 @@ pub enum SpecError {
     #[error("{path}: missing ({expected})")]
     Missing { path: String, expected: String },
     #[error("{path} = {value}: expected {expected}")]
-    Invalid { path: String, value: String, expected: String },
+    Invalid {
+        path: String,
+        value: String,
+        expected: String,
+    },
     #[error("{path} = \"{field}\": unknown scenario field{hint}")]
-    UnknownScenarioField { path: String, field: String, hint: String },
+    UnknownScenarioField {
+        path: String,
+        field: String,
+        hint: String,
+    },
     #[error("{path}: {source}")]
     Scenario { path: String, source: ScenarioError },
 }
 
 fn invalid(path: &str, value: impl std::fmt::Display, expected: impl Into<String>) -> SpecError {
-    SpecError::Invalid { path: path.to_string(), value: value.to_string(), expected: expected.into() }
+    SpecError::Invalid {
+        path: path.to_string(),
+        value: value.to_string(),
+        expected: expected.into(),
+    }
 }
 
 /// The known key closest to `k`: [`closest`] (edit distance), else the only known key
@@ -77,18 +92,30 @@ fn hint_for<'a>(key: &str, known: impl Iterator<Item = &'a str> + Clone) -> Stri
 fn check_keys(m: &Map<String, Value>, path: &str, allowed: &[&str]) -> Result<(), SpecError> {
     for k in m.keys() {
         if !allowed.contains(&k.as_str()) {
-            return Err(SpecError::UnknownField { path: join(path, k), hint: hint_for(k, allowed.iter().copied()) });
+            return Err(SpecError::UnknownField {
+                path: join(path, k),
+                hint: hint_for(k, allowed.iter().copied()),
+            });
         }
     }
     Ok(())
 }
 
 fn join(path: &str, key: &str) -> String {
-    if path.is_empty() { key.to_string() } else { format!("{path}.{key}") }
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
 }
 
-fn as_object<'a>(v: &'a Value, path: &str, what: &str) -> Result<&'a Map<String, Value>, SpecError> {
-    v.as_object().ok_or_else(|| invalid(path, v, format!("an object ({what})")))
+fn as_object<'a>(
+    v: &'a Value,
+    path: &str,
+    what: &str,
+) -> Result<&'a Map<String, Value>, SpecError> {
+    v.as_object()
+        .ok_or_else(|| invalid(path, v, format!("an object ({what})")))
 }
 
 fn get_f64(m: &Map<String, Value>, path: &str, key: &str) -> Result<Option<f64>, SpecError> {
@@ -102,10 +129,17 @@ fn get_f64(m: &Map<String, Value>, path: &str, key: &str) -> Result<Option<f64>,
 }
 
 fn req_f64(m: &Map<String, Value>, path: &str, key: &str, what: &str) -> Result<f64, SpecError> {
-    get_f64(m, path, key)?.ok_or_else(|| SpecError::Missing { path: join(path, key), expected: what.into() })
+    get_f64(m, path, key)?.ok_or_else(|| SpecError::Missing {
+        path: join(path, key),
+        expected: what.into(),
+    })
 }
 
-fn get_str<'a>(m: &'a Map<String, Value>, path: &str, key: &str) -> Result<Option<&'a str>, SpecError> {
+fn get_str<'a>(
+    m: &'a Map<String, Value>,
+    path: &str,
+    key: &str,
+) -> Result<Option<&'a str>, SpecError> {
     match m.get(key) {
         None => Ok(None),
         Some(Value::String(s)) => Ok(Some(s)),
@@ -113,28 +147,53 @@ fn get_str<'a>(m: &'a Map<String, Value>, path: &str, key: &str) -> Result<Optio
     }
 }
 
-fn get_u64(m: &Map<String, Value>, path: &str, key: &str, what: &str) -> Result<Option<u64>, SpecError> {
+fn get_u64(
+    m: &Map<String, Value>,
+    path: &str,
+    key: &str,
+    what: &str,
+) -> Result<Option<u64>, SpecError> {
     match m.get(key) {
         None => Ok(None),
-        Some(v) => v.as_u64().map(Some).ok_or_else(|| invalid(&join(path, key), v, what.to_string())),
+        Some(v) => v
+            .as_u64()
+            .map(Some)
+            .ok_or_else(|| invalid(&join(path, key), v, what.to_string())),
     }
 }
 
 /// A choice among named options, with a suggestion for misspellings.
-fn get_enum<'a>(m: &Map<String, Value>, path: &str, key: &str, options: &[&'a str]) -> Result<Option<&'a str>, SpecError> {
-    let Some(s) = get_str(m, path, key)? else { return Ok(None) };
+fn get_enum<'a>(
+    m: &Map<String, Value>,
+    path: &str,
+    key: &str,
+    options: &[&'a str],
+) -> Result<Option<&'a str>, SpecError> {
+    let Some(s) = get_str(m, path, key)? else {
+        return Ok(None);
+    };
     match options.iter().find(|o| **o == s) {
         Some(o) => Ok(Some(o)),
         None => {
             let owned: Vec<String> = options.iter().map(|s| s.to_string()).collect();
-            let sugg = closest(s, owned.iter()).map(|c| format!(" (did you mean \"{c}\"?)")).unwrap_or_default();
-            Err(invalid(&join(path, key), format!("\"{s}\""), format!("one of {}{sugg}", quoted(options))))
+            let sugg = closest(s, owned.iter())
+                .map(|c| format!(" (did you mean \"{c}\"?)"))
+                .unwrap_or_default();
+            Err(invalid(
+                &join(path, key),
+                format!("\"{s}\""),
+                format!("one of {}{sugg}", quoted(options)),
+            ))
         }
     }
 }
 
 fn quoted(options: &[&str]) -> String {
-    options.iter().map(|o| format!("\"{o}\"")).collect::<Vec<_>>().join(", ")
+    options
+        .iter()
+        .map(|o| format!("\"{o}\""))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The shape of a scenario field's value, from the resolved base scenario.
@@ -164,7 +223,10 @@ impl Shape {
     }
 
     fn is_scalar(self) -> bool {
-        matches!(self, Shape::Number | Shape::OptionalNumber | Shape::Str | Shape::Bool)
+        matches!(
+            self,
+            Shape::Number | Shape::OptionalNumber | Shape::Str | Shape::Bool
+        )
     }
 
     fn col_type(self) -> ColType {
@@ -181,7 +243,9 @@ impl Shape {
             Shape::Number | Shape::OptionalNumber => v.is_number(),
             Shape::Str => v.is_string(),
             Shape::Bool => v.is_boolean(),
-            Shape::Vector(n) => v.as_array().is_some_and(|a| a.len() == n && a.iter().all(Value::is_number)),
+            Shape::Vector(n) => v
+                .as_array()
+                .is_some_and(|a| a.len() == n && a.iter().all(Value::is_number)),
             Shape::Matrix3 => false,
         }
     }
@@ -205,12 +269,18 @@ const MANAGED: &[(&str, &str)] = &[(
 /// Resolves `field` (the value found at campaign path `at`) against the full base scenario.
 fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecError> {
     if let Some((_, why)) = MANAGED.iter().find(|(f, _)| *f == field) {
-        return Err(invalid(at, format!("\"{field}\""), format!("a field the campaign does not manage ({why})")));
+        return Err(invalid(
+            at,
+            format!("\"{field}\""),
+            format!("a field the campaign does not manage ({why})"),
+        ));
     }
     let parts: Vec<String> = field.split('.').map(String::from).collect();
     let mut cur = base;
     for (i, part) in parts.iter().enumerate() {
-        let obj = cur.as_object().ok_or_else(|| invalid(at, format!("\"{field}\""), "a scenario field path"))?;
+        let obj = cur
+            .as_object()
+            .ok_or_else(|| invalid(at, format!("\"{field}\""), "a scenario field path"))?;
         match obj.get(part) {
             Some(next) => cur = next,
             None => {
@@ -219,11 +289,19 @@ fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecEr
                     Some(s) => format!(" (did you mean `{}`?)", join(&prefix, &s)),
                     None => format!(
                         " ({} has: {})",
-                        if prefix.is_empty() { "the scenario" } else { &prefix },
+                        if prefix.is_empty() {
+                            "the scenario"
+                        } else {
+                            &prefix
+                        },
                         obj.keys().cloned().collect::<Vec<_>>().join(", ")
                     ),
                 };
-                return Err(SpecError::UnknownScenarioField { path: at.into(), field: field.into(), hint });
+                return Err(SpecError::UnknownScenarioField {
+                    path: at.into(),
+                    field: field.into(),
+                    hint,
+                });
             }
         }
     }
@@ -233,7 +311,11 @@ fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecEr
         Value::String(_) => Shape::Str,
         Value::Bool(_) => Shape::Bool,
         Value::Array(a) if a.iter().all(Value::is_number) => Shape::Vector(a.len()),
-        Value::Array(a) if a.len() == 3 && a.iter().all(|r| r.as_array().is_some_and(|r| r.len() == 3)) => Shape::Matrix3,
+        Value::Array(a)
+            if a.len() == 3 && a.iter().all(|r| r.as_array().is_some_and(|r| r.len() == 3)) =>
+        {
+            Shape::Matrix3
+        }
         Value::Object(o) => {
             return Err(invalid(
                 at,
@@ -244,9 +326,19 @@ fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecEr
                 ),
             ));
         }
-        _ => return Err(invalid(at, format!("\"{field}\""), "a field holding a number, string, boolean or vector")),
+        _ => {
+            return Err(invalid(
+                at,
+                format!("\"{field}\""),
+                "a field holding a number, string, boolean or vector",
+            ));
+        }
     };
-    Ok(FieldRef { field: field.into(), parts, shape })
+    Ok(FieldRef {
+        field: field.into(),
+        parts,
+        shape,
+    })
 }
 
 /// The value at `parts` in a scenario document.
@@ -258,9 +350,13 @@ pub fn get_at<'a>(v: &'a Value, parts: &[String]) -> Option<&'a Value> {
 pub fn set_at(v: &mut Value, parts: &[String], value: Value) {
     let mut cur = v;
     for p in &parts[..parts.len() - 1] {
-        cur = cur.get_mut(p).expect("path resolved against the base scenario");
+        cur = cur
+            .get_mut(p)
+            .expect("path resolved against the base scenario");
     }
-    cur.as_object_mut().expect("object").insert(parts[parts.len() - 1].clone(), value);
+    cur.as_object_mut()
+        .expect("object")
+        .insert(parts[parts.len() - 1].clone(), value);
 }
 
 /// A scenario path as a column stem: dots become underscores, and a component label is
@@ -269,7 +365,9 @@ pub fn set_at(v: &mut Value, parts: &[String], value: Value) {
 pub fn column_name(field: &str, component: Option<&str>) -> String {
     let base = field.replace('.', "_");
     let Some(c) = component else { return base };
-    const UNITS: [&str; 12] = ["deg_s", "rad_s", "kg_m2", "rtHz", "Am2", "Nms", "Nm", "deg", "kg", "Hz", "T", "m"];
+    const UNITS: [&str; 12] = [
+        "deg_s", "rad_s", "kg_m2", "rtHz", "Am2", "Nms", "Nm", "deg", "kg", "Hz", "T", "m",
+    ];
     for u in UNITS {
         if let Some(stem) = base.strip_suffix(&format!("_{u}")) {
             return format!("{stem}_{c}_{u}");
@@ -283,7 +381,11 @@ pub fn column_name(field: &str, component: Option<&str>) -> String {
 }
 
 fn component_labels(n: usize) -> Vec<String> {
-    if n == 3 { vec!["x".into(), "y".into(), "z".into()] } else { (1..=n).map(|i| i.to_string()).collect() }
+    if n == 3 {
+        vec!["x".into(), "y".into(), "z".into()]
+    } else {
+        (1..=n).map(|i| i.to_string()).collect()
+    }
 }
 
 /// One axis of the grid.
@@ -328,7 +430,11 @@ pub enum Components {
 #[derive(Debug, Clone, PartialEq)]
 pub enum DispersionKind {
     /// A scalar distribution on a scalar field, or per component of a vector field.
-    Scalar { dist: Scalar, op: Op, components: Components },
+    Scalar {
+        dist: Scalar,
+        op: Op,
+        components: Components,
+    },
     /// Whole-vector values (a `fixed` or `choice` of arrays).
     VectorValue { dist: Scalar, op: Op },
     /// A uniform direction, times an optional magnitude.
@@ -338,7 +444,10 @@ pub enum DispersionKind {
     /// Epoch offset: seconds added to `epoch_utc`.
     EpochOffset { dist: Scalar },
     /// Physical inertia dispersion about the base tensor's principal frame.
-    Inertia { spec: InertiaDispersion, frame: PrincipalFrame },
+    Inertia {
+        spec: InertiaDispersion,
+        frame: PrincipalFrame,
+    },
 }
 
 /// One dispersion of the campaign.
@@ -354,7 +463,9 @@ impl Dispersion {
     /// Number of Latin hypercube dimensions (scalar random draws stratified per run).
     pub fn lhs_dims(&self) -> usize {
         match &self.kind {
-            DispersionKind::Scalar { dist, components, .. } if dist.is_random() => match (self.field.shape, components) {
+            DispersionKind::Scalar {
+                dist, components, ..
+            } if dist.is_random() => match (self.field.shape, components) {
                 (Shape::Vector(n), Components::Each) => n,
                 _ => 1,
             },
@@ -371,7 +482,11 @@ impl Dispersion {
             Op::Scale => "*=",
         };
         match &self.kind {
-            DispersionKind::Scalar { dist, op: o, components } => {
+            DispersionKind::Scalar {
+                dist,
+                op: o,
+                components,
+            } => {
                 let per = match (self.field.shape, components) {
                     (Shape::Vector(_), Components::Each) => " (each component)",
                     (Shape::Vector(_), Components::Same) => " (one draw for all components)",
@@ -379,13 +494,26 @@ impl Dispersion {
                 };
                 format!("{} {} {}{per}", self.field.field, op(o), dist.describe())
             }
-            DispersionKind::VectorValue { dist, op: o } => format!("{} {} {}", self.field.field, op(o), dist.describe()),
+            DispersionKind::VectorValue { dist, op: o } => {
+                format!("{} {} {}", self.field.field, op(o), dist.describe())
+            }
             DispersionKind::UnitVector { magnitude, op: o } => match magnitude {
-                Some(m) => format!("{} {} uniform direction x magnitude {}", self.field.field, op(o), m.describe()),
-                None => format!("{} {} uniform unit vector on the sphere", self.field.field, op(o)),
+                Some(m) => format!(
+                    "{} {} uniform direction x magnitude {}",
+                    self.field.field,
+                    op(o),
+                    m.describe()
+                ),
+                None => format!(
+                    "{} {} uniform unit vector on the sphere",
+                    self.field.field,
+                    op(o)
+                ),
             },
             DispersionKind::Rotation => format!("{} = uniform random rotation", self.field.field),
-            DispersionKind::EpochOffset { dist } => format!("{} += {} s", self.field.field, dist.describe()),
+            DispersionKind::EpochOffset { dist } => {
+                format!("{} += {} s", self.field.field, dist.describe())
+            }
             DispersionKind::Inertia { spec, frame } => format!(
                 "{}: principal moments {:?} kg m^2 each x {}, axes rotated by N(0, ({} deg)^2) per axis, up to {} redraws",
                 self.field.field,
@@ -470,8 +598,17 @@ const TOP_KEYS: &[&str] = &[
     "chunk_size",
 ];
 
-const KINDS: &[&str] =
-    &["fixed", "uniform", "normal", "truncated_normal", "log_uniform", "choice", "unit_vector", "random_rotation", "inertia"];
+const KINDS: &[&str] = &[
+    "fixed",
+    "uniform",
+    "normal",
+    "truncated_normal",
+    "log_uniform",
+    "choice",
+    "unit_vector",
+    "random_rotation",
+    "inertia",
+];
 
 /// Parameters of each distribution kind (besides `field`, `dist`, `op`, `components`).
 fn kind_params(kind: &str) -> &'static [&'static str] {
@@ -491,10 +628,15 @@ fn kind_params(kind: &str) -> &'static [&'static str] {
 impl Campaign {
     /// Reads and validates a campaign file (scenario files are relative to it).
     pub fn from_file(path: &Path) -> Result<(Campaign, String), SpecError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| SpecError::Read { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "campaign".into());
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "campaign".into());
         let c = Campaign::from_json_str(&text, dir, &stem, None)?;
         Ok((c, text))
     }
@@ -502,41 +644,78 @@ impl Campaign {
     /// Parses and validates campaign text. `base_override` replaces the base section's
     /// resolution by an already resolved scenario document (used by `rerun`/`--resume`
     /// from the copy stored with the results).
-    pub fn from_json_str(text: &str, dir: &Path, default_name: &str, base_override: Option<&Value>) -> Result<Campaign, SpecError> {
+    pub fn from_json_str(
+        text: &str,
+        dir: &Path,
+        default_name: &str,
+        base_override: Option<&Value>,
+    ) -> Result<Campaign, SpecError> {
         let v: Value = serde_json::from_str(text).map_err(|e| {
             let (path, message) = scenario::json_syntax_error(text, &e);
-            SpecError::Json { message: match path {
-                Some(p) => format!("{p}: {message}"),
-                None => message,
-            } }
+            SpecError::Json {
+                message: match path {
+                    Some(p) => format!("{p}: {message}"),
+                    None => message,
+                },
+            }
         })?;
         let top = as_object(&v, "(root)", "the campaign")?;
         check_keys(top, "", TOP_KEYS)?;
-        let name = get_str(top, "", "name")?.unwrap_or(default_name).to_string();
+        let name = get_str(top, "", "name")?
+            .unwrap_or(default_name)
+            .to_string();
         let description = get_str(top, "", "description")?.unwrap_or("").to_string();
-        let seed = get_u64(top, "", "seed", "a non-negative integer (u64)")?
-            .ok_or_else(|| SpecError::Missing { path: "seed".into(), expected: "the campaign seed, a non-negative integer".into() })?;
+        let seed = get_u64(top, "", "seed", "a non-negative integer (u64)")?.ok_or_else(|| {
+            SpecError::Missing {
+                path: "seed".into(),
+                expected: "the campaign seed, a non-negative integer".into(),
+            }
+        })?;
 
         let base_scenario = match base_override {
-            Some(b) => scenario::from_value(b.clone()).map_err(|source| SpecError::Scenario { path: "base".into(), source })?,
+            Some(b) => scenario::from_value(b.clone()).map_err(|source| SpecError::Scenario {
+                path: "base".into(),
+                source,
+            })?,
             None => resolve_base(top, dir)?,
         };
-        base_scenario.validate().map_err(|source| SpecError::Scenario { path: "base".into(), source })?;
+        base_scenario
+            .validate()
+            .map_err(|source| SpecError::Scenario {
+                path: "base".into(),
+                source,
+            })?;
         let base = serde_json::to_value(&base_scenario).expect("scenario serialises");
 
         let grid = parse_grid(top.get("grid"), &base)?;
         let points: u64 = grid.iter().map(|a| a.values.len() as u64).product();
         if points > MAX_GRID_POINTS {
-            return Err(invalid("grid", format!("{points} points"), format!("at most {MAX_GRID_POINTS} grid points")));
+            return Err(invalid(
+                "grid",
+                format!("{points} points"),
+                format!("at most {MAX_GRID_POINTS} grid points"),
+            ));
         }
-        let runs_per_point = get_u64(top, "", "runs_per_point", "a positive integer")?
-            .ok_or_else(|| SpecError::Missing { path: "runs_per_point".into(), expected: "runs per grid point, a positive integer".into() })?;
+        let runs_per_point =
+            get_u64(top, "", "runs_per_point", "a positive integer")?.ok_or_else(|| {
+                SpecError::Missing {
+                    path: "runs_per_point".into(),
+                    expected: "runs per grid point, a positive integer".into(),
+                }
+            })?;
         if runs_per_point == 0 {
             return Err(invalid("runs_per_point", 0, "a positive integer"));
         }
-        let total = points.checked_mul(runs_per_point).filter(|t| *t <= MAX_RUNS).ok_or_else(|| {
-            invalid("runs_per_point", runs_per_point, format!("at most {MAX_RUNS} runs in all ({points} grid points)"))
-        })?;
+        let total = points
+            .checked_mul(runs_per_point)
+            .filter(|t| *t <= MAX_RUNS)
+            .ok_or_else(|| {
+                invalid(
+                    "runs_per_point",
+                    runs_per_point,
+                    format!("at most {MAX_RUNS} runs in all ({points} grid points)"),
+                )
+            })?;
         let sampling = match get_enum(top, "", "sampling", &["random", "latin_hypercube"])? {
             None | Some("random") => Sampling::Random,
             Some(_) => Sampling::LatinHypercube,
@@ -561,7 +740,9 @@ impl Campaign {
         };
         let chunk_size = match get_u64(top, "", "chunk_size", "a positive integer")? {
             Some(0) => return Err(invalid("chunk_size", 0, "a positive integer")),
-            Some(c) if c > 100_000 => return Err(invalid("chunk_size", c, "at most 100000 runs per chunk")),
+            Some(c) if c > 100_000 => {
+                return Err(invalid("chunk_size", c, "at most 100000 runs per chunk"));
+            }
             Some(c) => c,
             None => default_chunk_size(total),
         };
@@ -581,7 +762,11 @@ impl Campaign {
         };
         for col in c.input_columns() {
             if columns.contains(&col.name) {
-                return Err(invalid("dispersions", &col.name, "distinct column names (two fields map to the same column)"));
+                return Err(invalid(
+                    "dispersions",
+                    &col.name,
+                    "distinct column names (two fields map to the same column)",
+                ));
             }
             columns.push(col.name);
         }
@@ -605,7 +790,10 @@ impl Campaign {
     /// The chunks of the runs `runs`: consecutive ranges of `chunk_size` runs from its
     /// start, the last one shorter (none for an empty range).
     pub fn chunks_of(&self, runs: std::ops::Range<u64>) -> Vec<std::ops::Range<u64>> {
-        (runs.start..runs.end).step_by(self.chunk_size as usize).map(|s| s..(s + self.chunk_size).min(runs.end)).collect()
+        (runs.start..runs.end)
+            .step_by(self.chunk_size as usize)
+            .map(|s| s..(s + self.chunk_size).min(runs.end))
+            .collect()
     }
 
     /// Value indices of each axis at grid point `g` (last axis fastest).
@@ -647,21 +835,54 @@ impl Campaign {
     pub fn describe(&self) -> String {
         let mut s = String::new();
         use std::fmt::Write;
-        let _ = writeln!(s, "campaign {}{}", self.name, if self.description.is_empty() { String::new() } else { format!(": {}", self.description) });
-        let _ = writeln!(s, "seed {}; base scenario \"{}\" ({} mode, {} orbit(s), criterion |w| < {} deg/s{}{})",
+        let _ = writeln!(
+            s,
+            "campaign {}{}",
+            self.name,
+            if self.description.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", self.description)
+            }
+        );
+        let _ = writeln!(
+            s,
+            "seed {}; base scenario \"{}\" ({} mode, {} orbit(s), criterion |w| < {} deg/s{}{})",
             self.seed,
             self.base_scenario.name,
-            serde_json::to_value(self.base_scenario.mission.mode).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
-            self.base_scenario.simulation.duration_s.map(|d| format!("{:.3}", d / self.base_scenario.orbit_period_s())).unwrap_or_else(|| format!("{}", self.base_scenario.simulation.duration_orbits)),
+            serde_json::to_value(self.base_scenario.mission.mode)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
+            self.base_scenario
+                .simulation
+                .duration_s
+                .map(|d| format!("{:.3}", d / self.base_scenario.orbit_period_s()))
+                .unwrap_or_else(|| format!("{}", self.base_scenario.simulation.duration_orbits)),
             self.base_scenario.criteria.final_rate_deg_s,
-            self.base_scenario.criteria.max_pointing_error_deg.map(|p| format!(", pointing <= {p} deg")).unwrap_or_default(),
-            if self.base_scenario.criteria.forbid_wheel_saturation { ", no wheel momentum saturation" } else { "" });
+            self.base_scenario
+                .criteria
+                .max_pointing_error_deg
+                .map(|p| format!(", pointing <= {p} deg"))
+                .unwrap_or_default(),
+            if self.base_scenario.criteria.forbid_wheel_saturation {
+                ", no wheel momentum saturation"
+            } else {
+                ""
+            }
+        );
         if self.grid.is_empty() {
             let _ = writeln!(s, "grid: none (one point)");
         }
         for a in &self.grid {
             let vals: Vec<String> = a.values.iter().map(|v| v.to_string()).collect();
-            let _ = writeln!(s, "grid {}: {} values [{}]", a.field.field, a.values.len(), vals.join(", "));
+            let _ = writeln!(
+                s,
+                "grid {}: {} values [{}]",
+                a.field.field,
+                a.values.len(),
+                vals.join(", ")
+            );
         }
         let _ = writeln!(
             s,
@@ -684,17 +905,33 @@ impl Campaign {
         for d in &self.dispersions {
             let _ = writeln!(s, "  {}", d.describe());
         }
-        let _ = writeln!(s, "  simulation.seed = per-run sensor-noise seed from (seed, run index){}", if self.base_scenario.sensors.noise { "" } else { " (sensor noise is off in the base)" });
+        let _ = writeln!(
+            s,
+            "  simulation.seed = per-run sensor-noise seed from (seed, run index){}",
+            if self.base_scenario.sensors.noise {
+                ""
+            } else {
+                " (sensor noise is off in the base)"
+            }
+        );
         match &self.requirement {
             None => {
                 let _ = writeln!(s, "requirement: none");
             }
             Some(r) => {
                 let scope = match &r.up_to {
-                    Some(u) => format!("at every grid point with {} <= {}", self.grid[u.axis].field.field, u.value),
+                    Some(u) => format!(
+                        "at every grid point with {} <= {}",
+                        self.grid[u.axis].field.field, u.value
+                    ),
                     None => "at every grid point".into(),
                 };
-                let _ = writeln!(s, "requirement: pass rate ({}) >= {} {scope}", r.statistic.name(), r.min_pass_rate);
+                let _ = writeln!(
+                    s,
+                    "requirement: pass rate ({}) >= {} {scope}",
+                    r.statistic.name(),
+                    r.min_pass_rate
+                );
             }
         }
         s
@@ -720,12 +957,26 @@ fn resolve_base(top: &Map<String, Value>, dir: &Path) -> Result<Scenario, SpecEr
                         path: format!("base.scenario (\"{}\")", p.display()),
                         source,
                     })?;
-                    scenario::from_json_str(&text)
-                        .map_err(|source| SpecError::Scenario { path: format!("base.scenario (\"{file}\")"), source })?
+                    scenario::from_json_str(&text).map_err(|source| SpecError::Scenario {
+                        path: format!("base.scenario (\"{file}\")"),
+                        source,
+                    })?
                 }
-                Some(Value::Object(_)) => scenario::from_value(bm["scenario"].clone())
-                    .map_err(|source| SpecError::Scenario { path: "base.scenario".into(), source })?,
-                Some(v) => return Err(invalid("base.scenario", v, "a scenario file path (relative to the campaign file) or an inline scenario object")),
+                Some(Value::Object(_)) => {
+                    scenario::from_value(bm["scenario"].clone()).map_err(|source| {
+                        SpecError::Scenario {
+                            path: "base.scenario".into(),
+                            source,
+                        }
+                    })?
+                }
+                Some(v) => {
+                    return Err(invalid(
+                        "base.scenario",
+                        v,
+                        "a scenario file path (relative to the campaign file) or an inline scenario object",
+                    ));
+                }
             };
             let mut doc = serde_json::to_value(&s).expect("serialises");
             if let Some(set) = bm.get("set") {
@@ -737,17 +988,30 @@ fn resolve_base(top: &Map<String, Value>, dir: &Path) -> Result<Scenario, SpecEr
     };
     if let Some(c) = top.get("criteria") {
         let cm = as_object(c, "criteria", "of scenario criteria")?;
-        let keys: Vec<String> = doc["criteria"].as_object().expect("criteria").keys().cloned().collect();
+        let keys: Vec<String> = doc["criteria"]
+            .as_object()
+            .expect("criteria")
+            .keys()
+            .cloned()
+            .collect();
         let allowed: Vec<&str> = keys.iter().map(String::as_str).collect();
         check_keys(cm, "criteria", &allowed)?;
         apply_set(&mut doc, cm, "criteria", "criteria.")?;
     }
-    let s = scenario::from_value(doc).map_err(|source| SpecError::Scenario { path: "base".into(), source })?;
+    let s = scenario::from_value(doc).map_err(|source| SpecError::Scenario {
+        path: "base".into(),
+        source,
+    })?;
     Ok(s)
 }
 
 /// Applies `{ "a.b": value }` entries to a full scenario document.
-fn apply_set(doc: &mut Value, m: &Map<String, Value>, at: &str, prefix: &str) -> Result<(), SpecError> {
+fn apply_set(
+    doc: &mut Value,
+    m: &Map<String, Value>,
+    at: &str,
+    prefix: &str,
+) -> Result<(), SpecError> {
     for (k, v) in m {
         let field = format!("{prefix}{k}");
         let here = format!("{at}.\"{k}\"");
@@ -764,39 +1028,75 @@ fn apply_set(doc: &mut Value, m: &Map<String, Value>, at: &str, prefix: &str) ->
 
 /// Applies one value to the base and validates the result (for grid values and fixed or
 /// choice values), so that a bad value is reported before anything runs.
-fn check_value_on_base(base: &Value, f: &FieldRef, value: &Value, at: &str) -> Result<(), SpecError> {
+fn check_value_on_base(
+    base: &Value,
+    f: &FieldRef,
+    value: &Value,
+    at: &str,
+) -> Result<(), SpecError> {
     let mut trial = base.clone();
     set_at(&mut trial, &f.parts, value.clone());
     scenario::from_value(trial)
         .and_then(|s| s.validate())
-        .map_err(|source| SpecError::Scenario { path: at.into(), source })
+        .map_err(|source| SpecError::Scenario {
+            path: at.into(),
+            source,
+        })
 }
 
 fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecError> {
     let items: Vec<(String, &Value)> = match g {
         None => return Ok(vec![]),
-        Some(Value::Array(a)) => a.iter().enumerate().map(|(i, v)| (format!("grid[{i}]"), v)).collect(),
+        Some(Value::Array(a)) => a
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (format!("grid[{i}]"), v))
+            .collect(),
         Some(v @ Value::Object(_)) => vec![("grid".to_string(), v)],
-        Some(v) => return Err(invalid("grid", v, "a list of axes like [{\"field\": \"initial.rate_deg_s\", \"values\": [5, 10]}]")),
+        Some(v) => {
+            return Err(invalid(
+                "grid",
+                v,
+                "a list of axes like [{\"field\": \"initial.rate_deg_s\", \"values\": [5, 10]}]",
+            ));
+        }
     };
     let mut axes: Vec<GridAxis> = Vec::new();
     for (path, item) in items {
-        let m = as_object(item, &path, "a grid axis with `field` and `values` or `from`/`to`/`step`")?;
+        let m = as_object(
+            item,
+            &path,
+            "a grid axis with `field` and `values` or `from`/`to`/`step`",
+        )?;
         check_keys(m, &path, &["field", "values", "from", "to", "step"])?;
-        let field = get_str(m, &path, "field")?
-            .ok_or_else(|| SpecError::Missing { path: join(&path, "field"), expected: "a scenario field path, e.g. \"initial.rate_deg_s\"".into() })?;
+        let field = get_str(m, &path, "field")?.ok_or_else(|| SpecError::Missing {
+            path: join(&path, "field"),
+            expected: "a scenario field path, e.g. \"initial.rate_deg_s\"".into(),
+        })?;
         let fpath = join(&path, "field");
         let f = resolve_field(base, field, &fpath)?;
         if !f.shape.is_scalar() {
-            return Err(invalid(&fpath, format!("\"{field}\""), format!("a scalar field (this one is {})", f.shape.describe())));
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!("a scalar field (this one is {})", f.shape.describe()),
+            ));
         }
         if let Some(prev) = axes.iter().position(|a| a.field.field == f.field) {
-            return Err(invalid(&fpath, format!("\"{field}\""), format!("a field not already swept (grid[{prev}] sweeps it)")));
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!("a field not already swept (grid[{prev}] sweeps it)"),
+            ));
         }
         let has_range = m.contains_key("from") || m.contains_key("to") || m.contains_key("step");
         let values: Vec<Value> = match (m.get("values"), has_range) {
             (Some(_), true) => {
-                return Err(invalid(&path, "both `values` and `from`/`to`/`step`", "either a list of `values` or a range `from`, `to`, `step`"));
+                return Err(invalid(
+                    &path,
+                    "both `values` and `from`/`to`/`step`",
+                    "either a list of `values` or a range `from`, `to`, `step`",
+                ));
             }
             (Some(Value::Array(a)), false) => {
                 if a.is_empty() {
@@ -813,30 +1113,54 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
                     return Err(invalid(&join(&path, "step"), step, "a positive step"));
                 }
                 if to < from {
-                    return Err(invalid(&join(&path, "to"), to, format!("a value >= from ({from})")));
+                    return Err(invalid(
+                        &join(&path, "to"),
+                        to,
+                        format!("a value >= from ({from})"),
+                    ));
                 }
                 let n = ((to - from) / step + 1e-9).floor() + 1.0;
                 if n > 10_000.0 {
-                    return Err(invalid(&join(&path, "step"), step, "at most 10000 values per axis"));
+                    return Err(invalid(
+                        &join(&path, "step"),
+                        step,
+                        "at most 10000 values per axis",
+                    ));
                 }
                 (0..n as u64)
                     .map(|k| {
                         let x = from + k as f64 * step;
                         // Whole numbers stay integers in JSON (prints "5", not "5.0").
-                        if x.fract() == 0.0 && x.abs() < 9e15 { Value::from(x as i64) } else { Value::from(x) }
+                        if x.fract() == 0.0 && x.abs() < 9e15 {
+                            Value::from(x as i64)
+                        } else {
+                            Value::from(x)
+                        }
                     })
                     .collect()
             }
             (None, false) => {
-                return Err(SpecError::Missing { path: join(&path, "values"), expected: "a list of `values`, or `from`, `to` and `step`".into() });
+                return Err(SpecError::Missing {
+                    path: join(&path, "values"),
+                    expected: "a list of `values`, or `from`, `to` and `step`".into(),
+                });
             }
         };
         if values.len() > 10_000 {
-            return Err(invalid(&join(&path, "values"), format!("{} values", values.len()), "at most 10000 values per axis"));
+            return Err(invalid(
+                &join(&path, "values"),
+                format!("{} values", values.len()),
+                "at most 10000 values per axis",
+            ));
         }
         // The grid's size is known before its values are checked one by one.
-        let sizes: Vec<String> = axes.iter().map(|a| a.values.len().to_string()).chain([values.len().to_string()]).collect();
-        let points = axes.iter().map(|a| a.values.len() as u64).product::<u64>() * values.len() as u64;
+        let sizes: Vec<String> = axes
+            .iter()
+            .map(|a| a.values.len().to_string())
+            .chain([values.len().to_string()])
+            .collect();
+        let points =
+            axes.iter().map(|a| a.values.len() as u64).product::<u64>() * values.len() as u64;
         if points > MAX_GRID_POINTS {
             return Err(invalid(
                 "grid",
@@ -845,7 +1169,11 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
             ));
         }
         for (i, v) in values.iter().enumerate() {
-            let vp = if m.contains_key("values") { format!("{path}.values[{i}]") } else { format!("{path} (value {v})") };
+            let vp = if m.contains_key("values") {
+                format!("{path}.values[{i}]")
+            } else {
+                format!("{path} (value {v})")
+            };
             if !f.shape.admits(v) {
                 return Err(invalid(&vp, v, f.shape.describe()));
             }
@@ -855,33 +1183,64 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
             check_value_on_base(base, &f, v, &vp)?;
         }
         let column = column_name(&f.field, None);
-        axes.push(GridAxis { field: f, values, column });
+        axes.push(GridAxis {
+            field: f,
+            values,
+            column,
+        });
     }
     Ok(axes)
 }
 
 /// A scalar distribution from an object with `dist` and its parameters (`extra` keys
 /// are allowed alongside, for the dispersion's own keys).
-fn parse_scalar(m: &Map<String, Value>, path: &str, kind: &str, extra: &[&str]) -> Result<Scalar, SpecError> {
+fn parse_scalar(
+    m: &Map<String, Value>,
+    path: &str,
+    kind: &str,
+    extra: &[&str],
+) -> Result<Scalar, SpecError> {
     let mut allowed: Vec<&str> = extra.to_vec();
     allowed.push("dist");
     allowed.extend_from_slice(kind_params(kind));
     for k in m.keys() {
         if !allowed.contains(&k.as_str()) {
-            let other = KINDS.iter().find(|kd| kind_params(kd).contains(&k.as_str()));
-            let hint = match (closest(k, allowed.iter().map(|s| s.to_string()).collect::<Vec<_>>().iter()), other) {
+            let other = KINDS
+                .iter()
+                .find(|kd| kind_params(kd).contains(&k.as_str()));
+            let hint = match (
+                closest(
+                    k,
+                    allowed
+                        .iter()
+                        .map(|s| s.to_string())
+                        .collect::<Vec<_>>()
+                        .iter(),
+                ),
+                other,
+            ) {
                 (Some(s), _) => format!(" (did you mean `{s}`?)"),
-                (None, Some(_)) => format!(" (not a parameter of \"{kind}\", which takes: {})", kind_params(kind).join(", ")),
+                (None, Some(_)) => format!(
+                    " (not a parameter of \"{kind}\", which takes: {})",
+                    kind_params(kind).join(", ")
+                ),
                 (None, None) => format!(" (\"{kind}\" takes: {})", kind_params(kind).join(", ")),
             };
-            return Err(SpecError::UnknownField { path: join(path, k), hint });
+            return Err(SpecError::UnknownField {
+                path: join(path, k),
+                hint,
+            });
         }
     }
     let low_high = |what: &str| -> Result<(f64, f64), SpecError> {
         let low = req_f64(m, path, "low", &format!("the lower bound of the {what}"))?;
         let high = req_f64(m, path, "high", &format!("the upper bound of the {what}"))?;
         if high <= low {
-            return Err(invalid(&join(path, "high"), high, format!("a value above low ({low}); use \"fixed\" for a constant")));
+            return Err(invalid(
+                &join(path, "high"),
+                high,
+                format!("a value above low ({low}); use \"fixed\" for a constant"),
+            ));
         }
         Ok((low, high))
     };
@@ -889,14 +1248,19 @@ fn parse_scalar(m: &Map<String, Value>, path: &str, kind: &str, extra: &[&str]) 
         let mean = req_f64(m, path, "mean", "the mean")?;
         let sigma = req_f64(m, path, "sigma", "the standard deviation")?;
         if sigma <= 0.0 {
-            return Err(invalid(&join(path, "sigma"), sigma, "a positive standard deviation; use \"fixed\" for a constant"));
+            return Err(invalid(
+                &join(path, "sigma"),
+                sigma,
+                "a positive standard deviation; use \"fixed\" for a constant",
+            ));
         }
         Ok((mean, sigma))
     };
     Ok(match kind {
-        "fixed" => Scalar::Fixed(
-            m.get("value").cloned().ok_or_else(|| SpecError::Missing { path: join(path, "value"), expected: "the fixed value".into() })?,
-        ),
+        "fixed" => Scalar::Fixed(m.get("value").cloned().ok_or_else(|| SpecError::Missing {
+            path: join(path, "value"),
+            expected: "the fixed value".into(),
+        })?),
         "uniform" => {
             let (low, high) = low_high("uniform interval")?;
             Scalar::Uniform { low, high }
@@ -904,7 +1268,11 @@ fn parse_scalar(m: &Map<String, Value>, path: &str, kind: &str, extra: &[&str]) 
         "log_uniform" => {
             let (low, high) = low_high("log-uniform interval")?;
             if low <= 0.0 {
-                return Err(invalid(&join(path, "low"), low, "a positive lower bound (log-uniform)"));
+                return Err(invalid(
+                    &join(path, "low"),
+                    low,
+                    "a positive lower bound (log-uniform)",
+                ));
             }
             Scalar::LogUniform { low, high }
         }
@@ -918,53 +1286,102 @@ fn parse_scalar(m: &Map<String, Value>, path: &str, kind: &str, extra: &[&str]) 
             let (lo, hi) = (get_f64(m, path, "low")?, get_f64(m, path, "high")?);
             let (low, high) = match (k, lo, hi) {
                 (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
-                    return Err(invalid(path, "both `sigmas` and `low`/`high`", "the truncation either by `sigmas` or by bounds `low`/`high`"));
+                    return Err(invalid(
+                        path,
+                        "both `sigmas` and `low`/`high`",
+                        "the truncation either by `sigmas` or by bounds `low`/`high`",
+                    ));
                 }
                 (Some(k), None, None) => {
                     if k <= 0.0 {
-                        return Err(invalid(&join(path, "sigmas"), k, "a positive number of standard deviations"));
+                        return Err(invalid(
+                            &join(path, "sigmas"),
+                            k,
+                            "a positive number of standard deviations",
+                        ));
                     }
                     (mean - k * sigma, mean + k * sigma)
                 }
                 (None, None, None) => {
                     return Err(SpecError::Missing {
                         path: join(path, "sigmas"),
-                        expected: "the truncation: `sigmas` (e.g. 3) or bounds `low` and/or `high`".into(),
+                        expected: "the truncation: `sigmas` (e.g. 3) or bounds `low` and/or `high`"
+                            .into(),
                     });
                 }
                 (None, lo, hi) => (lo.unwrap_or(f64::NEG_INFINITY), hi.unwrap_or(f64::INFINITY)),
             };
             if high <= low {
-                return Err(invalid(&join(path, "high"), high, format!("a value above low ({low})")));
+                return Err(invalid(
+                    &join(path, "high"),
+                    high,
+                    format!("a value above low ({low})"),
+                ));
             }
             let mass = crate::campaign::dispersion::norm_cdf((high - mean) / sigma)
                 - crate::campaign::dispersion::norm_cdf((low - mean) / sigma);
             if mass < 1e-9 {
-                return Err(invalid(path, format!("[{low}, {high}]"), format!("bounds holding a real part of the normal's probability (this interval holds {mass:.1e})")));
+                return Err(invalid(
+                    path,
+                    format!("[{low}, {high}]"),
+                    format!(
+                        "bounds holding a real part of the normal's probability (this interval holds {mass:.1e})"
+                    ),
+                ));
             }
-            Scalar::TruncatedNormal { mean, sigma, low, high }
+            Scalar::TruncatedNormal {
+                mean,
+                sigma,
+                low,
+                high,
+            }
         }
         "choice" => {
             let values = match m.get("values") {
                 Some(Value::Array(a)) if !a.is_empty() => a.clone(),
-                Some(v) => return Err(invalid(&join(path, "values"), v, "a non-empty list of values")),
-                None => return Err(SpecError::Missing { path: join(path, "values"), expected: "the list of values to choose from".into() }),
+                Some(v) => {
+                    return Err(invalid(
+                        &join(path, "values"),
+                        v,
+                        "a non-empty list of values",
+                    ));
+                }
+                None => {
+                    return Err(SpecError::Missing {
+                        path: join(path, "values"),
+                        expected: "the list of values to choose from".into(),
+                    });
+                }
             };
             let weights = match m.get("weights") {
                 None => vec![1.0; values.len()],
                 Some(Value::Array(w)) => {
                     if w.len() != values.len() {
-                        return Err(invalid(&join(path, "weights"), format!("{} weights", w.len()), format!("one weight per value ({})", values.len())));
+                        return Err(invalid(
+                            &join(path, "weights"),
+                            format!("{} weights", w.len()),
+                            format!("one weight per value ({})", values.len()),
+                        ));
                     }
                     let mut out = Vec::with_capacity(w.len());
                     for (i, x) in w.iter().enumerate() {
                         match x.as_f64() {
                             Some(x) if x.is_finite() && x >= 0.0 => out.push(x),
-                            _ => return Err(invalid(&format!("{path}.weights[{i}]"), x, "a weight >= 0")),
+                            _ => {
+                                return Err(invalid(
+                                    &format!("{path}.weights[{i}]"),
+                                    x,
+                                    "a weight >= 0",
+                                ));
+                            }
                         }
                     }
                     if out.iter().sum::<f64>() <= 0.0 {
-                        return Err(invalid(&join(path, "weights"), Value::Array(w.clone()), "weights with a positive sum"));
+                        return Err(invalid(
+                            &join(path, "weights"),
+                            Value::Array(w.clone()),
+                            "weights with a positive sum",
+                        ));
                     }
                     out
                 }
@@ -978,9 +1395,28 @@ fn parse_scalar(m: &Map<String, Value>, path: &str, kind: &str, extra: &[&str]) 
 
 /// A nested scalar distribution object (`magnitude`, `moment_scale`).
 fn parse_nested_scalar(v: &Value, path: &str) -> Result<Scalar, SpecError> {
-    let m = as_object(v, path, "a distribution like {\"dist\": \"uniform\", \"low\": 0.9, \"high\": 1.1}")?;
-    let kind = get_enum(m, path, "dist", &["fixed", "uniform", "normal", "truncated_normal", "log_uniform", "choice"])?
-        .ok_or_else(|| SpecError::Missing { path: join(path, "dist"), expected: "a scalar distribution name".into() })?;
+    let m = as_object(
+        v,
+        path,
+        "a distribution like {\"dist\": \"uniform\", \"low\": 0.9, \"high\": 1.1}",
+    )?;
+    let kind = get_enum(
+        m,
+        path,
+        "dist",
+        &[
+            "fixed",
+            "uniform",
+            "normal",
+            "truncated_normal",
+            "log_uniform",
+            "choice",
+        ],
+    )?
+    .ok_or_else(|| SpecError::Missing {
+        path: join(path, "dist"),
+        expected: "a scalar distribution name".into(),
+    })?;
     let s = parse_scalar(m, path, kind, &[])?;
     if !s.is_numeric() {
         return Err(invalid(path, v, "a numeric distribution"));
@@ -988,18 +1424,30 @@ fn parse_nested_scalar(v: &Value, path: &str) -> Result<Scalar, SpecError> {
     Ok(s)
 }
 
-fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Result<Vec<Dispersion>, SpecError> {
+fn parse_dispersions(
+    d: Option<&Value>,
+    base: &Value,
+    grid: &[GridAxis],
+) -> Result<Vec<Dispersion>, SpecError> {
     let list = match d {
         None => return Ok(vec![]),
         Some(Value::Array(a)) => a,
-        Some(v) => return Err(invalid("dispersions", v, "a list of dispersions like [{\"field\": ..., \"dist\": ...}]")),
+        Some(v) => {
+            return Err(invalid(
+                "dispersions",
+                v,
+                "a list of dispersions like [{\"field\": ..., \"dist\": ...}]",
+            ));
+        }
     };
     let mut out: Vec<Dispersion> = Vec::new();
     for (i, item) in list.iter().enumerate() {
         let path = format!("dispersions[{i}]");
         let m = as_object(item, &path, "a dispersion with `field` and `dist`")?;
-        let field = get_str(m, &path, "field")?
-            .ok_or_else(|| SpecError::Missing { path: join(&path, "field"), expected: "the scenario field to disperse, e.g. \"initial.axis\"".into() })?;
+        let field = get_str(m, &path, "field")?.ok_or_else(|| SpecError::Missing {
+            path: join(&path, "field"),
+            expected: "the scenario field to disperse, e.g. \"initial.axis\"".into(),
+        })?;
         let fpath = join(&path, "field");
         let kind = get_enum(m, &path, "dist", KINDS)?.ok_or_else(|| SpecError::Missing {
             path: join(&path, "dist"),
@@ -1007,10 +1455,18 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
         })?;
         let f = resolve_field(base, field, &fpath)?;
         if let Some(k) = grid.iter().position(|a| a.field.field == f.field) {
-            return Err(invalid(&fpath, format!("\"{field}\""), format!("a field that is not swept by the grid (grid[{k}] sweeps it)")));
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!("a field that is not swept by the grid (grid[{k}] sweeps it)"),
+            ));
         }
         if let Some(j) = out.iter().position(|o| o.field.field == f.field) {
-            return Err(invalid(&fpath, format!("\"{field}\""), format!("a field not already dispersed (dispersions[{j}] disperses it)")));
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!("a field not already dispersed (dispersions[{j}] disperses it)"),
+            ));
         }
         let op = match get_enum(m, &path, "op", &["set", "add", "scale"])? {
             None | Some("set") => Op::Set,
@@ -1018,17 +1474,33 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
             Some(_) => Op::Scale,
         };
         if matches!(kind, "random_rotation" | "inertia") && m.contains_key("op") {
-            return Err(invalid(&join(&path, "op"), &m["op"], format!("nothing here: \"{kind}\" always replaces the field")));
+            return Err(invalid(
+                &join(&path, "op"),
+                &m["op"],
+                format!("nothing here: \"{kind}\" always replaces the field"),
+            ));
         }
         let components = match get_enum(m, &path, "components", &["each", "same"])? {
             None | Some("each") => Components::Each,
             Some(_) => Components::Same,
         };
-        if m.contains_key("components") && !(matches!(f.shape, Shape::Vector(_)) && kind_is_scalar(kind)) {
-            return Err(invalid(&join(&path, "components"), &m["components"], "nothing here: `components` applies to a scalar distribution on a vector field"));
+        if m.contains_key("components")
+            && !(matches!(f.shape, Shape::Vector(_)) && kind_is_scalar(kind))
+        {
+            return Err(invalid(
+                &join(&path, "components"),
+                &m["components"],
+                "nothing here: `components` applies to a scalar distribution on a vector field",
+            ));
         }
         let base_value = get_at(base, &f.parts).expect("resolved");
-        let shape_err = |what: &str| invalid(&fpath, format!("\"{field}\""), format!("{what} (this field is {})", f.shape.describe()));
+        let shape_err = |what: &str| {
+            invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!("{what} (this field is {})", f.shape.describe()),
+            )
+        };
         let base_name = f.field.clone();
         let is_epoch = f.field == "epoch_utc";
         let (kind_v, columns) = match kind {
@@ -1038,20 +1510,42 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
                     return Err(shape_err("a 3-vector field for \"unit_vector\""));
                 }
                 if op == Op::Scale {
-                    return Err(invalid(&join(&path, "op"), "\"scale\"", "\"set\" or \"add\" for a unit vector"));
+                    return Err(invalid(
+                        &join(&path, "op"),
+                        "\"scale\"",
+                        "\"set\" or \"add\" for a unit vector",
+                    ));
                 }
-                let magnitude = m.get("magnitude").map(|v| parse_nested_scalar(v, &join(&path, "magnitude"))).transpose()?;
-                (DispersionKind::UnitVector { magnitude, op }, vector_columns(&base_name, 3))
+                let magnitude = m
+                    .get("magnitude")
+                    .map(|v| parse_nested_scalar(v, &join(&path, "magnitude")))
+                    .transpose()?;
+                (
+                    DispersionKind::UnitVector { magnitude, op },
+                    vector_columns(&base_name, 3),
+                )
             }
             "random_rotation" => {
                 check_keys(m, &path, &["field", "dist"])?;
                 if f.shape != Shape::Vector(4) {
-                    return Err(shape_err("a quaternion field (4 numbers, scalar last) for \"random_rotation\""));
+                    return Err(shape_err(
+                        "a quaternion field (4 numbers, scalar last) for \"random_rotation\"",
+                    ));
                 }
                 (DispersionKind::Rotation, vector_columns(&base_name, 4))
             }
             "inertia" => {
-                check_keys(m, &path, &["field", "dist", "moment_scale", "axis_rotation_sigma_deg", "max_redraws"])?;
+                check_keys(
+                    m,
+                    &path,
+                    &[
+                        "field",
+                        "dist",
+                        "moment_scale",
+                        "axis_rotation_sigma_deg",
+                        "max_redraws",
+                    ],
+                )?;
                 if f.field != "spacecraft.inertia_kg_m2" {
                     return Err(shape_err("spacecraft.inertia_kg_m2 for \"inertia\""));
                 }
@@ -1062,28 +1556,54 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
                 let moment_scale = parse_nested_scalar(ms, &join(&path, "moment_scale"))?;
                 let sigma = get_f64(m, &path, "axis_rotation_sigma_deg")?.unwrap_or(0.0);
                 if !(0.0..=45.0).contains(&sigma) {
-                    return Err(invalid(&join(&path, "axis_rotation_sigma_deg"), sigma, "a small rotation, 0 to 45 deg"));
+                    return Err(invalid(
+                        &join(&path, "axis_rotation_sigma_deg"),
+                        sigma,
+                        "a small rotation, 0 to 45 deg",
+                    ));
                 }
-                let max_redraws = get_u64(m, &path, "max_redraws", "a non-negative integer")?.unwrap_or(1000);
+                let max_redraws =
+                    get_u64(m, &path, "max_redraws", "a non-negative integer")?.unwrap_or(1000);
                 if max_redraws > 1_000_000 {
-                    return Err(invalid(&join(&path, "max_redraws"), max_redraws, "at most 1000000"));
+                    return Err(invalid(
+                        &join(&path, "max_redraws"),
+                        max_redraws,
+                        "at most 1000000",
+                    ));
                 }
-                let mat: [[f64; 3]; 3] = serde_json::from_value(base_value.clone()).expect("inertia matrix");
+                let mat: [[f64; 3]; 3] =
+                    serde_json::from_value(base_value.clone()).expect("inertia matrix");
                 let frame = PrincipalFrame::of(&mat);
-                let labels: Vec<String> =
-                    if is_axis_ordered(&frame) { component_labels(3) } else { vec!["1".into(), "2".into(), "3".into()] };
+                let labels: Vec<String> = if is_axis_ordered(&frame) {
+                    component_labels(3)
+                } else {
+                    vec!["1".into(), "2".into(), "3".into()]
+                };
                 let mut cols = Vec::new();
                 for c in ["xx", "yy", "zz", "xy", "xz", "yz"] {
-                    cols.push(ColumnDef::new(&column_name(&base_name, Some(c)), ColType::F64));
+                    cols.push(ColumnDef::new(
+                        &column_name(&base_name, Some(c)),
+                        ColType::F64,
+                    ));
                 }
                 for l in &labels {
-                    cols.push(ColumnDef::new(&format!("spacecraft_inertia_scale_{l}"), ColType::F64));
+                    cols.push(ColumnDef::new(
+                        &format!("spacecraft_inertia_scale_{l}"),
+                        ColType::F64,
+                    ));
                 }
-                cols.push(ColumnDef::new("spacecraft_inertia_axis_rotation_deg", ColType::F64));
+                cols.push(ColumnDef::new(
+                    "spacecraft_inertia_axis_rotation_deg",
+                    ColType::F64,
+                ));
                 cols.push(ColumnDef::new("spacecraft_inertia_redraws", ColType::U32));
                 (
                     DispersionKind::Inertia {
-                        spec: InertiaDispersion { moment_scale, axis_rotation_sigma_deg: sigma, max_redraws: max_redraws as u32 },
+                        spec: InertiaDispersion {
+                            moment_scale,
+                            axis_rotation_sigma_deg: sigma,
+                            max_redraws: max_redraws as u32,
+                        },
                         frame,
                     },
                     cols,
@@ -1092,59 +1612,119 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
             _ => {
                 let dist = parse_scalar(m, &path, kind, &["field", "op", "components"])?;
                 if op != Op::Set && !dist.is_numeric() {
-                    return Err(invalid(&join(&path, "op"), format!("\"{}\"", if op == Op::Add { "add" } else { "scale" }), "\"set\" for non-numeric values"));
+                    return Err(invalid(
+                        &join(&path, "op"),
+                        format!("\"{}\"", if op == Op::Add { "add" } else { "scale" }),
+                        "\"set\" for non-numeric values",
+                    ));
                 }
                 let whole_vector = matches!(&dist, Scalar::Fixed(v) if v.is_array())
                     || matches!(&dist, Scalar::Choice { values, .. } if values.iter().any(Value::is_array));
                 if is_epoch && op == Op::Add {
                     if !dist.is_numeric() {
-                        return Err(invalid(&fpath, "\"epoch_utc\"", "a numeric distribution of seconds to add"));
+                        return Err(invalid(
+                            &fpath,
+                            "\"epoch_utc\"",
+                            "a numeric distribution of seconds to add",
+                        ));
                     }
-                    if let Some(x) = largest_offset(&dist).filter(|x| x.is_finite() && *x > MAX_EPOCH_OFFSET_S) {
+                    if let Some(x) =
+                        largest_offset(&dist).filter(|x| x.is_finite() && *x > MAX_EPOCH_OFFSET_S)
+                    {
                         return Err(invalid(
                             &path,
                             format!("offsets up to {x:e} s"),
-                            format!("epoch offsets within +-{MAX_EPOCH_OFFSET_S:e} s (10 000 years), so that the epoch stays a date"),
+                            format!(
+                                "epoch offsets within +-{MAX_EPOCH_OFFSET_S:e} s (10 000 years), so that the epoch stays a date"
+                            ),
                         ));
                     }
-                    let cols = vec![ColumnDef::new("epoch_utc", ColType::Str), ColumnDef::new("epoch_offset_s", ColType::F64)];
+                    let cols = vec![
+                        ColumnDef::new("epoch_utc", ColType::Str),
+                        ColumnDef::new("epoch_offset_s", ColType::F64),
+                    ];
                     (DispersionKind::EpochOffset { dist }, cols)
                 } else if is_epoch && op == Op::Scale {
-                    return Err(invalid(&join(&path, "op"), "\"scale\"", "\"set\" (an ISO 8601 date) or \"add\" (seconds) for epoch_utc"));
+                    return Err(invalid(
+                        &join(&path, "op"),
+                        "\"scale\"",
+                        "\"set\" (an ISO 8601 date) or \"add\" (seconds) for epoch_utc",
+                    ));
                 } else if whole_vector {
                     let Shape::Vector(n) = f.shape else {
                         return Err(shape_err("a vector field for vector values"));
                     };
-                    check_values(&dist, &path, |v| Shape::Vector(n).admits(v), &Shape::Vector(n).describe())?;
+                    check_values(
+                        &dist,
+                        &path,
+                        |v| Shape::Vector(n).admits(v),
+                        &Shape::Vector(n).describe(),
+                    )?;
                     if m.contains_key("components") {
-                        return Err(invalid(&join(&path, "components"), &m["components"], "nothing here: whole-vector values have no per-component draws"));
+                        return Err(invalid(
+                            &join(&path, "components"),
+                            &m["components"],
+                            "nothing here: whole-vector values have no per-component draws",
+                        ));
                     }
                     if op == Op::Set {
                         check_dist_values_on_base(base, &f, &dist, &path)?;
                     }
-                    (DispersionKind::VectorValue { dist, op }, vector_columns(&base_name, n))
+                    (
+                        DispersionKind::VectorValue { dist, op },
+                        vector_columns(&base_name, n),
+                    )
                 } else {
                     match f.shape {
                         Shape::Number | Shape::OptionalNumber => {
                             if !dist.is_numeric() {
-                                return Err(invalid(&path, item, format!("numeric values for {} ({})", f.field, f.shape.describe())));
+                                return Err(invalid(
+                                    &path,
+                                    item,
+                                    format!(
+                                        "numeric values for {} ({})",
+                                        f.field,
+                                        f.shape.describe()
+                                    ),
+                                ));
                             }
                             if f.shape == Shape::OptionalNumber && op != Op::Set {
-                                return Err(invalid(&join(&path, "op"), if op == Op::Add { "\"add\"" } else { "\"scale\"" }, format!("\"set\": {} is null in the base, so there is nothing to add to or scale", f.field)));
+                                return Err(invalid(
+                                    &join(&path, "op"),
+                                    if op == Op::Add {
+                                        "\"add\""
+                                    } else {
+                                        "\"scale\""
+                                    },
+                                    format!(
+                                        "\"set\": {} is null in the base, so there is nothing to add to or scale",
+                                        f.field
+                                    ),
+                                ));
                             }
                         }
                         Shape::Str | Shape::Bool => {
                             if !matches!(dist, Scalar::Fixed(_) | Scalar::Choice { .. }) {
-                                return Err(shape_err("\"fixed\" or \"choice\" values for a non-numeric field"));
+                                return Err(shape_err(
+                                    "\"fixed\" or \"choice\" values for a non-numeric field",
+                                ));
                             }
                             check_values(&dist, &path, |v| f.shape.admits(v), &f.shape.describe())?;
                         }
                         Shape::Vector(_) => {
                             if !dist.is_numeric() {
-                                return Err(invalid(&path, item, "numeric values for a vector field"));
+                                return Err(invalid(
+                                    &path,
+                                    item,
+                                    "numeric values for a vector field",
+                                ));
                             }
                         }
-                        Shape::Matrix3 => return Err(shape_err("the \"inertia\" dispersion for the inertia matrix")),
+                        Shape::Matrix3 => {
+                            return Err(shape_err(
+                                "the \"inertia\" dispersion for the inertia matrix",
+                            ));
+                        }
                     }
                     if op == Op::Set && f.shape.is_scalar() {
                         check_dist_values_on_base(base, &f, &dist, &path)?;
@@ -1153,11 +1733,22 @@ fn parse_dispersions(d: Option<&Value>, base: &Value, grid: &[GridAxis]) -> Resu
                         Shape::Vector(n) => vector_columns(&base_name, n),
                         s => vec![ColumnDef::new(&column_name(&base_name, None), s.col_type())],
                     };
-                    (DispersionKind::Scalar { dist, op, components }, cols)
+                    (
+                        DispersionKind::Scalar {
+                            dist,
+                            op,
+                            components,
+                        },
+                        cols,
+                    )
                 }
             }
         };
-        out.push(Dispersion { field: f, kind: kind_v, columns });
+        out.push(Dispersion {
+            field: f,
+            kind: kind_v,
+            columns,
+        });
     }
     Ok(out)
 }
@@ -1169,16 +1760,23 @@ pub const MAX_EPOCH_OFFSET_S: f64 = 3.2e11;
 fn largest_offset(d: &Scalar) -> Option<f64> {
     match d {
         Scalar::Fixed(v) => v.as_f64().map(f64::abs),
-        Scalar::Uniform { low, high } | Scalar::LogUniform { low, high } | Scalar::TruncatedNormal { low, high, .. } => {
-            Some(low.abs().max(high.abs()))
-        }
-        Scalar::Choice { values, .. } => values.iter().filter_map(Value::as_f64).map(f64::abs).reduce(f64::max),
+        Scalar::Uniform { low, high }
+        | Scalar::LogUniform { low, high }
+        | Scalar::TruncatedNormal { low, high, .. } => Some(low.abs().max(high.abs())),
+        Scalar::Choice { values, .. } => values
+            .iter()
+            .filter_map(Value::as_f64)
+            .map(f64::abs)
+            .reduce(f64::max),
         Scalar::Normal { .. } => None,
     }
 }
 
 fn kind_is_scalar(kind: &str) -> bool {
-    matches!(kind, "fixed" | "uniform" | "normal" | "truncated_normal" | "log_uniform" | "choice")
+    matches!(
+        kind,
+        "fixed" | "uniform" | "normal" | "truncated_normal" | "log_uniform" | "choice"
+    )
 }
 
 fn is_axis_ordered(frame: &PrincipalFrame) -> bool {
@@ -1186,16 +1784,28 @@ fn is_axis_ordered(frame: &PrincipalFrame) -> bool {
 }
 
 fn vector_columns(field: &str, n: usize) -> Vec<ColumnDef> {
-    component_labels(n).iter().map(|c| ColumnDef::new(&column_name(field, Some(c)), ColType::F64)).collect()
+    component_labels(n)
+        .iter()
+        .map(|c| ColumnDef::new(&column_name(field, Some(c)), ColType::F64))
+        .collect()
 }
 
-fn check_values(dist: &Scalar, path: &str, ok: impl Fn(&Value) -> bool, expected: &str) -> Result<(), SpecError> {
+fn check_values(
+    dist: &Scalar,
+    path: &str,
+    ok: impl Fn(&Value) -> bool,
+    expected: &str,
+) -> Result<(), SpecError> {
     match dist {
         Scalar::Fixed(v) if !ok(v) => Err(invalid(&join(path, "value"), v, expected.to_string())),
         Scalar::Choice { values, .. } => {
             for (i, v) in values.iter().enumerate() {
                 if !ok(v) {
-                    return Err(invalid(&format!("{path}.values[{i}]"), v, expected.to_string()));
+                    return Err(invalid(
+                        &format!("{path}.values[{i}]"),
+                        v,
+                        expected.to_string(),
+                    ));
                 }
             }
             Ok(())
@@ -1205,7 +1815,12 @@ fn check_values(dist: &Scalar, path: &str, ok: impl Fn(&Value) -> bool, expected
 }
 
 /// Each fixed or choice value must make a valid scenario on its own.
-fn check_dist_values_on_base(base: &Value, f: &FieldRef, dist: &Scalar, path: &str) -> Result<(), SpecError> {
+fn check_dist_values_on_base(
+    base: &Value,
+    f: &FieldRef,
+    dist: &Scalar,
+    path: &str,
+) -> Result<(), SpecError> {
     match dist {
         Scalar::Fixed(v) => check_value_on_base(base, f, v, &join(path, "value")),
         Scalar::Choice { values, .. } => {
@@ -1218,13 +1833,25 @@ fn check_dist_values_on_base(base: &Value, f: &FieldRef, dist: &Scalar, path: &s
     }
 }
 
-fn parse_requirement(r: &Value, grid: &[GridAxis], runs_per_point: u64) -> Result<Requirement, SpecError> {
+fn parse_requirement(
+    r: &Value,
+    grid: &[GridAxis],
+    runs_per_point: u64,
+) -> Result<Requirement, SpecError> {
     let path = "requirement";
-    let m = as_object(r, path, "with `min_pass_rate`, optional `statistic` and `up_to`")?;
+    let m = as_object(
+        r,
+        path,
+        "with `min_pass_rate`, optional `statistic` and `up_to`",
+    )?;
     check_keys(m, path, &["min_pass_rate", "statistic", "up_to"])?;
     let p = req_f64(m, path, "min_pass_rate", "the minimum pass rate, e.g. 0.99")?;
     if !(p > 0.0 && p <= 1.0) {
-        return Err(invalid("requirement.min_pass_rate", p, "a pass rate in (0, 1], e.g. 0.99 (not a percentage)"));
+        return Err(invalid(
+            "requirement.min_pass_rate",
+            p,
+            "a pass rate in (0, 1], e.g. 0.99 (not a percentage)",
+        ));
     }
     let statistic = match get_enum(m, path, "statistic", &["observed", "wilson_lower_95"])? {
         None | Some("observed") => Statistic::Observed,
@@ -1252,32 +1879,68 @@ fn parse_requirement(r: &Value, grid: &[GridAxis], runs_per_point: u64) -> Resul
             let up = "requirement.up_to";
             let um = as_object(u, up, "with `field` (a grid axis) and `value`")?;
             check_keys(um, up, &["field", "value"])?;
-            let field = get_str(um, up, "field")?
-                .ok_or_else(|| SpecError::Missing { path: format!("{up}.field"), expected: "a grid axis field".into() })?;
-            let value = req_f64(um, up, "value", "the largest grid value the requirement covers")?;
-            let axis = grid.iter().position(|a| a.field.field == field).ok_or_else(|| {
-                let names: Vec<String> = grid.iter().map(|a| a.field.field.clone()).collect();
-                let hint = match closest(field, names.iter()) {
-                    Some(s) => format!(" (did you mean \"{s}\"?)"),
-                    None if names.is_empty() => " (the campaign has no grid)".into(),
-                    None => format!(" (the grid sweeps: {})", names.join(", ")),
-                };
-                invalid(&format!("{up}.field"), format!("\"{field}\""), format!("a field swept by the grid{hint}"))
+            let field = get_str(um, up, "field")?.ok_or_else(|| SpecError::Missing {
+                path: format!("{up}.field"),
+                expected: "a grid axis field".into(),
             })?;
+            let value = req_f64(
+                um,
+                up,
+                "value",
+                "the largest grid value the requirement covers",
+            )?;
+            let axis = grid
+                .iter()
+                .position(|a| a.field.field == field)
+                .ok_or_else(|| {
+                    let names: Vec<String> = grid.iter().map(|a| a.field.field.clone()).collect();
+                    let hint = match closest(field, names.iter()) {
+                        Some(s) => format!(" (did you mean \"{s}\"?)"),
+                        None if names.is_empty() => " (the campaign has no grid)".into(),
+                        None => format!(" (the grid sweeps: {})", names.join(", ")),
+                    };
+                    invalid(
+                        &format!("{up}.field"),
+                        format!("\"{field}\""),
+                        format!("a field swept by the grid{hint}"),
+                    )
+                })?;
             let vals = grid[axis].numeric_values().ok_or_else(|| {
-                invalid(&format!("{up}.field"), format!("\"{field}\""), "a grid axis with numeric values")
+                invalid(
+                    &format!("{up}.field"),
+                    format!("\"{field}\""),
+                    "a grid axis with numeric values",
+                )
             })?;
-            let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+            let (lo, hi) = vals
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(*x), b.max(*x))
+                });
             if value > hi {
-                return Err(invalid(&format!("{up}.value"), value, format!("a value within the grid (largest {field} is {hi}), so that the requirement can be demonstrated")));
+                return Err(invalid(
+                    &format!("{up}.value"),
+                    value,
+                    format!(
+                        "a value within the grid (largest {field} is {hi}), so that the requirement can be demonstrated"
+                    ),
+                ));
             }
             if value < lo {
-                return Err(invalid(&format!("{up}.value"), value, format!("a value within the grid (smallest {field} is {lo})")));
+                return Err(invalid(
+                    &format!("{up}.value"),
+                    value,
+                    format!("a value within the grid (smallest {field} is {lo})"),
+                ));
             }
             Some(UpTo { axis, value })
         }
     };
-    Ok(Requirement { min_pass_rate: p, statistic, up_to })
+    Ok(Requirement {
+        min_pass_rate: p,
+        statistic,
+        up_to,
+    })
 }
 
 #[cfg(test)]
@@ -1286,19 +1949,43 @@ mod tests {
 
     #[test]
     fn column_names_insert_components_before_units() {
-        assert_eq!(column_name("spacecraft.com_offset_m", Some("x")), "spacecraft_com_offset_x_m");
+        assert_eq!(
+            column_name("spacecraft.com_offset_m", Some("x")),
+            "spacecraft_com_offset_x_m"
+        );
         assert_eq!(column_name("initial.axis", Some("y")), "initial_axis_y");
         assert_eq!(column_name("initial.q_BN", Some("4")), "initial_q_BN_4");
-        assert_eq!(column_name("sensors.gyro.initial_bias_rad_s", Some("z")), "sensors_gyro_initial_bias_z_rad_s");
-        assert_eq!(column_name("sensors.magnetometer.bias_T", Some("x")), "sensors_magnetometer_bias_x_T");
-        assert_eq!(column_name("actuators.magnetorquer.max_dipole_Am2", Some("x")), "actuators_magnetorquer_max_dipole_x_Am2");
-        assert_eq!(column_name("initial.rate_deg_s", None), "initial_rate_deg_s");
-        assert_eq!(column_name("spacecraft.inertia_kg_m2", Some("xy")), "spacecraft_inertia_xy_kg_m2");
+        assert_eq!(
+            column_name("sensors.gyro.initial_bias_rad_s", Some("z")),
+            "sensors_gyro_initial_bias_z_rad_s"
+        );
+        assert_eq!(
+            column_name("sensors.magnetometer.bias_T", Some("x")),
+            "sensors_magnetometer_bias_x_T"
+        );
+        assert_eq!(
+            column_name("actuators.magnetorquer.max_dipole_Am2", Some("x")),
+            "actuators_magnetorquer_max_dipole_x_Am2"
+        );
+        assert_eq!(
+            column_name("initial.rate_deg_s", None),
+            "initial_rate_deg_s"
+        );
+        assert_eq!(
+            column_name("spacecraft.inertia_kg_m2", Some("xy")),
+            "spacecraft_inertia_xy_kg_m2"
+        );
     }
 
     #[test]
     fn minimal_campaign() {
-        let c = Campaign::from_json_str(r#"{"seed": 1, "runs_per_point": 3}"#, Path::new("."), "x", None).unwrap();
+        let c = Campaign::from_json_str(
+            r#"{"seed": 1, "runs_per_point": 3}"#,
+            Path::new("."),
+            "x",
+            None,
+        )
+        .unwrap();
         assert_eq!(c.total_runs(), 3);
         assert_eq!(c.grid_points(), 1);
         assert_eq!(c.chunk_size, 8);

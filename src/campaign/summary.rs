@@ -23,7 +23,7 @@
 //! reached".
 
 use crate::campaign::spec::{Campaign, Statistic};
-use crate::campaign::tables::{self, ColType, ColumnDef, Cell};
+use crate::campaign::tables::{self, Cell, ColType, ColumnDef};
 use crate::sim::parquet::TableError;
 use polars::prelude::*;
 
@@ -94,8 +94,16 @@ pub fn accumulate(df: &DataFrame, accs: &mut [PointAcc]) -> PolarsResult<()> {
             _ => a.errors += 1,
         }
         if status[i] != "error" {
-            a.final_rates.push(if rate[i].is_finite() { rate[i] } else { f64::INFINITY });
-            a.detumble_times.push(if det[i].is_finite() { det[i] } else { f64::INFINITY });
+            a.final_rates.push(if rate[i].is_finite() {
+                rate[i]
+            } else {
+                f64::INFINITY
+            });
+            a.detumble_times.push(if det[i].is_finite() {
+                det[i]
+            } else {
+                f64::INFINITY
+            });
         }
     }
     Ok(())
@@ -138,12 +146,20 @@ pub const QUANTILES: [f64; 3] = [0.5, 0.9, 0.99];
 
 /// Per-point summaries and the requirement verdict (`evaluate` false for a partial
 /// shard, whose verdict would mean nothing).
-pub fn summarize(c: &Campaign, accs: &mut [PointAcc], evaluate: bool) -> (Vec<PointSummary>, Option<RequirementResult>) {
+pub fn summarize(
+    c: &Campaign,
+    accs: &mut [PointAcc],
+    evaluate: bool,
+) -> (Vec<PointSummary>, Option<RequirementResult>) {
     let req = c.requirement.as_ref();
-    let axis = req.and_then(|r| r.up_to.as_ref().map(|u| u.axis)).or_else(|| {
-        let numeric: Vec<usize> = (0..c.grid.len()).filter(|k| c.grid[*k].numeric_values().is_some()).collect();
-        (numeric.len() == 1 && c.grid.len() == 1).then(|| numeric[0])
-    });
+    let axis = req
+        .and_then(|r| r.up_to.as_ref().map(|u| u.axis))
+        .or_else(|| {
+            let numeric: Vec<usize> = (0..c.grid.len())
+                .filter(|k| c.grid[*k].numeric_values().is_some())
+                .collect();
+            (numeric.len() == 1 && c.grid.len() == 1).then(|| numeric[0])
+        });
     let mut out = Vec::new();
     for (g, a) in accs.iter_mut().enumerate() {
         if a.runs == 0 {
@@ -155,7 +171,9 @@ pub fn summarize(c: &Campaign, accs: &mut [PointAcc], evaluate: bool) -> (Vec<Po
         let pass_rate = a.passes as f64 / a.runs as f64;
         let idx = c.grid_indices(g as u64);
         let in_scope = match req.and_then(|r| r.up_to.as_ref()) {
-            Some(u) => c.grid[u.axis].values[idx[u.axis]].as_f64().is_some_and(|v| v <= u.value + 1e-9 * u.value.abs()),
+            Some(u) => c.grid[u.axis].values[idx[u.axis]]
+                .as_f64()
+                .is_some_and(|v| v <= u.value + 1e-9 * u.value.abs()),
             None => true,
         };
         let meets = req.map(|r| {
@@ -183,7 +201,11 @@ pub fn summarize(c: &Campaign, accs: &mut [PointAcc], evaluate: bool) -> (Vec<Po
     }
     let verdict = match (req, evaluate) {
         (Some(_), true) => {
-            let failing: Vec<u64> = out.iter().filter(|p| p.in_scope && p.meets == Some(false)).map(|p| p.grid_point).collect();
+            let failing: Vec<u64> = out
+                .iter()
+                .filter(|p| p.in_scope && p.meets == Some(false))
+                .map(|p| p.grid_point)
+                .collect();
             let holds_up_to = axis.and_then(|k| {
                 let mut vals: Vec<f64> = c.grid[k].numeric_values().unwrap_or_default();
                 vals.sort_by(f64::total_cmp);
@@ -191,7 +213,9 @@ pub fn summarize(c: &Campaign, accs: &mut [PointAcc], evaluate: bool) -> (Vec<Po
                 for v in vals {
                     let all = out
                         .iter()
-                        .filter(|p| c.grid[k].values[c.grid_indices(p.grid_point)[k]].as_f64() == Some(v))
+                        .filter(|p| {
+                            c.grid[k].values[c.grid_indices(p.grid_point)[k]].as_f64() == Some(v)
+                        })
                         .all(|p| p.meets == Some(true));
                     if !all {
                         break;
@@ -200,7 +224,11 @@ pub fn summarize(c: &Campaign, accs: &mut [PointAcc], evaluate: bool) -> (Vec<Po
                 }
                 best
             });
-            Some(RequirementResult { passed: failing.is_empty(), holds_up_to, failing_points: failing })
+            Some(RequirementResult {
+                passed: failing.is_empty(),
+                holds_up_to,
+                failing_points: failing,
+            })
         }
         _ => None,
     };
@@ -215,11 +243,14 @@ fn finite_or_nan(x: f64) -> f64 {
 pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<DataFrame> {
     let mut cols = vec![ColumnDef::new("grid_point", ColType::U32)];
     for a in &c.grid {
-        cols.push(ColumnDef::new(&a.column, match a.values[0] {
-            serde_json::Value::String(_) => ColType::Str,
-            serde_json::Value::Bool(_) => ColType::Bool,
-            _ => ColType::F64,
-        }));
+        cols.push(ColumnDef::new(
+            &a.column,
+            match a.values[0] {
+                serde_json::Value::String(_) => ColType::Str,
+                serde_json::Value::Bool(_) => ColType::Bool,
+                _ => ColType::F64,
+            },
+        ));
     }
     for n in ["runs", "passes", "failures", "ok", "diverged", "errors"] {
         cols.push(ColumnDef::new(n, ColType::U64));
@@ -246,7 +277,14 @@ pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<Data
             for (k, a) in c.grid.iter().enumerate() {
                 r.push(json_cell(&a.values[idx[k]]));
             }
-            for x in [p.runs, p.passes, p.runs - p.passes, p.ok, p.diverged, p.errors] {
+            for x in [
+                p.runs,
+                p.passes,
+                p.runs - p.passes,
+                p.ok,
+                p.diverged,
+                p.errors,
+            ] {
                 r.push(Cell::U64(x));
             }
             for x in [p.pass_rate, p.ci_low, p.ci_high] {
@@ -290,11 +328,20 @@ pub struct RunFacts {
 }
 
 fn fmt_num(x: f64, digits: usize) -> String {
-    if x.is_finite() { format!("{x:.digits$}") } else { "not reached".into() }
+    if x.is_finite() {
+        format!("{x:.digits$}")
+    } else {
+        "not reached".into()
+    }
 }
 
 /// The human robustness table (Markdown).
-pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&RequirementResult>, f: &RunFacts) -> String {
+pub fn robustness_md(
+    c: &Campaign,
+    points: &[PointSummary],
+    verdict: Option<&RequirementResult>,
+    f: &RunFacts,
+) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     let _ = writeln!(s, "# Robustness: {}\n", c.name);
@@ -302,16 +349,26 @@ pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&Req
         let _ = writeln!(s, "{}\n", c.description);
     }
     if let Some(p) = &f.partial {
-        let _ = writeln!(s, "**Partial result ({p}): merge every shard with `adcs-mc merge` for the campaign's verdict.**\n");
+        let _ = writeln!(
+            s,
+            "**Partial result ({p}): merge every shard with `adcs-mc merge` for the campaign's verdict.**\n"
+        );
     }
     let b = &c.base_scenario;
     let duration = match b.simulation.duration_s {
         Some(d) => format!("{d} s"),
         None => format!("{} orbit(s)", b.simulation.duration_orbits),
     };
-    let mut crit = format!("final |w| < {} deg/s after {duration}", b.criteria.final_rate_deg_s);
+    let mut crit = format!(
+        "final |w| < {} deg/s after {duration}",
+        b.criteria.final_rate_deg_s
+    );
     if let Some(p) = b.criteria.max_pointing_error_deg {
-        let _ = write!(crit, "; steady pointing error <= {p} deg from {} s after tracking starts", b.criteria.tracking_settle_s);
+        let _ = write!(
+            crit,
+            "; steady pointing error <= {p} deg from {} s after tracking starts",
+            b.criteria.tracking_settle_s
+        );
     }
     if b.criteria.forbid_wheel_saturation {
         crit.push_str("; no wheel momentum saturation");
@@ -328,21 +385,46 @@ pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&Req
         c.runs_per_point,
         f.threads,
         f.wall_time_s,
-        if f.wall_time_s > 0.0 { f.runs as f64 / f.wall_time_s } else { 0.0 },
-        if f.machine.is_empty() { String::new() } else { format!(", {}", f.machine) }
+        if f.wall_time_s > 0.0 {
+            f.runs as f64 / f.wall_time_s
+        } else {
+            0.0
+        },
+        if f.machine.is_empty() {
+            String::new()
+        } else {
+            format!(", {}", f.machine)
+        }
     );
     let _ = writeln!(s, "Success criterion: {crit}.\n");
     if !c.dispersions.is_empty() {
-        let _ = writeln!(s, "Dispersions ({}):\n", match c.sampling {
-            crate::campaign::spec::Sampling::Random => "random sampling",
-            crate::campaign::spec::Sampling::LatinHypercube => "Latin hypercube over the scalar dispersions",
-        });
+        let _ = writeln!(
+            s,
+            "Dispersions ({}):\n",
+            match c.sampling {
+                crate::campaign::spec::Sampling::Random => "random sampling",
+                crate::campaign::spec::Sampling::LatinHypercube =>
+                    "Latin hypercube over the scalar dispersions",
+            }
+        );
         for d in &c.dispersions {
             let _ = writeln!(s, "- {}", d.describe());
         }
-        let _ = writeln!(s, "- sensor noise: {}\n", if b.sensors.noise { "on, an independent seed per run" } else { "off" });
+        let _ = writeln!(
+            s,
+            "- sensor noise: {}\n",
+            if b.sensors.noise {
+                "on, an independent seed per run"
+            } else {
+                "off"
+            }
+        );
     }
-    let mut head: Vec<String> = c.grid.iter().map(|a| format!("{}", a.field.field)).collect();
+    let mut head: Vec<String> = c
+        .grid
+        .iter()
+        .map(|a| format!("{}", a.field.field))
+        .collect();
     head.extend(
         [
             "runs",
@@ -360,7 +442,11 @@ pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&Req
         head.push("meets requirement".into());
     }
     let _ = writeln!(s, "| {} |", head.join(" | "));
-    let _ = writeln!(s, "|{}|", head.iter().map(|_| "---:").collect::<Vec<_>>().join("|"));
+    let _ = writeln!(
+        s,
+        "|{}|",
+        head.iter().map(|_| "---:").collect::<Vec<_>>().join("|")
+    );
     for p in points {
         let idx = c.grid_indices(p.grid_point);
         let mut row: Vec<String> = c
@@ -373,13 +459,27 @@ pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&Req
             })
             .collect();
         row.push(p.runs.to_string());
-        row.push(format!("{:.1} % ({}/{})", 100.0 * p.pass_rate, p.passes, p.runs));
-        row.push(format!("{:.1}-{:.1} %", 100.0 * p.ci_low, 100.0 * p.ci_high));
+        row.push(format!(
+            "{:.1} % ({}/{})",
+            100.0 * p.pass_rate,
+            p.passes,
+            p.runs
+        ));
+        row.push(format!(
+            "{:.1}-{:.1} %",
+            100.0 * p.ci_low,
+            100.0 * p.ci_high
+        ));
         row.push(fmt_num(p.final_rate_q[0], 3));
         row.push(fmt_num(p.final_rate_q[1], 3));
         row.push(fmt_num(p.detumble_time_q[0], 0));
         row.push(fmt_num(p.detumble_time_q[1], 0));
-        row.push(format!("{} ({}, {})", p.runs - p.passes, p.diverged, p.errors));
+        row.push(format!(
+            "{} ({}, {})",
+            p.runs - p.passes,
+            p.diverged,
+            p.errors
+        ));
         if c.requirement.is_some() {
             row.push(match (p.meets, p.in_scope) {
                 (Some(true), true) => "yes".into(),
@@ -394,7 +494,10 @@ pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&Req
     let _ = writeln!(s);
     if let Some(r) = &c.requirement {
         let scope = match &r.up_to {
-            Some(u) => format!("at every grid point with {} <= {}", c.grid[u.axis].field.field, u.value),
+            Some(u) => format!(
+                "at every grid point with {} <= {}",
+                c.grid[u.axis].field.field, u.value
+            ),
             None => "at every grid point".into(),
         };
         let stat = match r.statistic {
@@ -405,15 +508,23 @@ pub fn robustness_md(c: &Campaign, points: &[PointSummary], verdict: Option<&Req
             None => "not evaluated (partial result)".to_string(),
             Some(v) => {
                 let holds = match (v.holds_up_to, &r.up_to) {
-                    (Some(h), Some(u)) => format!("; it holds up to {} = {h}", c.grid[u.axis].field.field),
+                    (Some(h), Some(u)) => {
+                        format!("; it holds up to {} = {h}", c.grid[u.axis].field.field)
+                    }
                     (Some(h), None) => format!("; it holds up to {h}"),
-                    (None, _) if !v.passed => "; it fails already at the smallest grid value".into(),
+                    (None, _) if !v.passed => {
+                        "; it fails already at the smallest grid value".into()
+                    }
                     _ => String::new(),
                 };
                 format!("**{}**{holds}", if v.passed { "PASSED" } else { "FAILED" })
             }
         };
-        let _ = writeln!(s, "Requirement: {stat} >= {} {scope}: {verdict_text}.\n", r.min_pass_rate);
+        let _ = writeln!(
+            s,
+            "Requirement: {stat} >= {} {scope}: {verdict_text}.\n",
+            r.min_pass_rate
+        );
     }
     let _ = writeln!(
         s,
@@ -432,7 +543,10 @@ pub fn new_accs(c: &Campaign) -> Vec<PointAcc> {
 
 /// Polars error as a table error for `path`.
 pub fn table_err(path: &std::path::Path) -> impl Fn(PolarsError) -> TableError + '_ {
-    move |source| TableError::Polars { path: path.display().to_string(), source }
+    move |source| TableError::Polars {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 #[cfg(test)]

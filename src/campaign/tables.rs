@@ -3,7 +3,7 @@
 //! "not applicable" numbers (NaN in a [`RunOutcome`]) are written as null.
 
 use crate::fsio;
-use crate::sim::parquet::{read_frame, TableError};
+use crate::sim::parquet::{TableError, read_frame};
 use crate::sim::record::RunOutcome;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
@@ -27,7 +27,10 @@ pub struct ColumnDef {
 
 impl ColumnDef {
     pub fn new(name: &str, dtype: ColType) -> Self {
-        Self { name: name.to_string(), dtype }
+        Self {
+            name: name.to_string(),
+            dtype,
+        }
     }
 }
 
@@ -186,14 +189,26 @@ pub fn chunks_dir(out: &Path) -> PathBuf {
 /// Path of the chunk of runs `runs` (half-open, not empty): named by its first and last
 /// run index, so that the chunks of any shards can sit side by side in one directory.
 pub fn chunk_path(out: &Path, runs: &std::ops::Range<u64>) -> PathBuf {
-    chunks_dir(out).join(format!("chunk-{:09}-{:09}.parquet", runs.start, runs.end - 1))
+    chunks_dir(out).join(format!(
+        "chunk-{:09}-{:09}.parquet",
+        runs.start,
+        runs.end - 1
+    ))
 }
 
 /// Writes the records of one chunk atomically ([`write_parquet_atomic`]).
-pub fn write_chunk(out: &Path, c: &std::ops::Range<u64>, cols: &[ColumnDef], recs: &[RunRecord]) -> Result<(), TableError> {
+pub fn write_chunk(
+    out: &Path,
+    c: &std::ops::Range<u64>,
+    cols: &[ColumnDef],
+    recs: &[RunRecord],
+) -> Result<(), TableError> {
     let rows: Vec<Vec<Cell>> = recs.iter().map(RunRecord::cells).collect();
     let path = chunk_path(out, c);
-    let mut df = frame(cols, &rows).map_err(|source| TableError::Polars { path: path.display().to_string(), source })?;
+    let mut df = frame(cols, &rows).map_err(|source| TableError::Polars {
+        path: path.display().to_string(),
+        source,
+    })?;
     write_parquet_atomic(&mut df, &path)
 }
 
@@ -220,8 +235,14 @@ pub fn assemble(
     mut each: impl FnMut(&DataFrame) -> Result<(), TableError>,
 ) -> Result<u64, TableError> {
     let p = path.display().to_string();
-    let io = |source| TableError::Io { path: p.clone(), source };
-    let pol = |source| TableError::Polars { path: p.clone(), source };
+    let io = |source| TableError::Io {
+        path: p.clone(),
+        source,
+    };
+    let pol = |source| TableError::Polars {
+        path: p.clone(),
+        source,
+    };
     let tmp = fsio::temp_path(path);
     let file = std::fs::File::create(&tmp).map_err(io)?;
     let mut writer: Option<polars::io::parquet::write::BatchedWriter<&std::fs::File>> = None;
@@ -239,7 +260,11 @@ pub fn assemble(
                         .map_err(pol)?,
                 );
             }
-            writer.as_mut().expect("writer").write_batch(&group).map_err(pol)?;
+            writer
+                .as_mut()
+                .expect("writer")
+                .write_batch(&group)
+                .map_err(pol)?;
             if *written == 0 {
                 fsio::mid_write(path, &file).map_err(io)?;
             }
@@ -274,7 +299,12 @@ pub fn assemble(
             Some(w) => {
                 w.finish().map_err(pol)?;
             }
-            None => return Err(TableError::Io { path: p.clone(), source: std::io::Error::other("no chunks to assemble") }),
+            None => {
+                return Err(TableError::Io {
+                    path: p.clone(),
+                    source: std::io::Error::other("no chunks to assemble"),
+                });
+            }
         }
         file.sync_all().map_err(io)
     })();
@@ -290,20 +320,29 @@ pub fn assemble(
 
 /// A column of a frame as f64 values (null -> NaN).
 pub fn f64_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
-    let s = df.column(name)?.as_materialized_series().cast(&DataType::Float64)?;
+    let s = df
+        .column(name)?
+        .as_materialized_series()
+        .cast(&DataType::Float64)?;
     Ok(s.f64()?.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
 }
 
 /// A column as u64 values (null -> u64::MAX).
 pub fn u64_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<u64>> {
-    let s = df.column(name)?.as_materialized_series().cast(&DataType::UInt64)?;
+    let s = df
+        .column(name)?
+        .as_materialized_series()
+        .cast(&DataType::UInt64)?;
     Ok(s.u64()?.iter().map(|x| x.unwrap_or(u64::MAX)).collect())
 }
 
 /// A string column (null -> "").
 pub fn str_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<String>> {
     let s = df.column(name)?.as_materialized_series().clone();
-    Ok(s.str()?.iter().map(|x| x.unwrap_or("").to_string()).collect())
+    Ok(s.str()?
+        .iter()
+        .map(|x| x.unwrap_or("").to_string())
+        .collect())
 }
 
 /// A bool column (null -> false).
@@ -316,18 +355,34 @@ pub fn bool_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<bool>> {
 /// floats compared by their bits (null equals null).
 pub fn frames_identical(a: &DataFrame, b: &DataFrame) -> Result<(), String> {
     if a.get_column_names() != b.get_column_names() {
-        return Err(format!("columns differ: {:?} vs {:?}", a.get_column_names(), b.get_column_names()));
+        return Err(format!(
+            "columns differ: {:?} vs {:?}",
+            a.get_column_names(),
+            b.get_column_names()
+        ));
     }
     if a.height() != b.height() {
-        return Err(format!("row counts differ: {} vs {}", a.height(), b.height()));
+        return Err(format!(
+            "row counts differ: {} vs {}",
+            a.height(),
+            b.height()
+        ));
     }
     for (ca, cb) in a.columns().iter().zip(b.columns()) {
         if ca.dtype() != cb.dtype() {
-            return Err(format!("column {}: types differ ({} vs {})", ca.name(), ca.dtype(), cb.dtype()));
+            return Err(format!(
+                "column {}: types differ ({} vs {})",
+                ca.name(),
+                ca.dtype(),
+                cb.dtype()
+            ));
         }
         let (sa, sb) = (ca.as_materialized_series(), cb.as_materialized_series());
         for i in 0..a.height() {
-            let (x, y) = (sa.get(i).map_err(|e| e.to_string())?, sb.get(i).map_err(|e| e.to_string())?);
+            let (x, y) = (
+                sa.get(i).map_err(|e| e.to_string())?,
+                sb.get(i).map_err(|e| e.to_string())?,
+            );
             let same = match (&x, &y) {
                 (AnyValue::Float64(p), AnyValue::Float64(q)) => p.to_bits() == q.to_bits(),
                 _ => x == y,
@@ -348,7 +403,15 @@ mod tests {
         let runs: Vec<u64> = (start..start + len).collect();
         let x: Vec<f64> = runs.iter().map(|r| *r as f64 * 0.5).collect();
         let s: Vec<String> = runs.iter().map(|r| format!("r{r}")).collect();
-        DataFrame::new(len as usize, vec![Column::new("run".into(), runs), Column::new("x".into(), x), Column::new("s".into(), s)]).unwrap()
+        DataFrame::new(
+            len as usize,
+            vec![
+                Column::new("run".into(), runs),
+                Column::new("x".into(), x),
+                Column::new("s".into(), s),
+            ],
+        )
+        .unwrap()
     }
 
     #[test]
@@ -376,11 +439,21 @@ mod tests {
         })
         .unwrap();
         assert_eq!(rows, 40_007);
-        assert_eq!(seen, [10_000, 10_000, 20_000, 7], "every chunk passed once, in order");
+        assert_eq!(
+            seen,
+            [10_000, 10_000, 20_000, 7],
+            "every chunk passed once, in order"
+        );
         let back = read_frame(&out).unwrap();
         frames_identical(&back, &chunk(0, 40_007)).unwrap();
         let mut reader = ParquetReader::new(std::fs::File::open(&out).unwrap());
-        let groups: Vec<usize> = reader.get_metadata().unwrap().row_groups.iter().map(|g| g.num_rows()).collect();
+        let groups: Vec<usize> = reader
+            .get_metadata()
+            .unwrap()
+            .row_groups
+            .iter()
+            .map(|g| g.num_rows())
+            .collect();
         let g = ROW_GROUP_ROWS;
         assert_eq!(groups, [g, g, 40_007 - 2 * g]);
         std::fs::remove_dir_all(&dir).unwrap();

@@ -11,7 +11,7 @@
 //! every attitude-dependent torque is recomputed at each RK4 stage (reference scenario,
 //! "Environment"). The quaternion is renormalised after each step.
 
-use crate::frames::{quat_derivative, Quat};
+use crate::frames::{Quat, quat_derivative};
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 
 /// The integrated state.
@@ -71,12 +71,20 @@ fn deriv<F: FnMut(&Quat, &Vector3<f64>) -> Vector3<f64>>(
     } else {
         angular_acceleration(plant, &s.w, &s.h, h_dot, &t)
     };
-    Deriv { q: quat_derivative(&s.q, &s.w), w: w_dot, h: *h_dot }
+    Deriv {
+        q: quat_derivative(&s.q, &s.w),
+        w: w_dot,
+        h: *h_dot,
+    }
 }
 
 #[inline]
 fn advance(s: &State, d: &Deriv, dt: f64) -> State {
-    State { q: s.q + d.q * dt, w: s.w + d.w * dt, h: s.h + d.h * dt }
+    State {
+        q: s.q + d.q * dt,
+        w: s.w + d.w * dt,
+        h: s.h + d.h * dt,
+    }
 }
 
 /// One classical RK4 step of length `dt`. `torque(q, w)` returns the total external
@@ -116,7 +124,8 @@ mod tests {
     fn plant_parts() -> (Matrix3<f64>, Matrix3<f64>, Matrix3x4<f64>) {
         let i = Matrix3::from_diagonal(&Vector3::from(I_REF));
         let mut a = Matrix3x4::zeros();
-        a.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+        a.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&Matrix3::identity());
         (i, i.try_inverse().unwrap(), a)
     }
 
@@ -125,8 +134,16 @@ mod tests {
     /// deviation of |q| from 1 before renormalisation.
     fn torque_free(w0: Vector3<f64>, dt: f64, t_end: f64) -> (f64, f64, f64) {
         let (i, ii, a) = plant_parts();
-        let plant = Plant { inertia: &i, inertia_inv: &ii, wheel_axes: &a };
-        let mut s = State { q: quat_identity(), w: w0, h: Vector4::zeros() };
+        let plant = Plant {
+            inertia: &i,
+            inertia_inv: &ii,
+            wheel_axes: &a,
+        };
+        let mut s = State {
+            q: quat_identity(),
+            w: w0,
+            h: Vector4::zeros(),
+        };
         let h_n0 = attitude_matrix(&s.q).transpose() * (i * s.w);
         let e0 = 0.5 * s.w.dot(&(i * s.w));
         let n = (t_end / dt).round() as usize;
@@ -138,7 +155,11 @@ mod tests {
         }
         let h_n = attitude_matrix(&s.q).transpose() * (i * s.w);
         let e = 0.5 * s.w.dot(&(i * s.w));
-        ((h_n - h_n0).norm() / h_n0.norm(), (e - e0).abs() / e0, max_norm_dev)
+        (
+            (h_n - h_n0).norm() / h_n0.norm(),
+            (e - e0).abs() / e0,
+            max_norm_dev,
+        )
     }
 
     fn axis111(rate_deg_s: f64) -> Vector3<f64> {
@@ -180,8 +201,16 @@ mod tests {
     #[test]
     fn constant_torque_spin_up() {
         let (i, ii, a) = plant_parts();
-        let plant = Plant { inertia: &i, inertia_inv: &ii, wheel_axes: &a };
-        let mut s = State { q: quat_identity(), w: Vector3::zeros(), h: Vector4::zeros() };
+        let plant = Plant {
+            inertia: &i,
+            inertia_inv: &ii,
+            wheel_axes: &a,
+        };
+        let mut s = State {
+            q: quat_identity(),
+            w: Vector3::zeros(),
+            h: Vector4::zeros(),
+        };
         let t = Vector3::new(0.0, 0.0, 1e-4);
         for _ in 0..100 {
             s = rk4_step(&plant, &s, &Vector4::zeros(), 0.1, |_, _| t).0;
@@ -197,8 +226,16 @@ mod tests {
     #[test]
     fn wheel_momentum_exchange_conserves_total() {
         let (i, ii, a) = plant_parts();
-        let plant = Plant { inertia: &i, inertia_inv: &ii, wheel_axes: &a };
-        let mut s = State { q: quat_identity(), w: axis111(2.0), h: Vector4::zeros() };
+        let plant = Plant {
+            inertia: &i,
+            inertia_inv: &ii,
+            wheel_axes: &a,
+        };
+        let mut s = State {
+            q: quat_identity(),
+            w: axis111(2.0),
+            h: Vector4::zeros(),
+        };
         let total = |s: &State| attitude_matrix(&s.q).transpose() * (i * s.w + a * s.h);
         let h0 = total(&s);
         let hd = Vector4::new(1e-5, -2e-5, 0.5e-5, 0.0);

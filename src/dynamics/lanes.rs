@@ -17,7 +17,12 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// A real number of the integration step: `f64`, or `N` runs' values in [`Lanes`].
 pub trait Real:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
 {
     /// A per-lane truth value.
     type Mask: Copy;
@@ -332,7 +337,11 @@ lane_struct!(V3 { x, y, z });
 impl<T: Real> V3<T> {
     #[inline(always)]
     pub fn splat(v: [f64; 3]) -> Self {
-        V3 { x: T::splat(v[0]), y: T::splat(v[1]), z: T::splat(v[2]) }
+        V3 {
+            x: T::splat(v[0]),
+            y: T::splat(v[1]),
+            z: T::splat(v[2]),
+        }
     }
     #[inline(always)]
     pub fn zero() -> Self {
@@ -340,24 +349,44 @@ impl<T: Real> V3<T> {
     }
     #[inline(always)]
     pub fn add(self, o: Self) -> Self {
-        V3 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
+        V3 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
     }
     #[inline(always)]
     pub fn sub(self, o: Self) -> Self {
-        V3 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
+        V3 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
     }
     #[inline(always)]
     pub fn scale(self, k: T) -> Self {
-        V3 { x: self.x * k, y: self.y * k, z: self.z * k }
+        V3 {
+            x: self.x * k,
+            y: self.y * k,
+            z: self.z * k,
+        }
     }
     /// nalgebra's order: `(a_y b_z - a_z b_y, a_z b_x - a_x b_z, a_x b_y - a_y b_x)`.
     #[inline(always)]
     pub fn cross(self, b: Self) -> Self {
-        V3 { x: self.y * b.z - self.z * b.y, y: self.z * b.x - self.x * b.z, z: self.x * b.y - self.y * b.x }
+        V3 {
+            x: self.y * b.z - self.z * b.y,
+            y: self.z * b.x - self.x * b.z,
+            z: self.x * b.y - self.y * b.x,
+        }
     }
     #[inline(always)]
     pub fn select(m: [T::Mask; 3], a: Self, b: Self) -> Self {
-        V3 { x: T::select(m[0], a.x, b.x), y: T::select(m[1], a.y, b.y), z: T::select(m[2], a.z, b.z) }
+        V3 {
+            x: T::select(m[0], a.x, b.x),
+            y: T::select(m[1], a.y, b.y),
+            z: T::select(m[2], a.z, b.z),
+        }
     }
     #[inline(always)]
     pub fn select_all(m: T::Mask, a: Self, b: Self) -> Self {
@@ -385,7 +414,11 @@ impl<T: Real> V3<T> {
     /// Each component divided by `k` (nalgebra's `v / k`).
     #[inline(always)]
     pub fn div(self, k: T) -> Self {
-        V3 { x: self.x / k, y: self.y / k, z: self.z / k }
+        V3 {
+            x: self.x / k,
+            y: self.y / k,
+            z: self.z / k,
+        }
     }
     #[inline(always)]
     pub fn get(&self, i: usize) -> T {
@@ -396,7 +429,11 @@ impl<T: Real> V3<T> {
 impl From<&Vector3<f64>> for V3<f64> {
     #[inline(always)]
     fn from(v: &Vector3<f64>) -> Self {
-        V3 { x: v.x, y: v.y, z: v.z }
+        V3 {
+            x: v.x,
+            y: v.y,
+            z: v.z,
+        }
     }
 }
 
@@ -415,7 +452,16 @@ mod tests {
     /// subnormal inputs included (NaN results: any NaN).
     #[test]
     fn lanes_equal_f64_bit_for_bit() {
-        let xs = [1.5, -0.0, 0.0, -2.25, f64::MIN_POSITIVE, 1e300, f64::NAN, f64::INFINITY];
+        let xs = [
+            1.5,
+            -0.0,
+            0.0,
+            -2.25,
+            f64::MIN_POSITIVE,
+            1e300,
+            f64::NAN,
+            f64::INFINITY,
+        ];
         let ys = [3.0, 0.0, -0.0, 1e-300, 7.0, 1e300, 2.0, -1.0];
         let (a, b) = (Lanes(xs), Lanes(ys));
         let same = |l: Lanes<8>, f: &dyn Fn(f64, f64) -> f64| {
@@ -435,10 +481,19 @@ mod tests {
         same(-a, &|x, _| -x);
         same(a.abs(), &|x, _| x.abs());
         same(a.sqrt(), &|x, _| x.sqrt());
-        same(Lanes::select(a.is_negative(), a, b), &|x, y| if x < 0.0 { x } else { y });
-        same(Lanes::select(a.is_nonzero(), a, b), &|x, y| if x != 0.0 { x } else { y });
-        same(Lanes::select(a.lt(b), a, b), &|x, y| if x < y { x } else { y });
-        same(Lanes::select(Lanes::<8>::and(a.lt(b), b.is_nonzero()), a, b), &|x, y| if x < y && y != 0.0 { x } else { y });
+        same(Lanes::select(a.is_negative(), a, b), &|x, y| {
+            if x < 0.0 { x } else { y }
+        });
+        same(Lanes::select(a.is_nonzero(), a, b), &|x, y| {
+            if x != 0.0 { x } else { y }
+        });
+        same(Lanes::select(a.lt(b), a, b), &|x, y| {
+            if x < y { x } else { y }
+        });
+        same(
+            Lanes::select(Lanes::<8>::and(a.lt(b), b.is_nonzero()), a, b),
+            &|x, y| if x < y && y != 0.0 { x } else { y },
+        );
         same(a.map(f64::exp), &|x, _| x.exp());
         assert!(Lanes::<8>::any(a.is_negative()));
         assert!(!Lanes::<8>::any(Lanes([1.0; 8]).is_negative()));
@@ -449,7 +504,14 @@ mod tests {
         assert!(m.lane(3) && !m.lane(2) && Lanes::<8>::any(m));
         let picked = Lanes::select(m, Lanes([1.0; 8]), Lanes([-0.0; 8]));
         for i in 0..8 {
-            assert_eq!(picked.0[i].to_bits(), if i == 3 { 1f64.to_bits() } else { (-0f64).to_bits() });
+            assert_eq!(
+                picked.0[i].to_bits(),
+                if i == 3 {
+                    1f64.to_bits()
+                } else {
+                    (-0f64).to_bits()
+                }
+            );
         }
     }
 
@@ -470,7 +532,10 @@ mod tests {
             assert_eq!(p.dot(q).to_bits(), a.dot(&b).to_bits());
             assert_eq!(p.norm().to_bits(), a.norm().to_bits());
             let same = |x: V3<f64>, y: Vector3<f64>| {
-                assert_eq!([x.x.to_bits(), x.y.to_bits(), x.z.to_bits()], [y.x.to_bits(), y.y.to_bits(), y.z.to_bits()])
+                assert_eq!(
+                    [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()],
+                    [y.x.to_bits(), y.y.to_bits(), y.z.to_bits()]
+                )
             };
             same(p.cross(q), a.cross(&b));
             same(p.div(k), a / k);

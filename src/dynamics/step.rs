@@ -23,8 +23,8 @@
 //! instance is bit for bit the textbook step (tested below), and each lane of a batch is
 //! bit for bit the `f64` instance.
 
-use crate::dynamics::lanes::{lane_struct, Lanes, Real};
 pub use crate::dynamics::lanes::V3;
+use crate::dynamics::lanes::{Lanes, Real, lane_struct};
 use crate::spacecraft::Face;
 use nalgebra::{Matrix3, Matrix3x4};
 
@@ -37,13 +37,19 @@ lane_struct!(M3 { r });
 
 impl<T: Real> M3<T> {
     pub fn from_matrix(m: &Matrix3<f64>) -> Self {
-        M3 { r: std::array::from_fn(|i| V3::splat([m[(i, 0)], m[(i, 1)], m[(i, 2)]])) }
+        M3 {
+            r: std::array::from_fn(|i| V3::splat([m[(i, 0)], m[(i, 1)], m[(i, 2)]])),
+        }
     }
     /// `m v` as nalgebra forms it: `(m_i0 v_0 + m_i1 v_1) + m_i2 v_2`.
     #[inline(always)]
     fn mul(&self, v: V3<T>) -> V3<T> {
         let [a, b, c] = &self.r;
-        V3 { x: a.x * v.x + a.y * v.y + a.z * v.z, y: b.x * v.x + b.y * v.y + b.z * v.z, z: c.x * v.x + c.y * v.y + c.z * v.z }
+        V3 {
+            x: a.x * v.x + a.y * v.y + a.z * v.z,
+            y: b.x * v.x + b.y * v.y + b.z * v.z,
+            z: c.x * v.x + c.y * v.y + c.z * v.z,
+        }
     }
 }
 
@@ -57,7 +63,14 @@ pub struct FaceK<T> {
     pub two_thirds_rho_d: T,
     pub arm_cross_normal: V3<T>,
 }
-lane_struct!(FaceK { arm, area, one_minus_rho_s, two_rho_s, two_thirds_rho_d, arm_cross_normal });
+lane_struct!(FaceK {
+    arm,
+    area,
+    one_minus_rho_s,
+    two_rho_s,
+    two_thirds_rho_d,
+    arm_cross_normal
+});
 
 /// What is fixed for a run: mass properties, wheel axes (columns of A_w) and faces.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,10 +81,20 @@ pub struct Body<T> {
     pub axes: [V3<T>; 4],
     pub faces: [FaceK<T>; 6],
 }
-lane_struct!(Body { inertia, inertia_inv, axes, faces });
+lane_struct!(Body {
+    inertia,
+    inertia_inv,
+    axes,
+    faces
+});
 
 impl Body<f64> {
-    pub fn new(inertia: &Matrix3<f64>, inertia_inv: &Matrix3<f64>, axes: &Matrix3x4<f64>, faces: &[Face; 6]) -> Self {
+    pub fn new(
+        inertia: &Matrix3<f64>,
+        inertia_inv: &Matrix3<f64>,
+        axes: &Matrix3x4<f64>,
+        faces: &[Face; 6],
+    ) -> Self {
         Body {
             inertia: M3::from_matrix(inertia),
             inertia_inv: M3::from_matrix(inertia_inv),
@@ -119,7 +142,21 @@ pub struct StepInput<T> {
     /// Solar pressure with the eclipse (0: off or in shadow).
     pub p_srp: T,
 }
-lane_struct!(StepInput { q, w, h, h_dot, dt, dipole, b_n, r_n, v_hat_n, sun_n, gg_k, drag_q, p_srp });
+lane_struct!(StepInput {
+    q,
+    w,
+    h,
+    h_dot,
+    dt,
+    dipole,
+    b_n,
+    r_n,
+    v_hat_n,
+    sun_n,
+    gg_k,
+    drag_q,
+    p_srp
+});
 
 /// The state after the step, with what the caller watches for numerical trouble: the
 /// quaternion's norm before renormalisation, the new rate's magnitude, and the sum of
@@ -134,7 +171,14 @@ pub struct StepOutput<T> {
     pub w_norm: T,
     pub state_sum: T,
 }
-lane_struct!(StepOutput { q, w, h, q_norm, w_norm, state_sum });
+lane_struct!(StepOutput {
+    q,
+    w,
+    h,
+    q_norm,
+    w_norm,
+    state_sum
+});
 
 #[inline(always)]
 fn attitude_matrix<T: Real>(q: &[T; 4]) -> M3<T> {
@@ -147,9 +191,21 @@ fn attitude_matrix<T: Real>(q: &[T; 4]) -> M3<T> {
     let (sx, sy, sz) = (x * s2, y * s2, z * s2);
     M3 {
         r: [
-            V3 { x: c + (x * x) * two, y: xy + sz, z: xz - sy },
-            V3 { x: xy - sz, y: c + (y * y) * two, z: yz + sx },
-            V3 { x: xz + sy, y: yz - sx, z: c + (z * z) * two },
+            V3 {
+                x: c + (x * x) * two,
+                y: xy + sz,
+                z: xz - sy,
+            },
+            V3 {
+                x: xy - sz,
+                y: c + (y * y) * two,
+                z: yz + sx,
+            },
+            V3 {
+                x: xz + sy,
+                y: yz - sx,
+                z: c + (z * z) * two,
+            },
         ],
     }
 }
@@ -199,7 +255,11 @@ fn drag<T: Real>(faces: &[FaceK<T>; 6], v: &V3<T>, q: T) -> V3<T> {
     for axis in 0..3 {
         let (c, f) = exposed(faces, v, axis);
         let f = f.get();
-        lever = V3::select_all(c.is_nonzero(), lever.add(f.arm.scale(f.area * c.abs())), lever);
+        lever = V3::select_all(
+            c.is_nonzero(),
+            lever.add(f.arm.scale(f.area * c.abs())),
+            lever,
+        );
     }
     lever.cross(*v).scale(-q)
 }
@@ -216,7 +276,11 @@ fn solar_radiation<T: Real>(faces: &[FaceK<T>; 6], s: &V3<T>, p: T) -> V3<T> {
         let nz = comp.is_nonzero();
         let k = ac * (f.two_rho_s * c + f.two_thirds_rho_d);
         lever = V3::select_all(nz, lever.add(f.arm.scale(ac * f.one_minus_rho_s)), lever);
-        normal_part = V3::select_all(nz, normal_part.add(f.arm_cross_normal.scale(k)), normal_part);
+        normal_part = V3::select_all(
+            nz,
+            normal_part.add(f.arm_cross_normal.scale(k)),
+            normal_part,
+        );
     }
     lever.cross(*s).add(normal_part).scale(-p)
 }
@@ -269,14 +333,23 @@ struct Deriv<T> {
 /// The state derivative at a stage (`gyrostat::deriv`): `idle` (every wheel momentum and
 /// torque zero) leaves the wheel terms out, as the scalar step does.
 #[inline(always)]
-fn deriv<T: Real>(body: &Body<T>, s: &StepInput<T>, on: &On<T>, idle: bool, q: &[T; 4], w: &V3<T>, h: &[T; 4]) -> Deriv<T> {
+fn deriv<T: Real>(
+    body: &Body<T>,
+    s: &StepInput<T>,
+    on: &On<T>,
+    idle: bool,
+    q: &[T; 4],
+    w: &V3<T>,
+    h: &[T; 4],
+) -> Deriv<T> {
     let t = torque(body, s, on, q);
     let w = *w;
     let w_dot = if idle {
         body.inertia_inv.mul(t.sub(w.cross(body.inertia.mul(w))))
     } else {
         let h_body = body.inertia.mul(w).add(axes_mul(&body.axes, h));
-        body.inertia_inv.mul(t.sub(w.cross(h_body)).sub(axes_mul(&body.axes, &s.h_dot)))
+        body.inertia_inv
+            .mul(t.sub(w.cross(h_body)).sub(axes_mul(&body.axes, &s.h_dot)))
     };
     let half = T::splat(0.5);
     let qd = [
@@ -290,23 +363,44 @@ fn deriv<T: Real>(body: &Body<T>, s: &StepInput<T>, on: &On<T>, idle: bool, q: &
 
 #[inline(always)]
 fn axpy4<T: Real>(a: &[T; 4], d: &[T; 4], k: T) -> [T; 4] {
-    [a[0] + d[0] * k, a[1] + d[1] * k, a[2] + d[2] * k, a[3] + d[3] * k]
+    [
+        a[0] + d[0] * k,
+        a[1] + d[1] * k,
+        a[2] + d[2] * k,
+        a[3] + d[3] * k,
+    ]
 }
 
 /// One RK4 step (`gyrostat::rk4_step` with the simulator's stage torque). `idle`: every
 /// lane's wheels are idle over the step.
 #[inline(always)]
 pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<T> {
-    let on = On::<T> { gg: s.gg_k.is_nonzero(), drag: s.drag_q.is_nonzero(), srp: s.p_srp.is_nonzero() };
+    let on = On::<T> {
+        gg: s.gg_k.is_nonzero(),
+        drag: s.drag_q.is_nonzero(),
+        srp: s.p_srp.is_nonzero(),
+    };
     let dt = s.dt;
     let half = T::splat(0.5) * dt;
     let hd = s.h_dot;
     let k1 = deriv(body, s, &on, idle, &s.q, &s.w, &s.h);
-    let (q2, w2, h2) = (axpy4(&s.q, &k1.q, half), s.w.add(k1.w.scale(half)), axpy4(&s.h, &hd, half));
+    let (q2, w2, h2) = (
+        axpy4(&s.q, &k1.q, half),
+        s.w.add(k1.w.scale(half)),
+        axpy4(&s.h, &hd, half),
+    );
     let k2 = deriv(body, s, &on, idle, &q2, &w2, &h2);
-    let (q3, w3, h3) = (axpy4(&s.q, &k2.q, half), s.w.add(k2.w.scale(half)), axpy4(&s.h, &hd, half));
+    let (q3, w3, h3) = (
+        axpy4(&s.q, &k2.q, half),
+        s.w.add(k2.w.scale(half)),
+        axpy4(&s.h, &hd, half),
+    );
     let k3 = deriv(body, s, &on, idle, &q3, &w3, &h3);
-    let (q4, w4, h4) = (axpy4(&s.q, &k3.q, dt), s.w.add(k3.w.scale(dt)), axpy4(&s.h, &hd, dt));
+    let (q4, w4, h4) = (
+        axpy4(&s.q, &k3.q, dt),
+        s.w.add(k3.w.scale(dt)),
+        axpy4(&s.h, &hd, dt),
+    );
     let k4 = deriv(body, s, &on, idle, &q4, &w4, &h4);
     let c = dt / T::splat(6.0);
     let two = T::splat(2.0);
@@ -336,7 +430,14 @@ pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<
     let sum = (((zero + q[0]) + q[1]) + q[2]) + q[3];
     let sum = sum + (((zero + w.x) + w.y) + w.z);
     let sum = sum + ((((zero + h[0]) + h[1]) + h[2]) + h[3]);
-    StepOutput { q, w, h, q_norm: norm, w_norm: w.norm(), state_sum: sum }
+    StepOutput {
+        q,
+        w,
+        h,
+        q_norm: norm,
+        w_norm: w.norm(),
+        state_sum: sum,
+    }
 }
 
 /// Runs per batch: 4 doubles fill an AVX2 register. 8 and 16 lanes were measured slower
@@ -369,7 +470,10 @@ impl Isa {
         *ISA.get_or_init(|| {
             let all = Isa::available();
             let wanted = std::env::var("ADCS_MC_ISA").ok();
-            all.iter().copied().find(|i| wanted.as_deref() == Some(i.name())).unwrap_or(*all.last().expect("baseline"))
+            all.iter()
+                .copied()
+                .find(|i| wanted.as_deref() == Some(i.name()))
+                .unwrap_or(*all.last().expect("baseline"))
         })
     }
 
@@ -400,7 +504,12 @@ fn rk4_avx2(body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<
 }
 
 /// One RK4 step of a batch, compiled for `isa` (which must be in [`Isa::available`]).
-pub fn rk4_batch(isa: Isa, body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
+pub fn rk4_batch(
+    isa: Isa,
+    body: &Body<Batch>,
+    s: &StepInput<Batch>,
+    idle: bool,
+) -> StepOutput<Batch> {
     match isa {
         Isa::Baseline => rk4(body, s, idle),
         // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
@@ -412,7 +521,7 @@ pub fn rk4_batch(isa: Isa, body: &Body<Batch>, s: &StepInput<Batch>, idle: bool)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::gyrostat::{rk4_step, Plant, State};
+    use crate::dynamics::gyrostat::{Plant, State, rk4_step};
     use crate::dynamics::lanes::Lane;
     use crate::dynamics::torques;
     use crate::frames::{attitude_matrix as a_of, mat_vec};
@@ -421,9 +530,17 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// A dispersed-looking spacecraft and step, with each torque switched on or off.
-    fn case(rng: &mut rand_chacha::ChaCha8Rng, wheels: bool) -> (Spacecraft, Matrix3x4<f64>, StepInput<f64>) {
-        let mut u = |a: f64, b: f64| a + (b - a) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64);
-        let diag = Vector3::new(0.0975 * u(0.9, 1.1), 0.075 * u(0.9, 1.1), 0.0375 * u(0.9, 1.1));
+    fn case(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        wheels: bool,
+    ) -> (Spacecraft, Matrix3x4<f64>, StepInput<f64>) {
+        let mut u =
+            |a: f64, b: f64| a + (b - a) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64);
+        let diag = Vector3::new(
+            0.0975 * u(0.9, 1.1),
+            0.075 * u(0.9, 1.1),
+            0.0375 * u(0.9, 1.1),
+        );
         let mut inertia = Matrix3::from_diagonal(&diag);
         let (ixy, ixz) = (u(-1e-3, 1e-3), u(-1e-3, 1e-3));
         inertia[(0, 1)] = ixy;
@@ -435,8 +552,14 @@ mod tests {
             inertia,
             Vector3::new(u(-0.02, 0.02), u(-0.02, 0.02), u(-0.02, 0.02)),
             Vector3::new(0.1, 0.2, 0.3),
-            Optical { rho_s: 0.5, rho_d: 0.1 },
-            Optical { rho_s: 0.1, rho_d: 0.2 },
+            Optical {
+                rho_s: 0.5,
+                rho_d: 0.1,
+            },
+            Optical {
+                rho_s: 0.1,
+                rho_d: 0.2,
+            },
             (u(0.0, 6.0) as usize).min(5),
             2.2,
             Vector3::zeros(),
@@ -456,7 +579,8 @@ mod tests {
         let q = Vector4::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)).normalize();
         let (hw, hdw) = if wheels { (1e-3, 1e-4) } else { (0.0, 0.0) };
         let r = 6.9e6 * u(0.99, 1.01);
-        let sw = |u: &mut dyn FnMut(f64, f64) -> f64, on: f64| if u(0.0, 1.0) < 0.8 { on } else { 0.0 };
+        let sw =
+            |u: &mut dyn FnMut(f64, f64) -> f64, on: f64| if u(0.0, 1.0) < 0.8 { on } else { 0.0 };
         let s = StepInput {
             q: [q.x, q.y, q.z, q.w],
             w: V3::splat([u(-0.5, 0.5), u(-0.5, 0.5), u(-0.5, 0.5)]),
@@ -481,9 +605,23 @@ mod tests {
 
     /// The textbook step: `gyrostat::rk4_step` with the torque functions of `torques`.
     fn textbook(sc: &Spacecraft, axes: &Matrix3x4<f64>, s: &StepInput<f64>) -> StepOutput<f64> {
-        let plant = Plant { inertia: &sc.inertia, inertia_inv: &sc.inertia_inv, wheel_axes: axes };
-        let x = State { q: Vector4::from(s.q), w: nv(&s.w), h: Vector4::from(s.h) };
-        let (b_n, r_n, v_n, sun_n, m) = (nv(&s.b_n), nv(&s.r_n), nv(&s.v_hat_n), nv(&s.sun_n), nv(&s.dipole));
+        let plant = Plant {
+            inertia: &sc.inertia,
+            inertia_inv: &sc.inertia_inv,
+            wheel_axes: axes,
+        };
+        let x = State {
+            q: Vector4::from(s.q),
+            w: nv(&s.w),
+            h: Vector4::from(s.h),
+        };
+        let (b_n, r_n, v_n, sun_n, m) = (
+            nv(&s.b_n),
+            nv(&s.r_n),
+            nv(&s.v_hat_n),
+            nv(&s.sun_n),
+            nv(&s.dipole),
+        );
         let (next, norm) = rk4_step(&plant, &x, &Vector4::from(s.h_dot), s.dt, |q, _| {
             let a = a_of(q);
             let mut t = torques::magnetic(&m, &mat_vec(&a, &b_n));
@@ -535,7 +673,11 @@ mod tests {
                 s.sun_n = V3::splat([1.0, 0.0, 0.0]);
             }
             let body = Body::new(&sc.inertia, &sc.inertia_inv, &axes, &sc.faces);
-            assert_eq!(bits(&rk4(&body, &s, idle_of(&s))), bits(&textbook(&sc, &axes, &s)), "case {n}");
+            assert_eq!(
+                bits(&rk4(&body, &s, idle_of(&s))),
+                bits(&textbook(&sc, &axes, &s)),
+                "case {n}"
+            );
         }
     }
 
@@ -547,7 +689,12 @@ mod tests {
         for n in 0..300 {
             let wheels = n % 2 == 0;
             let cases: Vec<_> = (0..LANES).map(|_| case(&mut rng, wheels)).collect();
-            let mut body = Body::<Batch>::broadcast(&Body::new(&cases[0].0.inertia, &cases[0].0.inertia_inv, &cases[0].1, &cases[0].0.faces));
+            let mut body = Body::<Batch>::broadcast(&Body::new(
+                &cases[0].0.inertia,
+                &cases[0].0.inertia_inv,
+                &cases[0].1,
+                &cases[0].0.faces,
+            ));
             let mut s = StepInput::<Batch>::broadcast(&cases[0].2);
             for (i, (sc, axes, si)) in cases.iter().enumerate() {
                 body.set_lane(i, &Body::new(&sc.inertia, &sc.inertia_inv, axes, &sc.faces));
@@ -557,7 +704,11 @@ mod tests {
                 let out = rk4_batch(isa, &body, &s, !wheels);
                 for (i, (sc, axes, si)) in cases.iter().enumerate() {
                     let b1 = Body::new(&sc.inertia, &sc.inertia_inv, axes, &sc.faces);
-                    assert_eq!(bits(&out.lane(i)), bits(&rk4(&b1, si, !wheels)), "batch {n} lane {i} {isa:?}");
+                    assert_eq!(
+                        bits(&out.lane(i)),
+                        bits(&rk4(&b1, si, !wheels)),
+                        "batch {n} lane {i} {isa:?}"
+                    );
                 }
             }
         }

@@ -109,8 +109,14 @@ mod tests {
             Matrix3::from_diagonal(&Vector3::new(0.0975, 0.0750, 0.0375)),
             com,
             Vector3::new(0.1, 0.2, 0.3),
-            Optical { rho_s: 0.5, rho_d: 0.1 },
-            Optical { rho_s: 0.1, rho_d: 0.1 },
+            Optical {
+                rho_s: 0.5,
+                rho_d: 0.1,
+            },
+            Optical {
+                rho_s: 0.1,
+                rho_d: 0.1,
+            },
             0,
             2.2,
             Vector3::zeros(),
@@ -159,7 +165,10 @@ mod tests {
         let f = p * 0.02 * (0.5 + 1.0 + 2.0 / 30.0);
         // arm = (0, 0, 0.15) - (-0.018, 0, 0) = (0.018, 0, 0.15); arm x (0, 0, -f) = (0, 0.018 f, 0).
         assert!((t - Vector3::new(0.0, 0.018 * f, 0.0)).norm() < 1e-12 * f);
-        assert_eq!(solar_radiation(&s.faces, &Vector3::z(), 0.0), Vector3::zeros());
+        assert_eq!(
+            solar_radiation(&s.faces, &Vector3::z(), 0.0),
+            Vector3::zeros()
+        );
     }
 
     /// SRP of an oblique Sun on two faces equals the sum of each face worked alone.
@@ -172,7 +181,11 @@ mod tests {
         for idx in [0usize, 2] {
             let f = &s.faces[idx];
             let c = f.normal.dot(&sh);
-            let force = -(sh * (1.0 - f.rho_s) + f.normal * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d)) * p * f.area_m2 * c;
+            let force = -(sh * (1.0 - f.rho_s)
+                + f.normal * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d))
+                * p
+                * f.area_m2
+                * c;
             expected += f.arm_m.cross(&force);
         }
         assert!((solar_radiation(&s.faces, &sh, p) - expected).norm() < 1e-20);
@@ -185,7 +198,9 @@ mod tests {
         let s = sc(Vector3::new(0.018, -0.01, 0.018));
         let mut k = 0u64;
         let mut next = || {
-            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            k = k
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (k >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
         for _ in 0..200 {
@@ -195,8 +210,14 @@ mod tests {
             for f in &s.faces {
                 let c = f.normal.dot(&d);
                 if c > 0.0 {
-                    td += f.arm_m.cross(&(d * (-0.5 * rho * cd * v * v * f.area_m2 * c)));
-                    let force = -(d * (1.0 - f.rho_s) + f.normal * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d)) * p * f.area_m2 * c;
+                    td += f
+                        .arm_m
+                        .cross(&(d * (-0.5 * rho * cd * v * v * f.area_m2 * c)));
+                    let force = -(d * (1.0 - f.rho_s)
+                        + f.normal * (2.0 * f.rho_s * c + 2.0 / 3.0 * f.rho_d))
+                        * p
+                        * f.area_m2
+                        * c;
                     ts += f.arm_m.cross(&force);
                 }
             }

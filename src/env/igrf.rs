@@ -38,9 +38,9 @@
 //! coefficients are linear in it between epochs. ppigrf instead interpolates in elapsed
 //! time between Jan-1 epochs, which differs by up to ~0.2 nT.
 
-use crate::env::geodesy;
 use crate::dynamics::lanes::{Lanes, Real};
 use crate::dynamics::step::{Batch, Isa, LANES};
+use crate::env::geodesy;
 use nalgebra::Vector3;
 use std::sync::OnceLock;
 
@@ -265,7 +265,11 @@ impl IgrfModel {
         // zero in both sets and stay zero. Whole arrays, without per-degree bounds, and
         // without zeroing a result first (a node of the environment takes one).
         let (a, d) = (&self.sets[i], &self.diffs[i]);
-        let mut c = Coefficients { nmax: a.nmax.max(self.sets[i + 1].nmax), g: a.g, h: a.h };
+        let mut c = Coefficients {
+            nmax: a.nmax.max(self.sets[i + 1].nmax),
+            g: a.g,
+            h: a.h,
+        };
         for n in 0..N1 {
             for m in 0..N1 {
                 c.g[n][m] += w * d.g[n][m];
@@ -335,7 +339,11 @@ impl Coefficients {
     /// SIMD lanes (AVX2 where `isa` says so): each result is `field_ecef` of its position
     /// bit for bit (tested), since every lane performs the same operations in the same
     /// order. The environment's nodes of a batch of runs take it.
-    pub(crate) fn field_ecef_lanes(&self, isa: Isa, r_ecef: &[Vector3<f64>; LANES]) -> [Vector3<f64>; LANES] {
+    pub(crate) fn field_ecef_lanes(
+        &self,
+        isa: Isa,
+        r_ecef: &[Vector3<f64>; LANES],
+    ) -> [Vector3<f64>; LANES] {
         let mut inp = [[0.0; LANES]; 5];
         for (i, r_e) in r_ecef.iter().enumerate() {
             for (k, v) in spherical_of(r_e).into_iter().enumerate() {
@@ -344,7 +352,14 @@ impl Coefficients {
         }
         let mut out = [Lanes([0.0; LANES]); 3];
         synth_batch(isa, self, &inp, &mut out);
-        std::array::from_fn(|i| ecef_of(out[0].0[i], out[1].0[i], out[2].0[i], [inp[1][i], inp[2][i], inp[3][i], inp[4][i]]))
+        std::array::from_fn(|i| {
+            ecef_of(
+                out[0].0[i],
+                out[1].0[i],
+                out[2].0[i],
+                [inp[1][i], inp[2][i], inp[3][i], inp[4][i]],
+            )
+        })
     }
 
     /// The synthesis over a number type: one position (`f64`) or one per lane.
@@ -441,7 +456,13 @@ fn ecef_of(br: f64, bt: f64, bp: f64, [ct, st, cp, sp]: [f64; 4]) -> Vector3<f64
 fn synth_batch(isa: Isa, c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
     #[inline(always)]
     fn run(c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
-        let (br, bt, bp) = c.synth_t(Lanes(inp[0]), Lanes(inp[1]), Lanes(inp[2]), Lanes(inp[3]), Lanes(inp[4]));
+        let (br, bt, bp) = c.synth_t(
+            Lanes(inp[0]),
+            Lanes(inp[1]),
+            Lanes(inp[2]),
+            Lanes(inp[3]),
+            Lanes(inp[4]),
+        );
         *out = [br, bt, bp];
     }
     #[cfg(target_arch = "x86_64")]
@@ -485,8 +506,20 @@ pub fn field_ned_geodetic(
 }
 
 /// As [`field_ned_geodetic`] for the centred tilted dipole of IGRF-14 (its n = 1 terms).
-pub fn dipole_ned_geodetic(decimal_year: f64, lat_deg: f64, lon_deg: f64, alt_km: f64) -> Result<Ned, IgrfError> {
-    ned_geodetic(IgrfGeneration::Igrf14, true, decimal_year, lat_deg, lon_deg, alt_km)
+pub fn dipole_ned_geodetic(
+    decimal_year: f64,
+    lat_deg: f64,
+    lon_deg: f64,
+    alt_km: f64,
+) -> Result<Ned, IgrfError> {
+    ned_geodetic(
+        IgrfGeneration::Igrf14,
+        true,
+        decimal_year,
+        lat_deg,
+        lon_deg,
+        alt_km,
+    )
 }
 
 fn ned_geodetic(
@@ -575,11 +608,18 @@ mod tests {
                 for n in 0..N1 {
                     for mm in 0..N1 {
                         let (g, h) = if n >= 1 && n <= c.nmax && mm <= n {
-                            (a.g[n][mm] + w * (b.g[n][mm] - a.g[n][mm]), a.h[n][mm] + w * (b.h[n][mm] - a.h[n][mm]))
+                            (
+                                a.g[n][mm] + w * (b.g[n][mm] - a.g[n][mm]),
+                                a.h[n][mm] + w * (b.h[n][mm] - a.h[n][mm]),
+                            )
                         } else {
                             (0.0, 0.0)
                         };
-                        assert_eq!((c.g[n][mm].to_bits(), c.h[n][mm].to_bits()), (g.to_bits(), h.to_bits()), "{year} n={n} m={mm}");
+                        assert_eq!(
+                            (c.g[n][mm].to_bits(), c.h[n][mm].to_bits()),
+                            (g.to_bits(), h.to_bits()),
+                            "{year} n={n} m={mm}"
+                        );
                     }
                 }
             }

@@ -30,7 +30,7 @@ pub mod sun;
 pub mod time;
 
 use crate::constants::{OMEGA_EARTH, R_EARTH};
-use crate::dynamics::lanes::{lane_struct, Lane, Lanes, Real, V3};
+use crate::dynamics::lanes::{Lane, Lanes, Real, V3, lane_struct};
 use crate::dynamics::step::{Isa, LANES};
 use crate::frames::r3;
 use crate::sim::scenario::{FieldModelKind, HeightModel, Scenario};
@@ -100,7 +100,15 @@ pub(crate) struct Slow<T> {
     /// GMST unwrapped (continuous across 2 pi) so that it interpolates.
     gmst_unwrapped: T,
 }
-lane_struct!(Slow { r_n, v_n, a_n, b_n, sun_n, h_m, gmst_unwrapped });
+lane_struct!(Slow {
+    r_n,
+    v_n,
+    a_n,
+    b_n,
+    sun_n,
+    h_m,
+    gmst_unwrapped
+});
 
 /// Nodes `t_j = j h` for j = -1 ..= n + 2, enough for the cubic on [0, n h].
 #[derive(Debug, Clone, PartialEq)]
@@ -121,7 +129,10 @@ struct NodeBase {
 impl NodeBase {
     /// The node with the field `b_e` (ECEF, T) rotated into N.
     fn with_field(self, b_e: &Vector3<f64>) -> Slow<f64> {
-        Slow { b_n: (&(self.rot.transpose() * b_e)).into(), ..self.slow }
+        Slow {
+            b_n: (&(self.rot.transpose() * b_e)).into(),
+            ..self.slow
+        }
     }
 }
 
@@ -139,7 +150,12 @@ fn unwrap_gmst(mut slow: Vec<Slow<f64>>) -> Vec<Slow<f64>> {
 /// fields are synthesised: node by node, each run's orbit, Sun and height alone, the
 /// coefficients once where the runs' dates agree, and the synthesis in lanes
 /// ([`Coefficients::field_ecef_lanes`]), which gives each run's field bit for bit.
-fn build_nodes_together(isa: Isa, envs: &[&Environment], h: f64, duration_s: f64) -> Vec<Nodes<f64>> {
+fn build_nodes_together(
+    isa: Isa,
+    envs: &[&Environment],
+    h: f64,
+    duration_s: f64,
+) -> Vec<Nodes<f64>> {
     let k = envs.len();
     debug_assert!((2..=LANES).contains(&k));
     let n = (duration_s / h).ceil() as i64;
@@ -148,20 +164,33 @@ fn build_nodes_together(isa: Isa, envs: &[&Environment], h: f64, duration_s: f64
     for j in -1..=n + 2 {
         let t = j as f64 * h;
         let bases: Vec<NodeBase> = envs.iter().map(|e| e.slow_but_field(t)).collect();
-        let shared = one_generation && bases.iter().all(|b| b.date.to_bits() == bases[0].date.to_bits());
+        let shared = one_generation
+            && bases
+                .iter()
+                .all(|b| b.date.to_bits() == bases[0].date.to_bits());
         let fields: Vec<Vector3<f64>> = if shared {
             let coeffs = envs[0].coefficients_at_date(bases[0].date);
             // Lanes without a run repeat the first run's position.
-            let r_e: [Vector3<f64>; LANES] = std::array::from_fn(|i| if i < k { bases[i].r_e } else { bases[0].r_e });
+            let r_e: [Vector3<f64>; LANES] =
+                std::array::from_fn(|i| if i < k { bases[i].r_e } else { bases[0].r_e });
             coeffs.field_ecef_lanes(isa, &r_e)[..k].to_vec()
         } else {
-            envs.iter().zip(&bases).map(|(e, b)| e.field_ecef(&e.coefficients_at_date(b.date), &b.r_e)).collect()
+            envs.iter()
+                .zip(&bases)
+                .map(|(e, b)| e.field_ecef(&e.coefficients_at_date(b.date), &b.r_e))
+                .collect()
         };
         for ((s, b), f) in slows.iter_mut().zip(bases).zip(fields) {
             s.push(b.with_field(&f));
         }
     }
-    slows.into_iter().map(|s| Nodes { h, slow: unwrap_gmst(s) }).collect()
+    slows
+        .into_iter()
+        .map(|s| Nodes {
+            h,
+            slow: unwrap_gmst(s),
+        })
+        .collect()
 }
 
 /// [`EnvSample`] over a number type: one run's, or a batch's lane by lane.
@@ -200,7 +229,20 @@ impl From<&Sample<f64>> for EnvSample {
     }
 }
 
-lane_struct!(Sample { t_s, r_n, v_n, v_rel_n, gmst_unwrapped_rad, b_n, sun_n, sun_dir_sc_n, eclipse, p_srp, h_m, rho });
+lane_struct!(Sample {
+    t_s,
+    r_n,
+    v_n,
+    v_rel_n,
+    gmst_unwrapped_rad,
+    b_n,
+    sun_n,
+    sun_dir_sc_n,
+    eclipse,
+    p_srp,
+    h_m,
+    rho
+});
 
 /// The slow quantities at `t_s` interpolated from the nodes (module doc): the weights
 /// depend on the time only, so a batch whose runs share the nodes' times shares them.
@@ -223,13 +265,28 @@ fn interpolate<T: Real>(nodes: &Nodes<T>, t_s: f64) -> Slow<T> {
     ];
     // Hermite basis on [t_j, t_j+1] for the orbit.
     let (u2, u3) = (u * u, u * u * u);
-    let (h00, h10, h01, h11) = (2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, 3.0 * u2 - 2.0 * u3, u3 - u2);
+    let (h00, h10, h01, h11) = (
+        2.0 * u3 - 3.0 * u2 + 1.0,
+        u3 - 2.0 * u2 + u,
+        3.0 * u2 - 2.0 * u3,
+        u3 - u2,
+    );
     let (p, q, dt) = (&f[1], &f[2], nodes.h);
     let k = T::splat;
     let (h00, h10, h01, h11) = (k(h00), k(h10 * dt), k(h01), k(h11 * dt));
     let mut out = Slow {
-        r_n: p.r_n.scale(h00).add(p.v_n.scale(h10)).add(q.r_n.scale(h01)).add(q.v_n.scale(h11)),
-        v_n: p.v_n.scale(h00).add(p.a_n.scale(h10)).add(q.v_n.scale(h01)).add(q.a_n.scale(h11)),
+        r_n: p
+            .r_n
+            .scale(h00)
+            .add(p.v_n.scale(h10))
+            .add(q.r_n.scale(h01))
+            .add(q.v_n.scale(h11)),
+        v_n: p
+            .v_n
+            .scale(h00)
+            .add(p.a_n.scale(h10))
+            .add(q.v_n.scale(h01))
+            .add(q.a_n.scale(h11)),
         a_n: V3::zero(),
         b_n: V3::zero(),
         sun_n: V3::zero(),
@@ -256,7 +313,11 @@ fn finish<T: Real>(slow: &Slow<T>, t_s: f64, density_scale: T, corotating: bool)
     let eclipse = sun::in_eclipse(&r_n, &sun_n);
     let p_srp = T::select(eclipse, T::splat(0.0), sun::solar_pressure(d));
     let rho = slow.h_m.map(atmosphere::density) * density_scale;
-    let v_rel_n = if corotating { v_n.sub(V3::splat([0.0, 0.0, OMEGA_EARTH]).cross(r_n)) } else { v_n };
+    let v_rel_n = if corotating {
+        v_n.sub(V3::splat([0.0, 0.0, OMEGA_EARTH]).cross(r_n))
+    } else {
+        v_n
+    };
     Sample {
         t_s: T::splat(t_s),
         r_n,
@@ -293,7 +354,9 @@ impl<const N: usize> BatchEnvironment<N> {
         if envs.len() > N
             || envs.iter().any(|e| {
                 e.corotating_atmosphere != first.corotating_atmosphere
-                    || e.nodes.as_ref().is_none_or(|n| n.h != n0.h || n.slow.len() != n0.slow.len())
+                    || e.nodes
+                        .as_ref()
+                        .is_none_or(|n| n.h != n0.h || n.slow.len() != n0.slow.len())
             })
         {
             return None;
@@ -307,13 +370,22 @@ impl<const N: usize> BatchEnvironment<N> {
             }
             density_scale.set_lane(i, &e.density_scale);
         }
-        Some(Self { nodes: Nodes { h: n0.h, slow }, density_scale, corotating: first.corotating_atmosphere })
+        Some(Self {
+            nodes: Nodes { h: n0.h, slow },
+            density_scale,
+            corotating: first.corotating_atmosphere,
+        })
     }
 
     /// Every run's [`Environment::sample`] at `t_s`, lane by lane, bit for bit.
     #[inline(always)]
     pub(crate) fn sample(&self, t_s: f64) -> Sample<Lanes<N>> {
-        finish(&interpolate(&self.nodes, t_s), t_s, self.density_scale, self.corotating)
+        finish(
+            &interpolate(&self.nodes, t_s),
+            t_s,
+            self.density_scale,
+            self.corotating,
+        )
     }
 }
 
@@ -342,10 +414,15 @@ impl Environment {
     /// time where the runs share the nodes' times and field coefficients (the field's
     /// synthesis, the largest part of a node, then runs in SIMD lanes).
     pub fn from_scenarios(isa: Isa, scenarios: &[(&Scenario, f64)]) -> Vec<Result<Self, EnvError>> {
-        let mut built: Vec<Result<(Self, Option<(f64, f64)>), EnvError>> =
-            scenarios.iter().map(|(s, d)| Self::without_nodes(s, *d)).collect();
-        let mut waiting: Vec<&mut (Self, Option<(f64, f64)>)> =
-            built.iter_mut().filter_map(|b| b.as_mut().ok()).filter(|(_, plan)| plan.is_some()).collect();
+        let mut built: Vec<Result<(Self, Option<(f64, f64)>), EnvError>> = scenarios
+            .iter()
+            .map(|(s, d)| Self::without_nodes(s, *d))
+            .collect();
+        let mut waiting: Vec<&mut (Self, Option<(f64, f64)>)> = built
+            .iter_mut()
+            .filter_map(|b| b.as_mut().ok())
+            .filter(|(_, plan)| plan.is_some())
+            .collect();
         // Consecutive runs with the same node grid and a field that is synthesised.
         let mut start = 0;
         while start < waiting.len() {
@@ -353,7 +430,11 @@ impl Environment {
             let lanes_ok = |e: &Environment| e.field != FieldModelKind::Dipole;
             let mut end = start + 1;
             if lanes_ok(&waiting[start].0) {
-                while end < waiting.len() && end - start < LANES && waiting[end].1 == plan && lanes_ok(&waiting[end].0) {
+                while end < waiting.len()
+                    && end - start < LANES
+                    && waiting[end].1 == plan
+                    && lanes_ok(&waiting[end].0)
+                {
                     end += 1;
                 }
             }
@@ -376,7 +457,10 @@ impl Environment {
 
     /// The models without their nodes, and the nodes' step and span if they are to be
     /// built.
-    fn without_nodes(s: &Scenario, duration_s: f64) -> Result<(Self, Option<(f64, f64)>), EnvError> {
+    fn without_nodes(
+        s: &Scenario,
+        duration_s: f64,
+    ) -> Result<(Self, Option<(f64, f64)>), EnvError> {
         let epoch = Epoch::parse_iso8601(&s.epoch_utc)?;
         let o = &s.orbit;
         let orbit = KeplerOrbit::new(
@@ -401,7 +485,10 @@ impl Environment {
         // nodes just outside it use the clamped date).
         env.coefficients(0.0)?;
         env.coefficients(duration_s)?;
-        Ok((env, s.environment.interpolation_step_s.map(|h| (h, duration_s))))
+        Ok((
+            env,
+            s.environment.interpolation_step_s.map(|h| (h, duration_s)),
+        ))
     }
 
     /// The exact slow quantities at `t_s`.
@@ -428,17 +515,33 @@ impl Environment {
             r_n: (&r_n).into(),
             v_n: (&st.v_n).into(),
             a_n: (&a_n).into(),
-            b_n: V3 { x: 0.0, y: 0.0, z: 0.0 },
+            b_n: V3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
             sun_n: (&self.sun_at(&at, t_s)).into(),
             h_m,
             gmst_unwrapped: gmst,
         };
-        NodeBase { slow, r_e: rot * r_n, rot, date: self.coefficient_date(t_s) }
+        NodeBase {
+            slow,
+            r_e: rot * r_n,
+            rot,
+            date: self.coefficient_date(t_s),
+        }
     }
 
     fn build_nodes(&self, h: f64, duration_s: f64) -> Nodes<f64> {
         let n = (duration_s / h).ceil() as i64;
-        Nodes { h, slow: unwrap_gmst((-1..=n + 2).map(|j| self.slow_exact(j as f64 * h)).collect()) }
+        Nodes {
+            h,
+            slow: unwrap_gmst(
+                (-1..=n + 2)
+                    .map(|j| self.slow_exact(j as f64 * h))
+                    .collect(),
+            ),
+        }
     }
 
     /// The coefficients' date at `t_s`, clamped into the model's validity (the run's
@@ -450,7 +553,9 @@ impl Environment {
     }
 
     fn coefficients_at_date(&self, date: f64) -> Coefficients {
-        igrf::model(self.generation()).coefficients_at(date).expect("clamped date is valid")
+        igrf::model(self.generation())
+            .coefficients_at(date)
+            .expect("clamped date is valid")
     }
 
     fn sun_at(&self, at: &Epoch, t_s: f64) -> Vector3<f64> {
@@ -490,9 +595,15 @@ impl Environment {
         match self.sun {
             SunModel::Circular => {
                 let r = sun::sun_circular(t_s);
-                (r, sun::sun_circular_velocity(t_s), -r * (sun::CIRCULAR_SUN_RATE * sun::CIRCULAR_SUN_RATE))
+                (
+                    r,
+                    sun::sun_circular_velocity(t_s),
+                    -r * (sun::CIRCULAR_SUN_RATE * sun::CIRCULAR_SUN_RATE),
+                )
             }
-            SunModel::Almanac => sun::sun_almanac_motion(self.epoch.plus_seconds(t_s).julian_date()),
+            SunModel::Almanac => {
+                sun::sun_almanac_motion(self.epoch.plus_seconds(t_s).julian_date())
+            }
         }
     }
 
@@ -539,7 +650,14 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     fn bits(e: &EnvSample) -> Vec<u64> {
-        let mut v = vec![e.t_s, e.gmst_unwrapped_rad, e.p_srp, e.h_m, e.rho, f64::from(u8::from(e.eclipse))];
+        let mut v = vec![
+            e.t_s,
+            e.gmst_unwrapped_rad,
+            e.p_srp,
+            e.h_m,
+            e.rho,
+            f64::from(u8::from(e.eclipse)),
+        ];
         for x in [e.r_n, e.v_n, e.v_rel_n, e.b_n, e.sun_n, e.sun_dir_sc_n] {
             v.extend(x.iter());
         }
@@ -585,15 +703,31 @@ mod tests {
                 s
             })
             .collect();
-        let alone: Vec<String> =
-            scenarios.iter().map(|s| format!("{:?}", Environment::from_scenario(s, 6000.0).map_err(|e| e.to_string()))).collect();
-        assert!(alone[11].starts_with("Err"), "the 1890 epoch is outside the field model");
+        let alone: Vec<String> = scenarios
+            .iter()
+            .map(|s| {
+                format!(
+                    "{:?}",
+                    Environment::from_scenario(s, 6000.0).map_err(|e| e.to_string())
+                )
+            })
+            .collect();
+        assert!(
+            alone[11].starts_with("Err"),
+            "the 1890 epoch is outside the field model"
+        );
         for isa in Isa::available() {
             for take in [scenarios.len(), 5, 3, 2] {
-                let spans: Vec<(&Scenario, f64)> = scenarios[..take].iter().map(|s| (s, 6000.0)).collect();
+                let spans: Vec<(&Scenario, f64)> =
+                    scenarios[..take].iter().map(|s| (s, 6000.0)).collect();
                 let together = Environment::from_scenarios(isa, &spans);
                 for (i, e) in together.into_iter().enumerate() {
-                    assert_eq!(format!("{:?}", e.map_err(|e| e.to_string())), alone[i], "{} run {i} of {take}", isa.name());
+                    assert_eq!(
+                        format!("{:?}", e.map_err(|e| e.to_string())),
+                        alone[i],
+                        "{} run {i} of {take}",
+                        isa.name()
+                    );
                 }
             }
         }
@@ -617,11 +751,17 @@ mod tests {
         let refs: Vec<&Environment> = envs.iter().collect();
         let batch = BatchEnvironment::<4>::new(&refs).expect("one grid");
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
-        let times = (0..2000).map(|_| rng.random_range(0.0..6000.0)).chain((0..40).map(|j| j as f64 * 5.0));
+        let times = (0..2000)
+            .map(|_| rng.random_range(0.0..6000.0))
+            .chain((0..40).map(|j| j as f64 * 5.0));
         for t in times {
             let b = batch.sample(t);
             for (i, e) in envs.iter().enumerate() {
-                assert_eq!(bits(&EnvSample::from(&b.lane(i))), bits(&e.sample(t)), "lane {i} at {t} s");
+                assert_eq!(
+                    bits(&EnvSample::from(&b.lane(i))),
+                    bits(&e.sample(t)),
+                    "lane {i} at {t} s"
+                );
             }
             // The missing lane repeats the first.
             assert_eq!(bits(&EnvSample::from(&b.lane(3))), bits(&envs[0].sample(t)));
@@ -635,6 +775,9 @@ mod tests {
         for other in [&exact, &coarse, &still_air, &short] {
             assert!(BatchEnvironment::<4>::new(&[&envs[0], other]).is_none());
         }
-        assert!(BatchEnvironment::<2>::new(&refs).is_none(), "more environments than lanes");
+        assert!(
+            BatchEnvironment::<2>::new(&refs).is_none(),
+            "more environments than lanes"
+        );
     }
 }

@@ -41,7 +41,8 @@ pub struct OrbitState {
 impl KeplerOrbit {
     /// Builds the orbit from classical elements with the true anomaly at t = 0.
     pub fn new(a: f64, e: f64, i: f64, raan: f64, argp: f64, true_anomaly0: f64) -> Self {
-        let ecc_anomaly0 = 2.0 * (((1.0 - e) / (1.0 + e)).sqrt() * (0.5 * true_anomaly0).tan()).atan();
+        let ecc_anomaly0 =
+            2.0 * (((1.0 - e) / (1.0 + e)).sqrt() * (0.5 * true_anomaly0).tan()).atan();
         let m0 = (ecc_anomaly0 - e * ecc_anomaly0.sin()).rem_euclid(TAU);
         let pf_to_n = r3(-raan) * r1(-i) * r3(-argp);
         Self {
@@ -107,7 +108,10 @@ impl KeplerOrbit {
         let r = a * (1.0 - e * c);
         let r_pf = Vector3::new(a * (c - e), a * b * s, 0.0);
         let v_pf = Vector3::new(-s, b * c, 0.0) * ((MU_EARTH * a).sqrt() / r);
-        OrbitState { r_n: self.pf_to_n * r_pf, v_n: self.pf_to_n * v_pf }
+        OrbitState {
+            r_n: self.pf_to_n * r_pf,
+            v_n: self.pf_to_n * v_pf,
+        }
     }
 
     /// Unit orbit normal h_N = r x v / |r x v| (constant for a Kepler orbit).
@@ -139,7 +143,10 @@ mod tests {
             let o = KeplerOrbit::new(7.2e6, e, 0.9, 0.4, 1.1, 0.3);
             for k in 0..500 {
                 let (ea, s, c) = o.solve_kepler(k as f64 * 37.1);
-                assert!((ea.sin() - s).abs() < 1e-15 && (ea.cos() - c).abs() < 1e-15, "e {e} k {k}");
+                assert!(
+                    (ea.sin() - s).abs() < 1e-15 && (ea.cos() - c).abs() < 1e-15,
+                    "e {e} k {k}"
+                );
                 let m = (o.mean_anomaly0_rad + o.mean_motion() * k as f64 * 37.1).rem_euclid(TAU);
                 assert!((ea - e * s - m).abs() < 1e-14, "Kepler residual");
             }

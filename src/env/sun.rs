@@ -59,23 +59,47 @@ struct Jet {
 impl Jet {
     /// `c0 + c1 x`.
     fn affine(c0: f64, c1: f64, x: Jet) -> Jet {
-        Jet { v: c0 + c1 * x.v, d: c1 * x.d, dd: c1 * x.dd }
+        Jet {
+            v: c0 + c1 * x.v,
+            d: c1 * x.d,
+            dd: c1 * x.dd,
+        }
     }
     fn scale(self, k: f64) -> Jet {
-        Jet { v: self.v * k, d: self.d * k, dd: self.dd * k }
+        Jet {
+            v: self.v * k,
+            d: self.d * k,
+            dd: self.dd * k,
+        }
     }
     fn add(self, o: Jet) -> Jet {
-        Jet { v: self.v + o.v, d: self.d + o.d, dd: self.dd + o.dd }
+        Jet {
+            v: self.v + o.v,
+            d: self.d + o.d,
+            dd: self.dd + o.dd,
+        }
     }
     fn mul(self, o: Jet) -> Jet {
-        Jet { v: self.v * o.v, d: self.d * o.v + self.v * o.d, dd: self.dd * o.v + 2.0 * self.d * o.d + self.v * o.dd }
+        Jet {
+            v: self.v * o.v,
+            d: self.d * o.v + self.v * o.d,
+            dd: self.dd * o.v + 2.0 * self.d * o.d + self.v * o.dd,
+        }
     }
     fn sin_cos(self) -> (Jet, Jet) {
         let (s, c) = self.v.sin_cos();
         let d2 = self.d * self.d;
         (
-            Jet { v: s, d: c * self.d, dd: c * self.dd - s * d2 },
-            Jet { v: c, d: -s * self.d, dd: -s * self.dd - c * d2 },
+            Jet {
+                v: s,
+                d: c * self.d,
+                dd: c * self.dd - s * d2,
+            },
+            Jet {
+                v: c,
+                d: -s * self.d,
+                dd: -s * self.dd - c * d2,
+            },
         )
     }
 }
@@ -84,7 +108,11 @@ impl Jet {
 /// Earth in N from the Almanac formulas at Julian date `jd`: the formulas of
 /// [`sun_almanac`] differentiated twice in time (forward mode; `dn/dt = 1/86400` per s).
 pub fn sun_almanac_motion(jd: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-    let n = Jet { v: jd - 2451545.0, d: 1.0 / 86400.0, dd: 0.0 };
+    let n = Jet {
+        v: jd - 2451545.0,
+        d: 1.0 / 86400.0,
+        dd: 0.0,
+    };
     let deg = std::f64::consts::PI / 180.0;
     let l = Jet::affine(280.460, 0.9856474, n);
     let g = Jet::affine(357.528, 0.9856003, n).scale(deg);
@@ -92,11 +120,17 @@ pub fn sun_almanac_motion(jd: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>)
     let (s2g, c2g) = g.scale(2.0).sin_cos();
     let lambda = l.add(sg.scale(1.915)).add(s2g.scale(0.020)).scale(deg);
     let eps = Jet::affine(23.439, -4.0e-7, n).scale(deg);
-    let r = Jet::affine(1.00014, -0.01671, cg).add(c2g.scale(-0.00014)).scale(AU);
+    let r = Jet::affine(1.00014, -0.01671, cg)
+        .add(c2g.scale(-0.00014))
+        .scale(AU);
     let (sl, cl) = lambda.sin_cos();
     let (se, ce) = eps.sin_cos();
     let (x, y, z) = (r.mul(cl), r.mul(ce).mul(sl), r.mul(se).mul(sl));
-    (Vector3::new(x.v, y.v, z.v), Vector3::new(x.d, y.d, z.d), Vector3::new(x.dd, y.dd, z.dd))
+    (
+        Vector3::new(x.v, y.v, z.v),
+        Vector3::new(x.d, y.d, z.d),
+        Vector3::new(x.dd, y.dd, z.dd),
+    )
 }
 
 /// Earth-to-Sun vector in N (m) from the seed's circular model, `t_s` after the epoch.
@@ -121,7 +155,10 @@ pub fn sun_circular_velocity(t_s: f64) -> Vector3<f64> {
 pub fn in_eclipse<T: Real>(r_n: &V3<T>, sun_n: &V3<T>) -> T::Mask {
     let s = sun_n.div(sun_n.norm());
     let along = r_n.dot(s);
-    T::and(along.lt(T::splat(0.0)), r_n.sub(s.scale(along)).norm().lt(T::splat(R_EARTH)))
+    T::and(
+        along.lt(T::splat(0.0)),
+        r_n.sub(s.scale(along)).norm().lt(T::splat(R_EARTH)),
+    )
 }
 
 /// Solar radiation pressure (N/m^2) at distance `d_m` from the Sun: `P (AU / d)^2`.
@@ -150,7 +187,11 @@ mod tests {
             let (p, v, a) = sun_almanac_motion(jd);
             assert!((p - sun_almanac(jd)).norm() < 1e-14 * p.norm(), "{jd}");
             let diff = |h_day: f64| {
-                let (m, c, q) = (sun_almanac(jd - h_day), sun_almanac(jd), sun_almanac(jd + h_day));
+                let (m, c, q) = (
+                    sun_almanac(jd - h_day),
+                    sun_almanac(jd),
+                    sun_almanac(jd + h_day),
+                );
                 let h = h_day * 86400.0;
                 ((q - m) / (2.0 * h), (q - c * 2.0 + m) / (h * h))
             };
@@ -159,7 +200,10 @@ mod tests {
             assert!((v - v_fd).norm() < 2e-6 * v.norm(), "{jd}: {v} vs {v_fd}");
             assert!((a - a_fd).norm() < 1e-4 * a.norm(), "{jd}: {a} vs {a_fd}");
             let pull = -p * (1.32712440018e20 / p.norm().powi(3));
-            assert!((a - pull).norm() < 2e-2 * pull.norm(), "{jd}: {a} vs {pull}");
+            assert!(
+                (a - pull).norm() < 2e-2 * pull.norm(),
+                "{jd}: {a} vs {pull}"
+            );
         }
     }
 
@@ -226,7 +270,13 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let (mut shadowed, n) = (0, 20_000);
         for _ in 0..n {
-            let mut unit = || Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let mut unit = || {
+                Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+            };
             let (s_dir, r) = (unit().normalize(), unit() * 8.0e6);
             let sun = s_dir * AU * (0.98 + 0.04 * rng.random::<f64>());
             let s = sun.normalize();
@@ -234,7 +284,10 @@ mod tests {
             let want = along < 0.0 && (r - s * along).norm() < R_EARTH;
             assert_eq!(in_eclipse(&V3::from(&r), &V3::from(&sun)), want);
             let d = (sun - r).norm();
-            assert_eq!(solar_pressure(d).to_bits(), (P_SUN_1AU * (AU / d).powi(2)).to_bits());
+            assert_eq!(
+                solar_pressure(d).to_bits(),
+                (P_SUN_1AU * (AU / d).powi(2)).to_bits()
+            );
             shadowed += usize::from(want);
         }
         assert!(shadowed > n / 10, "the shadow is exercised: {shadowed}");

@@ -69,7 +69,13 @@ impl ReactionWheels {
         };
         let aat = axes * axes.transpose();
         let pinv = axes.transpose() * aat.try_inverse().expect("wheel axes span 3-D space");
-        Self { axes, pinv, count, max_torque_nm, max_momentum_nms }
+        Self {
+            axes,
+            pinv,
+            count,
+            max_torque_nm,
+            max_momentum_nms,
+        }
     }
 
     /// Clamps the commanded wheel torques for a step of `dt` from momenta `h`.
@@ -78,7 +84,11 @@ impl ReactionWheels {
         let mut out = Vector4::zeros();
         // Idle wheels (all of detumbling): nothing to clamp. The loop below gives the same.
         if cmd.iter().all(|c| *c == 0.0) && max_abs4(h) <= self.max_momentum_nms {
-            return WheelActuation { h_dot: out, torque_saturated: false, momentum_saturated: false };
+            return WheelActuation {
+                h_dot: out,
+                torque_saturated: false,
+                momentum_saturated: false,
+            };
         }
         let (mut ts, mut ms) = (false, false);
         for i in 0..self.count {
@@ -94,7 +104,11 @@ impl ReactionWheels {
             }
             out[i] = u;
         }
-        WheelActuation { h_dot: out, torque_saturated: ts, momentum_saturated: ms }
+        WheelActuation {
+            h_dot: out,
+            torque_saturated: ts,
+            momentum_saturated: ms,
+        }
     }
 }
 
@@ -118,7 +132,11 @@ mod tests {
         let pick = [0.0, -0.0, 1e-300, -2.5, 57e-3, -57e-3];
         for _ in 0..20_000 {
             let h = Vector4::from_fn(|_, _| {
-                if rng.random::<f64>() < 0.3 { pick[rng.random_range(0..pick.len())] } else { rng.random::<f64>() - 0.5 }
+                if rng.random::<f64>() < 0.3 {
+                    pick[rng.random_range(0..pick.len())]
+                } else {
+                    rng.random::<f64>() - 0.5
+                }
             });
             assert_eq!(max_abs4(&h).to_bits(), h.amax().to_bits(), "{h:?}");
         }
@@ -126,7 +144,9 @@ mod tests {
 
     #[test]
     fn magnetorquer_clamps_each_axis() {
-        let m = Magnetorquers { max_dipole_am2: Vector3::new(0.31, 0.31, 0.34) };
+        let m = Magnetorquers {
+            max_dipole_am2: Vector3::new(0.31, 0.31, 0.34),
+        };
         let (a, s) = m.apply(&Vector3::new(1.0, -0.2, -5.0));
         assert_eq!(a, Vector3::new(0.31, -0.2, -0.34));
         assert!(s);
@@ -155,7 +175,11 @@ mod tests {
         let a = w.apply(&Vector4::new(1e-2, -1e-3, 0.0, 0.0), &Vector4::zeros(), 0.1);
         assert_eq!(a.h_dot[0], 4.5e-3);
         assert!(a.torque_saturated && !a.momentum_saturated);
-        let a = w.apply(&Vector4::new(4e-3, 0.0, 0.0, 0.0), &Vector4::new(0.0567, 0.0, 0.0, 0.0), 0.1);
+        let a = w.apply(
+            &Vector4::new(4e-3, 0.0, 0.0, 0.0),
+            &Vector4::new(0.0567, 0.0, 0.0, 0.0),
+            0.1,
+        );
         assert!(a.momentum_saturated);
         assert!((0.0567 + a.h_dot[0] * 0.1 - 0.057).abs() < 1e-15);
         // The fourth channel stays zero with three wheels.

@@ -47,8 +47,16 @@ pub fn default_detumble_gain(mean_motion: f64, xi_m: f64, i_min: f64) -> f64 {
 /// Inclination of the orbit plane to the geomagnetic equator, folded into [0, pi/2]:
 /// `xi_m = acos(h_N . p_N)` with `h_N` the orbit normal and `p_N` the dipole axis.
 pub fn geomagnetic_inclination(orbit_normal_n: &Vector3<f64>, dipole_axis_n: &Vector3<f64>) -> f64 {
-    let x = orbit_normal_n.normalize().dot(&dipole_axis_n.normalize()).clamp(-1.0, 1.0).acos();
-    if x > std::f64::consts::FRAC_PI_2 { std::f64::consts::PI - x } else { x }
+    let x = orbit_normal_n
+        .normalize()
+        .dot(&dipole_axis_n.normalize())
+        .clamp(-1.0, 1.0)
+        .acos();
+    if x > std::f64::consts::FRAC_PI_2 {
+        std::f64::consts::PI - x
+    } else {
+        x
+    }
 }
 
 /// Commanded dipole of the detumbling law and whether it was saturated.
@@ -66,7 +74,9 @@ pub fn detumble_dipole(
     }
     let u = -gain * w_m;
     let mut m = b_m.cross(&u) / b2;
-    let ratio = (0..3).map(|i| m[i].abs() / max_dipole[i]).fold(0.0, f64::max);
+    let ratio = (0..3)
+        .map(|i| m[i].abs() / max_dipole[i])
+        .fold(0.0, f64::max);
     if ratio <= 1.0 {
         return (m, false);
     }
@@ -117,12 +127,20 @@ pub fn sun_target(
     let y = z.cross(&x);
     let y_dot = z_dot.cross(&x) + z.cross(&x_dot);
     let a_d = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
-    (a_d, Vector3::new(y_dot.dot(&z), -x_dot.dot(&z), x_dot.dot(&y)))
+    (
+        a_d,
+        Vector3::new(y_dot.dot(&z), -x_dot.dot(&z), x_dot.dot(&y)),
+    )
 }
 
 /// Target rate `w_d` (target-frame components) from `A_d` at `t - h` and `t + h`:
 /// `W = -dA_d/dt A_d^T` by central difference, `w_d = [-W23, W13, -W12]` (seed alg. 2).
-pub fn target_rate(a_minus: &Matrix3<f64>, a_0: &Matrix3<f64>, a_plus: &Matrix3<f64>, h: f64) -> Vector3<f64> {
+pub fn target_rate(
+    a_minus: &Matrix3<f64>,
+    a_0: &Matrix3<f64>,
+    a_plus: &Matrix3<f64>,
+    h: f64,
+) -> Vector3<f64> {
     let adot = (a_plus - a_minus) / (2.0 * h);
     let w = -adot * a_0.transpose();
     Vector3::new(-w[(1, 2)], w[(0, 2)], -w[(0, 1)])
@@ -204,7 +222,13 @@ mod tests {
         let u = -k * w;
         let bh = b.normalize();
         assert!((m.cross(&b) - (u - bh * u.dot(&bh))).norm() < 1e-20);
-        let (ms, sat) = detumble_dipole(1.0, &w, &b, &Vector3::new(1e-3, 1e-3, 1e-3), DipoleSaturation::Scale);
+        let (ms, sat) = detumble_dipole(
+            1.0,
+            &w,
+            &b,
+            &Vector3::new(1e-3, 1e-3, 1e-3),
+            DipoleSaturation::Scale,
+        );
         assert!(sat && (ms.normalize() - m.normalize()).norm() < 1e-12);
         assert!((ms.amax() - 1e-3).abs() < 1e-15);
     }
@@ -214,17 +238,31 @@ mod tests {
     /// produces the restoring torque -2 k2 theta (small-angle: (A^T - A)^V = 2 theta).
     #[test]
     fn tracking_law_restores_small_errors() {
-        let g = TrackingGains { k1: 0.008, k2: 0.01, rate_term: RateTerm::Direct };
+        let g = TrackingGains {
+            k1: 0.008,
+            k2: 0.01,
+            rate_term: RateTerm::Direct,
+        };
         let i = Matrix3::from_diagonal(&Vector3::new(0.0975, 0.0750, 0.0375));
         let a_d = attitude_matrix(&quat_from_axis_angle(&Vector3::new(0.2, 0.5, 1.0), 1.0));
         let u = sun_tracking_torque(&g, &i, &a_d, &a_d, &Vector3::zeros(), &Vector3::zeros());
         assert!(u.norm() < 1e-18);
         let th = 1e-4;
         let de = attitude_matrix(&quat_from_axis_angle(&Vector3::z(), th));
-        let u = sun_tracking_torque(&g, &i, &(de * a_d), &a_d, &Vector3::zeros(), &Vector3::zeros());
+        let u = sun_tracking_torque(
+            &g,
+            &i,
+            &(de * a_d),
+            &a_d,
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+        );
         // de = A(rotation of the frame by +th about z) = I - th [z x]: the error vector is
         // +th z, so the torque is -2 k2 th z (to O(th^3)).
-        assert!((u - Vector3::new(0.0, 0.0, -2.0 * 0.01 * th)).norm() < 1e-12, "{u}");
+        assert!(
+            (u - Vector3::new(0.0, 0.0, -2.0 * 0.01 * th)).norm() < 1e-12,
+            "{u}"
+        );
     }
 
     /// Target frame: x to the Sun, z normal to the Sun's apparent motion, right-handed.
@@ -285,7 +323,10 @@ mod tests {
                 };
                 assert!((a_d - frame(t)).norm() < 1e-15);
                 let fd = target_rate(&frame(t - 1.0), &frame(t), &frame(t + 1.0), 1.0);
-                assert!((w_d - fd).norm() < tol, "t {t}: analytic {w_d} vs difference {fd}");
+                assert!(
+                    (w_d - fd).norm() < tol,
+                    "t {t}: analytic {w_d} vs difference {fd}"
+                );
                 assert!(w_d.norm() > 1e3 * tol, "a rate to compare: {w_d}");
             }
         }

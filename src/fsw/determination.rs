@@ -80,7 +80,9 @@
 use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::frames::{Quat, attitude_matrix, mat_mul, quat_compose, quat_from_matrix, quat_propagate};
+use crate::frames::{
+    Quat, attitude_matrix, mat_mul, quat_compose, quat_from_matrix, quat_propagate,
+};
 
 /// Smallest accepted `sin` of the angle between two observation directions (in each of
 /// the body and reference sets). Below it the rotation about their common direction is
@@ -117,7 +119,11 @@ pub struct Observation {
 impl Observation {
     /// An observation from its body and reference vectors and its weight.
     pub fn new(body: Vector3<f64>, reference: Vector3<f64>, weight: f64) -> Self {
-        Self { body, reference, weight }
+        Self {
+            body,
+            reference,
+            weight,
+        }
     }
 }
 
@@ -161,7 +167,9 @@ pub enum DeterminationError {
         vector: [f64; 3],
     },
     /// A vector is zero or too short to give a direction.
-    #[error("observation {index}: the {set} vector has length {norm:e}, below {MIN_VECTOR_NORM:e}: no direction")]
+    #[error(
+        "observation {index}: the {set} vector has length {norm:e}, below {MIN_VECTOR_NORM:e}: no direction"
+    )]
     ZeroVector {
         /// Index of the observation.
         index: usize,
@@ -242,9 +250,17 @@ pub fn determine(method: Method, obs: &[Observation]) -> Result<Quat, Determinat
     match method {
         Method::Triad => {
             if obs.len() < 2 {
-                return Err(DeterminationError::TooFewObservations { needed: 2, got: obs.len() });
+                return Err(DeterminationError::TooFewObservations {
+                    needed: 2,
+                    got: obs.len(),
+                });
             }
-            triad(&obs[0].body, &obs[1].body, &obs[0].reference, &obs[1].reference)
+            triad(
+                &obs[0].body,
+                &obs[1].body,
+                &obs[0].reference,
+                &obs[1].reference,
+            )
         }
         Method::QMethod => q_method(obs),
         Method::Quest => quest(obs),
@@ -256,18 +272,30 @@ pub fn determine(method: Method, obs: &[Observation]) -> Result<Quat, Determinat
 #[inline(always)]
 fn checked_norm(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<f64, DeterminationError> {
     if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
-        return Err(DeterminationError::NonFiniteVector { index, set, vector: [v.x, v.y, v.z] });
+        return Err(DeterminationError::NonFiniteVector {
+            index,
+            set,
+            vector: [v.x, v.y, v.z],
+        });
     }
     let n = v.norm();
     if !(n > MIN_VECTOR_NORM) {
-        return Err(DeterminationError::ZeroVector { index, set, norm: n });
+        return Err(DeterminationError::ZeroVector {
+            index,
+            set,
+            norm: n,
+        });
     }
     Ok(n)
 }
 
 /// Validate a vector and return it normalised.
 #[inline(always)]
-fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, DeterminationError> {
+fn unit(
+    v: &Vector3<f64>,
+    index: usize,
+    set: VectorSet,
+) -> Result<Vector3<f64>, DeterminationError> {
     checked_norm(v, index, set).map(|n| v / n)
 }
 
@@ -276,7 +304,11 @@ fn unit(v: &Vector3<f64>, index: usize, set: VectorSet) -> Result<Vector3<f64>, 
 // TRIAD is inlined into the flight software's cycle: its frames and quaternion returned
 // through memory stalled on store forwarding (paired campaigns: 3.4 % of the time).
 #[inline(always)]
-fn triad_frame(v1: &Vector3<f64>, v2: &Vector3<f64>, set: VectorSet) -> Result<Matrix3<f64>, DeterminationError> {
+fn triad_frame(
+    v1: &Vector3<f64>,
+    v2: &Vector3<f64>,
+    set: VectorSet,
+) -> Result<Matrix3<f64>, DeterminationError> {
     let n1 = checked_norm(v1, 0, set)?;
     let t1 = v1 / n1;
     let n2 = checked_norm(v2, 1, set)?;
@@ -287,7 +319,10 @@ fn triad_frame(v1: &Vector3<f64>, v2: &Vector3<f64>, set: VectorSet) -> Result<M
     let c_norm = c.norm();
     let n12 = n1 * n2;
     if !(c_norm > MIN_SIN_SEPARATION * n12) {
-        return Err(DeterminationError::ParallelVectors { set, sin_angle: c_norm / n12 });
+        return Err(DeterminationError::ParallelVectors {
+            set,
+            sin_angle: c_norm / n12,
+        });
     }
     let t2 = c / c_norm;
     let t3 = t1.cross(&t2);
@@ -340,14 +375,20 @@ fn max_pair_sin(obs: &[Observation], get: impl Fn(&Observation) -> Vector3<f64>)
 /// each set two directions at least [`MIN_SIN_SEPARATION`] apart.
 pub fn attitude_profile_matrix(obs: &[Observation]) -> Result<Matrix3<f64>, DeterminationError> {
     if obs.len() < 2 {
-        return Err(DeterminationError::TooFewObservations { needed: 2, got: obs.len() });
+        return Err(DeterminationError::TooFewObservations {
+            needed: 2,
+            got: obs.len(),
+        });
     }
     let mut wsum = 0.0;
     for (i, o) in obs.iter().enumerate() {
         unit(&o.body, i, VectorSet::Body)?;
         unit(&o.reference, i, VectorSet::Reference)?;
         if !(o.weight.is_finite() && o.weight > 0.0) {
-            return Err(DeterminationError::BadWeight { index: i, weight: o.weight });
+            return Err(DeterminationError::BadWeight {
+                index: i,
+                weight: o.weight,
+            });
         }
         wsum += o.weight;
     }
@@ -360,9 +401,10 @@ pub fn attitude_profile_matrix(obs: &[Observation]) -> Result<Matrix3<f64>, Dete
             .fold((0, 0.0), |acc, x| if x.1 > acc.1 { x } else { acc });
         return Err(DeterminationError::BadWeight { index, weight });
     }
-    for (set, s) in
-        [(VectorSet::Body, max_pair_sin(obs, |o| o.body)), (VectorSet::Reference, max_pair_sin(obs, |o| o.reference))]
-    {
+    for (set, s) in [
+        (VectorSet::Body, max_pair_sin(obs, |o| o.body)),
+        (VectorSet::Reference, max_pair_sin(obs, |o| o.reference)),
+    ] {
         if !(s > MIN_SIN_SEPARATION) {
             return Err(DeterminationError::ParallelVectors { set, sin_angle: s });
         }
@@ -376,7 +418,11 @@ pub fn attitude_profile_matrix(obs: &[Observation]) -> Result<Matrix3<f64>, Dete
 
 /// `z = [B23 - B32, B31 - B13, B12 - B21]^T` (Markley & Crassidis eq. 5.17).
 fn z_vector(b: &Matrix3<f64>) -> Vector3<f64> {
-    Vector3::new(b[(1, 2)] - b[(2, 1)], b[(2, 0)] - b[(0, 2)], b[(0, 1)] - b[(1, 0)])
+    Vector3::new(
+        b[(1, 2)] - b[(2, 1)],
+        b[(2, 0)] - b[(0, 2)],
+        b[(0, 1)] - b[(1, 0)],
+    )
 }
 
 /// Davenport's matrix `K` of the attitude profile matrix `B`, for scalar-last
@@ -386,7 +432,8 @@ pub fn davenport_k(b: &Matrix3<f64>) -> Matrix4<f64> {
     let sigma = b.trace();
     let z = z_vector(b);
     let mut k = Matrix4::zeros();
-    k.fixed_view_mut::<3, 3>(0, 0).copy_from(&(s - Matrix3::identity() * sigma));
+    k.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(s - Matrix3::identity() * sigma));
     k.fixed_view_mut::<3, 1>(0, 3).copy_from(&z);
     k.fixed_view_mut::<1, 3>(3, 0).copy_from(&z.transpose());
     k[(3, 3)] = sigma;
@@ -398,7 +445,9 @@ pub fn davenport_k(b: &Matrix3<f64>) -> Matrix4<f64> {
 /// call on validated observations.
 pub fn wahba_loss(obs: &[Observation], q: &Quat) -> f64 {
     let a = attitude_matrix(q);
-    obs.iter().map(|o| 0.5 * o.weight * (o.body.normalize() - a * o.reference.normalize()).norm_squared()).sum()
+    obs.iter()
+        .map(|o| 0.5 * o.weight * (o.body.normalize() - a * o.reference.normalize()).norm_squared())
+        .sum()
 }
 
 /// The quaternion with `q4 >= 0`, normalised.
@@ -412,8 +461,9 @@ fn canonical(q: Vector4<f64>) -> Quat {
 /// the largest eigenvalue is not separated from the next by [`MIN_EIGEN_GAP`].
 pub fn q_method(obs: &[Observation]) -> Result<Quat, DeterminationError> {
     let b = attitude_profile_matrix(obs)?;
-    let eig = SymmetricEigen::try_new(davenport_k(&b), f64::EPSILON, 1000)
-        .ok_or(DeterminationError::Decomposition("symmetric eigen-decomposition of K"))?;
+    let eig = SymmetricEigen::try_new(davenport_k(&b), f64::EPSILON, 1000).ok_or(
+        DeterminationError::Decomposition("symmetric eigen-decomposition of K"),
+    )?;
     let ev = eig.eigenvalues;
     let mut imax = 0;
     for i in 1..4 {
@@ -421,7 +471,10 @@ pub fn q_method(obs: &[Observation]) -> Result<Quat, DeterminationError> {
             imax = i;
         }
     }
-    let second = (0..4).filter(|&i| i != imax).map(|i| ev[i]).fold(f64::NEG_INFINITY, f64::max);
+    let second = (0..4)
+        .filter(|&i| i != imax)
+        .map(|i| ev[i])
+        .fold(f64::NEG_INFINITY, f64::max);
     let gap = ev[imax] - second;
     if !(gap > MIN_EIGEN_GAP) {
         return Err(DeterminationError::NoUniqueSolution { gap });
@@ -442,10 +495,17 @@ impl QuestTerms {
     fn new(b: &Matrix3<f64>) -> Self {
         let s = b + b.transpose();
         // tr adj S = sum of the principal 2x2 minors.
-        let kappa = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)] + s[(0, 0)] * s[(2, 2)] - s[(0, 2)] * s[(2, 0)]
+        let kappa = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)] + s[(0, 0)] * s[(2, 2)]
+            - s[(0, 2)] * s[(2, 0)]
             + s[(1, 1)] * s[(2, 2)]
             - s[(1, 2)] * s[(2, 1)];
-        Self { s, z: z_vector(b), sigma: b.trace(), kappa, delta: s.determinant() }
+        Self {
+            s,
+            z: z_vector(b),
+            sigma: b.trace(),
+            kappa,
+            delta: s.determinant(),
+        }
     }
 
     /// `[x; gamma]`, the 4th column of `adj(lambda I - K)` (unnormalised quaternion).
@@ -481,7 +541,9 @@ fn quest_lambda_max(t: &QuestTerms) -> Result<f64, DeterminationError> {
         if fp > 0.0 && bound <= 1e-9 {
             Ok(lam)
         } else {
-            Err(DeterminationError::NoUniqueSolution { gap: (fp / 4.0).max(0.0) })
+            Err(DeterminationError::NoUniqueSolution {
+                gap: (fp / 4.0).max(0.0),
+            })
         }
     };
     let mut lam = 1.0_f64;
@@ -509,7 +571,11 @@ fn quest_lambda_max(t: &QuestTerms) -> Result<f64, DeterminationError> {
             return Ok(lam);
         }
     }
-    Err(DeterminationError::NoConvergence { iterations: QUEST_MAX_ITERATIONS, last_step: step, derivative: fp })
+    Err(DeterminationError::NoConvergence {
+        iterations: QUEST_MAX_ITERATIONS,
+        last_step: step,
+        derivative: fp,
+    })
 }
 
 /// Shuster's QUEST with sequential rotations for the 180-degree singularity (`q4 >= 0`).
@@ -560,11 +626,15 @@ pub fn quest(obs: &[Observation]) -> Result<Quat, DeterminationError> {
 /// `s2 + det U det V s3` is below [`MIN_EIGEN_GAP`] / 2 (no unique solution).
 pub fn svd_matrix(obs: &[Observation]) -> Result<Matrix3<f64>, DeterminationError> {
     let b = attitude_profile_matrix(obs)?;
-    let svd = b
-        .try_svd(true, true, f64::EPSILON, 1000)
-        .ok_or(DeterminationError::Decomposition("SVD of the attitude profile matrix"))?;
+    let svd =
+        b.try_svd(true, true, f64::EPSILON, 1000)
+            .ok_or(DeterminationError::Decomposition(
+                "SVD of the attitude profile matrix",
+            ))?;
     let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-        return Err(DeterminationError::Decomposition("SVD of the attitude profile matrix"));
+        return Err(DeterminationError::Decomposition(
+            "SVD of the attitude profile matrix",
+        ));
     };
     let d = u.determinant() * vt.determinant();
     let s = svd.singular_values; // descending
@@ -593,12 +663,18 @@ pub struct GyroPropagator {
 impl GyroPropagator {
     /// A propagator starting at `q0` with zero bias.
     pub fn new(q0: Quat) -> Self {
-        Self { q: canonical(q0), bias: Vector3::zeros() }
+        Self {
+            q: canonical(q0),
+            bias: Vector3::zeros(),
+        }
     }
 
     /// A propagator starting at `q0` with the bias estimate `bias`.
     pub fn with_bias(q0: Quat, bias: Vector3<f64>) -> Self {
-        Self { q: canonical(q0), bias }
+        Self {
+            q: canonical(q0),
+            bias,
+        }
     }
 
     /// The current estimate of `q_BN`.
@@ -654,7 +730,12 @@ mod tests {
         }
         /// Uniformly distributed attitude.
         fn quat(&mut self) -> Quat {
-            canonical(Vector4::new(self.normal(), self.normal(), self.normal(), self.normal()))
+            canonical(Vector4::new(
+                self.normal(),
+                self.normal(),
+                self.normal(),
+                self.normal(),
+            ))
         }
     }
 
@@ -718,7 +799,10 @@ mod tests {
                     let qe = determine(*method, &obs[..n]).unwrap();
                     let e = attitude_error_angle(&qe, &q);
                     worst[m] = worst[m].max(e);
-                    assert!(e < 1e-9, "{method:?} with {n} obs, q = {q}: error {e:e} rad");
+                    assert!(
+                        e < 1e-9,
+                        "{method:?} with {n} obs, q = {q}: error {e:e} rad"
+                    );
                     assert!(qe[3] >= 0.0 && (qe.norm() - 1.0).abs() < 1e-14);
                 }
             }
@@ -763,12 +847,17 @@ mod tests {
             let (t1, u2) = (v1.normalize(), v2.normalize());
             let t2 = t1.cross(&u2).normalize();
             let textbook = Matrix3::from_columns(&[t1, t2, t1.cross(&t2)]);
-            assert!((f - textbook).amax() <= 4e-16 / sep.sin().min(1.0) + 4e-16, "{v1:?} {v2:?}: {f} {textbook}");
+            assert!(
+                (f - textbook).amax() <= 4e-16 / sep.sin().min(1.0) + 4e-16,
+                "{v1:?} {v2:?}: {f} {textbook}"
+            );
         }
         let x = Vector3::x() * 3e-5;
         for v2 in [Vector3::x() * 2.0, -Vector3::x()] {
             match triad_frame(&x, &v2, VectorSet::Reference) {
-                Err(DeterminationError::ParallelVectors { sin_angle, .. }) => assert!(sin_angle < 1e-15, "{sin_angle}"),
+                Err(DeterminationError::ParallelVectors { sin_angle, .. }) => {
+                    assert!(sin_angle < 1e-15, "{sin_angle}")
+                }
                 other => panic!("{other:?}"),
             }
         }
@@ -782,14 +871,23 @@ mod tests {
         let e2 = b.cross(&e1);
         let th = (e1 * rng.normal() + e2 * rng.normal()) * (sig / 2f64.sqrt());
         let ang = th.norm();
-        if ang == 0.0 { *b } else { quat_rotate_about(&(th / ang), ang, b) }
+        if ang == 0.0 {
+            *b
+        } else {
+            quat_rotate_about(&(th / ang), ang, b)
+        }
     }
 
     /// Monte Carlo: RMS attitude error (rad) of each method over `trials` random
     /// attitudes with body-vector noise `sigmas` (RMS angle) and optimal weights
     /// `w = 1 / (sigma^2 / 2)`. Also returns the largest disagreement between the three
     /// Wahba solvers.
-    fn monte_carlo(seed: u64, trials: usize, sigmas: &[f64], refs: &[Vector3<f64>]) -> ([f64; 4], f64) {
+    fn monte_carlo(
+        seed: u64,
+        trials: usize,
+        sigmas: &[f64],
+        refs: &[Vector3<f64>],
+    ) -> ([f64; 4], f64) {
         let mut rng = Rng::new(seed);
         let mut sum = [0.0; 4];
         let mut max_disagree = 0.0_f64;
@@ -843,12 +941,21 @@ mod tests {
         let (hi, dis_hi) = monte_carlo(11, 2000, &[1e-3, 1e-3], &refs);
         let (lo, dis_lo) = monte_carlo(12, 2000, &[1e-4, 1e-4], &refs);
         let (p_triad, p_wahba) = predicted_rms(&[1e-3, 1e-3], &refs);
-        eprintln!("sigma 1e-3 RMS [triad, q, quest, svd] = {hi:?}; predicted triad {p_triad:e}, wahba {p_wahba:e}");
-        eprintln!("sigma 1e-4 RMS = {lo:?}; ratios {:?}", [0, 1, 2, 3].map(|m| hi[m] / lo[m]));
+        eprintln!(
+            "sigma 1e-3 RMS [triad, q, quest, svd] = {hi:?}; predicted triad {p_triad:e}, wahba {p_wahba:e}"
+        );
+        eprintln!(
+            "sigma 1e-4 RMS = {lo:?}; ratios {:?}",
+            [0, 1, 2, 3].map(|m| hi[m] / lo[m])
+        );
         eprintln!("max Wahba-solver disagreement {dis_hi:e}, {dis_lo:e} rad");
         for m in 0..4 {
             let ratio = hi[m] / lo[m];
-            assert!((ratio / 10.0 - 1.0).abs() < 0.10, "{:?}: ratio {ratio}", Method::ALL[m]);
+            assert!(
+                (ratio / 10.0 - 1.0).abs() < 0.10,
+                "{:?}: ratio {ratio}",
+                Method::ALL[m]
+            );
             let p = if m == 0 { p_triad } else { p_wahba };
             assert!(
                 (hi[m] / p - 1.0).abs() < 0.06,
@@ -870,7 +977,11 @@ mod tests {
         let refs = references();
         let (rms, dis) = monte_carlo(21, 2000, &[1e-3, 1e-3], &refs);
         let (pt, pw) = predicted_rms(&[1e-3, 1e-3], &refs);
-        eprintln!("equal sigma: RMS {rms:?}, ratio {} (predicted {})", rms[1] / rms[0], pw / pt);
+        eprintln!(
+            "equal sigma: RMS {rms:?}, ratio {} (predicted {})",
+            rms[1] / rms[0],
+            pw / pt
+        );
         for m in 1..4 {
             assert!(rms[m] < 0.97 * rms[0]);
             assert!(((rms[m] / rms[0]) / (pw / pt) - 1.0).abs() < 0.04);
@@ -906,12 +1017,22 @@ mod tests {
             deg(rms[3]),
             deg(pw)
         );
-        assert!(rms[0] < sig[1], "TRIAD {} deg not below 0.25 deg", deg(rms[0]));
+        assert!(
+            rms[0] < sig[1],
+            "TRIAD {} deg not below 0.25 deg",
+            deg(rms[0])
+        );
         assert!((rms[0] / pt - 1.0).abs() < 0.06);
         assert!((rms_sw[0] / pt_sw - 1.0).abs() < 0.06);
         assert!(rms[0] < rms_sw[0]);
         for m in 1..4 {
-            assert!(rms[m] <= 1.002 * rms[0], "{:?} {} vs TRIAD {}", Method::ALL[m], rms[m], rms[0]);
+            assert!(
+                rms[m] <= 1.002 * rms[0],
+                "{:?} {} vs TRIAD {}",
+                Method::ALL[m],
+                rms[m],
+                rms[0]
+            );
             assert!((rms[m] / pw - 1.0).abs() < 0.06);
         }
         assert!(dis < 1e-9);
@@ -924,7 +1045,11 @@ mod tests {
     #[test]
     fn wahba_solvers_agree_and_are_optimal() {
         let refs = references();
-        let sig = [0.1f64.to_radians(), 0.25f64.to_radians(), 0.5f64.to_radians()];
+        let sig = [
+            0.1f64.to_radians(),
+            0.25f64.to_radians(),
+            0.5f64.to_radians(),
+        ];
         let (_, dis) = monte_carlo(41, 2000, &sig, &refs);
         eprintln!("3 obs: max disagreement q/QUEST/SVD {dis:e} rad");
         assert!(dis < 1e-9);
@@ -933,12 +1058,19 @@ mod tests {
             let q = rng.quat();
             let a = attitude_matrix(&q);
             let obs: [Observation; 3] = core::array::from_fn(|i| {
-                Observation::new(noisy(&mut rng, &(a * refs[i]), sig[i]), refs[i], 2.0 / (sig[i] * sig[i]))
+                Observation::new(
+                    noisy(&mut rng, &(a * refs[i]), sig[i]),
+                    refs[i],
+                    2.0 / (sig[i] * sig[i]),
+                )
             });
             let qq = quest(&obs).unwrap();
             let l = wahba_loss(&obs, &qq);
             assert!(
-                l <= wahba_loss(&obs, &triad(&obs[0].body, &obs[1].body, &refs[0], &refs[1]).unwrap()) * (1.0 + 1e-12)
+                l <= wahba_loss(
+                    &obs,
+                    &triad(&obs[0].body, &obs[1].body, &refs[0], &refs[1]).unwrap()
+                ) * (1.0 + 1e-12)
             );
             for _ in 0..10 {
                 let dq = quat_from_axis_angle(&rng.unit_vector(), 1e-4);
@@ -958,62 +1090,118 @@ mod tests {
         let near = Vector3::new(1.0, 1e-8, 0.0);
         assert!(matches!(
             triad(&x, &(x * 3.0), &x, &y),
-            Err(E::ParallelVectors { set: VectorSet::Body, .. })
+            Err(E::ParallelVectors {
+                set: VectorSet::Body,
+                ..
+            })
         ));
         assert!(matches!(
             triad(&x, &y, &x, &-x),
-            Err(E::ParallelVectors { set: VectorSet::Reference, .. })
+            Err(E::ParallelVectors {
+                set: VectorSet::Reference,
+                ..
+            })
         ));
-        assert!(matches!(triad(&x, &near, &x, &y), Err(E::ParallelVectors { .. })));
+        assert!(matches!(
+            triad(&x, &near, &x, &y),
+            Err(E::ParallelVectors { .. })
+        ));
         assert!(matches!(
             triad(&z0, &y, &x, &y),
-            Err(E::ZeroVector { index: 0, set: VectorSet::Body, .. })
+            Err(E::ZeroVector {
+                index: 0,
+                set: VectorSet::Body,
+                ..
+            })
         ));
         assert!(matches!(
             triad(&x, &y, &x, &z0),
-            Err(E::ZeroVector { index: 1, set: VectorSet::Reference, .. })
+            Err(E::ZeroVector {
+                index: 1,
+                set: VectorSet::Reference,
+                ..
+            })
         ));
         assert!(matches!(
             triad(&Vector3::new(f64::NAN, 0.0, 1.0), &y, &x, &y),
             Err(E::NonFiniteVector { .. })
         ));
         // Just above the threshold (1e-5 rad apart) still works and is finite.
-        let ok = triad(&x, &Vector3::new(1.0, 1e-5, 0.0), &x, &Vector3::new(1.0, 1e-5, 0.0)).unwrap();
+        let ok = triad(
+            &x,
+            &Vector3::new(1.0, 1e-5, 0.0),
+            &x,
+            &Vector3::new(1.0, 1e-5, 0.0),
+        )
+        .unwrap();
         assert!(ok.iter().all(|c| c.is_finite()));
 
         let o = |b: Vector3<f64>, r: Vector3<f64>, w: f64| Observation::new(b, r, w);
         for method in Method::ALL {
-            assert_eq!(determine(method, &[]), Err(E::TooFewObservations { needed: 2, got: 0 }));
+            assert_eq!(
+                determine(method, &[]),
+                Err(E::TooFewObservations { needed: 2, got: 0 })
+            );
             assert_eq!(
                 determine(method, &[o(x, x, 1.0)]),
                 Err(E::TooFewObservations { needed: 2, got: 1 })
             );
             let r = determine(method, &[o(x, x, 1.0), o(-x, -x, 1.0)]);
-            assert!(matches!(r, Err(E::ParallelVectors { .. })), "{method:?}: {r:?}");
+            assert!(
+                matches!(r, Err(E::ParallelVectors { .. })),
+                "{method:?}: {r:?}"
+            );
             let r = determine(method, &[o(x, x, 1.0), o(z0, y, 1.0)]);
-            assert!(matches!(r, Err(E::ZeroVector { index: 1, .. })), "{method:?}: {r:?}");
+            assert!(
+                matches!(r, Err(E::ZeroVector { index: 1, .. })),
+                "{method:?}: {r:?}"
+            );
             let r = determine(method, &[o(x, x, 1.0), o(y, y * f64::INFINITY, 1.0)]);
-            assert!(matches!(r, Err(E::NonFiniteVector { .. })), "{method:?}: {r:?}");
+            assert!(
+                matches!(r, Err(E::NonFiniteVector { .. })),
+                "{method:?}: {r:?}"
+            );
             // Three vectors in one plane but all along one line in the other set.
             let r = determine(method, &[o(x, x, 1.0), o(y, x, 1.0), o(-y, x * 2.0, 1.0)]);
             assert!(
-                matches!(r, Err(E::ParallelVectors { set: VectorSet::Reference, .. })),
+                matches!(
+                    r,
+                    Err(E::ParallelVectors {
+                        set: VectorSet::Reference,
+                        ..
+                    })
+                ),
                 "{method:?}: {r:?}"
             );
         }
         for method in [Method::QMethod, Method::Quest, Method::Svd] {
             for w in [0.0, -1.0, f64::NAN, f64::INFINITY] {
                 let r = determine(method, &[o(x, x, 1.0), o(y, y, w)]);
-                assert!(matches!(r, Err(E::BadWeight { index: 1, .. })), "{method:?}, w = {w}: {r:?}");
+                assert!(
+                    matches!(r, Err(E::BadWeight { index: 1, .. })),
+                    "{method:?}, w = {w}: {r:?}"
+                );
             }
             // Inconsistent data with no unique optimum: three orthogonal pairs reversed,
             // b = -r, give B = -I/3 (s = (1,1,1)/3, det U det V = -1, s2 - s3 = 0) and
             // K = diag(1/3, 1/3, 1/3, -1): every 180-degree rotation is optimal.
-            let r = determine(method, &[o(-x, x, 1.0), o(-y, y, 1.0), o(-Vector3::z(), Vector3::z(), 1.0)]);
-            assert!(matches!(r, Err(E::NoUniqueSolution { .. })), "{method:?}: {r:?}");
+            let r = determine(
+                method,
+                &[
+                    o(-x, x, 1.0),
+                    o(-y, y, 1.0),
+                    o(-Vector3::z(), Vector3::z(), 1.0),
+                ],
+            );
+            assert!(
+                matches!(r, Err(E::NoUniqueSolution { .. })),
+                "{method:?}: {r:?}"
+            );
         }
         // Error messages say what was wrong.
-        let msg = determine(Method::Quest, &[o(x, x, 1.0)]).unwrap_err().to_string();
+        let msg = determine(Method::Quest, &[o(x, x, 1.0)])
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("at least 2") && msg.contains("got 1"), "{msg}");
     }
 
@@ -1023,9 +1211,12 @@ mod tests {
     fn method_serde_names() {
         use serde::de::IntoDeserializer;
         use serde::de::value::{Error, StrDeserializer};
-        for (name, m) in
-            [("triad", Method::Triad), ("q_method", Method::QMethod), ("quest", Method::Quest), ("svd", Method::Svd)]
-        {
+        for (name, m) in [
+            ("triad", Method::Triad),
+            ("q_method", Method::QMethod),
+            ("quest", Method::Quest),
+            ("svd", Method::Svd),
+        ] {
             let d: StrDeserializer<'_, Error> = name.into_deserializer();
             assert_eq!(Method::deserialize(d).unwrap(), m);
         }

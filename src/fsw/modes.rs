@@ -42,7 +42,14 @@ impl ModeLogic {
             MissionMode::Track => (Mode::Track, Some(0.0)),
             _ => (Mode::Detumble, None),
         };
-        Self { mission, threshold_rad_s, dwell_s, mode, below_since: None, tracking_since }
+        Self {
+            mission,
+            threshold_rad_s,
+            dwell_s,
+            mode,
+            below_since: None,
+            tracking_since,
+        }
     }
 
     /// Updates the mode at time `t` from the measured rate magnitude; returns the mode.

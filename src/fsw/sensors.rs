@@ -36,7 +36,11 @@ pub fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
 /// samplers).
 #[inline(always)]
 fn normal3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng))
+    Vector3::new(
+        StandardNormal.sample(rng),
+        StandardNormal.sample(rng),
+        StandardNormal.sample(rng),
+    )
 }
 
 /// Rotates `v` by the rotation vector `theta` (Rodrigues' formula, exact):
@@ -72,8 +76,19 @@ pub struct Gyro {
 
 impl Gyro {
     /// `sigma_n` (rad/s/sqrt(Hz)) and `sigma_b` (rad/s^2/sqrt(Hz)) at sample period `dt_s`.
-    pub fn new(sigma_n: f64, sigma_b: f64, dt_s: f64, bias0: Vector3<f64>, rng: ChaCha8Rng) -> Self {
-        Self { sigma_sample: sigma_n / dt_s.sqrt(), sigma_bias_step: sigma_b * dt_s.sqrt(), bias: bias0, rng }
+    pub fn new(
+        sigma_n: f64,
+        sigma_b: f64,
+        dt_s: f64,
+        bias0: Vector3<f64>,
+        rng: ChaCha8Rng,
+    ) -> Self {
+        Self {
+            sigma_sample: sigma_n / dt_s.sqrt(),
+            sigma_bias_step: sigma_b * dt_s.sqrt(),
+            bias: bias0,
+            rng,
+        }
     }
 
     #[inline(always)]
@@ -101,7 +116,11 @@ pub struct Magnetometer {
 impl Magnetometer {
     /// `density` in T/sqrt(Hz) at sample rate `rate_hz`: sigma = density sqrt(f_s / 2).
     pub fn new(density: f64, rate_hz: f64, bias: Vector3<f64>, rng: ChaCha8Rng) -> Self {
-        Self { sigma: density * (rate_hz / 2.0).sqrt(), bias, rng }
+        Self {
+            sigma: density * (rate_hz / 2.0).sqrt(),
+            bias,
+            rng,
+        }
     }
 
     #[inline(always)]
@@ -128,8 +147,18 @@ pub struct VectorSensor {
 }
 
 impl VectorSensor {
-    pub fn new(sigma_rad: f64, boresight: Vector3<f64>, fov_half_angle_rad: Option<f64>, rng: ChaCha8Rng) -> Self {
-        Self { sigma_rad, boresight: boresight.normalize(), fov_cos: fov_half_angle_rad.map(f64::cos), rng }
+    pub fn new(
+        sigma_rad: f64,
+        boresight: Vector3<f64>,
+        fov_half_angle_rad: Option<f64>,
+        rng: ChaCha8Rng,
+    ) -> Self {
+        Self {
+            sigma_rad,
+            boresight: boresight.normalize(),
+            fov_cos: fov_half_angle_rad.map(f64::cos),
+            rng,
+        }
     }
 
     /// Measurement of the true unit vector `u_b`, or `None` when blind (`visible` false or
@@ -196,7 +225,12 @@ mod tests {
     /// Magnetometer sigma from its density: 16 nT/sqrt(Hz) at 10 Hz gives 35.78 nT.
     #[test]
     fn magnetometer_sigma_from_density() {
-        let m = Magnetometer::new(16e-9, 10.0, Vector3::zeros(), stream(1, STREAM_MAGNETOMETER));
+        let m = Magnetometer::new(
+            16e-9,
+            10.0,
+            Vector3::zeros(),
+            stream(1, STREAM_MAGNETOMETER),
+        );
         assert!((m.sigma - 16e-9 * 5f64.sqrt()).abs() < 1e-20);
     }
 
@@ -206,7 +240,12 @@ mod tests {
     #[test]
     fn vector_sensor_fov_and_noise() {
         let sigma = 0.1_f64.to_radians();
-        let mut s = VectorSensor::new(sigma, Vector3::x(), Some(60f64.to_radians()), stream(3, STREAM_SUN));
+        let mut s = VectorSensor::new(
+            sigma,
+            Vector3::x(),
+            Some(60f64.to_radians()),
+            stream(3, STREAM_SUN),
+        );
         let at = |deg: f64| Vector3::new(deg.to_radians().cos(), deg.to_radians().sin(), 0.0);
         assert!(s.sample(&at(59.0), true).is_some());
         assert!(s.sample(&at(61.0), true).is_none());
@@ -243,7 +282,13 @@ mod tests {
     fn rodrigues_series_agree_with_the_axis_form() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let mut r = || Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let mut r = || {
+            Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            )
+        };
         for k in 0..100_000 {
             let v = r().normalize();
             let theta = r().normalize() * 10f64.powf(-9.0 + 7.69 * (k as f64 / 100_000.0));
@@ -254,9 +299,15 @@ mod tests {
             let e = theta / a;
             let (s, c) = a.sin_cos();
             let exact = v * c + e.cross(&v) * s + e * (e.dot(&v) * (1.0 - c));
-            assert!((rotate_by_vector(&v, &theta) - exact).amax() <= 4e-16, "{theta:?}");
+            assert!(
+                (rotate_by_vector(&v, &theta) - exact).amax() <= 4e-16,
+                "{theta:?}"
+            );
         }
-        assert_eq!(rotate_by_vector(&Vector3::new(0.3, -0.4, 0.5), &Vector3::zeros()), Vector3::new(0.3, -0.4, 0.5));
+        assert_eq!(
+            rotate_by_vector(&Vector3::new(0.3, -0.4, 0.5), &Vector3::zeros()),
+            Vector3::new(0.3, -0.4, 0.5)
+        );
     }
 
     /// Rodrigues: rotating x by pi/2 about z gives y.

@@ -24,10 +24,11 @@
 //! grid points where both passes and failures occur (where an input can make the
 //! difference), or over every run when there is no such point.
 
-use super::style::{
-    fmt_tick, lighten, palette, render, Figure, Format, Legend, Mark, Panel, RefLine, Scale, Series, Span,
-};
 use super::PlotError;
+use super::style::{
+    Figure, Format, Legend, Mark, Panel, RefLine, Scale, Series, Span, fmt_tick, lighten, palette,
+    render,
+};
 use crate::sim::scenario::{self, MissionMode, Scenario};
 use polars::prelude::*;
 use serde_json::Value;
@@ -45,7 +46,10 @@ pub struct ReportOptions {
 
 impl Default for ReportOptions {
     fn default() -> Self {
-        Self { format: Format::Png, max_sensitivity_panels: 12 }
+        Self {
+            format: Format::Png,
+            max_sensitivity_panels: 12,
+        }
     }
 }
 
@@ -53,7 +57,15 @@ impl Default for ReportOptions {
 pub const SENSITIVITY_ROW_PX: u32 = 300;
 
 /// Columns of `runs.parquet` that are not dispersed inputs.
-const NOT_INPUTS: [&str; 7] = ["run_id", "grid_point", "replicate", "simulation_seed", "status", "reason", "passed"];
+const NOT_INPUTS: [&str; 7] = [
+    "run_id",
+    "grid_point",
+    "replicate",
+    "simulation_seed",
+    "status",
+    "reason",
+    "passed",
+];
 
 /// What the report reads from a campaign output directory.
 #[derive(Debug, Clone)]
@@ -69,7 +81,10 @@ pub struct CampaignData {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PlotError + '_ {
-    move |source| PlotError::Io { path: path.display().to_string(), source }
+    move |source| PlotError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 fn read_json(path: &Path) -> Result<Value, PlotError> {
@@ -84,7 +99,10 @@ impl CampaignData {
     pub fn load(dir: &Path) -> Result<Self, PlotError> {
         let mp = dir.join("manifest.json");
         if !mp.is_file() {
-            return Err(PlotError::Input(format!("{}: no manifest.json; not a campaign output directory", dir.display())));
+            return Err(PlotError::Input(format!(
+                "{}: no manifest.json; not a campaign output directory",
+                dir.display()
+            )));
         }
         let manifest = read_json(&mp)?;
         for f in ["runs.parquet", "summary.parquet"] {
@@ -105,34 +123,76 @@ impl CampaignData {
         let robustness_md = std::fs::read_to_string(dir.join("robustness.md")).ok();
         for c in ["passed", "final_rate_deg_s"] {
             if runs.column(c).is_err() {
-                return Err(PlotError::MissingColumn { what: "runs.parquet".into(), column: c.into() });
+                return Err(PlotError::MissingColumn {
+                    what: "runs.parquet".into(),
+                    column: c.into(),
+                });
             }
         }
-        for c in ["pass_rate", "pass_rate_ci95_low", "pass_rate_ci95_high", "runs"] {
+        for c in [
+            "pass_rate",
+            "pass_rate_ci95_low",
+            "pass_rate_ci95_high",
+            "runs",
+        ] {
             if summary.column(c).is_err() {
-                return Err(PlotError::MissingColumn { what: "summary.parquet".into(), column: c.into() });
+                return Err(PlotError::MissingColumn {
+                    what: "summary.parquet".into(),
+                    column: c.into(),
+                });
             }
         }
-        Ok(Self { dir: dir.to_path_buf(), manifest, campaign, base, runs, summary, robustness_md })
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            manifest,
+            campaign,
+            base,
+            runs,
+            summary,
+            robustness_md,
+        })
     }
 
     fn name(&self) -> String {
-        self.manifest["name"].as_str().or(self.campaign["name"].as_str()).unwrap_or("campaign").to_string()
+        self.manifest["name"]
+            .as_str()
+            .or(self.campaign["name"].as_str())
+            .unwrap_or("campaign")
+            .to_string()
     }
 
     /// Grid columns: those of `summary.parquet` between `grid_point` and `runs`.
     fn grid_columns(&self) -> Vec<String> {
-        let names: Vec<String> = self.summary.get_column_names().iter().map(|s| s.to_string()).collect();
-        let start = names.iter().position(|n| n == "grid_point").map_or(0, |i| i + 1);
-        let end = names.iter().position(|n| n == "runs").unwrap_or(names.len());
-        names.get(start..end).map(|s| s.to_vec()).unwrap_or_default()
+        let names: Vec<String> = self
+            .summary
+            .get_column_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let start = names
+            .iter()
+            .position(|n| n == "grid_point")
+            .map_or(0, |i| i + 1);
+        let end = names
+            .iter()
+            .position(|n| n == "runs")
+            .unwrap_or(names.len());
+        names
+            .get(start..end)
+            .map(|s| s.to_vec())
+            .unwrap_or_default()
     }
 
     /// The grid column drawn along x: the requirement's `up_to` axis, else the first
     /// numeric grid column.
     fn x_column(&self) -> Option<String> {
         let grid = self.grid_columns();
-        let numeric = |c: &String| self.summary.column(c).map(|s| s.dtype().is_primitive_numeric()).unwrap_or(false);
+        let numeric = |c: &String| {
+            self.summary
+                .column(c)
+                .map(|s| s.dtype().is_primitive_numeric())
+                .unwrap_or(false)
+        };
         if let Some(f) = self.manifest["requirement"]["up_to"]["field"].as_str() {
             let c = f.replace('.', "_");
             if grid.contains(&c) && numeric(&c) {
@@ -152,7 +212,10 @@ impl CampaignData {
             if n == "simulation_seed" || n == "status" {
                 break;
             }
-            if NOT_INPUTS.contains(&n.as_str()) || grid.contains(&n) || !c.dtype().is_primitive_numeric() {
+            if NOT_INPUTS.contains(&n.as_str())
+                || grid.contains(&n)
+                || !c.dtype().is_primitive_numeric()
+            {
                 continue;
             }
             out.push(n);
@@ -162,12 +225,16 @@ impl CampaignData {
 
     fn tracks(&self) -> bool {
         self.base.mission.mode != MissionMode::Detumble
-            || f64s(&self.runs, "pointing_err_mean_deg").iter().any(|x| x.is_finite())
+            || f64s(&self.runs, "pointing_err_mean_deg")
+                .iter()
+                .any(|x| x.is_finite())
     }
 
     fn duration_s(&self) -> f64 {
         let b = &self.base;
-        b.simulation.duration_s.unwrap_or(b.simulation.duration_orbits * b.orbit_period_s())
+        b.simulation
+            .duration_s
+            .unwrap_or(b.simulation.duration_orbits * b.orbit_period_s())
     }
 }
 
@@ -176,14 +243,22 @@ fn f64s(df: &DataFrame, name: &str) -> Vec<f64> {
     df.column(name)
         .ok()
         .and_then(|c| c.cast(&DataType::Float64).ok())
-        .and_then(|c| c.f64().ok().map(|ca| ca.iter().map(|v| v.unwrap_or(f64::NAN)).collect()))
+        .and_then(|c| {
+            c.f64()
+                .ok()
+                .map(|ca| ca.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        })
         .unwrap_or_else(|| vec![f64::NAN; df.height()])
 }
 
 fn bools(df: &DataFrame, name: &str) -> Vec<bool> {
     df.column(name)
         .ok()
-        .and_then(|c| c.bool().ok().map(|ca| ca.iter().map(|v| v.unwrap_or(false)).collect()))
+        .and_then(|c| {
+            c.bool()
+                .ok()
+                .map(|ca| ca.iter().map(|v| v.unwrap_or(false)).collect())
+        })
         .unwrap_or_else(|| vec![false; df.height()])
 }
 
@@ -191,7 +266,11 @@ fn strings(df: &DataFrame, name: &str) -> Vec<String> {
     df.column(name)
         .ok()
         .and_then(|c| c.cast(&DataType::String).ok())
-        .and_then(|c| c.str().ok().map(|ca| ca.iter().map(|v| v.unwrap_or("").to_string()).collect()))
+        .and_then(|c| {
+            c.str()
+                .ok()
+                .map(|ca| ca.iter().map(|v| v.unwrap_or("").to_string()).collect())
+        })
         .unwrap_or_else(|| vec![String::new(); df.height()])
 }
 
@@ -299,7 +378,17 @@ pub struct Sensitivity {
 
 impl Sensitivity {
     fn rates(&self) -> Vec<f64> {
-        self.passes.iter().zip(&self.runs).map(|(p, n)| if *n > 0 { *p as f64 / *n as f64 } else { f64::NAN }).collect()
+        self.passes
+            .iter()
+            .zip(&self.runs)
+            .map(|(p, n)| {
+                if *n > 0 {
+                    *p as f64 / *n as f64
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect()
     }
 }
 
@@ -311,18 +400,39 @@ fn bins(x: &[f64], k: usize) -> (Vec<Option<usize>>, usize) {
     let mut distinct = v.clone();
     distinct.dedup();
     if distinct.len() <= k {
-        let idx = x.iter().map(|a| distinct.iter().position(|d| d == a)).collect();
+        let idx = x
+            .iter()
+            .map(|a| distinct.iter().position(|d| d == a))
+            .collect();
         return (idx, distinct.len());
     }
     // Upper edges at the quantiles j/k; ties go to the lower bin.
-    let edges: Vec<f64> = (1..k).map(|j| v[(j * v.len() / k).min(v.len() - 1)]).collect();
-    let idx = x.iter().map(|a| a.is_finite().then(|| edges.iter().filter(|e| a > *e).count())).collect();
+    let edges: Vec<f64> = (1..k)
+        .map(|j| v[(j * v.len() / k).min(v.len() - 1)])
+        .collect();
+    let idx = x
+        .iter()
+        .map(|a| {
+            a.is_finite()
+                .then(|| edges.iter().filter(|e| a > *e).count())
+        })
+        .collect();
     (idx, k)
 }
 
 /// The sensitivity of the pass/fail outcome to `x` over the runs `use_run`.
-pub fn sensitivity(column: &str, x: &[f64], passed: &[bool], use_run: &[bool], k: usize) -> Option<Sensitivity> {
-    let xs: Vec<f64> = x.iter().zip(use_run).map(|(v, u)| if *u { *v } else { f64::NAN }).collect();
+pub fn sensitivity(
+    column: &str,
+    x: &[f64],
+    passed: &[bool],
+    use_run: &[bool],
+    k: usize,
+) -> Option<Sensitivity> {
+    let xs: Vec<f64> = x
+        .iter()
+        .zip(use_run)
+        .map(|(v, u)| if *u { *v } else { f64::NAN })
+        .collect();
     let (idx, nb) = bins(&xs, k);
     if nb < 2 {
         return None;
@@ -348,7 +458,11 @@ pub fn sensitivity(column: &str, x: &[f64], passed: &[bool], use_run: &[bool], k
             m[m.len() / 2]
         })
         .collect();
-    let (lo, hi): (Vec<f64>, Vec<f64>) = runs.iter().zip(&passes).map(|(n, p)| wilson95(*p, *n)).unzip();
+    let (lo, hi): (Vec<f64>, Vec<f64>) = runs
+        .iter()
+        .zip(&passes)
+        .map(|(n, p)| wilson95(*p, *n))
+        .unzip();
     let n: u64 = runs.iter().sum();
     let pt: u64 = passes.iter().sum();
     let df = runs.len().saturating_sub(1);
@@ -360,11 +474,22 @@ pub fn sensitivity(column: &str, x: &[f64], passed: &[bool], use_run: &[bool], k
         for (nb, pb) in runs.iter().zip(&passes) {
             let e_pass = *nb as f64 * pr;
             let e_fail = *nb as f64 * (1.0 - pr);
-            c += (*pb as f64 - e_pass).powi(2) / e_pass + ((nb - pb) as f64 - e_fail).powi(2) / e_fail;
+            c += (*pb as f64 - e_pass).powi(2) / e_pass
+                + ((nb - pb) as f64 - e_fail).powi(2) / e_fail;
         }
         (c, chi2_sf(c, df as f64))
     };
-    Some(Sensitivity { column: column.into(), centre, lo, hi, runs, passes, chi2, df, p })
+    Some(Sensitivity {
+        column: column.into(),
+        centre,
+        lo,
+        hi,
+        runs,
+        passes,
+        chi2,
+        df,
+        p,
+    })
 }
 
 /// Readable name of a grid or input column: the section prefix dropped, underscores as
@@ -388,7 +513,17 @@ pub fn pretty(column: &str) -> String {
         ("_s", "s"),
     ];
     let mut stem = column;
-    for p in ["initial_", "spacecraft_", "sensors_", "actuators_", "environment_", "orbit_", "simulation_", "fsw_", "control_"] {
+    for p in [
+        "initial_",
+        "spacecraft_",
+        "sensors_",
+        "actuators_",
+        "environment_",
+        "orbit_",
+        "simulation_",
+        "fsw_",
+        "control_",
+    ] {
         if let Some(r) = stem.strip_prefix(p) {
             stem = r;
             break;
@@ -421,9 +556,17 @@ fn num(x: f64) -> String {
     if a != 0.0 && !(1e-3..1e5).contains(&a) {
         return format!("{x:.2e}");
     }
-    let d = if a == 0.0 { 0 } else { (3 - a.log10().floor() as i32).clamp(0, 6) as usize };
+    let d = if a == 0.0 {
+        0
+    } else {
+        (3 - a.log10().floor() as i32).clamp(0, 6) as usize
+    };
     let s = format!("{x:.d$}");
-    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// A p-value for people, with its relation: "= 0.0322", "< 1e-15" (below what the
@@ -475,19 +618,28 @@ fn requirement(m: &Value) -> Option<Requirement> {
     Some(Requirement {
         min_pass_rate,
         statistic: r["statistic"].as_str().unwrap_or("observed").to_string(),
-        up_to: r["up_to"]["field"].as_str().zip(r["up_to"]["value"].as_f64()).map(|(f, v)| (f.to_string(), v)),
+        up_to: r["up_to"]["field"]
+            .as_str()
+            .zip(r["up_to"]["value"].as_f64())
+            .map(|(f, v)| (f.to_string(), v)),
         passed: r["passed"].as_bool(),
         holds_up_to: r["holds_up_to"].as_f64(),
     })
 }
 
 /// The figures of the report and the sensitivity ranking (most influential first).
-pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<Figure>, Vec<Sensitivity>), PlotError> {
+pub fn campaign_figures(
+    d: &CampaignData,
+    opts: &ReportOptions,
+) -> Result<(Vec<Figure>, Vec<Sensitivity>), PlotError> {
     let name = d.name();
     let runs_n = d.runs.height();
     let sub = format!(
         "campaign {name} · seed {} · {runs_n} runs · adcs-mc {}",
-        d.manifest["seed"].as_u64().map(|s| s.to_string()).unwrap_or_else(|| "?".into()),
+        d.manifest["seed"]
+            .as_u64()
+            .map(|s| s.to_string())
+            .unwrap_or_else(|| "?".into()),
         d.manifest["tool_version"].as_str().unwrap_or("?")
     );
     let figure = |stem: &str, title: &str| {
@@ -502,7 +654,10 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
 
     // 1. Pass rate with its interval and the requirement.
     {
-        let mut f = figure("pass_rate", "Pass rate against initial tumble rate, with its 95 % interval");
+        let mut f = figure(
+            "pass_rate",
+            "Pass rate against initial tumble rate, with its 95 % interval",
+        );
         let s = &d.summary;
         let rate = f64s(s, "pass_rate");
         let lo = f64s(s, "pass_rate_ci95_low");
@@ -512,16 +667,28 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             None => (0..s.height()).map(|i| i as f64).collect(),
         };
         let mut p = Panel {
-            x_label: Some(xcol.as_deref().map(pretty).unwrap_or_else(|| "grid point".into())),
+            x_label: Some(
+                xcol.as_deref()
+                    .map(pretty)
+                    .unwrap_or_else(|| "grid point".into()),
+            ),
             y_label: "Pass rate (%)".into(),
             y_range: Some((-2.0, 102.0)),
             ..Panel::default()
         };
         // Groups: the other grid columns' values.
-        let others: Vec<String> = d.grid_columns().into_iter().filter(|c| Some(c) != xcol.as_ref()).collect();
+        let others: Vec<String> = d
+            .grid_columns()
+            .into_iter()
+            .filter(|c| Some(c) != xcol.as_ref())
+            .collect();
         let keys: Vec<String> = (0..s.height())
             .map(|i| {
-                others.iter().map(|c| format!("{c} = {}", strings(s, c)[i])).collect::<Vec<_>>().join(", ")
+                others
+                    .iter()
+                    .map(|c| format!("{c} = {}", strings(s, c)[i]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             })
             .collect();
         let mut groups: Vec<String> = Vec::new();
@@ -534,22 +701,50 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             let mut ix: Vec<usize> = (0..s.height()).filter(|i| keys[*i] == *g).collect();
             ix.sort_by(|a, b| x[*a].total_cmp(&x[*b]));
             let pick = |v: &[f64]| ix.iter().map(|i| v[*i]).collect::<Vec<f64>>();
-            let color = if groups.len() == 1 { palette::BLUE } else { [palette::BLUE, palette::ORANGE, palette::GREEN, palette::PURPLE, palette::BROWN][gi % 5] };
-            let suffix = if g.is_empty() { String::new() } else { format!(" ({g})") };
+            let color = if groups.len() == 1 {
+                palette::BLUE
+            } else {
+                [
+                    palette::BLUE,
+                    palette::ORANGE,
+                    palette::GREEN,
+                    palette::PURPLE,
+                    palette::BROWN,
+                ][gi % 5]
+            };
+            let suffix = if g.is_empty() {
+                String::new()
+            } else {
+                format!(" ({g})")
+            };
             p.series.push(Series {
                 name: format!("95 % interval (Wilson){suffix}"),
                 color,
                 alpha: 0.18,
-                mark: Mark::Band { lower: pct(&pick(&lo)) },
+                mark: Mark::Band {
+                    lower: pct(&pick(&lo)),
+                },
                 x: pick(&x),
                 y: pct(&pick(&hi)),
             });
-            p.series.push(Series::line(format!("pass rate{suffix}"), color, 2, pick(&x), pct(&pick(&rate))));
-            p.series.push(Series::line("", color, 2, pick(&x), pct(&pick(&rate))).with_mark(Mark::Points(5)));
+            p.series.push(Series::line(
+                format!("pass rate{suffix}"),
+                color,
+                2,
+                pick(&x),
+                pct(&pick(&rate)),
+            ));
+            p.series.push(
+                Series::line("", color, 2, pick(&x), pct(&pick(&rate))).with_mark(Mark::Points(5)),
+            );
         }
         match requirement(&d.manifest) {
             Some(r) => {
-                let stat = if r.statistic == "wilson_lower95" { "lower 95 % bound" } else { "observed" };
+                let stat = if r.statistic == "wilson_lower95" {
+                    "lower 95 % bound"
+                } else {
+                    "observed"
+                };
                 p.lines.push(RefLine {
                     horizontal: true,
                     value: 100.0 * r.min_pass_rate,
@@ -559,7 +754,11 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
                 });
                 if let Some((field, v)) = &r.up_to {
                     let _ = field;
-                    p.lines.push(RefLine::event(*v, format!("requirement scope: up to {}", num(*v)), palette::GREY));
+                    p.lines.push(RefLine::event(
+                        *v,
+                        format!("requirement scope: up to {}", num(*v)),
+                        palette::GREY,
+                    ));
                     p.spans.push(Span {
                         x0: *v,
                         x1: f64::INFINITY,
@@ -580,7 +779,11 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             None => p.notes.push("the campaign states no requirement".into()),
         }
         let runs = f64s(s, "runs");
-        let per: Vec<String> = runs.iter().filter(|v| v.is_finite()).map(|v| num(*v)).collect();
+        let per: Vec<String> = runs
+            .iter()
+            .filter(|v| v.is_finite())
+            .map(|v| num(*v))
+            .collect();
         let mut per_d = per.clone();
         per_d.dedup();
         p.notes.push(if per_d.len() == 1 {
@@ -592,7 +795,10 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
         xs.sort_by(f64::total_cmp);
         xs.dedup();
         if let (Some(a), Some(b)) = (xs.first(), xs.last()) {
-            let gap = xs.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+            let gap = xs
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(f64::INFINITY, f64::min);
             let pad = if gap.is_finite() { 0.3 * gap } else { 1.0 };
             p.x_range = Some((a - pad, b + pad));
         }
@@ -612,7 +818,10 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             let mut distinct: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
             distinct.sort_by(f64::total_cmp);
             distinct.dedup();
-            let spacing = distinct.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+            let spacing = distinct
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(f64::INFINITY, f64::min);
             let spacing = if spacing.is_finite() { spacing } else { 1.0 };
             let rep = f64s(&d.runs, "replicate");
             let j: Vec<f64> = v
@@ -630,7 +839,10 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
 
     // 2. Final rate against initial rate.
     {
-        let mut f = figure("final_rate", "Final |ω| of every run against its initial rate");
+        let mut f = figure(
+            "final_rate",
+            "Final |ω| of every run against its initial rate",
+        );
         let fr = f64s(&d.runs, "final_rate_deg_s");
         let mut p = Panel {
             x_label: Some(x_label.clone()),
@@ -639,18 +851,43 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             ..Panel::default()
         };
         let split = |want: bool| -> (Vec<f64>, Vec<f64>) {
-            (0..runs_n).filter(|i| passed[*i] == want).map(|i| (xr[i], fr[i])).unzip()
+            (0..runs_n)
+                .filter(|i| passed[*i] == want)
+                .map(|i| (xr[i], fr[i]))
+                .unzip()
         };
         let (px, py) = split(true);
         let (fx, fy) = split(false);
         let np = px.len();
         let nf = fx.len();
-        p.series.push(Series { name: format!("passed ({np})"), color: palette::GREEN, alpha: 0.65, mark: Mark::Points(3), x: px, y: py });
-        p.series.push(Series { name: format!("failed ({nf})"), color: palette::RED, alpha: 0.75, mark: Mark::Points(3), x: fx, y: fy });
-        p.lines.push(RefLine { horizontal: true, value: thr, label: format!("criterion {} deg/s", num(thr)), color: palette::BLACK, dashed: true });
+        p.series.push(Series {
+            name: format!("passed ({np})"),
+            color: palette::GREEN,
+            alpha: 0.65,
+            mark: Mark::Points(3),
+            x: px,
+            y: py,
+        });
+        p.series.push(Series {
+            name: format!("failed ({nf})"),
+            color: palette::RED,
+            alpha: 0.75,
+            mark: Mark::Points(3),
+            x: fx,
+            y: fy,
+        });
+        p.lines.push(RefLine {
+            horizontal: true,
+            value: thr,
+            label: format!("criterion {} deg/s", num(thr)),
+            color: palette::BLACK,
+            dashed: true,
+        });
         let missing = fr.iter().filter(|v| !(v.is_finite() && **v > 0.0)).count();
         if missing > 0 {
-            p.notes.push(format!("{missing} run(s) without a final rate (error or non-finite) not shown"));
+            p.notes.push(format!(
+                "{missing} run(s) without a final rate (error or non-finite) not shown"
+            ));
         }
         f.panels.push(p);
         figs.push(f);
@@ -658,15 +895,23 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
 
     // 3. Time to detumble: empirical CDF per rate band.
     {
-        let mut f = figure("detumble_time", "Time to detumble: share of runs below the criterion for good, per rate band");
+        let mut f = figure(
+            "detumble_time",
+            "Time to detumble: share of runs below the criterion for good, per rate band",
+        );
         let dt = f64s(&d.runs, "detumble_time_s");
-        let xv = xcol.as_ref().map(|c| f64s(&d.runs, c)).unwrap_or_else(|| vec![0.0; runs_n]);
+        let xv = xcol
+            .as_ref()
+            .map(|c| f64s(&d.runs, c))
+            .unwrap_or_else(|| vec![0.0; runs_n]);
         let mut distinct: Vec<f64> = xv.iter().copied().filter(|x| x.is_finite()).collect();
         distinct.sort_by(f64::total_cmp);
         distinct.dedup();
         // Bands: each grid value, or six equal-count groups when there are many.
         let band_of: Vec<Option<usize>> = if distinct.len() <= 8 {
-            xv.iter().map(|x| distinct.iter().position(|d| d == x)).collect()
+            xv.iter()
+                .map(|x| distinct.iter().position(|d| d == x))
+                .collect()
         } else {
             bins(&xv, 6).0
         };
@@ -685,7 +930,11 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             if n == 0 {
                 continue;
             }
-            let mut t: Vec<f64> = members.iter().map(|i| dt[*i] / 60.0).filter(|x| x.is_finite()).collect();
+            let mut t: Vec<f64> = members
+                .iter()
+                .map(|i| dt[*i] / 60.0)
+                .filter(|x| x.is_finite())
+                .collect();
             t.sort_by(f64::total_cmp);
             let (mut sx, mut sy) = (vec![0.0], vec![0.0]);
             for (k, v) in t.iter().enumerate() {
@@ -697,8 +946,15 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             sx.push(t_end);
             sy.push(100.0 * t.len() as f64 / n as f64);
             let vals: Vec<f64> = members.iter().map(|i| xv[*i]).collect();
-            let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), v| (a.min(*v), c.max(*v)));
-            let unit = xcol.as_deref().map(|c| if c.ends_with("deg_s") { " deg/s" } else { "" }).unwrap_or("");
+            let (lo, hi) = vals
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), v| {
+                    (a.min(*v), c.max(*v))
+                });
+            let unit = xcol
+                .as_deref()
+                .map(|c| if c.ends_with("deg_s") { " deg/s" } else { "" })
+                .unwrap_or("");
             let band = if xcol.is_none() {
                 "all runs".to_string()
             } else if lo == hi {
@@ -707,9 +963,17 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
                 format!("{}-{}{unit}", num(lo), num(hi))
             };
             let share = 100.0 * t.len() as f64 / n as f64;
-            p.series.push(Series::line(format!("{band}: {share:.0} % of {n}"), ramp(b, nb), 2, sx, sy));
+            p.series.push(Series::line(
+                format!("{band}: {share:.0} % of {n}"),
+                ramp(b, nb),
+                2,
+                sx,
+                sy,
+            ));
         }
-        p.notes.push("a run that never stays below the criterion keeps its band's curve under 100 %".into());
+        p.notes.push(
+            "a run that never stays below the criterion keeps its band's curve under 100 %".into(),
+        );
         f.panels.push(p);
         figs.push(f);
     }
@@ -735,7 +999,11 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
                 mixed.push(s.0);
             }
         }
-        let use_run: Vec<bool> = if mixed.is_empty() { vec![true; runs_n] } else { g.iter().map(|v| mixed.contains(v)).collect() };
+        let use_run: Vec<bool> = if mixed.is_empty() {
+            vec![true; runs_n]
+        } else {
+            g.iter().map(|v| mixed.contains(v)).collect()
+        };
         let used = use_run.iter().filter(|u| **u).count();
         let used_pass = (0..runs_n).filter(|i| use_run[*i] && passed[*i]).count();
         // Bins of at least about ten runs: k = sqrt(n) / 2, from 2 to 6.
@@ -745,27 +1013,52 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
                 ranking.push(s);
             }
         }
-        ranking.sort_by(|a, b| a.p.total_cmp(&b.p).then(b.chi2.total_cmp(&a.chi2)).then(a.column.cmp(&b.column)));
+        ranking.sort_by(|a, b| {
+            a.p.total_cmp(&b.p)
+                .then(b.chi2.total_cmp(&a.chi2))
+                .then(a.column.cmp(&b.column))
+        });
         let scope = if mixed.is_empty() {
-            if used_pass == used { "every run passed: no failure to attribute".to_string() } else if used_pass == 0 {
+            if used_pass == used {
+                "every run passed: no failure to attribute".to_string()
+            } else if used_pass == 0 {
                 "every run failed: no input separates passes from failures".to_string()
             } else {
                 format!("all {used} runs")
             }
         } else {
-            format!("the {used} runs at the {} grid point(s) with both passes and failures", mixed.len())
+            format!(
+                "the {used} runs at the {} grid point(s) with both passes and failures",
+                mixed.len()
+            )
         };
-        let mut f = figure("sensitivity", "Sensitivity: pass rate against each dispersed input, most influential first");
+        let mut f = figure(
+            "sensitivity",
+            "Sensitivity: pass rate against each dispersed input, most influential first",
+        );
         f.subtitle = Some(format!(
             "{sub} · {scope} · dots: pass rate in equal-count bins with 95 % intervals; dashed: their overall pass rate"
         ));
         f.width = 1600;
         f.columns = 4;
-        f.height = SENSITIVITY_ROW_PX * ranking.len().clamp(1, opts.max_sensitivity_panels.max(1)).div_ceil(4) as u32 + 100;
+        f.height = SENSITIVITY_ROW_PX
+            * ranking
+                .len()
+                .clamp(1, opts.max_sensitivity_panels.max(1))
+                .div_ceil(4) as u32
+            + 100;
         f.legend = Legend::None;
-        let overall = if used > 0 { 100.0 * used_pass as f64 / used as f64 } else { f64::NAN };
+        let overall = if used > 0 {
+            100.0 * used_pass as f64 / used as f64
+        } else {
+            f64::NAN
+        };
         for s in ranking.iter().take(opts.max_sensitivity_panels.max(1)) {
-            let title = if s.p.is_finite() { format!("{} · p {}", pretty(&s.column), p_text(s.p)) } else { pretty(&s.column) };
+            let title = if s.p.is_finite() {
+                format!("{} · p {}", pretty(&s.column), p_text(s.p))
+            } else {
+                pretty(&s.column)
+            };
             let mut p = Panel {
                 title: Some(title),
                 y_label: "Pass rate (%)".into(),
@@ -773,10 +1066,35 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
                 x_tick_target: Some(4),
                 ..Panel::default()
             };
-            p.series.push(Series { name: String::new(), color: palette::BLUE, alpha: 1.0, mark: Mark::ErrorBars { lower: pct(&s.lo), upper: pct(&s.hi) }, x: s.centre.clone(), y: pct(&s.rates()) });
-            p.series.push(Series::line("", lighten(palette::BLUE, 0.3), 1, s.centre.clone(), pct(&s.rates())));
-            p.series.push(Series::line("", palette::BLUE, 1, s.centre.clone(), pct(&s.rates())).with_mark(Mark::Points(4)));
-            p.lines.push(RefLine { horizontal: true, value: overall, label: String::new(), color: palette::GREY, dashed: true });
+            p.series.push(Series {
+                name: String::new(),
+                color: palette::BLUE,
+                alpha: 1.0,
+                mark: Mark::ErrorBars {
+                    lower: pct(&s.lo),
+                    upper: pct(&s.hi),
+                },
+                x: s.centre.clone(),
+                y: pct(&s.rates()),
+            });
+            p.series.push(Series::line(
+                "",
+                lighten(palette::BLUE, 0.3),
+                1,
+                s.centre.clone(),
+                pct(&s.rates()),
+            ));
+            p.series.push(
+                Series::line("", palette::BLUE, 1, s.centre.clone(), pct(&s.rates()))
+                    .with_mark(Mark::Points(4)),
+            );
+            p.lines.push(RefLine {
+                horizontal: true,
+                value: overall,
+                label: String::new(),
+                color: palette::GREY,
+                dashed: true,
+            });
             f.panels.push(p);
         }
         if f.panels.is_empty() {
@@ -793,14 +1111,19 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
 
     // 5. Tracking campaigns.
     if d.tracks() {
-        let mut f = figure("pointing_error", "Steady pointing error over the runs (from tracking start + settle time)");
+        let mut f = figure(
+            "pointing_error",
+            "Steady pointing error over the runs (from tracking start + settle time)",
+        );
         let mean = f64s(&d.runs, "pointing_err_mean_deg");
         let max = f64s(&d.runs, "pointing_err_max_deg");
         let sorted = |v: &[f64]| {
             let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
             s.sort_by(f64::total_cmp);
             let n = s.len();
-            let x: Vec<f64> = (0..n).map(|i| 100.0 * (i as f64 + 0.5) / n as f64).collect();
+            let x: Vec<f64> = (0..n)
+                .map(|i| 100.0 * (i as f64 + 0.5) / n as f64)
+                .collect();
             (x, s)
         };
         let (mx, my) = sorted(&mean);
@@ -820,10 +1143,23 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             x_range: Some((0.0, 100.0)),
             ..Panel::default()
         };
-        p.series.push(Series::line("mean over the window", palette::BLUE, 2, mx.clone(), my));
-        p.series.push(Series::line("maximum over the window", palette::ORANGE, 2, xx, xy));
+        p.series.push(Series::line(
+            "mean over the window",
+            palette::BLUE,
+            2,
+            mx.clone(),
+            my,
+        ));
+        p.series.push(Series::line(
+            "maximum over the window",
+            palette::ORANGE,
+            2,
+            xx,
+            xy,
+        ));
         if let Some(r) = d.base.criteria.max_pointing_error_deg {
-            p.lines.push(RefLine::limit(r, format!("requirement ≤ {} deg", num(r))));
+            p.lines
+                .push(RefLine::limit(r, format!("requirement ≤ {} deg", num(r))));
         }
         let none = mean.iter().filter(|v| !v.is_finite()).count();
         if none > 0 {
@@ -832,8 +1168,14 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
         f.panels.push(p);
         figs.push(f);
 
-        let mut f = figure("wheel_momentum", "Peak wheel momentum of every run against its limit");
-        let h: Vec<f64> = f64s(&d.runs, "wheel_peak_momentum_Nms").iter().map(|v| v * 1e3).collect();
+        let mut f = figure(
+            "wheel_momentum",
+            "Peak wheel momentum of every run against its limit",
+        );
+        let h: Vec<f64> = f64s(&d.runs, "wheel_peak_momentum_Nms")
+            .iter()
+            .map(|v| v * 1e3)
+            .collect();
         let lim = d.base.actuators.wheels.max_momentum_nms * 1e3;
         let mut p = Panel {
             x_label: Some(x_label.clone()),
@@ -841,15 +1183,38 @@ pub fn campaign_figures(d: &CampaignData, opts: &ReportOptions) -> Result<(Vec<F
             y_from_zero: true,
             ..Panel::default()
         };
-        let split = |want: bool| -> (Vec<f64>, Vec<f64>) { (0..runs_n).filter(|i| passed[*i] == want).map(|i| (xr[i], h[i])).unzip() };
+        let split = |want: bool| -> (Vec<f64>, Vec<f64>) {
+            (0..runs_n)
+                .filter(|i| passed[*i] == want)
+                .map(|i| (xr[i], h[i]))
+                .unzip()
+        };
         let (px, py) = split(true);
         let (fx, fy) = split(false);
         let (np, nf) = (px.len(), fx.len());
-        p.series.push(Series { name: format!("passed ({np})"), color: palette::GREEN, alpha: 0.65, mark: Mark::Points(3), x: px, y: py });
-        p.series.push(Series { name: format!("failed ({nf})"), color: palette::RED, alpha: 0.75, mark: Mark::Points(3), x: fx, y: fy });
-        p.lines.push(RefLine::limit(lim, format!("momentum limit {} mN m s", num(lim))));
+        p.series.push(Series {
+            name: format!("passed ({np})"),
+            color: palette::GREEN,
+            alpha: 0.65,
+            mark: Mark::Points(3),
+            x: px,
+            y: py,
+        });
+        p.series.push(Series {
+            name: format!("failed ({nf})"),
+            color: palette::RED,
+            alpha: 0.75,
+            mark: Mark::Points(3),
+            x: fx,
+            y: fy,
+        });
+        p.lines.push(RefLine::limit(
+            lim,
+            format!("momentum limit {} mN m s", num(lim)),
+        ));
         let over = h.iter().filter(|v| **v >= lim * (1.0 - 1e-9)).count();
-        p.notes.push(format!("{over} of {runs_n} runs reach the limit"));
+        p.notes
+            .push(format!("{over} of {runs_n} runs reach the limit"));
         f.panels.push(p);
         figs.push(f);
     }
@@ -878,7 +1243,10 @@ pub fn base64(bytes: &[u8]) -> String {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// Inline Markdown (`**bold**`, `` `code` ``) as HTML.
@@ -932,9 +1300,15 @@ fn markdown_html(md: &str, dir: &Path) -> String {
             // Column alignment from the delimiter row ("---:" right, else left).
             let mut right: Vec<bool> = Vec::new();
             while i < lines.len() && lines[i].trim_start().starts_with('|') {
-                let cells: Vec<String> =
-                    lines[i].trim().trim_matches('|').split('|').map(|c| c.trim().to_string()).collect();
-                let delimiter = cells.iter().all(|c| c.contains('-') && c.chars().all(|ch| ch == '-' || ch == ':'));
+                let cells: Vec<String> = lines[i]
+                    .trim()
+                    .trim_matches('|')
+                    .split('|')
+                    .map(|c| c.trim().to_string())
+                    .collect();
+                let delimiter = cells
+                    .iter()
+                    .all(|c| c.contains('-') && c.chars().all(|ch| ch == '-' || ch == ':'));
                 if delimiter {
                     right = cells.iter().map(|c| c.ends_with(':')).collect();
                 } else {
@@ -947,7 +1321,11 @@ fn markdown_html(md: &str, dir: &Path) -> String {
                 let tag = if r == 0 { "th" } else { "td" };
                 h.push_str("<tr>");
                 for (k, c) in row.iter().enumerate() {
-                    let align = if right.get(k).copied().unwrap_or(false) { " class=\"r\"" } else { "" };
+                    let align = if right.get(k).copied().unwrap_or(false) {
+                        " class=\"r\""
+                    } else {
+                        ""
+                    };
                     let _ = write!(h, "<{tag}{align}>{}</{tag}>", inline_html(c));
                 }
                 h.push_str("</tr>\n");
@@ -962,7 +1340,10 @@ fn markdown_html(md: &str, dir: &Path) -> String {
             h.push_str("</ul>\n");
         } else if let Some(img) = l.strip_prefix("![") {
             // ![alt](file)
-            let (alt, file) = img.split_once("](").map(|(a, f)| (a, f.trim_end_matches(')'))).unwrap_or(("", ""));
+            let (alt, file) = img
+                .split_once("](")
+                .map(|(a, f)| (a, f.trim_end_matches(')')))
+                .unwrap_or(("", ""));
             match std::fs::read(dir.join(file)) {
                 Ok(bytes) => {
                     let _ = writeln!(
@@ -1029,50 +1410,96 @@ fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity]) -> Strin
     if let Some(desc) = d.campaign["description"].as_str().filter(|x| !x.is_empty()) {
         let _ = writeln!(s, "{desc}\n");
     }
-    let wall = m["total_wall_time_s"].as_f64().or(m["wall_time_s"].as_f64());
+    let wall = m["total_wall_time_s"]
+        .as_f64()
+        .or(m["wall_time_s"].as_f64());
     let res = &m["results"];
     let _ = writeln!(s, "| fact | value |\n|---|---|");
     let rows: Vec<(&str, String)> = vec![
-        ("campaign file", m["campaign_file"].as_str().map(|c| format!("`{c}`")).unwrap_or_default()),
-        ("campaign SHA-256", m["campaign_sha256"].as_str().map(|c| format!("`{c}`")).unwrap_or_default()),
-        ("seed", m["seed"].as_u64().map(|v| v.to_string()).unwrap_or_default()),
+        (
+            "campaign file",
+            m["campaign_file"]
+                .as_str()
+                .map(|c| format!("`{c}`"))
+                .unwrap_or_default(),
+        ),
+        (
+            "campaign SHA-256",
+            m["campaign_sha256"]
+                .as_str()
+                .map(|c| format!("`{c}`"))
+                .unwrap_or_default(),
+        ),
+        (
+            "seed",
+            m["seed"]
+                .as_u64()
+                .map(|v| v.to_string())
+                .unwrap_or_default(),
+        ),
         (
             "runs",
             format!(
                 "{} ({} passed, {} failed; {} diverged, {} errors)",
                 res["runs"].as_u64().unwrap_or(d.runs.height() as u64),
-                res["passes"].as_u64().map(|v| v.to_string()).unwrap_or_default(),
-                res["failures"].as_u64().map(|v| v.to_string()).unwrap_or_default(),
-                res["diverged"].as_u64().map(|v| v.to_string()).unwrap_or_default(),
-                res["errors"].as_u64().map(|v| v.to_string()).unwrap_or_default()
+                res["passes"]
+                    .as_u64()
+                    .map(|v| v.to_string())
+                    .unwrap_or_default(),
+                res["failures"]
+                    .as_u64()
+                    .map(|v| v.to_string())
+                    .unwrap_or_default(),
+                res["diverged"]
+                    .as_u64()
+                    .map(|v| v.to_string())
+                    .unwrap_or_default(),
+                res["errors"]
+                    .as_u64()
+                    .map(|v| v.to_string())
+                    .unwrap_or_default()
             ),
         ),
         (
             "wall time",
             match wall {
-                Some(w) => format!("{w:.1} s on {} thread(s)", m["threads"].as_u64().map(|t| t.to_string()).unwrap_or("?".into())),
+                Some(w) => format!(
+                    "{w:.1} s on {} thread(s)",
+                    m["threads"]
+                        .as_u64()
+                        .map(|t| t.to_string())
+                        .unwrap_or("?".into())
+                ),
                 None => String::new(),
             },
         ),
-        ("tool version", m["tool_version"].as_str().map(|v| format!("adcs-mc {v}")).unwrap_or_default()),
         (
-            "machine",
-            {
-                let mc = &m["machine"];
-                let mut parts = Vec::new();
-                if let Some(c) = mc["cpu"].as_str() {
-                    parts.push(c.to_string());
-                }
-                if let Some(n) = mc["logical_cpus"].as_u64() {
-                    parts.push(format!("{n} logical CPUs"));
-                }
-                let os = [mc["os"].as_str(), mc["arch"].as_str()].iter().flatten().copied().collect::<Vec<_>>().join(" ");
-                if !os.is_empty() {
-                    parts.push(os);
-                }
-                parts.join(", ")
-            },
+            "tool version",
+            m["tool_version"]
+                .as_str()
+                .map(|v| format!("adcs-mc {v}"))
+                .unwrap_or_default(),
         ),
+        ("machine", {
+            let mc = &m["machine"];
+            let mut parts = Vec::new();
+            if let Some(c) = mc["cpu"].as_str() {
+                parts.push(c.to_string());
+            }
+            if let Some(n) = mc["logical_cpus"].as_u64() {
+                parts.push(format!("{n} logical CPUs"));
+            }
+            let os = [mc["os"].as_str(), mc["arch"].as_str()]
+                .iter()
+                .flatten()
+                .copied()
+                .collect::<Vec<_>>()
+                .join(" ");
+            if !os.is_empty() {
+                parts.push(os);
+            }
+            parts.join(", ")
+        }),
     ];
     for (k, v) in rows {
         let _ = writeln!(s, "| {k} | {v} |");
@@ -1100,7 +1527,10 @@ fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity]) -> Strin
             ranking.len(),
             0.05 * ranking.len() as f64
         );
-        let _ = writeln!(s, "| input | bins | chi-square | p | lowest bin pass rate | highest bin pass rate |\n|---|---:|---:|---:|---:|---:|");
+        let _ = writeln!(
+            s,
+            "| input | bins | chi-square | p | lowest bin pass rate | highest bin pass rate |\n|---|---:|---:|---:|---:|---:|"
+        );
         for r in ranking {
             let rates = r.rates();
             let lo = rates.iter().copied().fold(f64::INFINITY, f64::min);
@@ -1123,12 +1553,24 @@ fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity]) -> Strin
 
 fn caption(stem: &str) -> &'static str {
     match stem {
-        "pass_rate" => "Observed pass rate per grid point (line and dots) with its 95 % Wilson interval (band) and the requirement (dashed red); the shaded region is outside the requirement's scope.",
-        "final_rate" => "Every run's final |ω| against its initial rate (runs at one grid value are spread sideways to be seen); green passed, red failed; the dashed line is the success criterion.",
-        "detumble_time" => "Empirical CDF of the time after which |ω| stays below the criterion, one curve per rate band; the legend gives the share of each band that detumbled by the end of the run.",
-        "sensitivity" => "Pass rate against each dispersed input in equal-count bins (dots, 95 % intervals), most influential first by a chi-square test; a flat row of dots at the dashed overall rate means the input does not matter.",
-        "pointing_error" => "Steady pointing error of the runs, sorted: the mean and the maximum over each run's statistics window, with the requirement.",
-        "wheel_momentum" => "Peak wheel momentum of every run against its initial rate, with the momentum limit.",
+        "pass_rate" => {
+            "Observed pass rate per grid point (line and dots) with its 95 % Wilson interval (band) and the requirement (dashed red); the shaded region is outside the requirement's scope."
+        }
+        "final_rate" => {
+            "Every run's final |ω| against its initial rate (runs at one grid value are spread sideways to be seen); green passed, red failed; the dashed line is the success criterion."
+        }
+        "detumble_time" => {
+            "Empirical CDF of the time after which |ω| stays below the criterion, one curve per rate band; the legend gives the share of each band that detumbled by the end of the run."
+        }
+        "sensitivity" => {
+            "Pass rate against each dispersed input in equal-count bins (dots, 95 % intervals), most influential first by a chi-square test; a flat row of dots at the dashed overall rate means the input does not matter."
+        }
+        "pointing_error" => {
+            "Steady pointing error of the runs, sorted: the mean and the maximum over each run's statistics window, with the requirement."
+        }
+        "wheel_momentum" => {
+            "Peak wheel momentum of every run against its initial rate, with the momentum limit."
+        }
         _ => "",
     }
 }
@@ -1137,9 +1579,15 @@ const HTML_HEAD: &str = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=
 
 /// Writes the report of the campaign in `dir` into `out` (default `dir/report`):
 /// the figures, `index.md` and `index.html`; returns the files written.
-pub fn write_report(dir: &Path, out: Option<&Path>, opts: &ReportOptions) -> Result<Vec<PathBuf>, PlotError> {
+pub fn write_report(
+    dir: &Path,
+    out: Option<&Path>,
+    opts: &ReportOptions,
+) -> Result<Vec<PathBuf>, PlotError> {
     let d = CampaignData::load(dir)?;
-    let out = out.map(Path::to_path_buf).unwrap_or_else(|| dir.join("report"));
+    let out = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| dir.join("report"));
     std::fs::create_dir_all(&out).map_err(io_err(&out))?;
     let (figs, ranking) = campaign_figures(&d, opts)?;
     // PNGs always (the HTML embeds them); SVGs too when asked.
@@ -1170,7 +1618,15 @@ mod tests {
 
     #[test]
     fn base64_matches_rfc4648_vectors() {
-        for (i, o) in [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("fooba", "Zm9vYmE="), ("foobar", "Zm9vYmFy")] {
+        for (i, o) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
             assert_eq!(base64(i.as_bytes()), o);
         }
     }
@@ -1178,9 +1634,17 @@ mod tests {
     /// Chi-square survival against tabulated critical values (p = 0.05 and 0.01).
     #[test]
     fn chi_square_tail() {
-        for (x, df, p) in [(3.841458820694124, 1.0, 0.05), (11.070497693516351, 5.0, 0.05), (15.08627246938899, 5.0, 0.01), (2.0, 2.0, (-1.0f64).exp())] {
+        for (x, df, p) in [
+            (3.841458820694124, 1.0, 0.05),
+            (11.070497693516351, 5.0, 0.05),
+            (15.08627246938899, 5.0, 0.01),
+            (2.0, 2.0, (-1.0f64).exp()),
+        ] {
             let got = chi2_sf(x, df);
-            assert!((got - p).abs() < 1e-9, "chi2_sf({x}, {df}) = {got}, want {p}");
+            assert!(
+                (got - p).abs() < 1e-9,
+                "chi2_sf({x}, {df}) = {got}, want {p}"
+            );
         }
         assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
     }
@@ -1189,7 +1653,10 @@ mod tests {
     #[test]
     fn wilson_interval_values() {
         let (lo, hi) = wilson95(95, 100);
-        assert!((lo - 0.8882).abs() < 1e-4 && (hi - 0.9785).abs() < 1e-4, "{lo} {hi}");
+        assert!(
+            (lo - 0.8882).abs() < 1e-4 && (hi - 0.9785).abs() < 1e-4,
+            "{lo} {hi}"
+        );
         let (lo, hi) = wilson95(100, 100);
         assert!((lo - 0.9630).abs() < 1e-4 && hi == 1.0);
     }
@@ -1211,12 +1678,18 @@ mod tests {
         assert_eq!(*sx.rates().last().unwrap(), 0.0);
         // Few distinct values: one bin per value.
         let z: Vec<f64> = (0..n).map(|i| (i % 3) as f64).collect();
-        assert_eq!(sensitivity("z", &z, &passed, &all, 6).unwrap().runs.len(), 3);
+        assert_eq!(
+            sensitivity("z", &z, &passed, &all, 6).unwrap().runs.len(),
+            3
+        );
     }
 
     #[test]
     fn markdown_subset_to_html() {
-        let h = markdown_html("# T\n\nsome **bold** `c`\n\n| a | b |\n|---|---:|\n| 1 | <2 |\n\n- i\n", Path::new("."));
+        let h = markdown_html(
+            "# T\n\nsome **bold** `c`\n\n| a | b |\n|---|---:|\n| 1 | <2 |\n\n- i\n",
+            Path::new("."),
+        );
         assert!(h.contains("<h1>T</h1>"));
         assert!(h.contains("<strong>bold</strong> <code>c</code>"));
         assert!(h.contains("<th>a</th><th class=\"r\">b</th>"));

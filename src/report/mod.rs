@@ -11,15 +11,17 @@ pub mod campaign;
 pub mod style;
 pub mod trajectory;
 
-pub use style::{Format, DEFAULT_HEIGHT, DEFAULT_WIDTH};
-pub use campaign::{write_report, ReportOptions};
-pub use trajectory::{plot_trajectory, Limits, PlotOptions};
+pub use campaign::{ReportOptions, write_report};
+pub use style::{DEFAULT_HEIGHT, DEFAULT_WIDTH, Format};
+pub use trajectory::{Limits, PlotOptions, plot_trajectory};
 
 /// Errors drawing figures.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
     /// The input table lacks a column every figure needs.
-    #[error("{what}: no column `{column}` (is this a time history written by `adcs-mc sim --out`?)")]
+    #[error(
+        "{what}: no column `{column}` (is this a time history written by `adcs-mc sim --out`?)"
+    )]
     MissingColumn { what: String, column: String },
     /// A column has a type that cannot be read as expected.
     #[error("column `{column}`: {message}")]
@@ -29,7 +31,10 @@ pub enum PlotError {
     Table(#[from] crate::sim::parquet::TableError),
     /// Creating the output directory or writing a file.
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     /// plotters failed while drawing or encoding a figure.
     #[error("drawing {figure}: {message}")]
     Draw { figure: String, message: String },

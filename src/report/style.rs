@@ -12,8 +12,8 @@
 //! needed. SVG files name the family `sans-serif` and carry their text as text.
 
 use super::PlotError;
-use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
@@ -31,7 +31,9 @@ static FONT_BYTES: &[u8] = include_bytes!("../../data/fonts/DejaVuSans.ttf");
 /// Registers the embedded font with plotters once per process.
 pub fn ensure_font() -> Result<(), PlotError> {
     static DONE: OnceLock<bool> = OnceLock::new();
-    let ok = *DONE.get_or_init(|| plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok());
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok()
+    });
     if ok { Ok(()) } else { Err(PlotError::Font) }
 }
 
@@ -63,7 +65,9 @@ impl std::str::FromStr for Format {
             "png" => Ok(Format::Png),
             "svg" => Ok(Format::Svg),
             "both" => Ok(Format::Both),
-            _ => Err(format!("unknown format \"{s}\" (expected png, svg or both)")),
+            _ => Err(format!(
+                "unknown format \"{s}\" (expected png, svg or both)"
+            )),
         }
     }
 }
@@ -143,8 +147,21 @@ pub struct Series {
 
 impl Series {
     /// A solid line.
-    pub fn line(name: impl Into<String>, color: RGBColor, width: u32, x: Vec<f64>, y: Vec<f64>) -> Self {
-        Self { name: name.into(), color, alpha: 1.0, mark: Mark::Line(width), x, y }
+    pub fn line(
+        name: impl Into<String>,
+        color: RGBColor,
+        width: u32,
+        x: Vec<f64>,
+        y: Vec<f64>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            color,
+            alpha: 1.0,
+            mark: Mark::Line(width),
+            x,
+            y,
+        }
     }
 
     /// A new series like this one with another mark.
@@ -161,7 +178,10 @@ impl Series {
 
     /// Whether any sample can be drawn on an axis of `scale`.
     pub fn has_data(&self, scale: Scale) -> bool {
-        self.x.iter().zip(&self.y).any(|(x, y)| x.is_finite() && drawable(*y, scale))
+        self.x
+            .iter()
+            .zip(&self.y)
+            .any(|(x, y)| x.is_finite() && drawable(*y, scale))
             || matches!(self.mark, Mark::Rects { .. }) && !self.x.is_empty()
     }
 }
@@ -185,12 +205,24 @@ pub struct RefLine {
 impl RefLine {
     /// A dashed horizontal limit line.
     pub fn limit(value: f64, label: impl Into<String>) -> Self {
-        Self { horizontal: true, value, label: label.into(), color: palette::LIMIT, dashed: true }
+        Self {
+            horizontal: true,
+            value,
+            label: label.into(),
+            color: palette::LIMIT,
+            dashed: true,
+        }
     }
 
     /// A vertical event marker.
     pub fn event(value: f64, label: impl Into<String>, color: RGBColor) -> Self {
-        Self { horizontal: false, value, label: label.into(), color, dashed: true }
+        Self {
+            horizontal: false,
+            value,
+            label: label.into(),
+            color,
+            dashed: true,
+        }
     }
 }
 
@@ -291,7 +323,10 @@ pub fn render(fig: &Figure, dir: &Path, format: Format) -> Result<Vec<PathBuf>, 
     let mut out = Vec::new();
     for ext in format.extensions() {
         let path = dir.join(format!("{}.{ext}", fig.name));
-        let draw_err = |e: String| PlotError::Draw { figure: path.display().to_string(), message: e };
+        let draw_err = |e: String| PlotError::Draw {
+            figure: path.display().to_string(),
+            message: e,
+        };
         if *ext == "png" {
             let root = BitMapBackend::new(&path, (fig.width, fig.height)).into_drawing_area();
             draw_figure(fig, &root, true).map_err(draw_err)?;
@@ -302,7 +337,10 @@ pub fn render(fig: &Figure, dir: &Path, format: Format) -> Result<Vec<PathBuf>, 
             root.present().map_err(|e| draw_err(e.to_string()))?;
         }
         if !path.is_file() {
-            return Err(PlotError::Draw { figure: path.display().to_string(), message: "no file was written".into() });
+            return Err(PlotError::Draw {
+                figure: path.display().to_string(),
+                message: "no file was written".into(),
+            });
         }
         out.push(path);
     }
@@ -364,7 +402,11 @@ pub fn fmt_tick(v: f64, step: f64) -> String {
         let s = format!("{v:.2e}");
         // 4.50e-5 -> 4.5e-5
         if let Some((m, e)) = s.split_once('e') {
-            let m = if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
+            let m = if m.contains('.') {
+                m.trim_end_matches('0').trim_end_matches('.')
+            } else {
+                m
+            };
             return format!("{m}e{e}");
         }
         return s;
@@ -385,7 +427,13 @@ pub fn linear_axis(lo: f64, hi: f64, n: usize) -> Axis {
         k += 1.0;
     }
     let labels = major.iter().map(|v| fmt_tick(*v, step)).collect();
-    Axis { lo, hi, major, minor: Vec::new(), labels }
+    Axis {
+        lo,
+        hi,
+        major,
+        minor: Vec::new(),
+        labels,
+    }
 }
 
 const SUPERSCRIPT: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
@@ -420,11 +468,19 @@ pub fn log_axis(lo: f64, hi: f64) -> Axis {
     bottom = bottom.max(top - MAX_DECADES);
     let n = top - bottom;
     let every = if n <= 8 { 1 } else { 2 };
-    let major: Vec<i32> = (bottom..=top).filter(|e| (e - bottom) % every == 0).collect();
+    let major: Vec<i32> = (bottom..=top)
+        .filter(|e| (e - bottom) % every == 0)
+        .collect();
     let plain = major.iter().all(|e| (-3..=3).contains(e));
     let labels = major
         .iter()
-        .map(|&e| if plain { fmt_tick(10f64.powi(e), 10f64.powi(e)) } else { pow10_label(e) })
+        .map(|&e| {
+            if plain {
+                fmt_tick(10f64.powi(e), 10f64.powi(e))
+            } else {
+                pow10_label(e)
+            }
+        })
         .collect();
     let mut minor = Vec::new();
     if n <= 6 {
@@ -434,7 +490,13 @@ pub fn log_axis(lo: f64, hi: f64) -> Axis {
             }
         }
     }
-    Axis { lo: f64::from(bottom), hi: f64::from(top), major: major.iter().map(|e| f64::from(*e)).collect(), minor, labels }
+    Axis {
+        lo: f64::from(bottom),
+        hi: f64::from(top),
+        major: major.iter().map(|e| f64::from(*e)).collect(),
+        minor,
+        labels,
+    }
 }
 
 fn named_axis(lo: f64, hi: f64, ticks: &[(f64, String)]) -> Axis {
@@ -457,7 +519,12 @@ struct Ticked {
 
 impl Ticked {
     fn of(a: &Axis) -> Self {
-        Self { lo: a.lo, hi: a.hi, major: a.major.clone(), minor: a.minor.clone() }
+        Self {
+            lo: a.lo,
+            hi: a.hi,
+            major: a.major.clone(),
+            minor: a.minor.clone(),
+        }
     }
 }
 
@@ -473,7 +540,11 @@ impl Ranged for Ticked {
     }
 
     fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
-        if hint.weight().allow_light_points() { self.minor.clone() } else { self.major.clone() }
+        if hint.weight().allow_light_points() {
+            self.minor.clone()
+        } else {
+            self.major.clone()
+        }
     }
 
     fn range(&self) -> std::ops::Range<f64> {
@@ -483,7 +554,11 @@ impl Ranged for Ticked {
 
 /// Range of the drawable values of a panel along x or y (data units).
 fn data_range(panel: &Panel, along_y: bool) -> Option<(f64, f64)> {
-    let scale = if along_y { panel.y_scale } else { Scale::Linear };
+    let scale = if along_y {
+        panel.y_scale
+    } else {
+        Scale::Linear
+    };
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
     let mut push = |v: f64| {
@@ -497,7 +572,11 @@ fn data_range(panel: &Panel, along_y: bool) -> Option<(f64, f64)> {
         for (i, v) in a.iter().enumerate() {
             // Count a sample only where it is drawn (both coordinates usable).
             let other = b.get(i).copied().unwrap_or(f64::NAN);
-            let other_ok = if along_y { other.is_finite() } else { drawable(other, panel.y_scale) };
+            let other_ok = if along_y {
+                other.is_finite()
+            } else {
+                drawable(other, panel.y_scale)
+            };
             if other_ok || matches!(s.mark, Mark::Rects { .. }) {
                 push(*v);
             }
@@ -507,7 +586,9 @@ fn data_range(panel: &Panel, along_y: bool) -> Option<(f64, f64)> {
             Mark::ErrorBars { lower, upper } if along_y => {
                 lower.iter().chain(upper).for_each(|v| push(*v));
             }
-            Mark::Rects { x1, y1 } => (if along_y { y1 } else { x1 }).iter().for_each(|v| push(*v)),
+            Mark::Rects { x1, y1 } => (if along_y { y1 } else { x1 })
+                .iter()
+                .for_each(|v| push(*v)),
             _ => {}
         }
     }
@@ -523,9 +604,15 @@ fn x_axis(panel: &Panel) -> Axis {
     // A range from the data is padded by 5 % so that no mark sits on an axis.
     let (lo, hi) = match panel.x_range {
         Some(r) => r,
-        None => data_range(panel, false).map(|(a, b)| (a - 0.05 * (b - a), b + 0.05 * (b - a))).unwrap_or((0.0, 1.0)),
+        None => data_range(panel, false)
+            .map(|(a, b)| (a - 0.05 * (b - a), b + 0.05 * (b - a)))
+            .unwrap_or((0.0, 1.0)),
     };
-    let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, lo + 0.5) };
+    let (lo, hi) = if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - 0.5, lo + 0.5)
+    };
     match &panel.x_ticks {
         Some(t) => named_axis(lo, hi, t),
         None => linear_axis(lo, hi, panel.x_tick_target.unwrap_or(10)),
@@ -536,13 +623,19 @@ fn y_axis(panel: &Panel) -> Axis {
     let fixed = panel.y_range;
     match panel.y_scale {
         Scale::Log => {
-            let (lo, hi) = fixed.or_else(|| data_range(panel, true)).unwrap_or((1e-3, 1.0));
+            let (lo, hi) = fixed
+                .or_else(|| data_range(panel, true))
+                .unwrap_or((1e-3, 1.0));
             let (lo, hi) = (lo.max(f64::MIN_POSITIVE), hi.max(f64::MIN_POSITIVE));
             if fixed.is_some() {
                 let mut a = log_axis(lo, hi);
                 a.lo = lo.log10();
                 a.hi = hi.log10();
-                let keep: Vec<bool> = a.major.iter().map(|m| *m >= a.lo - 1e-9 && *m <= a.hi + 1e-9).collect();
+                let keep: Vec<bool> = a
+                    .major
+                    .iter()
+                    .map(|m| *m >= a.lo - 1e-9 && *m <= a.hi + 1e-9)
+                    .collect();
                 let mut k = keep.iter();
                 a.labels.retain(|_| *k.next().unwrap_or(&false));
                 a.major.retain(|m| *m >= a.lo - 1e-9 && *m <= a.hi + 1e-9);
@@ -555,10 +648,24 @@ fn y_axis(panel: &Panel) -> Axis {
                 Some(r) => r,
                 None => {
                     let (lo, hi) = data_range(panel, true).unwrap_or((0.0, 1.0));
-                    let (lo, hi) = if panel.y_from_zero && lo > 0.0 { (0.0, hi) } else { (lo, hi) };
+                    let (lo, hi) = if panel.y_from_zero && lo > 0.0 {
+                        (0.0, hi)
+                    } else {
+                        (lo, hi)
+                    };
                     let span = hi - lo;
-                    let pad = if span > 0.0 { 0.06 * span } else if lo != 0.0 { 0.1 * lo.abs() } else { 1.0 };
-                    let lo = if panel.y_from_zero && lo == 0.0 { 0.0 } else { lo - pad };
+                    let pad = if span > 0.0 {
+                        0.06 * span
+                    } else if lo != 0.0 {
+                        0.1 * lo.abs()
+                    } else {
+                        1.0
+                    };
+                    let lo = if panel.y_from_zero && lo == 0.0 {
+                        0.0
+                    } else {
+                        lo - pad
+                    };
                     (lo, hi + pad)
                 }
             };
@@ -686,22 +793,40 @@ enum Glyph {
 }
 
 /// `raster`: the backend is the bitmap one (see the note on wide lines in `draw_panel`).
-fn draw_figure<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>, raster: bool) -> Res {
+fn draw_figure<DB: DrawingBackend>(
+    fig: &Figure,
+    root: &DrawingArea<DB, Shift>,
+    raster: bool,
+) -> Res {
     root.fill(&WHITE).map_err(e2s)?;
     let (w, _h) = root.dim_in_pixel();
     let head = if fig.subtitle.is_some() { 62 } else { 42 };
     let (top, body) = root.split_vertically(head);
-    top.draw_text(&fig.title, &text(TITLE_PX).pos(Pos::new(HPos::Center, VPos::Top)), (w as i32 / 2, 8))
-        .map_err(e2s)?;
+    top.draw_text(
+        &fig.title,
+        &text(TITLE_PX).pos(Pos::new(HPos::Center, VPos::Top)),
+        (w as i32 / 2, 8),
+    )
+    .map_err(e2s)?;
     if let Some(s) = &fig.subtitle {
-        let st = (FONT, SUBTITLE_PX).into_font().color(&RGBColor(90, 90, 90)).pos(Pos::new(HPos::Center, VPos::Top));
+        let st = (FONT, SUBTITLE_PX)
+            .into_font()
+            .color(&RGBColor(90, 90, 90))
+            .pos(Pos::new(HPos::Center, VPos::Top));
         top.draw_text(s, &st, (w as i32 / 2, 38)).map_err(e2s)?;
     }
     let body = body.margin(0, 6, 6, 6);
     let cols = fig.columns.max(1);
     let rows = fig.panels.len().div_ceil(cols).max(1);
-    let weights: Vec<u32> =
-        (0..rows).map(|r| fig.row_weights.get(r).copied().filter(|w| *w > 0).unwrap_or(1)).collect();
+    let weights: Vec<u32> = (0..rows)
+        .map(|r| {
+            fig.row_weights
+                .get(r)
+                .copied()
+                .filter(|w| *w > 0)
+                .unwrap_or(1)
+        })
+        .collect();
     let total: u32 = weights.iter().sum();
     let (_, bh) = body.dim_in_pixel();
     let mut breaks = Vec::new();
@@ -775,7 +900,10 @@ fn draw_panel<DB: DrawingBackend>(
         let (a, bb) = (s.x0.max(x0), s.x1.min(x1));
         if bb > a {
             chart
-                .draw_series(std::iter::once(Rectangle::new([(a, y0), (bb, y1)], rgba(s.color, s.alpha).filled())))
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0), (bb, y1)],
+                    rgba(s.color, s.alpha).filled(),
+                )))
                 .map_err(e2s)?;
         }
     }
@@ -809,25 +937,40 @@ fn draw_panel<DB: DrawingBackend>(
                         // leaves holes where a jagged line folds back on itself; segment
                         // by segment it is drawn whole.
                         let st = col.stroke_width(*wd);
-                        let pieces = seg.windows(2).map(|w| PathElement::new(vec![w[0], w[1]], st));
+                        let pieces = seg
+                            .windows(2)
+                            .map(|w| PathElement::new(vec![w[0], w[1]], st));
                         chart.draw_series(pieces).map_err(e2s)?;
                     } else {
-                        chart.draw_series(LineSeries::new(seg, col.stroke_width(*wd))).map_err(e2s)?;
+                        chart
+                            .draw_series(LineSeries::new(seg, col.stroke_width(*wd)))
+                            .map_err(e2s)?;
                     }
                 }
                 Glyph::Line(col, (*wd).max(2), false)
             }
             Mark::Dashed(wd) => {
                 for seg in segments(&s.x, &yt) {
-                    chart.draw_series(DashedLineSeries::new(seg, 8, 5, col.stroke_width(*wd))).map_err(e2s)?;
+                    chart
+                        .draw_series(DashedLineSeries::new(seg, 8, 5, col.stroke_width(*wd)))
+                        .map_err(e2s)?;
                 }
                 Glyph::Line(col, (*wd).max(2), true)
             }
             Mark::Points(r) | Mark::Rings(r) => {
                 let filled = matches!(s.mark, Mark::Points(_));
-                let pts = s.x.iter().zip(&yt).filter(|(x, y)| x.is_finite() && y.is_finite());
-                let style = if filled { col.filled() } else { col.stroke_width(2) };
-                chart.draw_series(pts.map(|(x, y)| Circle::new((*x, *y), *r, style))).map_err(e2s)?;
+                let pts =
+                    s.x.iter()
+                        .zip(&yt)
+                        .filter(|(x, y)| x.is_finite() && y.is_finite());
+                let style = if filled {
+                    col.filled()
+                } else {
+                    col.stroke_width(2)
+                };
+                chart
+                    .draw_series(pts.map(|(x, y)| Circle::new((*x, *y), *r, style)))
+                    .map_err(e2s)?;
                 Glyph::Dot(col, *r + 1, filled)
             }
             Mark::Band { lower } => {
@@ -837,7 +980,9 @@ fn draw_panel<DB: DrawingBackend>(
                     if run.len() >= 2 {
                         let mut poly: Vec<(f64, f64)> = run.iter().map(|p| (p.0, p.2)).collect();
                         poly.extend(run.iter().rev().map(|p| (p.0, p.1)));
-                        chart.draw_series(std::iter::once(Polygon::new(poly, col.filled()))).map_err(e2s)?;
+                        chart
+                            .draw_series(std::iter::once(Polygon::new(poly, col.filled())))
+                            .map_err(e2s)?;
                     }
                     run.clear();
                     Ok(())
@@ -858,7 +1003,12 @@ fn draw_panel<DB: DrawingBackend>(
                     let (a, bb) = (s.x[i].max(x0), rx1[i].min(x1));
                     let (c, d) = (ty(s.y[i], scale, &ya), ty(ry1[i], scale, &ya));
                     if bb > a && c.is_finite() && d.is_finite() {
-                        chart.draw_series(std::iter::once(Rectangle::new([(a, c), (bb, d)], col.filled()))).map_err(e2s)?;
+                        chart
+                            .draw_series(std::iter::once(Rectangle::new(
+                                [(a, c), (bb, d)],
+                                col.filled(),
+                            )))
+                            .map_err(e2s)?;
                     }
                 }
                 Glyph::Block(col)
@@ -870,10 +1020,18 @@ fn draw_panel<DB: DrawingBackend>(
                     let (x, lo, hi) = (s.x[i], ty(lower[i], scale, &ya), ty(upper[i], scale, &ya));
                     if x.is_finite() && lo.is_finite() && hi.is_finite() {
                         let st = col.stroke_width(2);
-                        chart.draw_series(std::iter::once(PathElement::new(vec![(x, lo), (x, hi)], st))).map_err(e2s)?;
+                        chart
+                            .draw_series(std::iter::once(PathElement::new(
+                                vec![(x, lo), (x, hi)],
+                                st,
+                            )))
+                            .map_err(e2s)?;
                         for v in [lo, hi] {
                             chart
-                                .draw_series(std::iter::once(PathElement::new(vec![(x - cap, v), (x + cap, v)], st)))
+                                .draw_series(std::iter::once(PathElement::new(
+                                    vec![(x - cap, v), (x + cap, v)],
+                                    st,
+                                )))
                                 .map_err(e2s)?;
                         }
                     }
@@ -882,7 +1040,11 @@ fn draw_panel<DB: DrawingBackend>(
             }
         };
         if !s.name.is_empty() {
-            let name = if s.has_data(scale) || s.name.ends_with(')') { s.name.clone() } else { format!("{} (no data)", s.name) };
+            let name = if s.has_data(scale) || s.name.ends_with(')') {
+                s.name.clone()
+            } else {
+                format!("{} (no data)", s.name)
+            };
             entries.push((name, glyph));
         }
     }
@@ -902,9 +1064,13 @@ fn draw_panel<DB: DrawingBackend>(
             vec![(l.value, y0), (l.value, y1)]
         };
         if l.dashed {
-            chart.draw_series(DashedLineSeries::new(pts, 10, 6, style)).map_err(e2s)?;
+            chart
+                .draw_series(DashedLineSeries::new(pts, 10, 6, style))
+                .map_err(e2s)?;
         } else {
-            chart.draw_series(LineSeries::new(pts, style)).map_err(e2s)?;
+            chart
+                .draw_series(LineSeries::new(pts, style))
+                .map_err(e2s)?;
         }
         if !l.label.is_empty() && !entries.iter().any(|(n, _)| *n == l.label) {
             entries.push((l.label.clone(), Glyph::Line(l.color.mix(1.0), 2, l.dashed)));
@@ -931,17 +1097,33 @@ fn draw_panel<DB: DrawingBackend>(
     if !notes.is_empty() && !notes_in_column {
         let size = if has_data { NOTE_PX } else { NOTE_PX + 2 };
         let st = text(size);
-        let widest = notes.iter().map(|n| plot.estimate_text_size(n, &st).map(|s| s.0).unwrap_or(0)).max().unwrap_or(0);
+        let widest = notes
+            .iter()
+            .map(|n| plot.estimate_text_size(n, &st).map(|s| s.0).unwrap_or(0))
+            .max()
+            .unwrap_or(0);
         let lh = size as i32 + 6;
         let boxh = lh * notes.len() as i32 + 8;
-        let (bx, by) =
-            if has_data { (10, 8) } else { ((pw as i32 - widest as i32) / 2 - 8, (ph as i32 - boxh) / 2) };
+        let (bx, by) = if has_data {
+            (10, 8)
+        } else {
+            ((pw as i32 - widest as i32) / 2 - 8, (ph as i32 - boxh) / 2)
+        };
         let corners = [(bx, by), (bx + widest as i32 + 16, by + boxh)];
-        plot.draw(&Rectangle::new(corners, WHITE.mix(0.9).filled())).map_err(e2s)?;
-        plot.draw(&Rectangle::new(corners, RGBColor(160, 160, 160).stroke_width(1))).map_err(e2s)?;
+        plot.draw(&Rectangle::new(corners, WHITE.mix(0.9).filled()))
+            .map_err(e2s)?;
+        plot.draw(&Rectangle::new(
+            corners,
+            RGBColor(160, 160, 160).stroke_width(1),
+        ))
+        .map_err(e2s)?;
         for (i, n) in notes.iter().enumerate() {
-            plot.draw_text(n, &st.pos(Pos::new(HPos::Left, VPos::Center)), (bx + 8, by + 4 + lh * i as i32 + lh / 2))
-                .map_err(e2s)?;
+            plot.draw_text(
+                n,
+                &st.pos(Pos::new(HPos::Left, VPos::Center)),
+                (bx + 8, by + 4 + lh * i as i32 + lh / 2),
+            )
+            .map_err(e2s)?;
         }
     }
 
@@ -955,9 +1137,21 @@ fn draw_panel<DB: DrawingBackend>(
     let (lw, lh_total) = la.dim_in_pixel();
     let mut size = LEGEND_PX;
     let widest = |size: u32| {
-        entries.iter().map(|(n, _)| la.estimate_text_size(n, &text(size)).map(|s| s.0).unwrap_or(0)).max().unwrap_or(0)
+        entries
+            .iter()
+            .map(|(n, _)| {
+                la.estimate_text_size(n, &text(size))
+                    .map(|s| s.0)
+                    .unwrap_or(0)
+            })
+            .max()
+            .unwrap_or(0)
     };
-    let avail = if inside { lw / 2 } else { lw.saturating_sub(52) };
+    let avail = if inside {
+        lw / 2
+    } else {
+        lw.saturating_sub(52)
+    };
     while size > 13 && widest(size) > avail {
         size -= 1;
     }
@@ -978,9 +1172,16 @@ fn draw_panel<DB: DrawingBackend>(
     if inside && !entries.is_empty() {
         let wbox = widest(size) as i32 + 60;
         let hbox = row * entries.len().min(n_fit) as i32 + 8;
-        la.draw(&Rectangle::new([(ox, oy), (ox + wbox, oy + hbox)], WHITE.mix(0.85).filled())).map_err(e2s)?;
-        la.draw(&Rectangle::new([(ox, oy), (ox + wbox, oy + hbox)], RGBColor(170, 170, 170).stroke_width(1)))
-            .map_err(e2s)?;
+        la.draw(&Rectangle::new(
+            [(ox, oy), (ox + wbox, oy + hbox)],
+            WHITE.mix(0.85).filled(),
+        ))
+        .map_err(e2s)?;
+        la.draw(&Rectangle::new(
+            [(ox, oy), (ox + wbox, oy + hbox)],
+            RGBColor(170, 170, 170).stroke_width(1),
+        ))
+        .map_err(e2s)?;
     }
     for (i, (name, g)) in entries.iter().take(n_fit).enumerate() {
         let cy = oy + 4 + row * i as i32 + row / 2;
@@ -990,30 +1191,56 @@ fn draw_panel<DB: DrawingBackend>(
                 let st = c.stroke_width(*wd + 1);
                 if *dashed {
                     for k in 0..3 {
-                        la.draw(&PathElement::new(vec![(gx + k * 12, cy), (gx + k * 12 + 7, cy)], st)).map_err(e2s)?;
+                        la.draw(&PathElement::new(
+                            vec![(gx + k * 12, cy), (gx + k * 12 + 7, cy)],
+                            st,
+                        ))
+                        .map_err(e2s)?;
                     }
                 } else {
-                    la.draw(&PathElement::new(vec![(gx, cy), (gx + 32, cy)], st)).map_err(e2s)?;
+                    la.draw(&PathElement::new(vec![(gx, cy), (gx + 32, cy)], st))
+                        .map_err(e2s)?;
                 }
             }
             Glyph::Dot(c, r, filled) => {
-                let st = if *filled { c.filled() } else { c.stroke_width(2) };
-                la.draw(&Circle::new((gx + 16, cy), *r as i32, st)).map_err(e2s)?;
+                let st = if *filled {
+                    c.filled()
+                } else {
+                    c.stroke_width(2)
+                };
+                la.draw(&Circle::new((gx + 16, cy), *r as i32, st))
+                    .map_err(e2s)?;
             }
             Glyph::Block(c) => {
-                la.draw(&Rectangle::new([(gx, cy - 7), (gx + 32, cy + 7)], c.filled())).map_err(e2s)?;
+                la.draw(&Rectangle::new(
+                    [(gx, cy - 7), (gx + 32, cy + 7)],
+                    c.filled(),
+                ))
+                .map_err(e2s)?;
             }
         }
-        la.draw_text(name, &text(size).pos(Pos::new(HPos::Left, VPos::Center)), (gx + 42, cy)).map_err(e2s)?;
+        la.draw_text(
+            name,
+            &text(size).pos(Pos::new(HPos::Left, VPos::Center)),
+            (gx + 42, cy),
+        )
+        .map_err(e2s)?;
     }
     let mut y = oy + 4 + row * entries.len().min(n_fit) as i32;
     if entries.len() > n_fit {
         let more = format!("(+{} more)", entries.len() - n_fit);
-        la.draw_text(&more, &text(size).pos(Pos::new(HPos::Left, VPos::Center)), (ox + 50, y + row / 2)).map_err(e2s)?;
+        la.draw_text(
+            &more,
+            &text(size).pos(Pos::new(HPos::Left, VPos::Center)),
+            (ox + 50, y + row / 2),
+        )
+        .map_err(e2s)?;
         y += row;
     }
     if notes_in_column {
-        let st = (FONT, COLUMN_NOTE_PX).into_font().color(&RGBColor(70, 70, 70));
+        let st = (FONT, COLUMN_NOTE_PX)
+            .into_font()
+            .color(&RGBColor(70, 70, 70));
         let lh = COLUMN_NOTE_PX as i32 + 5;
         y += if entries.is_empty() { 0 } else { 10 };
         for n in &notes {
@@ -1021,7 +1248,8 @@ fn draw_panel<DB: DrawingBackend>(
                 if y + lh > lh_total as i32 {
                     break;
                 }
-                la.draw_text(&line, &st.pos(Pos::new(HPos::Left, VPos::Top)), (ox + 8, y)).map_err(e2s)?;
+                la.draw_text(&line, &st.pos(Pos::new(HPos::Left, VPos::Top)), (ox + 8, y))
+                    .map_err(e2s)?;
                 y += lh;
             }
             y += 5;
@@ -1031,12 +1259,25 @@ fn draw_panel<DB: DrawingBackend>(
 }
 
 /// `s` broken into lines at spaces so that each fits `width` px in `style`.
-fn wrap<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &str, style: &TextStyle, width: u32) -> Vec<String> {
-    let fits = |t: &str| area.estimate_text_size(t, style).map(|d| d.0 <= width).unwrap_or(true);
+fn wrap<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    s: &str,
+    style: &TextStyle,
+    width: u32,
+) -> Vec<String> {
+    let fits = |t: &str| {
+        area.estimate_text_size(t, style)
+            .map(|d| d.0 <= width)
+            .unwrap_or(true)
+    };
     let mut lines = Vec::new();
     let mut cur = String::new();
     for word in s.split(' ') {
-        let cand = if cur.is_empty() { word.to_string() } else { format!("{cur} {word}") };
+        let cand = if cur.is_empty() {
+            word.to_string()
+        } else {
+            format!("{cur} {word}")
+        };
         if fits(&cand) || cur.is_empty() {
             cur = cand;
         } else {
@@ -1090,7 +1331,10 @@ mod tests {
     fn segments_break_at_nan_and_reduce_long_series() {
         let x = [0.0, 1.0, 2.0, 3.0, 4.0];
         let y = [1.0, f64::NAN, 2.0, 3.0, f64::NAN];
-        assert_eq!(segments(&x, &y), vec![vec![(0.0, 1.0)], vec![(2.0, 2.0), (3.0, 3.0)]]);
+        assert_eq!(
+            segments(&x, &y),
+            vec![vec![(0.0, 1.0)], vec![(2.0, 2.0), (3.0, 3.0)]]
+        );
         let n = 100_000;
         let x: Vec<f64> = (0..n).map(|i| i as f64).collect();
         let y: Vec<f64> = x.iter().map(|v| (v * 0.01).sin()).collect();

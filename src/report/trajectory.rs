@@ -15,11 +15,11 @@
 //! Eclipses are shaded on every time axis. Limits come from a [`Limits`], normally built
 //! from the scenario of the run ([`Limits::from_scenario`]).
 
-use super::style::{
-    lighten, palette, render, Figure, Format, Mark, Panel, RefLine, Scale, Series, Span, DEFAULT_HEIGHT,
-    DEFAULT_WIDTH,
-};
 use super::PlotError;
+use super::style::{
+    DEFAULT_HEIGHT, DEFAULT_WIDTH, Figure, Format, Mark, Panel, RefLine, Scale, Series, Span,
+    lighten, palette, render,
+};
 use crate::sim::scenario::Scenario;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
@@ -80,7 +80,12 @@ pub struct PlotOptions {
 
 impl Default for PlotOptions {
     fn default() -> Self {
-        Self { format: Format::Png, width: DEFAULT_WIDTH, height: DEFAULT_HEIGHT, subtitle: None }
+        Self {
+            format: Format::Png,
+            width: DEFAULT_WIDTH,
+            height: DEFAULT_HEIGHT,
+            subtitle: None,
+        }
     }
 }
 
@@ -106,7 +111,10 @@ pub fn plot_trajectory(
 ) -> Result<Vec<PathBuf>, PlotError> {
     opts.check()?;
     let figs = trajectory_figures(df, limits, opts)?;
-    std::fs::create_dir_all(out).map_err(|source| PlotError::Io { path: out.display().to_string(), source })?;
+    std::fs::create_dir_all(out).map_err(|source| PlotError::Io {
+        path: out.display().to_string(),
+        source,
+    })?;
     let mut files = Vec::new();
     for f in &figs {
         files.extend(render(f, out, opts.format)?);
@@ -136,8 +144,13 @@ struct Table<'a> {
 
 impl Table<'_> {
     fn num(&self, name: &str) -> Result<Option<Vec<f64>>, PlotError> {
-        let Ok(c) = self.df.column(name) else { return Ok(None) };
-        let err = |e: PolarsError| PlotError::Column { column: name.into(), message: e.to_string() };
+        let Ok(c) = self.df.column(name) else {
+            return Ok(None);
+        };
+        let err = |e: PolarsError| PlotError::Column {
+            column: name.into(),
+            message: e.to_string(),
+        };
         let c = c.cast(&DataType::Float64).map_err(err)?;
         let ca = c.f64().map_err(err)?;
         Ok(Some(ca.iter().map(|v| v.unwrap_or(f64::NAN)).collect()))
@@ -145,21 +158,35 @@ impl Table<'_> {
 
     /// A numeric column, NaN where missing.
     fn num_or_nan(&self, name: &str) -> Result<Vec<f64>, PlotError> {
-        Ok(self.num(name)?.unwrap_or_else(|| vec![f64::NAN; self.df.height()]))
+        Ok(self
+            .num(name)?
+            .unwrap_or_else(|| vec![f64::NAN; self.df.height()]))
     }
 
     fn flags(&self, name: &str) -> Result<Option<Vec<bool>>, PlotError> {
-        let Ok(c) = self.df.column(name) else { return Ok(None) };
-        let err = |e: PolarsError| PlotError::Column { column: name.into(), message: e.to_string() };
+        let Ok(c) = self.df.column(name) else {
+            return Ok(None);
+        };
+        let err = |e: PolarsError| PlotError::Column {
+            column: name.into(),
+            message: e.to_string(),
+        };
         let ca = c.bool().map_err(err)?;
         Ok(Some(ca.iter().map(|v| v.unwrap_or(false)).collect()))
     }
 
     fn strings(&self, name: &str) -> Result<Option<Vec<String>>, PlotError> {
-        let Ok(c) = self.df.column(name) else { return Ok(None) };
-        let err = |e: PolarsError| PlotError::Column { column: name.into(), message: e.to_string() };
+        let Ok(c) = self.df.column(name) else {
+            return Ok(None);
+        };
+        let err = |e: PolarsError| PlotError::Column {
+            column: name.into(),
+            message: e.to_string(),
+        };
         let ca = c.str().map_err(err)?;
-        Ok(Some(ca.iter().map(|v| v.unwrap_or("").to_string()).collect()))
+        Ok(Some(
+            ca.iter().map(|v| v.unwrap_or("").to_string()).collect(),
+        ))
     }
 }
 
@@ -181,7 +208,11 @@ fn all_zero(v: &[f64]) -> bool {
 }
 
 fn norm3(a: &[f64], b: &[f64], c: &[f64]) -> Vec<f64> {
-    a.iter().zip(b).zip(c).map(|((x, y), z)| (x * x + y * y + z * z).sqrt()).collect()
+    a.iter()
+        .zip(b)
+        .zip(c)
+        .map(|((x, y), z)| (x * x + y * y + z * z).sqrt())
+        .collect()
 }
 
 fn scaled(v: &[f64], k: f64) -> Vec<f64> {
@@ -190,7 +221,10 @@ fn scaled(v: &[f64], k: f64) -> Vec<f64> {
 
 /// Maximum of the finite values (NaN if none).
 fn finite_max(v: &[f64]) -> f64 {
-    v.iter().copied().filter(|x| x.is_finite()).fold(f64::NAN, f64::max)
+    v.iter()
+        .copied()
+        .filter(|x| x.is_finite())
+        .fold(f64::NAN, f64::max)
 }
 
 /// A short number for notes: 4 significant digits.
@@ -199,7 +233,13 @@ fn num_text(x: f64) -> String {
         return "n/a".into();
     }
     let a = x.abs();
-    let trim = |s: String| if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    let trim = |s: String| {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
     if a != 0.0 && !(1e-3..1e5).contains(&a) {
         let s = format!("{x:.3e}");
         match s.split_once('e') {
@@ -207,7 +247,11 @@ fn num_text(x: f64) -> String {
             None => s,
         }
     } else {
-        let d = if a == 0.0 { 0 } else { (3 - a.log10().floor() as i32).clamp(0, 6) as usize };
+        let d = if a == 0.0 {
+            0
+        } else {
+            (3 - a.log10().floor() as i32).clamp(0, 6) as usize
+        };
         trim(format!("{x:.d$}"))
     }
 }
@@ -222,11 +266,20 @@ struct TimeUnit {
 impl TimeUnit {
     fn for_span(span_s: f64) -> Self {
         if span_s <= 1800.0 {
-            Self { per_s: 1.0, name: "s" }
+            Self {
+                per_s: 1.0,
+                name: "s",
+            }
         } else if span_s <= 6.0 * 3600.0 {
-            Self { per_s: 1.0 / 60.0, name: "min" }
+            Self {
+                per_s: 1.0 / 60.0,
+                name: "min",
+            }
         } else {
-            Self { per_s: 1.0 / 3600.0, name: "h" }
+            Self {
+                per_s: 1.0 / 3600.0,
+                name: "h",
+            }
         }
     }
 
@@ -276,7 +329,11 @@ impl Ctx {
     /// A time on the axis as text ("t = 50.33 min"; seconds when early).
     fn when(&self, t_axis: f64) -> String {
         let s = t_axis / self.unit.per_s;
-        if s < 120.0 { format!("t = {} s", num_text(s)) } else { format!("t = {} {}", num_text(t_axis), self.unit.name) }
+        if s < 120.0 {
+            format!("t = {} s", num_text(s))
+        } else {
+            format!("t = {} {}", num_text(t_axis), self.unit.name)
+        }
     }
 
     fn time_label(&self) -> String {
@@ -292,7 +349,8 @@ impl Ctx {
             ..Panel::default()
         };
         if let Some(ts) = self.track_start {
-            p.lines.push(RefLine::event(ts, "Sun tracking starts", palette::BLUE));
+            p.lines
+                .push(RefLine::event(ts, "Sun tracking starts", palette::BLUE));
         }
         p
     }
@@ -305,7 +363,13 @@ impl Ctx {
         f
     }
 
-    fn line(&self, name: &str, color: plotters::style::RGBColor, width: u32, y: Vec<f64>) -> Series {
+    fn line(
+        &self,
+        name: &str,
+        color: plotters::style::RGBColor,
+        width: u32,
+        y: Vec<f64>,
+    ) -> Series {
         Series::line(name, color, width, self.t.clone(), y)
     }
 }
@@ -313,25 +377,49 @@ impl Ctx {
 /// Log scale when the positive values span more than two decades (1st to 99th
 /// percentile), linear otherwise.
 fn scale_for(v: &[f64]) -> Scale {
-    let mut p: Vec<f64> = v.iter().copied().filter(|x| x.is_finite() && *x > 0.0).collect();
+    let mut p: Vec<f64> = v
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
     if p.len() < 2 {
         return Scale::Linear;
     }
     p.sort_by(f64::total_cmp);
     let lo = p[p.len() / 100];
     let hi = p[p.len() - 1 - p.len() / 100];
-    if hi / lo > 100.0 { Scale::Log } else { Scale::Linear }
+    if hi / lo > 100.0 {
+        Scale::Log
+    } else {
+        Scale::Linear
+    }
 }
 
 /// The figures of a time history, as data (see [`plot_trajectory`] to write them).
-pub fn trajectory_figures(df: &DataFrame, limits: &Limits, opts: &PlotOptions) -> Result<Vec<Figure>, PlotError> {
+pub fn trajectory_figures(
+    df: &DataFrame,
+    limits: &Limits,
+    opts: &PlotOptions,
+) -> Result<Vec<Figure>, PlotError> {
     let tb = Table { df };
-    let t_s = tb.num("t_s")?.ok_or_else(|| PlotError::MissingColumn { what: "time history".into(), column: "t_s".into() })?;
+    let t_s = tb.num("t_s")?.ok_or_else(|| PlotError::MissingColumn {
+        what: "time history".into(),
+        column: "t_s".into(),
+    })?;
     let t0 = t_s.iter().copied().find(|x| x.is_finite()).unwrap_or(0.0);
-    let t1 = t_s.iter().copied().rev().find(|x| x.is_finite()).unwrap_or(t0);
+    let t1 = t_s
+        .iter()
+        .copied()
+        .rev()
+        .find(|x| x.is_finite())
+        .unwrap_or(t0);
     let unit = TimeUnit::for_span(t1 - t0);
     let t: Vec<f64> = scaled(&t_s, unit.per_s);
-    let range = if t1 > t0 { (t0 * unit.per_s, t1 * unit.per_s) } else { (t0 * unit.per_s, t0 * unit.per_s + 1.0) };
+    let range = if t1 > t0 {
+        (t0 * unit.per_s, t1 * unit.per_s)
+    } else {
+        (t0 * unit.per_s, t0 * unit.per_s + 1.0)
+    };
 
     let eclipse_flags = tb.flags("eclipse")?;
     let eclipse: Vec<Span> = eclipse_flags
@@ -339,19 +427,42 @@ pub fn trajectory_figures(df: &DataFrame, limits: &Limits, opts: &PlotOptions) -
         .map(|f| intervals(&t, f))
         .unwrap_or_default()
         .into_iter()
-        .map(|(a, b)| Span { x0: a, x1: b, label: "eclipse".into(), color: palette::SHADE, alpha: 0.16 })
+        .map(|(a, b)| Span {
+            x0: a,
+            x1: b,
+            label: "eclipse".into(),
+            color: palette::SHADE,
+            alpha: 0.16,
+        })
         .collect();
     let mode = tb.strings("mode")?;
-    let first_track = mode.as_ref().and_then(|m| m.iter().position(|s| s == "track"));
+    let first_track = mode
+        .as_ref()
+        .and_then(|m| m.iter().position(|s| s == "track"));
     let tracks = first_track.is_some();
     let track_start = first_track.filter(|i| *i > 0).map(|i| t[i]);
 
-    let span_text = format!("{} samples, {} to {}", df.height(), unit.text(t0), unit.text(t1));
+    let span_text = format!(
+        "{} samples, {} to {}",
+        df.height(),
+        unit.text(t0),
+        unit.text(t1)
+    );
     let subtitle = Some(match &opts.subtitle {
         Some(s) => format!("{s} · {span_text}"),
         None => span_text,
     });
-    let ctx = Ctx { t, unit, range, eclipse, track_start, tracks, subtitle, width: opts.width, height: opts.height };
+    let ctx = Ctx {
+        t,
+        unit,
+        range,
+        eclipse,
+        track_start,
+        tracks,
+        subtitle,
+        width: opts.width,
+        height: opts.height,
+    };
 
     Ok(vec![
         angular_velocity(&tb, &ctx, limits)?,
@@ -373,21 +484,43 @@ fn rate_panel(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Panel, PlotError
     let rate = match rate {
         Some(r) => r,
         None => {
-            let c: Vec<Vec<f64>> =
-                AXIS.iter().map(|a| tb.num_or_nan(&format!("w_{a}_rad_s"))).collect::<Result<_, _>>()?;
-            norm3(&c[0], &c[1], &c[2]).iter().map(|x| x.to_degrees()).collect()
+            let c: Vec<Vec<f64>> = AXIS
+                .iter()
+                .map(|a| tb.num_or_nan(&format!("w_{a}_rad_s")))
+                .collect::<Result<_, _>>()?;
+            norm3(&c[0], &c[1], &c[2])
+                .iter()
+                .map(|x| x.to_degrees())
+                .collect()
         }
     };
-    let meas: Vec<Vec<f64>> =
-        AXIS.iter().map(|a| tb.num_or_nan(&format!("w_meas_{a}_rad_s"))).collect::<Result<_, _>>()?;
-    let meas = scaled(&norm3(&meas[0], &meas[1], &meas[2]), 180.0 / std::f64::consts::PI);
+    let meas: Vec<Vec<f64>> = AXIS
+        .iter()
+        .map(|a| tb.num_or_nan(&format!("w_meas_{a}_rad_s")))
+        .collect::<Result<_, _>>()?;
+    let meas = scaled(
+        &norm3(&meas[0], &meas[1], &meas[2]),
+        180.0 / std::f64::consts::PI,
+    );
     let mut p = ctx.panel("|ω| (deg/s)");
     p.y_scale = Scale::Log;
-    p.series.push(ctx.line("|ω| measured (gyro)", palette::GREY, 1, meas).with_alpha(0.8));
-    p.series.push(ctx.line("|ω| true", palette::BLACK, 2, rate.clone()));
+    p.series.push(
+        ctx.line("|ω| measured (gyro)", palette::GREY, 1, meas)
+            .with_alpha(0.8),
+    );
+    p.series
+        .push(ctx.line("|ω| true", palette::BLACK, 2, rate.clone()));
     let thr = limits.rate_criterion_deg_s;
-    p.lines.push(RefLine::limit(thr, format!("criterion {} deg/s", num_text(thr))));
-    if let Some(n) = missing_note("|ω|", "rate_deg_s", present || rate.iter().any(|x| x.is_finite()), &rate) {
+    p.lines.push(RefLine::limit(
+        thr,
+        format!("criterion {} deg/s", num_text(thr)),
+    ));
+    if let Some(n) = missing_note(
+        "|ω|",
+        "rate_deg_s",
+        present || rate.iter().any(|x| x.is_finite()),
+        &rate,
+    ) {
         p.notes.push(n);
     } else {
         let last = rate.iter().rposition(|x| x.is_finite()).unwrap_or(0);
@@ -395,10 +528,17 @@ fn rate_panel(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Panel, PlotError
         // Time after which the sampled |ω| stays below the criterion.
         let above = rate[..=last].iter().rposition(|x| x.is_nan() || *x >= thr);
         match above {
-            None => p.notes.push(format!("below the criterion from the start; final |ω| {} deg/s", num_text(final_rate))),
+            None => p.notes.push(format!(
+                "below the criterion from the start; final |ω| {} deg/s",
+                num_text(final_rate)
+            )),
             Some(i) if i < last => {
                 let tb_ = ctx.t[i + 1];
-                p.lines.push(RefLine::event(tb_, "stays below the criterion", palette::GREEN));
+                p.lines.push(RefLine::event(
+                    tb_,
+                    "stays below the criterion",
+                    palette::GREEN,
+                ));
                 p.notes.push(format!(
                     "below {} deg/s from {}; final |ω| {} deg/s",
                     num_text(thr),
@@ -406,29 +546,55 @@ fn rate_panel(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Panel, PlotError
                     num_text(final_rate)
                 ));
             }
-            Some(_) => p.notes.push(format!("final |ω| {} deg/s: above the criterion", num_text(final_rate))),
+            Some(_) => p.notes.push(format!(
+                "final |ω| {} deg/s: above the criterion",
+                num_text(final_rate)
+            )),
         }
     }
     Ok(p)
 }
 
 fn angular_velocity(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, PlotError> {
-    let mut f = ctx.figure("angular_velocity", "Body angular velocity (true and measured)");
+    let mut f = ctx.figure(
+        "angular_velocity",
+        "Body angular velocity (true and measured)",
+    );
     let mut a = ctx.panel("ω (deg/s)");
     let mut missing = Vec::new();
     for (i, ax) in AXIS.iter().enumerate() {
         let col = format!("w_{ax}_rad_s");
         let w = tb.num(&col)?;
         let present = w.is_some();
-        let w = scaled(&w.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]), 180.0 / std::f64::consts::PI);
+        let w = scaled(
+            &w.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]),
+            180.0 / std::f64::consts::PI,
+        );
         missing.extend(missing_note(&format!("ω {ax} true"), &col, present, &w));
         let mcol = format!("w_meas_{ax}_rad_s");
         let m = tb.num(&mcol)?;
         let mpresent = m.is_some();
-        let m = scaled(&m.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]), 180.0 / std::f64::consts::PI);
-        missing.extend(missing_note(&format!("ω {ax} measured"), &mcol, mpresent, &m));
-        a.series.push(ctx.line(&format!("ω {ax} true"), palette::AXES[i], 2, w));
-        a.series.push(ctx.line(&format!("ω {ax} measured"), lighten(palette::AXES[i], 0.45), 1, m).with_alpha(0.9));
+        let m = scaled(
+            &m.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]),
+            180.0 / std::f64::consts::PI,
+        );
+        missing.extend(missing_note(
+            &format!("ω {ax} measured"),
+            &mcol,
+            mpresent,
+            &m,
+        ));
+        a.series
+            .push(ctx.line(&format!("ω {ax} true"), palette::AXES[i], 2, w));
+        a.series.push(
+            ctx.line(
+                &format!("ω {ax} measured"),
+                lighten(palette::AXES[i], 0.45),
+                1,
+                m,
+            )
+            .with_alpha(0.9),
+        );
     }
     a.notes = missing;
     f.panels.push(a);
@@ -440,7 +606,10 @@ fn angular_velocity(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Pl
 }
 
 fn magnetic_dipole(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, PlotError> {
-    let mut f = ctx.figure("magnetic_dipole", "Magnetorquer dipole (applied) and saturation");
+    let mut f = ctx.figure(
+        "magnetic_dipole",
+        "Magnetorquer dipole (applied) and saturation",
+    );
     for (i, ax) in AXIS.iter().enumerate() {
         let col = format!("m_{ax}_Am2");
         let m = tb.num(&col)?;
@@ -451,17 +620,22 @@ fn magnetic_dipole(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plo
         if let Some(n) = missing_note(&format!("m {ax}"), &col, present, &m) {
             p.notes.push(n);
         } else if all_zero(&m) {
-            p.notes.push("magnetorquer idle: zero dipole in every sample".into());
+            p.notes
+                .push("magnetorquer idle: zero dipole in every sample".into());
         } else {
             let finite: Vec<f64> = m.iter().copied().filter(|x| x.is_finite()).collect();
-            let sat = finite.iter().filter(|x| x.abs() >= lim * (1.0 - 1e-9)).count();
+            let sat = finite
+                .iter()
+                .filter(|x| x.abs() >= lim * (1.0 - 1e-9))
+                .count();
             p.notes.push(format!(
                 "at saturation in {:.0} % of samples; peak |m| {} A m²",
                 100.0 * sat as f64 / finite.len() as f64,
                 num_text(finite_max(&m.iter().map(|x| x.abs()).collect::<Vec<_>>()))
             ));
         }
-        p.series.push(ctx.line(&format!("m {ax}"), palette::AXES[i], 1, m));
+        p.series
+            .push(ctx.line(&format!("m {ax}"), palette::AXES[i], 1, m));
         let label = format!("saturation ±{} A m²", num_text(lim));
         p.lines.push(RefLine::limit(lim, label.clone()));
         p.lines.push(RefLine::limit(-lim, label));
@@ -474,7 +648,10 @@ fn magnetic_dipole(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plo
 }
 
 fn control_torque(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
-    let mut f = ctx.figure("control_torque", "Control torque of the magnetorquers (m × B)");
+    let mut f = ctx.figure(
+        "control_torque",
+        "Control torque of the magnetorquers (m × B)",
+    );
     let mut p = ctx.panel("τ magnetorquer (µN m)");
     let mut comps = Vec::new();
     let mut notes = Vec::new();
@@ -484,7 +661,8 @@ fn control_torque(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
         let present = v.is_some();
         let v = scaled(&v.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]), 1e6);
         notes.extend(missing_note(&format!("τ {ax}"), &col, present, &v));
-        p.series.push(ctx.line(&format!("τ {ax}"), palette::AXES[i], 1, v.clone()));
+        p.series
+            .push(ctx.line(&format!("τ {ax}"), palette::AXES[i], 1, v.clone()));
         comps.push(v);
     }
     let mag = norm3(&comps[0], &comps[1], &comps[2]);
@@ -493,7 +671,8 @@ fn control_torque(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
     } else if notes.is_empty() {
         notes.push(format!("peak |τ| {} µN m", num_text(finite_max(&mag))));
     }
-    p.series.push(ctx.line("|τ|", lighten(palette::BLACK, 0.3), 2, mag));
+    p.series
+        .push(ctx.line("|τ|", lighten(palette::BLACK, 0.3), 2, mag));
     p.notes = notes;
     p.x_label = Some(ctx.time_label());
     f.panels.push(p);
@@ -523,14 +702,17 @@ fn disturbance_torques(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
             c.push(v.unwrap_or_else(|| vec![f64::NAN; n]));
         }
         for (s, v) in sum.iter_mut().zip(&c) {
-            s.iter_mut().zip(v).for_each(|(a, b)| *a += if b.is_finite() { *b } else { 0.0 });
+            s.iter_mut()
+                .zip(v)
+                .for_each(|(a, b)| *a += if b.is_finite() { *b } else { 0.0 });
         }
         let mag = norm3(&c[0], &c[1], &c[2]);
         let label = if let Some(n) = missing_note(name, &format!("tau_{key}_*_Nm"), present, &mag) {
             p.notes.push(n);
             format!("{name} (no data)")
         } else if all_zero(&mag) {
-            p.notes.push(format!("{name}: zero in every sample (switched off)"));
+            p.notes
+                .push(format!("{name}: zero in every sample (switched off)"));
             format!("{name} (zero)")
         } else {
             any = true;
@@ -548,7 +730,12 @@ fn disturbance_torques(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
         ));
     }
     if any {
-        p.series.push(ctx.line("sum of disturbances", lighten(palette::BLACK, 0.4), 2, norm3(&sum[0], &sum[1], &sum[2])));
+        p.series.push(ctx.line(
+            "sum of disturbances",
+            lighten(palette::BLACK, 0.4),
+            2,
+            norm3(&sum[0], &sum[1], &sum[2]),
+        ));
     }
     p.x_label = Some(ctx.time_label());
     f.panels.push(p);
@@ -556,8 +743,16 @@ fn disturbance_torques(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
 }
 
 fn reaction_wheels(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, PlotError> {
-    let mut f = ctx.figure("reaction_wheels", "Reaction wheels: momentum and torque against their limits");
-    let names = ["wheel 1 (x)", "wheel 2 (y)", "wheel 3 (z)", "wheel 4 (skewed)"];
+    let mut f = ctx.figure(
+        "reaction_wheels",
+        "Reaction wheels: momentum and torque against their limits",
+    );
+    let names = [
+        "wheel 1 (x)",
+        "wheel 2 (y)",
+        "wheel 3 (z)",
+        "wheel 4 (skewed)",
+    ];
     let mut hp = ctx.panel("h wheel (mN m s)");
     let mut tp = ctx.panel("ḣ wheel torque (mN m)");
     let mut idle = true;
@@ -586,16 +781,28 @@ fn reaction_wheels(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plo
     let hl = limits.wheel_max_momentum_Nms * 1e3;
     let tl = limits.wheel_max_torque_Nm * 1e3;
     let hlabel = format!("momentum limit ±{} mN m s", num_text(hl));
-    hp.lines.extend([RefLine::limit(hl, hlabel.clone()), RefLine::limit(-hl, hlabel)]);
+    hp.lines.extend([
+        RefLine::limit(hl, hlabel.clone()),
+        RefLine::limit(-hl, hlabel),
+    ]);
     let tlabel = format!("torque limit ±{} mN m", num_text(tl));
-    tp.lines.extend([RefLine::limit(tl, tlabel.clone()), RefLine::limit(-tl, tlabel)]);
+    tp.lines.extend([
+        RefLine::limit(tl, tlabel.clone()),
+        RefLine::limit(-tl, tlabel),
+    ]);
     if idle && hp.notes.is_empty() {
-        hp.notes.push("wheels idle: zero momentum and torque in every sample".into());
+        hp.notes
+            .push("wheels idle: zero momentum and torque in every sample".into());
     } else if hp.notes.is_empty() && peak_h.is_finite() {
-        hp.notes.push(format!("peak |h| {} mN m s ({:.0} % of the limit)", num_text(peak_h), 100.0 * peak_h / hl));
+        hp.notes.push(format!(
+            "peak |h| {} mN m s ({:.0} % of the limit)",
+            num_text(peak_h),
+            100.0 * peak_h / hl
+        ));
     }
     if !limits.skewed_fourth_wheel && hp.series.len() == 3 {
-        tp.notes.push("three wheels fitted (no skewed fourth wheel)".into());
+        tp.notes
+            .push("three wheels fitted (no skewed fourth wheel)".into());
     }
     tp.x_label = Some(ctx.time_label());
     f.panels.push(hp);
@@ -603,7 +810,12 @@ fn reaction_wheels(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plo
     Ok(f)
 }
 
-fn pointing_panel(tb: &Table, ctx: &Ctx, limits: &Limits, with_stats: bool) -> Result<Panel, PlotError> {
+fn pointing_panel(
+    tb: &Table,
+    ctx: &Ctx,
+    limits: &Limits,
+    with_stats: bool,
+) -> Result<Panel, PlotError> {
     let v = tb.num("pointing_err_deg")?;
     let present = v.is_some();
     let v = v.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]);
@@ -613,31 +825,55 @@ fn pointing_panel(tb: &Table, ctx: &Ctx, limits: &Limits, with_stats: bool) -> R
     if let Some(n) = missing_note("pointing error", "pointing_err_deg", present, &v) {
         p.notes.push(n);
     } else if !ctx.tracks {
-        p.notes.push("no Sun tracking in this run: angle from body +x to the Sun, not controlled".into());
+        p.notes.push(
+            "no Sun tracking in this run: angle from body +x to the Sun, not controlled".into(),
+        );
     } else if with_stats {
         // Statistics window: tracking start + settle time to the end (sampled).
-        let start = ctx.track_start.unwrap_or(ctx.range.0) + limits.tracking_settle_s * ctx.unit.per_s;
-        let w: Vec<f64> =
-            v.iter().zip(&ctx.t).filter(|(x, t)| **t >= start && x.is_finite()).map(|(x, _)| *x).collect();
+        let start =
+            ctx.track_start.unwrap_or(ctx.range.0) + limits.tracking_settle_s * ctx.unit.per_s;
+        let w: Vec<f64> = v
+            .iter()
+            .zip(&ctx.t)
+            .filter(|(x, t)| **t >= start && x.is_finite())
+            .map(|(x, _)| *x)
+            .collect();
         if start < ctx.range.1 {
-            p.lines.push(RefLine::event(start, "statistics window starts", palette::GREY));
+            p.lines.push(RefLine::event(
+                start,
+                "statistics window starts",
+                palette::GREY,
+            ));
         }
         if w.is_empty() {
-            p.notes.push("the run ends before the statistics window (tracking start + settle time)".into());
+            p.notes.push(
+                "the run ends before the statistics window (tracking start + settle time)".into(),
+            );
         } else {
             let mean = w.iter().sum::<f64>() / w.len() as f64;
-            p.notes.push(format!("in the window (samples): mean {} deg, max {} deg", num_text(mean), num_text(finite_max(&w))));
+            p.notes.push(format!(
+                "in the window (samples): mean {} deg, max {} deg",
+                num_text(mean),
+                num_text(finite_max(&w))
+            ));
         }
     }
     if let Some(m) = limits.max_pointing_error_deg {
-        p.lines.push(RefLine::limit(m, format!("requirement {} deg", num_text(m))));
+        p.lines.push(RefLine::limit(
+            m,
+            format!("requirement {} deg", num_text(m)),
+        ));
     }
-    p.series.push(ctx.line("Sun-pointing error (body +x)", palette::BLUE, 2, v));
+    p.series
+        .push(ctx.line("Sun-pointing error (body +x)", palette::BLUE, 2, v));
     Ok(p)
 }
 
 fn pointing_error(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, PlotError> {
-    let mut f = ctx.figure("pointing_error", "Sun-pointing error: angle between body +x and the Sun");
+    let mut f = ctx.figure(
+        "pointing_error",
+        "Sun-pointing error: angle between body +x and the Sun",
+    );
     let mut p = pointing_panel(tb, ctx, limits, true)?;
     p.x_label = Some(ctx.time_label());
     f.panels.push(p);
@@ -645,37 +881,56 @@ fn pointing_error(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plot
 }
 
 fn determination_error(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
-    let mut f = ctx.figure("determination_error", "Attitude-determination error (estimate against truth)");
+    let mut f = ctx.figure(
+        "determination_error",
+        "Attitude-determination error (estimate against truth)",
+    );
     let v = tb.num("det_err_deg")?;
     let present = v.is_some();
     let v = v.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]);
     let mut p = ctx.panel("Determination error (deg)");
-    p.y_scale = if scale_for(&v) == Scale::Log || v.iter().all(|x| !x.is_finite()) { Scale::Log } else { Scale::Linear };
+    p.y_scale = if scale_for(&v) == Scale::Log || v.iter().all(|x| !x.is_finite()) {
+        Scale::Log
+    } else {
+        Scale::Linear
+    };
     p.y_from_zero = true;
     if let Some(sv) = tb.flags("sun_visible")? {
-        let eclipse = tb.flags("eclipse")?.unwrap_or_else(|| vec![false; sv.len()]);
+        let eclipse = tb
+            .flags("eclipse")?
+            .unwrap_or_else(|| vec![false; sv.len()]);
         let hidden: Vec<bool> = sv.iter().zip(&eclipse).map(|(s, e)| !s && !e).collect();
-        p.spans.extend(intervals(&ctx.t, &hidden).into_iter().map(|(a, b)| Span {
-            x0: a,
-            x1: b,
-            label: "Sun outside the sensor's view (sunlit)".into(),
-            color: palette::OLIVE,
-            alpha: 0.18,
-        }));
+        p.spans
+            .extend(intervals(&ctx.t, &hidden).into_iter().map(|(a, b)| Span {
+                x0: a,
+                x1: b,
+                label: "Sun outside the sensor's view (sunlit)".into(),
+                color: palette::OLIVE,
+                alpha: 0.18,
+            }));
     }
     if !present {
         p.notes.push("no column det_err_deg in this file".into());
     } else if v.iter().all(|x| !x.is_finite()) {
-        p.notes.push("No attitude estimate in this run: det_err_deg is NaN in every sample".into());
+        p.notes
+            .push("No attitude estimate in this run: det_err_deg is NaN in every sample".into());
     } else {
         if let Some(first) = v.iter().position(|x| x.is_finite()).filter(|i| *i > 0) {
-            p.notes.push(format!("no estimate before {} (first attitude fix)", ctx.when(ctx.t[first])));
+            p.notes.push(format!(
+                "no estimate before {} (first attitude fix)",
+                ctx.when(ctx.t[first])
+            ));
         }
         let fin: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
         let rms = (fin.iter().map(|x| x * x).sum::<f64>() / fin.len() as f64).sqrt();
-        p.notes.push(format!("over the run (samples): RMS {} deg, max {} deg", num_text(rms), num_text(finite_max(&fin))));
+        p.notes.push(format!(
+            "over the run (samples): RMS {} deg, max {} deg",
+            num_text(rms),
+            num_text(finite_max(&fin))
+        ));
     }
-    p.series.push(ctx.line("determination error", palette::PURPLE, 1, v));
+    p.series
+        .push(ctx.line("determination error", palette::PURPLE, 1, v));
     p.x_label = Some(ctx.time_label());
     f.panels.push(p);
     Ok(f)
@@ -688,12 +943,19 @@ fn timeline(
     mode: Option<&[String]>,
     eclipse: Option<&[bool]>,
 ) -> Result<Figure, PlotError> {
-    let mut f = ctx.figure("timeline", "Timeline: control mode, eclipse and Sun visibility");
+    let mut f = ctx.figure(
+        "timeline",
+        "Timeline: control mode, eclipse and Sun visibility",
+    );
     let mut lanes = Panel {
         y_label: String::new(),
         x_range: Some(ctx.range),
         y_range: Some((0.0, 3.0)),
-        y_ticks: Some(vec![(0.5, "Sun sensor".into()), (1.5, "eclipse".into()), (2.5, "mode".into())]),
+        y_ticks: Some(vec![
+            (0.5, "Sun sensor".into()),
+            (1.5, "eclipse".into()),
+            (2.5, "mode".into()),
+        ]),
         ..Panel::default()
     };
     let lane = |series: &mut Vec<Series>, name: &str, color, y: f64, iv: Vec<(f64, f64)>| {
@@ -703,7 +965,10 @@ fn timeline(
             name: name.into(),
             color,
             alpha: 1.0,
-            mark: Mark::Rects { x1, y1: vec![y + 0.35; n] },
+            mark: Mark::Rects {
+                x1,
+                y1: vec![y + 0.35; n],
+            },
             x,
             y: vec![y - 0.35; n],
         });
@@ -716,7 +981,13 @@ fn timeline(
                     kinds.push(s);
                 }
             }
-            let colors = [palette::ORANGE, palette::BLUE, palette::GREEN, palette::PURPLE, palette::BROWN];
+            let colors = [
+                palette::ORANGE,
+                palette::BLUE,
+                palette::GREEN,
+                palette::PURPLE,
+                palette::BROWN,
+            ];
             for (k, kind) in kinds.iter().enumerate() {
                 let color = match *kind {
                     "detumble" => palette::ORANGE,
@@ -729,21 +1000,43 @@ fn timeline(
                     "track" => "Sun tracking (wheels)".to_string(),
                     other => format!("mode: {other}"),
                 };
-                lane(&mut lanes.series, &label, color, 2.5, intervals(&ctx.t, &flag));
+                lane(
+                    &mut lanes.series,
+                    &label,
+                    color,
+                    2.5,
+                    intervals(&ctx.t, &flag),
+                );
             }
         }
         None => lanes.notes.push("no column mode in this file".into()),
     }
     match eclipse {
-        Some(e) => lane(&mut lanes.series, "eclipse", palette::SHADE, 1.5, intervals(&ctx.t, e)),
+        Some(e) => lane(
+            &mut lanes.series,
+            "eclipse",
+            palette::SHADE,
+            1.5,
+            intervals(&ctx.t, e),
+        ),
         None => lanes.notes.push("no column eclipse in this file".into()),
     }
     match tb.flags("sun_visible")? {
-        Some(s) => lane(&mut lanes.series, "Sun in the sensor's view", palette::OLIVE, 0.5, intervals(&ctx.t, &s)),
-        None => lanes.notes.push("no column sun_visible in this file".into()),
+        Some(s) => lane(
+            &mut lanes.series,
+            "Sun in the sensor's view",
+            palette::OLIVE,
+            0.5,
+            intervals(&ctx.t, &s),
+        ),
+        None => lanes
+            .notes
+            .push("no column sun_visible in this file".into()),
     }
     if let Some(ts) = ctx.track_start {
-        lanes.lines.push(RefLine::event(ts, "Sun tracking starts", palette::BLUE));
+        lanes
+            .lines
+            .push(RefLine::event(ts, "Sun tracking starts", palette::BLUE));
     }
     f.panels.push(lanes);
     let mut r = rate_panel(tb, ctx, limits)?;
@@ -764,7 +1057,10 @@ mod tests {
     #[test]
     fn intervals_of_flags() {
         let t = [0.0, 1.0, 2.0, 3.0, 4.0];
-        assert_eq!(intervals(&t, &[false, true, true, false, true]), vec![(1.0, 3.0), (4.0, 4.0)]);
+        assert_eq!(
+            intervals(&t, &[false, true, true, false, true]),
+            vec![(1.0, 3.0), (4.0, 4.0)]
+        );
         assert_eq!(intervals(&t, &[true; 5]), vec![(0.0, 4.0)]);
         assert!(intervals(&t, &[false; 5]).is_empty());
     }
@@ -780,7 +1076,10 @@ mod tests {
     fn limits_follow_the_scenario() {
         let l = Limits::default();
         assert_eq!(l.max_dipole_Am2, [0.31, 0.31, 0.34]);
-        assert_eq!((l.wheel_max_torque_Nm, l.wheel_max_momentum_Nms), (4.5e-3, 57e-3));
+        assert_eq!(
+            (l.wheel_max_torque_Nm, l.wheel_max_momentum_Nms),
+            (4.5e-3, 57e-3)
+        );
         assert_eq!(l.rate_criterion_deg_s, 0.5);
     }
 

@@ -2,7 +2,7 @@
 //! the target directory, synced, then renamed (`crate::fsio`), so an interrupted write
 //! never leaves a half-written file under the final name.
 
-use crate::sim::record::{Trajectory, COLUMNS};
+use crate::sim::record::{COLUMNS, Trajectory};
 use polars::prelude::*;
 use std::path::Path;
 
@@ -10,7 +10,10 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path}: {source}")]
     Polars { path: String, source: PolarsError },
 }
@@ -33,7 +36,10 @@ pub fn trajectory_frame(tr: &Trajectory) -> PolarsResult<DataFrame> {
 /// synced and renamed with [`crate::fsio::write_atomic`]. The parent folder is created.
 pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableError> {
     let p = path.display().to_string();
-    let io = |source| TableError::Io { path: p.clone(), source };
+    let io = |source| TableError::Io {
+        path: p.clone(),
+        source,
+    };
     // `--out results/run.parquet` on a fresh checkout: make the folder.
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(io)?;
@@ -42,20 +48,30 @@ pub fn write_frame_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableEr
     ParquetWriter::new(&mut bytes)
         .with_compression(ParquetCompression::Zstd(None))
         .finish(df)
-        .map_err(|source| TableError::Polars { path: p.clone(), source })?;
+        .map_err(|source| TableError::Polars {
+            path: p.clone(),
+            source,
+        })?;
     crate::fsio::write_atomic(path, &bytes).map_err(io)
 }
 
 /// Writes a time history to `path` atomically.
 pub fn write_trajectory(tr: &Trajectory, path: &Path) -> Result<(), TableError> {
-    let mut df = trajectory_frame(tr)
-        .map_err(|source| TableError::Polars { path: path.display().to_string(), source })?;
+    let mut df = trajectory_frame(tr).map_err(|source| TableError::Polars {
+        path: path.display().to_string(),
+        source,
+    })?;
     write_frame_atomic(&mut df, path)
 }
 
 /// Reads a Parquet file.
 pub fn read_frame(path: &Path) -> Result<DataFrame, TableError> {
     let p = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|source| TableError::Io { path: p.clone(), source })?;
-    ParquetReader::new(file).finish().map_err(|source| TableError::Polars { path: p, source })
+    let file = std::fs::File::open(path).map_err(|source| TableError::Io {
+        path: p.clone(),
+        source,
+    })?;
+    ParquetReader::new(file)
+        .finish()
+        .map_err(|source| TableError::Polars { path: p, source })
 }

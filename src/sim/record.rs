@@ -170,10 +170,20 @@ impl StatsAcc {
     /// Mean, RMS and max; NaN when empty.
     pub fn finish(&self) -> Stats {
         if self.n == 0 {
-            return Stats { mean: f64::NAN, rms: f64::NAN, max: f64::NAN, count: 0 };
+            return Stats {
+                mean: f64::NAN,
+                rms: f64::NAN,
+                max: f64::NAN,
+                count: 0,
+            };
         }
         let n = self.n as f64;
-        Stats { mean: self.sum / n, rms: (self.sum2 / n).sqrt(), max: self.max, count: self.n }
+        Stats {
+            mean: self.sum / n,
+            rms: (self.sum2 / n).sqrt(),
+            max: self.max,
+            count: self.n,
+        }
     }
 }
 

@@ -15,13 +15,24 @@ pub enum ScenarioError {
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
     #[error("{path}: unknown field{}", suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
-    UnknownField { path: String, suggestion: Option<String> },
+    UnknownField {
+        path: String,
+        suggestion: Option<String>,
+    },
     #[error("{path} = {value}: expected {expected}")]
-    Invalid { path: String, value: String, expected: String },
+    Invalid {
+        path: String,
+        value: String,
+        expected: String,
+    },
 }
 
 fn invalid(path: &str, value: impl std::fmt::Display, expected: &str) -> ScenarioError {
-    ScenarioError::Invalid { path: path.to_string(), value: value.to_string(), expected: expected.to_string() }
+    ScenarioError::Invalid {
+        path: path.to_string(),
+        value: value.to_string(),
+        expected: expected.to_string(),
+    }
 }
 
 /// Geomagnetic field model.
@@ -370,7 +381,10 @@ impl Default for EnvironmentSpec {
 
 impl Default for OpticalSpec {
     fn default() -> Self {
-        Self { specular: 0.5, diffuse: 0.1 }
+        Self {
+            specular: 0.5,
+            diffuse: 0.1,
+        }
     }
 }
 
@@ -382,8 +396,14 @@ impl Default for SpacecraftSpec {
             com_offset_m: [0.018, 0.018, 0.018],
             dimensions_m: [0.1, 0.2, 0.3],
             solar_panel_face: "+x".into(),
-            body_optical: OpticalSpec { specular: 0.5, diffuse: 0.1 },
-            panel_optical: OpticalSpec { specular: 0.1, diffuse: 0.1 },
+            body_optical: OpticalSpec {
+                specular: 0.5,
+                diffuse: 0.1,
+            },
+            panel_optical: OpticalSpec {
+                specular: 0.1,
+                diffuse: 0.1,
+            },
             drag_coefficient: 2.2,
             residual_dipole_am2: [0.01, 0.01, 0.01],
         }
@@ -392,32 +412,56 @@ impl Default for SpacecraftSpec {
 
 impl Default for DisturbanceSpec {
     fn default() -> Self {
-        Self { gravity_gradient: true, drag: true, solar_radiation: true, residual_dipole: true }
+        Self {
+            gravity_gradient: true,
+            drag: true,
+            solar_radiation: true,
+            residual_dipole: true,
+        }
     }
 }
 
 impl Default for InitialSpec {
     fn default() -> Self {
-        Self { rate_deg_s: 10.0, axis: [1.0, 1.0, 1.0], q_bn: [0.0, 0.0, 0.0, 1.0], wheel_momentum_nms: [0.0; 4] }
+        Self {
+            rate_deg_s: 10.0,
+            axis: [1.0, 1.0, 1.0],
+            q_bn: [0.0, 0.0, 0.0, 1.0],
+            wheel_momentum_nms: [0.0; 4],
+        }
     }
 }
 
 impl Default for GyroSpec {
     fn default() -> Self {
-        Self { rate_hz: 10.0, noise_density: 3e-4, bias_walk: 3e-6, initial_bias_rad_s: [0.0; 3] }
+        Self {
+            rate_hz: 10.0,
+            noise_density: 3e-4,
+            bias_walk: 3e-6,
+            initial_bias_rad_s: [0.0; 3],
+        }
     }
 }
 
 impl Default for MagnetometerSpec {
     fn default() -> Self {
-        Self { rate_hz: 10.0, noise_density: 16e-9, bias: [0.0; 3] }
+        Self {
+            rate_hz: 10.0,
+            noise_density: 16e-9,
+            bias: [0.0; 3],
+        }
     }
 }
 
 impl Default for VectorSensorSpec {
     /// The Sun sensor's defaults (the horizon sensor's are set in [`SensorsSpec`]).
     fn default() -> Self {
-        Self { rate_hz: 5.0, sigma_deg: 0.1, fov_half_angle_deg: Some(60.0), boresight: [1.0, 0.0, 0.0] }
+        Self {
+            rate_hz: 5.0,
+            sigma_deg: 0.1,
+            fov_half_angle_deg: Some(60.0),
+            boresight: [1.0, 0.0, 0.0],
+        }
     }
 }
 
@@ -440,13 +484,19 @@ impl Default for SensorsSpec {
 
 impl Default for MagnetorquerSpec {
     fn default() -> Self {
-        Self { max_dipole_am2: [0.31, 0.31, 0.34] }
+        Self {
+            max_dipole_am2: [0.31, 0.31, 0.34],
+        }
     }
 }
 
 impl Default for WheelSpec {
     fn default() -> Self {
-        Self { max_torque_nm: 4.5e-3, max_momentum_nms: 57e-3, skewed_fourth: false }
+        Self {
+            max_torque_nm: 4.5e-3,
+            max_momentum_nms: 57e-3,
+            skewed_fourth: false,
+        }
     }
 }
 
@@ -466,31 +516,55 @@ impl Default for FswSpec {
 
 impl Default for DetumbleSpec {
     fn default() -> Self {
-        Self { wait_s: 30.0, gain_nms: None, saturation: DipoleSaturation::PerAxis }
+        Self {
+            wait_s: 30.0,
+            gain_nms: None,
+            saturation: DipoleSaturation::PerAxis,
+        }
     }
 }
 
 impl Default for TrackingSpec {
     fn default() -> Self {
-        Self { k1: 0.008, k2: 0.01, rate_term: RateTerm::Direct }
+        Self {
+            k1: 0.008,
+            k2: 0.01,
+            rate_term: RateTerm::Direct,
+        }
     }
 }
 
 impl Default for MissionSpec {
     fn default() -> Self {
-        Self { mode: MissionMode::Detumble, handover_rate_deg_s: 0.5, handover_dwell_s: 60.0 }
+        Self {
+            mode: MissionMode::Detumble,
+            handover_rate_deg_s: 0.5,
+            handover_dwell_s: 60.0,
+        }
     }
 }
 
 impl Default for SimulationSpec {
     fn default() -> Self {
-        Self { step_s: 0.1, duration_orbits: 1.0, duration_s: None, sample_s: 1.0, seed: 0, max_rate_deg_s: 1000.0 }
+        Self {
+            step_s: 0.1,
+            duration_orbits: 1.0,
+            duration_s: None,
+            sample_s: 1.0,
+            seed: 0,
+            max_rate_deg_s: 1000.0,
+        }
     }
 }
 
 impl Default for CriteriaSpec {
     fn default() -> Self {
-        Self { final_rate_deg_s: 0.5, tracking_settle_s: 600.0, max_pointing_error_deg: None, forbid_wheel_saturation: false }
+        Self {
+            final_rate_deg_s: 0.5,
+            tracking_settle_s: 600.0,
+            max_pointing_error_deg: None,
+            forbid_wheel_saturation: false,
+        }
     }
 }
 
@@ -508,7 +582,10 @@ pub fn from_value(v: Value) -> Result<Scenario, ScenarioError> {
 pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
     let v: Value = serde_json::from_str(text).map_err(|e| {
         let (path, message) = json_syntax_error(text, &e);
-        ScenarioError::Parse { path: path.unwrap_or_else(|| "(file)".into()), message }
+        ScenarioError::Parse {
+            path: path.unwrap_or_else(|| "(file)".into()),
+            message,
+        }
     })?;
     from_value(v)
 }
@@ -517,7 +594,10 @@ pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
 /// level) and "not valid JSON at line L column C (near `...`): what; hint".
 pub fn json_syntax_error(text: &str, e: &serde_json::Error) -> (Option<String>, String) {
     let full = e.to_string();
-    let what = full.rsplit_once(" at line ").map(|(m, _)| m.to_string()).unwrap_or(full);
+    let what = full
+        .rsplit_once(" at line ")
+        .map(|(m, _)| m.to_string())
+        .unwrap_or(full);
     let (line, col) = (e.line(), e.column());
     // serde_json counts columns in bytes from 1; the error is at the byte before `col`.
     let offset = byte_offset(text, line, col.saturating_sub(1));
@@ -528,17 +608,33 @@ pub fn json_syntax_error(text: &str, e: &serde_json::Error) -> (Option<String>, 
     while start > 0 && (tb[start - 1].is_ascii_alphanumeric() || b"+-.".contains(&tb[start - 1])) {
         start -= 1;
     }
-    let near: String = text.get(start..).unwrap_or("").chars().take(16).take_while(|c| *c != '\n').collect();
+    let near: String = text
+        .get(start..)
+        .unwrap_or("")
+        .chars()
+        .take(16)
+        .take_while(|c| *c != '\n')
+        .collect();
     let near_t = near.trim_start();
-    let hint = if ["NaN", "nan", "Infinity", "-Infinity", "inf", "-inf", "+inf"].iter().any(|p| near_t.starts_with(p)) {
+    let hint = if ["NaN", "nan", "Infinity", "-Infinity", "inf", "-inf", "+inf"]
+        .iter()
+        .any(|p| near_t.starts_with(p))
+    {
         "; JSON has no NaN or infinity: write a finite number"
     } else if what.contains("number out of range") {
         "; the number is beyond the range of a 64-bit float (a finite number is expected)"
     } else {
         ""
     };
-    let near_txt = if near_t.is_empty() { String::new() } else { format!(" (near `{near_t}`)") };
-    (path, format!("not valid JSON at line {line} column {col}{near_txt}: {what}{hint}"))
+    let near_txt = if near_t.is_empty() {
+        String::new()
+    } else {
+        format!(" (near `{near_t}`)")
+    };
+    (
+        path,
+        format!("not valid JSON at line {line} column {col}{near_txt}: {what}{hint}"),
+    )
 }
 
 /// Byte offset of a 1-based line and column (as serde_json reports them).
@@ -561,8 +657,13 @@ fn byte_offset(text: &str, line: usize, col: usize) -> usize {
 /// the text before it (None at the top level). Malformed text just ends the scan.
 fn json_path_at(text: &str, offset: usize) -> Option<String> {
     enum Frame {
-        Obj { key: Option<String>, after_colon: bool },
-        Arr { index: usize },
+        Obj {
+            key: Option<String>,
+            after_colon: bool,
+        },
+        Arr {
+            index: usize,
+        },
     }
     let mut stack: Vec<Frame> = Vec::new();
     let b = text.as_bytes();
@@ -570,7 +671,10 @@ fn json_path_at(text: &str, offset: usize) -> Option<String> {
     let mut i = 0;
     while i < end {
         match b[i] {
-            b'{' => stack.push(Frame::Obj { key: None, after_colon: false }),
+            b'{' => stack.push(Frame::Obj {
+                key: None,
+                after_colon: false,
+            }),
             b'[' => stack.push(Frame::Arr { index: 0 }),
             b'}' | b']' => {
                 stack.pop();
@@ -594,8 +698,13 @@ fn json_path_at(text: &str, offset: usize) -> Option<String> {
                     j += if b[j] == b'\\' { 2 } else { 1 };
                 }
                 let s = text.get(i + 1..j.min(b.len())).unwrap_or("");
-                let s = serde_json::from_str::<String>(&format!("\"{s}\"")).unwrap_or_else(|_| s.to_string());
-                if let Some(Frame::Obj { key, after_colon: false }) = stack.last_mut() {
+                let s = serde_json::from_str::<String>(&format!("\"{s}\""))
+                    .unwrap_or_else(|_| s.to_string());
+                if let Some(Frame::Obj {
+                    key,
+                    after_colon: false,
+                }) = stack.last_mut()
+                {
                     *key = Some(s);
                 }
                 i = j;
@@ -625,7 +734,11 @@ fn json_path_at(text: &str, offset: usize) -> Option<String> {
 }
 
 fn display_path(p: &str) -> String {
-    if p.is_empty() || p == "." { "(root)".into() } else { p.to_string() }
+    if p.is_empty() || p == "." {
+        "(root)".into()
+    } else {
+        p.to_string()
+    }
 }
 
 /// Unknown keys, with a suggestion from the known keys at that level. Objects in the
@@ -633,11 +746,18 @@ fn display_path(p: &str) -> String {
 fn check_keys(v: &Value, reference: &Value, path: &str) -> Result<(), ScenarioError> {
     if let (Value::Object(m), Value::Object(r)) = (v, reference) {
         for (k, sub) in m {
-            let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
             match r.get(k) {
                 Some(rsub) => check_keys(sub, rsub, &p)?,
                 None => {
-                    return Err(ScenarioError::UnknownField { path: p, suggestion: closest(k, r.keys()) });
+                    return Err(ScenarioError::UnknownField {
+                        path: p,
+                        suggestion: closest(k, r.keys()),
+                    });
                 }
             }
         }
@@ -663,7 +783,8 @@ pub fn apply_overrides(v: &mut Value, sets: &[String]) -> Result<(), ScenarioErr
             message: "expected key=value, e.g. initial.rate_deg_s=20".into(),
         })?;
         let key = key.trim();
-        let value: Value = serde_json::from_str(raw.trim()).unwrap_or_else(|_| Value::String(raw.trim().to_string()));
+        let value: Value = serde_json::from_str(raw.trim())
+            .unwrap_or_else(|_| Value::String(raw.trim().to_string()));
         let parts: Vec<&str> = key.split('.').collect();
         let mut cur = &mut *v;
         let mut rcur = &reference;
@@ -685,7 +806,9 @@ pub fn apply_overrides(v: &mut Value, sets: &[String]) -> Result<(), ScenarioErr
                 obj.insert(part.to_string(), value.clone());
                 break;
             }
-            cur = obj.entry(part.to_string()).or_insert_with(|| Value::Object(Default::default()));
+            cur = obj
+                .entry(part.to_string())
+                .or_insert_with(|| Value::Object(Default::default()));
         }
     }
     Ok(())
@@ -694,21 +817,37 @@ pub fn apply_overrides(v: &mut Value, sets: &[String]) -> Result<(), ScenarioErr
 /// A number as written in messages: exponent form when very large or small (1e-300,
 /// not three hundred zeros).
 fn num(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
+    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 fn finite(path: &str, x: f64) -> Result<f64, ScenarioError> {
-    if x.is_finite() { Ok(x) } else { Err(invalid(path, x, "a finite number")) }
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(invalid(path, x, "a finite number"))
+    }
 }
 
 fn positive(path: &str, x: f64) -> Result<f64, ScenarioError> {
     finite(path, x)?;
-    if x > 0.0 { Ok(x) } else { Err(invalid(path, num(x), "a positive number")) }
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(invalid(path, num(x), "a positive number"))
+    }
 }
 
 fn non_negative(path: &str, x: f64) -> Result<f64, ScenarioError> {
     finite(path, x)?;
-    if x >= 0.0 { Ok(x) } else { Err(invalid(path, num(x), "a number >= 0")) }
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(invalid(path, num(x), "a number >= 0"))
+    }
 }
 
 fn finite_arr(path: &str, a: &[f64]) -> Result<(), ScenarioError> {
@@ -719,7 +858,13 @@ fn finite_arr(path: &str, a: &[f64]) -> Result<(), ScenarioError> {
 }
 
 fn fmt_arr(a: &[f64]) -> String {
-    format!("[{}]", a.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", "))
+    format!(
+        "[{}]",
+        a.iter()
+            .map(|x| format!("{x}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
 }
 
 /// Checks that `period` is a whole multiple of `step` (to 1e-9 relative) and returns it
@@ -727,7 +872,11 @@ fn fmt_arr(a: &[f64]) -> String {
 pub fn period_in_steps(path: &str, period: f64, step: f64) -> Result<u64, ScenarioError> {
     let n = (period / step).round();
     if n < 1.0 || ((n * step - period) / period).abs() > 1e-9 {
-        return Err(invalid(path, period, &format!("a whole multiple of simulation.step_s = {step} s")));
+        return Err(invalid(
+            path,
+            period,
+            &format!("a whole multiple of simulation.step_s = {step} s"),
+        ));
     }
     Ok(n as u64)
 }
@@ -735,13 +884,22 @@ pub fn period_in_steps(path: &str, period: f64, step: f64) -> Result<u64, Scenar
 impl Scenario {
     /// Physical and numerical validity of every field.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        crate::env::time::Epoch::parse_iso8601(&self.epoch_utc)
-            .map_err(|e| invalid("epoch_utc", format!("\"{}\"", self.epoch_utc), &format!("an ISO 8601 UTC date ({e})")))?;
+        crate::env::time::Epoch::parse_iso8601(&self.epoch_utc).map_err(|e| {
+            invalid(
+                "epoch_utc",
+                format!("\"{}\"", self.epoch_utc),
+                &format!("an ISO 8601 UTC date ({e})"),
+            )
+        })?;
         let o = &self.orbit;
         positive("orbit.semi_major_axis_m", o.semi_major_axis_m)?;
         finite("orbit.eccentricity", o.eccentricity)?;
         if !(0.0..1.0).contains(&o.eccentricity) {
-            return Err(invalid("orbit.eccentricity", o.eccentricity, "0 <= e < 1 (an elliptical orbit)"));
+            return Err(invalid(
+                "orbit.eccentricity",
+                o.eccentricity,
+                "0 <= e < 1 (an elliptical orbit)",
+            ));
         }
         let perigee = o.semi_major_axis_m * (1.0 - o.eccentricity);
         if perigee <= crate::constants::R_EARTH {
@@ -763,7 +921,11 @@ impl Scenario {
         if let Some(h) = self.environment.interpolation_step_s {
             positive("environment.interpolation_step_s", h)?;
             if h > 600.0 {
-                return Err(invalid("environment.interpolation_step_s", h, "at most 600 s (or null for exact evaluation)"));
+                return Err(invalid(
+                    "environment.interpolation_step_s",
+                    h,
+                    "at most 600 s (or null for exact evaluation)",
+                ));
             }
         }
 
@@ -775,7 +937,11 @@ impl Scenario {
         let m = nalgebra::Matrix3::from_fn(|i, j| s.inertia_kg_m2[i][j]);
         let asym = (m - m.transpose()).abs().max();
         if asym > 1e-12 * m.abs().max() {
-            return Err(invalid("spacecraft.inertia_kg_m2", format!("{:?}", s.inertia_kg_m2), "a symmetric matrix"));
+            return Err(invalid(
+                "spacecraft.inertia_kg_m2",
+                format!("{:?}", s.inertia_kg_m2),
+                "a symmetric matrix",
+            ));
         }
         let eig = m.symmetric_eigenvalues();
         let mut sorted = [eig[0], eig[1], eig[2]];
@@ -785,7 +951,10 @@ impl Scenario {
             return Err(invalid(
                 "spacecraft.inertia_kg_m2",
                 format!("{:?}", s.inertia_kg_m2),
-                &format!("a positive definite matrix (principal moments {})", fmt_arr(&[i1, i2, i3])),
+                &format!(
+                    "a positive definite matrix (principal moments {})",
+                    fmt_arr(&[i1, i2, i3])
+                ),
             ));
         }
         let tol = 1e-12 * eig.max();
@@ -808,7 +977,10 @@ impl Scenario {
                 return Err(invalid(
                     &format!("spacecraft.com_offset_m[{i}]"),
                     s.com_offset_m[i],
-                    &format!("a centre of mass inside the body (|offset| < {} m)", 0.5 * s.dimensions_m[i]),
+                    &format!(
+                        "a centre of mass inside the body (|offset| < {} m)",
+                        0.5 * s.dimensions_m[i]
+                    ),
                 ));
             }
         }
@@ -819,7 +991,10 @@ impl Scenario {
                 "one of \"+x\", \"-x\", \"+y\", \"-y\", \"+z\", \"-z\"",
             ));
         }
-        for (p, opt) in [("spacecraft.body_optical", &s.body_optical), ("spacecraft.panel_optical", &s.panel_optical)] {
+        for (p, opt) in [
+            ("spacecraft.body_optical", &s.body_optical),
+            ("spacecraft.panel_optical", &s.panel_optical),
+        ] {
             non_negative(&format!("{p}.specular"), opt.specular)?;
             non_negative(&format!("{p}.diffuse"), opt.diffuse)?;
             if opt.specular + opt.diffuse > 1.0 {
@@ -837,18 +1012,30 @@ impl Scenario {
         non_negative("initial.rate_deg_s", ini.rate_deg_s)?;
         finite_arr("initial.axis", &ini.axis)?;
         if ini.rate_deg_s > 0.0 && nalgebra::Vector3::from(ini.axis).norm() == 0.0 {
-            return Err(invalid("initial.axis", fmt_arr(&ini.axis), "a non-zero vector"));
+            return Err(invalid(
+                "initial.axis",
+                fmt_arr(&ini.axis),
+                "a non-zero vector",
+            ));
         }
         finite_arr("initial.q_BN", &ini.q_bn)?;
         if nalgebra::Vector4::from(ini.q_bn).norm() < 1e-6 {
-            return Err(invalid("initial.q_BN", fmt_arr(&ini.q_bn), "a non-zero quaternion [q1, q2, q3, q4] (scalar last)"));
+            return Err(invalid(
+                "initial.q_BN",
+                fmt_arr(&ini.q_bn),
+                "a non-zero quaternion [q1, q2, q3, q4] (scalar last)",
+            ));
         }
         finite_arr("initial.wheel_momentum_Nms", &ini.wheel_momentum_nms)?;
 
         let sim = &self.simulation;
         positive("simulation.step_s", sim.step_s)?;
         if sim.step_s > 10.0 {
-            return Err(invalid("simulation.step_s", sim.step_s, "a step of at most 10 s"));
+            return Err(invalid(
+                "simulation.step_s",
+                sim.step_s,
+                "a step of at most 10 s",
+            ));
         }
         if let Some(h) = self.environment.interpolation_step_s {
             if h < sim.step_s {
@@ -868,7 +1055,11 @@ impl Scenario {
         }
         let steps = self.step_count();
         if steps > 100_000_000 {
-            return Err(invalid("simulation.duration_orbits", sim.duration_orbits, "a run of at most 1e8 steps"));
+            return Err(invalid(
+                "simulation.duration_orbits",
+                sim.duration_orbits,
+                "a run of at most 1e8 steps",
+            ));
         }
         if let Some(h) = self.environment.interpolation_step_s {
             let duration = steps as f64 * sim.step_s;
@@ -882,7 +1073,11 @@ impl Scenario {
                 ));
             }
         }
-        period_in_steps("simulation.sample_s", positive("simulation.sample_s", sim.sample_s)?, sim.step_s)?;
+        period_in_steps(
+            "simulation.sample_s",
+            positive("simulation.sample_s", sim.sample_s)?,
+            sim.step_s,
+        )?;
         positive("simulation.max_rate_deg_s", sim.max_rate_deg_s)?;
 
         let sn = &self.sensors;
@@ -894,36 +1089,76 @@ impl Scenario {
             ("fsw.rate_hz", self.fsw.rate_hz),
         ] {
             period_in_steps(p, 1.0 / positive(p, rate)?, sim.step_s).map_err(|_| {
-                invalid(p, rate, &format!("a rate whose period is a whole multiple of simulation.step_s = {} s", sim.step_s))
+                invalid(
+                    p,
+                    rate,
+                    &format!(
+                        "a rate whose period is a whole multiple of simulation.step_s = {} s",
+                        sim.step_s
+                    ),
+                )
             })?;
         }
-        non_negative("sensors.gyro.noise_density_rad_s_rtHz", sn.gyro.noise_density)?;
+        non_negative(
+            "sensors.gyro.noise_density_rad_s_rtHz",
+            sn.gyro.noise_density,
+        )?;
         non_negative("sensors.gyro.bias_walk_rad_s2_rtHz", sn.gyro.bias_walk)?;
-        finite_arr("sensors.gyro.initial_bias_rad_s", &sn.gyro.initial_bias_rad_s)?;
-        non_negative("sensors.magnetometer.noise_density_T_rtHz", sn.magnetometer.noise_density)?;
+        finite_arr(
+            "sensors.gyro.initial_bias_rad_s",
+            &sn.gyro.initial_bias_rad_s,
+        )?;
+        non_negative(
+            "sensors.magnetometer.noise_density_T_rtHz",
+            sn.magnetometer.noise_density,
+        )?;
         finite_arr("sensors.magnetometer.bias_T", &sn.magnetometer.bias)?;
-        for (p, vs) in [("sensors.sun_sensor", &sn.sun_sensor), ("sensors.horizon_sensor", &sn.horizon_sensor)] {
+        for (p, vs) in [
+            ("sensors.sun_sensor", &sn.sun_sensor),
+            ("sensors.horizon_sensor", &sn.horizon_sensor),
+        ] {
             non_negative(&format!("{p}.sigma_deg"), vs.sigma_deg)?;
             finite_arr(&format!("{p}.boresight"), &vs.boresight)?;
             if nalgebra::Vector3::from(vs.boresight).norm() == 0.0 {
-                return Err(invalid(&format!("{p}.boresight"), fmt_arr(&vs.boresight), "a non-zero vector"));
+                return Err(invalid(
+                    &format!("{p}.boresight"),
+                    fmt_arr(&vs.boresight),
+                    "a non-zero vector",
+                ));
             }
             if let Some(f) = vs.fov_half_angle_deg {
                 finite(&format!("{p}.fov_half_angle_deg"), f)?;
                 if !(f > 0.0 && f <= 180.0) {
-                    return Err(invalid(&format!("{p}.fov_half_angle_deg"), f, "a half-angle in (0, 180] deg or null"));
+                    return Err(invalid(
+                        &format!("{p}.fov_half_angle_deg"),
+                        f,
+                        "a half-angle in (0, 180] deg or null",
+                    ));
                 }
             }
         }
         for i in 0..3 {
-            positive(&format!("actuators.magnetorquer.max_dipole_Am2[{i}]"), self.actuators.magnetorquer.max_dipole_am2[i])?;
+            positive(
+                &format!("actuators.magnetorquer.max_dipole_Am2[{i}]"),
+                self.actuators.magnetorquer.max_dipole_am2[i],
+            )?;
         }
-        positive("actuators.wheels.max_torque_Nm", self.actuators.wheels.max_torque_nm)?;
-        positive("actuators.wheels.max_momentum_Nms", self.actuators.wheels.max_momentum_nms)?;
+        positive(
+            "actuators.wheels.max_torque_Nm",
+            self.actuators.wheels.max_torque_nm,
+        )?;
+        positive(
+            "actuators.wheels.max_momentum_Nms",
+            self.actuators.wheels.max_momentum_nms,
+        )?;
         non_negative("fsw.min_separation_deg", self.fsw.min_separation_deg)?;
         positive("fsw.reacquire_after_s", self.fsw.reacquire_after_s)?;
         if self.fsw.min_separation_deg >= 90.0 {
-            return Err(invalid("fsw.min_separation_deg", self.fsw.min_separation_deg, "an angle below 90 deg"));
+            return Err(invalid(
+                "fsw.min_separation_deg",
+                self.fsw.min_separation_deg,
+                "an angle below 90 deg",
+            ));
         }
         non_negative("control.detumble.wait_s", self.control.detumble.wait_s)?;
         if let Some(g) = self.control.detumble.gain_nms {
@@ -931,10 +1166,16 @@ impl Scenario {
         }
         non_negative("control.tracking.k1", self.control.tracking.k1)?;
         non_negative("control.tracking.k2", self.control.tracking.k2)?;
-        positive("mission.handover_rate_deg_s", self.mission.handover_rate_deg_s)?;
+        positive(
+            "mission.handover_rate_deg_s",
+            self.mission.handover_rate_deg_s,
+        )?;
         non_negative("mission.handover_dwell_s", self.mission.handover_dwell_s)?;
         positive("criteria.final_rate_deg_s", self.criteria.final_rate_deg_s)?;
-        non_negative("criteria.tracking_settle_s", self.criteria.tracking_settle_s)?;
+        non_negative(
+            "criteria.tracking_settle_s",
+            self.criteria.tracking_settle_s,
+        )?;
         if let Some(p) = self.criteria.max_pointing_error_deg {
             positive("criteria.max_pointing_error_deg", p)?;
         }
@@ -943,16 +1184,24 @@ impl Scenario {
 
     /// Orbital period of the scenario's orbit, s.
     pub fn orbit_period_s(&self) -> f64 {
-        std::f64::consts::TAU * (self.orbit.semi_major_axis_m.powi(3) / crate::constants::MU_EARTH).sqrt()
+        std::f64::consts::TAU
+            * (self.orbit.semi_major_axis_m.powi(3) / crate::constants::MU_EARTH).sqrt()
     }
 
     /// Number of integration steps: ceil(duration / dt) (58 013 for one reference orbit).
     pub fn step_count(&self) -> u64 {
-        let d = self.simulation.duration_s.unwrap_or(self.simulation.duration_orbits * self.orbit_period_s());
+        let d = self
+            .simulation
+            .duration_s
+            .unwrap_or(self.simulation.duration_orbits * self.orbit_period_s());
         let n = d / self.simulation.step_s;
         // Guard against round-off pushing an exact multiple up by one step.
         let r = n.round();
-        if (n - r).abs() < 1e-9 * n.max(1.0) { r as u64 } else { n.ceil() as u64 }
+        if (n - r).abs() < 1e-9 * n.max(1.0) {
+            r as u64
+        } else {
+            n.ceil() as u64
+        }
     }
 }
 
@@ -978,42 +1227,73 @@ mod tests {
     #[test]
     fn unknown_key_is_named_with_suggestion() {
         let e = from_json_str(r#"{"spacecraft": {"mass_kgg": 3}}"#).unwrap_err();
-        assert_eq!(e.to_string(), "spacecraft.mass_kgg: unknown field (did you mean `mass_kg`?)");
+        assert_eq!(
+            e.to_string(),
+            "spacecraft.mass_kgg: unknown field (did you mean `mass_kg`?)"
+        );
     }
 
     #[test]
     fn syntax_errors_name_the_path_and_the_text_there() {
-        let e = from_json_str("{\"a\": {\"b\": [1, 2, NaN]}}").unwrap_err().to_string();
+        let e = from_json_str("{\"a\": {\"b\": [1, 2, NaN]}}")
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "a.b[2]: not valid JSON at line 1 column 20 (near `NaN]}}`): expected value; JSON has no NaN or infinity: write a finite number"
         );
-        let e = from_json_str("{\"x.y\": 1,\n \"z\": 1e999}").unwrap_err().to_string();
-        assert!(e.starts_with("z: not valid JSON at line 2 column 11 (near `1e999}`): number out of range"), "{e}");
+        let e = from_json_str("{\"x.y\": 1,\n \"z\": 1e999}")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(
+                "z: not valid JSON at line 2 column 11 (near `1e999}`): number out of range"
+            ),
+            "{e}"
+        );
         // Multi-byte text before the error, and keys with dots or escapes.
-        let e = from_json_str("{\"éé\": {\"a.b\": [tru]}}").unwrap_err().to_string();
+        let e = from_json_str("{\"éé\": {\"a.b\": [tru]}}")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("éé.\"a.b\"[0]: not valid JSON"), "{e}");
         let e = from_json_str("").unwrap_err().to_string();
-        assert!(e.starts_with("(file): not valid JSON at line 1 column 0"), "{e}");
+        assert!(
+            e.starts_with("(file): not valid JSON at line 1 column 0"),
+            "{e}"
+        );
     }
 
     #[test]
     fn wrong_type_names_path() {
         let e = from_json_str(r#"{"orbit": {"eccentricity": "big"}}"#).unwrap_err();
-        assert!(e.to_string().starts_with("orbit.eccentricity: invalid type"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("orbit.eccentricity: invalid type"),
+            "{e}"
+        );
     }
 
     #[test]
     fn overrides_set_nested_fields_and_reject_unknown() {
         let mut v = serde_json::to_value(Scenario::default()).unwrap();
-        apply_overrides(&mut v, &["initial.rate_deg_s=20".into(), "mission.mode=track".into(), "initial.axis=[1,0,0]".into()])
-            .unwrap();
+        apply_overrides(
+            &mut v,
+            &[
+                "initial.rate_deg_s=20".into(),
+                "mission.mode=track".into(),
+                "initial.axis=[1,0,0]".into(),
+            ],
+        )
+        .unwrap();
         let s = from_value(v.clone()).unwrap();
         assert_eq!(s.initial.rate_deg_s, 20.0);
         assert_eq!(s.mission.mode, MissionMode::Track);
         assert_eq!(s.initial.axis, [1.0, 0.0, 0.0]);
         let e = apply_overrides(&mut v, &["initial.rate_deg=3".into()]).unwrap_err();
-        assert_eq!(e.to_string(), "initial.rate_deg: unknown field (did you mean `rate_deg_s`?)");
+        assert_eq!(
+            e.to_string(),
+            "initial.rate_deg: unknown field (did you mean `rate_deg_s`?)"
+        );
         apply_overrides(&mut v, &["control.detumble.gain_Nms=2e-4".into()]).unwrap();
         assert_eq!(from_value(v).unwrap().control.detumble.gain_nms, Some(2e-4));
     }
@@ -1026,14 +1306,22 @@ mod tests {
 
     #[test]
     fn physical_validation_messages() {
-        assert_eq!(err_of(|s| s.simulation.step_s = 0.0), "simulation.step_s = 0: expected a positive number");
+        assert_eq!(
+            err_of(|s| s.simulation.step_s = 0.0),
+            "simulation.step_s = 0: expected a positive number"
+        );
         assert!(err_of(|s| s.spacecraft.inertia_kg_m2[2][2] = -0.01).contains("positive definite"));
         assert!(err_of(|s| s.spacecraft.inertia_kg_m2[0][0] = 0.2).contains("triangle inequality"));
         assert!(err_of(|s| s.spacecraft.inertia_kg_m2[0][1] = 0.001).contains("symmetric"));
         assert!(err_of(|s| s.spacecraft.com_offset_m[0] = 0.06).contains("inside the body"));
-        assert_eq!(err_of(|s| s.spacecraft.mass_kg = f64::NAN), "spacecraft.mass_kg = NaN: expected a finite number");
+        assert_eq!(
+            err_of(|s| s.spacecraft.mass_kg = f64::NAN),
+            "spacecraft.mass_kg = NaN: expected a finite number"
+        );
         assert!(err_of(|s| s.sensors.sun_sensor.rate_hz = 3.0).contains("whole multiple"));
-        assert!(err_of(|s| s.epoch_utc = "2025-13-01".into()).starts_with("epoch_utc = \"2025-13-01\""));
+        assert!(
+            err_of(|s| s.epoch_utc = "2025-13-01".into()).starts_with("epoch_utc = \"2025-13-01\"")
+        );
         assert!(err_of(|s| s.orbit.eccentricity = 1.2).contains("elliptical"));
     }
 }

@@ -18,22 +18,25 @@
 //! the step stay run by run.
 
 use crate::dynamics::gyrostat::State;
-use crate::dynamics::lanes::{lane_struct, Lane, Lanes, Real, V3};
-use crate::dynamics::step::{self, Batch, Body, Isa, StepInput, StepOutput, LANES};
+use crate::dynamics::lanes::{Lane, Lanes, Real, V3, lane_struct};
+use crate::dynamics::step::{self, Batch, Body, Isa, LANES, StepInput, StepOutput};
 use crate::dynamics::torques;
 use crate::env::{BatchEnvironment, EnvError, EnvSample, Environment, Sample};
-use crate::frames::{angle_between, attitude_error_angle, attitude_error_from_parts, attitude_error_parts, attitude_matrix, quat_identity, quat_propagate, Propagator, Quat};
+use crate::frames::{
+    Propagator, Quat, angle_between, attitude_error_angle, attitude_error_from_parts,
+    attitude_error_parts, attitude_matrix, quat_identity, quat_propagate,
+};
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
-    default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target, sun_tracking_torque,
-    wheel_command, DipoleSaturation, RateTerm, TrackingGains,
+    DipoleSaturation, RateTerm, TrackingGains, default_detumble_gain, detumble_dipole,
+    geomagnetic_inclination, sun_target, sun_tracking_torque, wheel_command,
 };
-use crate::fsw::determination::{determine, Method, Observation};
+use crate::fsw::determination::{Method, Observation, determine};
 use crate::fsw::modes::{Mode, ModeLogic};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
-use crate::sim::record::{RunOutcome, StatsAcc, Status, Trajectory, NCOLS};
-use crate::sim::scenario::{period_in_steps, Acquisition, Scenario, ScenarioError, WithoutSun};
-use crate::spacecraft::{face_index, Optical, Spacecraft};
+use crate::sim::record::{NCOLS, RunOutcome, StatsAcc, Status, Trajectory};
+use crate::sim::scenario::{Acquisition, Scenario, ScenarioError, WithoutSun, period_in_steps};
+use crate::spacecraft::{Optical, Spacecraft, face_index};
 use nalgebra::{Matrix3, Vector3, Vector4};
 
 /// Errors building a simulator from a scenario.
@@ -121,7 +124,12 @@ struct Held {
 
 impl Held {
     fn new(body: Vector3<f64>, reference: Vector3<f64>, t: f64) -> Self {
-        Self { body, reference, rot: Matrix3::identity(), rot_t: t }
+        Self {
+            body,
+            reference,
+            rot: Matrix3::identity(),
+            rot_t: t,
+        }
     }
 
     /// Carries the sample to time `t` at the measured body rate `w`; `cycle` is the
@@ -190,7 +198,10 @@ impl Simulator {
     /// Validates the scenario and builds every model.
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
         scenario.validate()?;
-        let env = Environment::from_scenario(scenario, scenario.step_count() as f64 * scenario.simulation.step_s)?;
+        let env = Environment::from_scenario(
+            scenario,
+            scenario.step_count() as f64 * scenario.simulation.step_s,
+        )?;
         Self::with_env(scenario, env)
     }
 
@@ -198,7 +209,10 @@ impl Simulator {
     /// the environments' interpolation nodes built several runs at a time
     /// ([`Environment::from_scenarios`]). A campaign builds its batches so.
     pub fn new_batch(scenarios: &[&Scenario]) -> Vec<Result<Self, SimError>> {
-        let valid: Vec<Result<(), SimError>> = scenarios.iter().map(|s| s.validate().map_err(SimError::from)).collect();
+        let valid: Vec<Result<(), SimError>> = scenarios
+            .iter()
+            .map(|s| s.validate().map_err(SimError::from))
+            .collect();
         let spans: Vec<(&Scenario, f64)> = scenarios
             .iter()
             .zip(&valid)
@@ -228,8 +242,14 @@ impl Simulator {
             Matrix3::from_fn(|i, j| sc.inertia_kg_m2[i][j]),
             Vector3::from(sc.com_offset_m),
             Vector3::from(sc.dimensions_m),
-            Optical { rho_s: sc.body_optical.specular, rho_d: sc.body_optical.diffuse },
-            Optical { rho_s: sc.panel_optical.specular, rho_d: sc.panel_optical.diffuse },
+            Optical {
+                rho_s: sc.body_optical.specular,
+                rho_d: sc.body_optical.diffuse,
+            },
+            Optical {
+                rho_s: sc.panel_optical.specular,
+                rho_d: sc.panel_optical.diffuse,
+            },
             face_index(&sc.solar_panel_face).expect("validated"),
             sc.drag_coefficient,
             Vector3::from(sc.residual_dipole_am2),
@@ -237,17 +257,34 @@ impl Simulator {
         let sn = &s.sensors;
         let schedule = Schedule {
             gyro: period_in_steps("sensors.gyro.rate_hz", 1.0 / sn.gyro.rate_hz, dt)?,
-            magnetometer: period_in_steps("sensors.magnetometer.rate_hz", 1.0 / sn.magnetometer.rate_hz, dt)?,
-            sun_sensor: period_in_steps("sensors.sun_sensor.rate_hz", 1.0 / sn.sun_sensor.rate_hz, dt)?,
-            horizon: period_in_steps("sensors.horizon_sensor.rate_hz", 1.0 / sn.horizon_sensor.rate_hz, dt)?,
+            magnetometer: period_in_steps(
+                "sensors.magnetometer.rate_hz",
+                1.0 / sn.magnetometer.rate_hz,
+                dt,
+            )?,
+            sun_sensor: period_in_steps(
+                "sensors.sun_sensor.rate_hz",
+                1.0 / sn.sun_sensor.rate_hz,
+                dt,
+            )?,
+            horizon: period_in_steps(
+                "sensors.horizon_sensor.rate_hz",
+                1.0 / sn.horizon_sensor.rate_hz,
+                dt,
+            )?,
             fsw: period_in_steps("fsw.rate_hz", 1.0 / s.fsw.rate_hz, dt)?,
             sample: period_in_steps("simulation.sample_s", s.simulation.sample_s, dt)?,
         };
         let detumble_gain = match s.control.detumble.gain_nms {
             Some(k) => k,
             None => {
-                let xi = geomagnetic_inclination(&env.orbit.normal(), &env.dipole_axis_n_at_epoch());
-                default_detumble_gain(env.orbit.mean_motion(), xi, spacecraft.min_principal_inertia())
+                let xi =
+                    geomagnetic_inclination(&env.orbit.normal(), &env.dipole_axis_n_at_epoch());
+                default_detumble_gain(
+                    env.orbit.mean_motion(),
+                    xi,
+                    spacecraft.min_principal_inertia(),
+                )
             }
         };
         let control_start_step = (s.control.detumble.wait_s / dt - 1e-9).ceil().max(0.0) as u64;
@@ -255,7 +292,9 @@ impl Simulator {
             scenario: s.clone(),
             env,
             spacecraft,
-            magnetorquers: Magnetorquers { max_dipole_am2: Vector3::from(s.actuators.magnetorquer.max_dipole_am2) },
+            magnetorquers: Magnetorquers {
+                max_dipole_am2: Vector3::from(s.actuators.magnetorquer.max_dipole_am2),
+            },
             wheels: ReactionWheels::new(
                 s.actuators.wheels.skewed_fourth,
                 s.actuators.wheels.max_torque_nm,
@@ -281,12 +320,20 @@ impl Simulator {
     pub fn initial_state(&self) -> State {
         let ini = &self.scenario.initial;
         let axis = Vector3::from(ini.axis);
-        let w = if ini.rate_deg_s > 0.0 { axis.normalize() * ini.rate_deg_s.to_radians() } else { Vector3::zeros() };
+        let w = if ini.rate_deg_s > 0.0 {
+            axis.normalize() * ini.rate_deg_s.to_radians()
+        } else {
+            Vector3::zeros()
+        };
         let mut h = Vector4::from(ini.wheel_momentum_nms);
         for i in self.wheels.count..4 {
             h[i] = 0.0;
         }
-        State { q: Vector4::from(ini.q_bn).normalize(), w, h }
+        State {
+            q: Vector4::from(ini.q_bn).normalize(),
+            w,
+            h,
+        }
     }
 
     /// Number of rows a full time history holds.
@@ -305,7 +352,12 @@ impl Simulator {
     /// What the integration step needs of the run's body: mass properties, wheel axes
     /// and faces.
     pub fn body(&self) -> Body<f64> {
-        Body::new(&self.spacecraft.inertia, &self.spacecraft.inertia_inv, &self.wheels.axes, &self.spacecraft.faces)
+        Body::new(
+            &self.spacecraft.inertia,
+            &self.spacecraft.inertia_inv,
+            &self.wheels.axes,
+            &self.spacecraft.faces,
+        )
     }
 
     /// Runs the scenario to its end (or divergence). With `traj`, rows are appended to it.
@@ -336,7 +388,9 @@ impl Simulator {
         let switches = self.switches();
         while let Some(t) = run.next_time() {
             let env = self.env.sample_k(t);
-            let Some(part) = run.begin_step(&EnvSample::from(&env)) else { break };
+            let Some(part) = run.begin_step(&EnvSample::from(&env)) else {
+                break;
+            };
             let input = part.with(held_env(&env, &switches));
             let out = step::rk4(&body, &input, part.idle());
             run.end_step(&out);
@@ -348,7 +402,14 @@ impl Simulator {
     /// before the runs set theirs).
     fn initial_part(&self) -> RunPart {
         let x = self.initial_state();
-        RunPart { q: x.q.into(), w: (&x.w).into(), h: x.h.into(), h_dot: [0.0; 4], dt: self.dt, dipole: V3::zero() }
+        RunPart {
+            q: x.q.into(),
+            w: (&x.w).into(),
+            h: x.h.into(),
+            h_dot: [0.0; 4],
+            dt: self.dt,
+            dipole: V3::zero(),
+        }
     }
 
     /// Which disturbance torques the run models, as the step's factors take them.
@@ -372,7 +433,12 @@ struct Switches<T> {
     srp: T,
     drag_coefficient: T,
 }
-lane_struct!(Switches { gg, drag, srp, drag_coefficient });
+lane_struct!(Switches {
+    gg,
+    drag,
+    srp,
+    drag_coefficient
+});
 
 /// What the dynamics holds over a step of the environment: the attitude-independent
 /// factors of the torques, formed once; each RK4 stage rotates the directions into its
@@ -399,7 +465,11 @@ fn held_env<T: Real>(env: &Sample<T>, on: &Switches<T>) -> HeldEnv<T> {
         r_n: env.r_n,
         v_hat_n: V3::select_all(moving, env.v_rel_n.div(v_rel), V3::zero()),
         sun_n: env.sun_dir_sc_n,
-        gg_k: T::select(on.gg.is_nonzero(), torques::gravity_gradient_factor(env.r_n.norm()), zero),
+        gg_k: T::select(
+            on.gg.is_nonzero(),
+            torques::gravity_gradient_factor(env.r_n.norm()),
+            zero,
+        ),
         drag_q: T::select(
             T::and(on.drag.is_nonzero(), moving),
             T::splat(0.5) * env.rho * on.drag_coefficient * v_rel * v_rel,
@@ -422,13 +492,25 @@ fn batch_env(
     input: &mut StepInput<Batch>,
 ) {
     #[inline(always)]
-    fn both(shared: &BatchEnvironment<LANES>, t_s: f64, on: &Switches<Batch>, env: &mut Sample<Batch>, input: &mut StepInput<Batch>) {
+    fn both(
+        shared: &BatchEnvironment<LANES>,
+        t_s: f64,
+        on: &Switches<Batch>,
+        env: &mut Sample<Batch>,
+        input: &mut StepInput<Batch>,
+    ) {
         *env = shared.sample(t_s);
         held_env(env, on).store(input);
     }
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn both_avx2(shared: &BatchEnvironment<LANES>, t_s: f64, on: &Switches<Batch>, env: &mut Sample<Batch>, input: &mut StepInput<Batch>) {
+    fn both_avx2(
+        shared: &BatchEnvironment<LANES>,
+        t_s: f64,
+        on: &Switches<Batch>,
+        env: &mut Sample<Batch>,
+        input: &mut StepInput<Batch>,
+    ) {
         both(shared, t_s, on, env, input)
     }
     match isa {
@@ -442,8 +524,15 @@ fn batch_env(
 impl<T: Copy> HeldEnv<T> {
     #[inline(always)]
     fn store(&self, s: &mut StepInput<T>) {
-        (s.b_n, s.r_n, s.v_hat_n, s.sun_n, s.gg_k, s.drag_q, s.p_srp) =
-            (self.b_n, self.r_n, self.v_hat_n, self.sun_n, self.gg_k, self.drag_q, self.p_srp);
+        (s.b_n, s.r_n, s.v_hat_n, s.sun_n, s.gg_k, s.drag_q, s.p_srp) = (
+            self.b_n,
+            self.r_n,
+            self.v_hat_n,
+            self.sun_n,
+            self.gg_k,
+            self.drag_q,
+            self.p_srp,
+        );
     }
 }
 
@@ -540,7 +629,13 @@ fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
 
 #[inline(always)]
 fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
-    let mut runs: Vec<Run> = group.iter().map(|s| Run { defer_knowledge: true, ..Run::new(s, None) }).collect();
+    let mut runs: Vec<Run> = group
+        .iter()
+        .map(|s| Run {
+            defer_knowledge: true,
+            ..Run::new(s, None)
+        })
+        .collect();
     // Lanes without a run (a short last group) repeat the first run and are ignored; a
     // lane whose run has ended keeps its last input.
     let mut body = Body::<Batch>::broadcast(&group[0].body());
@@ -552,17 +647,27 @@ fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
     // Runs that step at the same times on the same environment nodes sample their
     // environments together, lane by lane; others sample theirs one by one.
     let envs: Vec<&Environment> = group.iter().map(|s| &s.env).collect();
-    let shared = if group.iter().all(|s| s.dt == group[0].dt) { BatchEnvironment::<LANES>::new(&envs) } else { None };
+    let shared = if group.iter().all(|s| s.dt == group[0].dt) {
+        BatchEnvironment::<LANES>::new(&envs)
+    } else {
+        None
+    };
     // The first step's input fills every lane until the runs set theirs.
     let first = group[0].env.sample_k(0.0);
     let mut env = Sample::<Batch>::broadcast(&first);
-    let mut input = StepInput::<Batch>::broadcast(&group[0].initial_part().with(held_env(&first, &group[0].switches())));
+    let mut input = StepInput::<Batch>::broadcast(
+        &group[0]
+            .initial_part()
+            .with(held_env(&first, &group[0].switches())),
+    );
     let mut active = [false; LANES];
     active[..group.len()].fill(true);
     loop {
         let times: [Option<f64>; LANES] =
             std::array::from_fn(|i| if active[i] { runs[i].next_time() } else { None });
-        let Some(t0) = times.iter().flatten().next().copied() else { break };
+        let Some(t0) = times.iter().flatten().next().copied() else {
+            break;
+        };
         match &shared {
             Some(b) => {
                 debug_assert!(times.iter().flatten().all(|t| *t == t0));
@@ -720,7 +825,11 @@ impl<'a> Run<'a> {
             nadir: None,
             last_sun_fix: None,
             q_est: None,
-            modes: ModeLogic::new(s.mission.mode, s.mission.handover_rate_deg_s.to_radians(), s.mission.handover_dwell_s),
+            modes: ModeLogic::new(
+                s.mission.mode,
+                s.mission.handover_rate_deg_s.to_radians(),
+                s.mission.handover_dwell_s,
+            ),
             m_cmd: Vector3::zeros(),
             hdot_cmd: Vector4::zeros(),
             mtq_saturated: false,
@@ -793,10 +902,16 @@ impl<'a> Run<'a> {
         }
         if self.horizon_due.tick() {
             let nadir_n = -env.r_n.normalize();
-            fsw.nadir = self.horizon.sample(&(a * nadir_n), true).map(|v| Held::new(v, nadir_n, t));
+            fsw.nadir = self
+                .horizon
+                .sample(&(a * nadir_n), true)
+                .map(|v| Held::new(v, nadir_n, t));
         }
         if self.sun_due.tick() {
-            fsw.sun = self.sun_sensor.sample(&sun_b, !env.eclipse).map(|v| Held::new(v, env.sun_dir_sc_n, t));
+            fsw.sun = self
+                .sun_sensor
+                .sample(&sun_b, !env.eclipse)
+                .map(|v| Held::new(v, env.sun_dir_sc_n, t));
             fsw.sun_fresh = fsw.sun.is_some();
         }
 
@@ -823,13 +938,31 @@ impl<'a> Run<'a> {
 
         // Truth-side diagnostics (the pointing angle only where it is used).
         let rate = self.rate;
-        let in_window = fsw.modes.tracking_since.is_some_and(|t0| t >= t0 + self.settle);
+        let in_window = fsw
+            .modes
+            .tracking_since
+            .is_some_and(|t0| t >= t0 + self.settle);
         let sample_now = self.sample_due.tick();
         let recording = self.traj.is_some() && (sample_now || k == sim.steps);
-        let pointing = if in_window || recording { angle_between(&Vector3::x(), &sun_b).to_degrees() } else { f64::NAN };
+        let pointing = if in_window || recording {
+            angle_between(&Vector3::x(), &sun_b).to_degrees()
+        } else {
+            f64::NAN
+        };
         if recording {
             if let Some(tr) = self.traj.as_deref_mut() {
-                sim.record(tr, &x, env, fsw, &b_b, &sun_b, &m_app, &wheel.h_dot, pointing, det_err);
+                sim.record(
+                    tr,
+                    &x,
+                    env,
+                    fsw,
+                    &b_b,
+                    &sun_b,
+                    &m_app,
+                    &wheel.h_dot,
+                    pointing,
+                    det_err,
+                );
             }
         }
         if k == sim.steps {
@@ -862,8 +995,19 @@ impl<'a> Run<'a> {
         }
 
         // Residual and commanded dipoles act on the same field: one cross product.
-        let dipole = if sim.scenario.disturbances.residual_dipole { m_app + sim.spacecraft.residual_dipole_am2 } else { m_app };
-        Some(RunPart { q: x.q.into(), w: (&x.w).into(), h: x.h.into(), h_dot: wheel.h_dot.into(), dt, dipole: (&dipole).into() })
+        let dipole = if sim.scenario.disturbances.residual_dipole {
+            m_app + sim.spacecraft.residual_dipole_am2
+        } else {
+            m_app
+        };
+        Some(RunPart {
+            q: x.q.into(),
+            w: (&x.w).into(),
+            h: x.h.into(),
+            h_dot: wheel.h_dot.into(),
+            dt,
+            dipole: (&dipole).into(),
+        })
     }
 
     /// The knowledge error of a deferred cycle ([`Run::defer_knowledge`]) given its angle
@@ -886,7 +1030,11 @@ impl<'a> Run<'a> {
     fn end_step(&mut self, out: &StepOutput<f64>) {
         let sim = self.sim;
         let t = self.k as f64 * sim.dt;
-        let next = State { q: out.q.into(), w: out.w.into(), h: out.h.into() };
+        let next = State {
+            q: out.q.into(),
+            w: out.w.into(),
+            h: out.h.into(),
+        };
         let q_norm = out.q_norm;
         // A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too);
         // the step forms the sum and |w| (in lanes for a batch).
@@ -896,7 +1044,10 @@ impl<'a> Run<'a> {
             self.reason = format!("non-finite state at t = {:.1} s", t + sim.dt);
         } else if (q_norm - 1.0).abs() > 1e-6 {
             self.status = Status::Diverged;
-            self.reason = format!("quaternion norm drifted to {q_norm:.9} in one step at t = {:.1} s", t + sim.dt);
+            self.reason = format!(
+                "quaternion norm drifted to {q_norm:.9} in one step at t = {:.1} s",
+                t + sim.dt
+            );
         } else if out.w_norm > self.max_rate {
             self.status = Status::Diverged;
             self.reason = format!(
@@ -934,7 +1085,9 @@ impl<'a> Run<'a> {
         let pt = sum.pointing.finish();
         let de = sum.det.finish();
         let mut passed = status == Status::Ok && final_rate < thr;
-        if self.fsw.modes.tracking_since.is_some() || s.mission.mode != crate::sim::scenario::MissionMode::Detumble {
+        if self.fsw.modes.tracking_since.is_some()
+            || s.mission.mode != crate::sim::scenario::MissionMode::Detumble
+        {
             if let Some(maxp) = s.criteria.max_pointing_error_deg {
                 passed &= pt.count > 0 && pt.max <= maxp;
             }
@@ -967,7 +1120,6 @@ impl<'a> Run<'a> {
 }
 
 impl Simulator {
-
     /// One flight-software cycle at step `k`. Out of line and compiled for the baseline
     /// target even in a group compiled for AVX2 (`run_group`): inlined there, or compiled
     /// for AVX2 on its own, it ran 4-5 % slower over a campaign though it took 3.5 % fewer
@@ -987,7 +1139,11 @@ impl Simulator {
     ) {
         // 1. Propagate the estimate and carry the held vectors over the last interval at
         //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
-        let w_mid = if k > 0 { 0.5 * (fsw.w_prev + fsw.w_meas) } else { fsw.w_meas };
+        let w_mid = if k > 0 {
+            0.5 * (fsw.w_prev + fsw.w_meas)
+        } else {
+            fsw.w_meas
+        };
         let over_cycle = Propagator::new(&w_mid, fsw_dt);
         if k > 0 {
             if let Some(q) = fsw.q_est {
@@ -1010,16 +1166,18 @@ impl Simulator {
                 if separation_sin(&sun_b, &nb) >= self.min_separation_sin {
                     let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
                     let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
-                    let result = if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
-                        let b_sigma = (self.scenario.sensors.magnetometer.noise_density
-                            * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
-                        .max(1e-9)
-                            / env.b_n.norm();
-                        let obs_mag = Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
-                        determine(self.method, &[obs_sun, obs_nadir, obs_mag])
-                    } else {
-                        determine(self.method, &[obs_sun, obs_nadir])
-                    };
+                    let result =
+                        if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
+                            let b_sigma = (self.scenario.sensors.magnetometer.noise_density
+                                * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
+                            .max(1e-9)
+                                / env.b_n.norm();
+                            let obs_mag =
+                                Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
+                            determine(self.method, &[obs_sun, obs_nadir, obs_mag])
+                        } else {
+                            determine(self.method, &[obs_sun, obs_nadir])
+                        };
                     if let Ok(q) = result {
                         fsw.q_est = Some(q);
                         fsw.last_sun_fix = Some(t);
@@ -1036,15 +1194,23 @@ impl Simulator {
         // Lost: the onboard ephemeris says the Sun is up (no eclipse) but no Sun fix has
         // been made for fsw.reacquire_after_s, e.g. because an estimate that drifted in the
         // eclipse pointed the Sun sensor away: acquire again.
-        let lost = fsw.last_sun_fix.is_some_and(|t0| !env.eclipse && t - t0 > self.scenario.fsw.reacquire_after_s);
+        let lost = fsw
+            .last_sun_fix
+            .is_some_and(|t0| !env.eclipse && t - t0 > self.scenario.fsw.reacquire_after_s);
         let acquiring = (fsw.last_sun_fix.is_none() || lost)
             && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
-        let sunless = fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
+        let sunless =
+            fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
         if acquiring || sunless {
             if let Some(nadir) = fsw.nadir {
                 let nb = nadir.body_now();
                 if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin {
-                    if let Ok(q) = crate::fsw::determination::triad(&fsw.b_meas, &nb, &env.b_n, &nadir.reference) {
+                    if let Ok(q) = crate::fsw::determination::triad(
+                        &fsw.b_meas,
+                        &nb,
+                        &env.b_n,
+                        &nadir.reference,
+                    ) {
                         fsw.q_est = Some(q);
                     }
                 }
@@ -1081,7 +1247,14 @@ impl Simulator {
                 let u = match fsw.q_est {
                     Some(q) => {
                         let (a_d, w_d) = self.target(t, env);
-                        sun_tracking_torque(&self.tracking, inertia, &attitude_matrix(&q), &a_d, &w, &w_d)
+                        sun_tracking_torque(
+                            &self.tracking,
+                            inertia,
+                            &attitude_matrix(&q),
+                            &a_d,
+                            &w,
+                            &w_d,
+                        )
                     }
                     // No attitude yet: damp the rate until the first fix.
                     None => {
@@ -1115,10 +1288,22 @@ impl Simulator {
         let dist = &self.scenario.disturbances;
         let sc = &self.spacecraft;
         let on = |b: bool, v: Vector3<f64>| if b { v } else { Vector3::zeros() };
-        let gg = on(dist.gravity_gradient, torques::gravity_gradient(&(a * env.r_n), &sc.inertia));
-        let dr = on(dist.drag, torques::drag(&sc.faces, &(a * env.v_rel_n), env.rho, sc.drag_coefficient));
-        let sr = on(dist.solar_radiation, torques::solar_radiation(&sc.faces, sun_b, env.p_srp));
-        let rs = on(dist.residual_dipole, torques::magnetic(&sc.residual_dipole_am2, b_b));
+        let gg = on(
+            dist.gravity_gradient,
+            torques::gravity_gradient(&(a * env.r_n), &sc.inertia),
+        );
+        let dr = on(
+            dist.drag,
+            torques::drag(&sc.faces, &(a * env.v_rel_n), env.rho, sc.drag_coefficient),
+        );
+        let sr = on(
+            dist.solar_radiation,
+            torques::solar_radiation(&sc.faces, sun_b, env.p_srp),
+        );
+        let rs = on(
+            dist.residual_dipole,
+            torques::magnetic(&sc.residual_dipole_am2, b_b),
+        );
         let mt = torques::magnetic(m_app, b_b);
         let ax = &self.wheels.axes;
         let rw = -(ax * h_dot) - x.w.cross(&(ax * x.h));
@@ -1187,10 +1372,22 @@ mod tests {
             let on = |b: bool| if b { 1.0 } else { 0.0 };
             let (gg, drag, srp) = (n % 2 == 0, n % 3 != 0, n % 5 != 0);
             let cd = rng.random_range(1.5..2.5);
-            let h = held_env(&env, &Switches { gg: on(gg), drag: on(drag), srp: on(srp), drag_coefficient: cd });
+            let h = held_env(
+                &env,
+                &Switches {
+                    gg: on(gg),
+                    drag: on(drag),
+                    srp: on(srp),
+                    drag_coefficient: cd,
+                },
+            );
             let e = EnvSample::from(&env);
             let v_rel = e.v_rel_n.norm();
-            let v_hat = if v_rel > 0.0 { e.v_rel_n / v_rel } else { Vector3::zeros() };
+            let v_hat = if v_rel > 0.0 {
+                e.v_rel_n / v_rel
+            } else {
+                Vector3::zeros()
+            };
             let want = [
                 // 3 mu / r^5 as the scalar step formed it before the factor went over Real.
                 if gg {
@@ -1199,13 +1396,24 @@ mod tests {
                 } else {
                     0.0
                 },
-                if drag && v_rel > 0.0 { 0.5 * e.rho * cd * v_rel * v_rel } else { 0.0 },
+                if drag && v_rel > 0.0 {
+                    0.5 * e.rho * cd * v_rel * v_rel
+                } else {
+                    0.0
+                },
                 if srp { e.p_srp } else { 0.0 },
                 v_hat.x,
                 v_hat.y,
                 v_hat.z,
             ];
-            let got = [h.gg_k, h.drag_q, h.p_srp, h.v_hat_n.x, h.v_hat_n.y, h.v_hat_n.z];
+            let got = [
+                h.gg_k,
+                h.drag_q,
+                h.p_srp,
+                h.v_hat_n.x,
+                h.v_hat_n.y,
+                h.v_hat_n.z,
+            ];
             assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "case {n}");
         }
     }

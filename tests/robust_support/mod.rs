@@ -13,7 +13,9 @@ pub const BIN: &str = env!("CARGO_BIN_EXE_adcs-mc");
 
 /// A fresh scratch directory for `test` (removed first).
 pub fn scratch(test: &str) -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("robust").join(test);
+    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("robust")
+        .join(test);
     let _ = std::fs::remove_dir_all(&p);
     std::fs::create_dir_all(&p).unwrap();
     p
@@ -66,7 +68,10 @@ impl Guard {
     pub fn wait(&mut self) -> (Option<i32>, String) {
         let c = self.0.take().unwrap();
         let o = c.wait_with_output().unwrap();
-        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
     }
 
     /// The stderr of a child that exited on its own (for failure messages).
@@ -109,7 +114,8 @@ pub fn wait_until(child: &mut Guard, limit: Duration, what: &str, mut cond: impl
 /// ranges `[start, end]`; each must start on a chunk boundary).
 pub fn listed_chunks(out: &Path, chunk_size: u64) -> Vec<u64> {
     let v: serde_json::Value = match std::fs::read_to_string(out.join("chunks/finished.json")) {
-        Ok(t) => serde_json::from_str(&t).unwrap_or_else(|e| panic!("finished.json under its final name is not JSON: {e}")),
+        Ok(t) => serde_json::from_str(&t)
+            .unwrap_or_else(|e| panic!("finished.json under its final name is not JSON: {e}")),
         Err(_) => return Vec::new(),
     };
     v["chunks"]
@@ -118,7 +124,11 @@ pub fn listed_chunks(out: &Path, chunk_size: u64) -> Vec<u64> {
         .iter()
         .map(|x| {
             let start = x[0].as_u64().expect("a run range [start, end]");
-            assert_eq!(start % chunk_size, 0, "chunk {x} does not start on a chunk boundary");
+            assert_eq!(
+                start % chunk_size,
+                0,
+                "chunk {x} does not start on a chunk boundary"
+            );
             start / chunk_size
         })
         .collect()
@@ -126,7 +136,11 @@ pub fn listed_chunks(out: &Path, chunk_size: u64) -> Vec<u64> {
 
 /// File name of the 0-based chunk `ch` of an unsharded run in chunks of `chunk_size`.
 pub fn chunk_file(ch: u64, chunk_size: u64, total_runs: u64) -> String {
-    format!("chunk-{:09}-{:09}.parquet", ch * chunk_size, ((ch + 1) * chunk_size).min(total_runs) - 1)
+    format!(
+        "chunk-{:09}-{:09}.parquet",
+        ch * chunk_size,
+        ((ch + 1) * chunk_size).min(total_runs) - 1
+    )
 }
 
 pub fn manifest(out: &Path) -> serde_json::Value {
@@ -141,22 +155,37 @@ pub fn check_invariants(out: &Path, chunk_size: u64, total_runs: u64) -> Vec<u64
     let m = manifest(out);
     assert_eq!(m["chunk_size"], chunk_size);
     let listed = listed_chunks(out, chunk_size);
-    for e in std::fs::read_dir(out.join("chunks")).into_iter().flatten().flatten() {
+    for e in std::fs::read_dir(out.join("chunks"))
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
         let name = e.file_name().to_string_lossy().into_owned();
         if name.starts_with("chunk-") {
-            read_frame(&e.path()).unwrap_or_else(|err| panic!("{name} is under its final name but unreadable: {err}"));
+            read_frame(&e.path()).unwrap_or_else(|err| {
+                panic!("{name} is under its final name but unreadable: {err}")
+            });
         }
     }
     for ch in &listed {
-        let p = out.join("chunks").join(chunk_file(*ch, chunk_size, total_runs));
+        let p = out
+            .join("chunks")
+            .join(chunk_file(*ch, chunk_size, total_runs));
         let df = read_frame(&p).unwrap_or_else(|e| panic!("listed chunk {ch}: {e}"));
-        let ids: Vec<u64> = df.column("run_id").unwrap().u64().unwrap().into_no_null_iter().collect();
+        let ids: Vec<u64> = df
+            .column("run_id")
+            .unwrap()
+            .u64()
+            .unwrap()
+            .into_no_null_iter()
+            .collect();
         let want: Vec<u64> = (ch * chunk_size..((ch + 1) * chunk_size).min(total_runs)).collect();
         assert_eq!(ids, want, "chunk {ch} holds other runs");
     }
     for f in ["runs.parquet", "summary.parquet"] {
         if out.join(f).exists() {
-            read_frame(&out.join(f)).unwrap_or_else(|e| panic!("{f} is under its final name but unreadable: {e}"));
+            read_frame(&out.join(f))
+                .unwrap_or_else(|e| panic!("{f} is under its final name but unreadable: {e}"));
         }
     }
     listed
@@ -174,7 +203,11 @@ pub fn same_table(a: &Path, b: &Path) {
 pub fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
     fn walk(d: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
-        let mut entries: Vec<_> = std::fs::read_dir(d).unwrap().flatten().map(|e| e.path()).collect();
+        let mut entries: Vec<_> = std::fs::read_dir(d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
         entries.sort();
         for p in entries {
             if p.is_dir() {
@@ -194,9 +227,16 @@ pub struct Rng(pub u64);
 
 impl Rng {
     pub fn from_env_or_time(var: &str) -> Rng {
-        let seed = std::env::var(var).ok().and_then(|s| s.parse().ok()).unwrap_or_else(|| {
-            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64 | 1
-        });
+        let seed = std::env::var(var)
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| {
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .unwrap()
+                    .as_nanos() as u64
+                    | 1
+            });
         eprintln!("{var}={seed} (set it to repeat these random kill moments)");
         Rng(seed.max(1))
     }
