@@ -6,14 +6,14 @@
 //! named by `ADCS_MC_BENCH_OUT` if set.
 
 use adcs_mc::dynamics::gyrostat::{Plant, State, rk4_step};
-use adcs_mc::dynamics::lanes::Lane;
-use adcs_mc::dynamics::step::{self, Batch, Body, Isa, LANES, StepInput, V3};
+use adcs_mc::dynamics::step::{self, Body, StepInput};
 use adcs_mc::dynamics::torques;
 use adcs_mc::env::Environment;
 use adcs_mc::env::igrf::{IgrfGeneration, model};
 use adcs_mc::frames::attitude_matrix;
 use adcs_mc::sim::scenario::Scenario;
 use adcs_mc::sim::simulator::{Simulator, run_batch_with};
+use adcs_mc::simd::{Batch, Isa, LANES, Lane, V3};
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 use std::hint::black_box;
 use std::time::Instant;

@@ -12,7 +12,7 @@
 //! (scalar first, Hamilton product) is never used so that no boundary can mix the two.
 //! Composition follows Shuster's product, `A(p (x) q) = A(p) A(q)`.
 
-use crate::dynamics::lanes::Real;
+use crate::simd::Real;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 /// Scalar-last quaternion `[q1, q2, q3, q4]`.
@@ -619,7 +619,7 @@ mod tests {
     /// fdlibm's own error (under one ulp) stay within that here.
     #[test]
     fn atan2_nonneg_is_fdlibm_atan_bit_for_bit_and_within_an_ulp_of_the_c_library() {
-        use crate::dynamics::lanes::Lanes;
+        use crate::simd::Lanes;
         let ulps = |a: f64, b: f64| (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs();
         let args = atan2_arguments();
         let mut off_by_one = 0usize;

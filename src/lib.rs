@@ -17,6 +17,7 @@ pub mod fsio;
 pub mod fsw;
 pub mod report;
 pub mod sim;
+pub mod simd;
 pub mod spacecraft;
 #[cfg(test)]
 mod testdata;

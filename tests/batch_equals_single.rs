@@ -7,9 +7,9 @@
 //! instruction set the CPU has. This is what keeps a campaign's results independent of
 //! how its runs were grouped onto threads.
 
-use adcs_mc::dynamics::step::{Isa, LANES};
 use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::{Simulator, run_batch, run_batch_with};
+use adcs_mc::simd::{Isa, LANES};
 
 /// Scenarios that differ in everything a lane can differ in: rates, axes, attitudes,
 /// seeds, noise, mission mode (idle and spinning wheels in one batch), torques on and

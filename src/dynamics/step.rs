@@ -23,8 +23,9 @@
 //! instance is bit for bit the textbook step (tested below), and each lane of a batch is
 //! bit for bit the `f64` instance.
 
-pub use crate::dynamics::lanes::V3;
-use crate::dynamics::lanes::{Lanes, Real, lane_struct};
+/// The SIMD types at the paths they had when they lived here.
+pub use crate::simd::{Batch, Isa, LANES, V3};
+use crate::simd::{Real, dispatch, lane_struct};
 use crate::spacecraft::Face;
 use nalgebra::{Matrix3, Matrix3x4};
 
@@ -440,69 +441,6 @@ pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<
     }
 }
 
-/// Runs per batch: 4 doubles fill an AVX2 register. 8 and 16 lanes were measured slower
-/// per run (`cargo bench --bench core`: the stage keeps more values live than there are
-/// registers).
-pub const LANES: usize = 4;
-pub type Batch = Lanes<LANES>;
-
-/// The instruction set a batch step is compiled for. Both give the same bits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Isa {
-    /// The build's own target (baseline x86-64: SSE2, two lanes a register).
-    Baseline,
-    /// AVX2, chosen at run time where the CPU has it. (AVX-512 was measured too: no faster
-    /// than AVX2 per step and 14 % slower over a whole campaign on the Xeon of
-    /// `reports/bench.md`, so it is not used.) Not constructible outside this crate, so
-    /// that the only way to it is [`Isa::available`] or [`Isa::detect`], which check the
-    /// CPU: the dispatch to AVX2 code is unsafe on a CPU without it.
-    #[cfg(target_arch = "x86_64")]
-    #[non_exhaustive]
-    Avx2,
-}
-
-impl Isa {
-    /// The widest this CPU has, or the one `ADCS_MC_ISA=baseline|avx2` names if the CPU
-    /// has it (benchmarks compare them; the results are the same).
-    /// Decided once per process.
-    pub fn detect() -> Isa {
-        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *ISA.get_or_init(|| {
-            let all = Isa::available();
-            let wanted = std::env::var("ADCS_MC_ISA").ok();
-            all.iter()
-                .copied()
-                .find(|i| wanted.as_deref() == Some(i.name()))
-                .unwrap_or(*all.last().expect("baseline"))
-        })
-    }
-
-    /// Every instruction set this CPU can run, narrowest first.
-    pub fn available() -> Vec<Isa> {
-        #[allow(unused_mut)]
-        let mut v = vec![Isa::Baseline];
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            v.push(Isa::Avx2);
-        }
-        v
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Isa::Baseline => "baseline",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => "avx2",
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn rk4_avx2(body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
-    rk4(body, s, idle)
-}
-
 /// One RK4 step of a batch, compiled for `isa` (which must be in [`Isa::available`]).
 pub fn rk4_batch(
     isa: Isa,
@@ -510,21 +448,20 @@ pub fn rk4_batch(
     s: &StepInput<Batch>,
     idle: bool,
 ) -> StepOutput<Batch> {
-    match isa {
-        Isa::Baseline => rk4(body, s, idle),
-        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { rk4_avx2(body, s, idle) },
-    }
+    dispatch!(isa, |_,
+                    body: &Body<Batch>,
+                    s: &StepInput<Batch>,
+                    idle: bool|
+     -> StepOutput<Batch> { rk4(body, s, idle) })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::dynamics::gyrostat::{Plant, State, rk4_step};
-    use crate::dynamics::lanes::Lane;
     use crate::dynamics::torques;
     use crate::frames::{attitude_matrix as a_of, mat_vec};
+    use crate::simd::Lane;
     use crate::spacecraft::{Optical, Spacecraft};
     use nalgebra::{Vector3, Vector4};
     use rand::{Rng, SeedableRng};

@@ -10,7 +10,7 @@
 //! - Magnetic: `T = m x b_B` for the residual dipole and the magnetorquers alike.
 
 use crate::constants::MU_EARTH;
-use crate::dynamics::lanes::Real;
+use crate::simd::Real;
 use crate::spacecraft::Face;
 use nalgebra::{Matrix3, Vector3};
 

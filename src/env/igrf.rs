@@ -38,9 +38,8 @@
 //! coefficients are linear in it between epochs. ppigrf instead interpolates in elapsed
 //! time between Jan-1 epochs, which differs by up to ~0.2 nT.
 
-use crate::dynamics::lanes::{Lanes, Real};
-use crate::dynamics::step::{Batch, Isa, LANES};
 use crate::env::geodesy;
+use crate::simd::{Batch, Isa, LANES, Lanes, Real, dispatch};
 use nalgebra::Vector3;
 use std::sync::OnceLock;
 
@@ -454,8 +453,10 @@ fn ecef_of(br: f64, bt: f64, bp: f64, [ct, st, cp, sp]: [f64; 4]) -> Vector3<f64
 /// [`Coefficients::synth_t`] over [`LANES`] positions (`inp`: r, cos θ, sin θ, cos φ,
 /// sin φ lane by lane), written into `out` (B_r, B_θ, B_φ), compiled for `isa`.
 fn synth_batch(isa: Isa, c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
-    #[inline(always)]
-    fn run(c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
+    dispatch!(isa, |_,
+                    c: &Coefficients,
+                    inp: &[[f64; LANES]; 5],
+                    out: &mut [Batch; 3]| {
         let (br, bt, bp) = c.synth_t(
             Lanes(inp[0]),
             Lanes(inp[1]),
@@ -464,18 +465,7 @@ fn synth_batch(isa: Isa, c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [B
             Lanes(inp[4]),
         );
         *out = [br, bt, bp];
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn run_avx2(c: &Coefficients, inp: &[[f64; LANES]; 5], out: &mut [Batch; 3]) {
-        run(c, inp, out)
-    }
-    match isa {
-        Isa::Baseline => run(c, inp, out),
-        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { run_avx2(c, inp, out) },
-    }
+    })
 }
 
 /// The centred tilted dipole field (T, ECEF): exactly the n = 1 part of the expansion,

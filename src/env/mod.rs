@@ -30,10 +30,9 @@ pub mod sun;
 pub mod time;
 
 use crate::constants::{OMEGA_EARTH, R_EARTH};
-use crate::dynamics::lanes::{Lane, Lanes, Real, V3, lane_struct};
-use crate::dynamics::step::{Isa, LANES};
 use crate::frames::r3;
 use crate::sim::scenario::{FieldModelKind, HeightModel, Scenario};
+use crate::simd::{Isa, LANES, Lane, Lanes, Real, V3, lane_struct};
 use igrf::{Coefficients, IgrfGeneration};
 use nalgebra::Vector3;
 use orbit::KeplerOrbit;

@@ -16,7 +16,7 @@
 //! `|r - (r . s_E) s_E| < R_E`, with `s_E` the unit Earth-to-Sun vector.
 
 use crate::constants::{AU, P_SUN_1AU, R_EARTH};
-use crate::dynamics::lanes::{Real, V3};
+use crate::simd::{Real, V3};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 

@@ -4,9 +4,10 @@
 //! At step k (t_k = k dt):
 //! 1. the environment is evaluated once at t_k and held through the RK4 stages;
 //! 2. each sensor whose period is due samples the true state at t_k;
-//! 3. when the flight-software period is due: the estimate is propagated with the gyro,
-//!    refreshed by the determination method when a fresh Sun sample and a nadir vector
-//!    are available, the mode logic and control law run, and commands are issued;
+//! 3. when the flight-software period is due, one flight-software cycle
+//!    ([`crate::fsw::cycle`]): the estimate is propagated with the gyro, refreshed by the
+//!    determination method when a fresh Sun sample and a nadir vector are available, the
+//!    mode logic and control law run, and commands are issued;
 //! 4. the actuators clamp the commands (the wheels again every step, so that the
 //!    momentum limit holds whatever the flight-software rate);
 //! 5. a row is recorded when the sample period is due;
@@ -18,24 +19,24 @@
 //! the step stay run by run.
 
 use crate::dynamics::gyrostat::State;
-use crate::dynamics::lanes::{Lane, Lanes, Real, V3, lane_struct};
-use crate::dynamics::step::{self, Batch, Body, Isa, LANES, StepInput, StepOutput};
+use crate::dynamics::step::{self, Body, StepInput, StepOutput};
 use crate::dynamics::torques;
 use crate::env::{BatchEnvironment, EnvError, EnvSample, Environment, Sample};
 use crate::frames::{
-    Propagator, Quat, angle_between, attitude_error_angle, attitude_error_from_parts,
-    attitude_error_parts, attitude_matrix, quat_identity, quat_propagate,
+    angle_between, attitude_error_angle, attitude_error_from_parts, attitude_error_parts,
+    attitude_matrix,
 };
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
-    DipoleSaturation, RateTerm, TrackingGains, default_detumble_gain, detumble_dipole,
-    geomagnetic_inclination, sun_target, sun_tracking_torque, wheel_command,
+    DipoleSaturation, TrackingGains, default_detumble_gain, geomagnetic_inclination,
 };
-use crate::fsw::determination::{Method, Observation, determine};
-use crate::fsw::modes::{Mode, ModeLogic};
+use crate::fsw::cycle::{Fsw, Held};
+use crate::fsw::determination::Method;
+use crate::fsw::modes::ModeLogic;
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
 use crate::sim::record::{NCOLS, RunOutcome, StatsAcc, Status, Trajectory};
-use crate::sim::scenario::{Acquisition, Scenario, ScenarioError, WithoutSun, period_in_steps};
+use crate::sim::scenario::{Scenario, ScenarioError, period_in_steps};
+use crate::simd::{Batch, Isa, LANES, Lane, Lanes, Real, V3, dispatch, lane_struct};
 use crate::spacecraft::{Optical, Spacecraft, face_index};
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -79,78 +80,6 @@ pub struct Simulator {
     pub method: Method,
     /// sin of the least Sun-nadir separation for a determination fix.
     pub min_separation_sin: f64,
-}
-
-/// Flight-software state carried between cycles.
-struct Fsw {
-    w_meas: Vector3<f64>,
-    /// Rate measurement of the previous cycle: with the current one it gives the mean rate
-    /// over the interval between cycles.
-    w_prev: Vector3<f64>,
-    b_meas: Vector3<f64>,
-    /// Last Sun sample (None when the last sample was blind).
-    sun: Option<Held>,
-    /// A Sun sample arrived since the last determination attempt.
-    sun_fresh: bool,
-    /// Last nadir sample.
-    nadir: Option<Held>,
-    /// Time of the last Sun-based fix (None before the first: acquisition).
-    last_sun_fix: Option<f64>,
-    q_est: Option<Quat>,
-    modes: ModeLogic,
-    m_cmd: Vector3<f64>,
-    hdot_cmd: Vector4<f64>,
-    mtq_saturated: bool,
-}
-
-/// sin of the angle between two vectors, |a x b| / (|a| |b|) (0 for a zero vector).
-fn separation_sin(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let d = a.norm() * b.norm();
-    if d > 0.0 { a.cross(b).norm() / d } else { 0.0 }
-}
-
-/// A unit-vector measurement the flight software holds between samples, carried into the
-/// current body frame with the gyro (the body turns while the sample ages).
-#[derive(Debug, Clone, Copy)]
-struct Held {
-    /// Measured direction in the body frame at the sample time.
-    body: Vector3<f64>,
-    /// The same direction in N from the onboard models at the sample time.
-    reference: Vector3<f64>,
-    /// Rotation from the body frame at the sample to the body frame at `rot_t`.
-    rot: Matrix3<f64>,
-    rot_t: f64,
-}
-
-impl Held {
-    fn new(body: Vector3<f64>, reference: Vector3<f64>, t: f64) -> Self {
-        Self {
-            body,
-            reference,
-            rot: Matrix3::identity(),
-            rot_t: t,
-        }
-    }
-
-    /// Carries the sample to time `t` at the measured body rate `w`; `cycle` is the
-    /// rotation over one whole flight-software period `(matrix, period)`, reused when the
-    /// sample was last carried exactly one period ago (the usual case).
-    fn carry(&mut self, w: &Vector3<f64>, t: f64, cycle: (&Matrix3<f64>, f64)) {
-        let dt = t - self.rot_t;
-        if dt > 0.0 {
-            let inc = if (dt - cycle.1).abs() < 1e-9 {
-                *cycle.0
-            } else {
-                attitude_matrix(&quat_propagate(&quat_identity(), w, dt))
-            };
-            self.rot = inc * self.rot;
-            self.rot_t = t;
-        }
-    }
-
-    fn body_now(&self) -> Vector3<f64> {
-        self.rot * self.body
-    }
 }
 
 /// Due every `period` steps from step 0: `tick()` at steps 0, 1, 2, ... is true exactly
@@ -341,14 +270,6 @@ impl Simulator {
         (self.steps / self.schedule.sample) as usize + 2
     }
 
-    /// Target attitude matrix and rate at `t` (seed algorithm 2) from the onboard models:
-    /// the spacecraft's position and velocity of the step's environment sample and the
-    /// Sun's position, velocity and acceleration ([`Environment::sun_motion`]).
-    fn target(&self, t: f64, env: &EnvSample) -> (Matrix3<f64>, Vector3<f64>) {
-        let (sun, sun_v, sun_a) = self.env.sun_motion(t);
-        sun_target(&(sun - env.r_n), &(sun_v - env.v_n), &sun_v, &sun_a)
-    }
-
     /// What the integration step needs of the run's body: mass properties, wheel axes
     /// and faces.
     pub fn body(&self) -> Body<f64> {
@@ -368,17 +289,11 @@ impl Simulator {
     /// [`Simulator::run`] compiled for `isa` (one of [`Isa::available`]), as a batch's
     /// group is (`run_group`): the same operations, so the same results, on each.
     pub fn run_with(&self, isa: Isa, traj: Option<&mut Trajectory>) -> RunOutcome {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        fn avx2(sim: &Simulator, traj: Option<&mut Trajectory>) -> RunOutcome {
-            sim.run_for(traj)
-        }
-        match isa {
-            Isa::Baseline => self.run_for(traj),
-            // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { avx2(self, traj) },
-        }
+        let sim = self;
+        dispatch!(isa, |_,
+                        sim: &Simulator,
+                        traj: Option<&mut Trajectory>|
+         -> RunOutcome { sim.run_for(traj) })
     }
 
     #[inline(always)]
@@ -491,34 +406,15 @@ fn batch_env(
     env: &mut Sample<Batch>,
     input: &mut StepInput<Batch>,
 ) {
-    #[inline(always)]
-    fn both(
-        shared: &BatchEnvironment<LANES>,
-        t_s: f64,
-        on: &Switches<Batch>,
-        env: &mut Sample<Batch>,
-        input: &mut StepInput<Batch>,
-    ) {
+    dispatch!(isa, |_,
+                    shared: &BatchEnvironment<LANES>,
+                    t_s: f64,
+                    on: &Switches<Batch>,
+                    env: &mut Sample<Batch>,
+                    input: &mut StepInput<Batch>| {
         *env = shared.sample(t_s);
         held_env(env, on).store(input);
-    }
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn both_avx2(
-        shared: &BatchEnvironment<LANES>,
-        t_s: f64,
-        on: &Switches<Batch>,
-        env: &mut Sample<Batch>,
-        input: &mut StepInput<Batch>,
-    ) {
-        both(shared, t_s, on, env, input)
-    }
-    match isa {
-        Isa::Baseline => both(shared, t_s, on, env, input),
-        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { both_avx2(shared, t_s, on, env, input) },
-    }
+    })
 }
 
 impl<T: Copy> HeldEnv<T> {
@@ -614,17 +510,9 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
 /// cycle stays out of line for the baseline target ([`Simulator::fsw_cycle`]). The same
 /// operations either way.
 fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn avx2(group: &[&Simulator]) -> Vec<RunOutcome> {
-        run_group_for(Isa::Avx2, group)
-    }
-    match isa {
-        Isa::Baseline => run_group_for(isa, group),
-        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { avx2(group) },
-    }
+    dispatch!(isa, |isa, group: &[&Simulator]| -> Vec<RunOutcome> {
+        run_group_for(isa, group)
+    })
 }
 
 #[inline(always)]
@@ -816,24 +704,11 @@ impl<'a> Run<'a> {
         let w_sun = 1.0 / sn.sun_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
         let w_nadir = 1.0 / sn.horizon_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
         let x0 = sim.initial_state();
-        let fsw = Fsw {
-            w_meas: Vector3::zeros(),
-            w_prev: Vector3::zeros(),
-            b_meas: Vector3::zeros(),
-            sun: None,
-            sun_fresh: false,
-            nadir: None,
-            last_sun_fix: None,
-            q_est: None,
-            modes: ModeLogic::new(
-                s.mission.mode,
-                s.mission.handover_rate_deg_s.to_radians(),
-                s.mission.handover_dwell_s,
-            ),
-            m_cmd: Vector3::zeros(),
-            hdot_cmd: Vector4::zeros(),
-            mtq_saturated: false,
-        };
+        let fsw = Fsw::new(ModeLogic::new(
+            s.mission.mode,
+            s.mission.handover_rate_deg_s.to_radians(),
+            s.mission.handover_dwell_s,
+        ));
         Run {
             sim,
             traj,
@@ -1120,156 +995,6 @@ impl<'a> Run<'a> {
 }
 
 impl Simulator {
-    /// One flight-software cycle at step `k`. Out of line and compiled for the baseline
-    /// target even in a group compiled for AVX2 (`run_group`): inlined there, or compiled
-    /// for AVX2 on its own, it ran 4-5 % slower over a campaign though it took 3.5 % fewer
-    /// instructions (docs/performance.md).
-    #[allow(clippy::too_many_arguments)]
-    #[inline(never)]
-    fn fsw_cycle(
-        &self,
-        fsw: &mut Fsw,
-        k: u64,
-        t: f64,
-        fsw_dt: f64,
-        env: &EnvSample,
-        x: &State,
-        w_sun: f64,
-        w_nadir: f64,
-    ) {
-        // 1. Propagate the estimate and carry the held vectors over the last interval at
-        //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
-        let w_mid = if k > 0 {
-            0.5 * (fsw.w_prev + fsw.w_meas)
-        } else {
-            fsw.w_meas
-        };
-        let over_cycle = Propagator::new(&w_mid, fsw_dt);
-        if k > 0 {
-            if let Some(q) = fsw.q_est {
-                fsw.q_est = Some(over_cycle.apply(&q));
-            }
-        }
-        let cycle = attitude_matrix(&over_cycle.rotation());
-        for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
-            held.carry(&w_mid, t, (&cycle, fsw_dt));
-        }
-        fsw.w_prev = fsw.w_meas;
-        // 2. Determination with a fresh Sun sample and the nadir, both carried to now.
-        if fsw.sun_fresh {
-            fsw.sun_fresh = false;
-            if let (Some(sun), Some(nadir)) = (fsw.sun, fsw.nadir) {
-                let (sun_b, nb) = (sun.body_now(), nadir.body_now());
-                // Near the subsolar point the Sun and nadir are nearly collinear and the
-                // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
-                // Then no fix is made and the estimate is propagated with the gyro.
-                if separation_sin(&sun_b, &nb) >= self.min_separation_sin {
-                    let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
-                    let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
-                    let result =
-                        if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
-                            let b_sigma = (self.scenario.sensors.magnetometer.noise_density
-                                * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
-                            .max(1e-9)
-                                / env.b_n.norm();
-                            let obs_mag =
-                                Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
-                            determine(self.method, &[obs_sun, obs_nadir, obs_mag])
-                        } else {
-                            determine(self.method, &[obs_sun, obs_nadir])
-                        };
-                    if let Ok(q) = result {
-                        fsw.q_est = Some(q);
-                        fsw.last_sun_fix = Some(t);
-                    }
-                }
-            }
-        }
-        // 3. Acquisition: until the first Sun fix, take coarse fixes from the magnetometer
-        //    against the onboard field model and the nadir vector, so that tracking can turn
-        //    the Sun into the Sun sensor's view; the same when the Sun has been lost.
-        // Optionally the same fixes replace pure gyro propagation whenever the Sun is out
-        // of view later on (fsw.without_sun), which bounds the drift of an unestimated
-        // gyro bias through eclipses.
-        // Lost: the onboard ephemeris says the Sun is up (no eclipse) but no Sun fix has
-        // been made for fsw.reacquire_after_s, e.g. because an estimate that drifted in the
-        // eclipse pointed the Sun sensor away: acquire again.
-        let lost = fsw
-            .last_sun_fix
-            .is_some_and(|t0| !env.eclipse && t - t0 > self.scenario.fsw.reacquire_after_s);
-        let acquiring = (fsw.last_sun_fix.is_none() || lost)
-            && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
-        let sunless =
-            fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
-        if acquiring || sunless {
-            if let Some(nadir) = fsw.nadir {
-                let nb = nadir.body_now();
-                if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin {
-                    if let Ok(q) = crate::fsw::determination::triad(
-                        &fsw.b_meas,
-                        &nb,
-                        &env.b_n,
-                        &nadir.reference,
-                    ) {
-                        fsw.q_est = Some(q);
-                    }
-                }
-            }
-        }
-        self.control(fsw, k, t, x, env);
-    }
-
-    /// Mode logic and control law of one flight-software cycle.
-    fn control(&self, fsw: &mut Fsw, k: u64, t: f64, x: &State, env: &EnvSample) {
-        let mode = fsw.modes.update(t, fsw.w_meas.norm());
-        fsw.mtq_saturated = false;
-        match mode {
-            Mode::Detumble => {
-                fsw.hdot_cmd = Vector4::zeros();
-                if k >= self.control_start_step {
-                    let (m, sat) = detumble_dipole(
-                        self.detumble_gain,
-                        &fsw.w_meas,
-                        &fsw.b_meas,
-                        &self.magnetorquers.max_dipole_am2,
-                        self.saturation,
-                    );
-                    fsw.m_cmd = m;
-                    fsw.mtq_saturated = sat;
-                } else {
-                    fsw.m_cmd = Vector3::zeros();
-                }
-            }
-            Mode::Track => {
-                fsw.m_cmd = Vector3::zeros();
-                let inertia = &self.spacecraft.inertia;
-                let w = fsw.w_meas;
-                let u = match fsw.q_est {
-                    Some(q) => {
-                        let (a_d, w_d) = self.target(t, env);
-                        sun_tracking_torque(
-                            &self.tracking,
-                            inertia,
-                            &attitude_matrix(&q),
-                            &a_d,
-                            &w,
-                            &w_d,
-                        )
-                    }
-                    // No attitude yet: damp the rate until the first fix.
-                    None => {
-                        let damp = match self.tracking.rate_term {
-                            RateTerm::Direct => w * self.tracking.k1,
-                            RateTerm::InertiaWeighted => inertia * w * self.tracking.k1,
-                        };
-                        -damp + w.cross(&(inertia * w))
-                    }
-                };
-                fsw.hdot_cmd = wheel_command(&self.wheels.pinv, &self.wheels.axes, &u, &w, &x.h);
-            }
-        }
-    }
-
     #[allow(clippy::too_many_arguments)]
     fn record(
         &self,

@@ -1,16 +1,6 @@
-//! Numbers for one run (`f64`) or for several runs side by side ([`Lanes`]), and the
-//! 3-vector [`V3`] over them, so that the integration step ([`crate::dynamics::step`]) and
-//! the environment's sampling ([`crate::env`]) are written once and serve a single run and
-//! a batch of runs in SIMD registers.
-//!
-//! Both do the same IEEE-754 operations in the same order on every lane: `+ - * /` and
-//! `sqrt` are correctly rounded in scalar and vector units alike, nothing is fused (Rust
-//! never contracts `a * b + c` into an FMA), and branches become per-lane selects of the
-//! same two values. A run's result therefore does not depend on whether it was stepped
-//! alone or in a batch, on which runs shared its batch, nor on the CPU's vector width
-//! (tested bit for bit in `step` and in `tests/batch_equals_single.rs`). The one freedom
-//! IEEE-754 leaves, the sign and payload of a NaN, does not reach a result: a non-finite
-//! state ends the run as diverged.
+//! The number types: [`Real`] (`f64` or [`Lanes`]), its per-lane masks, the [`Lane`]
+//! gather/scatter of structures generic over their number type, and the 3-vector [`V3`].
+//! The rule they keep (the same IEEE-754 operations on every lane) is in [`crate::simd`].
 
 use nalgebra::Vector3;
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -99,7 +89,7 @@ impl Real for f64 {
 
 /// `N` values, one per run, operated on lane by lane. The loops below compile to packed
 /// instructions (2 lanes a register with the baseline x86-64 target, 4 with AVX2 where
-/// [`crate::dynamics::step`] selects it at run time). Aligned to 32 bytes, one AVX2
+/// `crate::simd::dispatch!` selects it at run time). Aligned to 32 bytes, one AVX2
 /// register of four lanes (64 made every four-lane value twice its size).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(32))]
@@ -306,19 +296,19 @@ impl<T: Lane, const K: usize> Lane for [T; K] {
 /// Implements [`Lane`] for a struct generic over its number type, field by field.
 macro_rules! lane_struct {
     ($name:ident { $($field:ident),* $(,)? }) => {
-        impl<const N: usize> $crate::dynamics::lanes::Lane for $name<$crate::dynamics::lanes::Lanes<N>> {
+        impl<const N: usize> $crate::simd::lanes::Lane for $name<$crate::simd::lanes::Lanes<N>> {
             type One = $name<f64>;
             #[inline(always)]
             fn broadcast(v: &$name<f64>) -> Self {
-                $name { $( $field: $crate::dynamics::lanes::Lane::broadcast(&v.$field), )* }
+                $name { $( $field: $crate::simd::lanes::Lane::broadcast(&v.$field), )* }
             }
             #[inline(always)]
             fn set_lane(&mut self, i: usize, v: &$name<f64>) {
-                $( $crate::dynamics::lanes::Lane::set_lane(&mut self.$field, i, &v.$field); )*
+                $( $crate::simd::lanes::Lane::set_lane(&mut self.$field, i, &v.$field); )*
             }
             #[inline(always)]
             fn lane(&self, i: usize) -> $name<f64> {
-                $name { $( $field: $crate::dynamics::lanes::Lane::lane(&self.$field, i), )* }
+                $name { $( $field: $crate::simd::lanes::Lane::lane(&self.$field, i), )* }
             }
         }
     };

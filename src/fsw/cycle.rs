@@ -1,0 +1,282 @@
+//! The flight software's cycle: what runs every flight-software period of the simulation
+//! loop ([`crate::sim::simulator`], step 3), on what the sensors delivered since the last
+//! cycle and the onboard models, never on the true state (the wheel momenta it reads are
+//! the wheel tachometers').
+//!
+//! 1. the estimate and the held Sun and nadir samples are propagated with the mean gyro
+//!    rate over the interval;
+//! 2. a fresh Sun sample with a nadir sample far enough from it gives a determination fix
+//!    (TRIAD, q-method or ESOQ2, optionally with the magnetometer);
+//! 3. before the first Sun fix, or when the Sun has been lost, coarse fixes from the
+//!    magnetometer against the field model and the nadir vector (acquisition);
+//! 4. the mode logic and the control law issue the magnetorquer dipole and the wheel
+//!    torque command.
+//!
+//! [`Fsw`] is the state carried between cycles; the cycle reads the run's fixed models,
+//! gains and limits from its [`Simulator`] (built once from the scenario). The loop's
+//! schedule (which step is a cycle) stays with the loop.
+
+use crate::dynamics::gyrostat::State;
+use crate::env::EnvSample;
+use crate::frames::{Propagator, Quat, attitude_matrix, quat_identity, quat_propagate};
+use crate::fsw::control::{
+    RateTerm, detumble_dipole, sun_target, sun_tracking_torque, wheel_command,
+};
+use crate::fsw::determination::{Method, Observation, determine};
+use crate::fsw::modes::{Mode, ModeLogic};
+use crate::sim::scenario::{Acquisition, WithoutSun};
+use crate::sim::simulator::Simulator;
+use nalgebra::{Matrix3, Vector3, Vector4};
+
+/// Flight-software state carried between cycles.
+pub(crate) struct Fsw {
+    pub(crate) w_meas: Vector3<f64>,
+    /// Rate measurement of the previous cycle: with the current one it gives the mean rate
+    /// over the interval between cycles.
+    pub(crate) w_prev: Vector3<f64>,
+    pub(crate) b_meas: Vector3<f64>,
+    /// Last Sun sample (None when the last sample was blind).
+    pub(crate) sun: Option<Held>,
+    /// A Sun sample arrived since the last determination attempt.
+    pub(crate) sun_fresh: bool,
+    /// Last nadir sample.
+    pub(crate) nadir: Option<Held>,
+    /// Time of the last Sun-based fix (None before the first: acquisition).
+    pub(crate) last_sun_fix: Option<f64>,
+    pub(crate) q_est: Option<Quat>,
+    pub(crate) modes: ModeLogic,
+    pub(crate) m_cmd: Vector3<f64>,
+    pub(crate) hdot_cmd: Vector4<f64>,
+    pub(crate) mtq_saturated: bool,
+}
+
+impl Fsw {
+    /// The state before the first cycle: no measurement, no estimate, no command, the
+    /// mode logic in its starting mode.
+    pub(crate) fn new(modes: ModeLogic) -> Self {
+        Fsw {
+            w_meas: Vector3::zeros(),
+            w_prev: Vector3::zeros(),
+            b_meas: Vector3::zeros(),
+            sun: None,
+            sun_fresh: false,
+            nadir: None,
+            last_sun_fix: None,
+            q_est: None,
+            modes,
+            m_cmd: Vector3::zeros(),
+            hdot_cmd: Vector4::zeros(),
+            mtq_saturated: false,
+        }
+    }
+}
+
+/// sin of the angle between two vectors, |a x b| / (|a| |b|) (0 for a zero vector).
+fn separation_sin(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = a.norm() * b.norm();
+    if d > 0.0 { a.cross(b).norm() / d } else { 0.0 }
+}
+
+/// A unit-vector measurement the flight software holds between samples, carried into the
+/// current body frame with the gyro (the body turns while the sample ages).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Held {
+    /// Measured direction in the body frame at the sample time.
+    body: Vector3<f64>,
+    /// The same direction in N from the onboard models at the sample time.
+    reference: Vector3<f64>,
+    /// Rotation from the body frame at the sample to the body frame at `rot_t`.
+    rot: Matrix3<f64>,
+    rot_t: f64,
+}
+
+impl Held {
+    pub(crate) fn new(body: Vector3<f64>, reference: Vector3<f64>, t: f64) -> Self {
+        Self {
+            body,
+            reference,
+            rot: Matrix3::identity(),
+            rot_t: t,
+        }
+    }
+
+    /// Carries the sample to time `t` at the measured body rate `w`; `cycle` is the
+    /// rotation over one whole flight-software period `(matrix, period)`, reused when the
+    /// sample was last carried exactly one period ago (the usual case).
+    fn carry(&mut self, w: &Vector3<f64>, t: f64, cycle: (&Matrix3<f64>, f64)) {
+        let dt = t - self.rot_t;
+        if dt > 0.0 {
+            let inc = if (dt - cycle.1).abs() < 1e-9 {
+                *cycle.0
+            } else {
+                attitude_matrix(&quat_propagate(&quat_identity(), w, dt))
+            };
+            self.rot = inc * self.rot;
+            self.rot_t = t;
+        }
+    }
+
+    pub(crate) fn body_now(&self) -> Vector3<f64> {
+        self.rot * self.body
+    }
+}
+
+impl Simulator {
+    /// One flight-software cycle at step `k`. Out of line and compiled for the baseline
+    /// target even in a group compiled for AVX2 (`run_group`): inlined there, or compiled
+    /// for AVX2 on its own, it ran 4-5 % slower over a campaign though it took 3.5 % fewer
+    /// instructions (docs/performance.md).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    pub(crate) fn fsw_cycle(
+        &self,
+        fsw: &mut Fsw,
+        k: u64,
+        t: f64,
+        fsw_dt: f64,
+        env: &EnvSample,
+        x: &State,
+        w_sun: f64,
+        w_nadir: f64,
+    ) {
+        // 1. Propagate the estimate and carry the held vectors over the last interval at
+        //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
+        let w_mid = if k > 0 {
+            0.5 * (fsw.w_prev + fsw.w_meas)
+        } else {
+            fsw.w_meas
+        };
+        let over_cycle = Propagator::new(&w_mid, fsw_dt);
+        if k > 0 {
+            if let Some(q) = fsw.q_est {
+                fsw.q_est = Some(over_cycle.apply(&q));
+            }
+        }
+        let cycle = attitude_matrix(&over_cycle.rotation());
+        for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
+            held.carry(&w_mid, t, (&cycle, fsw_dt));
+        }
+        fsw.w_prev = fsw.w_meas;
+        // 2. Determination with a fresh Sun sample and the nadir, both carried to now.
+        if fsw.sun_fresh {
+            fsw.sun_fresh = false;
+            if let (Some(sun), Some(nadir)) = (fsw.sun, fsw.nadir) {
+                let (sun_b, nb) = (sun.body_now(), nadir.body_now());
+                // Near the subsolar point the Sun and nadir are nearly collinear and the
+                // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
+                // Then no fix is made and the estimate is propagated with the gyro.
+                if separation_sin(&sun_b, &nb) >= self.min_separation_sin {
+                    let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
+                    let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
+                    let result =
+                        if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
+                            let b_sigma = (self.scenario.sensors.magnetometer.noise_density
+                                * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
+                            .max(1e-9)
+                                / env.b_n.norm();
+                            let obs_mag =
+                                Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
+                            determine(self.method, &[obs_sun, obs_nadir, obs_mag])
+                        } else {
+                            determine(self.method, &[obs_sun, obs_nadir])
+                        };
+                    if let Ok(q) = result {
+                        fsw.q_est = Some(q);
+                        fsw.last_sun_fix = Some(t);
+                    }
+                }
+            }
+        }
+        // 3. Acquisition: until the first Sun fix, take coarse fixes from the magnetometer
+        //    against the onboard field model and the nadir vector, so that tracking can turn
+        //    the Sun into the Sun sensor's view; the same when the Sun has been lost.
+        // Optionally the same fixes replace pure gyro propagation whenever the Sun is out
+        // of view later on (fsw.without_sun), which bounds the drift of an unestimated
+        // gyro bias through eclipses.
+        // Lost: the onboard ephemeris says the Sun is up (no eclipse) but no Sun fix has
+        // been made for fsw.reacquire_after_s, e.g. because an estimate that drifted in the
+        // eclipse pointed the Sun sensor away: acquire again.
+        let lost = fsw
+            .last_sun_fix
+            .is_some_and(|t0| !env.eclipse && t - t0 > self.scenario.fsw.reacquire_after_s);
+        let acquiring = (fsw.last_sun_fix.is_none() || lost)
+            && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
+        let sunless =
+            fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
+        if acquiring || sunless {
+            if let Some(nadir) = fsw.nadir {
+                let nb = nadir.body_now();
+                if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin {
+                    if let Ok(q) = crate::fsw::determination::triad(
+                        &fsw.b_meas,
+                        &nb,
+                        &env.b_n,
+                        &nadir.reference,
+                    ) {
+                        fsw.q_est = Some(q);
+                    }
+                }
+            }
+        }
+        self.control(fsw, k, t, x, env);
+    }
+
+    /// Mode logic and control law of one flight-software cycle.
+    fn control(&self, fsw: &mut Fsw, k: u64, t: f64, x: &State, env: &EnvSample) {
+        let mode = fsw.modes.update(t, fsw.w_meas.norm());
+        fsw.mtq_saturated = false;
+        match mode {
+            Mode::Detumble => {
+                fsw.hdot_cmd = Vector4::zeros();
+                if k >= self.control_start_step {
+                    let (m, sat) = detumble_dipole(
+                        self.detumble_gain,
+                        &fsw.w_meas,
+                        &fsw.b_meas,
+                        &self.magnetorquers.max_dipole_am2,
+                        self.saturation,
+                    );
+                    fsw.m_cmd = m;
+                    fsw.mtq_saturated = sat;
+                } else {
+                    fsw.m_cmd = Vector3::zeros();
+                }
+            }
+            Mode::Track => {
+                fsw.m_cmd = Vector3::zeros();
+                let inertia = &self.spacecraft.inertia;
+                let w = fsw.w_meas;
+                let u = match fsw.q_est {
+                    Some(q) => {
+                        let (a_d, w_d) = self.target(t, env);
+                        sun_tracking_torque(
+                            &self.tracking,
+                            inertia,
+                            &attitude_matrix(&q),
+                            &a_d,
+                            &w,
+                            &w_d,
+                        )
+                    }
+                    // No attitude yet: damp the rate until the first fix.
+                    None => {
+                        let damp = match self.tracking.rate_term {
+                            RateTerm::Direct => w * self.tracking.k1,
+                            RateTerm::InertiaWeighted => inertia * w * self.tracking.k1,
+                        };
+                        -damp + w.cross(&(inertia * w))
+                    }
+                };
+                fsw.hdot_cmd = wheel_command(&self.wheels.pinv, &self.wheels.axes, &u, &w, &x.h);
+            }
+        }
+    }
+
+    /// Target attitude matrix and rate at `t` (seed algorithm 2) from the onboard models:
+    /// the spacecraft's position and velocity of the step's environment sample and the
+    /// Sun's position, velocity and acceleration ([`crate::env::Environment::sun_motion`]).
+    fn target(&self, t: f64, env: &EnvSample) -> (Matrix3<f64>, Vector3<f64>) {
+        let (sun, sun_v, sun_a) = self.env.sun_motion(t);
+        sun_target(&(sun - env.r_n), &(sun_v - env.v_n), &sun_v, &sun_a)
+    }
+}
