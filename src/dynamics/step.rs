@@ -17,11 +17,35 @@
 //! the unit flow) are formed once per step by the caller; a factor of zero switches its
 //! torque off exactly as the scalar formulas' guards do.
 //!
-//! Every expression repeats, operation for operation, the nalgebra forms of
-//! [`crate::dynamics::gyrostat::rk4_step`] and the torque functions (`(m_i0 v_0 + m_i1
-//! v_1) + m_i2 v_2` products, nalgebra's cross product and 4-vector norm): the `f64`
-//! instance is bit for bit the textbook step (tested below), and each lane of a batch is
-//! bit for bit the `f64` instance.
+//! # The mirror rule
+//!
+//! This file is the batched twin of the scalar reference: [`crate::dynamics::gyrostat`]
+//! (the RK4 step and the gyrostat right-hand side) and [`crate::dynamics::torques`] (the
+//! torque formulas). Every expression here repeats one there **operation for operation**:
+//! the same IEEE-754 operations on the same operands in the same order and association,
+//! as nalgebra forms them (`(m_i0 v_0 + m_i1 v_1) + m_i2 v_2` for a product with a
+//! vector, nalgebra's cross product, `(q0^2 + q2^2) + (q1^2 + q3^2)` for the 4-vector
+//! norm, sums folded from zero), the same constants formed the same way (`0.5 * dt`,
+//! `dt / 6`, `2/3 rho_d`), and every guard of the scalar code (`if c != 0.0`, the face on
+//! the side of a component's sign, a torque switched off) as a per-lane select between the
+//! same two values. The `f64` instance is then the textbook step bit for bit, and each lane
+//! of a batch is the `f64` instance bit for bit ([`crate::simd`]), so a campaign's results
+//! do not depend on how its runs were grouped into batches.
+//!
+//! Floating-point operations do not reassociate: a sum taken in another order, a factor
+//! pulled out of a sum, or a product fused by hand gives other last bits, and those grow
+//! into other trajectories over a run. So:
+//! - a change to the physics goes into the scalar reference first (the readable form,
+//!   next to its equations) and is mirrored here in the same commit;
+//! - a change made only here (a faster form) must keep every operation of the reference;
+//!   if it cannot, change the reference too, on purpose, and say so (the results change).
+//!
+//! Enforced by `tests/step_mirrors_reference.rs`: one step of this file (`f64`) against
+//! `gyrostat::rk4_step` with the `torques` functions, bit for bit, over random states,
+//! spacecraft, wheels and environments (proptest, every torque on and off, flows and Sun
+//! directions along an axis). The unit tests below repeat that over 4 000 seeded cases and
+//! check every lane of a batch against the `f64` step on each instruction set; whole runs,
+//! batched and alone: `tests/batch_equals_single.rs`.
 
 /// The SIMD types at the paths they had when they lived here.
 pub use crate::simd::{Batch, Isa, LANES, V3};
