@@ -7,12 +7,15 @@
 //! resubmitted on its own resumes its shard, and its merge gives the same rows again.
 //!
 //! Every wait is bounded. The daemons are stopped by PID when the test ends, passed or
-//! failed (a guard's Drop; kill -9 if they do not stop). If Slurm cannot be installed or
-//! started, the test fails and says why; it is skipped only with ADCS_MC_SKIP_SLURM=1.
+//! failed (a guard's Drop; kill -9 if they do not stop).
 //!
-//! Needs root (apt-get install of slurmctld slurmd slurm-client munge when missing; the
-//! daemons run as root, munged as user munge). Run it alone with
-//! `cargo test --test slurm_cluster -- --nocapture` to see its steps and timings.
+//! Opt-in: it needs root (apt-get install of slurmctld slurmd slurm-client munge when
+//! missing; the daemons run as root, munged as user munge), so a plain `cargo test` skips
+//! it and says so. It runs with `ADCS_MC_SLURM_TEST=1`, which `.ci/run` sets, so CI runs
+//! it on a real Slurm every time; there, if Slurm cannot be installed or started, the
+//! test fails and says why. Run it alone with
+//! `ADCS_MC_SLURM_TEST=1 cargo test --test slurm_cluster -- --nocapture` to see its steps
+//! and timings.
 
 use adcs_mc::campaign::tables::frames_identical;
 use adcs_mc::sim::parquet::read_frame;
@@ -319,8 +322,10 @@ fn read_json(p: &Path) -> Option<serde_json::Value> {
 
 #[test]
 fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
-    if std::env::var("ADCS_MC_SKIP_SLURM").as_deref() == Ok("1") {
-        eprintln!("SKIPPED: the Slurm cluster test (ADCS_MC_SKIP_SLURM=1)");
+    if std::env::var("ADCS_MC_SLURM_TEST").as_deref() != Ok("1") {
+        eprintln!(
+            "SKIPPED: the real-Slurm test (needs root; set ADCS_MC_SLURM_TEST=1 to run it, as .ci/run does)"
+        );
         return;
     }
     let t0 = Instant::now();
@@ -372,7 +377,7 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
             panic!(
                 "\n\n*** SLURM COULD NOT BE STARTED, so the Slurm test FAILS (it does not pass silently). ***\n\
              scripts/slurm-local.sh start said:\n{e}\n\
-             Set ADCS_MC_SKIP_SLURM=1 to skip this test on a machine without Slurm.\n"
+             Unset ADCS_MC_SLURM_TEST to skip this test on a machine without Slurm.\n"
             )
         }
     };
