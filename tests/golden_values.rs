@@ -19,8 +19,14 @@ use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The binary under test: this build's, or the one `ADCS_MC_GOLDEN_BIN` names (`.ci/run`
+/// points it at the release build, which runs the 1 232 runs about ten times faster and is
+/// the build users run; both must give the same values bit for bit).
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_adcs-mc"))
+    match std::env::var_os("ADCS_MC_GOLDEN_BIN") {
+        Some(b) => Command::new(b),
+        None => Command::new(env!("CARGO_BIN_EXE_adcs-mc")),
+    }
 }
 
 fn repo(rel: &str) -> PathBuf {
