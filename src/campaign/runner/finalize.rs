@@ -1,0 +1,110 @@
+//! The end of a campaign or merge: `runs.parquet` assembled from the chunks, the summary,
+//! the robustness table and the complete manifest.
+
+use super::error::{RunError, table_write_err};
+use super::manifest::{machine, unix_time};
+use super::outdir::write_atomic;
+use crate::campaign::spec::Campaign;
+use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts};
+use crate::campaign::tables;
+use crate::sim::parquet::TableError;
+use serde_json::{Value, json};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+/// What a finished campaign (or merge) reports.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub points: Vec<PointSummary>,
+    pub verdict: Option<RequirementResult>,
+    pub manifest: Value,
+    pub runs_executed: u64,
+    pub robustness_md: String,
+}
+
+/// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
+/// `summary.parquet`, `robustness.md` and the final `manifest.json`.
+pub(super) fn finalize(
+    c: &Campaign,
+    out: &Path,
+    chunks: &[Range<u64>],
+    mut manifest: Value,
+    facts: &RunFacts,
+    evaluate: bool,
+) -> Result<Finished, RunError> {
+    let files: Vec<PathBuf> = chunks
+        .iter()
+        .map(|ch| tables::chunk_path(out, ch))
+        .collect();
+    let mut accs = summary::new_accs(c);
+    let runs_path = out.join("runs.parquet");
+    let rows = if files.is_empty() {
+        // A shard with no run (more shards than runs): its table has the columns and
+        // no rows, so that every task of a job array ends the same way.
+        let mut df = tables::frame(&tables::run_columns(&c.input_columns()), &[])
+            .map_err(summary::table_err(&runs_path))?;
+        tables::write_parquet_atomic(&mut df, &runs_path).map_err(table_write_err(&runs_path))?;
+        0
+    } else {
+        tables::assemble(&files, &runs_path, |df| {
+            summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars {
+                path: runs_path.display().to_string(),
+                source,
+            })
+        })
+        .map_err(table_write_err(&runs_path))?
+    };
+    let (points, verdict) = summary::summarize(c, &mut accs, evaluate);
+    let sp = out.join("summary.parquet");
+    let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
+    tables::write_parquet_atomic(&mut sdf, &sp).map_err(table_write_err(&sp))?;
+    let md = summary::robustness_md(c, &points, verdict.as_ref(), facts);
+    write_atomic(&out.join("robustness.md"), md.as_bytes())?;
+    let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
+    for p in &points {
+        passes += p.passes;
+        ok += p.ok;
+        div += p.diverged;
+        err += p.errors;
+    }
+    manifest["complete"] = json!(true);
+    manifest["finished_unix_s"] = json!(unix_time());
+    manifest["machine"] = machine();
+    manifest["results"] = json!({
+        "runs": rows, "passes": passes, "failures": rows - passes, "ok": ok, "diverged": div, "errors": err,
+    });
+    manifest["interval"] =
+        json!("Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction");
+    manifest["quantiles"] = json!(
+        "type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time"
+    );
+    manifest["requirement"] = match (&c.requirement, &verdict) {
+        (None, _) => Value::Null,
+        (Some(r), v) => json!({
+            "min_pass_rate": r.min_pass_rate,
+            "statistic": r.statistic.name(),
+            "up_to": r.up_to.as_ref().map(|u| json!({"field": c.grid[u.axis].field.field, "value": u.value})),
+            "evaluated": v.is_some(),
+            "passed": v.as_ref().map(|v| v.passed),
+            "holds_up_to": v.as_ref().and_then(|v| v.holds_up_to),
+            "failing_grid_points": v.as_ref().map(|v| v.failing_points.clone()),
+        }),
+    };
+    manifest["files"] = json!({
+        "runs": "runs.parquet", "summary": "summary.parquet", "table": "robustness.md",
+        "campaign": "campaign.json", "base_scenario": "base_scenario.json", "chunks": "chunks/",
+    });
+    write_atomic(
+        &out.join("manifest.json"),
+        serde_json::to_string_pretty(&manifest)
+            .expect("json")
+            .as_bytes(),
+    )?;
+    Ok(Finished {
+        points,
+        verdict,
+        manifest,
+        runs_executed: 0,
+        robustness_md: md,
+    })
+}

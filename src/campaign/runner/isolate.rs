@@ -1,0 +1,181 @@
+//! Running built runs with panic isolation: a panic or a model that refuses its
+//! dispersed parameters becomes that run's `error` record, never the campaign's end.
+
+use super::plan::Plan;
+use crate::campaign::tables::{Cell, RunRecord};
+use crate::sim::record::{RunOutcome, Status, Trajectory};
+use crate::sim::scenario::Scenario;
+use crate::sim::simulator::{SimError, Simulator, run_batch};
+
+impl Plan {
+    /// Builds `run`'s simulator. Invalid dispersed parameters and panics become records
+    /// with status `error` and a reason.
+    fn prepare(&self, run: u64) -> Result<(Vec<Cell>, Simulator), RunRecord> {
+        let (inputs, scenario) = self.scenario_of(run)?;
+        match std::panic::catch_unwind(|| Simulator::new(&scenario)) {
+            Ok(built) => simulator_or_record(inputs, built),
+            Err(p) => Err(error_record(
+                inputs,
+                format!("panic: {}", panic_message(&p)),
+            )),
+        }
+    }
+
+    /// `run`'s dispersed scenario and its input cells.
+    fn scenario_of(&self, run: u64) -> Result<(Vec<Cell>, Scenario), RunRecord> {
+        let built = std::panic::catch_unwind(|| self.build_run(run));
+        let built = match built {
+            Ok(b) => b,
+            Err(p) => {
+                return Err(error_record(
+                    self.bare_inputs(run),
+                    format!("panic while drawing the dispersions: {}", panic_message(&p)),
+                ));
+            }
+        };
+        match built.scenario {
+            Ok(s) => Ok((built.inputs, s)),
+            Err(e) => Err(error_record(
+                built.inputs,
+                format!("invalid dispersed parameters: {e}"),
+            )),
+        }
+    }
+
+    /// [`Plan::prepare`] of each of `runs`, the simulators built together
+    /// ([`Simulator::new_batch`]: the same simulators, their environments' nodes built
+    /// several runs at a time). A panic while building them falls back to building run by
+    /// run, so that only the run that panics is an error.
+    fn prepare_batch(&self, runs: &[u64]) -> Vec<Result<(Vec<Cell>, Simulator), RunRecord>> {
+        let staged: Vec<Result<(Vec<Cell>, Scenario), RunRecord>> =
+            runs.iter().map(|r| self.scenario_of(*r)).collect();
+        let scenarios: Vec<&Scenario> = staged
+            .iter()
+            .filter_map(|s| s.as_ref().ok().map(|(_, sc)| sc))
+            .collect();
+        let Ok(sims) = std::panic::catch_unwind(|| Simulator::new_batch(&scenarios)) else {
+            return runs.iter().map(|r| self.prepare(*r)).collect();
+        };
+        let mut sims = sims.into_iter();
+        staged
+            .into_iter()
+            .map(|st| {
+                let (inputs, _) = st?;
+                simulator_or_record(inputs, sims.next().expect("one simulator per scenario"))
+            })
+            .collect()
+    }
+
+    /// Builds and runs `run` (with its time history when `traj` is given). Invalid
+    /// dispersed parameters and panics become records with status `error` and a reason.
+    pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
+        match self.prepare(run) {
+            Ok((inputs, sim)) => {
+                run_alone(inputs, &sim, traj, self.inject_panic.filter(|r| *r == run))
+            }
+            Err(rec) => rec,
+        }
+    }
+
+    /// Builds and runs `runs` side by side ([`run_batch`]): the same records, bit for bit,
+    /// as [`Plan::execute`] of each (tested). A panic inside the batch is isolated by
+    /// running its runs again one by one, so that only the run that panics is an error.
+    pub fn execute_batch(&self, runs: &[u64]) -> Vec<RunRecord> {
+        let mut recs: Vec<Option<RunRecord>> = vec![None; runs.len()];
+        let mut ready = Vec::with_capacity(runs.len());
+        for (j, prepared) in self.prepare_batch(runs).into_iter().enumerate() {
+            match prepared {
+                Ok((inputs, sim)) => ready.push((j, inputs, sim)),
+                Err(rec) => recs[j] = Some(rec),
+            }
+        }
+        let sims: Vec<&Simulator> = ready.iter().map(|r| &r.2).collect();
+        let injected = |j: usize| self.inject_panic.filter(|r| *r == runs[j]);
+        let in_batch = ready.iter().any(|r| injected(r.0).is_some());
+        let batch = std::panic::catch_unwind(|| {
+            if in_batch {
+                panic!("injected test panic in a batch");
+            }
+            run_batch(&sims)
+        });
+        match batch {
+            Ok(outcomes) => {
+                for ((j, inputs, _), o) in ready.into_iter().zip(outcomes) {
+                    recs[j] = Some(record(inputs, o));
+                }
+            }
+            Err(_) => {
+                for (j, inputs, sim) in ready {
+                    recs[j] = Some(run_alone(inputs, &sim, None, injected(j)));
+                }
+            }
+        }
+        recs.into_iter()
+            .map(|r| r.expect("every run recorded"))
+            .collect()
+    }
+}
+
+/// A built simulator, or the record of a scenario its models refused.
+pub(super) fn simulator_or_record(
+    inputs: Vec<Cell>,
+    built: Result<Simulator, SimError>,
+) -> Result<(Vec<Cell>, Simulator), RunRecord> {
+    match built {
+        Ok(sim) => Ok((inputs, sim)),
+        Err(e) => Err(error_record(
+            inputs,
+            format!("invalid dispersed parameters: {e}"),
+        )),
+    }
+}
+
+/// Runs one built run, a panic becoming an error record (`inject`: run `Some(id)` raises
+/// the test hook's panic inside the run).
+pub(super) fn run_alone(
+    inputs: Vec<Cell>,
+    sim: &Simulator,
+    traj: Option<&mut Trajectory>,
+    inject: Option<u64>,
+) -> RunRecord {
+    let run = || {
+        if let Some(id) = inject {
+            panic!("injected test panic in run {id}");
+        }
+        sim.run(traj)
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
+        Ok(o) => record(inputs, o),
+        Err(p) => error_record(inputs, format!("panic: {}", panic_message(&p))),
+    }
+}
+
+pub(super) fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(non-string panic payload)".into()
+    }
+}
+
+pub(super) fn record(inputs: Vec<Cell>, o: RunOutcome) -> RunRecord {
+    RunRecord {
+        inputs,
+        status: o.status.name().into(),
+        reason: o.reason.clone(),
+        passed: o.passed,
+        outcome: Some(o),
+    }
+}
+
+pub(super) fn error_record(inputs: Vec<Cell>, reason: String) -> RunRecord {
+    RunRecord {
+        inputs,
+        status: Status::Error.name().into(),
+        reason,
+        passed: false,
+        outcome: None,
+    }
+}

@@ -1,0 +1,340 @@
+//! `adcs-mc merge`: the finished chunks of every shard into one directory.
+
+use super::chunks::{Done, read_finished, write_finished};
+use super::error::{RunError, io_err, write_err};
+use super::finalize::{Finished, finalize};
+use super::manifest::{IDENTITY_KEYS, identity, identity_differences, load_from_dir, read_json};
+use super::outdir::{DirState, check_out, lock_dir, remove_results, write_atomic};
+use super::shard::{Shard, show_runs, show_runs_verb};
+use super::{TOOL_BUILD, TOOL_VERSION};
+use crate::campaign::summary::RunFacts;
+use crate::campaign::tables;
+use serde_json::{Value, json};
+use std::collections::{BTreeMap, BTreeSet};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+/// Merges shard directories into `out` (see the module documentation).
+pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, RunError> {
+    if shards.is_empty() {
+        return Err(RunError::Input("merge: no shard directories given".into()));
+    }
+    let (c, text, first) = load_from_dir(&shards[0])?;
+    // First run of each finished chunk -> (end, directory holding it).
+    let mut owner: BTreeMap<u64, (u64, PathBuf)> = Default::default();
+    let mut wall_sum = 0.0;
+    let mut wall_max: f64 = 0.0;
+    let mut threads_max = 0u64;
+    let mut parts = Vec::new();
+    let mut given: Vec<GivenShard> = Vec::new();
+    for s in shards {
+        let m = read_json(&s.join("manifest.json")).map_err(|_| {
+            RunError::Input(format!(
+                "{}: no readable manifest.json; not a campaign output directory",
+                s.display()
+            ))
+        })?;
+        if IDENTITY_KEYS.iter().any(|k| m[*k] != first[*k]) {
+            let (l0, l1) = (
+                format!("in {}", s.display()),
+                format!("in {}", shards[0].display()),
+            );
+            let diffs = identity_differences(s, &m, &first, &text, &c.base, (&l0, &l1));
+            return Err(RunError::Input(format!(
+                "{}: a different campaign from {}; shards of one campaign must share campaign file, base scenario, seed, tool version and chunk size:\n  - {}",
+                s.display(),
+                shards[0].display(),
+                diffs.join("\n  - ")
+            )));
+        }
+        let finished = read_finished(s);
+        for (start, end) in &finished {
+            if let Some((e, prev)) = owner.insert(*start, (*end, s.clone())) {
+                return Err(RunError::Input(format!(
+                    "{} in both {} and {}; give each shard once",
+                    show_runs_verb(&(*start..e.min(*end))),
+                    prev.display(),
+                    s.display()
+                )));
+            }
+        }
+        given.push(GivenShard {
+            dir: s.clone(),
+            shard: m["shard"]["index"]
+                .as_u64()
+                .zip(m["shard"]["count"].as_u64())
+                .map(|(index, count)| Shard { index, count }),
+            complete: m["complete"] == json!(true),
+            finished: finished.len() as u64,
+            campaign_file: m["campaign_file"]
+                .as_str()
+                .unwrap_or("CAMPAIGN.json")
+                .to_string(),
+        });
+        let w = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
+        wall_sum += w;
+        wall_max = wall_max.max(w);
+        threads_max = threads_max.max(m["threads"].as_u64().unwrap_or(0));
+        parts.push(json!({"dir": s.display().to_string(), "shard": m["shard"], "wall_time_s": w, "threads": m["threads"]}));
+    }
+    // The chunks must tile 0..total: no overlap (shards of different N given together)
+    // and gaps are the missing runs.
+    let mut missing: Vec<Range<u64>> = Vec::new();
+    let mut at = 0u64;
+    let mut last_dir: Option<&PathBuf> = None;
+    for (start, (end, dir)) in &owner {
+        if *start < at {
+            return Err(RunError::Input(format!(
+                "{} in both {} and {}; the directories are not shards of one split (give the K/N shards of one N, each once)",
+                show_runs_verb(&(*start..at.min(*end))),
+                last_dir.expect("an earlier chunk").display(),
+                dir.display()
+            )));
+        }
+        if *start > at {
+            missing.push(at..*start);
+        }
+        at = *end;
+        last_dir = Some(dir);
+    }
+    if at < c.total_runs() {
+        missing.push(at..c.total_runs());
+    }
+    if let Some(e) = unfinished_shards(c.total_runs(), c.chunk_size, &missing, &given) {
+        return Err(RunError::Input(e));
+    }
+    if let Ok(o) = out.canonicalize() {
+        for s in shards {
+            if s.canonicalize().is_ok_and(|p| p == o) {
+                return Err(RunError::Input(format!(
+                    "--out {}: is one of the shard directories being merged; merge into a new directory",
+                    out.display()
+                )));
+            }
+        }
+    }
+    let early_lock = lock_dir(out)?;
+    if check_out(out, force, "use ")? == DirState::Campaign {
+        remove_results(out)?;
+    }
+    let cd = tables::chunks_dir(out);
+    std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
+    let _late_lock = if early_lock.is_none() {
+        lock_dir(out)?
+    } else {
+        None
+    };
+    write_atomic(&out.join("campaign.json"), text.as_bytes())?;
+    write_atomic(
+        &out.join("base_scenario.json"),
+        serde_json::to_string_pretty(&c.base)
+            .expect("json")
+            .as_bytes(),
+    )?;
+    for (start, (end, dir)) in &owner {
+        let src = tables::chunk_path(dir, &(*start..*end));
+        let dst = tables::chunk_path(out, &(*start..*end));
+        let bytes = std::fs::read(&src).map_err(io_err(&src))?;
+        write_atomic(&dst, &bytes)?;
+    }
+    let all: Done = owner.iter().map(|(s, (e, _))| (*s, *e)).collect();
+    write_finished(out, &all)?;
+    let mut manifest = identity(&c, &text);
+    manifest["tool"] = json!("adcs-mc");
+    manifest["name"] = json!(c.name);
+    manifest["campaign_file"] = first["campaign_file"].clone();
+    manifest["shard"] = Value::Null;
+    manifest["merged_from"] = json!(parts);
+    manifest["threads"] = json!(threads_max);
+    manifest["wall_time_s"] = json!(wall_max);
+    manifest["total_wall_time_s"] = json!(wall_sum);
+    manifest["runs_executed"] = json!(0);
+    manifest["runs_per_s"] = json!(if wall_sum > 0.0 {
+        c.total_runs() as f64 / wall_sum
+    } else {
+        0.0
+    });
+    let facts = RunFacts {
+        campaign_file: first["campaign_file"].as_str().unwrap_or("").to_string(),
+        sha256: manifest["campaign_sha256"]
+            .as_str()
+            .unwrap_or("")
+            .to_string(),
+        tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
+        threads: threads_max as usize,
+        wall_time_s: wall_sum,
+        runs: c.total_runs(),
+        partial: None,
+        machine: format!("merged from {} shard directories", shards.len()),
+    };
+    let chunks: Vec<Range<u64>> = all.iter().map(|(s, e)| *s..*e).collect();
+    finalize(&c, out, &chunks, manifest, &facts, true)
+}
+
+/// What `merge` knows of one shard directory it was given.
+pub(super) struct GivenShard {
+    dir: PathBuf,
+    /// None for the output of an unsharded run.
+    shard: Option<Shard>,
+    /// Whether its run completed (manifest `complete: true`).
+    complete: bool,
+    /// Chunks listed as finished there.
+    finished: u64,
+    campaign_file: String,
+}
+
+/// Why the shards `given` cannot be merged yet (the runs `missing` of `total`, chunks of
+/// `cs`), naming each shard that is unfinished and, when the given shards are all K/N of
+/// one N, each shard that is missing; None if every run is there and every shard's run
+/// completed.
+pub(super) fn unfinished_shards(
+    total: u64,
+    cs: u64,
+    missing: &[Range<u64>],
+    given: &[GivenShard],
+) -> Option<String> {
+    let mut lines = Vec::new();
+    for g in given.iter().filter(|g| !g.complete) {
+        let what = match g.shard {
+            Some(s) => {
+                let r = s.runs(total);
+                let mine = (r.end - r.start).div_ceil(cs);
+                format!(
+                    "shard {}/{} ({}) is unfinished: {} of {mine} chunks done",
+                    s.index,
+                    s.count,
+                    g.dir.display(),
+                    g.finished
+                )
+            }
+            None => format!(
+                "{} is unfinished: {} of {} chunks done",
+                g.dir.display(),
+                g.finished,
+                total.div_ceil(cs)
+            ),
+        };
+        let shard_arg = g
+            .shard
+            .map(|s| format!(" --shard {}/{}", s.index, s.count))
+            .unwrap_or_default();
+        lines.push(format!(
+            "{what}; resume it: adcs-mc run {}{shard_arg} --out {} --resume",
+            g.campaign_file,
+            g.dir.display()
+        ));
+    }
+    let counts: BTreeSet<Option<u64>> = given.iter().map(|g| g.shard.map(|s| s.count)).collect();
+    if let (1, Some(Some(n))) = (counts.len(), counts.first()) {
+        let present: BTreeSet<u64> = given
+            .iter()
+            .filter_map(|g| g.shard.map(|s| s.index))
+            .collect();
+        for k in (1..=*n).filter(|k| !present.contains(k)) {
+            let r = Shard {
+                index: k,
+                count: *n,
+            }
+            .runs(total);
+            if r.is_empty() || !missing.iter().any(|m| m.start < r.end && r.start < m.end) {
+                continue;
+            }
+            let file = given
+                .first()
+                .map(|g| g.campaign_file.as_str())
+                .unwrap_or("CAMPAIGN.json");
+            lines.push(format!(
+                "shard {k}/{n} is missing: no directory given for it ({}); run it: adcs-mc run {file} --shard {k}/{n} --out DIR",
+                show_runs(&r)
+            ));
+        }
+    }
+    if missing.is_empty() && lines.is_empty() {
+        return None;
+    }
+    let mut head = String::from("merge: refused: the shards are not all finished");
+    if !missing.is_empty() {
+        let count: u64 = missing.iter().map(|m| m.end - m.start).sum();
+        let list: Vec<String> = missing.iter().take(10).map(show_runs).collect();
+        head += &format!(
+            " ({count} of {total} runs are missing: {}{})",
+            list.join(", "),
+            if missing.len() > 10 { ", ..." } else { "" }
+        );
+    }
+    if lines.is_empty() {
+        lines.push(
+            "give the directories of all the shards (adcs-mc run --shard K/N), finished".into(),
+        );
+    }
+    Some(format!("{head}:\n  - {}", lines.join("\n  - ")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn given(k: u64, n: u64, complete: bool, finished: u64) -> GivenShard {
+        GivenShard {
+            dir: PathBuf::from(format!("out/shards/{k}")),
+            shard: Some(Shard { index: k, count: n }),
+            complete,
+            finished,
+            campaign_file: "c.json".into(),
+        }
+    }
+
+    #[test]
+    fn merge_names_the_missing_and_unfinished_shards() {
+        // 32 runs in chunks of 4, 4 shards of 8 runs (2 chunks): shard 2 killed after one
+        // chunk (runs 12-15 missing), shard 4 never started (runs 24-31 missing).
+        let g = vec![
+            given(1, 4, true, 2),
+            given(2, 4, false, 1),
+            given(3, 4, true, 2),
+        ];
+        let e = unfinished_shards(32, 4, &[12..16, 24..32], &g).unwrap();
+        assert!(
+            e.contains("12 of 32 runs are missing: runs 12-15, runs 24-31"),
+            "{e}"
+        );
+        assert!(
+            e.contains("shard 2/4 (out/shards/2) is unfinished: 1 of 2 chunks done"),
+            "{e}"
+        );
+        assert!(
+            e.contains("adcs-mc run c.json --shard 2/4 --out out/shards/2 --resume"),
+            "{e}"
+        );
+        assert!(
+            e.contains("shard 4/4 is missing: no directory given for it (runs 24-31)"),
+            "{e}"
+        );
+        assert!(!e.contains("shard 1/4") && !e.contains("shard 3/4"), "{e}");
+        // Every run there, but one shard's run never completed (killed while finishing).
+        let g = vec![given(1, 2, true, 1), given(2, 2, false, 1)];
+        let e = unfinished_shards(8, 4, &[], &g).unwrap();
+        assert!(
+            e.contains("shard 2/2 (out/shards/2) is unfinished: 1 of 1 chunks done"),
+            "{e}"
+        );
+        assert!(!e.contains("missing"), "{e}");
+        // All done.
+        let g = vec![given(2, 2, true, 1), given(1, 2, true, 1)];
+        assert!(unfinished_shards(8, 4, &[], &g).is_none());
+        // Shards of different N: runs are named, not shards.
+        let g = vec![given(1, 2, true, 2), given(2, 4, true, 1)];
+        let e = unfinished_shards(16, 4, &[12..16], &g).unwrap();
+        assert!(e.contains("4 of 16 runs are missing: runs 12-15)"), "{e}");
+        assert!(!e.contains("shard 4/4"), "{e}");
+        // With 2 runs and N = 4 shards 1 and 3 are empty, shard 2 has run 0, shard 4 run 1:
+        // an empty shard is never reported missing.
+        let g = vec![given(4, 4, true, 1)];
+        let e = unfinished_shards(2, 4, &[0..1], &g).unwrap();
+        assert!(
+            e.contains("shard 2/4 is missing: no directory given for it (run 0)"),
+            "{e}"
+        );
+        assert!(!e.contains("shard 1/4") && !e.contains("shard 3/4"), "{e}");
+    }
+}

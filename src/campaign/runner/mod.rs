@@ -1,0 +1,71 @@
+//! Executing a campaign: per-run scenarios, rayon workers, chunked output, resume,
+//! shards, merge and rerun.
+//!
+//! Run `i` is built from the campaign alone: grid point `g = i / runs_per_point`,
+//! replicate `r = i % runs_per_point`, the base scenario with the grid values of `g`, the
+//! dispersions drawn in file order from `dispersion_rng(seed, i)`, and
+//! `simulation.seed = noise_seed(seed, i)` ([`crate::campaign::streams`]). With Latin
+//! hypercube sampling the stratum of each scalar draw is `pi_{g,d}(r)`, the permutations
+//! drawn from `lhs_rng(seed, g)` before anything runs. Nothing depends on the worker that
+//! runs `i` or on when it finishes, so the results are identical for any thread count,
+//! any shard split and after any interruption.
+//!
+//! Shard K of N owns the contiguous runs `floor(T (K-1)/N) .. floor(T K/N)` of the `T`
+//! runs ([`Shard::runs`]): the shards are disjoint, complete and differ by at most one
+//! run for any N (a shard is empty when N > T). Within its runs (all of them without
+//! `--shard`) a directory groups runs in chunks of `chunk_size` consecutive run indices,
+//! counted from its first run. A finished chunk is written to
+//! `chunks/chunk-FIRST-LAST.parquet` (temporary name, fsync, rename) and then listed in
+//! `chunks/finished.json` as a half-open run range (rewritten the same way), so memory
+//! stays flat and `--resume` redoes at most the chunks that were in flight when the
+//! process stopped. `merge` copies the finished chunks of every shard into one
+//! directory, checks that their ranges tile `0..T` exactly and assembles them in run
+//! order, so the merged tables hold the same rows as an unsharded run.
+//!
+//! One job a file:
+//! - [`plan`]: run planning (`Plan`, `build_run`, the Latin hypercube strata);
+//! - [`isolate`]: running built runs with panic isolation (a panic is that run's error);
+//! - [`shard`]: the runs of `--shard K/N` and the chunks of a directory;
+//! - [`outdir`]: what an existing `--out` holds, `--force`, the directory lock;
+//! - [`manifest`]: `manifest.json`, the identity that resume and merge compare;
+//! - [`chunks`]: the rayon workers and the chunk writer (`chunks/finished.json`);
+//! - [`run`]: `adcs-mc run` from its checks to its finished directory;
+//! - [`finalize`]: `runs.parquet`, `summary.parquet`, `robustness.md`, the final manifest;
+//! - [`merge`] and [`rerun`]: the commands of those names;
+//! - [`error`]: [`RunError`] and the helpers that build it.
+
+mod chunks;
+mod error;
+mod finalize;
+mod isolate;
+mod manifest;
+mod merge;
+mod outdir;
+mod plan;
+mod rerun;
+mod run;
+mod shard;
+
+pub use error::RunError;
+pub use finalize::Finished;
+pub use manifest::{json_differences, load_from_dir};
+pub use merge::merge;
+pub use plan::{BuiltRun, LhsTable, Plan};
+pub use rerun::{Rerun, rerun};
+pub use run::{RunOptions, run_campaign};
+pub use shard::Shard;
+
+use sha2::{Digest, Sha256};
+
+/// The version recorded in manifests; shards of different versions are not merged.
+pub const TOOL_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// This build's identity (`build.rs`: a hash of the sources that compute results, the
+/// embedded coefficients, the locked dependencies and the compiler). Two builds with one
+/// version number can differ in their results; resuming and merging need the same build.
+pub const TOOL_BUILD: &str = env!("ADCS_MC_BUILD_ID");
+
+/// SHA-256 of bytes, hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}

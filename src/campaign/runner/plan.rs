@@ -1,0 +1,294 @@
+//! Run planning: run `i`'s scenario and input cells from the campaign alone (grid point,
+//! replicate, dispersions drawn from the run's own stream, Latin hypercube strata).
+
+use crate::campaign::dispersion::{Scalar, random_quaternion, uniform_open01, unit_vector};
+use crate::campaign::spec::{
+    Campaign, Components, DispersionKind, Op, Sampling, Shape, get_at, set_at,
+};
+use crate::campaign::streams;
+use crate::campaign::summary::json_cell;
+use crate::campaign::tables::{self, Cell, ColumnDef};
+use crate::sim::scenario::{self, Scenario};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+
+/// Latin hypercube strata of every grid point: `perms[(g * dims + d) * n + r]`.
+#[derive(Debug, Clone)]
+pub struct LhsTable {
+    pub dims: usize,
+    pub n: u64,
+    pub perms: Vec<u32>,
+}
+
+impl LhsTable {
+    pub fn new(c: &Campaign) -> Self {
+        let dims = c.lhs_dims();
+        let n = c.runs_per_point;
+        let mut perms = Vec::with_capacity(c.grid_points() as usize * dims * n as usize);
+        for g in 0..c.grid_points() {
+            let mut rng = streams::lhs_rng(c.seed, g);
+            for _ in 0..dims {
+                perms.extend(crate::campaign::dispersion::permutation(
+                    n as usize, &mut rng,
+                ));
+            }
+        }
+        Self { dims, n, perms }
+    }
+
+    /// Strata of replicate `r` at grid point `g`, one per dimension.
+    pub fn strata(&self, g: u64, r: u64) -> Vec<u32> {
+        (0..self.dims)
+            .map(|d| self.perms[((g as usize * self.dims + d) * self.n as usize) + r as usize])
+            .collect()
+    }
+}
+
+/// Where scalar draws get their probabilities: plain uniforms, or Latin hypercube strata
+/// jittered by the run's own stream.
+pub(super) struct UniformSource {
+    strata: Option<Vec<u32>>,
+    cursor: usize,
+    n: u64,
+}
+
+impl UniformSource {
+    fn next(&mut self, rng: &mut ChaCha8Rng) -> f64 {
+        match &self.strata {
+            Some(s) => {
+                let u = crate::campaign::dispersion::lhs_probability(s[self.cursor], self.n, rng);
+                self.cursor += 1;
+                u
+            }
+            None => uniform_open01(rng),
+        }
+    }
+
+    fn draw(&mut self, d: &Scalar, rng: &mut ChaCha8Rng) -> Value {
+        if d.is_random() {
+            d.quantile(self.next(rng))
+        } else {
+            d.quantile(0.5)
+        }
+    }
+}
+
+pub(super) fn combine(op: Op, cur: &Value, x: &Value) -> Value {
+    match op {
+        Op::Set => x.clone(),
+        Op::Add => Value::from(cur.as_f64().unwrap_or(f64::NAN) + x.as_f64().unwrap_or(f64::NAN)),
+        Op::Scale => Value::from(cur.as_f64().unwrap_or(f64::NAN) * x.as_f64().unwrap_or(f64::NAN)),
+    }
+}
+
+pub(super) fn num_cells(v: &Value) -> Vec<Cell> {
+    v.as_array()
+        .map(|a| {
+            a.iter()
+                .map(|x| Cell::F64(x.as_f64().unwrap_or(f64::NAN)))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// A run's inputs and scenario (or why it cannot be built).
+#[derive(Debug, Clone)]
+pub struct BuiltRun {
+    pub inputs: Vec<Cell>,
+    pub scenario: Result<Scenario, String>,
+}
+
+/// The campaign prepared for execution.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub campaign: Campaign,
+    pub columns: Vec<ColumnDef>,
+    lhs: Option<LhsTable>,
+    /// Test hook: this run panics while it runs (inside its batch, then again when the
+    /// batch's runs are re-run alone), to test panic isolation.
+    pub inject_panic: Option<u64>,
+}
+
+impl Plan {
+    pub fn new(campaign: Campaign) -> Self {
+        let lhs = (campaign.sampling == Sampling::LatinHypercube && campaign.lhs_dims() > 0)
+            .then(|| LhsTable::new(&campaign));
+        let columns = tables::run_columns(&campaign.input_columns());
+        Self {
+            campaign,
+            columns,
+            lhs,
+            inject_panic: None,
+        }
+    }
+
+    /// Builds run `run`'s scenario and input cells.
+    pub fn build_run(&self, run: u64) -> BuiltRun {
+        let c = &self.campaign;
+        let n = c.runs_per_point;
+        let (g, r) = (run / n, run % n);
+        let mut v = c.base.clone();
+        let mut cells = vec![Cell::U64(run), Cell::U32(g as u32), Cell::U32(r as u32)];
+        let idx = c.grid_indices(g);
+        for (k, a) in c.grid.iter().enumerate() {
+            let val = a.values[idx[k]].clone();
+            cells.push(json_cell(&val));
+            set_at(&mut v, &a.field.parts, val);
+        }
+        let mut rng = streams::dispersion_rng(c.seed, run);
+        let mut src = UniformSource {
+            strata: self.lhs.as_ref().map(|t| t.strata(g, r)),
+            cursor: 0,
+            n,
+        };
+        let mut error: Option<String> = None;
+        for d in &c.dispersions {
+            let cur = get_at(&v, &d.field.parts).cloned().unwrap_or(Value::Null);
+            let (new, dc): (Option<Value>, Vec<Cell>) = match &d.kind {
+                DispersionKind::Scalar {
+                    dist,
+                    op,
+                    components,
+                } => match d.field.shape {
+                    Shape::Vector(len) => {
+                        let curv = cur.as_array().cloned().unwrap_or_default();
+                        let same =
+                            (*components == Components::Same).then(|| src.draw(dist, &mut rng));
+                        let out: Vec<Value> = (0..len)
+                            .map(|i| {
+                                let x = same.clone().unwrap_or_else(|| src.draw(dist, &mut rng));
+                                combine(*op, curv.get(i).unwrap_or(&Value::Null), &x)
+                            })
+                            .collect();
+                        let out = Value::Array(out);
+                        let cells = num_cells(&out);
+                        (Some(out), cells)
+                    }
+                    _ => {
+                        let x = src.draw(dist, &mut rng);
+                        let out = combine(*op, &cur, &x);
+                        let cell = json_cell(&out);
+                        (Some(out), vec![cell])
+                    }
+                },
+                DispersionKind::VectorValue { dist, op } => {
+                    let x = src.draw(dist, &mut rng);
+                    let curv = cur.as_array().cloned().unwrap_or_default();
+                    let out = Value::Array(
+                        x.as_array()
+                            .cloned()
+                            .unwrap_or_default()
+                            .iter()
+                            .enumerate()
+                            .map(|(i, xi)| combine(*op, curv.get(i).unwrap_or(&Value::Null), xi))
+                            .collect(),
+                    );
+                    let cells = num_cells(&out);
+                    (Some(out), cells)
+                }
+                DispersionKind::UnitVector { magnitude, op } => {
+                    let u = unit_vector(&mut rng);
+                    let m = magnitude
+                        .as_ref()
+                        .map(|m| m.sample(&mut rng).as_f64().unwrap_or(f64::NAN))
+                        .unwrap_or(1.0);
+                    let curv = cur.as_array().cloned().unwrap_or_default();
+                    let out = Value::Array(
+                        (0..3)
+                            .map(|i| {
+                                combine(
+                                    *op,
+                                    curv.get(i).unwrap_or(&Value::Null),
+                                    &Value::from(u[i] * m),
+                                )
+                            })
+                            .collect(),
+                    );
+                    let cells = num_cells(&out);
+                    (Some(out), cells)
+                }
+                DispersionKind::Rotation => {
+                    let q = random_quaternion(&mut rng);
+                    let out = json!(q);
+                    let cells = num_cells(&out);
+                    (Some(out), cells)
+                }
+                DispersionKind::EpochOffset { dist } => {
+                    let off = src.draw(dist, &mut rng).as_f64().unwrap_or(f64::NAN);
+                    let base = cur.as_str().unwrap_or("");
+                    match crate::env::time::Epoch::parse_iso8601(base) {
+                        // Beyond ~10 000 years no date exists (and the seconds would overflow).
+                        Ok(e)
+                            if off.is_finite()
+                                && off.abs() <= crate::campaign::spec::MAX_EPOCH_OFFSET_S =>
+                        {
+                            let s = e.plus_seconds(off).to_iso8601();
+                            (
+                                Some(Value::String(s.clone())),
+                                vec![Cell::Str(s), Cell::F64(off)],
+                            )
+                        }
+                        _ => {
+                            error.get_or_insert_with(|| {
+                                format!("epoch_utc: cannot add {off} s to \"{base}\"")
+                            });
+                            (None, vec![Cell::Null, Cell::F64(off)])
+                        }
+                    }
+                }
+                DispersionKind::Inertia { spec, frame } => match spec.sample(frame, &mut rng) {
+                    Ok(draw) => {
+                        let m = draw.matrix;
+                        let mut cells: Vec<Cell> =
+                            [m[0][0], m[1][1], m[2][2], m[0][1], m[0][2], m[1][2]]
+                                .iter()
+                                .map(|x| Cell::F64(*x))
+                                .collect();
+                        cells.extend(draw.scales.iter().map(|x| Cell::F64(*x)));
+                        cells.push(Cell::F64(draw.rotation_deg));
+                        cells.push(Cell::U32(draw.redraws));
+                        (Some(json!(m)), cells)
+                    }
+                    Err(e) => {
+                        error.get_or_insert_with(|| e.to_string());
+                        let mut cells = vec![Cell::Null; d.columns.len() - 1];
+                        cells.push(Cell::U32(spec.max_redraws));
+                        (None, cells)
+                    }
+                },
+            };
+            debug_assert_eq!(dc.len(), d.columns.len(), "{}", d.field.field);
+            cells.extend(dc);
+            if let Some(new) = new {
+                set_at(&mut v, &d.field.parts, new);
+            }
+        }
+        let noise_seed = streams::noise_seed(c.seed, run);
+        cells.push(Cell::U64(noise_seed));
+        set_at(
+            &mut v,
+            &["simulation".to_string(), "seed".to_string()],
+            Value::from(noise_seed),
+        );
+        let scenario = match error {
+            Some(e) => Err(e),
+            None => scenario::from_value(v).map_err(|e| e.to_string()),
+        };
+        BuiltRun {
+            inputs: cells,
+            scenario,
+        }
+    }
+
+    /// Input cells of a run that could not even be built (ids only).
+    pub(super) fn bare_inputs(&self, run: u64) -> Vec<Cell> {
+        let n = self.campaign.runs_per_point;
+        let mut cells = vec![
+            Cell::U64(run),
+            Cell::U32((run / n) as u32),
+            Cell::U32((run % n) as u32),
+        ];
+        cells.resize(self.campaign.input_columns().len(), Cell::Null);
+        cells
+    }
+}

@@ -1,0 +1,81 @@
+//! `adcs-mc rerun`: one run rebuilt from a results directory, with its time history,
+//! compared bit for bit with its stored row.
+
+use super::chunks::read_finished;
+use super::error::RunError;
+use super::manifest::load_from_dir;
+use super::plan::Plan;
+use crate::campaign::summary;
+use crate::campaign::tables::{self, RunRecord};
+use crate::sim::parquet::read_frame;
+use crate::sim::record::Trajectory;
+use crate::sim::simulator::Simulator;
+use std::path::Path;
+
+#[derive(Debug)]
+pub struct Rerun {
+    pub record: RunRecord,
+    pub trajectory: Trajectory,
+    /// None: bit-identical to the stored row; Some(difference) otherwise. Err if no
+    /// stored row was found.
+    pub comparison: Result<Option<String>, String>,
+}
+
+/// Rebuilds run `run_id` of the campaign stored in `dir`, runs it with its full time
+/// history, and compares its row with the stored one bit for bit.
+pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
+    let (c, _, _) = load_from_dir(dir)?;
+    if run_id >= c.total_runs() {
+        return Err(RunError::Input(format!(
+            "run {run_id}: the campaign has runs 0 to {}",
+            c.total_runs() - 1
+        )));
+    }
+    let plan = Plan::new(c);
+    let mut tr = Trajectory::default();
+    if let Ok(s) = &plan.build_run(run_id).scenario {
+        if let Ok(sim) = Simulator::new(s) {
+            tr = Trajectory::with_capacity(sim.sample_count());
+        }
+    }
+    let record = plan.execute(run_id, Some(&mut tr));
+    let fresh = tables::frame(&plan.columns, &[record.cells()]).map_err(summary::table_err(dir))?;
+    let comparison = stored_row(dir, run_id).and_then(|row| match row {
+        Some(row) => Ok(tables::frames_identical(&row, &fresh).err()),
+        None => Err(format!(
+            "run {run_id} is not in {} (not run yet?)",
+            dir.display()
+        )),
+    });
+    Ok(Rerun {
+        record,
+        trajectory: tr,
+        comparison,
+    })
+}
+
+pub(super) fn stored_row(
+    dir: &Path,
+    run_id: u64,
+) -> Result<Option<polars::prelude::DataFrame>, String> {
+    let chunk = read_finished(dir)
+        .range(..=run_id)
+        .next_back()
+        .filter(|(_, e)| run_id < **e)
+        .map(|(s, e)| *s..*e);
+    let df = if let Some(ch) = chunk {
+        let p = tables::chunk_path(dir, &ch);
+        read_frame(&p).map_err(|e| e.to_string())?
+    } else {
+        let rp = dir.join("runs.parquet");
+        if !rp.exists() {
+            return Ok(None);
+        }
+        read_frame(&rp).map_err(|e| e.to_string())?
+    };
+    let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
+    Ok(ids
+        .iter()
+        .position(|i| *i == run_id)
+        .map(|k| df.slice(k as i64, 1)))
+}

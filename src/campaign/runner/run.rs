@@ -1,0 +1,288 @@
+//! `adcs-mc run`: a campaign from its checks to its finished directory.
+
+use super::chunks::{Done, check_chunk, execute_chunks, read_finished};
+use super::error::{RunError, write_err};
+use super::finalize::{Finished, finalize};
+use super::manifest::{IDENTITY_KEYS, identity, identity_differences, machine, read_json};
+use super::outdir::{
+    DirState, FINAL_FILES, check_out, dir_state, lock_dir, remove_results, write_atomic,
+};
+use super::plan::Plan;
+use super::shard::{Shard, layout};
+use super::{TOOL_BUILD, TOOL_VERSION};
+use crate::campaign::spec::Campaign;
+use crate::campaign::summary::RunFacts;
+use crate::campaign::tables;
+use crate::fsio;
+use serde_json::{Value, json};
+use std::ops::Range;
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicUsize;
+use std::time::Instant;
+
+/// Options of `adcs-mc run`.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads (None: all cores).
+    pub threads: Option<usize>,
+    pub resume: bool,
+    pub force: bool,
+    pub shard: Option<Shard>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    /// Test hook (see [`Plan::inject_panic`]).
+    pub inject_panic: Option<u64>,
+    /// Set to a signal number (by a signal handler) to stop after the runs in flight.
+    pub interrupt: Option<Arc<AtomicUsize>>,
+}
+
+/// Runs a campaign into `out`.
+///
+/// Everything the user gave is checked before anything is written (an input error
+/// leaves the disk as it was). The manifest (with `complete: false`) is the first file
+/// written, the chunk files and `chunks/finished.json` follow as runs finish, and the
+/// final tables and the complete manifest come last; each file is replaced atomically
+/// ([`fsio`]), so a process killed at any moment leaves a directory that `--resume`
+/// continues. A failure after the start (disk full, read-only, a signal) is returned as
+/// [`RunError::Incomplete`] with what is kept.
+pub fn run_campaign(
+    c: Campaign,
+    campaign_file: &str,
+    text: &str,
+    out: &Path,
+    opts: &RunOptions,
+) -> Result<Finished, RunError> {
+    let started = Instant::now();
+    let ident = identity(&c, text);
+    let manifest_path = out.join("manifest.json");
+    let threads = match opts.threads {
+        Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),
+        Some(t) => t,
+        None => std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+    };
+    // Any N is valid, more shards than runs included (issue 7): such a shard finishes
+    // with an empty table.
+    let shard_now = opts
+        .shard
+        .map(|s| json!({"index": s.index, "count": s.count}))
+        .unwrap_or(Value::Null);
+    let mut previous_wall = 0.0;
+    // Held to the end of the campaign: from before the directory is looked at when it
+    // exists, from its creation otherwise (below).
+    let early_lock = lock_dir(out)?;
+    let state = if opts.resume {
+        let st = dir_state(out)?;
+        match st {
+            DirState::NotADirectory | DirState::Foreign => {
+                check_out(out, false, "")?;
+            }
+            _ => {}
+        }
+        st
+    } else {
+        check_out(
+            out,
+            opts.force,
+            "use --resume to continue that campaign or ",
+        )?
+    };
+    let resuming = opts.resume && state == DirState::Campaign;
+    if resuming {
+        let m = read_json(&manifest_path)?;
+        if IDENTITY_KEYS.iter().any(|k| m[*k] != ident[*k]) {
+            let diffs = identity_differences(out, &m, &ident, text, &c.base, ("there", "now"));
+            return Err(RunError::Input(format!(
+                "{}: --resume refused: the directory holds results of a different campaign, and mixing them would give a wrong table:\n  - {}\n\
+                 Resume with the campaign as it was (a copy is in {}), or start afresh with a new --out or with --force.",
+                out.display(),
+                diffs.join("\n  - "),
+                out.join("campaign.json").display()
+            )));
+        }
+        if m["shard"] != shard_now {
+            let show = |v: &Value| {
+                if v.is_null() {
+                    "none (the whole campaign)".to_string()
+                } else {
+                    format!("{}/{}", v["index"], v["count"])
+                }
+            };
+            return Err(RunError::Input(format!(
+                "{}: --resume refused: the directory holds shard {} but this is shard {}",
+                out.display(),
+                show(&m["shard"]),
+                show(&shard_now)
+            )));
+        }
+        previous_wall = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
+    } else if state == DirState::Campaign {
+        remove_results(out)?;
+    }
+
+    // Everything from here on writes; a failure keeps what is finished (Incomplete).
+    let mine = layout(&c, opts.shard);
+    let sizes: Vec<u64> = mine.iter().map(|ch| ch.end - ch.start).collect();
+    let incomplete = |cause: RunError| {
+        if cause.is_input() {
+            return cause;
+        }
+        let kept = read_finished(out);
+        let saved: Vec<usize> = (0..mine.len())
+            .filter(|k| kept.get(&mine[*k].start) == Some(&mine[*k].end))
+            .collect();
+        RunError::Incomplete {
+            cause: Box::new(cause),
+            saved_runs: saved.iter().map(|k| sizes[*k]).sum(),
+            total_runs: sizes.iter().sum(),
+            saved_chunks: saved.len() as u64,
+            total_chunks: mine.len() as u64,
+        }
+    };
+    let body = || -> Result<Finished, RunError> {
+        // Nothing was written up to here.
+        std::fs::create_dir_all(out).map_err(write_err(out))?;
+        let _late_lock = if early_lock.is_none() {
+            lock_dir(out)?
+        } else {
+            None
+        };
+        fsio::remove_stale_temporaries(out);
+        let mut manifest = ident.clone();
+        manifest["tool"] = json!("adcs-mc");
+        manifest["name"] = json!(c.name);
+        manifest["campaign_file"] = json!(campaign_file);
+        manifest["shard"] = shard_now;
+        manifest["complete"] = json!(false);
+        manifest["total_wall_time_s"] = json!(previous_wall);
+        write_atomic(
+            &manifest_path,
+            serde_json::to_string_pretty(&manifest)
+                .expect("json")
+                .as_bytes(),
+        )?;
+        for f in FINAL_FILES {
+            let p = out.join(f);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(write_err(&p))?;
+            }
+        }
+        let cd = tables::chunks_dir(out);
+        std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
+        fsio::remove_stale_temporaries(&cd);
+        write_atomic(&out.join("campaign.json"), text.as_bytes())?;
+        write_atomic(
+            &out.join("base_scenario.json"),
+            serde_json::to_string_pretty(&c.base)
+                .expect("json")
+                .as_bytes(),
+        )?;
+
+        let mut plan = Plan::new(c);
+        plan.inject_panic = opts.inject_panic;
+        let mut done = Done::new();
+        if resuming {
+            for (start, end) in read_finished(out) {
+                let ch = start..end;
+                if !mine.contains(&ch) {
+                    // Only a directory edited by hand can list a chunk of another layout.
+                    eprintln!(
+                        "warning: {} is not a chunk of this directory's runs; ignored",
+                        tables::chunk_path(out, &ch).display()
+                    );
+                    continue;
+                }
+                match check_chunk(&plan, out, &ch) {
+                    Ok(()) => {
+                        done.insert(start, end);
+                    }
+                    Err(e) => eprintln!(
+                        "warning: {} is listed as finished but {e}; its runs are done again",
+                        tables::chunk_path(out, &ch).display()
+                    ),
+                }
+            }
+        }
+        let pending: Vec<Range<u64>> = mine
+            .iter()
+            .filter(|ch| done.get(&ch.start) != Some(&ch.end))
+            .cloned()
+            .collect();
+        let total_mine: u64 = sizes.iter().sum();
+        let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
+        let pb = if opts.progress {
+            let pb = indicatif::ProgressBar::new(total_mine);
+            pb.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:30}] {pos}/{len} runs, {per_sec}, ETA {eta}, {msg}",
+                )
+                .expect("template")
+                .progress_chars("=> "),
+            );
+            pb.set_position(total_mine - to_run);
+            pb.set_message("0 failed");
+            Some(pb)
+        } else {
+            None
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| RunError::Io {
+                path: "(worker threads)".into(),
+                source: std::io::Error::other(e.to_string()),
+            })?;
+        let result = execute_chunks(
+            &plan,
+            &pending,
+            out,
+            done,
+            &pool,
+            threads,
+            pb.as_ref(),
+            opts.interrupt.as_deref(),
+        );
+        if let Some(pb) = &pb {
+            pb.finish_and_clear();
+        }
+        result?;
+        let wall = started.elapsed().as_secs_f64();
+        manifest["threads"] = json!(threads);
+        manifest["runs_executed"] = json!(to_run);
+        manifest["wall_time_s"] = json!(wall);
+        manifest["runs_per_s"] = json!(if wall > 0.0 {
+            to_run as f64 / wall
+        } else {
+            0.0
+        });
+        manifest["total_wall_time_s"] = json!(previous_wall + wall);
+        manifest["resumed"] = json!(resuming && to_run < total_mine);
+        let partial = opts
+            .shard
+            .filter(|s| s.count > 1)
+            .map(|s| format!("shard {}/{}", s.index, s.count));
+        let facts = RunFacts {
+            campaign_file: campaign_file.to_string(),
+            sha256: ident["campaign_sha256"].as_str().unwrap_or("").to_string(),
+            tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
+            threads,
+            wall_time_s: previous_wall + wall,
+            runs: total_mine,
+            partial: partial.clone(),
+            machine: machine()["cpu"].as_str().unwrap_or("").to_string(),
+        };
+        let mut f = finalize(
+            &plan.campaign,
+            out,
+            &mine,
+            manifest,
+            &facts,
+            partial.is_none(),
+        )?;
+        f.runs_executed = to_run;
+        Ok(f)
+    };
+    body().map_err(incomplete)
+}
