@@ -2,13 +2,13 @@
 //! the robustness table and the complete manifest.
 
 use super::error::{RunError, table_write_err};
-use super::manifest::{machine, unix_time};
+use super::manifest::{Files, Manifest, RequirementFacts, Results, UpToFacts, machine, unix_time};
 use super::outdir::write_atomic;
 use crate::campaign::spec::Campaign;
 use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts};
 use crate::campaign::tables;
 use crate::sim::parquet::TableError;
-use serde_json::{Value, json};
+
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 pub struct Finished {
     pub points: Vec<PointSummary>,
     pub verdict: Option<RequirementResult>,
-    pub manifest: Value,
+    pub manifest: Manifest,
     pub runs_executed: u64,
     pub robustness_md: String,
 }
@@ -28,7 +28,7 @@ pub(super) fn finalize(
     c: &Campaign,
     out: &Path,
     chunks: &[Range<u64>],
-    mut manifest: Value,
+    mut manifest: Manifest,
     facts: &RunFacts,
     evaluate: bool,
 ) -> Result<Finished, RunError> {
@@ -67,39 +67,38 @@ pub(super) fn finalize(
         div += p.diverged;
         err += p.errors;
     }
-    manifest["complete"] = json!(true);
-    manifest["finished_unix_s"] = json!(unix_time());
-    manifest["machine"] = machine();
-    manifest["results"] = json!({
-        "runs": rows, "passes": passes, "failures": rows - passes, "ok": ok, "diverged": div, "errors": err,
+    manifest.complete = true;
+    manifest.finished_unix_s = Some(unix_time());
+    manifest.machine = Some(machine());
+    manifest.results = Some(Results {
+        diverged: div,
+        errors: err,
+        failures: rows - passes,
+        ok,
+        passes,
+        runs: rows,
     });
-    manifest["interval"] =
-        json!("Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction");
-    manifest["quantiles"] = json!(
-        "type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time"
+    manifest.interval = Some(
+        "Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction".into(),
     );
-    manifest["requirement"] = match (&c.requirement, &verdict) {
-        (None, _) => Value::Null,
-        (Some(r), v) => json!({
-            "min_pass_rate": r.min_pass_rate,
-            "statistic": r.statistic.name(),
-            "up_to": r.up_to.as_ref().map(|u| json!({"field": c.grid[u.axis].field.field, "value": u.value})),
-            "evaluated": v.is_some(),
-            "passed": v.as_ref().map(|v| v.passed),
-            "holds_up_to": v.as_ref().and_then(|v| v.holds_up_to),
-            "failing_grid_points": v.as_ref().map(|v| v.failing_points.clone()),
+    manifest.quantiles = Some(
+        "type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time"
+            .into(),
+    );
+    manifest.requirement = Some(c.requirement.as_ref().map(|r| RequirementFacts {
+        evaluated: verdict.is_some(),
+        failing_grid_points: verdict.as_ref().map(|v| v.failing_points.clone()),
+        holds_up_to: verdict.as_ref().and_then(|v| v.holds_up_to),
+        min_pass_rate: r.min_pass_rate,
+        passed: verdict.as_ref().map(|v| v.passed),
+        statistic: r.statistic.name().into(),
+        up_to: r.up_to.as_ref().map(|u| UpToFacts {
+            field: c.grid[u.axis].field.field.clone(),
+            value: u.value,
         }),
-    };
-    manifest["files"] = json!({
-        "runs": "runs.parquet", "summary": "summary.parquet", "table": "robustness.md",
-        "campaign": "campaign.json", "base_scenario": "base_scenario.json", "chunks": "chunks/",
-    });
-    write_atomic(
-        &out.join("manifest.json"),
-        serde_json::to_string_pretty(&manifest)
-            .expect("json")
-            .as_bytes(),
-    )?;
+    }));
+    manifest.files = Some(Files::standard());
+    write_atomic(&out.join("manifest.json"), manifest.to_json().as_bytes())?;
     Ok(Finished {
         points,
         verdict,

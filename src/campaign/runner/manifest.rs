@@ -2,34 +2,272 @@
 //! and the campaign stored beside it.
 
 use super::error::{RunError, io_err};
+use super::shard::Shard;
 use super::{TOOL_BUILD, TOOL_VERSION, sha256_hex};
 use crate::campaign::spec::Campaign;
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::BTreeSet;
 use std::path::Path;
 
-/// The identity fields that resume and merge compare.
-pub(super) fn identity(c: &Campaign, text: &str) -> Value {
-    json!({
-        "campaign_sha256": sha256_hex(text.as_bytes()),
-        "base_scenario_sha256": sha256_hex(serde_json::to_string(&c.base).expect("json").as_bytes()),
-        "seed": c.seed,
-        "tool_version": TOOL_VERSION,
-        "tool_build": TOOL_BUILD,
-        "total_runs": c.total_runs(),
-        "chunk_size": c.chunk_size,
-    })
+/// `manifest.json`, written by `run` (first with `complete: false`, then complete),
+/// `merge` and read by resume, merge, rerun and the report.
+///
+/// The fields are declared in alphabetical order: that is the order in which the
+/// manifest's keys have always been written (it was a `serde_json::Value`, whose map is
+/// sorted), so that a manifest of this struct is byte-identical to one of the earlier
+/// builds with the same content (tested). Stages leave fields out: an `Option` field
+/// with `skip_serializing_if` is absent until its stage writes it, a plain `Option` is
+/// written as `null`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// SHA-256 of the resolved base scenario (compact JSON).
+    #[serde(default)]
+    pub base_scenario_sha256: String,
+    /// The campaign file as the user named it.
+    pub campaign_file: String,
+    /// SHA-256 of the campaign file's bytes.
+    pub campaign_sha256: String,
+    pub chunk_size: u64,
+    /// Whether the final tables are written (false while a campaign runs).
+    pub complete: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub files: Option<Files>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finished_unix_s: Option<f64>,
+    /// The confidence interval of the pass rates, in words.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<Machine>,
+    /// The shard directories a merge read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merged_from: Option<Vec<MergedShard>>,
+    /// The campaign's name.
+    pub name: String,
+    /// The quantile definition, in words.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantiles: Option<String>,
+    /// Absent until the campaign is complete; then `null` for a campaign without a
+    /// requirement.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "present"
+    )]
+    pub requirement: Option<Option<RequirementFacts>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub results: Option<Results>,
+    /// Whether this run continued an earlier one (`run` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resumed: Option<bool>,
+    /// Runs executed by the process that wrote the manifest (0 for a merge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs_executed: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs_per_s: Option<f64>,
+    pub seed: u64,
+    /// The shard this directory holds; `null` for the whole campaign.
+    #[serde(default)]
+    pub shard: Option<ShardId>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads: Option<u64>,
+    /// Always "adcs-mc".
+    pub tool: String,
+    /// [`TOOL_BUILD`]; absent in manifests of builds before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tool_build: Option<String>,
+    pub tool_version: String,
+    pub total_runs: u64,
+    /// Wall time of every process that worked on this directory, s.
+    #[serde(default)]
+    pub total_wall_time_s: f64,
+    /// Wall time of the process that wrote the manifest, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_time_s: Option<f64>,
 }
 
-pub(super) const IDENTITY_KEYS: [&str; 7] = [
-    "campaign_sha256",
-    "base_scenario_sha256",
-    "seed",
-    "tool_version",
-    "tool_build",
-    "total_runs",
-    "chunk_size",
-];
+/// A field that may be present with `null` (`Some(None)`) or absent (`None`, through
+/// `#[serde(default)]`).
+fn present<'de, D, T>(d: D) -> Result<Option<Option<T>>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    Option::<T>::deserialize(d).map(Some)
+}
+
+/// The shard of a directory, as the manifest writes it (keys in alphabetical order).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ShardId {
+    pub count: u64,
+    pub index: u64,
+}
+
+impl From<Shard> for ShardId {
+    fn from(s: Shard) -> Self {
+        Self {
+            count: s.count,
+            index: s.index,
+        }
+    }
+}
+
+impl From<ShardId> for Shard {
+    fn from(s: ShardId) -> Self {
+        Self {
+            index: s.index,
+            count: s.count,
+        }
+    }
+}
+
+/// The files of a complete directory.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Files {
+    pub base_scenario: String,
+    pub campaign: String,
+    pub chunks: String,
+    pub runs: String,
+    pub summary: String,
+    pub table: String,
+}
+
+impl Files {
+    /// The names every complete directory uses.
+    pub fn standard() -> Self {
+        Self {
+            base_scenario: "base_scenario.json".into(),
+            campaign: "campaign.json".into(),
+            chunks: "chunks/".into(),
+            runs: "runs.parquet".into(),
+            summary: "summary.parquet".into(),
+            table: "robustness.md".into(),
+        }
+    }
+}
+
+/// The machine that finished the campaign.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Machine {
+    pub arch: String,
+    /// `model name` of /proc/cpuinfo (empty where there is none).
+    pub cpu: String,
+    pub logical_cpus: u64,
+    pub os: String,
+}
+
+/// One shard directory a merge read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MergedShard {
+    pub dir: String,
+    pub shard: Option<ShardId>,
+    pub threads: Option<u64>,
+    pub wall_time_s: f64,
+}
+
+/// Run counts of a complete directory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Results {
+    pub diverged: u64,
+    pub errors: u64,
+    pub failures: u64,
+    pub ok: u64,
+    pub passes: u64,
+    pub runs: u64,
+}
+
+/// The campaign's requirement and its verdict.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RequirementFacts {
+    /// Whether the verdict was computed (not for a single shard).
+    pub evaluated: bool,
+    pub failing_grid_points: Option<Vec<u64>>,
+    pub holds_up_to: Option<f64>,
+    pub min_pass_rate: f64,
+    pub passed: Option<bool>,
+    /// "observed" or "lower_bound".
+    pub statistic: String,
+    pub up_to: Option<UpToFacts>,
+}
+
+/// The requirement's `up_to`: its grid field and value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UpToFacts {
+    pub field: String,
+    pub value: f64,
+}
+
+impl Manifest {
+    /// The manifest a campaign `c` (file `campaign_file`, bytes `text`) starts with: its
+    /// identity, `complete: false`, no wall time yet.
+    pub fn new(c: &Campaign, campaign_file: &str, text: &str, shard: Option<Shard>) -> Self {
+        Self {
+            base_scenario_sha256: sha256_hex(
+                serde_json::to_string(&c.base).expect("json").as_bytes(),
+            ),
+            campaign_file: campaign_file.to_string(),
+            campaign_sha256: sha256_hex(text.as_bytes()),
+            chunk_size: c.chunk_size,
+            complete: false,
+            files: None,
+            finished_unix_s: None,
+            interval: None,
+            machine: None,
+            merged_from: None,
+            name: c.name.clone(),
+            quantiles: None,
+            requirement: None,
+            results: None,
+            resumed: None,
+            runs_executed: None,
+            runs_per_s: None,
+            seed: c.seed,
+            shard: shard.map(ShardId::from),
+            threads: None,
+            tool: "adcs-mc".into(),
+            tool_build: Some(TOOL_BUILD.into()),
+            tool_version: TOOL_VERSION.into(),
+            total_runs: c.total_runs(),
+            total_wall_time_s: 0.0,
+            wall_time_s: None,
+        }
+    }
+
+    /// Reads `dir/manifest.json`: [`RunError::Io`] when it cannot be read,
+    /// [`RunError::Input`] naming the field when it is not a manifest.
+    pub fn read(dir: &Path) -> Result<Self, RunError> {
+        let path = dir.join("manifest.json");
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let de = &mut serde_json::Deserializer::from_str(&text);
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            RunError::Input(format!(
+                "{}: not a manifest adcs-mc reads: {}: {}",
+                path.display(),
+                e.path(),
+                e.inner()
+            ))
+        })
+    }
+
+    /// The manifest as the file holds it (pretty JSON).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a manifest serialises")
+    }
+
+    /// Whether two manifests name one campaign computed by one build: the fields resume
+    /// and merge compare (campaign and base scenario hashes, seed, tool version and build,
+    /// run count, chunk size).
+    pub fn same_identity(&self, other: &Manifest) -> bool {
+        self.campaign_sha256 == other.campaign_sha256
+            && self.base_scenario_sha256 == other.base_scenario_sha256
+            && self.seed == other.seed
+            && self.tool_version == other.tool_version
+            && self.tool_build == other.tool_build
+            && self.total_runs == other.total_runs
+            && self.chunk_size == other.chunk_size
+    }
+}
 
 /// A JSON value in at most `n` characters.
 pub(super) fn brief(v: Option<&Value>, n: usize) -> String {
@@ -122,36 +360,37 @@ pub fn json_differences(
 }
 
 /// What differs between the campaign stored in `dir` (manifest `m`) and the one given
-/// now (identity `ident`, text `text`, resolved base `base`), in plain words; `labels`
+/// now (manifest `ident`, text `text`, resolved base `base`), in plain words; `labels`
 /// name the two sides ("there", "now").
 pub(super) fn identity_differences(
     dir: &Path,
-    m: &Value,
-    ident: &Value,
+    m: &Manifest,
+    ident: &Manifest,
     text: &str,
     base: &Value,
     labels: (&str, &str),
 ) -> Vec<String> {
     let (l0, l1) = labels;
     let mut d = Vec::new();
-    if m["seed"] != ident["seed"] {
-        d.push(format!("seed: {} {l0}, {} {l1}", m["seed"], ident["seed"]));
+    if m.seed != ident.seed {
+        d.push(format!("seed: {} {l0}, {} {l1}", m.seed, ident.seed));
     }
-    if m["tool_version"] != ident["tool_version"] {
+    let show = |v: Value, n: usize| brief(Some(&v), n);
+    if m.tool_version != ident.tool_version {
         d.push(format!(
             "tool version: adcs-mc {} {l0}, {} {l1} (another version may compute other results)",
-            brief(Some(&m["tool_version"]), 40),
-            brief(Some(&ident["tool_version"]), 40)
+            show(json!(m.tool_version), 40),
+            show(json!(ident.tool_version), 40)
         ));
     }
-    if m["tool_build"] != ident["tool_build"] && m["tool_version"] == ident["tool_version"] {
+    if m.tool_build != ident.tool_build && m.tool_version == ident.tool_version {
         d.push(format!(
             "tool build: {} {l0}, {} {l1} (the same version built from other sources, dependencies or compiler may compute other results;              use the build that wrote it)",
-            brief(Some(&m["tool_build"]), 40),
-            brief(Some(&ident["tool_build"]), 40)
+            show(json!(m.tool_build), 40),
+            show(json!(ident.tool_build), 40)
         ));
     }
-    if m["campaign_sha256"] != ident["campaign_sha256"] {
+    if m.campaign_sha256 != ident.campaign_sha256 {
         let stored = std::fs::read_to_string(dir.join("campaign.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<Value>(&t).ok());
@@ -171,12 +410,12 @@ pub(super) fn identity_differences(
             }
             _ => d.push(format!(
                 "campaign file: SHA-256 {} {l0}, {} {l1}",
-                brief(Some(&m["campaign_sha256"]), 70),
-                brief(Some(&ident["campaign_sha256"]), 70)
+                show(json!(m.campaign_sha256), 70),
+                show(json!(ident.campaign_sha256), 70)
             )),
         }
     }
-    if m["base_scenario_sha256"] != ident["base_scenario_sha256"] {
+    if m.base_scenario_sha256 != ident.base_scenario_sha256 {
         match read_json(&dir.join("base_scenario.json")) {
             Ok(a) => d.extend(
                 json_differences(&a, base, 8, labels)
@@ -189,14 +428,12 @@ pub(super) fn identity_differences(
         }
     }
     if d.is_empty() {
-        for k in ["total_runs", "chunk_size"] {
-            if m[k] != ident[k] {
-                d.push(format!(
-                    "{}: {} {l0}, {} {l1}",
-                    k.replace('_', " "),
-                    brief(Some(&m[k]), 40),
-                    brief(Some(&ident[k]), 40)
-                ));
+        for (k, a, b) in [
+            ("total runs", m.total_runs, ident.total_runs),
+            ("chunk size", m.chunk_size, ident.chunk_size),
+        ] {
+            if a != b {
+                d.push(format!("{k}: {a} {l0}, {b} {l1}"));
             }
         }
     }
@@ -212,7 +449,7 @@ pub(super) fn read_json(path: &Path) -> Result<Value, RunError> {
         .map_err(|e| RunError::Input(format!("{}: not valid JSON: {e}", path.display())))
 }
 
-pub(super) fn machine() -> Value {
+pub(super) fn machine() -> Machine {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {
@@ -222,12 +459,14 @@ pub(super) fn machine() -> Value {
                 .map(|(_, m)| m.trim().to_string())
         })
         .unwrap_or_default();
-    json!({
-        "cpu": cpu,
-        "logical_cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
-        "os": std::env::consts::OS,
-        "arch": std::env::consts::ARCH,
-    })
+    Machine {
+        arch: std::env::consts::ARCH.into(),
+        cpu,
+        logical_cpus: std::thread::available_parallelism()
+            .map(|n| n.get() as u64)
+            .unwrap_or(1),
+        os: std::env::consts::OS.into(),
+    }
 }
 
 pub(super) fn unix_time() -> f64 {
@@ -238,7 +477,7 @@ pub(super) fn unix_time() -> f64 {
 }
 
 /// A campaign rebuilt from the copy stored in a results directory.
-pub fn load_from_dir(dir: &Path) -> Result<(Campaign, String, Value), RunError> {
+pub fn load_from_dir(dir: &Path) -> Result<(Campaign, String, Manifest), RunError> {
     let mp = dir.join("manifest.json");
     if !mp.exists() {
         return Err(RunError::Input(format!(
@@ -246,16 +485,90 @@ pub fn load_from_dir(dir: &Path) -> Result<(Campaign, String, Value), RunError> 
             dir.display()
         )));
     }
-    let manifest = read_json(&mp)?;
+    let manifest = Manifest::read(dir)?;
     let cp = dir.join("campaign.json");
     let text = std::fs::read_to_string(&cp).map_err(io_err(&cp))?;
     let base = read_json(&dir.join("base_scenario.json"))?;
-    let name = manifest["name"].as_str().unwrap_or("campaign").to_string();
-    let c = Campaign::from_json_str(&text, dir, &name, Some(&base)).map_err(|source| {
+    let c = Campaign::from_json_str(&text, dir, &manifest.name, Some(&base)).map_err(|source| {
         RunError::Spec {
             path: cp.display().to_string(),
             source,
         }
     })?;
     Ok((c, text, manifest))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Manifests as the untyped writer (a `serde_json::Value`, keys sorted) wrote them at
+    /// each stage: started (`complete: false`, a shard), complete with a requirement, and
+    /// merged (no requirement). The typed manifest must read each and write it back byte
+    /// for byte (same keys, order, nulls and number formatting).
+    const STAGES: [&str; 3] = [
+        r#"{"base_scenario_sha256": "ab", "campaign_file": "c.json", "campaign_sha256": "cd",
+            "chunk_size": 13, "complete": false, "name": "n", "seed": 7,
+            "shard": {"index": 2, "count": 3}, "tool": "adcs-mc", "tool_build": "0123456789abcdef",
+            "tool_version": "0.1.0", "total_runs": 800, "total_wall_time_s": 0.0}"#,
+        r#"{"base_scenario_sha256": "ab", "campaign_file": "c.json", "campaign_sha256": "cd",
+            "chunk_size": 13, "complete": true,
+            "files": {"runs": "runs.parquet", "summary": "summary.parquet", "table": "robustness.md",
+                      "campaign": "campaign.json", "base_scenario": "base_scenario.json", "chunks": "chunks/"},
+            "finished_unix_s": 1797095384.5969799,
+            "interval": "Wilson", "machine": {"cpu": "AMD EPYC", "logical_cpus": 2, "os": "linux", "arch": "x86_64"},
+            "name": "n", "quantiles": "type 7",
+            "requirement": {"min_pass_rate": 0.9, "statistic": "observed",
+                "up_to": {"field": "initial.rate_deg_s", "value": 20.0}, "evaluated": true,
+                "passed": true, "holds_up_to": 20.0, "failing_grid_points": []},
+            "results": {"runs": 800, "passes": 574, "failures": 226, "ok": 800, "diverged": 0, "errors": 0},
+            "resumed": false, "runs_executed": 800, "runs_per_s": 30.02699364272334, "seed": 20250320,
+            "shard": null, "threads": 2, "tool": "adcs-mc", "tool_build": "0123456789abcdef",
+            "tool_version": "0.1.0", "total_runs": 800, "total_wall_time_s": 26.642693888,
+            "wall_time_s": 26.642693888}"#,
+        r#"{"base_scenario_sha256": "ab", "campaign_file": "c.json", "campaign_sha256": "cd",
+            "chunk_size": 4, "complete": true,
+            "files": {"runs": "runs.parquet", "summary": "summary.parquet", "table": "robustness.md",
+                      "campaign": "campaign.json", "base_scenario": "base_scenario.json", "chunks": "chunks/"},
+            "finished_unix_s": 17.5, "interval": "Wilson",
+            "machine": {"cpu": "", "logical_cpus": 1, "os": "linux", "arch": "x86_64"},
+            "merged_from": [{"dir": "s/1", "shard": {"index": 1, "count": 2}, "wall_time_s": 1.0, "threads": 2},
+                            {"dir": "s/2", "shard": {"index": 2, "count": 2}, "wall_time_s": 0.5, "threads": 1}],
+            "name": "n", "quantiles": "type 7", "requirement": null,
+            "results": {"runs": 8, "passes": 0, "failures": 8, "ok": 6, "diverged": 0, "errors": 2},
+            "runs_executed": 0, "runs_per_s": 5.333333333333333, "seed": 1, "shard": null, "threads": 2,
+            "tool": "adcs-mc", "tool_build": "0123456789abcdef", "tool_version": "0.1.0", "total_runs": 8,
+            "total_wall_time_s": 1.5, "wall_time_s": 1.0}"#,
+    ];
+
+    #[test]
+    fn typed_manifest_writes_what_the_untyped_one_wrote() {
+        for text in STAGES {
+            let v: Value = serde_json::from_str(text).unwrap();
+            let m: Manifest = serde_json::from_value(v.clone()).unwrap();
+            assert_eq!(m.to_json(), serde_json::to_string_pretty(&v).unwrap());
+        }
+        let merged: Manifest = serde_json::from_str(STAGES[2]).unwrap();
+        assert_eq!(
+            merged.requirement,
+            Some(None),
+            "null is kept apart from absent"
+        );
+        let started: Manifest = serde_json::from_str(STAGES[0]).unwrap();
+        assert_eq!(started.requirement, None);
+    }
+
+    #[test]
+    fn a_manifest_that_is_not_one_names_the_field() {
+        let dir = std::env::temp_dir().join(format!("adcs-mc-manifest-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = STAGES[0].replace(r#""seed": 7"#, r#""seed": "seven""#);
+        std::fs::write(dir.join("manifest.json"), text).unwrap();
+        let e = Manifest::read(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("manifest.json: not a manifest adcs-mc reads: seed: invalid type"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -3,13 +3,13 @@
 use super::chunks::{Done, read_finished, write_finished};
 use super::error::{RunError, io_err, write_err};
 use super::finalize::{Finished, finalize};
-use super::manifest::{IDENTITY_KEYS, identity, identity_differences, load_from_dir, read_json};
+use super::manifest::{Manifest, MergedShard, identity_differences, load_from_dir};
 use super::outdir::{DirState, check_out, lock_dir, remove_results, write_atomic};
 use super::shard::{Shard, show_runs, show_runs_verb};
 use super::{TOOL_BUILD, TOOL_VERSION};
 use crate::campaign::summary::RunFacts;
 use crate::campaign::tables;
-use serde_json::{Value, json};
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -28,13 +28,15 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     let mut parts = Vec::new();
     let mut given: Vec<GivenShard> = Vec::new();
     for s in shards {
-        let m = read_json(&s.join("manifest.json")).map_err(|_| {
-            RunError::Input(format!(
+        // A manifest that is there but not one names its field (Input).
+        let m = Manifest::read(s).map_err(|e| match e {
+            RunError::Input(_) => e,
+            _ => RunError::Input(format!(
                 "{}: no readable manifest.json; not a campaign output directory",
                 s.display()
-            ))
+            )),
         })?;
-        if IDENTITY_KEYS.iter().any(|k| m[*k] != first[*k]) {
+        if !m.same_identity(&first) {
             let (l0, l1) = (
                 format!("in {}", s.display()),
                 format!("in {}", shards[0].display()),
@@ -60,22 +62,21 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         }
         given.push(GivenShard {
             dir: s.clone(),
-            shard: m["shard"]["index"]
-                .as_u64()
-                .zip(m["shard"]["count"].as_u64())
-                .map(|(index, count)| Shard { index, count }),
-            complete: m["complete"] == json!(true),
+            shard: m.shard.map(Shard::from),
+            complete: m.complete,
             finished: finished.len() as u64,
-            campaign_file: m["campaign_file"]
-                .as_str()
-                .unwrap_or("CAMPAIGN.json")
-                .to_string(),
+            campaign_file: m.campaign_file.clone(),
         });
-        let w = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
+        let w = m.total_wall_time_s;
         wall_sum += w;
         wall_max = wall_max.max(w);
-        threads_max = threads_max.max(m["threads"].as_u64().unwrap_or(0));
-        parts.push(json!({"dir": s.display().to_string(), "shard": m["shard"], "wall_time_s": w, "threads": m["threads"]}));
+        threads_max = threads_max.max(m.threads.unwrap_or(0));
+        parts.push(MergedShard {
+            dir: s.display().to_string(),
+            shard: m.shard,
+            threads: m.threads,
+            wall_time_s: w,
+        });
     }
     // The chunks must tile 0..total: no overlap (shards of different N given together)
     // and gaps are the missing runs.
@@ -139,27 +140,22 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     }
     let all: Done = owner.iter().map(|(s, (e, _))| (*s, *e)).collect();
     write_finished(out, &all)?;
-    let mut manifest = identity(&c, &text);
-    manifest["tool"] = json!("adcs-mc");
-    manifest["name"] = json!(c.name);
-    manifest["campaign_file"] = first["campaign_file"].clone();
-    manifest["shard"] = Value::Null;
-    manifest["merged_from"] = json!(parts);
-    manifest["threads"] = json!(threads_max);
-    manifest["wall_time_s"] = json!(wall_max);
-    manifest["total_wall_time_s"] = json!(wall_sum);
-    manifest["runs_executed"] = json!(0);
-    manifest["runs_per_s"] = json!(if wall_sum > 0.0 {
-        c.total_runs() as f64 / wall_sum
-    } else {
-        0.0
-    });
+    let manifest = Manifest {
+        merged_from: Some(parts),
+        threads: Some(threads_max),
+        wall_time_s: Some(wall_max),
+        total_wall_time_s: wall_sum,
+        runs_executed: Some(0),
+        runs_per_s: Some(if wall_sum > 0.0 {
+            c.total_runs() as f64 / wall_sum
+        } else {
+            0.0
+        }),
+        ..Manifest::new(&c, &first.campaign_file, &text, None)
+    };
     let facts = RunFacts {
-        campaign_file: first["campaign_file"].as_str().unwrap_or("").to_string(),
-        sha256: manifest["campaign_sha256"]
-            .as_str()
-            .unwrap_or("")
-            .to_string(),
+        campaign_file: first.campaign_file.clone(),
+        sha256: manifest.campaign_sha256.clone(),
         tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
         threads: threads_max as usize,
         wall_time_s: wall_sum,

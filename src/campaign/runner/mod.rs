@@ -48,7 +48,10 @@ mod shard;
 
 pub use error::RunError;
 pub use finalize::Finished;
-pub use manifest::{json_differences, load_from_dir};
+pub use manifest::{
+    Files, Machine, Manifest, MergedShard, RequirementFacts, Results, ShardId, UpToFacts,
+    json_differences, load_from_dir,
+};
 pub use merge::merge;
 pub use plan::{BuiltRun, LhsTable, Plan};
 pub use rerun::{Rerun, rerun};

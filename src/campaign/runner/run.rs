@@ -3,7 +3,7 @@
 use super::chunks::{Done, check_chunk, execute_chunks, read_finished};
 use super::error::{RunError, write_err};
 use super::finalize::{Finished, finalize};
-use super::manifest::{IDENTITY_KEYS, identity, identity_differences, machine, read_json};
+use super::manifest::{Manifest, ShardId, identity_differences, machine};
 use super::outdir::{
     DirState, FINAL_FILES, check_out, dir_state, lock_dir, remove_results, write_atomic,
 };
@@ -14,7 +14,7 @@ use crate::campaign::spec::Campaign;
 use crate::campaign::summary::RunFacts;
 use crate::campaign::tables;
 use crate::fsio;
-use serde_json::{Value, json};
+
 use std::ops::Range;
 use std::path::Path;
 use std::sync::Arc;
@@ -54,7 +54,7 @@ pub fn run_campaign(
     opts: &RunOptions,
 ) -> Result<Finished, RunError> {
     let started = Instant::now();
-    let ident = identity(&c, text);
+    let ident = Manifest::new(&c, campaign_file, text, opts.shard);
     let manifest_path = out.join("manifest.json");
     let threads = match opts.threads {
         Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),
@@ -65,10 +65,6 @@ pub fn run_campaign(
     };
     // Any N is valid, more shards than runs included (issue 7): such a shard finishes
     // with an empty table.
-    let shard_now = opts
-        .shard
-        .map(|s| json!({"index": s.index, "count": s.count}))
-        .unwrap_or(Value::Null);
     let mut previous_wall = 0.0;
     // Held to the end of the campaign: from before the directory is looked at when it
     // exists, from its creation otherwise (below).
@@ -91,8 +87,8 @@ pub fn run_campaign(
     };
     let resuming = opts.resume && state == DirState::Campaign;
     if resuming {
-        let m = read_json(&manifest_path)?;
-        if IDENTITY_KEYS.iter().any(|k| m[*k] != ident[*k]) {
+        let m = Manifest::read(out)?;
+        if !m.same_identity(&ident) {
             let diffs = identity_differences(out, &m, &ident, text, &c.base, ("there", "now"));
             return Err(RunError::Input(format!(
                 "{}: --resume refused: the directory holds results of a different campaign, and mixing them would give a wrong table:\n  - {}\n\
@@ -102,22 +98,19 @@ pub fn run_campaign(
                 out.join("campaign.json").display()
             )));
         }
-        if m["shard"] != shard_now {
-            let show = |v: &Value| {
-                if v.is_null() {
-                    "none (the whole campaign)".to_string()
-                } else {
-                    format!("{}/{}", v["index"], v["count"])
-                }
+        if m.shard != ident.shard {
+            let show = |v: &Option<ShardId>| match v {
+                None => "none (the whole campaign)".to_string(),
+                Some(s) => format!("{}/{}", s.index, s.count),
             };
             return Err(RunError::Input(format!(
                 "{}: --resume refused: the directory holds shard {} but this is shard {}",
                 out.display(),
-                show(&m["shard"]),
-                show(&shard_now)
+                show(&m.shard),
+                show(&ident.shard)
             )));
         }
-        previous_wall = m["total_wall_time_s"].as_f64().unwrap_or(0.0);
+        previous_wall = m.total_wall_time_s;
     } else if state == DirState::Campaign {
         remove_results(out)?;
     }
@@ -150,19 +143,11 @@ pub fn run_campaign(
             None
         };
         fsio::remove_stale_temporaries(out);
-        let mut manifest = ident.clone();
-        manifest["tool"] = json!("adcs-mc");
-        manifest["name"] = json!(c.name);
-        manifest["campaign_file"] = json!(campaign_file);
-        manifest["shard"] = shard_now;
-        manifest["complete"] = json!(false);
-        manifest["total_wall_time_s"] = json!(previous_wall);
-        write_atomic(
-            &manifest_path,
-            serde_json::to_string_pretty(&manifest)
-                .expect("json")
-                .as_bytes(),
-        )?;
+        let mut manifest = Manifest {
+            total_wall_time_s: previous_wall,
+            ..ident.clone()
+        };
+        write_atomic(&manifest_path, manifest.to_json().as_bytes())?;
         for f in FINAL_FILES {
             let p = out.join(f);
             if p.exists() {
@@ -249,29 +234,29 @@ pub fn run_campaign(
         }
         result?;
         let wall = started.elapsed().as_secs_f64();
-        manifest["threads"] = json!(threads);
-        manifest["runs_executed"] = json!(to_run);
-        manifest["wall_time_s"] = json!(wall);
-        manifest["runs_per_s"] = json!(if wall > 0.0 {
+        manifest.threads = Some(threads as u64);
+        manifest.runs_executed = Some(to_run);
+        manifest.wall_time_s = Some(wall);
+        manifest.runs_per_s = Some(if wall > 0.0 {
             to_run as f64 / wall
         } else {
             0.0
         });
-        manifest["total_wall_time_s"] = json!(previous_wall + wall);
-        manifest["resumed"] = json!(resuming && to_run < total_mine);
+        manifest.total_wall_time_s = previous_wall + wall;
+        manifest.resumed = Some(resuming && to_run < total_mine);
         let partial = opts
             .shard
             .filter(|s| s.count > 1)
             .map(|s| format!("shard {}/{}", s.index, s.count));
         let facts = RunFacts {
             campaign_file: campaign_file.to_string(),
-            sha256: ident["campaign_sha256"].as_str().unwrap_or("").to_string(),
+            sha256: ident.campaign_sha256.clone(),
             tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
             threads,
             wall_time_s: previous_wall + wall,
             runs: total_mine,
             partial: partial.clone(),
-            machine: machine()["cpu"].as_str().unwrap_or("").to_string(),
+            machine: machine().cpu,
         };
         let mut f = finalize(
             &plan.campaign,
