@@ -4,7 +4,7 @@
 
 use crate::fsio;
 use crate::sim::parquet::{TableError, read_frame};
-use crate::sim::record::RunOutcome;
+use crate::sim::record::{OUTCOME_NUMERIC_COUNT, RunOutcome, Status};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -45,46 +45,21 @@ pub enum Cell {
     Null,
 }
 
-/// Names of the numeric outcome columns, in the order of [`outcome_values`].
-pub const OUTCOME_F64: [&str; 16] = [
-    "duration_s",
-    "final_rate_deg_s",
-    "detumble_time_s",
-    "peak_dipole_Am2",
-    "mtq_saturated_s",
-    "wheel_peak_momentum_Nms",
-    "wheel_torque_saturated_s",
-    "wheel_momentum_saturated_s",
-    "tracking_start_s",
-    "pointing_err_mean_deg",
-    "pointing_err_rms_deg",
-    "pointing_err_max_deg",
-    "det_err_mean_deg",
-    "det_err_rms_deg",
-    "det_err_max_deg",
-    "det_err_run_rms_deg",
-];
+/// Names of the numeric outcome columns, in the order of [`outcome_values`]: the
+/// numeric fields of [`RunOutcome`] as its one list declares them ([`RunOutcome::NUMERIC`]).
+pub const OUTCOME_F64: [&str; OUTCOME_NUMERIC_COUNT] = {
+    let mut names = [""; OUTCOME_NUMERIC_COUNT];
+    let mut i = 0;
+    while i < OUTCOME_NUMERIC_COUNT {
+        names[i] = RunOutcome::NUMERIC[i].0;
+        i += 1;
+    }
+    names
+};
 
 /// The numeric fields of an outcome, in [`OUTCOME_F64`] order.
-pub fn outcome_values(o: &RunOutcome) -> [f64; 16] {
-    [
-        o.duration_s,
-        o.final_rate_deg_s,
-        o.detumble_time_s,
-        o.peak_dipole_Am2,
-        o.mtq_saturated_s,
-        o.wheel_peak_momentum_Nms,
-        o.wheel_torque_saturated_s,
-        o.wheel_momentum_saturated_s,
-        o.tracking_start_s,
-        o.pointing_err_mean_deg,
-        o.pointing_err_rms_deg,
-        o.pointing_err_max_deg,
-        o.det_err_mean_deg,
-        o.det_err_rms_deg,
-        o.det_err_max_deg,
-        o.det_err_run_rms_deg,
-    ]
+pub fn outcome_values(o: &RunOutcome) -> [f64; OUTCOME_NUMERIC_COUNT] {
+    o.numeric_values()
 }
 
 /// Every column of `runs.parquet`: the campaign's inputs, then `status`, `reason`,
@@ -103,7 +78,8 @@ pub fn run_columns(inputs: &[ColumnDef]) -> Vec<ColumnDef> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunRecord {
     pub inputs: Vec<Cell>,
-    pub status: String,
+    /// Written as its name ("ok", "diverged", "error") in the `status` column.
+    pub status: Status,
     pub reason: String,
     pub passed: bool,
     pub outcome: Option<RunOutcome>,
@@ -113,7 +89,7 @@ impl RunRecord {
     /// All cells of the row, aligned with [`run_columns`].
     pub fn cells(&self) -> Vec<Cell> {
         let mut c = self.inputs.clone();
-        c.push(Cell::Str(self.status.clone()));
+        c.push(Cell::Str(self.status.name().into()));
         c.push(Cell::Str(self.reason.clone()));
         c.push(Cell::Bool(self.passed));
         match &self.outcome {
@@ -398,6 +374,33 @@ pub fn frames_identical(a: &DataFrame, b: &DataFrame) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The outcome columns of `runs.parquet` as every earlier table has them (names and
+    /// order): the one list in `RunOutcome` must keep them.
+    #[test]
+    fn outcome_columns_are_unchanged() {
+        assert_eq!(
+            OUTCOME_F64,
+            [
+                "duration_s",
+                "final_rate_deg_s",
+                "detumble_time_s",
+                "peak_dipole_Am2",
+                "mtq_saturated_s",
+                "wheel_peak_momentum_Nms",
+                "wheel_torque_saturated_s",
+                "wheel_momentum_saturated_s",
+                "tracking_start_s",
+                "pointing_err_mean_deg",
+                "pointing_err_rms_deg",
+                "pointing_err_max_deg",
+                "det_err_mean_deg",
+                "det_err_rms_deg",
+                "det_err_max_deg",
+                "det_err_run_rms_deg",
+            ]
+        );
+    }
 
     fn chunk(start: u64, len: u64) -> DataFrame {
         let runs: Vec<u64> = (start..start + len).collect();

@@ -8,6 +8,7 @@ use super::plan::Plan;
 use crate::campaign::tables::{self, RunRecord};
 use crate::dynamics::step::LANES;
 use crate::sim::parquet::read_frame;
+use crate::sim::record::Status;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -166,7 +167,7 @@ pub(super) fn execute_chunks(
         for (run, rec) in rx.iter() {
             received += 1;
             failed += !rec.passed as u64;
-            errors += (rec.status == "error") as u64;
+            errors += (rec.status == Status::Error) as u64;
             if let Some(pb) = pb {
                 pb.inc(1);
                 pb.set_message(format!("{failed} failed ({errors} errors)"));

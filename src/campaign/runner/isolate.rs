@@ -163,7 +163,7 @@ pub(super) fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
 pub(super) fn record(inputs: Vec<Cell>, o: RunOutcome) -> RunRecord {
     RunRecord {
         inputs,
-        status: o.status.name().into(),
+        status: o.status,
         reason: o.reason.clone(),
         passed: o.passed,
         outcome: Some(o),
@@ -173,7 +173,7 @@ pub(super) fn record(inputs: Vec<Cell>, o: RunOutcome) -> RunRecord {
 pub(super) fn error_record(inputs: Vec<Cell>, reason: String) -> RunRecord {
     RunRecord {
         inputs,
-        status: Status::Error.name().into(),
+        status: Status::Error,
         reason,
         passed: false,
         outcome: None,
