@@ -187,42 +187,64 @@ impl StatsAcc {
     }
 }
 
-/// The summary of one run. Field names carry units; NaN means "not applicable" (for
-/// example tracking statistics of a detumbling run) and is written as null in JSON.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[allow(non_snake_case)] // unit suffixes (Am2, Nms) keep their SI capitalisation in every table
-pub struct RunOutcome {
-    pub status: Status,
-    /// Why the run stopped early (empty for `ok`).
-    pub reason: String,
-    /// Whether every criterion of the scenario holds.
-    pub passed: bool,
-    /// Simulated time reached, s.
-    pub duration_s: f64,
-    pub final_rate_deg_s: f64,
-    /// Time after which the true |w| stayed below the criterion threshold; NaN if it
-    /// ends above it.
-    pub detumble_time_s: f64,
-    pub peak_dipole_Am2: f64,
-    /// Time with at least one magnetorquer command clamped, s.
-    pub mtq_saturated_s: f64,
-    pub wheel_peak_momentum_Nms: f64,
-    /// Time with at least one wheel clamped in torque, s.
-    pub wheel_torque_saturated_s: f64,
-    /// Time with at least one wheel clamped in momentum, s.
-    pub wheel_momentum_saturated_s: f64,
-    /// Start of Sun tracking (NaN if it never started), s.
-    pub tracking_start_s: f64,
-    /// Pointing error (body +x to the Sun) from tracking start + settle time to the end.
-    pub pointing_err_mean_deg: f64,
-    pub pointing_err_rms_deg: f64,
-    pub pointing_err_max_deg: f64,
-    /// Attitude-determination error over the same window.
-    pub det_err_mean_deg: f64,
-    pub det_err_rms_deg: f64,
-    pub det_err_max_deg: f64,
-    /// Determination error over the whole run wherever an estimate existed.
-    pub det_err_run_rms_deg: f64,
+/// Declares [`RunOutcome`] with its numeric fields listed once: the struct, the list of
+/// their names and descriptions ([`RunOutcome::NUMERIC`], the columns of `runs.parquet`
+/// and the README's table) and [`RunOutcome::numeric_values`] all come from the one list
+/// below, so a field cannot be missing from the table or sit in another column.
+macro_rules! run_outcome {
+    ($($(#[$attr:meta])* $name:ident: $desc:literal,)*) => {
+        /// The summary of one run. Field names carry units; NaN means "not applicable"
+        /// (for example tracking statistics of a detumbling run) and is written as null
+        /// in JSON.
+        #[derive(Debug, Clone, PartialEq, Serialize)]
+        #[allow(non_snake_case)] // unit suffixes (Am2, Nms) keep their SI capitalisation in every table
+        pub struct RunOutcome {
+            pub status: Status,
+            /// Why the run stopped early (empty for `ok`).
+            pub reason: String,
+            /// Whether every criterion of the scenario holds.
+            pub passed: bool,
+            $(
+                #[doc = $desc]
+                $(#[$attr])*
+                pub $name: f64,
+            )*
+        }
+
+        impl RunOutcome {
+            /// The numeric fields in declaration order: (name, description). They are the
+            /// outcome columns of `runs.parquet`, in this order.
+            pub const NUMERIC: [(&'static str, &'static str); OUTCOME_NUMERIC_COUNT] =
+                [$((stringify!($name), $desc)),*];
+
+            /// The numeric fields' values, in [`RunOutcome::NUMERIC`] order.
+            pub fn numeric_values(&self) -> [f64; OUTCOME_NUMERIC_COUNT] {
+                [$(self.$name),*]
+            }
+        }
+
+        /// Number of numeric fields of a [`RunOutcome`].
+        pub const OUTCOME_NUMERIC_COUNT: usize = [$(stringify!($name)),*].len();
+    };
+}
+
+run_outcome! {
+    duration_s: "simulated time reached, s",
+    final_rate_deg_s: "true |w| at the end, deg/s",
+    detumble_time_s: "time after which the true |w| stayed below the criterion threshold (NaN if it ends above it), s",
+    peak_dipole_Am2: "largest applied magnetic dipole |m|, A m^2",
+    mtq_saturated_s: "time with at least one magnetorquer command clamped, s",
+    wheel_peak_momentum_Nms: "largest |h| of any wheel, N m s",
+    wheel_torque_saturated_s: "time with at least one wheel clamped in torque, s",
+    wheel_momentum_saturated_s: "time with at least one wheel clamped in momentum, s",
+    tracking_start_s: "start of Sun tracking (NaN if it never started), s",
+    pointing_err_mean_deg: "mean pointing error (body +x to the Sun) from tracking start + settle time to the end, deg",
+    pointing_err_rms_deg: "RMS pointing error over the same window, deg",
+    pointing_err_max_deg: "largest pointing error over the same window, deg",
+    det_err_mean_deg: "mean attitude-determination error over the same window, deg",
+    det_err_rms_deg: "RMS attitude-determination error over the same window, deg",
+    det_err_max_deg: "largest attitude-determination error over the same window, deg",
+    det_err_run_rms_deg: "RMS determination error over the whole run wherever an estimate existed, deg",
 }
 
 /// NaN-aware JSON for outcomes: NaN becomes null.
@@ -240,6 +262,53 @@ mod tests {
         c.sort();
         c.dedup();
         assert_eq!(c.len(), NCOLS);
+    }
+
+    /// The serialised outcome (the `sim` JSON) holds status, reason, passed and then the
+    /// numeric fields in [`RunOutcome::NUMERIC`] order: the list and the struct agree.
+    #[test]
+    fn numeric_list_is_the_structs_fields_in_order() {
+        let mut o = RunOutcome {
+            status: Status::Ok,
+            reason: String::new(),
+            passed: true,
+            duration_s: 0.0,
+            final_rate_deg_s: 0.0,
+            detumble_time_s: 0.0,
+            peak_dipole_Am2: 0.0,
+            mtq_saturated_s: 0.0,
+            wheel_peak_momentum_Nms: 0.0,
+            wheel_torque_saturated_s: 0.0,
+            wheel_momentum_saturated_s: 0.0,
+            tracking_start_s: 0.0,
+            pointing_err_mean_deg: 0.0,
+            pointing_err_rms_deg: 0.0,
+            pointing_err_max_deg: 0.0,
+            det_err_mean_deg: 0.0,
+            det_err_rms_deg: 0.0,
+            det_err_max_deg: 0.0,
+            det_err_run_rms_deg: 0.0,
+        };
+        // Distinct values, so that a value read from the wrong field shows.
+        o.duration_s = 1.0;
+        o.det_err_run_rms_deg = 16.0;
+        let text = serde_json::to_string(&o).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        let mut want = vec!["status", "reason", "passed"];
+        want.extend(RunOutcome::NUMERIC.iter().map(|(n, _)| *n));
+        // The same keys (as sets: a map may sort them), then the same order in the text.
+        let mut sorted = want.clone();
+        sorted.sort();
+        keys.sort();
+        assert_eq!(keys, sorted);
+        let positions: Vec<usize> = want
+            .iter()
+            .map(|k| text.find(&format!("\"{k}\":")).unwrap())
+            .collect();
+        assert!(positions.windows(2).all(|w| w[0] < w[1]), "{text}");
+        let vals = o.numeric_values();
+        assert_eq!((vals[0], vals[OUTCOME_NUMERIC_COUNT - 1]), (1.0, 16.0));
     }
 
     /// Hand case: mean, RMS and max of 1, 2, 3 (and NaN ignored).
