@@ -8,7 +8,8 @@
 //! whatever moment the process is killed at; temporaries left by a killed writer are
 //! removed by the next run ([`remove_stale_temporaries`]).
 //!
-//! Test hooks (environment variables, read once; not part of the interface):
+//! Test hooks (environment variables, read once; compiled only with the cargo feature
+//! `test-hooks`, which the tests enable and a release build leaves out):
 //!
 //! - `ADCS_MC_TEST_PAUSE_WRITE=NAME[#K]@MARKER`: the K-th write (default the first) of a
 //!   file named NAME (or, for `PREFIX*`, of any file whose name starts with PREFIX) in
@@ -20,9 +21,11 @@
 //! - `ADCS_MC_TEST_RUN_DELAY_MS=N` (read by the runner): each run sleeps N ms before it
 //!   starts, so that a test can interrupt a campaign of short runs mid-way.
 
+#[cfg(feature = "test-hooks")]
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+#[cfg(feature = "test-hooks")]
 use std::sync::{Mutex, OnceLock};
 
 /// The temporary name used while `path` is written.
@@ -92,17 +95,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     commit(&tmp, path)
 }
 
+#[cfg(feature = "test-hooks")]
 struct Hook {
     name: String,
     occurrence: u32,
     action: Action,
 }
 
+#[cfg(feature = "test-hooks")]
 enum Action {
     Pause(PathBuf),
     Fail(i32),
 }
 
+#[cfg(feature = "test-hooks")]
 fn parse_target(s: &str) -> (String, u32) {
     match s.rsplit_once('#') {
         Some((n, k)) => (n.to_string(), k.parse().unwrap_or(1)),
@@ -110,6 +116,7 @@ fn parse_target(s: &str) -> (String, u32) {
     }
 }
 
+#[cfg(feature = "test-hooks")]
 fn hooks() -> &'static [Hook] {
     static HOOKS: OnceLock<Vec<Hook>> = OnceLock::new();
     HOOKS.get_or_init(|| {
@@ -145,7 +152,15 @@ fn hooks() -> &'static [Hook] {
 }
 
 /// Called once per write of `path`, half-way through (the temporary `f` holds part of the
-/// file). Without test hooks this does nothing.
+/// file). Without the `test-hooks` feature this does nothing.
+#[cfg(not(feature = "test-hooks"))]
+pub fn mid_write(_path: &Path, _f: &std::fs::File) -> std::io::Result<()> {
+    Ok(())
+}
+
+/// Called once per write of `path`, half-way through (the temporary `f` holds part of the
+/// file): pauses or fails the write as a hook asks.
+#[cfg(feature = "test-hooks")]
 pub fn mid_write(path: &Path, f: &std::fs::File) -> std::io::Result<()> {
     let hooks = hooks();
     if hooks.is_empty() {

@@ -589,11 +589,10 @@ fn main() -> ExitCode {
                 force,
                 shard,
                 progress: std::io::stderr().is_terminal(),
-                // Hidden test hook: make this run panic inside its worker.
-                inject_panic: std::env::var("ADCS_MC_TEST_PANIC_RUN")
-                    .ok()
-                    .and_then(|v| v.parse().ok()),
                 interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
+                // The test hook ADCS_MC_TEST_PANIC_RUN is read by the runner (feature
+                // `test-hooks`).
+                ..Default::default()
             };
             match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
                 Ok(f) => report(&f, &out),

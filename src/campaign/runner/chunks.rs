@@ -68,7 +68,15 @@ pub(super) fn check_chunk(plan: &Plan, out: &Path, ch: &Range<u64>) -> Result<()
     Ok(())
 }
 
-/// Test hook `ADCS_MC_TEST_RUN_DELAY_MS` ([`fsio`]).
+/// Test hook `ADCS_MC_TEST_RUN_DELAY_MS` ([`crate::fsio`]); None without the
+/// `test-hooks` feature.
+#[cfg(not(feature = "test-hooks"))]
+pub(super) fn test_run_delay_ms() -> Option<u64> {
+    None
+}
+
+/// Test hook `ADCS_MC_TEST_RUN_DELAY_MS` ([`crate::fsio`]).
+#[cfg(feature = "test-hooks")]
 pub(super) fn test_run_delay_ms() -> Option<u64> {
     static D: std::sync::OnceLock<Option<u64>> = std::sync::OnceLock::new();
     *D.get_or_init(|| {

@@ -8,6 +8,18 @@ use crate::sim::scenario::Scenario;
 use crate::sim::simulator::{SimError, Simulator, run_batch};
 
 impl Plan {
+    /// `Some(run)` if the test hook [`Plan::inject_panic`] names `run`.
+    #[cfg(feature = "test-hooks")]
+    fn injected_panic(&self, run: u64) -> Option<u64> {
+        self.inject_panic.filter(|r| *r == run)
+    }
+
+    /// No run panics on purpose without the `test-hooks` feature.
+    #[cfg(not(feature = "test-hooks"))]
+    fn injected_panic(&self, _run: u64) -> Option<u64> {
+        None
+    }
+
     /// Builds `run`'s simulator. Invalid dispersed parameters and panics become records
     /// with status `error` and a reason.
     fn prepare(&self, run: u64) -> Result<(Vec<Cell>, Simulator), RunRecord> {
@@ -70,9 +82,7 @@ impl Plan {
     /// dispersed parameters and panics become records with status `error` and a reason.
     pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
         match self.prepare(run) {
-            Ok((inputs, sim)) => {
-                run_alone(inputs, &sim, traj, self.inject_panic.filter(|r| *r == run))
-            }
+            Ok((inputs, sim)) => run_alone(inputs, &sim, traj, self.injected_panic(run)),
             Err(rec) => rec,
         }
     }
@@ -90,7 +100,7 @@ impl Plan {
             }
         }
         let sims: Vec<&Simulator> = ready.iter().map(|r| &r.2).collect();
-        let injected = |j: usize| self.inject_panic.filter(|r| *r == runs[j]);
+        let injected = |j: usize| self.injected_panic(runs[j]);
         let in_batch = ready.iter().any(|r| injected(r.0).is_some());
         let batch = std::panic::catch_unwind(|| {
             if in_batch {

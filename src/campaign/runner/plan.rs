@@ -106,6 +106,7 @@ pub struct Plan {
     lhs: Option<LhsTable>,
     /// Test hook: this run panics while it runs (inside its batch, then again when the
     /// batch's runs are re-run alone), to test panic isolation.
+    #[cfg(feature = "test-hooks")]
     pub inject_panic: Option<u64>,
 }
 
@@ -118,6 +119,7 @@ impl Plan {
             campaign,
             columns,
             lhs,
+            #[cfg(feature = "test-hooks")]
             inject_panic: None,
         }
     }

@@ -31,7 +31,9 @@ pub struct RunOptions {
     pub shard: Option<Shard>,
     /// Show a progress bar on stderr.
     pub progress: bool,
-    /// Test hook (see [`Plan::inject_panic`]).
+    /// Test hook (see [`Plan::inject_panic`]); without it the environment variable
+    /// `ADCS_MC_TEST_PANIC_RUN` names the run.
+    #[cfg(feature = "test-hooks")]
     pub inject_panic: Option<u64>,
     /// Set to a signal number (by a signal handler) to stop after the runs in flight.
     pub interrupt: Option<Arc<AtomicUsize>>,
@@ -166,7 +168,14 @@ pub fn run_campaign(
         )?;
 
         let mut plan = Plan::new(c);
-        plan.inject_panic = opts.inject_panic;
+        #[cfg(feature = "test-hooks")]
+        {
+            plan.inject_panic = opts.inject_panic.or_else(|| {
+                std::env::var("ADCS_MC_TEST_PANIC_RUN")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+            });
+        }
         let mut done = Done::new();
         if resuming {
             for (start, end) in read_finished(out) {
