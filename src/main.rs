@@ -335,6 +335,10 @@ fn report(f: &runner::Finished, out: &Path) -> ExitCode {
     println!("{}", f.robustness_md.trim_end());
     println!();
     println!("results in {}", out.display());
+    if let Some(e) = f.every_run_errored() {
+        eprintln!("error: {e}");
+        return ExitCode::from(e.exit_code());
+    }
     match &f.verdict {
         Some(v) if !v.passed => {
             eprintln!("requirement FAILED at grid point(s) {:?}", v.failing_points);

@@ -176,7 +176,8 @@ fn divergence_and_panics_are_recorded_and_counted_apart_from_failures() {
 #[test]
 fn a_dispersion_that_gives_zero_inertia_is_an_error_run_not_a_crash() {
     // Every principal moment x 0: no physical draw exists; each run is recorded as an
-    // error with the reason, and the campaign completes.
+    // error with the reason, and the campaign completes, writes its tables and exits 4
+    // (every run errored: the table says nothing about the design).
     let dir = scratch("numerics_zero");
     let f = dir.join("zero.json");
     std::fs::write(
@@ -191,7 +192,12 @@ fn a_dispersion_that_gives_zero_inertia_is_an_error_run_not_a_crash() {
         &["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()],
         &[],
     );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("error: every one of the 4 runs ended in error, so the table says nothing about the design"),
+        "{}",
+        stderr(&o)
+    );
     let runs = read_frame(&out.join("runs.parquet")).unwrap();
     assert_eq!(runs.height(), 4);
     for (st, r) in strs(&runs, "status").iter().zip(strs(&runs, "reason")) {

@@ -6,6 +6,10 @@ use crate::sim::parquet::TableError;
 use std::path::Path;
 
 /// Errors of running, merging or rerunning a campaign.
+///
+/// Exit codes ([`RunError::exit_code`]): 2 the user's input, 4 every run of the campaign
+/// ended in `error` ([`RunError::EveryRunErrored`]), 128 + N a signal N, 1 anything else
+/// (I/O). A failed requirement (3) is not an error of this type.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// The user's input (exit code 2).
@@ -29,6 +33,14 @@ pub enum RunError {
     /// A signal stopped the campaign (the runs in flight were finished first).
     #[error("interrupted by {signal}")]
     Interrupted { signal: String, number: i32 },
+    /// Every run ended in `error` (exit code 4): none could be simulated (invalid
+    /// dispersed parameters, a model that refused them, a panic), so the campaign's
+    /// table says nothing about the design. The tables are written all the same, so that
+    /// each run's reason can be read.
+    #[error(
+        "every one of the {runs} runs ended in error, so the table says nothing about the design; each run's reason is in the reason column of runs.parquet"
+    )]
+    EveryRunErrored { runs: u64 },
     /// Another process holds the output directory's lock.
     #[error(
         "{path}: another adcs-mc process is writing this directory; wait for it to finish, or stop it (Ctrl-C) and continue with --resume, or choose another --out"
@@ -52,6 +64,18 @@ impl RunError {
         matches!(self, RunError::Input(_) | RunError::Spec { .. })
     }
 
+    /// The exit code of the process that ends with this error (see [`RunError`]).
+    pub fn exit_code(&self) -> u8 {
+        if self.is_input() {
+            return 2;
+        }
+        match (self, self.signal()) {
+            (RunError::EveryRunErrored { .. }, _) => EXIT_EVERY_RUN_ERRORED,
+            (_, Some(sig)) => (128 + sig).clamp(0, 255) as u8,
+            _ => 1,
+        }
+    }
+
     /// The signal number if a signal stopped the campaign.
     pub fn signal(&self) -> Option<i32> {
         match self {
@@ -61,6 +85,9 @@ impl RunError {
         }
     }
 }
+
+/// Exit code of a campaign (or merge) whose every run ended in `error`.
+pub const EXIT_EVERY_RUN_ERRORED: u8 = 4;
 
 impl From<TableError> for RunError {
     fn from(e: TableError) -> Self {

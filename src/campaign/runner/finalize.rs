@@ -22,6 +22,15 @@ pub struct Finished {
     pub robustness_md: String,
 }
 
+impl Finished {
+    /// [`RunError::EveryRunErrored`] when the directory holds runs and every one of them
+    /// ended in `error` (its tables are written; the caller exits with code 4).
+    pub fn every_run_errored(&self) -> Option<RunError> {
+        let r = self.manifest.results?;
+        (r.runs > 0 && r.errors == r.runs).then_some(RunError::EveryRunErrored { runs: r.runs })
+    }
+}
+
 /// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
 /// `summary.parquet`, `robustness.md` and the final `manifest.json`.
 pub(super) fn finalize(

@@ -46,7 +46,7 @@ mod rerun;
 mod run;
 mod shard;
 
-pub use error::RunError;
+pub use error::{EXIT_EVERY_RUN_ERRORED, RunError};
 pub use finalize::Finished;
 pub use manifest::{
     Files, Machine, Manifest, MergedShard, RequirementFacts, Results, ShardId, UpToFacts,
