@@ -62,14 +62,21 @@ pub fn outcome_values(o: &RunOutcome) -> [f64; OUTCOME_NUMERIC_COUNT] {
     o.numeric_values()
 }
 
+/// The column of the detumbling gain each run's control law used (the scenario's
+/// `control.detumble.gain_Nms`, or the default `2 n (1 + sin xi_m) I_min` of its
+/// dispersed inertia and orbit), N m s; null for a run whose simulator could not be built.
+pub const DETUMBLE_GAIN_COLUMN: &str = "detumble_gain_Nms";
+
 /// Every column of `runs.parquet`: the campaign's inputs, then `status`, `reason`,
-/// `passed` and the numeric outcome fields.
+/// `passed`, the numeric outcome fields and [`DETUMBLE_GAIN_COLUMN`] (last, so that it
+/// moves no earlier column).
 pub fn run_columns(inputs: &[ColumnDef]) -> Vec<ColumnDef> {
     let mut cols = inputs.to_vec();
     cols.push(ColumnDef::new("status", ColType::Str));
     cols.push(ColumnDef::new("reason", ColType::Str));
     cols.push(ColumnDef::new("passed", ColType::Bool));
     cols.extend(OUTCOME_F64.iter().map(|n| ColumnDef::new(n, ColType::F64)));
+    cols.push(ColumnDef::new(DETUMBLE_GAIN_COLUMN, ColType::F64));
     cols
 }
 
@@ -83,6 +90,9 @@ pub struct RunRecord {
     pub reason: String,
     pub passed: bool,
     pub outcome: Option<RunOutcome>,
+    /// The detumbling gain the run's control law used, N m s (NaN when the run's
+    /// simulator could not be built); the [`DETUMBLE_GAIN_COLUMN`] column.
+    pub detumble_gain_nms: f64,
 }
 
 impl RunRecord {
@@ -96,6 +106,7 @@ impl RunRecord {
             Some(o) => c.extend(outcome_values(o).iter().map(|x| Cell::F64(*x))),
             None => c.extend(std::iter::repeat_n(Cell::Null, OUTCOME_F64.len())),
         }
+        c.push(Cell::F64(self.detumble_gain_nms));
         c
     }
 }

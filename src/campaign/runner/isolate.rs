@@ -110,8 +110,8 @@ impl Plan {
         });
         match batch {
             Ok(outcomes) => {
-                for ((j, inputs, _), o) in ready.into_iter().zip(outcomes) {
-                    recs[j] = Some(record(inputs, o));
+                for ((j, inputs, sim), o) in ready.into_iter().zip(outcomes) {
+                    recs[j] = Some(record(inputs, o, sim.detumble_gain));
                 }
             }
             Err(_) => {
@@ -155,8 +155,11 @@ pub(super) fn run_alone(
         sim.run(traj)
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
-        Ok(o) => record(inputs, o),
-        Err(p) => error_record(inputs, format!("panic: {}", panic_message(&p))),
+        Ok(o) => record(inputs, o, sim.detumble_gain),
+        Err(p) => RunRecord {
+            detumble_gain_nms: sim.detumble_gain,
+            ..error_record(inputs, format!("panic: {}", panic_message(&p)))
+        },
     }
 }
 
@@ -170,8 +173,10 @@ pub(super) fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
     }
 }
 
-pub(super) fn record(inputs: Vec<Cell>, o: RunOutcome) -> RunRecord {
+/// The record of a run that ran, with the detumbling gain its control law used.
+pub(super) fn record(inputs: Vec<Cell>, o: RunOutcome, detumble_gain_nms: f64) -> RunRecord {
     RunRecord {
+        detumble_gain_nms,
         inputs,
         status: o.status,
         reason: o.reason.clone(),
@@ -180,8 +185,10 @@ pub(super) fn record(inputs: Vec<Cell>, o: RunOutcome) -> RunRecord {
     }
 }
 
+/// The record of a run that could not run (no simulator: no gain either).
 pub(super) fn error_record(inputs: Vec<Cell>, reason: String) -> RunRecord {
     RunRecord {
+        detumble_gain_nms: f64::NAN,
         inputs,
         status: Status::Error,
         reason,
