@@ -20,6 +20,7 @@ use super::style::{
     DEFAULT_HEIGHT, DEFAULT_WIDTH, Figure, Format, Mark, Panel, RefLine, Scale, Series, Span,
     lighten, palette, render,
 };
+use crate::sim::record::{ECLIPSE_COLUMN, MODE_COLUMN, SUN_VISIBLE_COLUMN, group, name};
 use crate::sim::scenario::Scenario;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
@@ -402,9 +403,9 @@ pub fn trajectory_figures(
     opts: &PlotOptions,
 ) -> Result<Vec<Figure>, PlotError> {
     let tb = Table { df };
-    let t_s = tb.num("t_s")?.ok_or_else(|| PlotError::MissingColumn {
+    let t_s = tb.num(name::t_s)?.ok_or_else(|| PlotError::MissingColumn {
         what: "time history".into(),
-        column: "t_s".into(),
+        column: name::t_s.into(),
     })?;
     let t0 = t_s.iter().copied().find(|x| x.is_finite()).unwrap_or(0.0);
     let t1 = t_s
@@ -421,7 +422,7 @@ pub fn trajectory_figures(
         (t0 * unit.per_s, t0 * unit.per_s + 1.0)
     };
 
-    let eclipse_flags = tb.flags("eclipse")?;
+    let eclipse_flags = tb.flags(ECLIPSE_COLUMN)?;
     let eclipse: Vec<Span> = eclipse_flags
         .as_deref()
         .map(|f| intervals(&t, f))
@@ -435,7 +436,7 @@ pub fn trajectory_figures(
             alpha: 0.16,
         })
         .collect();
-    let mode = tb.strings("mode")?;
+    let mode = tb.strings(MODE_COLUMN)?;
     let first_track = mode
         .as_ref()
         .and_then(|m| m.iter().position(|s| s == "track"));
@@ -479,14 +480,14 @@ pub fn trajectory_figures(
 const AXIS: [&str; 3] = ["x", "y", "z"];
 
 fn rate_panel(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Panel, PlotError> {
-    let rate = tb.num("rate_deg_s")?;
+    let rate = tb.num(name::rate_deg_s)?;
     let present = rate.is_some();
     let rate = match rate {
         Some(r) => r,
         None => {
-            let c: Vec<Vec<f64>> = AXIS
+            let c: Vec<Vec<f64>> = group::w_rad_s
                 .iter()
-                .map(|a| tb.num_or_nan(&format!("w_{a}_rad_s")))
+                .map(|c| tb.num_or_nan(c))
                 .collect::<Result<_, _>>()?;
             norm3(&c[0], &c[1], &c[2])
                 .iter()
@@ -494,9 +495,9 @@ fn rate_panel(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Panel, PlotError
                 .collect()
         }
     };
-    let meas: Vec<Vec<f64>> = AXIS
+    let meas: Vec<Vec<f64>> = group::w_meas_rad_s
         .iter()
-        .map(|a| tb.num_or_nan(&format!("w_meas_{a}_rad_s")))
+        .map(|c| tb.num_or_nan(c))
         .collect::<Result<_, _>>()?;
     let meas = scaled(
         &norm3(&meas[0], &meas[1], &meas[2]),
@@ -517,7 +518,7 @@ fn rate_panel(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Panel, PlotError
     ));
     if let Some(n) = missing_note(
         "|ω|",
-        "rate_deg_s",
+        name::rate_deg_s,
         present || rate.iter().any(|x| x.is_finite()),
         &rate,
     ) {
@@ -563,16 +564,16 @@ fn angular_velocity(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Pl
     let mut a = ctx.panel("ω (deg/s)");
     let mut missing = Vec::new();
     for (i, ax) in AXIS.iter().enumerate() {
-        let col = format!("w_{ax}_rad_s");
-        let w = tb.num(&col)?;
+        let col = group::w_rad_s[i];
+        let w = tb.num(col)?;
         let present = w.is_some();
         let w = scaled(
             &w.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]),
             180.0 / std::f64::consts::PI,
         );
-        missing.extend(missing_note(&format!("ω {ax} true"), &col, present, &w));
-        let mcol = format!("w_meas_{ax}_rad_s");
-        let m = tb.num(&mcol)?;
+        missing.extend(missing_note(&format!("ω {ax} true"), col, present, &w));
+        let mcol = group::w_meas_rad_s[i];
+        let m = tb.num(mcol)?;
         let mpresent = m.is_some();
         let m = scaled(
             &m.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]),
@@ -580,7 +581,7 @@ fn angular_velocity(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Pl
         );
         missing.extend(missing_note(
             &format!("ω {ax} measured"),
-            &mcol,
+            mcol,
             mpresent,
             &m,
         ));
@@ -611,13 +612,13 @@ fn magnetic_dipole(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plo
         "Magnetorquer dipole (applied) and saturation",
     );
     for (i, ax) in AXIS.iter().enumerate() {
-        let col = format!("m_{ax}_Am2");
-        let m = tb.num(&col)?;
+        let col = group::m_Am2[i];
+        let m = tb.num(col)?;
         let present = m.is_some();
         let m = m.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]);
         let lim = limits.max_dipole_Am2[i];
         let mut p = ctx.panel(&format!("m {ax} (A m²)"));
-        if let Some(n) = missing_note(&format!("m {ax}"), &col, present, &m) {
+        if let Some(n) = missing_note(&format!("m {ax}"), col, present, &m) {
             p.notes.push(n);
         } else if all_zero(&m) {
             p.notes
@@ -656,11 +657,11 @@ fn control_torque(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
     let mut comps = Vec::new();
     let mut notes = Vec::new();
     for (i, ax) in AXIS.iter().enumerate() {
-        let col = format!("tau_mtq_{ax}_Nm");
-        let v = tb.num(&col)?;
+        let col = group::tau_mtq_Nm[i];
+        let v = tb.num(col)?;
         let present = v.is_some();
         let v = scaled(&v.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]), 1e6);
-        notes.extend(missing_note(&format!("τ {ax}"), &col, present, &v));
+        notes.extend(missing_note(&format!("τ {ax}"), col, present, &v));
         p.series
             .push(ctx.line(&format!("τ {ax}"), palette::AXES[i], 1, v.clone()));
         comps.push(v);
@@ -684,20 +685,30 @@ fn disturbance_torques(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
     let mut p = ctx.panel("|τ| (N m)");
     p.y_scale = Scale::Log;
     let kinds = [
-        ("gg", "gravity gradient", palette::BLUE),
-        ("drag", "aerodynamic drag", palette::ORANGE),
-        ("srp", "solar radiation pressure", palette::GREEN),
-        ("res", "residual dipole", palette::PURPLE),
+        ("gg", group::tau_gg_Nm, "gravity gradient", palette::BLUE),
+        (
+            "drag",
+            group::tau_drag_Nm,
+            "aerodynamic drag",
+            palette::ORANGE,
+        ),
+        (
+            "srp",
+            group::tau_srp_Nm,
+            "solar radiation pressure",
+            palette::GREEN,
+        ),
+        ("res", group::tau_res_Nm, "residual dipole", palette::PURPLE),
     ];
     let n = ctx.t.len();
     let mut sum = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     let mut any = false;
     let mut zero_gaps = Vec::new();
-    for (key, name, color) in kinds {
+    for (key, columns, name, color) in kinds {
         let mut c = Vec::new();
         let mut present = true;
-        for ax in AXIS {
-            let v = tb.num(&format!("tau_{key}_{ax}_Nm"))?;
+        for col in columns {
+            let v = tb.num(col)?;
             present &= v.is_some();
             c.push(v.unwrap_or_else(|| vec![f64::NAN; n]));
         }
@@ -758,8 +769,8 @@ fn reaction_wheels(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plo
     let mut idle = true;
     let mut peak_h: f64 = f64::NAN;
     for (i, name) in names.iter().enumerate() {
-        let h = tb.num(&format!("h_rw{}_Nms", i + 1))?;
-        let hd = tb.num(&format!("hdot_rw{}_Nm", i + 1))?;
+        let h = tb.num(group::h_rw_Nms[i])?;
+        let hd = tb.num(group::hdot_rw_Nm[i])?;
         let (hpres, hdpres) = (h.is_some(), hd.is_some());
         let h = scaled(&h.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]), 1e3);
         let hd = scaled(&hd.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]), 1e3);
@@ -767,10 +778,10 @@ fn reaction_wheels(tb: &Table, ctx: &Ctx, limits: &Limits) -> Result<Figure, Plo
         if i == 3 && !limits.skewed_fourth_wheel && !used(&h) && !used(&hd) {
             continue; // not fitted
         }
-        if let Some(n) = missing_note(name, &format!("h_rw{}_Nms", i + 1), hpres, &h) {
+        if let Some(n) = missing_note(name, group::h_rw_Nms[i], hpres, &h) {
             hp.notes.push(n);
         }
-        if let Some(n) = missing_note(name, &format!("hdot_rw{}_Nm", i + 1), hdpres, &hd) {
+        if let Some(n) = missing_note(name, group::hdot_rw_Nm[i], hdpres, &hd) {
             tp.notes.push(n);
         }
         idle &= !used(&h) && !used(&hd);
@@ -816,13 +827,13 @@ fn pointing_panel(
     limits: &Limits,
     with_stats: bool,
 ) -> Result<Panel, PlotError> {
-    let v = tb.num("pointing_err_deg")?;
+    let v = tb.num(name::pointing_err_deg)?;
     let present = v.is_some();
     let v = v.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]);
     let mut p = ctx.panel("Pointing error (deg)");
     p.y_scale = scale_for(&v);
     p.y_from_zero = true;
-    if let Some(n) = missing_note("pointing error", "pointing_err_deg", present, &v) {
+    if let Some(n) = missing_note("pointing error", name::pointing_err_deg, present, &v) {
         p.notes.push(n);
     } else if !ctx.tracks {
         p.notes.push(
@@ -885,7 +896,7 @@ fn determination_error(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
         "determination_error",
         "Attitude-determination error (estimate against truth)",
     );
-    let v = tb.num("det_err_deg")?;
+    let v = tb.num(name::det_err_deg)?;
     let present = v.is_some();
     let v = v.unwrap_or_else(|| vec![f64::NAN; ctx.t.len()]);
     let mut p = ctx.panel("Determination error (deg)");
@@ -895,9 +906,9 @@ fn determination_error(tb: &Table, ctx: &Ctx) -> Result<Figure, PlotError> {
         Scale::Linear
     };
     p.y_from_zero = true;
-    if let Some(sv) = tb.flags("sun_visible")? {
+    if let Some(sv) = tb.flags(SUN_VISIBLE_COLUMN)? {
         let eclipse = tb
-            .flags("eclipse")?
+            .flags(ECLIPSE_COLUMN)?
             .unwrap_or_else(|| vec![false; sv.len()]);
         let hidden: Vec<bool> = sv.iter().zip(&eclipse).map(|(s, e)| !s && !e).collect();
         p.spans
@@ -1021,7 +1032,7 @@ fn timeline(
         ),
         None => lanes.notes.push("no column eclipse in this file".into()),
     }
-    match tb.flags("sun_visible")? {
+    match tb.flags(SUN_VISIBLE_COLUMN)? {
         Some(s) => lane(
             &mut lanes.series,
             "Sun in the sensor's view",

@@ -2,7 +2,7 @@
 //! the target directory, synced, then renamed (`crate::fsio`), so an interrupted write
 //! never leaves a half-written file under the final name.
 
-use crate::sim::record::{COLUMNS, Trajectory};
+use crate::sim::record::{COLUMNS, ECLIPSE_COLUMN, MODE_COLUMN, SUN_VISIBLE_COLUMN, Trajectory};
 use polars::prelude::*;
 use std::path::Path;
 
@@ -26,9 +26,12 @@ pub fn trajectory_frame(tr: &Trajectory) -> PolarsResult<DataFrame> {
         let v: Vec<f64> = tr.rows.iter().map(|r| r[i]).collect();
         cols.push(Column::new((*name).into(), v));
     }
-    cols.push(Column::new("mode".into(), tr.mode.clone()));
-    cols.push(Column::new("eclipse".into(), tr.eclipse.clone()));
-    cols.push(Column::new("sun_visible".into(), tr.sun_visible.clone()));
+    cols.push(Column::new(MODE_COLUMN.into(), tr.mode.clone()));
+    cols.push(Column::new(ECLIPSE_COLUMN.into(), tr.eclipse.clone()));
+    cols.push(Column::new(
+        SUN_VISIBLE_COLUMN.into(),
+        tr.sun_visible.clone(),
+    ));
     DataFrame::new(tr.len(), cols)
 }
 

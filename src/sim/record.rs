@@ -6,74 +6,158 @@
 
 use serde::Serialize;
 
-/// Names of the numeric columns of a time history, in row order.
-pub const COLUMNS: [&str; 62] = [
-    "t_s",
-    "w_x_rad_s",
-    "w_y_rad_s",
-    "w_z_rad_s",
-    "rate_deg_s",
-    "w_meas_x_rad_s",
-    "w_meas_y_rad_s",
-    "w_meas_z_rad_s",
-    "q1",
-    "q2",
-    "q3",
-    "q4",
-    "q_est1",
-    "q_est2",
-    "q_est3",
-    "q_est4",
-    "b_x_T",
-    "b_y_T",
-    "b_z_T",
-    "b_meas_x_T",
-    "b_meas_y_T",
-    "b_meas_z_T",
-    "m_x_Am2",
-    "m_y_Am2",
-    "m_z_Am2",
-    "tau_gg_x_Nm",
-    "tau_gg_y_Nm",
-    "tau_gg_z_Nm",
-    "tau_drag_x_Nm",
-    "tau_drag_y_Nm",
-    "tau_drag_z_Nm",
-    "tau_srp_x_Nm",
-    "tau_srp_y_Nm",
-    "tau_srp_z_Nm",
-    "tau_res_x_Nm",
-    "tau_res_y_Nm",
-    "tau_res_z_Nm",
-    "tau_mtq_x_Nm",
-    "tau_mtq_y_Nm",
-    "tau_mtq_z_Nm",
-    "tau_rw_x_Nm",
-    "tau_rw_y_Nm",
-    "tau_rw_z_Nm",
-    "h_rw1_Nms",
-    "h_rw2_Nms",
-    "h_rw3_Nms",
-    "h_rw4_Nms",
-    "hdot_rw1_Nm",
-    "hdot_rw2_Nm",
-    "hdot_rw3_Nm",
-    "hdot_rw4_Nm",
-    "pointing_err_deg",
-    "det_err_deg",
-    "sun_x_B",
-    "sun_y_B",
-    "sun_z_B",
-    "r_x_m",
-    "r_y_m",
-    "r_z_m",
-    "alt_km",
-    "rho_kg_m3",
-    "p_srp_N_m2",
-];
+/// Declares the numeric columns of a time history once: the named fields of
+/// [`HistoryRow`] (which the simulator fills by name), the column names in row order
+/// ([`COLUMNS`]), one index constant a column ([`col`]) and one name constant a column
+/// ([`name`]) and the names of each field's columns ([`group`]; the plot readers use
+/// these two). A field holds as many consecutive columns as it
+/// lists names, checked when compiling, so a column can neither be left out of a row nor
+/// land under another column's name.
+macro_rules! history_columns {
+    ($( $(#[doc = $doc:literal])* $field:ident : $ty:ty = [$($column:ident),+ $(,)?] ),+ $(,)?) => {
+        /// Column positions, counted by the compiler in declaration order.
+        #[allow(non_camel_case_types, dead_code)]
+        #[repr(usize)]
+        enum ColumnPosition {
+            $($($column,)+)+
+            End,
+        }
+
+        /// Index of each column in [`COLUMNS`] and in a row of [`Trajectory::rows`].
+        #[allow(non_upper_case_globals)]
+        pub mod col {
+            $($(
+                pub const $column: usize = super::ColumnPosition::$column as usize;
+            )+)+
+        }
+
+        /// Name of each column, for code that reads a history by column name.
+        #[allow(non_upper_case_globals)]
+        pub mod name {
+            $($(
+                pub const $column: &str = stringify!($column);
+            )+)+
+        }
+
+        /// Names of the columns of each [`HistoryRow`] field (one for a scalar, three for
+        /// a vector's x, y, z, four for a quaternion or the wheels), in row order.
+        #[allow(non_upper_case_globals)]
+        pub mod group {
+            $(
+                pub const $field: [&str; [$(stringify!($column)),+].len()] = [$(stringify!($column)),+];
+            )+
+        }
+
+        /// Names of the numeric columns of a time history, in row order.
+        pub const COLUMNS: [&str; ColumnPosition::End as usize] = [$($(stringify!($column),)+)+];
+
+        /// One sample of a time history, field by field (see the column names for units).
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        #[allow(non_snake_case)] // unit suffixes (T, Am2, Nms) keep their SI capitalisation
+        pub struct HistoryRow {
+            $( $(#[doc = $doc])* pub $field: $ty, )+
+        }
+
+        // Each field is as wide as the columns it names.
+        $(
+            const _: () = assert!(
+                std::mem::size_of::<$ty>() == std::mem::size_of::<f64>() * [$(stringify!($column)),+].len(),
+                concat!("history field `", stringify!($field), "` does not hold one f64 per column it names")
+            );
+        )+
+
+        impl HistoryRow {
+            /// The row in column order.
+            pub fn to_array(&self) -> [f64; NCOLS] {
+                let mut row = [0.0; NCOLS];
+                $(
+                    let first = [$(col::$column),+][0];
+                    let cells = Cells::cells(&self.$field);
+                    row[first..first + cells.len()].copy_from_slice(cells);
+                )+
+                row
+            }
+        }
+    };
+}
+
+/// The values of a [`HistoryRow`] field as a slice (one f64 or an array of them).
+trait Cells {
+    fn cells(&self) -> &[f64];
+}
+
+impl Cells for f64 {
+    fn cells(&self) -> &[f64] {
+        std::slice::from_ref(self)
+    }
+}
+
+impl<const N: usize> Cells for [f64; N] {
+    fn cells(&self) -> &[f64] {
+        self
+    }
+}
+
+history_columns! {
+    /// Simulated time, s.
+    t_s: f64 = [t_s],
+    /// True body rate, rad/s.
+    w_rad_s: [f64; 3] = [w_x_rad_s, w_y_rad_s, w_z_rad_s],
+    /// True |ω|, deg/s.
+    rate_deg_s: f64 = [rate_deg_s],
+    /// Gyro measurement, rad/s.
+    w_meas_rad_s: [f64; 3] = [w_meas_x_rad_s, w_meas_y_rad_s, w_meas_z_rad_s],
+    /// True attitude q_BN, scalar last.
+    q: [f64; 4] = [q1, q2, q3, q4],
+    /// Estimated attitude q_BN, scalar last; NaN before the first estimate.
+    q_est: [f64; 4] = [q_est1, q_est2, q_est3, q_est4],
+    /// True magnetic field in the body frame, T.
+    b_T: [f64; 3] = [b_x_T, b_y_T, b_z_T],
+    /// Magnetometer measurement, T.
+    b_meas_T: [f64; 3] = [b_meas_x_T, b_meas_y_T, b_meas_z_T],
+    /// Applied magnetorquer dipole, A m^2.
+    m_Am2: [f64; 3] = [m_x_Am2, m_y_Am2, m_z_Am2],
+    /// Gravity-gradient torque, N m (zero when switched off).
+    tau_gg_Nm: [f64; 3] = [tau_gg_x_Nm, tau_gg_y_Nm, tau_gg_z_Nm],
+    /// Aerodynamic drag torque, N m.
+    tau_drag_Nm: [f64; 3] = [tau_drag_x_Nm, tau_drag_y_Nm, tau_drag_z_Nm],
+    /// Solar-radiation-pressure torque, N m.
+    tau_srp_Nm: [f64; 3] = [tau_srp_x_Nm, tau_srp_y_Nm, tau_srp_z_Nm],
+    /// Residual-dipole torque, N m.
+    tau_res_Nm: [f64; 3] = [tau_res_x_Nm, tau_res_y_Nm, tau_res_z_Nm],
+    /// Magnetorquer torque, N m.
+    tau_mtq_Nm: [f64; 3] = [tau_mtq_x_Nm, tau_mtq_y_Nm, tau_mtq_z_Nm],
+    /// Torque of the wheels on the body, N m.
+    tau_rw_Nm: [f64; 3] = [tau_rw_x_Nm, tau_rw_y_Nm, tau_rw_z_Nm],
+    /// Wheel momenta, N m s.
+    h_rw_Nms: [f64; 4] = [h_rw1_Nms, h_rw2_Nms, h_rw3_Nms, h_rw4_Nms],
+    /// Wheel torques (momentum rates), N m.
+    hdot_rw_Nm: [f64; 4] = [hdot_rw1_Nm, hdot_rw2_Nm, hdot_rw3_Nm, hdot_rw4_Nm],
+    /// Sun-pointing error of body +x, deg.
+    pointing_err_deg: f64 = [pointing_err_deg],
+    /// Attitude-determination error, deg.
+    det_err_deg: f64 = [det_err_deg],
+    /// Sun direction in the body frame (unit vector).
+    sun_B: [f64; 3] = [sun_x_B, sun_y_B, sun_z_B],
+    /// Position in the inertial frame, m.
+    r_m: [f64; 3] = [r_x_m, r_y_m, r_z_m],
+    /// Altitude, km.
+    alt_km: f64 = [alt_km],
+    /// Atmospheric density, kg/m^3.
+    rho_kg_m3: f64 = [rho_kg_m3],
+    /// Solar radiation pressure, N/m^2.
+    p_srp_N_m2: f64 = [p_srp_N_m2],
+}
 
 /// Number of numeric columns.
 pub const NCOLS: usize = COLUMNS.len();
+
+/// Name of the text column holding each row's control mode, after the numeric columns.
+pub const MODE_COLUMN: &str = "mode";
+/// Name of the boolean column: the spacecraft is in the Earth's shadow.
+pub const ECLIPSE_COLUMN: &str = "eclipse";
+/// Name of the boolean column: the Sun sensor has the Sun.
+pub const SUN_VISIBLE_COLUMN: &str = "sun_visible";
 
 /// Index of a column by name (for tests and plots).
 pub fn column_index(name: &str) -> Option<usize> {
@@ -100,6 +184,15 @@ impl Trajectory {
             eclipse: Vec::with_capacity(rows),
             sun_visible: Vec::with_capacity(rows),
         }
+    }
+
+    /// Appends one sample: its numeric columns and the control mode, eclipse and Sun
+    /// visibility flags.
+    pub fn push(&mut self, row: &HistoryRow, mode: &'static str, eclipse: bool, sun_visible: bool) {
+        self.rows.push(row.to_array());
+        self.mode.push(mode);
+        self.eclipse.push(eclipse);
+        self.sun_visible.push(sun_visible);
     }
 
     /// Values of one column.
@@ -240,6 +333,68 @@ mod tests {
         c.sort();
         c.dedup();
         assert_eq!(c.len(), NCOLS);
+    }
+
+    /// The index and name constants are the position and text of each column in
+    /// `COLUMNS` (exact: they are integers and strings).
+    #[test]
+    fn column_constants_match_the_name_list() {
+        assert_eq!(NCOLS, 62);
+        assert_eq!(COLUMNS[col::t_s], name::t_s);
+        assert_eq!(COLUMNS[col::w_y_rad_s], "w_y_rad_s");
+        assert_eq!(col::w_y_rad_s, 2);
+        assert_eq!(COLUMNS[col::hdot_rw4_Nm], name::hdot_rw4_Nm);
+        assert_eq!(col::p_srp_N_m2, NCOLS - 1);
+        for (i, c) in COLUMNS.iter().enumerate() {
+            assert_eq!(column_index(c), Some(i));
+        }
+    }
+
+    /// Every field of a row lands under its own column names: a row whose cells are
+    /// numbered 0, 1, 2, ... field by field, in declaration order, reads back 0..NCOLS,
+    /// and named fields read back at their named columns.
+    #[test]
+    fn row_fields_land_under_their_columns() {
+        let r = HistoryRow {
+            t_s: 0.0,
+            w_rad_s: [1.0, 2.0, 3.0],
+            rate_deg_s: 4.0,
+            w_meas_rad_s: [5.0, 6.0, 7.0],
+            q: [8.0, 9.0, 10.0, 11.0],
+            q_est: [12.0, 13.0, 14.0, 15.0],
+            b_T: [16.0, 17.0, 18.0],
+            b_meas_T: [19.0, 20.0, 21.0],
+            m_Am2: [22.0, 23.0, 24.0],
+            tau_gg_Nm: [25.0, 26.0, 27.0],
+            tau_drag_Nm: [28.0, 29.0, 30.0],
+            tau_srp_Nm: [31.0, 32.0, 33.0],
+            tau_res_Nm: [34.0, 35.0, 36.0],
+            tau_mtq_Nm: [37.0, 38.0, 39.0],
+            tau_rw_Nm: [40.0, 41.0, 42.0],
+            h_rw_Nms: [43.0, 44.0, 45.0, 46.0],
+            hdot_rw_Nm: [47.0, 48.0, 49.0, 50.0],
+            pointing_err_deg: 51.0,
+            det_err_deg: 52.0,
+            sun_B: [53.0, 54.0, 55.0],
+            r_m: [56.0, 57.0, 58.0],
+            alt_km: 59.0,
+            rho_kg_m3: 60.0,
+            p_srp_N_m2: 61.0,
+        };
+        let a = r.to_array();
+        for (i, v) in a.iter().enumerate() {
+            assert_eq!(*v, i as f64, "column {}", COLUMNS[i]);
+        }
+        assert_eq!(a[col::m_y_Am2], r.m_Am2[1]);
+        assert_eq!(a[col::det_err_deg], r.det_err_deg);
+        assert_eq!(a[col::sun_z_B], r.sun_B[2]);
+        let mut tr = Trajectory::default();
+        tr.push(&r, "track", true, false);
+        assert_eq!(tr.column("h_rw3_Nms"), Some(vec![45.0]));
+        assert_eq!(
+            (tr.mode[0], tr.eclipse[0], tr.sun_visible[0]),
+            ("track", true, false)
+        );
     }
 
     /// Hand case: mean, RMS and max of 1, 2, 3 (and NaN ignored).

@@ -34,7 +34,7 @@ use crate::fsw::control::{
 use crate::fsw::determination::{Method, Observation, determine};
 use crate::fsw::modes::{Mode, ModeLogic};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
-use crate::sim::record::{NCOLS, RunOutcome, StatsAcc, Status, Trajectory};
+use crate::sim::record::{HistoryRow, RunOutcome, StatsAcc, Status, Trajectory};
 use crate::sim::scenario::{Acquisition, Scenario, ScenarioError, WithoutSun, period_in_steps};
 use crate::spacecraft::{Optical, Spacecraft, face_index};
 use nalgebra::{Matrix3, Vector3, Vector4};
@@ -1308,45 +1308,33 @@ impl Simulator {
         let ax = &self.wheels.axes;
         let rw = -(ax * h_dot) - x.w.cross(&(ax * x.h));
         let qe = fsw.q_est.unwrap_or(Vector4::repeat(f64::NAN));
-        let mut row = [0.0; NCOLS];
-        let vals: [&[f64]; 26] = [
-            &[env.t_s],
-            x.w.as_slice(),
-            &[x.w.norm().to_degrees()],
-            fsw.w_meas.as_slice(),
-            x.q.as_slice(),
-            qe.as_slice(),
-            b_b.as_slice(),
-            fsw.b_meas.as_slice(),
-            m_app.as_slice(),
-            gg.as_slice(),
-            dr.as_slice(),
-            sr.as_slice(),
-            rs.as_slice(),
-            mt.as_slice(),
-            rw.as_slice(),
-            x.h.as_slice(),
-            h_dot.as_slice(),
-            &[pointing],
-            &[det_err],
-            sun_b.as_slice(),
-            env.r_n.as_slice(),
-            &[env.h_m / 1000.0],
-            &[env.rho],
-            &[env.p_srp],
-            &[],
-            &[],
-        ];
-        let mut i = 0;
-        for v in vals {
-            row[i..i + v.len()].copy_from_slice(v);
-            i += v.len();
-        }
-        debug_assert_eq!(i, NCOLS);
-        tr.rows.push(row);
-        tr.mode.push(fsw.modes.mode.name());
-        tr.eclipse.push(env.eclipse);
-        tr.sun_visible.push(fsw.sun.is_some());
+        let row = HistoryRow {
+            t_s: env.t_s,
+            w_rad_s: x.w.into(),
+            rate_deg_s: x.w.norm().to_degrees(),
+            w_meas_rad_s: fsw.w_meas.into(),
+            q: x.q.into(),
+            q_est: qe.into(),
+            b_T: (*b_b).into(),
+            b_meas_T: fsw.b_meas.into(),
+            m_Am2: (*m_app).into(),
+            tau_gg_Nm: gg.into(),
+            tau_drag_Nm: dr.into(),
+            tau_srp_Nm: sr.into(),
+            tau_res_Nm: rs.into(),
+            tau_mtq_Nm: mt.into(),
+            tau_rw_Nm: rw.into(),
+            h_rw_Nms: x.h.into(),
+            hdot_rw_Nm: (*h_dot).into(),
+            pointing_err_deg: pointing,
+            det_err_deg: det_err,
+            sun_B: (*sun_b).into(),
+            r_m: env.r_n.into(),
+            alt_km: env.h_m / 1000.0,
+            rho_kg_m3: env.rho,
+            p_srp_N_m2: env.p_srp,
+        };
+        tr.push(&row, fsw.modes.mode.name(), env.eclipse, fsw.sun.is_some());
     }
 }
 
