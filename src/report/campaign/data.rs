@@ -1,0 +1,227 @@
+//! Loading a campaign output directory for the report: the manifest, the campaign and
+//! base scenario files, `runs.parquet`, `summary.parquet` and `robustness.md`, and the
+//! column readers the figures use.
+
+use crate::report::PlotError;
+use crate::sim::scenario::{self, MissionMode, Scenario};
+use polars::prelude::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// Columns of `runs.parquet` that are not dispersed inputs.
+const NOT_INPUTS: [&str; 7] = [
+    "run_id",
+    "grid_point",
+    "replicate",
+    "simulation_seed",
+    "status",
+    "reason",
+    "passed",
+];
+
+/// What the report reads from a campaign output directory.
+#[derive(Debug, Clone)]
+pub struct CampaignData {
+    pub dir: PathBuf,
+    pub manifest: Value,
+    pub campaign: Value,
+    /// The base scenario (criteria and limits); the reference scenario if unreadable.
+    pub base: Scenario,
+    pub runs: DataFrame,
+    pub summary: DataFrame,
+    pub robustness_md: Option<String>,
+}
+
+pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PlotError + '_ {
+    move |source| PlotError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn read_json(path: &Path) -> Result<Value, PlotError> {
+    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    serde_json::from_str(&text)
+        .map_err(|e| PlotError::Input(format!("{}: not valid JSON: {e}", path.display())))
+}
+
+impl CampaignData {
+    /// Reads a campaign output directory (it must be complete: `runs.parquet` and
+    /// `summary.parquet` exist once a campaign has finished).
+    pub fn load(dir: &Path) -> Result<Self, PlotError> {
+        let mp = dir.join("manifest.json");
+        if !mp.is_file() {
+            return Err(PlotError::Input(format!(
+                "{}: no manifest.json; not a campaign output directory",
+                dir.display()
+            )));
+        }
+        let manifest = read_json(&mp)?;
+        for f in ["runs.parquet", "summary.parquet"] {
+            if !dir.join(f).is_file() {
+                return Err(PlotError::Input(format!(
+                    "{}: no {f}; the campaign has not finished (or this is a shard: merge the shards first)",
+                    dir.display()
+                )));
+            }
+        }
+        let campaign = read_json(&dir.join("campaign.json")).unwrap_or(Value::Null);
+        let base = read_json(&dir.join("base_scenario.json"))
+            .ok()
+            .and_then(|v| scenario::from_value(v).ok())
+            .unwrap_or_default();
+        let runs = crate::sim::parquet::read_frame(&dir.join("runs.parquet"))?;
+        let summary = crate::sim::parquet::read_frame(&dir.join("summary.parquet"))?;
+        let robustness_md = std::fs::read_to_string(dir.join("robustness.md")).ok();
+        for c in ["passed", "final_rate_deg_s"] {
+            if runs.column(c).is_err() {
+                return Err(PlotError::MissingColumn {
+                    what: "runs.parquet".into(),
+                    column: c.into(),
+                });
+            }
+        }
+        for c in [
+            "pass_rate",
+            "pass_rate_ci95_low",
+            "pass_rate_ci95_high",
+            "runs",
+        ] {
+            if summary.column(c).is_err() {
+                return Err(PlotError::MissingColumn {
+                    what: "summary.parquet".into(),
+                    column: c.into(),
+                });
+            }
+        }
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            manifest,
+            campaign,
+            base,
+            runs,
+            summary,
+            robustness_md,
+        })
+    }
+
+    pub(super) fn name(&self) -> String {
+        self.manifest["name"]
+            .as_str()
+            .or(self.campaign["name"].as_str())
+            .unwrap_or("campaign")
+            .to_string()
+    }
+
+    /// Grid columns: those of `summary.parquet` between `grid_point` and `runs`.
+    pub(super) fn grid_columns(&self) -> Vec<String> {
+        let names: Vec<String> = self
+            .summary
+            .get_column_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let start = names
+            .iter()
+            .position(|n| n == "grid_point")
+            .map_or(0, |i| i + 1);
+        let end = names
+            .iter()
+            .position(|n| n == "runs")
+            .unwrap_or(names.len());
+        names
+            .get(start..end)
+            .map(|s| s.to_vec())
+            .unwrap_or_default()
+    }
+
+    /// The grid column drawn along x: the requirement's `up_to` axis, else the first
+    /// numeric grid column.
+    pub(super) fn x_column(&self) -> Option<String> {
+        let grid = self.grid_columns();
+        let numeric = |c: &String| {
+            self.summary
+                .column(c)
+                .map(|s| s.dtype().is_primitive_numeric())
+                .unwrap_or(false)
+        };
+        if let Some(f) = self.manifest["requirement"]["up_to"]["field"].as_str() {
+            let c = f.replace('.', "_");
+            if grid.contains(&c) && numeric(&c) {
+                return Some(c);
+            }
+        }
+        grid.into_iter().find(numeric)
+    }
+
+    /// Dispersed input columns of `runs.parquet`: numeric columns that are neither
+    /// identifiers, grid columns nor outcomes (everything after `simulation_seed`).
+    pub(super) fn input_columns(&self) -> Vec<String> {
+        let grid = self.grid_columns();
+        let mut out = Vec::new();
+        for c in self.runs.columns() {
+            let n = c.name().to_string();
+            if n == "simulation_seed" || n == "status" {
+                break;
+            }
+            if NOT_INPUTS.contains(&n.as_str())
+                || grid.contains(&n)
+                || !c.dtype().is_primitive_numeric()
+            {
+                continue;
+            }
+            out.push(n);
+        }
+        out
+    }
+
+    pub(super) fn tracks(&self) -> bool {
+        self.base.mission.mode != MissionMode::Detumble
+            || f64s(&self.runs, "pointing_err_mean_deg")
+                .iter()
+                .any(|x| x.is_finite())
+    }
+
+    pub(super) fn duration_s(&self) -> f64 {
+        let b = &self.base;
+        b.simulation
+            .duration_s
+            .unwrap_or(b.simulation.duration_orbits * b.orbit_period_s())
+    }
+}
+
+/// A column as f64 (null and missing -> NaN).
+pub(super) fn f64s(df: &DataFrame, name: &str) -> Vec<f64> {
+    df.column(name)
+        .ok()
+        .and_then(|c| c.cast(&DataType::Float64).ok())
+        .and_then(|c| {
+            c.f64()
+                .ok()
+                .map(|ca| ca.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        })
+        .unwrap_or_else(|| vec![f64::NAN; df.height()])
+}
+
+pub(super) fn bools(df: &DataFrame, name: &str) -> Vec<bool> {
+    df.column(name)
+        .ok()
+        .and_then(|c| {
+            c.bool()
+                .ok()
+                .map(|ca| ca.iter().map(|v| v.unwrap_or(false)).collect())
+        })
+        .unwrap_or_else(|| vec![false; df.height()])
+}
+
+pub(super) fn strings(df: &DataFrame, name: &str) -> Vec<String> {
+    df.column(name)
+        .ok()
+        .and_then(|c| c.cast(&DataType::String).ok())
+        .and_then(|c| {
+            c.str()
+                .ok()
+                .map(|ca| ca.iter().map(|v| v.unwrap_or("").to_string()).collect())
+        })
+        .unwrap_or_else(|| vec![String::new(); df.height()])
+}

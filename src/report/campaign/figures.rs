@@ -1,0 +1,714 @@
+//! The report's figures, one function a figure, each described as data
+//! ([`Figure`]) for [`crate::report::style::render`].
+
+use super::ReportOptions;
+use super::SENSITIVITY_ROW_PX;
+use super::data::{CampaignData, bools, f64s, strings};
+use super::labels::{num, p_text, pct, pretty};
+use super::sensitivity::{Sensitivity, bins, sensitivity};
+use crate::report::PlotError;
+use crate::report::style::{
+    Figure, Legend, Mark, Panel, RefLine, Scale, Series, Span, lighten, palette,
+};
+use serde_json::Value;
+
+/// Eight steps of viridis, dark to light (for ordered bands).
+const VIRIDIS: [plotters::style::RGBColor; 8] = [
+    plotters::style::RGBColor(68, 1, 84),
+    plotters::style::RGBColor(70, 50, 127),
+    plotters::style::RGBColor(54, 92, 141),
+    plotters::style::RGBColor(39, 127, 142),
+    plotters::style::RGBColor(31, 161, 135),
+    plotters::style::RGBColor(74, 193, 109),
+    plotters::style::RGBColor(160, 218, 57),
+    plotters::style::RGBColor(223, 227, 24),
+];
+
+fn ramp(i: usize, n: usize) -> plotters::style::RGBColor {
+    if n <= 1 {
+        return VIRIDIS[2];
+    }
+    // The lightest step (yellow) is too faint on white.
+    VIRIDIS[(i * 6 / (n - 1)).min(6)]
+}
+
+/// Requirement facts from the manifest.
+struct Requirement {
+    min_pass_rate: f64,
+    statistic: String,
+    up_to: Option<(String, f64)>,
+    passed: Option<bool>,
+    holds_up_to: Option<f64>,
+}
+
+fn requirement(m: &Value) -> Option<Requirement> {
+    let r = &m["requirement"];
+    let min_pass_rate = r["min_pass_rate"].as_f64()?;
+    Some(Requirement {
+        min_pass_rate,
+        statistic: r["statistic"].as_str().unwrap_or("observed").to_string(),
+        up_to: r["up_to"]["field"]
+            .as_str()
+            .zip(r["up_to"]["value"].as_f64())
+            .map(|(f, v)| (f.to_string(), v)),
+        passed: r["passed"].as_bool(),
+        holds_up_to: r["holds_up_to"].as_f64(),
+    })
+}
+
+/// What every figure of the report shares: the campaign, the options, the subtitle and
+/// the columns most figures read.
+struct FigureContext<'a> {
+    d: &'a CampaignData,
+    opts: &'a ReportOptions,
+    /// "campaign NAME · seed S · N runs · adcs-mc VERSION", under every title.
+    sub: String,
+    runs_n: usize,
+    /// The grid column along x (see [`CampaignData::x_column`]).
+    xcol: Option<String>,
+    /// The success criterion on the final |ω|, deg/s.
+    thr: f64,
+    /// Whether each run passed.
+    passed: Vec<bool>,
+}
+
+impl<'a> FigureContext<'a> {
+    fn new(d: &'a CampaignData, opts: &'a ReportOptions) -> Self {
+        let name = d.name();
+        let runs_n = d.runs.height();
+        let sub = format!(
+            "campaign {name} · seed {} · {runs_n} runs · adcs-mc {}",
+            d.manifest["seed"]
+                .as_u64()
+                .map(|s| s.to_string())
+                .unwrap_or_else(|| "?".into()),
+            d.manifest["tool_version"].as_str().unwrap_or("?")
+        );
+        Self {
+            d,
+            opts,
+            sub,
+            runs_n,
+            xcol: d.x_column(),
+            thr: d.base.criteria.final_rate_deg_s,
+            passed: bools(&d.runs, "passed"),
+        }
+    }
+
+    /// An empty figure with the campaign subtitle.
+    fn figure(&self, stem: &str, title: &str) -> Figure {
+        let mut f = Figure::new(stem, title);
+        f.subtitle = Some(self.sub.clone());
+        f
+    }
+}
+
+/// The figures of the report and the sensitivity ranking (most influential first).
+pub fn campaign_figures(
+    d: &CampaignData,
+    opts: &ReportOptions,
+) -> Result<(Vec<Figure>, Vec<Sensitivity>), PlotError> {
+    let cx = FigureContext::new(d, opts);
+    let (xr, x_label) = run_positions(&cx);
+    let mut figs = vec![
+        pass_rate(&cx),
+        final_rate(&cx, &xr, &x_label),
+        detumble_time(&cx),
+    ];
+    let (f, ranking) = sensitivity_figure(&cx);
+    figs.push(f);
+    if d.tracks() {
+        figs.push(pointing_error(&cx));
+        figs.push(wheel_momentum(&cx, &xr, &x_label));
+    }
+    Ok((figs, ranking))
+}
+
+/// Pass rate with its interval and the requirement.
+fn pass_rate(cx: &FigureContext) -> Figure {
+    let d = cx.d;
+    let mut f = cx.figure(
+        "pass_rate",
+        "Pass rate against initial tumble rate, with its 95 % interval",
+    );
+    let s = &d.summary;
+    let rate = f64s(s, "pass_rate");
+    let lo = f64s(s, "pass_rate_ci95_low");
+    let hi = f64s(s, "pass_rate_ci95_high");
+    let x = match &cx.xcol {
+        Some(c) => f64s(s, c),
+        None => (0..s.height()).map(|i| i as f64).collect(),
+    };
+    let mut p = Panel {
+        x_label: Some(
+            cx.xcol
+                .as_deref()
+                .map(pretty)
+                .unwrap_or_else(|| "grid point".into()),
+        ),
+        y_label: "Pass rate (%)".into(),
+        y_range: Some((-2.0, 102.0)),
+        ..Panel::default()
+    };
+    // Groups: the other grid columns' values.
+    let others: Vec<String> = d
+        .grid_columns()
+        .into_iter()
+        .filter(|c| Some(c) != cx.xcol.as_ref())
+        .collect();
+    let keys: Vec<String> = (0..s.height())
+        .map(|i| {
+            others
+                .iter()
+                .map(|c| format!("{c} = {}", strings(s, c)[i]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .collect();
+    let mut groups: Vec<String> = Vec::new();
+    for k in &keys {
+        if !groups.contains(k) {
+            groups.push(k.clone());
+        }
+    }
+    for (gi, g) in groups.iter().enumerate() {
+        let mut ix: Vec<usize> = (0..s.height()).filter(|i| keys[*i] == *g).collect();
+        ix.sort_by(|a, b| x[*a].total_cmp(&x[*b]));
+        let pick = |v: &[f64]| ix.iter().map(|i| v[*i]).collect::<Vec<f64>>();
+        let color = if groups.len() == 1 {
+            palette::BLUE
+        } else {
+            [
+                palette::BLUE,
+                palette::ORANGE,
+                palette::GREEN,
+                palette::PURPLE,
+                palette::BROWN,
+            ][gi % 5]
+        };
+        let suffix = if g.is_empty() {
+            String::new()
+        } else {
+            format!(" ({g})")
+        };
+        p.series.push(Series {
+            name: format!("95 % interval (Wilson){suffix}"),
+            color,
+            alpha: 0.18,
+            mark: Mark::Band {
+                lower: pct(&pick(&lo)),
+            },
+            x: pick(&x),
+            y: pct(&pick(&hi)),
+        });
+        p.series.push(Series::line(
+            format!("pass rate{suffix}"),
+            color,
+            2,
+            pick(&x),
+            pct(&pick(&rate)),
+        ));
+        p.series.push(
+            Series::line("", color, 2, pick(&x), pct(&pick(&rate))).with_mark(Mark::Points(5)),
+        );
+    }
+    match requirement(&d.manifest) {
+        Some(r) => {
+            let stat = if r.statistic == "wilson_lower95" {
+                "lower 95 % bound"
+            } else {
+                "observed"
+            };
+            p.lines.push(RefLine {
+                horizontal: true,
+                value: 100.0 * r.min_pass_rate,
+                label: format!("requirement ≥ {} % ({stat})", num(100.0 * r.min_pass_rate)),
+                color: palette::LIMIT,
+                dashed: true,
+            });
+            if let Some((field, v)) = &r.up_to {
+                let _ = field;
+                p.lines.push(RefLine::event(
+                    *v,
+                    format!("requirement scope: up to {}", num(*v)),
+                    palette::GREY,
+                ));
+                p.spans.push(Span {
+                    x0: *v,
+                    x1: f64::INFINITY,
+                    label: "outside the requirement's scope".into(),
+                    color: palette::SHADE,
+                    alpha: 0.10,
+                });
+            }
+            p.notes.push(match r.passed {
+                Some(true) => "requirement PASSED".to_string(),
+                Some(false) => "requirement FAILED".to_string(),
+                None => "requirement not evaluated (partial result)".to_string(),
+            });
+            if let Some(h) = r.holds_up_to {
+                p.notes.push(format!("it holds up to {}", num(h)));
+            }
+        }
+        None => p.notes.push("the campaign states no requirement".into()),
+    }
+    let runs = f64s(s, "runs");
+    let per: Vec<String> = runs
+        .iter()
+        .filter(|v| v.is_finite())
+        .map(|v| num(*v))
+        .collect();
+    let mut per_d = per.clone();
+    per_d.dedup();
+    p.notes.push(if per_d.len() == 1 {
+        format!("{} runs per point", per_d[0])
+    } else {
+        format!("{} grid points", s.height())
+    });
+    let mut xs: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    if let (Some(a), Some(b)) = (xs.first(), xs.last()) {
+        let gap = xs
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        let pad = if gap.is_finite() { 0.3 * gap } else { 1.0 };
+        p.x_range = Some((a - pad, b + pad));
+    }
+    if cx.xcol.is_none() {
+        p.x_ticks = Some(vec![(0.0, "all runs".into())]);
+        p.x_range = Some((-1.0, s.height().max(1) as f64));
+    }
+    f.panels.push(p);
+    f
+}
+
+/// Initial rate per run, spread a little within each grid value so that runs at the
+/// same value are told apart (deterministic, by replicate).
+/// Returns each run's position along x and the axis label.
+fn run_positions(cx: &FigureContext) -> (Vec<f64>, String) {
+    let d = cx.d;
+    match &cx.xcol {
+        Some(c) => {
+            let v = f64s(&d.runs, c);
+            let mut distinct: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+            distinct.sort_by(f64::total_cmp);
+            distinct.dedup();
+            let spacing = distinct
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .fold(f64::INFINITY, f64::min);
+            let spacing = if spacing.is_finite() { spacing } else { 1.0 };
+            let rep = f64s(&d.runs, "replicate");
+            let j: Vec<f64> = v
+                .iter()
+                .zip(&rep)
+                .map(|(x, r)| {
+                    let r = if r.is_finite() { *r } else { 0.0 };
+                    x + spacing * 0.5 * ((r * 0.618_033_988_75).fract() - 0.5)
+                })
+                .collect();
+            (j, format!("{} (runs spread within each value)", pretty(c)))
+        }
+        None => (
+            (0..cx.runs_n).map(|i| i as f64).collect(),
+            "run".to_string(),
+        ),
+    }
+}
+
+/// Final rate against initial rate.
+fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
+    let d = cx.d;
+    let mut f = cx.figure(
+        "final_rate",
+        "Final |ω| of every run against its initial rate",
+    );
+    let fr = f64s(&d.runs, "final_rate_deg_s");
+    let mut p = Panel {
+        x_label: Some(x_label.to_string()),
+        y_label: "Final |ω| (deg/s)".into(),
+        y_scale: Scale::Log,
+        ..Panel::default()
+    };
+    let split = |want: bool| -> (Vec<f64>, Vec<f64>) {
+        (0..cx.runs_n)
+            .filter(|i| cx.passed[*i] == want)
+            .map(|i| (xr[i], fr[i]))
+            .unzip()
+    };
+    let (px, py) = split(true);
+    let (fx, fy) = split(false);
+    let np = px.len();
+    let nf = fx.len();
+    p.series.push(Series {
+        name: format!("passed ({np})"),
+        color: palette::GREEN,
+        alpha: 0.65,
+        mark: Mark::Points(3),
+        x: px,
+        y: py,
+    });
+    p.series.push(Series {
+        name: format!("failed ({nf})"),
+        color: palette::RED,
+        alpha: 0.75,
+        mark: Mark::Points(3),
+        x: fx,
+        y: fy,
+    });
+    p.lines.push(RefLine {
+        horizontal: true,
+        value: cx.thr,
+        label: format!("criterion {} deg/s", num(cx.thr)),
+        color: palette::BLACK,
+        dashed: true,
+    });
+    let missing = fr.iter().filter(|v| !(v.is_finite() && **v > 0.0)).count();
+    if missing > 0 {
+        p.notes.push(format!(
+            "{missing} run(s) without a final rate (error or non-finite) not shown"
+        ));
+    }
+    f.panels.push(p);
+    f
+}
+
+/// Time to detumble: empirical CDF per rate band.
+fn detumble_time(cx: &FigureContext) -> Figure {
+    let d = cx.d;
+    let mut f = cx.figure(
+        "detumble_time",
+        "Time to detumble: share of runs below the criterion for good, per rate band",
+    );
+    let dt = f64s(&d.runs, "detumble_time_s");
+    let xv = cx
+        .xcol
+        .as_ref()
+        .map(|c| f64s(&d.runs, c))
+        .unwrap_or_else(|| vec![0.0; cx.runs_n]);
+    let mut distinct: Vec<f64> = xv.iter().copied().filter(|x| x.is_finite()).collect();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    // Bands: each grid value, or six equal-count groups when there are many.
+    let band_of: Vec<Option<usize>> = if distinct.len() <= 8 {
+        xv.iter()
+            .map(|x| distinct.iter().position(|d| d == x))
+            .collect()
+    } else {
+        bins(&xv, 6).0
+    };
+    let nb = band_of.iter().flatten().max().map_or(0, |m| m + 1);
+    let t_end = d.duration_s() / 60.0;
+    let mut p = Panel {
+        x_label: Some("Time to detumble (min)".into()),
+        y_label: "Runs detumbled (%)".into(),
+        y_range: Some((-2.0, 102.0)),
+        x_range: Some((0.0, t_end)),
+        ..Panel::default()
+    };
+    for b in 0..nb {
+        let members: Vec<usize> = (0..cx.runs_n).filter(|i| band_of[*i] == Some(b)).collect();
+        let n = members.len();
+        if n == 0 {
+            continue;
+        }
+        let mut t: Vec<f64> = members
+            .iter()
+            .map(|i| dt[*i] / 60.0)
+            .filter(|x| x.is_finite())
+            .collect();
+        t.sort_by(f64::total_cmp);
+        let (mut sx, mut sy) = (vec![0.0], vec![0.0]);
+        for (k, v) in t.iter().enumerate() {
+            sx.push(*v);
+            sy.push(100.0 * k as f64 / n as f64);
+            sx.push(*v);
+            sy.push(100.0 * (k + 1) as f64 / n as f64);
+        }
+        sx.push(t_end);
+        sy.push(100.0 * t.len() as f64 / n as f64);
+        let vals: Vec<f64> = members.iter().map(|i| xv[*i]).collect();
+        let (lo, hi) = vals
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), v| {
+                (a.min(*v), c.max(*v))
+            });
+        let unit = cx
+            .xcol
+            .as_deref()
+            .map(|c| if c.ends_with("deg_s") { " deg/s" } else { "" })
+            .unwrap_or("");
+        let band = if cx.xcol.is_none() {
+            "all runs".to_string()
+        } else if lo == hi {
+            format!("{}{unit}", num(lo))
+        } else {
+            format!("{}-{}{unit}", num(lo), num(hi))
+        };
+        let share = 100.0 * t.len() as f64 / n as f64;
+        p.series.push(Series::line(
+            format!("{band}: {share:.0} % of {n}"),
+            ramp(b, nb),
+            2,
+            sx,
+            sy,
+        ));
+    }
+    p.notes.push(
+        "a run that never stays below the criterion keeps its band's curve under 100 %".into(),
+    );
+    f.panels.push(p);
+    f
+}
+
+/// Sensitivity to each dispersed input, and the ranking it draws.
+fn sensitivity_figure(cx: &FigureContext) -> (Figure, Vec<Sensitivity>) {
+    let d = cx.d;
+    let sub = &cx.sub;
+    let mut ranking = Vec::new();
+    let g = f64s(&d.runs, "grid_point");
+    // Grid points with both outcomes.
+    let mut mixed: Vec<f64> = Vec::new();
+    let mut seen: Vec<(f64, bool, bool)> = Vec::new();
+    for i in 0..cx.runs_n {
+        match seen.iter_mut().find(|s| s.0 == g[i]) {
+            Some(s) => {
+                s.1 |= cx.passed[i];
+                s.2 |= !cx.passed[i];
+            }
+            None => seen.push((g[i], cx.passed[i], !cx.passed[i])),
+        }
+    }
+    for s in &seen {
+        if s.1 && s.2 {
+            mixed.push(s.0);
+        }
+    }
+    let use_run: Vec<bool> = if mixed.is_empty() {
+        vec![true; cx.runs_n]
+    } else {
+        g.iter().map(|v| mixed.contains(v)).collect()
+    };
+    let used = use_run.iter().filter(|u| **u).count();
+    let used_pass = (0..cx.runs_n)
+        .filter(|i| use_run[*i] && cx.passed[*i])
+        .count();
+    // Bins of at least about ten runs: k = sqrt(n) / 2, from 2 to 6.
+    let k = ((used as f64).sqrt() / 2.0).round().clamp(2.0, 6.0) as usize;
+    for c in d.input_columns() {
+        if let Some(s) = sensitivity(&c, &f64s(&d.runs, &c), &cx.passed, &use_run, k) {
+            ranking.push(s);
+        }
+    }
+    ranking.sort_by(|a, b| {
+        a.p.total_cmp(&b.p)
+            .then(b.chi2.total_cmp(&a.chi2))
+            .then(a.column.cmp(&b.column))
+    });
+    let scope = if mixed.is_empty() {
+        if used_pass == used {
+            "every run passed: no failure to attribute".to_string()
+        } else if used_pass == 0 {
+            "every run failed: no input separates passes from failures".to_string()
+        } else {
+            format!("all {used} runs")
+        }
+    } else {
+        format!(
+            "the {used} runs at the {} grid point(s) with both passes and failures",
+            mixed.len()
+        )
+    };
+    let mut f = cx.figure(
+        "sensitivity",
+        "Sensitivity: pass rate against each dispersed input, most influential first",
+    );
+    f.subtitle = Some(format!(
+        "{sub} · {scope} · dots: pass rate in equal-count bins with 95 % intervals; dashed: their overall pass rate"
+    ));
+    f.width = 1600;
+    f.columns = 4;
+    f.height = SENSITIVITY_ROW_PX
+        * ranking
+            .len()
+            .clamp(1, cx.opts.max_sensitivity_panels.max(1))
+            .div_ceil(4) as u32
+        + 100;
+    f.legend = Legend::None;
+    let overall = if used > 0 {
+        100.0 * used_pass as f64 / used as f64
+    } else {
+        f64::NAN
+    };
+    for s in ranking.iter().take(cx.opts.max_sensitivity_panels.max(1)) {
+        let title = if s.p.is_finite() {
+            format!("{} · p {}", pretty(&s.column), p_text(s.p))
+        } else {
+            pretty(&s.column)
+        };
+        let mut p = Panel {
+            title: Some(title),
+            y_label: "Pass rate (%)".into(),
+            y_range: Some((-2.0, 102.0)),
+            x_tick_target: Some(4),
+            ..Panel::default()
+        };
+        p.series.push(Series {
+            name: String::new(),
+            color: palette::BLUE,
+            alpha: 1.0,
+            mark: Mark::ErrorBars {
+                lower: pct(&s.lo),
+                upper: pct(&s.hi),
+            },
+            x: s.centre.clone(),
+            y: pct(&s.rates()),
+        });
+        p.series.push(Series::line(
+            "",
+            lighten(palette::BLUE, 0.3),
+            1,
+            s.centre.clone(),
+            pct(&s.rates()),
+        ));
+        p.series.push(
+            Series::line("", palette::BLUE, 1, s.centre.clone(), pct(&s.rates()))
+                .with_mark(Mark::Points(4)),
+        );
+        p.lines.push(RefLine {
+            horizontal: true,
+            value: overall,
+            label: String::new(),
+            color: palette::GREY,
+            dashed: true,
+        });
+        f.panels.push(p);
+    }
+    if f.panels.is_empty() {
+        f.panels.push(Panel {
+            y_label: "Pass rate (%)".into(),
+            notes: vec!["this campaign disperses no input".into()],
+            ..Panel::default()
+        });
+        f.columns = 1;
+    }
+    f.row_weights = Vec::new();
+    (f, ranking)
+}
+
+/// (Tracking campaigns) the steady pointing error over the runs.
+fn pointing_error(cx: &FigureContext) -> Figure {
+    let (d, runs_n) = (cx.d, cx.runs_n);
+    let mut f = cx.figure(
+        "pointing_error",
+        "Steady pointing error over the runs (from tracking start + settle time)",
+    );
+    let mean = f64s(&d.runs, "pointing_err_mean_deg");
+    let max = f64s(&d.runs, "pointing_err_max_deg");
+    let sorted = |v: &[f64]| {
+        let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        s.sort_by(f64::total_cmp);
+        let n = s.len();
+        let x: Vec<f64> = (0..n)
+            .map(|i| 100.0 * (i as f64 + 0.5) / n as f64)
+            .collect();
+        (x, s)
+    };
+    let (mx, my) = sorted(&mean);
+    let (xx, xy) = sorted(&max);
+    let all: Vec<f64> = my.iter().chain(&xy).copied().collect();
+    let log = {
+        let pos: Vec<f64> = all.iter().copied().filter(|v| *v > 0.0).collect();
+        let lo = pos.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = pos.iter().copied().fold(0.0, f64::max);
+        pos.len() > 1 && hi / lo > 100.0
+    };
+    let mut p = Panel {
+        x_label: Some("Share of runs, sorted by error (%)".into()),
+        y_label: "Steady pointing error (deg)".into(),
+        y_scale: if log { Scale::Log } else { Scale::Linear },
+        y_from_zero: true,
+        x_range: Some((0.0, 100.0)),
+        ..Panel::default()
+    };
+    p.series.push(Series::line(
+        "mean over the window",
+        palette::BLUE,
+        2,
+        mx.clone(),
+        my,
+    ));
+    p.series.push(Series::line(
+        "maximum over the window",
+        palette::ORANGE,
+        2,
+        xx,
+        xy,
+    ));
+    if let Some(r) = d.base.criteria.max_pointing_error_deg {
+        p.lines
+            .push(RefLine::limit(r, format!("requirement ≤ {} deg", num(r))));
+    }
+    let none = mean.iter().filter(|v| !v.is_finite()).count();
+    if none > 0 {
+        p.notes.push(format!("{none} of {runs_n} runs have no steady window (tracking never started or started too late)"));
+    }
+    f.panels.push(p);
+    f
+}
+
+/// (Tracking campaigns) the peak wheel momentum of every run against its limit.
+fn wheel_momentum(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
+    let (d, runs_n) = (cx.d, cx.runs_n);
+    let mut f = cx.figure(
+        "wheel_momentum",
+        "Peak wheel momentum of every run against its limit",
+    );
+    let h: Vec<f64> = f64s(&d.runs, "wheel_peak_momentum_Nms")
+        .iter()
+        .map(|v| v * 1e3)
+        .collect();
+    let lim = d.base.actuators.wheels.max_momentum_nms * 1e3;
+    let mut p = Panel {
+        x_label: Some(x_label.to_string()),
+        y_label: "Peak wheel momentum (mN m s)".into(),
+        y_from_zero: true,
+        ..Panel::default()
+    };
+    let split = |want: bool| -> (Vec<f64>, Vec<f64>) {
+        (0..cx.runs_n)
+            .filter(|i| cx.passed[*i] == want)
+            .map(|i| (xr[i], h[i]))
+            .unzip()
+    };
+    let (px, py) = split(true);
+    let (fx, fy) = split(false);
+    let (np, nf) = (px.len(), fx.len());
+    p.series.push(Series {
+        name: format!("passed ({np})"),
+        color: palette::GREEN,
+        alpha: 0.65,
+        mark: Mark::Points(3),
+        x: px,
+        y: py,
+    });
+    p.series.push(Series {
+        name: format!("failed ({nf})"),
+        color: palette::RED,
+        alpha: 0.75,
+        mark: Mark::Points(3),
+        x: fx,
+        y: fy,
+    });
+    p.lines.push(RefLine::limit(
+        lim,
+        format!("momentum limit {} mN m s", num(lim)),
+    ));
+    let over = h.iter().filter(|v| **v >= lim * (1.0 - 1e-9)).count();
+    p.notes
+        .push(format!("{over} of {runs_n} runs reach the limit"));
+    f.panels.push(p);
+    f
+}

@@ -1,0 +1,92 @@
+//! Column names, numbers and p-values as people read them in the figures and the index.
+
+/// Readable name of a grid or input column: the section prefix dropped, underscores as
+/// spaces and the unit suffix in parentheses ("spacecraft_com_offset_x_m" -> "com offset
+/// x (m)").
+pub fn pretty(column: &str) -> String {
+    if column == "initial_rate_deg_s" {
+        return "Initial tumble rate (deg/s)".into();
+    }
+    const UNITS: [(&str, &str); 11] = [
+        ("_deg_s", "deg/s"),
+        ("_rad_s", "rad/s"),
+        ("_kg_m2", "kg m²"),
+        ("_Am2", "A m²"),
+        ("_Nms", "N m s"),
+        ("_Nm", "N m"),
+        ("_deg", "deg"),
+        ("_kg", "kg"),
+        ("_T", "T"),
+        ("_m", "m"),
+        ("_s", "s"),
+    ];
+    let mut stem = column;
+    for p in [
+        "initial_",
+        "spacecraft_",
+        "sensors_",
+        "actuators_",
+        "environment_",
+        "orbit_",
+        "simulation_",
+        "fsw_",
+        "control_",
+    ] {
+        if let Some(r) = stem.strip_prefix(p) {
+            stem = r;
+            break;
+        }
+    }
+    let mut unit = None;
+    for (suffix, u) in UNITS {
+        if let Some(r) = stem.strip_suffix(suffix) {
+            stem = r;
+            unit = Some(u);
+            break;
+        }
+    }
+    let name = stem.replace('_', " ");
+    match unit {
+        Some(u) => format!("{name} ({u})"),
+        None => name,
+    }
+}
+
+pub(super) fn pct(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| 100.0 * x).collect()
+}
+
+pub(super) fn num(x: f64) -> String {
+    if !x.is_finite() {
+        return "n/a".into();
+    }
+    let a = x.abs();
+    if a != 0.0 && !(1e-3..1e5).contains(&a) {
+        return format!("{x:.2e}");
+    }
+    let d = if a == 0.0 {
+        0
+    } else {
+        (3 - a.log10().floor() as i32).clamp(0, 6) as usize
+    };
+    let s = format!("{x:.d$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// A p-value for people, with its relation: "= 0.0322", "< 1e-15" (below what the
+/// tail computation resolves).
+pub(super) fn p_text(p: f64) -> String {
+    if !p.is_finite() {
+        "n/a".into()
+    } else if p < 1e-15 {
+        "< 1e-15".into()
+    } else if p < 1e-4 {
+        format!("= {p:.1e}")
+    } else {
+        format!("= {p:.4}")
+    }
+}

@@ -1,0 +1,103 @@
+//! The robustness report of a campaign output directory (`adcs-mc report DIR`): figures
+//! and an `index.md` / self-contained `index.html` in `DIR/report/`.
+//!
+//! Read from the directory the campaign engine writes: `manifest.json` (seed, run
+//! count, wall time, tool version, requirement verdict), `campaign.json` (description),
+//! `base_scenario.json` (criteria and actuator limits), `summary.parquet` (one row per
+//! grid point: `grid_point`, the grid columns, `runs`, `passes`, ..., `pass_rate`,
+//! `pass_rate_ci95_low/high`, quantiles, `meets_requirement`), `runs.parquet` (one row
+//! per run: `run_id`, `grid_point`, `replicate`, the grid columns, the dispersed inputs,
+//! `simulation_seed`, `status`, `reason`, `passed` and the outcome columns) and
+//! `robustness.md` (the robustness table, reproduced in the index).
+//!
+//! | file | what it shows |
+//! |---|---|
+//! | `pass_rate` | pass rate against the grid's rate axis with its 95 % interval and the requirement |
+//! | `final_rate` | final \|ω\| of every run against its initial rate, passes and failures, with the criterion |
+//! | `detumble_time` | empirical CDF of the time to detumble, one curve per rate band |
+//! | `sensitivity` | pass rate against each dispersed input in equal-count bins, most influential first |
+//! | `pointing_error` | (tracking) distribution of the steady pointing error over the runs, with the requirement |
+//! | `wheel_momentum` | (tracking) peak wheel momentum of every run against its limit |
+//!
+//! The sensitivity view ranks inputs by a chi-square test of homogeneity of the pass
+//! rate across the bins (2 x k table, k - 1 degrees of freedom), over the runs of the
+//! grid points where both passes and failures occur (where an input can make the
+//! difference), or over every run when there is no such point.
+
+mod data;
+mod figures;
+mod html;
+mod index;
+mod labels;
+mod sensitivity;
+
+pub use crate::report::stats::{chi2_sf, wilson95};
+pub use data::CampaignData;
+pub use figures::campaign_figures;
+pub use html::base64;
+pub use labels::pretty;
+pub use sensitivity::{Sensitivity, sensitivity};
+
+use super::PlotError;
+use super::style::{Format, render};
+use data::io_err;
+use std::path::{Path, PathBuf};
+
+/// How to draw the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportOptions {
+    /// Figure format(s); the HTML index embeds the PNGs, so PNGs are always written.
+    pub format: Format,
+    /// Most panels on the sensitivity page.
+    pub max_sensitivity_panels: usize,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        Self {
+            format: Format::Png,
+            max_sensitivity_panels: 12,
+        }
+    }
+}
+
+/// Height of one row of the sensitivity page, px (three rows: 1600 x 1000).
+pub const SENSITIVITY_ROW_PX: u32 = 300;
+
+/// Writes the report of the campaign in `dir` into `out` (default `dir/report`):
+/// the figures, `index.md` and `index.html`; returns the files written.
+pub fn write_report(
+    dir: &Path,
+    out: Option<&Path>,
+    opts: &ReportOptions,
+) -> Result<Vec<PathBuf>, PlotError> {
+    let d = CampaignData::load(dir)?;
+    let out = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| dir.join("report"));
+    std::fs::create_dir_all(&out).map_err(io_err(&out))?;
+    let (figs, ranking) = campaign_figures(&d, opts)?;
+    // PNGs always (the HTML embeds them); SVGs too when asked.
+    let fmt = match opts.format {
+        Format::Png => Format::Png,
+        Format::Svg | Format::Both => Format::Both,
+    };
+    let mut files = Vec::new();
+    for f in &figs {
+        files.extend(render(f, &out, fmt)?);
+    }
+    let md = index::index_md(&d, &figs, &ranking);
+    let mdp = out.join("index.md");
+    std::fs::write(&mdp, &md).map_err(io_err(&mdp))?;
+    files.push(mdp);
+    let mut html = html::HTML_HEAD.replace(
+        "{TITLE}",
+        &html::esc(&format!("Campaign report: {}", d.name())),
+    );
+    html.push_str(&html::markdown_html(&md, &out));
+    html.push_str("</body></html>\n");
+    let hp = out.join("index.html");
+    std::fs::write(&hp, html).map_err(io_err(&hp))?;
+    files.push(hp);
+    Ok(files)
+}
