@@ -12,7 +12,7 @@ use adcs_mc::report::{self, PlotError};
 use adcs_mc::sim::parquet::write_trajectory;
 use adcs_mc::sim::record::{Trajectory, outcome_json};
 use adcs_mc::sim::simulator::Simulator;
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -60,166 +60,209 @@ impl From<FormatArg> for report::Format {
 #[derive(Subcommand)]
 enum Command {
     /// Run one scenario (the built-in reference by default); prints the run outcome as JSON.
-    Sim {
-        /// Scenario file (JSON); fields not given take the reference values.
-        #[arg(long)]
-        scenario: Option<PathBuf>,
-        /// Initial tumble rate, deg/s.
-        #[arg(long, allow_negative_numbers = true)]
-        rate_deg_s: Option<f64>,
-        /// Initial tumble axis in the body frame, "x,y,z".
-        #[arg(long, value_parser = parse_axis, allow_negative_numbers = true)]
-        axis: Option<[f64; 3]>,
-        /// Turn every sensor noise source off.
-        #[arg(long)]
-        no_noise: bool,
-        /// Duration in orbital periods.
-        #[arg(long, allow_negative_numbers = true)]
-        orbits: Option<f64>,
-        /// Detumble only, Sun tracking only, or detumble then track.
-        #[arg(long, value_enum)]
-        mode: Option<ModeArg>,
-        /// Time-history sample interval, s (a multiple of the step).
-        #[arg(long, allow_negative_numbers = true)]
-        sample_s: Option<f64>,
-        /// Seed of the run's random streams.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Override any scenario field: --set control.detumble.gain_Nms=2e-4 (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Write the time history here (Parquet).
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    Sim(SimArgs),
     /// Draw the figures of one run's time history (from `sim --out`); prints the files written.
-    Plot {
-        /// Time history (Parquet) written by `sim --out`.
-        traj: PathBuf,
-        /// Output directory (created if needed).
-        #[arg(long)]
-        out: PathBuf,
-        #[arg(long, value_enum, default_value = "png")]
-        format: FormatArg,
-        /// Scenario file of the run, for its limits and criteria (default: the reference scenario's).
-        #[arg(long)]
-        scenario: Option<PathBuf>,
-        /// Scenario overrides of the run, as for `sim` (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Figure width, px.
-        #[arg(long, default_value_t = report::DEFAULT_WIDTH)]
-        width: u32,
-        /// Figure height, px.
-        #[arg(long, default_value_t = report::DEFAULT_HEIGHT)]
-        height: u32,
-    },
+    Plot(PlotArgs),
     /// Write the robustness report of a campaign output directory into DIR/report/ (figures,
     /// index.md, self-contained index.html); prints the files written.
-    Report {
-        /// Campaign output directory (with manifest.json, runs.parquet, summary.parquet).
-        dir: PathBuf,
-        /// Output directory (default: DIR/report).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Figure format(s); PNGs are always written, for the HTML index.
-        #[arg(long, value_enum, default_value = "png")]
-        format: FormatArg,
-    },
+    Report(ReportArgs),
     /// Print the resolved scenario (defaults, file and overrides) as JSON.
-    Scenario {
-        #[arg(long)]
-        scenario: Option<PathBuf>,
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-    },
+    Scenario(ScenarioArgs),
     /// Geomagnetic field at a geodetic (WGS-84) point, in nT (north, east, down, total).
-    Field {
-        /// UTC date, ISO 8601 (e.g. 2025-03-20T09:01:00Z or 2025-03-20).
-        #[arg(long)]
-        date: String,
-        #[arg(long, allow_negative_numbers = true)]
-        lat_deg: f64,
-        #[arg(long, allow_negative_numbers = true)]
-        lon_deg: f64,
-        #[arg(long, allow_negative_numbers = true)]
-        alt_km: f64,
-        #[arg(long, value_enum, default_value = "igrf14")]
-        model: FieldModelArg,
-    },
+    Field(FieldArgs),
     /// Run a Monte Carlo campaign (campaigns/*.json) into an output directory.
-    Run {
-        /// Campaign file.
-        campaign: PathBuf,
-        /// Output directory (runs.parquet, summary.parquet, robustness.md, manifest.json).
-        #[arg(long)]
-        out: PathBuf,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Continue an interrupted campaign in --out, skipping finished chunks.
-        #[arg(long, conflicts_with = "force")]
-        resume: bool,
-        /// Replace the results of a previous campaign in --out.
-        #[arg(long)]
-        force: bool,
-        /// Run only the K-th of N disjoint slices of the runs, "K/N" (1 <= K <= N).
-        #[arg(long, value_name = "K/N")]
-        shard: Option<String>,
-    },
+    Run(RunArgs),
     /// Check a campaign file and print what it would run.
-    Validate { campaign: PathBuf },
+    Validate(ValidateArgs),
     /// Re-run one case of a finished campaign with its full time history.
-    Rerun {
-        /// The campaign's output directory.
-        dir: PathBuf,
-        /// run_id from runs.parquet.
-        run_id: u64,
-        /// Where to write the time history (Parquet).
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Rerun(RerunArgs),
     /// Write (and with --submit, submit) a Slurm job array of N shards and its merge job.
     ///
     /// Task K runs `adcs-mc run CAMPAIGN --shard K/N --out DIR/shards/K --resume`; the
     /// merge job runs `adcs-mc merge DIR/shards/* --out DIR` when every task has ended.
     /// The scripts are DIR/slurm/campaign.sbatch and DIR/slurm/merge.sbatch.
-    Slurm {
-        /// Campaign file.
-        campaign: PathBuf,
-        /// Output directory: shards in DIR/shards/K, merged results in DIR.
-        #[arg(long)]
-        out: PathBuf,
-        /// Number of shards (array tasks).
-        #[arg(long)]
-        shards: u64,
-        /// Slurm partition (default: the cluster's default partition).
-        #[arg(long)]
-        partition: Option<String>,
-        /// Time limit of each task, as sbatch takes it (e.g. 2:00:00).
-        #[arg(long)]
-        time: Option<String>,
-        /// CPUs per task; each task runs with as many threads.
-        #[arg(long, default_value_t = 1)]
-        cpus_per_task: u32,
-        /// Submit the array and the merge job with sbatch and print their job ids.
-        #[arg(long)]
-        submit: bool,
-        /// With --submit: only these tasks, e.g. "3" or "2,5-7" (resubmitting failed
-        /// tasks; each resumes its shard), and a new merge job after them.
-        #[arg(long, value_name = "LIST", requires = "submit")]
-        tasks: Option<String>,
-    },
+    Slurm(SlurmArgs),
     /// Merge the output directories of the shards of one campaign.
-    Merge {
-        #[arg(required = true)]
-        shards: Vec<PathBuf>,
-        #[arg(long)]
-        out: PathBuf,
-        /// Replace the results in a non-empty --out.
-        #[arg(long)]
-        force: bool,
-    },
+    Merge(MergeArgs),
+}
+
+// The arguments of `adcs-mc sim`.
+#[derive(Args)]
+struct SimArgs {
+    /// Scenario file (JSON); fields not given take the reference values.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Initial tumble rate, deg/s.
+    #[arg(long, allow_negative_numbers = true)]
+    rate_deg_s: Option<f64>,
+    /// Initial tumble axis in the body frame, "x,y,z".
+    #[arg(long, value_parser = parse_axis, allow_negative_numbers = true)]
+    axis: Option<[f64; 3]>,
+    /// Turn every sensor noise source off.
+    #[arg(long)]
+    no_noise: bool,
+    /// Duration in orbital periods.
+    #[arg(long, allow_negative_numbers = true)]
+    orbits: Option<f64>,
+    /// Detumble only, Sun tracking only, or detumble then track.
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+    /// Time-history sample interval, s (a multiple of the step).
+    #[arg(long, allow_negative_numbers = true)]
+    sample_s: Option<f64>,
+    /// Seed of the run's random streams.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Override any scenario field: --set control.detumble.gain_Nms=2e-4 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Write the time history here (Parquet).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+// The arguments of `adcs-mc plot`.
+#[derive(Args)]
+struct PlotArgs {
+    /// Time history (Parquet) written by `sim --out`.
+    traj: PathBuf,
+    /// Output directory (created if needed).
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value = "png")]
+    format: FormatArg,
+    /// Scenario file of the run, for its limits and criteria (default: the reference scenario's).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Scenario overrides of the run, as for `sim` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Figure width, px.
+    #[arg(long, default_value_t = report::DEFAULT_WIDTH)]
+    width: u32,
+    /// Figure height, px.
+    #[arg(long, default_value_t = report::DEFAULT_HEIGHT)]
+    height: u32,
+}
+
+// The arguments of `adcs-mc report`.
+#[derive(Args)]
+struct ReportArgs {
+    /// Campaign output directory (with manifest.json, runs.parquet, summary.parquet).
+    dir: PathBuf,
+    /// Output directory (default: DIR/report).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Figure format(s); PNGs are always written, for the HTML index.
+    #[arg(long, value_enum, default_value = "png")]
+    format: FormatArg,
+}
+
+// The arguments of `adcs-mc scenario`.
+#[derive(Args)]
+struct ScenarioArgs {
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+// The arguments of `adcs-mc field`.
+#[derive(Args)]
+struct FieldArgs {
+    /// UTC date, ISO 8601 (e.g. 2025-03-20T09:01:00Z or 2025-03-20).
+    #[arg(long)]
+    date: String,
+    #[arg(long, allow_negative_numbers = true)]
+    lat_deg: f64,
+    #[arg(long, allow_negative_numbers = true)]
+    lon_deg: f64,
+    #[arg(long, allow_negative_numbers = true)]
+    alt_km: f64,
+    #[arg(long, value_enum, default_value = "igrf14")]
+    model: FieldModelArg,
+}
+
+// The arguments of `adcs-mc run`.
+#[derive(Args)]
+struct RunArgs {
+    /// Campaign file.
+    campaign: PathBuf,
+    /// Output directory (runs.parquet, summary.parquet, robustness.md, manifest.json).
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Continue an interrupted campaign in --out, skipping finished chunks.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
+    /// Replace the results of a previous campaign in --out.
+    #[arg(long)]
+    force: bool,
+    /// Run only the K-th of N disjoint slices of the runs, "K/N" (1 <= K <= N).
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+}
+
+// The arguments of `adcs-mc validate`.
+#[derive(Args)]
+struct ValidateArgs {
+    /// Campaign file.
+    campaign: PathBuf,
+}
+
+// The arguments of `adcs-mc rerun`.
+#[derive(Args)]
+struct RerunArgs {
+    /// The campaign's output directory.
+    dir: PathBuf,
+    /// run_id from runs.parquet.
+    run_id: u64,
+    /// Where to write the time history (Parquet).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+// The arguments of `adcs-mc slurm`.
+#[derive(Args)]
+struct SlurmArgs {
+    /// Campaign file.
+    campaign: PathBuf,
+    /// Output directory: shards in DIR/shards/K, merged results in DIR.
+    #[arg(long)]
+    out: PathBuf,
+    /// Number of shards (array tasks).
+    #[arg(long)]
+    shards: u64,
+    /// Slurm partition (default: the cluster's default partition).
+    #[arg(long)]
+    partition: Option<String>,
+    /// Time limit of each task, as sbatch takes it (e.g. 2:00:00).
+    #[arg(long)]
+    time: Option<String>,
+    /// CPUs per task; each task runs with as many threads.
+    #[arg(long, default_value_t = 1)]
+    cpus_per_task: u32,
+    /// Submit the array and the merge job with sbatch and print their job ids.
+    #[arg(long)]
+    submit: bool,
+    /// With --submit: only these tasks, e.g. "3" or "2,5-7" (resubmitting failed
+    /// tasks; each resumes its shard), and a new merge job after them.
+    #[arg(long, value_name = "LIST", requires = "submit")]
+    tasks: Option<String>,
+}
+
+// The arguments of `adcs-mc merge`.
+#[derive(Args)]
+struct MergeArgs {
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
+    #[arg(long)]
+    out: PathBuf,
+    /// Replace the results in a non-empty --out.
+    #[arg(long)]
+    force: bool,
 }
 
 fn run_error(e: RunError) -> ExitCode {
@@ -397,323 +440,364 @@ fn plot_error(e: PlotError) -> ExitCode {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match cli.command {
-        Command::Sim {
-            scenario,
-            rate_deg_s,
-            axis,
-            no_noise,
-            orbits,
-            mode,
-            sample_s,
-            seed,
-            sets,
-            out,
-        } => {
-            let o = SimOverrides {
-                rate_deg_s,
-                axis,
-                no_noise,
-                orbits,
-                mode: mode.map(|m| match m {
-                    ModeArg::Detumble => "detumble".into(),
-                    ModeArg::Track => "track".into(),
-                    ModeArg::Mission => "mission".into(),
-                }),
-                sample_s,
-                seed,
-                sets,
-            };
-            let s = match build_scenario(scenario.as_deref(), &o) {
-                Ok(s) => s,
-                Err(e) => return input_error(e),
-            };
-            let sim = match Simulator::new(&s) {
-                Ok(sim) => sim,
-                Err(e) => return input_error(e),
-            };
-            let start = std::time::Instant::now();
-            let outcome = match &out {
-                Some(path) => {
-                    let mut tr = Trajectory::with_capacity(sim.sample_count());
-                    let outcome = sim.run(Some(&mut tr));
-                    if let Err(e) = write_trajectory(&tr, path) {
-                        eprintln!("error: writing the time history: {e}");
-                        return ExitCode::from(1);
-                    }
-                    outcome
-                }
-                None => sim.run(None),
-            };
-            let mut j = outcome_json(&outcome);
-            j["scenario"] = serde_json::Value::String(s.name.clone());
-            j["detumble_gain_Nms"] = serde_json::json!(sim.detumble_gain);
-            j["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
-            println!("{}", serde_json::to_string_pretty(&j).expect("json"));
-            ExitCode::SUCCESS
-        }
-        Command::Plot {
-            traj,
-            out,
-            format,
-            scenario,
-            sets,
-            width,
-            height,
-        } => {
-            let o = SimOverrides {
-                sets,
-                ..Default::default()
-            };
-            let s = match build_scenario(scenario.as_deref(), &o) {
-                Ok(s) => s,
-                Err(e) => return input_error(e),
-            };
-            let limits_from = match &scenario {
-                Some(p) => format!("limits of {}", p.display()),
-                None => "limits of the reference scenario".to_string(),
-            };
-            let label = traj
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let opts = report::PlotOptions {
-                format: format.into(),
-                width,
-                height,
-                subtitle: Some(format!("{label} · {limits_from}")),
-            };
-            let result = adcs_mc::sim::parquet::read_frame(&traj)
-                .map_err(PlotError::from)
-                .and_then(|df| {
-                    report::plot_trajectory(&df, &report::Limits::from_scenario(&s), &out, &opts)
-                });
-            match result {
-                Ok(files) => {
-                    for f in files {
-                        println!("{}", f.display());
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => plot_error(e),
-            }
-        }
-        Command::Report { dir, out, format } => {
-            let opts = report::ReportOptions {
-                format: format.into(),
-                ..Default::default()
-            };
-            match report::write_report(&dir, out.as_deref(), &opts) {
-                Ok(files) => {
-                    for f in files {
-                        println!("{}", f.display());
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => plot_error(e),
-            }
-        }
-        Command::Scenario { scenario, sets } => {
-            let o = SimOverrides {
-                sets,
-                ..Default::default()
-            };
-            match build_scenario(scenario.as_deref(), &o) {
-                Ok(s) => {
-                    println!("{}", serde_json::to_string_pretty(&s).expect("json"));
-                    ExitCode::SUCCESS
-                }
-                Err(e) => input_error(e),
-            }
-        }
-        Command::Field {
-            date,
-            lat_deg,
-            lon_deg,
-            alt_km,
-            model,
-        } => {
-            let epoch = match Epoch::parse_iso8601(&date) {
-                Ok(e) => e,
-                Err(e) => return input_error(InputError::Argument(format!("--date: {e}"))),
-            };
-            let year = epoch.decimal_year();
-            let result = match model {
-                FieldModelArg::Igrf14 => {
-                    igrf::field_ned_geodetic(IgrfGeneration::Igrf14, year, lat_deg, lon_deg, alt_km)
-                }
-                FieldModelArg::Igrf13 => {
-                    igrf::field_ned_geodetic(IgrfGeneration::Igrf13, year, lat_deg, lon_deg, alt_km)
-                }
-                FieldModelArg::Dipole => igrf::dipole_ned_geodetic(year, lat_deg, lon_deg, alt_km),
-            };
-            match result {
-                Ok(n) => {
-                    let j = serde_json::json!({
-                        "north_nT": n.north_nt, "east_nT": n.east_nt, "down_nT": n.down_nt, "total_nT": n.total_nt,
-                    });
-                    println!("{j}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => input_error(e),
-            }
-        }
-        Command::Validate { campaign } => {
-            let (c, _) = match load_campaign(&campaign) {
-                Ok(c) => c,
-                Err(code) => return code,
-            };
-            print!("{}", c.describe());
-            println!("{}", dry_draw(c));
-            println!("{}: ok", campaign.display());
-            ExitCode::SUCCESS
-        }
-        Command::Run {
-            campaign,
-            out,
-            threads,
-            resume,
-            force,
-            shard,
-        } => {
-            let shard_text = shard.clone();
-            let shard = match shard.as_deref().map(Shard::parse).transpose() {
-                Ok(s) => s,
-                Err(e) => return input_error(e),
-            };
-            let (c, text) = match load_campaign(&campaign) {
-                Ok(c) => c,
-                Err(code) => return code,
-            };
-            let resume_cmd = resume_command(&campaign, &out, shard_text.as_deref());
-            let opts = RunOptions {
-                threads,
-                resume,
-                force,
-                shard,
-                progress: std::io::stderr().is_terminal(),
-                interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
-                // The test hook ADCS_MC_TEST_PANIC_RUN is read by the runner (feature
-                // `test-hooks`).
-                ..Default::default()
-            };
-            match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
-                Ok(f) => report(&f, &out),
-                Err(e) => incomplete_error(e, &out, &resume_cmd),
-            }
-        }
-        Command::Slurm {
-            campaign,
-            out,
-            shards,
-            partition,
-            time,
-            cpus_per_task,
-            submit,
-            tasks,
-        } => {
-            let (c, text) = match load_campaign(&campaign) {
-                Ok(c) => c,
-                Err(code) => return code,
-            };
-            let bin = match std::env::current_exe() {
-                Ok(b) => b,
-                Err(e) => {
-                    eprintln!("error: cannot tell where this adcs-mc binary is: {e}");
-                    return ExitCode::from(1);
-                }
-            };
-            let opts = slurm::SlurmOptions {
-                shards,
-                partition,
-                time,
-                cpus_per_task,
-            };
-            let scripts = match slurm::write_scripts(&bin, &campaign, &text, &c, &out, &opts) {
-                Ok(s) => s,
-                Err(e) => return run_error(e),
-            };
-            if shards > c.total_runs() {
-                eprintln!(
-                    "note: {shards} shards of {} runs: {} task(s) will have no run to do",
-                    c.total_runs(),
-                    shards - c.total_runs()
-                );
-            }
-            println!("wrote {}", scripts.array.display());
-            println!("wrote {}", scripts.merge.display());
-            if !submit {
-                println!(
-                    "submit with: adcs-mc slurm {} --out {} --shards {shards} --submit (same options)",
-                    campaign.display(),
-                    out.display()
-                );
-                println!(
-                    "or by hand:  A=$(sbatch --parsable {}) && sbatch --dependency=afterany:$A {}",
-                    scripts.array.display(),
-                    scripts.merge.display()
-                );
-                return ExitCode::SUCCESS;
-            }
-            match slurm::submit(&scripts, shards, tasks.as_deref(), &slurm::sbatch_program()) {
-                Ok(j) => {
-                    println!("array job: {} (tasks {} of {shards})", j.array_job, j.tasks);
-                    println!("merge job: {} (after every task has ended)", j.merge_job);
-                    println!(
-                        "watch: squeue -j {},{}; logs in {}",
-                        j.array_job,
-                        j.merge_job,
-                        scripts.logs.display()
-                    );
-                    println!(
-                        "a failed task K: adcs-mc slurm {} --out {} --shards {shards} --submit --tasks K",
-                        campaign.display(),
-                        out.display()
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(e) => run_error(e),
-            }
-        }
-        Command::Merge { shards, out, force } => match runner::merge(&shards, &out, force) {
-            Ok(f) => report(&f, &out),
-            Err(e) => run_error(e),
-        },
-        Command::Rerun { dir, run_id, out } => {
-            let r = match runner::rerun(&dir, run_id) {
-                Ok(r) => r,
-                Err(e) => return run_error(e),
-            };
-            if let Some(o) = &r.record.outcome {
-                let mut j = outcome_json(o);
-                j["run_id"] = serde_json::json!(run_id);
-                println!("{}", serde_json::to_string_pretty(&j).expect("json"));
-            } else {
-                eprintln!("error: run {run_id} did not run: {}", r.record.reason);
-                return ExitCode::from(1);
-            }
-            if let Err(e) = write_trajectory(&r.trajectory, &out) {
+    match Cli::parse().command {
+        Command::Sim(a) => sim_command(a),
+        Command::Plot(a) => plot_command(a),
+        Command::Report(a) => report_command(a),
+        Command::Scenario(a) => scenario_command(a),
+        Command::Field(a) => field_command(a),
+        Command::Validate(a) => validate_command(a),
+        Command::Run(a) => run_command(a),
+        Command::Slurm(a) => slurm_command(a),
+        Command::Merge(a) => merge_command(a),
+        Command::Rerun(a) => rerun_command(a),
+    }
+}
+
+/// `adcs-mc sim`.
+fn sim_command(
+    SimArgs {
+        scenario,
+        rate_deg_s,
+        axis,
+        no_noise,
+        orbits,
+        mode,
+        sample_s,
+        seed,
+        sets,
+        out,
+    }: SimArgs,
+) -> ExitCode {
+    let o = SimOverrides {
+        rate_deg_s,
+        axis,
+        no_noise,
+        orbits,
+        mode: mode.map(|m| match m {
+            ModeArg::Detumble => "detumble".into(),
+            ModeArg::Track => "track".into(),
+            ModeArg::Mission => "mission".into(),
+        }),
+        sample_s,
+        seed,
+        sets,
+    };
+    let s = match build_scenario(scenario.as_deref(), &o) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    let sim = match Simulator::new(&s) {
+        Ok(sim) => sim,
+        Err(e) => return input_error(e),
+    };
+    let start = std::time::Instant::now();
+    let outcome = match &out {
+        Some(path) => {
+            let mut tr = Trajectory::with_capacity(sim.sample_count());
+            let outcome = sim.run(Some(&mut tr));
+            if let Err(e) = write_trajectory(&tr, path) {
                 eprintln!("error: writing the time history: {e}");
                 return ExitCode::from(1);
             }
-            match r.comparison {
-                Ok(None) => {
-                    eprintln!(
-                        "run {run_id}: outcome identical to the stored row, bit for bit; time history in {}",
-                        out.display()
-                    );
-                    ExitCode::SUCCESS
-                }
-                Ok(Some(diff)) => {
-                    eprintln!("error: run {run_id} does not reproduce the stored row: {diff}");
-                    ExitCode::from(1)
-                }
-                Err(e) => {
-                    eprintln!("warning: {e}; time history written to {}", out.display());
-                    ExitCode::SUCCESS
-                }
+            outcome
+        }
+        None => sim.run(None),
+    };
+    let mut j = outcome_json(&outcome);
+    j["scenario"] = serde_json::Value::String(s.name.clone());
+    j["detumble_gain_Nms"] = serde_json::json!(sim.detumble_gain);
+    j["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
+    println!("{}", serde_json::to_string_pretty(&j).expect("json"));
+    ExitCode::SUCCESS
+}
+
+/// `adcs-mc plot`.
+fn plot_command(
+    PlotArgs {
+        traj,
+        out,
+        format,
+        scenario,
+        sets,
+        width,
+        height,
+    }: PlotArgs,
+) -> ExitCode {
+    let o = SimOverrides {
+        sets,
+        ..Default::default()
+    };
+    let s = match build_scenario(scenario.as_deref(), &o) {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    let limits_from = match &scenario {
+        Some(p) => format!("limits of {}", p.display()),
+        None => "limits of the reference scenario".to_string(),
+    };
+    let label = traj
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let opts = report::PlotOptions {
+        format: format.into(),
+        width,
+        height,
+        subtitle: Some(format!("{label} · {limits_from}")),
+    };
+    let result = adcs_mc::sim::parquet::read_frame(&traj)
+        .map_err(PlotError::from)
+        .and_then(|df| {
+            report::plot_trajectory(&df, &report::Limits::from_scenario(&s), &out, &opts)
+        });
+    match result {
+        Ok(files) => {
+            for f in files {
+                println!("{}", f.display());
             }
+            ExitCode::SUCCESS
+        }
+        Err(e) => plot_error(e),
+    }
+}
+
+/// `adcs-mc report`.
+fn report_command(ReportArgs { dir, out, format }: ReportArgs) -> ExitCode {
+    let opts = report::ReportOptions {
+        format: format.into(),
+        ..Default::default()
+    };
+    match report::write_report(&dir, out.as_deref(), &opts) {
+        Ok(files) => {
+            for f in files {
+                println!("{}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => plot_error(e),
+    }
+}
+
+/// `adcs-mc scenario`.
+fn scenario_command(ScenarioArgs { scenario, sets }: ScenarioArgs) -> ExitCode {
+    let o = SimOverrides {
+        sets,
+        ..Default::default()
+    };
+    match build_scenario(scenario.as_deref(), &o) {
+        Ok(s) => {
+            println!("{}", serde_json::to_string_pretty(&s).expect("json"));
+            ExitCode::SUCCESS
+        }
+        Err(e) => input_error(e),
+    }
+}
+
+/// `adcs-mc field`.
+fn field_command(
+    FieldArgs {
+        date,
+        lat_deg,
+        lon_deg,
+        alt_km,
+        model,
+    }: FieldArgs,
+) -> ExitCode {
+    let epoch = match Epoch::parse_iso8601(&date) {
+        Ok(e) => e,
+        Err(e) => return input_error(InputError::Argument(format!("--date: {e}"))),
+    };
+    let year = epoch.decimal_year();
+    let result = match model {
+        FieldModelArg::Igrf14 => {
+            igrf::field_ned_geodetic(IgrfGeneration::Igrf14, year, lat_deg, lon_deg, alt_km)
+        }
+        FieldModelArg::Igrf13 => {
+            igrf::field_ned_geodetic(IgrfGeneration::Igrf13, year, lat_deg, lon_deg, alt_km)
+        }
+        FieldModelArg::Dipole => igrf::dipole_ned_geodetic(year, lat_deg, lon_deg, alt_km),
+    };
+    match result {
+        Ok(n) => {
+            let j = serde_json::json!({
+                "north_nT": n.north_nt, "east_nT": n.east_nt, "down_nT": n.down_nt, "total_nT": n.total_nt,
+            });
+            println!("{j}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => input_error(e),
+    }
+}
+
+/// `adcs-mc validate`.
+fn validate_command(ValidateArgs { campaign }: ValidateArgs) -> ExitCode {
+    let (c, _) = match load_campaign(&campaign) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    print!("{}", c.describe());
+    println!("{}", dry_draw(c));
+    println!("{}: ok", campaign.display());
+    ExitCode::SUCCESS
+}
+
+/// `adcs-mc run`.
+fn run_command(
+    RunArgs {
+        campaign,
+        out,
+        threads,
+        resume,
+        force,
+        shard,
+    }: RunArgs,
+) -> ExitCode {
+    let shard_text = shard.clone();
+    let shard = match shard.as_deref().map(Shard::parse).transpose() {
+        Ok(s) => s,
+        Err(e) => return input_error(e),
+    };
+    let (c, text) = match load_campaign(&campaign) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    let resume_cmd = resume_command(&campaign, &out, shard_text.as_deref());
+    let opts = RunOptions {
+        threads,
+        resume,
+        force,
+        shard,
+        progress: std::io::stderr().is_terminal(),
+        interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
+        // The test hook ADCS_MC_TEST_PANIC_RUN is read by the runner (feature
+        // `test-hooks`).
+        ..Default::default()
+    };
+    match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
+        Ok(f) => report(&f, &out),
+        Err(e) => incomplete_error(e, &out, &resume_cmd),
+    }
+}
+
+/// `adcs-mc slurm`.
+fn slurm_command(
+    SlurmArgs {
+        campaign,
+        out,
+        shards,
+        partition,
+        time,
+        cpus_per_task,
+        submit,
+        tasks,
+    }: SlurmArgs,
+) -> ExitCode {
+    let (c, text) = match load_campaign(&campaign) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    let bin = match std::env::current_exe() {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: cannot tell where this adcs-mc binary is: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let opts = slurm::SlurmOptions {
+        shards,
+        partition,
+        time,
+        cpus_per_task,
+    };
+    let scripts = match slurm::write_scripts(&bin, &campaign, &text, &c, &out, &opts) {
+        Ok(s) => s,
+        Err(e) => return run_error(e),
+    };
+    if shards > c.total_runs() {
+        eprintln!(
+            "note: {shards} shards of {} runs: {} task(s) will have no run to do",
+            c.total_runs(),
+            shards - c.total_runs()
+        );
+    }
+    println!("wrote {}", scripts.array.display());
+    println!("wrote {}", scripts.merge.display());
+    if !submit {
+        println!(
+            "submit with: adcs-mc slurm {} --out {} --shards {shards} --submit (same options)",
+            campaign.display(),
+            out.display()
+        );
+        println!(
+            "or by hand:  A=$(sbatch --parsable {}) && sbatch --dependency=afterany:$A {}",
+            scripts.array.display(),
+            scripts.merge.display()
+        );
+        return ExitCode::SUCCESS;
+    }
+    match slurm::submit(&scripts, shards, tasks.as_deref(), &slurm::sbatch_program()) {
+        Ok(j) => {
+            println!("array job: {} (tasks {} of {shards})", j.array_job, j.tasks);
+            println!("merge job: {} (after every task has ended)", j.merge_job);
+            println!(
+                "watch: squeue -j {},{}; logs in {}",
+                j.array_job,
+                j.merge_job,
+                scripts.logs.display()
+            );
+            println!(
+                "a failed task K: adcs-mc slurm {} --out {} --shards {shards} --submit --tasks K",
+                campaign.display(),
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => run_error(e),
+    }
+}
+
+/// `adcs-mc merge`.
+fn merge_command(MergeArgs { shards, out, force }: MergeArgs) -> ExitCode {
+    match runner::merge(&shards, &out, force) {
+        Ok(f) => report(&f, &out),
+        Err(e) => run_error(e),
+    }
+}
+
+/// `adcs-mc rerun`.
+fn rerun_command(RerunArgs { dir, run_id, out }: RerunArgs) -> ExitCode {
+    let r = match runner::rerun(&dir, run_id) {
+        Ok(r) => r,
+        Err(e) => return run_error(e),
+    };
+    if let Some(o) = &r.record.outcome {
+        let mut j = outcome_json(o);
+        j["run_id"] = serde_json::json!(run_id);
+        println!("{}", serde_json::to_string_pretty(&j).expect("json"));
+    } else {
+        eprintln!("error: run {run_id} did not run: {}", r.record.reason);
+        return ExitCode::from(1);
+    }
+    if let Err(e) = write_trajectory(&r.trajectory, &out) {
+        eprintln!("error: writing the time history: {e}");
+        return ExitCode::from(1);
+    }
+    match r.comparison {
+        Ok(None) => {
+            eprintln!(
+                "run {run_id}: outcome identical to the stored row, bit for bit; time history in {}",
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Ok(Some(diff)) => {
+            eprintln!("error: run {run_id} does not reproduce the stored row: {diff}");
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("warning: {e}; time history written to {}", out.display());
+            ExitCode::SUCCESS
         }
     }
 }

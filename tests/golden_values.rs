@@ -85,22 +85,43 @@ fn table_digests(path: &Path) -> Value {
     json!({ "rows": df.height(), "columns": names, "values": values })
 }
 
-/// `robustness.md` without its wall time, thread count and machine (the part of the
-/// campaign line after "on N thread(s)"), which differ from run to run.
+/// `robustness.md` without what differs from run to run or build to build: the wall
+/// time, thread count and machine (the part of the campaign line after "on N
+/// thread(s)") and the build id (`(build 0123456789abcdef)`, a hash of the sources,
+/// which every change of code moves whether or not it changes a number).
 fn robustness_digest(path: &Path) -> Value {
     let text = std::fs::read_to_string(path).unwrap();
     let masked: Vec<String> = text
         .lines()
         .map(|l| match l.find(" thread(s) in ") {
             Some(i) => {
-                let head = &l[..i];
+                let head = mask_build_id(&l[..i]);
                 let cut = head.rfind(" on ").expect("' on N thread(s)'");
-                format!("{} on [threads, time, machine masked]", &l[..cut])
+                format!("{} on [threads, time, machine masked]", &head[..cut])
             }
-            None => l.to_string(),
+            None => mask_build_id(l),
         })
         .collect();
     Value::from(hex(masked.join("\n").as_bytes()))
+}
+
+/// `(build ` followed by 16 hex digits and `)` becomes `(build [masked])`.
+fn mask_build_id(line: &str) -> String {
+    let mut out = String::new();
+    let mut rest = line;
+    while let Some(i) = rest.find("(build ") {
+        let (head, tail) = rest.split_at(i + "(build ".len());
+        out.push_str(head);
+        let id = &tail[..tail.len().min(17)];
+        if id.len() == 17 && id.ends_with(')') && id[..16].bytes().all(|b| b.is_ascii_hexdigit()) {
+            out.push_str("[masked])");
+            rest = &tail[17..];
+        } else {
+            rest = tail;
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Every `.svg` of a folder, by file name.
