@@ -63,15 +63,9 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
                 path: p.display().to_string(),
                 source,
             })?;
-            serde_json::from_str(&text).map_err(|e| {
-                let (path, message) = scenario::json_syntax_error(&text, &e);
-                InputError::Scenario {
-                    file: label.clone(),
-                    source: ScenarioError::Parse {
-                        path: path.unwrap_or_else(|| "(file)".into()),
-                        message,
-                    },
-                }
+            scenario::parse_json(&text).map_err(|source| InputError::Scenario {
+                file: label.clone(),
+                source,
             })?
         }
         None => serde_json::to_value(Scenario::default()).expect("default serialises"),

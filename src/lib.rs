@@ -18,5 +18,6 @@ pub mod fsw;
 pub mod report;
 pub mod sim;
 pub mod spacecraft;
+pub mod suggest;
 #[cfg(test)]
 mod testdata;

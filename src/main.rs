@@ -327,7 +327,12 @@ fn incomplete_error(e: RunError, out: &Path, resume: &str) -> ExitCode {
 }
 
 fn load_campaign(path: &Path) -> Result<(Campaign, String), ExitCode> {
-    Campaign::from_file(path).map_err(|e| input_error(format!("{}: {e}", path.display())))
+    let (c, text) =
+        Campaign::from_file(path).map_err(|e| input_error(format!("{}: {e}", path.display())))?;
+    for w in c.base_scenario.warnings() {
+        eprintln!("warning: {}: base: {w}", path.display());
+    }
+    Ok((c, text))
 }
 
 /// Prints the outcome of a campaign and maps its requirement to the exit code.
@@ -425,6 +430,9 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return input_error(e),
             };
+            for w in s.warnings() {
+                eprintln!("warning: {w}");
+            }
             let sim = match Simulator::new(&s) {
                 Ok(sim) => sim,
                 Err(e) => return input_error(e),

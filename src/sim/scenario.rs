@@ -25,7 +25,12 @@ pub enum ScenarioError {
         value: String,
         expected: String,
     },
+    #[error("{path}: {DUPLICATE_KEY}")]
+    DuplicateKey { path: String },
 }
+
+/// Why a duplicated key is refused, for the scenario's and the campaign's messages.
+pub const DUPLICATE_KEY: &str = "duplicated key (it appears more than once in its object; JSON readers keep one of the values silently, so the file is refused)";
 
 fn invalid(path: &str, value: impl std::fmt::Display, expected: &str) -> ScenarioError {
     ScenarioError::Invalid {
@@ -43,6 +48,28 @@ pub enum FieldModelKind {
     Igrf13,
     /// Centred tilted dipole (the n = 1 terms of IGRF-14).
     Dipole,
+}
+
+impl FieldModelKind {
+    /// The IGRF generation whose coefficients (and validity) the model uses: the dipole
+    /// is IGRF-14's n = 1 terms.
+    pub fn igrf_generation(self) -> crate::env::igrf::IgrfGeneration {
+        match self {
+            FieldModelKind::Igrf13 => crate::env::igrf::IgrfGeneration::Igrf13,
+            FieldModelKind::Igrf14 | FieldModelKind::Dipole => {
+                crate::env::igrf::IgrfGeneration::Igrf14
+            }
+        }
+    }
+
+    /// The name used in the scenario file.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            FieldModelKind::Igrf14 => "igrf14",
+            FieldModelKind::Igrf13 => "igrf13",
+            FieldModelKind::Dipole => "dipole",
+        }
+    }
 }
 
 /// Height used by the atmosphere.
@@ -580,6 +607,12 @@ pub fn from_value(v: Value) -> Result<Scenario, ScenarioError> {
 
 /// Parses a scenario from JSON text (a file's content).
 pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
+    from_value(parse_json(text)?)
+}
+
+/// A scenario file's JSON text as a document: syntax errors with their path, and a key
+/// that appears twice in one object refused with its path.
+pub fn parse_json(text: &str) -> Result<Value, ScenarioError> {
     let v: Value = serde_json::from_str(text).map_err(|e| {
         let (path, message) = json_syntax_error(text, &e);
         ScenarioError::Parse {
@@ -587,7 +620,105 @@ pub fn from_json_str(text: &str) -> Result<Scenario, ScenarioError> {
             message,
         }
     })?;
-    from_value(v)
+    match duplicate_key(text) {
+        Some(path) => Err(ScenarioError::DuplicateKey { path }),
+        None => Ok(v),
+    }
+}
+
+/// The JSON path of the first key that appears twice in one object of `text` (None when
+/// every object's keys are distinct, or when the text is not JSON: its parser says why).
+///
+/// serde_json keeps the last of the values silently and has no option to refuse them, so
+/// the text is walked once more with a visitor that records each object's keys.
+pub fn duplicate_key(text: &str) -> Option<String> {
+    use serde::de::{DeserializeSeed, Deserializer, Error, MapAccess, SeqAccess, Visitor};
+    use std::cell::RefCell;
+    struct Walk<'f> {
+        path: String,
+        found: &'f RefCell<Option<String>>,
+    }
+    impl<'de> DeserializeSeed<'de> for Walk<'_> {
+        type Value = ();
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+            d.deserialize_any(self)
+        }
+    }
+    impl<'de> Visitor<'de> for Walk<'_> {
+        type Value = ();
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("any JSON value")
+        }
+        fn visit_bool<E: Error>(self, _: bool) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_i64<E: Error>(self, _: i64) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_u64<E: Error>(self, _: u64) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_f64<E: Error>(self, _: f64) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_str<E: Error>(self, _: &str) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_unit<E: Error>(self) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+            let mut i = 0;
+            while seq
+                .next_element_seed(Walk {
+                    path: format!("{}[{i}]", self.path),
+                    found: self.found,
+                })?
+                .is_some()
+            {
+                i += 1;
+            }
+            Ok(())
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+            let mut seen = std::collections::HashSet::new();
+            while let Some(k) = map.next_key::<String>()? {
+                let p = path_join(&self.path, &k);
+                if !seen.insert(k) {
+                    *self.found.borrow_mut() = Some(p);
+                    return Err(A::Error::custom("duplicated key"));
+                }
+                map.next_value_seed(Walk {
+                    path: p,
+                    found: self.found,
+                })?;
+            }
+            Ok(())
+        }
+    }
+    let found = RefCell::new(None);
+    let mut d = serde_json::Deserializer::from_str(text);
+    let _ = Walk {
+        path: String::new(),
+        found: &found,
+    }
+    .deserialize(&mut d);
+    found.into_inner()
+}
+
+/// `path.key`, the key quoted when it is empty or holds a dot, bracket, space or quote
+/// (as in the syntax errors' paths).
+fn path_join(path: &str, k: &str) -> String {
+    let k = if k.is_empty() || k.contains(['.', '[', ']', ' ', '"']) {
+        format!("\"{k}\"")
+    } else {
+        k.to_string()
+    };
+    if path.is_empty() {
+        k
+    } else {
+        format!("{path}.{k}")
+    }
 }
 
 /// A JSON syntax error in words: the JSON path where it happened (None at the top
@@ -765,13 +896,8 @@ fn check_keys(v: &Value, reference: &Value, path: &str) -> Result<(), ScenarioEr
     Ok(())
 }
 
-/// The known key closest to `k` (Levenshtein distance at most 3 and under half its length).
-pub fn closest<'a>(k: &str, keys: impl Iterator<Item = &'a String>) -> Option<String> {
-    keys.map(|c| (strsim::levenshtein(k, c), c))
-        .filter(|(d, c)| *d <= 3 && *d * 2 <= c.len().max(k.len()))
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, c)| c.clone())
-}
+/// The crate's one suggestion helper, re-exported where it has always been.
+pub use crate::suggest::closest;
 
 /// Applies `key=value` overrides (dotted paths, value as JSON or else a bare string) to a
 /// scenario value. Unknown keys are errors with a suggestion.
@@ -824,6 +950,12 @@ fn num(x: f64) -> String {
     }
 }
 
+/// A derived bound as written in messages: four significant digits (0.1, not
+/// 0.10000000000000002).
+fn sig4(x: f64) -> String {
+    num(format!("{x:.3e}").parse().unwrap_or(x))
+}
+
 fn finite(path: &str, x: f64) -> Result<f64, ScenarioError> {
     if x.is_finite() {
         Ok(x)
@@ -866,6 +998,15 @@ fn fmt_arr(a: &[f64]) -> String {
             .join(", ")
     )
 }
+
+/// [`Scenario::warnings`]: a diagonal inertia above this many times the corner-mass
+/// bound `m (d_j^2 + d_k^2) / 4` is implausible. The bound already puts all the mass at
+/// the box's corners; the factor leaves room for appendages outside the box.
+pub const INERTIA_UPPER_FACTOR: f64 = 2.0;
+/// [`Scenario::warnings`]: a diagonal inertia below this fraction of the solid box's
+/// `m (d_j^2 + d_k^2) / 12` is implausible (the mass within the central tenth of each
+/// edge: (1/10)^2).
+pub const INERTIA_LOWER_FRACTION: f64 = 0.01;
 
 /// Checks that `period` is a whole multiple of `step` (to 1e-9 relative) and returns it
 /// in steps.
@@ -1179,7 +1320,102 @@ impl Scenario {
         if let Some(p) = self.criteria.max_pointing_error_deg {
             positive("criteria.max_pointing_error_deg", p)?;
         }
+        self.check_field_model_validity()
+    }
+
+    /// The run's dates, from `epoch_utc` to its end after `step_count() * step_s`, lie
+    /// within the magnetic field model's validity (the environment refuses a date
+    /// outside it, so that every run would end as an error). Called last by
+    /// [`Scenario::validate`], once the epoch and the duration are known to be valid.
+    fn check_field_model_validity(&self) -> Result<(), ScenarioError> {
+        let Ok(epoch) = crate::env::time::Epoch::parse_iso8601(&self.epoch_utc) else {
+            return Ok(()); // reported by validate's first check
+        };
+        let kind = self.environment.magnetic_field;
+        let generation = kind.igrf_generation();
+        let (first, last) = crate::env::igrf::model(generation).validity();
+        let model = match kind {
+            FieldModelKind::Dipole => format!(
+                "the dipole field ({}'s first-degree terms)",
+                generation.name()
+            ),
+            _ => generation.name().to_string(),
+        };
+        let within = format!(
+            "the validity of {model} (environment.magnetic_field = \"{}\"), {first:.1} to {last:.1} in decimal years",
+            kind.file_name()
+        );
+        let start = epoch.decimal_year();
+        if !(first..=last).contains(&start) {
+            return Err(invalid(
+                "epoch_utc",
+                format!("\"{}\"", self.epoch_utc),
+                &format!("a date within {within} (this one is {start:.4})"),
+            ));
+        }
+        let duration_s = self.step_count() as f64 * self.simulation.step_s;
+        let end = epoch.plus_seconds(duration_s).decimal_year();
+        if !(first..=last).contains(&end) {
+            return Err(invalid(
+                "epoch_utc",
+                format!("\"{}\"", self.epoch_utc),
+                &format!(
+                    "a run within {within} (the run of {duration_s} s from this epoch ends at {end:.4})"
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// Values that are valid but implausible together, most likely a wrong unit (an
+    /// inertia in g cm^2, dimensions in millimetres): one message per finding, naming the
+    /// fields and the bound. `validate`, `run` and `sim` print them and go on.
+    ///
+    /// The bounds, for the inertia about the centre of mass in the body axes (the axes
+    /// of the box `dimensions_m` = (d_x, d_y, d_z)):
+    /// - Upper, rigorous: any mass distribution inside the box has, about the box's
+    ///   centre, `J_xx = sum m_i (y_i^2 + z_i^2) <= m (d_y^2 + d_z^2) / 4` (equality with
+    ///   the mass at the corners), and about the centre of mass at most that (parallel
+    ///   axes: moving the reference point to the centre of mass only removes
+    ///   `m (c_y^2 + c_z^2)`). A factor [`INERTIA_UPPER_FACTOR`] on top allows for
+    ///   appendages outside the box.
+    /// - Lower, a plausibility floor: a solid box has `m (d_y^2 + d_z^2) / 12`; below
+    ///   [`INERTIA_LOWER_FRACTION`] of that the mass would sit within the central tenth of
+    ///   each edge, which no spacecraft does.
+    ///
+    /// (The triangle inequality of the principal moments is an error of
+    /// [`Scenario::validate`], not a warning.) Call on a validated scenario.
+    pub fn warnings(&self) -> Vec<String> {
+        let s = &self.spacecraft;
+        let d = s.dimensions_m;
+        let m = s.mass_kg;
+        let mut out = Vec::new();
+        for (i, axis) in ["xx", "yy", "zz"].iter().enumerate() {
+            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+            let jii = s.inertia_kg_m2[i][i];
+            let corners = m * (d[j] * d[j] + d[k] * d[k]) / 4.0;
+            let solid = m * (d[j] * d[j] + d[k] * d[k]) / 12.0;
+            if jii > INERTIA_UPPER_FACTOR * corners {
+                out.push(format!(
+                    "spacecraft.inertia_kg_m2[{i}][{i}] = {} kg m^2 (J_{axis}) is more than a spacecraft of spacecraft.mass_kg = {m} kg inside spacecraft.dimensions_m = {} can have: at most m (d_{}^2 + d_{}^2) / 4 = {} kg m^2 with all the mass at the corners ({INERTIA_UPPER_FACTOR}x that allowed for appendages); is the inertia, the mass or a dimension in another unit?",
+                    num(jii),
+                    fmt_arr(&d),
+                    ["x", "y", "z"][j],
+                    ["x", "y", "z"][k],
+                    sig4(corners)
+                ));
+            } else if jii < INERTIA_LOWER_FRACTION * solid {
+                out.push(format!(
+                    "spacecraft.inertia_kg_m2[{i}][{i}] = {} kg m^2 (J_{axis}) is implausibly small for spacecraft.mass_kg = {m} kg spread through spacecraft.dimensions_m = {}: a solid box has m (d_{}^2 + d_{}^2) / 12 = {} kg m^2, and below {INERTIA_LOWER_FRACTION} of that the mass would sit within the central tenth of each edge; are the dimensions in millimetres, or the inertia in another unit?",
+                    num(jii),
+                    fmt_arr(&d),
+                    ["x", "y", "z"][j],
+                    ["x", "y", "z"][k],
+                    sig4(solid)
+                ));
+            }
+        }
+        out
     }
 
     /// Orbital period of the scenario's orbit, s.
@@ -1296,6 +1532,94 @@ mod tests {
         );
         apply_overrides(&mut v, &["control.detumble.gain_Nms=2e-4".into()]).unwrap();
         assert_eq!(from_value(v).unwrap().control.detumble.gain_nms, Some(2e-4));
+    }
+
+    #[test]
+    fn duplicated_keys_are_found_with_their_path() {
+        assert_eq!(
+            duplicate_key(r#"{"a": 1, "b": {"c": [1, {"d": 2, "d": 3}]}}"#).as_deref(),
+            Some("b.c[1].d")
+        );
+        assert_eq!(
+            duplicate_key(r#"{"x.y": {"k": 1, "k": 1}}"#).as_deref(),
+            Some("\"x.y\".k")
+        );
+        // The same key in two objects is not a duplicate; nor is anything in bad JSON.
+        assert_eq!(duplicate_key(r#"{"a": {"k": 1}, "b": {"k": 1}}"#), None);
+        assert_eq!(duplicate_key(r#"{"a": 1, "a": 2"#).as_deref(), Some("a"));
+        assert_eq!(duplicate_key("[1, 2"), None);
+        let e = from_json_str(r#"{"spacecraft": {"mass_kg": 9, "mass_kg": 4}}"#).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("spacecraft.mass_kg: duplicated key"),
+            "{e}"
+        );
+    }
+
+    /// 4 kg, 10 x 10 x 30 cm: J_xx <= 4 (0.1^2 + 0.3^2) / 4 = 0.1 kg m^2 whatever the mass
+    /// distribution, so 380 kg m^2 warns; the reference 6U (about a third of its bounds,
+    /// as a solid box) does not.
+    #[test]
+    fn implausible_inertia_warns() {
+        assert_eq!(Scenario::default().warnings(), Vec::<String>::new());
+        let mut s = Scenario::default();
+        s.spacecraft.mass_kg = 4.0;
+        s.spacecraft.dimensions_m = [0.1, 0.1, 0.3];
+        s.spacecraft.com_offset_m = [0.0; 3];
+        s.spacecraft.inertia_kg_m2 = [[380.0, 0.0, 0.0], [0.0, 380.0, 0.0], [0.0, 0.0, 380.0]];
+        s.validate().unwrap();
+        let w = s.warnings();
+        assert_eq!(w.len(), 3, "{w:?}");
+        assert!(
+            w[0].contains("at most m (d_y^2 + d_z^2) / 4 = 0.1 kg m^2"),
+            "{}",
+            w[0]
+        );
+        assert!(
+            w[2].contains("(J_zz)") && w[2].contains("= 0.02 kg m^2"),
+            "{}",
+            w[2]
+        );
+        // Just inside the bound (twice the corner bound: 0.2, 0.2, 0.04) is quiet.
+        s.spacecraft.inertia_kg_m2 = [[0.19, 0.0, 0.0], [0.0, 0.19, 0.0], [0.0, 0.0, 0.039]];
+        assert_eq!(s.warnings(), Vec::<String>::new());
+        // The same body with its dimensions in millimetres.
+        s.spacecraft.dimensions_m = [100.0, 100.0, 300.0];
+        s.spacecraft.inertia_kg_m2 = [[0.033, 0.0, 0.0], [0.0, 0.033, 0.0], [0.0, 0.0, 0.007]];
+        let w = s.warnings();
+        assert_eq!(w.len(), 3, "{w:?}");
+        assert!(w[0].contains("implausibly small"), "{}", w[0]);
+    }
+
+    #[test]
+    fn epochs_outside_the_field_model_are_refused() {
+        let e = err_of(|s| s.epoch_utc = "2030-06-01".into());
+        assert!(
+            e.starts_with(
+                "epoch_utc = \"2030-06-01\": expected a date within the validity of IGRF-14"
+            ),
+            "{e}"
+        );
+        // The end of the run counts too: one orbit (5801 s) from 1 h before the end.
+        let e = err_of(|s| s.epoch_utc = "2029-12-31T23:00:00Z".into());
+        assert!(
+            e.contains("expected a run within the validity of IGRF-14"),
+            "{e}"
+        );
+        Scenario {
+            epoch_utc: "2029-12-31T22:00:00Z".into(),
+            ..Scenario::default()
+        }
+        .validate()
+        .unwrap();
+        let e = err_of(|s| {
+            s.environment.magnetic_field = FieldModelKind::Igrf13;
+            s.epoch_utc = "2025-03-20".into();
+        });
+        assert!(
+            e.contains("IGRF-13 (environment.magnetic_field = \"igrf13\"), 1900.0 to 2025.0"),
+            "{e}"
+        );
     }
 
     fn err_of(f: impl FnOnce(&mut Scenario)) -> String {

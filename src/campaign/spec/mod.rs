@@ -1,25 +1,7 @@
-//! The campaign file (`campaigns/*.json`) and its validation.
-//!
-//! ```json
-//! {
-//!   "name": "detumble_rates",                       // optional, default: file stem
-//!   "description": "...",                           // optional
-//!   "seed": 20250320,                               // required, u64
-//!   "base": {                                       // optional, default: reference
-//!     "scenario": "../scenarios/x.json" | { ... },  //   file (relative to the campaign) or inline
-//!     "set": { "sensors.noise": true }              //   dotted-path overrides
-//!   },
-//!   "criteria": { "final_rate_deg_s": 0.5 },        // optional: scenario criteria.*
-//!   "grid": [ { "field": "initial.rate_deg_s", "values": [5, 10] }
-//!           | { "field": "...", "from": 5, "to": 40, "step": 5 } ],
-//!   "runs_per_point": 50,                           // required
-//!   "sampling": "random" | "latin_hypercube",       // optional, default random
-//!   "dispersions": [ { "field": "...", "dist": "...", ... } ],
-//!   "requirement": { "min_pass_rate": 0.99, "statistic": "observed" | "wilson_lower_95",
-//!                    "up_to": { "field": "initial.rate_deg_s", "value": 20 } },
-//!   "chunk_size": 64                                // optional
-//! }
-//! ```
+//! The campaign file (`campaigns/*.json`) and its validation: the file's JSON is read,
+//! checked key by key against [`schema`] (the one list of the file's keys, distributions
+//! and option words, which docs/campaigns.md documents and a test compares with it), and
+//! resolved into a [`Campaign`] against the full base scenario.
 //!
 //! Every object rejects unknown keys, naming their JSON path and the closest known key.
 //! Scenario fields are dotted paths into the scenario document (as for `--set`).
@@ -28,7 +10,11 @@
 
 use crate::campaign::dispersion::{InertiaDispersion, PrincipalFrame, Scalar};
 use crate::campaign::tables::{ColType, ColumnDef};
-use crate::sim::scenario::{self, Scenario, ScenarioError, closest};
+use crate::sim::scenario::{self, Scenario, ScenarioError};
+use crate::suggest::closest;
+pub use crate::suggest::suggest;
+
+pub mod schema;
 use serde_json::{Map, Value};
 use std::path::Path;
 
@@ -61,6 +47,8 @@ pub enum SpecError {
     },
     #[error("{path}: {source}")]
     Scenario { path: String, source: ScenarioError },
+    #[error("{path}: {}", scenario::DUPLICATE_KEY)]
+    DuplicateKey { path: String },
 }
 
 fn invalid(path: &str, value: impl std::fmt::Display, expected: impl Into<String>) -> SpecError {
@@ -71,21 +59,8 @@ fn invalid(path: &str, value: impl std::fmt::Display, expected: impl Into<String
     }
 }
 
-/// The known key closest to `k`: [`closest`] (edit distance), else the only known key
-/// that starts with `k` (a unit suffix left out: `final_rate` -> `final_rate_deg_s`).
-pub fn suggest<'a>(k: &str, keys: impl Iterator<Item = &'a String> + Clone) -> Option<String> {
-    closest(k, keys.clone()).or_else(|| {
-        let starts: Vec<&String> = keys.filter(|c| c.starts_with(k) && k.len() >= 3).collect();
-        (starts.len() == 1).then(|| starts[0].clone())
-    })
-}
-
-fn hint_for<'a>(key: &str, known: impl Iterator<Item = &'a str> + Clone) -> String {
-    let owned: Vec<String> = known.clone().map(String::from).collect();
-    match suggest(key, owned.iter()) {
-        Some(s) => format!(" (did you mean `{s}`?)"),
-        None => format!(" (expected one of: {})", owned.join(", ")),
-    }
+fn hint_for(key: &str, known: &[&str]) -> String {
+    crate::suggest::key_hint(key, known)
 }
 
 /// Checks that `m` has only `allowed` keys.
@@ -94,7 +69,7 @@ fn check_keys(m: &Map<String, Value>, path: &str, allowed: &[&str]) -> Result<()
         if !allowed.contains(&k.as_str()) {
             return Err(SpecError::UnknownField {
                 path: join(path, k),
-                hint: hint_for(k, allowed.iter().copied()),
+                hint: hint_for(k, allowed),
             });
         }
     }
@@ -584,45 +559,11 @@ pub const MAX_RUNS: u64 = 1_000_000_000;
 /// Largest Latin hypercube table (runs x stratified dimensions, 4 bytes each).
 pub const MAX_LHS_STRATA: u64 = 100_000_000;
 
-const TOP_KEYS: &[&str] = &[
-    "name",
-    "description",
-    "seed",
-    "base",
-    "criteria",
-    "grid",
-    "runs_per_point",
-    "sampling",
-    "dispersions",
-    "requirement",
-    "chunk_size",
-];
-
-const KINDS: &[&str] = &[
-    "fixed",
-    "uniform",
-    "normal",
-    "truncated_normal",
-    "log_uniform",
-    "choice",
-    "unit_vector",
-    "random_rotation",
-    "inertia",
-];
-
-/// Parameters of each distribution kind (besides `field`, `dist`, `op`, `components`).
-fn kind_params(kind: &str) -> &'static [&'static str] {
-    match kind {
-        "fixed" => &["value"],
-        "uniform" | "log_uniform" => &["low", "high"],
-        "normal" => &["mean", "sigma"],
-        "truncated_normal" => &["mean", "sigma", "sigmas", "low", "high"],
-        "choice" => &["values", "weights"],
-        "unit_vector" => &["magnitude"],
-        "random_rotation" => &[],
-        "inertia" => &["moment_scale", "axis_rotation_sigma_deg", "max_redraws"],
-        _ => &[],
-    }
+/// Parameters of the distribution `kind` (none for an unknown name).
+fn kind_params(kind: &str) -> Vec<&'static str> {
+    schema::dist(kind)
+        .map(schema::Dist::param_names)
+        .unwrap_or_default()
 }
 
 impl Campaign {
@@ -659,8 +600,11 @@ impl Campaign {
                 },
             }
         })?;
+        if let Some(path) = scenario::duplicate_key(text) {
+            return Err(SpecError::DuplicateKey { path });
+        }
         let top = as_object(&v, "(root)", "the campaign")?;
-        check_keys(top, "", TOP_KEYS)?;
+        check_keys(top, "", &schema::names(schema::TOP))?;
         let name = get_str(top, "", "name")?
             .unwrap_or(default_name)
             .to_string();
@@ -716,7 +660,7 @@ impl Campaign {
                     format!("at most {MAX_RUNS} runs in all ({points} grid points)"),
                 )
             })?;
-        let sampling = match get_enum(top, "", "sampling", &["random", "latin_hypercube"])? {
+        let sampling = match get_enum(top, "", "sampling", schema::SAMPLING)? {
             None | Some("random") => Sampling::Random,
             Some(_) => Sampling::LatinHypercube,
         };
@@ -948,7 +892,7 @@ fn resolve_base(top: &Map<String, Value>, dir: &Path) -> Result<Scenario, SpecEr
         None => serde_json::to_value(Scenario::default()).expect("serialises"),
         Some(b) => {
             let bm = as_object(b, "base", "with optional `scenario` and `set`")?;
-            check_keys(bm, "base", &["scenario", "set"])?;
+            check_keys(bm, "base", &schema::names(schema::BASE))?;
             let s = match bm.get("scenario") {
                 None => Scenario::default(),
                 Some(Value::String(file)) => {
@@ -1068,7 +1012,7 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
             &path,
             "a grid axis with `field` and `values` or `from`/`to`/`step`",
         )?;
-        check_keys(m, &path, &["field", "values", "from", "to", "step"])?;
+        check_keys(m, &path, &schema::names(schema::GRID_AXIS))?;
         let field = get_str(m, &path, "field")?.ok_or_else(|| SpecError::Missing {
             path: join(&path, "field"),
             expected: "a scenario field path, e.g. \"initial.rate_deg_s\"".into(),
@@ -1202,23 +1146,13 @@ fn parse_scalar(
 ) -> Result<Scalar, SpecError> {
     let mut allowed: Vec<&str> = extra.to_vec();
     allowed.push("dist");
-    allowed.extend_from_slice(kind_params(kind));
+    allowed.extend(kind_params(kind));
     for k in m.keys() {
         if !allowed.contains(&k.as_str()) {
-            let other = KINDS
+            let other = schema::DISTS
                 .iter()
-                .find(|kd| kind_params(kd).contains(&k.as_str()));
-            let hint = match (
-                closest(
-                    k,
-                    allowed
-                        .iter()
-                        .map(|s| s.to_string())
-                        .collect::<Vec<_>>()
-                        .iter(),
-                ),
-                other,
-            ) {
+                .find(|d| d.params.iter().any(|p| p.name == k));
+            let hint = match (closest(k, &allowed), other) {
                 (Some(s), _) => format!(" (did you mean `{s}`?)"),
                 (None, Some(_)) => format!(
                     " (not a parameter of \"{kind}\", which takes: {})",
@@ -1400,22 +1334,11 @@ fn parse_nested_scalar(v: &Value, path: &str) -> Result<Scalar, SpecError> {
         path,
         "a distribution like {\"dist\": \"uniform\", \"low\": 0.9, \"high\": 1.1}",
     )?;
-    let kind = get_enum(
-        m,
-        path,
-        "dist",
-        &[
-            "fixed",
-            "uniform",
-            "normal",
-            "truncated_normal",
-            "log_uniform",
-            "choice",
-        ],
-    )?
-    .ok_or_else(|| SpecError::Missing {
-        path: join(path, "dist"),
-        expected: "a scalar distribution name".into(),
+    let kind = get_enum(m, path, "dist", &schema::scalar_dist_names())?.ok_or_else(|| {
+        SpecError::Missing {
+            path: join(path, "dist"),
+            expected: "a scalar distribution name".into(),
+        }
     })?;
     let s = parse_scalar(m, path, kind, &[])?;
     if !s.is_numeric() {
@@ -1449,10 +1372,12 @@ fn parse_dispersions(
             expected: "the scenario field to disperse, e.g. \"initial.axis\"".into(),
         })?;
         let fpath = join(&path, "field");
-        let kind = get_enum(m, &path, "dist", KINDS)?.ok_or_else(|| SpecError::Missing {
+        let kinds = schema::dist_names();
+        let kind = get_enum(m, &path, "dist", &kinds)?.ok_or_else(|| SpecError::Missing {
             path: join(&path, "dist"),
-            expected: format!("the distribution, one of {}", quoted(KINDS)),
+            expected: format!("the distribution, one of {}", quoted(&kinds)),
         })?;
+        let def = schema::dist(kind).expect("a name from the table");
         let f = resolve_field(base, field, &fpath)?;
         if let Some(k) = grid.iter().position(|a| a.field.field == f.field) {
             return Err(invalid(
@@ -1468,25 +1393,23 @@ fn parse_dispersions(
                 format!("a field not already dispersed (dispersions[{j}] disperses it)"),
             ));
         }
-        let op = match get_enum(m, &path, "op", &["set", "add", "scale"])? {
+        let op = match get_enum(m, &path, "op", schema::OPS)? {
             None | Some("set") => Op::Set,
             Some("add") => Op::Add,
             Some(_) => Op::Scale,
         };
-        if matches!(kind, "random_rotation" | "inertia") && m.contains_key("op") {
+        if !def.takes_op && m.contains_key("op") {
             return Err(invalid(
                 &join(&path, "op"),
                 &m["op"],
                 format!("nothing here: \"{kind}\" always replaces the field"),
             ));
         }
-        let components = match get_enum(m, &path, "components", &["each", "same"])? {
+        let components = match get_enum(m, &path, "components", schema::COMPONENTS)? {
             None | Some("each") => Components::Each,
             Some(_) => Components::Same,
         };
-        if m.contains_key("components")
-            && !(matches!(f.shape, Shape::Vector(_)) && kind_is_scalar(kind))
-        {
+        if m.contains_key("components") && !(matches!(f.shape, Shape::Vector(_)) && def.scalar) {
             return Err(invalid(
                 &join(&path, "components"),
                 &m["components"],
@@ -1505,7 +1428,7 @@ fn parse_dispersions(
         let is_epoch = f.field == "epoch_utc";
         let (kind_v, columns) = match kind {
             "unit_vector" => {
-                check_keys(m, &path, &["field", "dist", "op", "magnitude"])?;
+                check_keys(m, &path, &def.dispersion_keys())?;
                 if f.shape != Shape::Vector(3) {
                     return Err(shape_err("a 3-vector field for \"unit_vector\""));
                 }
@@ -1526,7 +1449,7 @@ fn parse_dispersions(
                 )
             }
             "random_rotation" => {
-                check_keys(m, &path, &["field", "dist"])?;
+                check_keys(m, &path, &def.dispersion_keys())?;
                 if f.shape != Shape::Vector(4) {
                     return Err(shape_err(
                         "a quaternion field (4 numbers, scalar last) for \"random_rotation\"",
@@ -1535,17 +1458,7 @@ fn parse_dispersions(
                 (DispersionKind::Rotation, vector_columns(&base_name, 4))
             }
             "inertia" => {
-                check_keys(
-                    m,
-                    &path,
-                    &[
-                        "field",
-                        "dist",
-                        "moment_scale",
-                        "axis_rotation_sigma_deg",
-                        "max_redraws",
-                    ],
-                )?;
+                check_keys(m, &path, &def.dispersion_keys())?;
                 if f.field != "spacecraft.inertia_kg_m2" {
                     return Err(shape_err("spacecraft.inertia_kg_m2 for \"inertia\""));
                 }
@@ -1610,7 +1523,11 @@ fn parse_dispersions(
                 )
             }
             _ => {
-                let dist = parse_scalar(m, &path, kind, &["field", "op", "components"])?;
+                let own: Vec<&str> = schema::names(schema::DISPERSION)
+                    .into_iter()
+                    .filter(|k| *k != "dist")
+                    .collect();
+                let dist = parse_scalar(m, &path, kind, &own)?;
                 if op != Op::Set && !dist.is_numeric() {
                     return Err(invalid(
                         &join(&path, "op"),
@@ -1639,6 +1556,7 @@ fn parse_dispersions(
                             ),
                         ));
                     }
+                    check_epoch_offsets_on_base(base, &dist, &path)?;
                     let cols = vec![
                         ColumnDef::new("epoch_utc", ColType::Str),
                         ColumnDef::new("epoch_offset_s", ColType::F64),
@@ -1772,11 +1690,75 @@ fn largest_offset(d: &Scalar) -> Option<f64> {
     }
 }
 
-fn kind_is_scalar(kind: &str) -> bool {
-    matches!(
-        kind,
-        "fixed" | "uniform" | "normal" | "truncated_normal" | "log_uniform" | "choice"
-    )
+/// The probability at which the normal's unbounded tails are cut for
+/// [`reachable_range`]: below the smallest probability any sampler uses (an open-interval
+/// uniform is at least 2^-54, a Latin hypercube stratum divides that by at most 1e9 runs:
+/// about 5.6e-26), so no draw lies beyond it (about 11.4 standard deviations).
+const TAIL_PROBABILITY: f64 = 1e-30;
+
+/// The smallest and largest value a numeric distribution can draw (None for
+/// non-numeric values).
+fn reachable_range(d: &Scalar) -> Option<(f64, f64)> {
+    let k = -crate::campaign::dispersion::norm_inv_cdf(TAIL_PROBABILITY);
+    match d {
+        Scalar::Fixed(v) => v.as_f64().map(|x| (x, x)),
+        Scalar::Uniform { low, high } | Scalar::LogUniform { low, high } => Some((*low, *high)),
+        Scalar::Normal { mean, sigma } => Some((mean - k * sigma, mean + k * sigma)),
+        Scalar::TruncatedNormal {
+            mean,
+            sigma,
+            low,
+            high,
+        } => Some((low.max(mean - k * sigma), high.min(mean + k * sigma))),
+        Scalar::Choice { values, .. } => {
+            let xs: Vec<f64> = values.iter().filter_map(Value::as_f64).collect();
+            (!xs.is_empty()).then(|| {
+                xs.iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                        (a.min(*x), b.max(*x))
+                    })
+            })
+        }
+    }
+}
+
+/// Both ends of the epochs an `epoch_utc` offset can reach make a valid scenario (the
+/// field model's validity above all: a dispersed epoch outside it would make those runs
+/// errors).
+fn check_epoch_offsets_on_base(base: &Value, dist: &Scalar, path: &str) -> Result<(), SpecError> {
+    let Some((lo, hi)) = reachable_range(dist) else {
+        return Ok(());
+    };
+    let Some(epoch) = base["epoch_utc"]
+        .as_str()
+        .and_then(|e| crate::env::time::Epoch::parse_iso8601(e).ok())
+    else {
+        return Ok(()); // the base's own validation names a bad epoch
+    };
+    for x in [lo, hi] {
+        if !(x.is_finite() && x.abs() <= MAX_EPOCH_OFFSET_S) {
+            return Err(invalid(
+                path,
+                format!("offsets up to {x:e} s"),
+                format!(
+                    "epoch offsets within +-{MAX_EPOCH_OFFSET_S:e} s (10 000 years), so that the epoch stays a date"
+                ),
+            ));
+        }
+        let date = epoch.plus_seconds(x).to_iso8601();
+        let mut trial = base.clone();
+        trial["epoch_utc"] = Value::String(date.clone());
+        scenario::from_value(trial)
+            .and_then(|s| s.validate())
+            .map_err(|source| SpecError::Scenario {
+                path: format!(
+                    "{path} (an offset of {x} s it can draw, from the base epoch {})",
+                    base["epoch_utc"]
+                ),
+                source,
+            })?;
+    }
+    Ok(())
 }
 
 fn is_axis_ordered(frame: &PrincipalFrame) -> bool {
@@ -1844,7 +1826,7 @@ fn parse_requirement(
         path,
         "with `min_pass_rate`, optional `statistic` and `up_to`",
     )?;
-    check_keys(m, path, &["min_pass_rate", "statistic", "up_to"])?;
+    check_keys(m, path, &schema::names(schema::REQUIREMENT))?;
     let p = req_f64(m, path, "min_pass_rate", "the minimum pass rate, e.g. 0.99")?;
     if !(p > 0.0 && p <= 1.0) {
         return Err(invalid(
@@ -1853,7 +1835,7 @@ fn parse_requirement(
             "a pass rate in (0, 1], e.g. 0.99 (not a percentage)",
         ));
     }
-    let statistic = match get_enum(m, path, "statistic", &["observed", "wilson_lower_95"])? {
+    let statistic = match get_enum(m, path, "statistic", schema::STATISTICS)? {
         None | Some("observed") => Statistic::Observed,
         Some(_) => Statistic::WilsonLower95,
     };
@@ -1878,7 +1860,7 @@ fn parse_requirement(
         Some(u) => {
             let up = "requirement.up_to";
             let um = as_object(u, up, "with `field` (a grid axis) and `value`")?;
-            check_keys(um, up, &["field", "value"])?;
+            check_keys(um, up, &schema::names(schema::UP_TO))?;
             let field = get_str(um, up, "field")?.ok_or_else(|| SpecError::Missing {
                 path: format!("{up}.field"),
                 expected: "a grid axis field".into(),
