@@ -16,6 +16,10 @@ const SCENARIOS: &[(&str, &str)] = &[
     ("wrong_type.json", r#"{"orbit": {"eccentricity": "small"}}"#),
     ("nan.json", "{\"spacecraft\": {\n  \"mass_kg\": NaN\n}}"),
     ("not_json.json", r#"{"spacecraft": {"mass_kg": 9,}}"#),
+    (
+        "dup_key.json",
+        r#"{"spacecraft": {"mass_kg": 9, "mass_kg": 4}}"#,
+    ),
 ];
 
 /// (campaign file text, expected text of the error).
@@ -90,6 +94,34 @@ fn campaign_cases() -> Vec<(String, &'static str)> {
         (
             with(r#""base": {"set": {"simulation.duration_s": 9000000, "environment.interpolation_step_s": 1}}"#),
             "base: environment.interpolation_step_s = 1: expected an interval giving at most 2e6 exact nodes over the 9000000 s run",
+        ),
+        // A key twice in one object (JSON readers keep one value silently), in the
+        // campaign or in its scenario file.
+        (r#"{"seed": 1, "runs_per_point": 4, "seed": 2}"#.into(), "seed: duplicated key (it appears more than once in its object"),
+        (with(r#""dispersions": [{"field": "orbit.raan_deg", "dist": "uniform", "low": 0, "high": 1, "low": 0.5}]"#), "dispersions[0].low: duplicated key"),
+        (with(r#""base": {"scenario": "dup_key.json"}"#), "base.scenario (\"dup_key.json\"): spacecraft.mass_kg: duplicated key"),
+        (with(r#""base": {"scenario": {"initial": {"rate_deg_s": 5}, "initial": {"axis": [1, 0, 0]}}}"#), "base.scenario.initial: duplicated key"),
+        // Epochs outside the magnetic field model's validity: at the start, at the run's
+        // end, under another model, and reachable by an epoch dispersion.
+        (
+            with(r#""base": {"set": {"epoch_utc": "2031-01-01T00:00:00Z"}}"#),
+            "base: epoch_utc = \"2031-01-01T00:00:00Z\": expected a date within the validity of IGRF-14 (environment.magnetic_field = \"igrf14\"), 1900.0 to 2030.0 in decimal years (this one is 2031.0000)",
+        ),
+        (
+            with(r#""base": {"set": {"epoch_utc": "2029-12-31T12:00:00Z", "simulation.duration_s": 86400}}"#),
+            "base: epoch_utc = \"2029-12-31T12:00:00Z\": expected a run within the validity of IGRF-14 (environment.magnetic_field = \"igrf14\"), 1900.0 to 2030.0 in decimal years (the run of 86400 s from this epoch ends at 2030.0014)",
+        ),
+        (
+            with(r#""base": {"set": {"environment.magnetic_field": "igrf13", "epoch_utc": "2026-01-01"}}"#),
+            "base: epoch_utc = \"2026-01-01\": expected a date within the validity of IGRF-13 (environment.magnetic_field = \"igrf13\"), 1900.0 to 2025.0 in decimal years",
+        ),
+        (
+            with(r#""dispersions": [{"field": "epoch_utc", "dist": "uniform", "low": 0, "high": 2e8, "op": "add"}]"#),
+            "dispersions[0] (an offset of 200000000 s it can draw, from the base epoch \"2025-03-20T09:01:00Z\"): epoch_utc = \"2031-07-22T04:34:20Z\": expected a date within the validity of IGRF-14",
+        ),
+        (
+            with(r#""dispersions": [{"field": "epoch_utc", "dist": "normal", "mean": 0, "sigma": 1e8, "op": "add"}]"#),
+            "expected a date within the validity of IGRF-14",
         ),
     ]
 }
@@ -203,6 +235,18 @@ fn bad_command_line_exits_2_and_writes_nothing() {
             r#"{"initial": {"rate_deg": 3}}"#,
             "initial.rate_deg: unknown field (did you mean `rate_deg_s`?)",
         ),
+        (
+            r#"{"spacecraft": {"mass_kg": 9, "dimensions_m": [0.1, 0.2, 0.3], "mass_kg": 4}}"#,
+            "spacecraft.mass_kg: duplicated key",
+        ),
+        (
+            r#"{"epoch_utc": "2031-01-01T00:00:00Z"}"#,
+            "epoch_utc = \"2031-01-01T00:00:00Z\": expected a date within the validity of IGRF-14",
+        ),
+        (
+            r#"{"epoch_utc": "1899-06-01", "environment": {"magnetic_field": "dipole"}}"#,
+            "epoch_utc = \"1899-06-01\": expected a date within the validity of the dipole field (IGRF-14's first-degree terms) (environment.magnetic_field = \"dipole\"), 1900.0 to 2030.0",
+        ),
     ] {
         let s = dir.join("scenario.json");
         std::fs::write(&s, text).unwrap();
@@ -223,5 +267,50 @@ fn bad_command_line_exits_2_and_writes_nothing() {
             stderr(&r)
         );
         assert!(!traj.exists());
+    }
+}
+
+/// Values in a wrong unit pass validation but are implausible together: an inertia of
+/// 380 kg m^2 for a 4 kg 10 x 10 x 30 cm body (at most m (d_y^2 + d_z^2) / 4 = 0.1 kg m^2
+/// with all the mass at the corners), or dimensions in millimetres. `validate`, `run`
+/// and `sim` warn on stderr and go on (exit 0); the reference 6U gets no warning.
+#[test]
+fn implausible_inertia_warns_and_the_run_goes_on() {
+    let dir = scratch("implausible");
+    let heavy = r#"{"spacecraft": {"mass_kg": 4, "dimensions_m": [0.1, 0.1, 0.3], "com_offset_m": [0, 0, 0],
+        "inertia_kg_m2": [[380, 0, 0], [0, 380, 0], [0, 0, 380]]}, "simulation": {"duration_s": 10}}"#;
+    let millimetres = r#"{"spacecraft": {"mass_kg": 4, "dimensions_m": [100, 100, 300], "com_offset_m": [0, 0, 0],
+        "inertia_kg_m2": [[0.033, 0, 0], [0, 0.033, 0], [0, 0, 0.007]]}, "simulation": {"duration_s": 10}}"#;
+    let warning_380 = "spacecraft.inertia_kg_m2[0][0] = 380 kg m^2 (J_xx) is more than a spacecraft of spacecraft.mass_kg = 4 kg inside spacecraft.dimensions_m = [0.1, 0.1, 0.3] can have: at most m (d_y^2 + d_z^2) / 4 = 0.1 kg m^2";
+    let warning_mm = "spacecraft.inertia_kg_m2[0][0] = 0.033 kg m^2 (J_xx) is implausibly small for spacecraft.mass_kg = 4 kg spread through spacecraft.dimensions_m = [100, 100, 300]";
+    for (name, text, expected) in [
+        ("heavy", heavy, Some(warning_380)),
+        ("millimetres", millimetres, Some(warning_mm)),
+        ("reference", r#"{"simulation": {"duration_s": 10}}"#, None),
+    ] {
+        let s = dir.join(format!("{name}.json"));
+        std::fs::write(&s, text).unwrap();
+        let c = dir.join(format!("{name}_campaign.json"));
+        std::fs::write(
+            &c,
+            format!(r#"{{"seed": 1, "runs_per_point": 2, "base": {{"scenario": "{name}.json"}}}}"#),
+        )
+        .unwrap();
+        let out = dir.join(format!("{name}_out"));
+        let sim = ["sim", "--scenario", s.to_str().unwrap()];
+        let validate = ["validate", c.to_str().unwrap()];
+        let run = ["run", c.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        for args in [&sim[..], &validate[..], &run[..]] {
+            let r = adcs(args, &[]);
+            let err = stderr(&r);
+            assert_eq!(r.status.code(), Some(0), "{name} {args:?}: {err}");
+            match expected {
+                Some(w) => assert!(
+                    err.contains("warning: ") && err.contains(w),
+                    "{name} {args:?}: expected a warning `{w}` in {err}"
+                ),
+                None => assert!(!err.contains("warning"), "{name} {args:?}: {err}"),
+            }
+        }
     }
 }
