@@ -1178,17 +1178,17 @@ impl Scenario {
                 "a step of at most 10 s",
             ));
         }
-        if let Some(h) = self.environment.interpolation_step_s {
-            if h < sim.step_s {
-                return Err(invalid(
-                    "environment.interpolation_step_s",
-                    num(h),
-                    &format!(
-                        "at least simulation.step_s = {} s (nodes closer than the step cannot help; null evaluates exactly at every step)",
-                        sim.step_s
-                    ),
-                ));
-            }
+        if let Some(h) = self.environment.interpolation_step_s
+            && h < sim.step_s
+        {
+            return Err(invalid(
+                "environment.interpolation_step_s",
+                num(h),
+                &format!(
+                    "at least simulation.step_s = {} s (nodes closer than the step cannot help; null evaluates exactly at every step)",
+                    sim.step_s
+                ),
+            ));
         }
         positive("simulation.duration_orbits", sim.duration_orbits)?;
         if let Some(d) = sim.duration_s {

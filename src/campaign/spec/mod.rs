@@ -13,10 +13,10 @@ use crate::campaign::tables::{ColType, ColumnDef};
 use crate::sim::scenario::{self, Scenario, ScenarioError};
 use crate::suggest::closest;
 pub use crate::suggest::suggest;
-
-pub mod schema;
 use serde_json::{Map, Value};
 use std::path::Path;
+
+pub mod schema;
 
 /// An error in a campaign file. Paths are JSON paths into the campaign file
 /// (`dispersions[2].sigma`); scenario fields are named as dotted paths.
@@ -59,17 +59,13 @@ fn invalid(path: &str, value: impl std::fmt::Display, expected: impl Into<String
     }
 }
 
-fn hint_for(key: &str, known: &[&str]) -> String {
-    crate::suggest::key_hint(key, known)
-}
-
 /// Checks that `m` has only `allowed` keys.
 fn check_keys(m: &Map<String, Value>, path: &str, allowed: &[&str]) -> Result<(), SpecError> {
     for k in m.keys() {
         if !allowed.contains(&k.as_str()) {
             return Err(SpecError::UnknownField {
                 path: join(path, k),
-                hint: hint_for(k, allowed),
+                hint: crate::suggest::key_hint(k, allowed),
             });
         }
     }
@@ -150,8 +146,7 @@ fn get_enum<'a>(
     match options.iter().find(|o| **o == s) {
         Some(o) => Ok(Some(o)),
         None => {
-            let owned: Vec<String> = options.iter().map(|s| s.to_string()).collect();
-            let sugg = closest(s, owned.iter())
+            let sugg = closest(s, options)
                 .map(|c| format!(" (did you mean \"{c}\"?)"))
                 .unwrap_or_default();
             Err(invalid(

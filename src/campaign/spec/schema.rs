@@ -64,7 +64,7 @@ pub const GRID_AXIS: &[Key] = &[
 /// parameters. Which of `op` and `components` a distribution takes is in [`Dist`].
 pub const DISPERSION: &[Key] = &[
     key("field", "the scenario field dispersed (a dotted path)"),
-    key("dist", "the distribution (see `DISTS`)"),
+    key("dist", "the distribution's name, one of [`DISTS`]"),
     key(
         "op",
         "how a draw combines with the base value: \"set\", \"add\" or \"scale\"",
