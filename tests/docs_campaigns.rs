@@ -140,3 +140,37 @@ fn the_parser_accepts_the_schema_keys_and_no_other() {
     .to_string();
     assert_eq!(e, "chunk_sise: unknown field (did you mean `chunk_size`?)");
 }
+
+/// The parser's per-distribution key lists are the schema's: an unknown key in a
+/// dispersion of each distribution is answered with exactly the keys the schema gives
+/// that distribution.
+#[test]
+fn each_distribution_accepts_the_schema_parameters() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
+    for d in schema::DISTS {
+        let field = match d.name {
+            "unit_vector" => "initial.axis",
+            "random_rotation" => "initial.q_BN",
+            "inertia" => "spacecraft.inertia_kg_m2",
+            _ => "orbit.raan_deg",
+        };
+        let text = format!(
+            r#"{{"seed": 1, "runs_per_point": 1, "dispersions": [{{"field": "{field}", "dist": "{}", "zzzzzzzz": 1}}]}}"#,
+            d.name
+        );
+        let e = Campaign::from_json_str(&text, &dir, "x", None)
+            .unwrap_err()
+            .to_string();
+        let expected = if d.scalar {
+            format!("(\"{}\" takes: {})", d.name, d.param_names().join(", "))
+        } else {
+            format!("(expected one of: {})", d.dispersion_keys().join(", "))
+        };
+        assert_eq!(
+            e,
+            format!("dispersions[0].zzzzzzzz: unknown field {expected}"),
+            "{}",
+            d.name
+        );
+    }
+}
