@@ -19,5 +19,6 @@ pub mod report;
 pub mod sim;
 pub mod simd;
 pub mod spacecraft;
+pub mod suggest;
 #[cfg(test)]
 mod testdata;
