@@ -479,7 +479,7 @@ impl RunPart {
     }
 }
 
-/// Runs several scenarios to their ends, [`step::LANES`] at a time, their integration
+/// Runs several scenarios to their ends, [`LANES`] at a time, their integration
 /// steps sharing SIMD registers ([`crate::dynamics::step`]); everything else of a run
 /// (environment, sensors, flight software, checks) is stepped run by run as in
 /// [`Simulator::run`]. Each outcome is bit for bit the one `run(None)` gives (tested), so
