@@ -121,8 +121,8 @@ fn hooks() -> &'static [Hook] {
     static HOOKS: OnceLock<Vec<Hook>> = OnceLock::new();
     HOOKS.get_or_init(|| {
         let mut v = Vec::new();
-        if let Ok(s) = std::env::var("ADCS_MC_TEST_PAUSE_WRITE") {
-            if let Some((target, marker)) = s.split_once('@') {
+        if let Ok(s) = std::env::var("ADCS_MC_TEST_PAUSE_WRITE")
+            && let Some((target, marker)) = s.split_once('@') {
                 let (name, occurrence) = parse_target(target);
                 v.push(Hook {
                     name,
@@ -130,9 +130,8 @@ fn hooks() -> &'static [Hook] {
                     action: Action::Pause(PathBuf::from(marker)),
                 });
             }
-        }
-        if let Ok(s) = std::env::var("ADCS_MC_TEST_FAIL_WRITE") {
-            if let Some((target, errno)) = s.rsplit_once(':') {
+        if let Ok(s) = std::env::var("ADCS_MC_TEST_FAIL_WRITE")
+            && let Some((target, errno)) = s.rsplit_once(':') {
                 let (name, occurrence) = parse_target(target);
                 let code = match errno {
                     "ENOSPC" => 28,
@@ -146,7 +145,6 @@ fn hooks() -> &'static [Hook] {
                     action: Action::Fail(code),
                 });
             }
-        }
         v
     })
 }

@@ -497,7 +497,7 @@ fn killed_and_resumed_equals_uninterrupted() {
             .unwrap();
     let executed = m["runs_executed"].as_u64().unwrap();
     assert!(
-        executed < 48 && executed % 4 == 0,
+        executed < 48 && executed.is_multiple_of(4),
         "resume ran {executed} runs"
     );
     let clean = dir.join("clean");

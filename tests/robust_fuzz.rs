@@ -316,12 +316,11 @@ proptest! {
         let mut doc = serde_json::to_value(Scenario::default()).unwrap();
         apply(&mut doc, &path, &e);
         let text = doc.to_string();
-        if let Ok(s) = scenario::from_json_str(&text) {
-            if s.validate().is_ok() {
+        if let Ok(s) = scenario::from_json_str(&text)
+            && s.validate().is_ok() {
                 let _ = s.step_count();
                 let _ = s.orbit_period_s();
             }
-        }
         // The same document as a campaign's inline base scenario.
         let c = json!({"seed": 1, "runs_per_point": 1, "base": {"scenario": doc}});
         if let Some(c) = parse_campaign(&c.to_string()) {
@@ -392,15 +391,12 @@ proptest! {
         for (k, x) in &picks {
             *doc.pointer_mut(&ptrs[k % ptrs.len()]).unwrap() = x.clone();
         }
-        if let Ok(s) = scenario::from_value(doc) {
-            if s.validate().is_ok() {
-                if let Ok(sim) = adcs_mc::sim::simulator::Simulator::new(&s) {
-                    if s.step_count() <= 2000 {
+        if let Ok(s) = scenario::from_value(doc)
+            && s.validate().is_ok()
+                && let Ok(sim) = adcs_mc::sim::simulator::Simulator::new(&s)
+                    && s.step_count() <= 2000 {
                         let _ = sim.run(None);
                     }
-                }
-            }
-        }
     }
 
     #[test]

@@ -300,7 +300,7 @@ fn ctrl_c_and_sigterm_stop_cleanly_and_say_how_to_resume() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let executed = manifest(&out)["runs_executed"].as_u64().unwrap();
     assert!(
-        executed > 0 && executed < RUNS && executed % CHUNK == 0,
+        executed > 0 && executed < RUNS && executed.is_multiple_of(CHUNK),
         "resume ran {executed} runs"
     );
     same_table(&out.join("runs.parquet"), &clean.join("runs.parquet"));

@@ -301,7 +301,7 @@ fn sensors_run_at_their_own_rates_with_zero_order_hold() {
     let wm = tr.column("w_meas_x_rad_s").unwrap();
     let t = tr.column("t_s").unwrap();
     for k in 1..wm.len() - 1 {
-        let sampled = (t[k] * 10.0).round() as u64 % 10 == 0;
+        let sampled = ((t[k] * 10.0).round() as u64).is_multiple_of(10);
         if !sampled {
             assert_eq!(
                 wm[k],

@@ -245,11 +245,10 @@ fn bin() -> &'static str {
         // Copies of earlier runs whose process is gone.
         for e in std::fs::read_dir(&root).into_iter().flatten().flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
-            if let Some(pid) = name.strip_prefix("bin-") {
-                if !Path::new(&format!("/proc/{pid}")).exists() {
+            if let Some(pid) = name.strip_prefix("bin-")
+                && !Path::new(&format!("/proc/{pid}")).exists() {
                     let _ = std::fs::remove_dir_all(e.path());
                 }
-            }
         }
         let dir = root.join(format!("bin-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

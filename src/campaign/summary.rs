@@ -423,7 +423,7 @@ pub fn robustness_md(
     let mut head: Vec<String> = c
         .grid
         .iter()
-        .map(|a| format!("{}", a.field.field))
+        .map(|a| a.field.field.to_string())
         .collect();
     head.extend(
         [

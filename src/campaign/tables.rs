@@ -243,7 +243,7 @@ pub fn assemble(
                 writer = Some(
                     ParquetWriter::new(&file)
                         .with_compression(ParquetCompression::Zstd(None))
-                        .batched(&group.schema())
+                        .batched(group.schema())
                         .map_err(pol)?,
                 );
             }

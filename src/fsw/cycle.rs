@@ -147,11 +147,10 @@ impl Simulator {
             fsw.w_meas
         };
         let over_cycle = Propagator::new(&w_mid, fsw_dt);
-        if k > 0 {
-            if let Some(q) = fsw.q_est {
+        if k > 0
+            && let Some(q) = fsw.q_est {
                 fsw.q_est = Some(over_cycle.apply(&q));
             }
-        }
         let cycle = attitude_matrix(&over_cycle.rotation());
         for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
             held.carry(&w_mid, t, (&cycle, fsw_dt));
@@ -203,11 +202,11 @@ impl Simulator {
             && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
         let sunless =
             fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
-        if acquiring || sunless {
-            if let Some(nadir) = fsw.nadir {
+        if (acquiring || sunless)
+            && let Some(nadir) = fsw.nadir {
                 let nb = nadir.body_now();
-                if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin {
-                    if let Ok(q) = crate::fsw::determination::triad(
+                if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin
+                    && let Ok(q) = crate::fsw::determination::triad(
                         &fsw.b_meas,
                         &nb,
                         &env.b_n,
@@ -215,9 +214,7 @@ impl Simulator {
                     ) {
                         fsw.q_est = Some(q);
                     }
-                }
             }
-        }
         self.control(fsw, k, t, x, env);
     }
 

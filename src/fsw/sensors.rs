@@ -168,11 +168,10 @@ impl VectorSensor {
         if !visible {
             return None;
         }
-        if let Some(c) = self.fov_cos {
-            if u_b.dot(&self.boresight) < c {
+        if let Some(c) = self.fov_cos
+            && u_b.dot(&self.boresight) < c {
                 return None;
             }
-        }
         if self.sigma_rad > 0.0 {
             let theta = normal3(&mut self.rng) * (self.sigma_rad * std::f64::consts::FRAC_1_SQRT_2);
             let m = rotate_by_vector(u_b, &theta);

@@ -745,7 +745,7 @@ impl<'a> Run<'a> {
 
     /// The time of the next step, t_k; None once the run has ended.
     fn next_time(&self) -> Option<f64> {
-        (!self.over).then(|| self.k as f64 * self.sim.dt)
+        (!self.over).then_some(self.k as f64 * self.sim.dt)
     }
 
     /// Steps 2-5 of the loop at t_k given the environment there (sensors, flight
@@ -824,8 +824,8 @@ impl<'a> Run<'a> {
         } else {
             f64::NAN
         };
-        if recording {
-            if let Some(tr) = self.traj.as_deref_mut() {
+        if recording
+            && let Some(tr) = self.traj.as_deref_mut() {
                 sim.record(
                     tr,
                     &x,
@@ -839,7 +839,6 @@ impl<'a> Run<'a> {
                     det_err,
                 );
             }
-        }
         if k == sim.steps {
             self.over = true;
             self.pending_knowledge = None;
@@ -1081,7 +1080,7 @@ mod tests {
             if n % 7 == 0 {
                 env.v_rel_n = V3::zero();
             }
-            env.rho = env.rho * rng.random_range(0.1..10.0);
+            env.rho *= rng.random_range(0.1..10.0);
             let on = |b: bool| if b { 1.0 } else { 0.0 };
             let (gg, drag, srp) = (n % 2 == 0, n % 3 != 0, n % 5 != 0);
             let cd = rng.random_range(1.5..2.5);

@@ -33,11 +33,10 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     }
     let plan = Plan::new(c);
     let mut tr = Trajectory::default();
-    if let Ok(s) = &plan.build_run(run_id).scenario {
-        if let Ok(sim) = Simulator::new(s) {
+    if let Ok(s) = &plan.build_run(run_id).scenario
+        && let Ok(sim) = Simulator::new(s) {
             tr = Trajectory::with_capacity(sim.sample_count());
         }
-    }
     let record = plan.execute(run_id, Some(&mut tr));
     let fresh = tables::frame(&plan.columns, &[record.cells()]).map_err(summary::table_err(dir))?;
     let comparison = stored_row(dir, run_id).and_then(|row| match row {
