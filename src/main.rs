@@ -101,10 +101,11 @@ enum Command {
         out: PathBuf,
         #[arg(long, value_enum, default_value = "png")]
         format: FormatArg,
-        /// Scenario file of the run, for its limits and criteria (default: the reference scenario's).
+        /// Scenario file of the run, for its limits and criteria (default: the scenario the
+        /// history carries; the reference scenario's for a history written without one).
         #[arg(long)]
         scenario: Option<PathBuf>,
-        /// Scenario overrides of the run, as for `sim` (repeatable).
+        /// Scenario overrides of the run, as for `sim`, applied to that scenario (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
         /// Figure width, px.
@@ -380,15 +381,11 @@ fn input_error(e: impl std::fmt::Display) -> ExitCode {
 /// Exit code of a plotting failure: 2 for input that is not what the command reads, 1
 /// for I/O and drawing failures.
 fn plot_error(e: PlotError) -> ExitCode {
-    match e {
-        PlotError::MissingColumn { .. }
-        | PlotError::Column { .. }
-        | PlotError::Option(_)
-        | PlotError::Input(_) => input_error(e),
-        e => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        }
+    if e.is_input() {
+        input_error(e)
+    } else {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
     }
 }
 
@@ -434,7 +431,7 @@ fn main() -> ExitCode {
                 Some(path) => {
                     let mut tr = Trajectory::with_capacity(sim.sample_count());
                     let outcome = sim.run(Some(&mut tr));
-                    if let Err(e) = write_trajectory(&tr, path) {
+                    if let Err(e) = write_trajectory(&tr, &s, path) {
                         eprintln!("error: writing the time history: {e}");
                         return ExitCode::from(1);
                     }
@@ -462,13 +459,42 @@ fn main() -> ExitCode {
                 sets,
                 ..Default::default()
             };
-            let s = match build_scenario(scenario.as_deref(), &o) {
-                Ok(s) => s,
-                Err(e) => return input_error(e),
+            let history = match report::read_history(&traj) {
+                Ok(h) => h,
+                Err(e) => return plot_error(e),
             };
-            let limits_from = match &scenario {
-                Some(p) => format!("limits of {}", p.display()),
-                None => "limits of the reference scenario".to_string(),
+            // The run's own scenario (history metadata) unless a file is named.
+            let (s, limits_from) = match (&scenario, &history.scenario) {
+                (None, Some(own)) => match report::trajectory::with_overrides(own, &o.sets) {
+                    Ok(s) => {
+                        // Said as before for the reference run itself.
+                        let from = if s == adcs_mc::sim::scenario::Scenario::default() {
+                            "limits of the reference scenario"
+                        } else {
+                            "limits of the scenario stored in the history"
+                        };
+                        (s, from.to_string())
+                    }
+                    Err(e) => return input_error(e),
+                },
+                _ => {
+                    if scenario.is_none() {
+                        eprintln!(
+                            "note: {} carries no scenario (written before histories did); drawing the reference scenario's limits",
+                            traj.display()
+                        );
+                    }
+                    match build_scenario(scenario.as_deref(), &o) {
+                        Ok(s) => (
+                            s,
+                            match &scenario {
+                                Some(p) => format!("limits of {}", p.display()),
+                                None => "limits of the reference scenario".to_string(),
+                            },
+                        ),
+                        Err(e) => return input_error(e),
+                    }
+                }
             };
             let label = traj
                 .file_name()
@@ -480,11 +506,12 @@ fn main() -> ExitCode {
                 height,
                 subtitle: Some(format!("{label} · {limits_from}")),
             };
-            let result = adcs_mc::sim::parquet::read_frame(&traj)
-                .map_err(PlotError::from)
-                .and_then(|df| {
-                    report::plot_trajectory(&df, &report::Limits::from_scenario(&s), &out, &opts)
-                });
+            let result = report::plot_trajectory(
+                &history.frame,
+                &report::Limits::from_scenario(&s),
+                &out,
+                &opts,
+            );
             match result {
                 Ok(files) => {
                     for f in files {
@@ -690,7 +717,13 @@ fn main() -> ExitCode {
                 eprintln!("error: run {run_id} did not run: {}", r.record.reason);
                 return ExitCode::from(1);
             }
-            if let Err(e) = write_trajectory(&r.trajectory, &out) {
+            if let Err(e) = write_trajectory(
+                &r.trajectory,
+                r.scenario
+                    .as_ref()
+                    .expect("a run with an outcome has its scenario"),
+                &out,
+            ) {
                 eprintln!("error: writing the time history: {e}");
                 return ExitCode::from(1);
             }

@@ -507,6 +507,32 @@ fn not_a_campaign_directory() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(dir.to_str().unwrap()), "{err}");
+    assert!(
+        err.contains("expected the output directory of `adcs-mc run`"),
+        "{err}"
+    );
+    // A directory with the files' names but tables that are not Parquet.
+    std::fs::write(dir.join("manifest.json"), "{}").unwrap();
+    for f in ["runs.parquet", "summary.parquet"] {
+        std::fs::write(dir.join(f), "run_id,passed\n0,true\n").unwrap();
+    }
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_adcs-mc"))
+        .args(["report", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(dir.join("runs.parquet").to_str().unwrap()),
+        "{err}"
+    );
+    assert!(err.contains("not a Parquet file"), "{err}");
+    assert!(
+        !dir.join("report").exists(),
+        "nothing is written for bad input"
+    );
     assert_eq!(
         pretty("sensors_gyro_initial_bias_x_rad_s"),
         "gyro initial bias x (rad/s)"

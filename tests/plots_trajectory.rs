@@ -5,8 +5,11 @@
 
 use adcs_mc::report::style::Format;
 use adcs_mc::report::trajectory::FIGURES;
-use adcs_mc::report::{Limits, PlotError, PlotOptions, plot_trajectory};
-use adcs_mc::sim::parquet::{read_frame, write_trajectory};
+use adcs_mc::report::{Limits, PlotError, PlotOptions, plot_trajectory, read_history};
+use adcs_mc::sim::parquet::{
+    HISTORY_FORMAT, read_frame, read_history_metadata, trajectory_frame, write_frame_atomic,
+    write_trajectory,
+};
 use adcs_mc::sim::record::{Trajectory, column_index};
 use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::Simulator;
@@ -34,12 +37,20 @@ fn short_detumble(noise: bool) -> Scenario {
     s
 }
 
-/// Writes `tr` to Parquet, reads it back and plots it: the path the command takes.
-fn plot(tr: &Trajectory, dir: &Path, limits: &Limits, opts: &PlotOptions) -> Vec<PathBuf> {
+/// Writes `tr` (a run of `s`) to Parquet, reads it back and plots it: the path the
+/// command takes. The scenario must come back from the file's metadata as it went in.
+fn plot(
+    tr: &Trajectory,
+    s: &Scenario,
+    dir: &Path,
+    limits: &Limits,
+    opts: &PlotOptions,
+) -> Vec<PathBuf> {
     let file = dir.join("traj.parquet");
-    write_trajectory(tr, &file).unwrap();
-    let df = read_frame(&file).unwrap();
-    plot_trajectory(&df, limits, &dir.join("figures"), opts).unwrap()
+    write_trajectory(tr, s, &file).unwrap();
+    let h = read_history(&file).unwrap();
+    assert_eq!(h.scenario.as_ref(), Some(s));
+    plot_trajectory(&h.frame, limits, &dir.join("figures"), opts).unwrap()
 }
 
 /// Width and height from a PNG's signature and IHDR chunk.
@@ -109,12 +120,13 @@ fn assert_contains(text: &str, what: &[&str], file: &str) {
 #[test]
 fn detumbling_run_without_noise_draws_every_figure() {
     let dir = tmp("detumble-quiet");
-    let tr = simulate(&short_detumble(false));
+    let s = short_detumble(false);
+    let tr = simulate(&s);
     let opts = PlotOptions {
         format: Format::Both,
         ..PlotOptions::default()
     };
-    let files = plot(&tr, &dir, &Limits::default(), &opts);
+    let files = plot(&tr, &s, &dir, &Limits::default(), &opts);
     assert_eq!(files.len(), 2 * FIGURES.len());
     for f in &files {
         assert!(f.is_file(), "{}", f.display());
@@ -231,7 +243,7 @@ fn tracking_run_with_noise_draws_wheels_and_pointing() {
         format: Format::Svg,
         ..PlotOptions::default()
     };
-    let files = plot(&tr, &dir, &Limits::from_scenario(&s), &opts);
+    let files = plot(&tr, &s, &dir, &Limits::from_scenario(&s), &opts);
     assert_eq!(files.len(), FIGURES.len());
     let text = |stem: &str| svg(by_name(&files, stem, "svg"), 1200, 700);
     let wheels = text("reaction_wheels");
@@ -268,7 +280,8 @@ fn tracking_run_with_noise_draws_wheels_and_pointing() {
 #[test]
 fn all_nan_determination_error_is_stated_on_the_figure() {
     let dir = tmp("nan");
-    let mut tr = simulate(&short_detumble(false));
+    let s = short_detumble(false);
+    let mut tr = simulate(&s);
     let i = column_index("det_err_deg").unwrap();
     for r in &mut tr.rows {
         r[i] = f64::NAN;
@@ -279,7 +292,7 @@ fn all_nan_determination_error_is_stated_on_the_figure() {
         height: 520,
         subtitle: Some("no fix".into()),
     };
-    let files = plot(&tr, &dir, &Limits::default(), &opts);
+    let files = plot(&tr, &s, &dir, &Limits::default(), &opts);
     let p = by_name(&files, "determination_error", "png");
     assert_eq!(png_size(p), (900, 520));
     assert!(ink(p) > 0.01, "almost blank: {}", ink(p));
@@ -299,13 +312,11 @@ fn all_nan_determination_error_is_stated_on_the_figure() {
 #[test]
 fn bad_input_is_a_typed_error() {
     let dir = tmp("bad");
-    let tr = simulate(&{
-        let mut s = short_detumble(false);
-        s.simulation.duration_s = Some(5.0);
-        s
-    });
+    let mut s = short_detumble(false);
+    s.simulation.duration_s = Some(5.0);
+    let tr = simulate(&s);
     let file = dir.join("traj.parquet");
-    write_trajectory(&tr, &file).unwrap();
+    write_trajectory(&tr, &s, &file).unwrap();
     let mut df = read_frame(&file).unwrap();
     let small = PlotOptions {
         width: 10,
@@ -379,4 +390,185 @@ fn plot_command_writes_and_lists_the_figures() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
+}
+
+/// Runs the binary; returns (exit code, stdout, stderr).
+fn adcs_mc(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_adcs-mc"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Share of the samples of a dipole column at saturation, in percent, as the figure
+/// counts it (|m| within 1e-9 of the limit, over the finite samples).
+fn saturated_pct(tr: &Trajectory, column: &str, limit_am2: f64) -> f64 {
+    let m: Vec<f64> = tr
+        .column(column)
+        .unwrap()
+        .into_iter()
+        .filter(|x| x.is_finite())
+        .collect();
+    let sat = m
+        .iter()
+        .filter(|x| x.abs() >= limit_am2 * (1.0 - 1e-9))
+        .count();
+    100.0 * sat as f64 / m.len() as f64
+}
+
+/// A history carries its run's resolved scenario, and `plot` draws that run's own coil
+/// limits: a spacecraft with weaker magnetorquers than the reference (0.05 / 0.06 /
+/// 0.07 A m^2 against 0.31 / 0.31 / 0.34) is drawn with its limits and the saturation
+/// share the history itself gives (the same rounding to whole percent as the figure, so
+/// the text must match exactly). A history without the metadata (an older file) is
+/// drawn with the reference limits and the command says so on stderr.
+#[test]
+fn plot_draws_the_runs_own_limits_from_the_history() {
+    let dir = tmp("own-limits");
+    let mut s = short_detumble(false);
+    s.actuators.magnetorquer.max_dipole_am2 = [0.05, 0.06, 0.07];
+    let tr = simulate(&s);
+    let file = dir.join("weak.parquet");
+    write_trajectory(&tr, &s, &file).unwrap();
+
+    let meta = read_history_metadata(&file).unwrap();
+    assert_eq!(meta.format.as_deref(), Some(HISTORY_FORMAT));
+    assert_eq!(
+        meta.tool_version.as_deref(),
+        Some(env!("CARGO_PKG_VERSION"))
+    );
+    assert_eq!(read_history(&file).unwrap().scenario.as_ref(), Some(&s));
+    // The columns are the history's, metadata or not.
+    assert_eq!(
+        read_frame(&file).unwrap().get_column_names().len(),
+        adcs_mc::sim::record::NCOLS + 3
+    );
+
+    let out = dir.join("fig");
+    let (code, _, err) = adcs_mc(&[
+        "plot",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "svg",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("carries no scenario"), "{err}");
+    let text = svg(&out.join("magnetic_dipole.svg"), 1200, 700);
+    let mut saturated_somewhere = false;
+    for (i, (ax, lim)) in [("x", 0.05), ("y", 0.06), ("z", 0.07)].iter().enumerate() {
+        let pct = saturated_pct(&tr, &format!("m_{ax}_Am2"), *lim);
+        saturated_somewhere |= pct > 0.0;
+        assert_contains(
+            &text,
+            &[
+                &format!("saturation ±{lim} A m²"),
+                &format!("at saturation in {pct:.0} % of samples"),
+            ],
+            &format!("magnetic_dipole axis {i}"),
+        );
+    }
+    assert!(
+        saturated_somewhere,
+        "the weak coils never saturate: the test would not tell the limits apart"
+    );
+    assert!(
+        !text.contains("saturation ±0.31 A m²"),
+        "reference limit drawn"
+    );
+    assert_contains(
+        &text,
+        &["limits of the scenario stored in the history"],
+        "subtitle",
+    );
+
+    // The same samples without the metadata: the reference limits, said on stderr.
+    let old = dir.join("old.parquet");
+    write_frame_atomic(&mut trajectory_frame(&tr).unwrap(), &old).unwrap();
+    assert_eq!(read_history(&old).unwrap().scenario, None);
+    let out_old = dir.join("fig-old");
+    let (code, _, err) = adcs_mc(&[
+        "plot",
+        old.to_str().unwrap(),
+        "--out",
+        out_old.to_str().unwrap(),
+        "--format",
+        "svg",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(
+        err.lines()
+            .filter(|l| l.contains("carries no scenario"))
+            .count(),
+        1,
+        "{err}"
+    );
+    let text = svg(&out_old.join("magnetic_dipole.svg"), 1200, 700);
+    let pct = saturated_pct(&tr, "m_x_Am2", 0.31);
+    assert_contains(
+        &text,
+        &[
+            "saturation ±0.31 A m²",
+            &format!("at saturation in {pct:.0} % of samples"),
+        ],
+        "magnetic_dipole (old file)",
+    );
+}
+
+/// `plot` of a file that is not Parquet, or of a Parquet table that is not a time
+/// history, is bad input: exit 2 with a message naming the file and what was expected.
+#[test]
+fn plot_of_a_file_that_is_not_a_history_exits_2() {
+    let dir = tmp("not-history");
+    let out = dir.join("fig");
+    let text = dir.join("notes.parquet");
+    std::fs::write(&text, "t_s,w_x_rad_s\n0,1\n").unwrap();
+    let (code, _, err) = adcs_mc(&[
+        "plot",
+        text.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains(text.to_str().unwrap()), "{err}");
+    assert!(err.contains("not a Parquet file"), "{err}");
+    assert!(
+        err.contains("expected a time history written by `adcs-mc sim --out`"),
+        "{err}"
+    );
+    assert!(matches!(
+        read_history(&text),
+        Err(PlotError::NotParquet { .. })
+    ));
+
+    let table = dir.join("runs.parquet");
+    use polars::prelude::{Column, DataFrame};
+    let mut df = DataFrame::new(
+        2,
+        vec![
+            Column::new("run_id".into(), vec![0u64, 1]),
+            Column::new("passed".into(), vec![true, false]),
+        ],
+    )
+    .unwrap();
+    write_frame_atomic(&mut df, &table).unwrap();
+    let (code, _, err) = adcs_mc(&[
+        "plot",
+        table.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains(table.to_str().unwrap()), "{err}");
+    assert!(
+        err.contains("not a time history (no column `t_s`)"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing is drawn for bad input");
 }

@@ -1902,6 +1902,8 @@ fn unfinished_shards(
 pub struct Rerun {
     pub record: RunRecord,
     pub trajectory: Trajectory,
+    /// The run's resolved scenario (None if it could not be built).
+    pub scenario: Option<Scenario>,
     /// None: bit-identical to the stored row; Some(difference) otherwise. Err if no
     /// stored row was found.
     pub comparison: Result<Option<String>, String>,
@@ -1919,7 +1921,8 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     }
     let plan = Plan::new(c);
     let mut tr = Trajectory::default();
-    if let Ok(s) = &plan.build_run(run_id).scenario {
+    let scenario = plan.build_run(run_id).scenario.ok();
+    if let Some(s) = &scenario {
         if let Ok(sim) = Simulator::new(s) {
             tr = Trajectory::with_capacity(sim.sample_count());
         }
@@ -1936,6 +1939,7 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     Ok(Rerun {
         record,
         trajectory: tr,
+        scenario,
         comparison,
     })
 }

@@ -14,7 +14,9 @@ pub mod trajectory;
 
 pub use campaign::{ReportOptions, write_report};
 pub use style::{DEFAULT_HEIGHT, DEFAULT_WIDTH, Format};
-pub use trajectory::{Limits, PlotOptions, plot_trajectory};
+pub use trajectory::{History, Limits, PlotOptions, plot_trajectory, read_history};
+
+use std::path::Path;
 
 /// Errors drawing figures.
 #[derive(Debug, thiserror::Error)]
@@ -48,4 +50,61 @@ pub enum PlotError {
     /// The input is not what the command reads (e.g. not a campaign output directory).
     #[error("{0}")]
     Input(String),
+    /// The input file is not a Parquet file at all (no `PAR1` magic at its start and end).
+    #[error("{path}: not a Parquet file; expected {expected}")]
+    NotParquet { path: String, expected: String },
+    /// The input is a Parquet file but not a time history.
+    #[error(
+        "{path}: not a time history ({reason}); expected a file written by `adcs-mc sim --out` or `adcs-mc rerun --out`"
+    )]
+    NotHistory { path: String, reason: String },
+    /// The directory is not a finished campaign's output directory.
+    #[error("{dir}: {reason}; expected the output directory of `adcs-mc run` (or `merge`)")]
+    NotCampaign { dir: String, reason: String },
+}
+
+impl PlotError {
+    /// Whether the error is the input's fault (exit 2) rather than a failure to read,
+    /// draw or write (exit 1).
+    pub fn is_input(&self) -> bool {
+        matches!(
+            self,
+            PlotError::MissingColumn { .. }
+                | PlotError::Column { .. }
+                | PlotError::Option(_)
+                | PlotError::Input(_)
+                | PlotError::NotParquet { .. }
+                | PlotError::NotHistory { .. }
+                | PlotError::NotCampaign { .. }
+        )
+    }
+}
+
+/// Refuses a file that is not Parquet before polars reads it, so that the user learns
+/// what the file is not instead of a decoder's message. `expected` says what it should be.
+pub(crate) fn check_parquet(path: &Path, expected: &str) -> Result<(), PlotError> {
+    use std::io::{Read, Seek, SeekFrom};
+    let io = |source| PlotError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let not = || PlotError::NotParquet {
+        path: path.display().to_string(),
+        expected: expected.to_string(),
+    };
+    let mut f = std::fs::File::open(path).map_err(io)?;
+    if f.metadata().map_err(io)?.is_dir() {
+        return Err(not());
+    }
+    let (mut head, mut tail) = ([0u8; 4], [0u8; 4]);
+    // The smallest Parquet file holds the magic twice and a 4-byte footer length.
+    if f.read_exact(&mut head).is_err()
+        || f.seek(SeekFrom::End(-4)).is_err()
+        || f.read_exact(&mut tail).is_err()
+        || &head != b"PAR1"
+        || &tail != b"PAR1"
+    {
+        return Err(not());
+    }
+    Ok(())
 }

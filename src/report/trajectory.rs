@@ -20,8 +20,9 @@ use super::style::{
     DEFAULT_HEIGHT, DEFAULT_WIDTH, Figure, Format, Mark, Panel, RefLine, Scale, Series, Span,
     lighten, palette, render,
 };
+use crate::sim::parquet::{HISTORY_SCENARIO_KEY, read_frame, read_history_metadata};
 use crate::sim::record::{ECLIPSE_COLUMN, MODE_COLUMN, SUN_VISIBLE_COLUMN, group, name};
-use crate::sim::scenario::Scenario;
+use crate::sim::scenario::{self, Scenario, ScenarioError};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -121,6 +122,56 @@ pub fn plot_trajectory(
         files.extend(render(f, out, opts.format)?);
     }
     Ok(files)
+}
+
+/// A time history read for plotting, with the scenario it carries.
+#[derive(Debug, Clone)]
+pub struct History {
+    pub frame: DataFrame,
+    /// The run's resolved scenario from the file's metadata (None for a history written
+    /// before histories carried it).
+    pub scenario: Option<Scenario>,
+}
+
+/// What `plot` reads.
+const HISTORY_EXPECTED: &str =
+    "a time history written by `adcs-mc sim --out` or `adcs-mc rerun --out`";
+
+/// Reads a time history and the scenario in its metadata. A file that is not Parquet,
+/// has no `t_s` column, or carries an unreadable scenario is refused as bad input.
+pub fn read_history(path: &Path) -> Result<History, PlotError> {
+    super::check_parquet(path, HISTORY_EXPECTED)?;
+    let frame = read_frame(path)?;
+    if frame.column(name::t_s).is_err() {
+        return Err(PlotError::NotHistory {
+            path: path.display().to_string(),
+            reason: format!("no column `{}`", name::t_s),
+        });
+    }
+    let meta = read_history_metadata(path)?;
+    let scenario = match meta.scenario_json {
+        Some(text) => Some(
+            scenario::from_json_str(&text).map_err(|e| PlotError::NotHistory {
+                path: path.display().to_string(),
+                reason: format!("its `{HISTORY_SCENARIO_KEY}` metadata is not a scenario: {e}"),
+            })?,
+        ),
+        None => None,
+    };
+    Ok(History { frame, scenario })
+}
+
+/// The scenario `s` with `--set` overrides applied and validated, as `sim` applies them
+/// (for `plot --set` on a history that carries its scenario).
+pub fn with_overrides(s: &Scenario, sets: &[String]) -> Result<Scenario, ScenarioError> {
+    if sets.is_empty() {
+        return Ok(s.clone());
+    }
+    let mut v = serde_json::to_value(s).expect("a scenario serialises");
+    scenario::apply_overrides(&mut v, sets)?;
+    let s = scenario::from_value(v)?;
+    s.validate()?;
+    Ok(s)
 }
 
 /// Names of the figures [`plot_trajectory`] writes, in order (file stems).

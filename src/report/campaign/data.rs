@@ -2,7 +2,7 @@
 //! base scenario files, `runs.parquet`, `summary.parquet` and `robustness.md`, and the
 //! column readers the figures use.
 
-use crate::report::PlotError;
+use crate::report::{PlotError, check_parquet};
 use crate::sim::scenario::{self, MissionMode, Scenario};
 use polars::prelude::*;
 use serde_json::Value;
@@ -49,19 +49,22 @@ impl CampaignData {
     /// Reads a campaign output directory (it must be complete: `runs.parquet` and
     /// `summary.parquet` exist once a campaign has finished).
     pub fn load(dir: &Path) -> Result<Self, PlotError> {
+        let not_campaign = |reason: String| PlotError::NotCampaign {
+            dir: dir.display().to_string(),
+            reason,
+        };
+        if !dir.is_dir() {
+            return Err(not_campaign("not a directory".into()));
+        }
         let mp = dir.join("manifest.json");
         if !mp.is_file() {
-            return Err(PlotError::Input(format!(
-                "{}: no manifest.json; not a campaign output directory",
-                dir.display()
-            )));
+            return Err(not_campaign("no manifest.json".into()));
         }
         let manifest = read_json(&mp)?;
         for f in ["runs.parquet", "summary.parquet"] {
             if !dir.join(f).is_file() {
-                return Err(PlotError::Input(format!(
-                    "{}: no {f}; the campaign has not finished (or this is a shard: merge the shards first)",
-                    dir.display()
+                return Err(not_campaign(format!(
+                    "no {f}; the campaign has not finished (or this is a shard: merge the shards first)"
                 )));
             }
         }
@@ -70,8 +73,13 @@ impl CampaignData {
             .ok()
             .and_then(|v| scenario::from_value(v).ok())
             .unwrap_or_default();
-        let runs = crate::sim::parquet::read_frame(&dir.join("runs.parquet"))?;
-        let summary = crate::sim::parquet::read_frame(&dir.join("summary.parquet"))?;
+        let table = |f: &str| {
+            let p = dir.join(f);
+            check_parquet(&p, &format!("the {f} table a campaign writes"))?;
+            crate::sim::parquet::read_frame(&p).map_err(PlotError::from)
+        };
+        let runs = table("runs.parquet")?;
+        let summary = table("summary.parquet")?;
         let robustness_md = std::fs::read_to_string(dir.join("robustness.md")).ok();
         for c in ["passed", "final_rate_deg_s"] {
             if runs.column(c).is_err() {
