@@ -4,7 +4,7 @@
 
 use crate::fsio;
 use crate::sim::parquet::{TableError, read_frame};
-use crate::sim::record::RunOutcome;
+use crate::sim::record::{OUTCOME_NUMERIC_COUNT, RunOutcome, Status};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -45,56 +45,38 @@ pub enum Cell {
     Null,
 }
 
-/// Names of the numeric outcome columns, in the order of [`outcome_values`].
-pub const OUTCOME_F64: [&str; 16] = [
-    "duration_s",
-    "final_rate_deg_s",
-    "detumble_time_s",
-    "peak_dipole_Am2",
-    "mtq_saturated_s",
-    "wheel_peak_momentum_Nms",
-    "wheel_torque_saturated_s",
-    "wheel_momentum_saturated_s",
-    "tracking_start_s",
-    "pointing_err_mean_deg",
-    "pointing_err_rms_deg",
-    "pointing_err_max_deg",
-    "det_err_mean_deg",
-    "det_err_rms_deg",
-    "det_err_max_deg",
-    "det_err_run_rms_deg",
-];
+/// Names of the numeric outcome columns, in the order of [`outcome_values`]: the
+/// numeric fields of [`RunOutcome`] as its one list declares them ([`RunOutcome::NUMERIC`]).
+pub const OUTCOME_F64: [&str; OUTCOME_NUMERIC_COUNT] = {
+    let mut names = [""; OUTCOME_NUMERIC_COUNT];
+    let mut i = 0;
+    while i < OUTCOME_NUMERIC_COUNT {
+        names[i] = RunOutcome::NUMERIC[i].0;
+        i += 1;
+    }
+    names
+};
 
 /// The numeric fields of an outcome, in [`OUTCOME_F64`] order.
-pub fn outcome_values(o: &RunOutcome) -> [f64; 16] {
-    [
-        o.duration_s,
-        o.final_rate_deg_s,
-        o.detumble_time_s,
-        o.peak_dipole_Am2,
-        o.mtq_saturated_s,
-        o.wheel_peak_momentum_Nms,
-        o.wheel_torque_saturated_s,
-        o.wheel_momentum_saturated_s,
-        o.tracking_start_s,
-        o.pointing_err_mean_deg,
-        o.pointing_err_rms_deg,
-        o.pointing_err_max_deg,
-        o.det_err_mean_deg,
-        o.det_err_rms_deg,
-        o.det_err_max_deg,
-        o.det_err_run_rms_deg,
-    ]
+pub fn outcome_values(o: &RunOutcome) -> [f64; OUTCOME_NUMERIC_COUNT] {
+    o.numeric_values()
 }
 
+/// The column of the detumbling gain each run's control law used (the scenario's
+/// `control.detumble.gain_Nms`, or the default `2 n (1 + sin xi_m) I_min` of its
+/// dispersed inertia and orbit), N m s; null for a run whose simulator could not be built.
+pub const DETUMBLE_GAIN_COLUMN: &str = "detumble_gain_Nms";
+
 /// Every column of `runs.parquet`: the campaign's inputs, then `status`, `reason`,
-/// `passed` and the numeric outcome fields.
+/// `passed`, the numeric outcome fields and [`DETUMBLE_GAIN_COLUMN`] (last, so that it
+/// moves no earlier column).
 pub fn run_columns(inputs: &[ColumnDef]) -> Vec<ColumnDef> {
     let mut cols = inputs.to_vec();
     cols.push(ColumnDef::new("status", ColType::Str));
     cols.push(ColumnDef::new("reason", ColType::Str));
     cols.push(ColumnDef::new("passed", ColType::Bool));
     cols.extend(OUTCOME_F64.iter().map(|n| ColumnDef::new(n, ColType::F64)));
+    cols.push(ColumnDef::new(DETUMBLE_GAIN_COLUMN, ColType::F64));
     cols
 }
 
@@ -103,23 +85,28 @@ pub fn run_columns(inputs: &[ColumnDef]) -> Vec<ColumnDef> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunRecord {
     pub inputs: Vec<Cell>,
-    pub status: String,
+    /// Written as its name ("ok", "diverged", "error") in the `status` column.
+    pub status: Status,
     pub reason: String,
     pub passed: bool,
     pub outcome: Option<RunOutcome>,
+    /// The detumbling gain the run's control law used, N m s (NaN when the run's
+    /// simulator could not be built); the [`DETUMBLE_GAIN_COLUMN`] column.
+    pub detumble_gain_nms: f64,
 }
 
 impl RunRecord {
     /// All cells of the row, aligned with [`run_columns`].
     pub fn cells(&self) -> Vec<Cell> {
         let mut c = self.inputs.clone();
-        c.push(Cell::Str(self.status.clone()));
+        c.push(Cell::Str(self.status.name().into()));
         c.push(Cell::Str(self.reason.clone()));
         c.push(Cell::Bool(self.passed));
         match &self.outcome {
             Some(o) => c.extend(outcome_values(o).iter().map(|x| Cell::F64(*x))),
             None => c.extend(std::iter::repeat_n(Cell::Null, OUTCOME_F64.len())),
         }
+        c.push(Cell::F64(self.detumble_gain_nms));
         c
     }
 }
@@ -398,6 +385,33 @@ pub fn frames_identical(a: &DataFrame, b: &DataFrame) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The outcome columns of `runs.parquet` as every earlier table has them (names and
+    /// order): the one list in `RunOutcome` must keep them.
+    #[test]
+    fn outcome_columns_are_unchanged() {
+        assert_eq!(
+            OUTCOME_F64,
+            [
+                "duration_s",
+                "final_rate_deg_s",
+                "detumble_time_s",
+                "peak_dipole_Am2",
+                "mtq_saturated_s",
+                "wheel_peak_momentum_Nms",
+                "wheel_torque_saturated_s",
+                "wheel_momentum_saturated_s",
+                "tracking_start_s",
+                "pointing_err_mean_deg",
+                "pointing_err_rms_deg",
+                "pointing_err_max_deg",
+                "det_err_mean_deg",
+                "det_err_rms_deg",
+                "det_err_max_deg",
+                "det_err_run_rms_deg",
+            ]
+        );
+    }
 
     fn chunk(start: u64, len: u64) -> DataFrame {
         let runs: Vec<u64> = (start..start + len).collect();

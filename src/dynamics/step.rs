@@ -17,14 +17,39 @@
 //! the unit flow) are formed once per step by the caller; a factor of zero switches its
 //! torque off exactly as the scalar formulas' guards do.
 //!
-//! Every expression repeats, operation for operation, the nalgebra forms of
-//! [`crate::dynamics::gyrostat::rk4_step`] and the torque functions (`(m_i0 v_0 + m_i1
-//! v_1) + m_i2 v_2` products, nalgebra's cross product and 4-vector norm): the `f64`
-//! instance is bit for bit the textbook step (tested below), and each lane of a batch is
-//! bit for bit the `f64` instance.
+//! # The mirror rule
+//!
+//! This file is the batched twin of the scalar reference: [`crate::dynamics::gyrostat`]
+//! (the RK4 step and the gyrostat right-hand side) and [`crate::dynamics::torques`] (the
+//! torque formulas). Every expression here repeats one there **operation for operation**:
+//! the same IEEE-754 operations on the same operands in the same order and association,
+//! as nalgebra forms them (`(m_i0 v_0 + m_i1 v_1) + m_i2 v_2` for a product with a
+//! vector, nalgebra's cross product, `(q0^2 + q2^2) + (q1^2 + q3^2)` for the 4-vector
+//! norm, sums folded from zero), the same constants formed the same way (`0.5 * dt`,
+//! `dt / 6`, `2/3 rho_d`), and every guard of the scalar code (`if c != 0.0`, the face on
+//! the side of a component's sign, a torque switched off) as a per-lane select between the
+//! same two values. The `f64` instance is then the textbook step bit for bit, and each lane
+//! of a batch is the `f64` instance bit for bit ([`crate::simd`]), so a campaign's results
+//! do not depend on how its runs were grouped into batches.
+//!
+//! Floating-point operations do not reassociate: a sum taken in another order, a factor
+//! pulled out of a sum, or a product fused by hand gives other last bits, and those grow
+//! into other trajectories over a run. So:
+//! - a change to the physics goes into the scalar reference first (the readable form,
+//!   next to its equations) and is mirrored here in the same commit;
+//! - a change made only here (a faster form) must keep every operation of the reference;
+//!   if it cannot, change the reference too, on purpose, and say so (the results change).
+//!
+//! Enforced by `tests/step_mirrors_reference.rs`: one step of this file (`f64`) against
+//! `gyrostat::rk4_step` with the `torques` functions, bit for bit, over random states,
+//! spacecraft, wheels and environments (proptest, every torque on and off, flows and Sun
+//! directions along an axis). The unit tests below repeat that over 4 000 seeded cases and
+//! check every lane of a batch against the `f64` step on each instruction set; whole runs,
+//! batched and alone: `tests/batch_equals_single.rs`.
 
-pub use crate::dynamics::lanes::V3;
-use crate::dynamics::lanes::{Lanes, Real, lane_struct};
+/// The SIMD types at the paths they had when they lived here.
+pub use crate::simd::{Batch, Isa, LANES, V3};
+use crate::simd::{Real, dispatch, lane_struct};
 use crate::spacecraft::Face;
 use nalgebra::{Matrix3, Matrix3x4};
 
@@ -440,69 +465,6 @@ pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<
     }
 }
 
-/// Runs per batch: 4 doubles fill an AVX2 register. 8 and 16 lanes were measured slower
-/// per run (`cargo bench --bench core`: the stage keeps more values live than there are
-/// registers).
-pub const LANES: usize = 4;
-pub type Batch = Lanes<LANES>;
-
-/// The instruction set a batch step is compiled for. Both give the same bits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Isa {
-    /// The build's own target (baseline x86-64: SSE2, two lanes a register).
-    Baseline,
-    /// AVX2, chosen at run time where the CPU has it. (AVX-512 was measured too: no faster
-    /// than AVX2 per step and 14 % slower over a whole campaign on the Xeon of
-    /// `reports/bench.md`, so it is not used.) Not constructible outside this crate, so
-    /// that the only way to it is [`Isa::available`] or [`Isa::detect`], which check the
-    /// CPU: the dispatch to AVX2 code is unsafe on a CPU without it.
-    #[cfg(target_arch = "x86_64")]
-    #[non_exhaustive]
-    Avx2,
-}
-
-impl Isa {
-    /// The widest this CPU has, or the one `ADCS_MC_ISA=baseline|avx2` names if the CPU
-    /// has it (benchmarks compare them; the results are the same).
-    /// Decided once per process.
-    pub fn detect() -> Isa {
-        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *ISA.get_or_init(|| {
-            let all = Isa::available();
-            let wanted = std::env::var("ADCS_MC_ISA").ok();
-            all.iter()
-                .copied()
-                .find(|i| wanted.as_deref() == Some(i.name()))
-                .unwrap_or(*all.last().expect("baseline"))
-        })
-    }
-
-    /// Every instruction set this CPU can run, narrowest first.
-    pub fn available() -> Vec<Isa> {
-        #[allow(unused_mut)]
-        let mut v = vec![Isa::Baseline];
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            v.push(Isa::Avx2);
-        }
-        v
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Isa::Baseline => "baseline",
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => "avx2",
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn rk4_avx2(body: &Body<Batch>, s: &StepInput<Batch>, idle: bool) -> StepOutput<Batch> {
-    rk4(body, s, idle)
-}
-
 /// One RK4 step of a batch, compiled for `isa` (which must be in [`Isa::available`]).
 pub fn rk4_batch(
     isa: Isa,
@@ -510,21 +472,20 @@ pub fn rk4_batch(
     s: &StepInput<Batch>,
     idle: bool,
 ) -> StepOutput<Batch> {
-    match isa {
-        Isa::Baseline => rk4(body, s, idle),
-        // SAFETY: `Isa::available` lists AVX2 only if this CPU has it.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { rk4_avx2(body, s, idle) },
-    }
+    dispatch!(isa, |_,
+                    body: &Body<Batch>,
+                    s: &StepInput<Batch>,
+                    idle: bool|
+     -> StepOutput<Batch> { rk4(body, s, idle) })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::dynamics::gyrostat::{Plant, State, rk4_step};
-    use crate::dynamics::lanes::Lane;
     use crate::dynamics::torques;
     use crate::frames::{attitude_matrix as a_of, mat_vec};
+    use crate::simd::Lane;
     use crate::spacecraft::{Optical, Spacecraft};
     use nalgebra::{Vector3, Vector4};
     use rand::{Rng, SeedableRng};

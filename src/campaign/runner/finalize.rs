@@ -1,0 +1,118 @@
+//! The end of a campaign or merge: `runs.parquet` assembled from the chunks, the summary,
+//! the robustness table and the complete manifest.
+
+use super::error::{RunError, table_write_err};
+use super::manifest::{Files, Manifest, RequirementFacts, Results, UpToFacts, machine, unix_time};
+use super::outdir::write_atomic;
+use crate::campaign::spec::Campaign;
+use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts};
+use crate::campaign::tables;
+use crate::sim::parquet::TableError;
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+/// What a finished campaign (or merge) reports.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub points: Vec<PointSummary>,
+    pub verdict: Option<RequirementResult>,
+    pub manifest: Manifest,
+    pub runs_executed: u64,
+    pub robustness_md: String,
+}
+
+impl Finished {
+    /// [`RunError::EveryRunErrored`] when the directory holds runs and every one of them
+    /// ended in `error` (its tables are written; the caller exits with code 4).
+    pub fn every_run_errored(&self) -> Option<RunError> {
+        let r = self.manifest.results?;
+        (r.runs > 0 && r.errors == r.runs).then_some(RunError::EveryRunErrored { runs: r.runs })
+    }
+}
+
+/// Assembles `runs.parquet` from the chunk files, computes the summary, and writes
+/// `summary.parquet`, `robustness.md` and the final `manifest.json`.
+pub(super) fn finalize(
+    c: &Campaign,
+    out: &Path,
+    chunks: &[Range<u64>],
+    mut manifest: Manifest,
+    facts: &RunFacts,
+    evaluate: bool,
+) -> Result<Finished, RunError> {
+    let files: Vec<PathBuf> = chunks
+        .iter()
+        .map(|ch| tables::chunk_path(out, ch))
+        .collect();
+    let mut accs = summary::new_accs(c);
+    let runs_path = out.join("runs.parquet");
+    let rows = if files.is_empty() {
+        // A shard with no run (more shards than runs): its table has the columns and
+        // no rows, so that every task of a job array ends the same way.
+        let mut df = tables::frame(&tables::run_columns(&c.input_columns()), &[])
+            .map_err(summary::table_err(&runs_path))?;
+        tables::write_parquet_atomic(&mut df, &runs_path).map_err(table_write_err(&runs_path))?;
+        0
+    } else {
+        tables::assemble(&files, &runs_path, |df| {
+            summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars {
+                path: runs_path.display().to_string(),
+                source,
+            })
+        })
+        .map_err(table_write_err(&runs_path))?
+    };
+    let (points, verdict) = summary::summarize(c, &mut accs, evaluate);
+    let sp = out.join("summary.parquet");
+    let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
+    tables::write_parquet_atomic(&mut sdf, &sp).map_err(table_write_err(&sp))?;
+    let md = summary::robustness_md(c, &points, verdict.as_ref(), facts);
+    write_atomic(&out.join("robustness.md"), md.as_bytes())?;
+    let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
+    for p in &points {
+        passes += p.passes;
+        ok += p.ok;
+        div += p.diverged;
+        err += p.errors;
+    }
+    manifest.complete = true;
+    manifest.finished_unix_s = Some(unix_time());
+    manifest.machine = Some(machine());
+    manifest.results = Some(Results {
+        diverged: div,
+        errors: err,
+        failures: rows - passes,
+        ok,
+        passes,
+        runs: rows,
+    });
+    manifest.interval = Some(
+        "Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction".into(),
+    );
+    manifest.quantiles = Some(
+        "type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time"
+            .into(),
+    );
+    manifest.requirement = Some(c.requirement.as_ref().map(|r| RequirementFacts {
+        evaluated: verdict.is_some(),
+        failing_grid_points: verdict.as_ref().map(|v| v.failing_points.clone()),
+        holds_up_to: verdict.as_ref().and_then(|v| v.holds_up_to),
+        min_pass_rate: r.min_pass_rate,
+        passed: verdict.as_ref().map(|v| v.passed),
+        statistic: r.statistic.name().into(),
+        up_to: r.up_to.as_ref().map(|u| UpToFacts {
+            field: c.grid[u.axis].field.field.clone(),
+            value: u.value,
+        }),
+    }));
+    manifest.files = Some(Files::standard());
+    write_atomic(&out.join("manifest.json"), manifest.to_json().as_bytes())?;
+    Ok(Finished {
+        points,
+        verdict,
+        manifest,
+        runs_executed: 0,
+        robustness_md: md,
+    })
+}
