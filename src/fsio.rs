@@ -122,29 +122,31 @@ fn hooks() -> &'static [Hook] {
     HOOKS.get_or_init(|| {
         let mut v = Vec::new();
         if let Ok(s) = std::env::var("ADCS_MC_TEST_PAUSE_WRITE")
-            && let Some((target, marker)) = s.split_once('@') {
-                let (name, occurrence) = parse_target(target);
-                v.push(Hook {
-                    name,
-                    occurrence,
-                    action: Action::Pause(PathBuf::from(marker)),
-                });
-            }
+            && let Some((target, marker)) = s.split_once('@')
+        {
+            let (name, occurrence) = parse_target(target);
+            v.push(Hook {
+                name,
+                occurrence,
+                action: Action::Pause(PathBuf::from(marker)),
+            });
+        }
         if let Ok(s) = std::env::var("ADCS_MC_TEST_FAIL_WRITE")
-            && let Some((target, errno)) = s.rsplit_once(':') {
-                let (name, occurrence) = parse_target(target);
-                let code = match errno {
-                    "ENOSPC" => 28,
-                    "EROFS" => 30,
-                    "EACCES" => 13,
-                    _ => 5,
-                };
-                v.push(Hook {
-                    name,
-                    occurrence,
-                    action: Action::Fail(code),
-                });
-            }
+            && let Some((target, errno)) = s.rsplit_once(':')
+        {
+            let (name, occurrence) = parse_target(target);
+            let code = match errno {
+                "ENOSPC" => 28,
+                "EROFS" => 30,
+                "EACCES" => 13,
+                _ => 5,
+            };
+            v.push(Hook {
+                name,
+                occurrence,
+                action: Action::Fail(code),
+            });
+        }
         v
     })
 }

@@ -49,7 +49,10 @@ fn outcome_table_lists_every_field_in_order_with_its_description() {
     let got = first_cell_names(sec);
     let mut want: Vec<String> = ["status", "reason", "passed"].map(String::from).to_vec();
     want.extend(RunOutcome::NUMERIC.iter().map(|(n, _)| n.to_string()));
-    assert_eq!(got, want, "docs/usage.md's outcome table against RunOutcome");
+    assert_eq!(
+        got, want,
+        "docs/usage.md's outcome table against RunOutcome"
+    );
     for (name, description) in RunOutcome::NUMERIC {
         let row = format!("| `{name}` | {} |", description.replace('|', "\\|"));
         assert!(

@@ -420,11 +420,7 @@ pub fn robustness_md(
             }
         );
     }
-    let mut head: Vec<String> = c
-        .grid
-        .iter()
-        .map(|a| a.field.field.to_string())
-        .collect();
+    let mut head: Vec<String> = c.grid.iter().map(|a| a.field.field.to_string()).collect();
     head.extend(
         [
             "runs",

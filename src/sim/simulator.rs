@@ -824,21 +824,20 @@ impl<'a> Run<'a> {
         } else {
             f64::NAN
         };
-        if recording
-            && let Some(tr) = self.traj.as_deref_mut() {
-                sim.record(
-                    tr,
-                    &x,
-                    env,
-                    fsw,
-                    &b_b,
-                    &sun_b,
-                    &m_app,
-                    &wheel.h_dot,
-                    pointing,
-                    det_err,
-                );
-            }
+        if recording && let Some(tr) = self.traj.as_deref_mut() {
+            sim.record(
+                tr,
+                &x,
+                env,
+                fsw,
+                &b_b,
+                &sun_b,
+                &m_app,
+                &wheel.h_dot,
+                pointing,
+                det_err,
+            );
+        }
         if k == sim.steps {
             self.over = true;
             self.pending_knowledge = None;

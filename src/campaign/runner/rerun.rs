@@ -9,6 +9,7 @@ use crate::campaign::summary;
 use crate::campaign::tables::{self, RunRecord};
 use crate::sim::parquet::read_frame;
 use crate::sim::record::Trajectory;
+use crate::sim::scenario::Scenario;
 use crate::sim::simulator::Simulator;
 use std::path::Path;
 
@@ -16,6 +17,8 @@ use std::path::Path;
 pub struct Rerun {
     pub record: RunRecord,
     pub trajectory: Trajectory,
+    /// The run's resolved scenario (None if it could not be built).
+    pub scenario: Option<Scenario>,
     /// None: bit-identical to the stored row; Some(difference) otherwise. Err if no
     /// stored row was found.
     pub comparison: Result<Option<String>, String>,
@@ -33,10 +36,12 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     }
     let plan = Plan::new(c);
     let mut tr = Trajectory::default();
-    if let Ok(s) = &plan.build_run(run_id).scenario
-        && let Ok(sim) = Simulator::new(s) {
-            tr = Trajectory::with_capacity(sim.sample_count());
-        }
+    let scenario = plan.build_run(run_id).scenario.ok();
+    if let Some(s) = &scenario
+        && let Ok(sim) = Simulator::new(s)
+    {
+        tr = Trajectory::with_capacity(sim.sample_count());
+    }
     let record = plan.execute(run_id, Some(&mut tr));
     let fresh = tables::frame(&plan.columns, &[record.cells()]).map_err(summary::table_err(dir))?;
     let comparison = stored_row(dir, run_id).and_then(|row| match row {
@@ -49,6 +54,7 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     Ok(Rerun {
         record,
         trajectory: tr,
+        scenario,
         comparison,
     })
 }
