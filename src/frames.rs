@@ -233,6 +233,8 @@ impl Propagator {
     /// `+0 + (w_i / 2) k`, since the other terms are zeros, and the scalar part `cos_h`;
     /// larger turns take `apply`, where the signs of the zeros differ.
     #[inline]
+    // `!(x > 0)` on purpose: NaN takes the general path too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn rotation(&self) -> Quat {
         if !(self.cos_h > 0.0) {
             return self.apply(&quat_identity());
@@ -295,6 +297,9 @@ pub fn attitude_error_from_parts<T: Real>(v: T, s: T) -> T {
 /// `libm` crate): the break points of its argument intervals, `atan` of their centres
 /// (high and low parts) and the coefficients of its odd polynomial on `[0, 7/16]`.
 const ATAN_BREAKS: [f64; 4] = [0.4375, 0.6875, 1.1875, 2.4375];
+// fdlibm's table digit for digit (its high parts of atan(1) and atan(inf) are pi/4 and pi/2
+// to the double; writing the std constants would hide the source).
+#[allow(clippy::approx_constant)]
 const ATAN_HI: [f64; 4] = [
     4.63647609000806093515e-01,
     7.85398163397448278999e-01,

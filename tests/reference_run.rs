@@ -34,7 +34,8 @@ fn detumble_matches_the_independent_reference() {
 /// 30 deg/s about other axes, Sun tracking) are checked with the same bound.
 #[test]
 fn interpolated_environment_matches_the_exact_path() {
-    let cases: Vec<Box<dyn Fn(&mut Scenario)>> = vec![
+    type Edit = Box<dyn Fn(&mut Scenario)>;
+    let cases: Vec<Edit> = vec![
         Box::new(|_s| {}),
         Box::new(|s| {
             s.initial.rate_deg_s = 20.0;

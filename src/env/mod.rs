@@ -413,7 +413,9 @@ impl Environment {
     /// time where the runs share the nodes' times and field coefficients (the field's
     /// synthesis, the largest part of a node, then runs in SIMD lanes).
     pub fn from_scenarios(isa: Isa, scenarios: &[(&Scenario, f64)]) -> Vec<Result<Self, EnvError>> {
-        let mut built: Vec<Result<(Self, Option<(f64, f64)>), EnvError>> = scenarios
+        // Each environment with its node plan (interpolation step, duration), if any.
+        type Planned = (Environment, Option<(f64, f64)>);
+        let mut built: Vec<Result<Planned, EnvError>> = scenarios
             .iter()
             .map(|(s, d)| Self::without_nodes(s, *d))
             .collect();
@@ -678,7 +680,8 @@ mod tests {
     #[test]
     fn environments_built_together_are_those_built_alone_bit_for_bit() {
         use crate::sim::scenario::{FieldModelKind, HeightModel};
-        let variants: Vec<Box<dyn Fn(&mut Scenario)>> = vec![
+        type Edit = Box<dyn Fn(&mut Scenario)>;
+        let variants: Vec<Edit> = vec![
             Box::new(|_| {}),
             Box::new(|s| s.orbit.true_anomaly_deg = 200.0),
             Box::new(|s| s.orbit.true_anomaly_deg = 75.5),

@@ -324,6 +324,9 @@ pub struct V3<T> {
 }
 lane_struct!(V3 { x, y, z });
 
+// `add`, `sub` and `div` are lane-wise methods on values, kept as plain methods (no operator
+// traits) so that step.rs reads as the same sequence of calls as the scalar reference.
+#[allow(clippy::should_implement_trait)]
 impl<T: Real> V3<T> {
     #[inline(always)]
     pub fn splat(v: [f64; 3]) -> Self {

@@ -267,6 +267,8 @@ pub(super) fn unfinished_shards(
 }
 
 #[cfg(test)]
+// The missing-run lists are slices of ranges; one range is a list of one.
+#[allow(clippy::single_range_in_vec_init)]
 mod tests {
     use super::*;
 
