@@ -167,6 +167,8 @@ pub fn run_campaign(
                 .as_bytes(),
         )?;
 
+        // Mutable only for the test hook below.
+        #[cfg_attr(not(feature = "test-hooks"), allow(unused_mut))]
         let mut plan = Plan::new(c);
         #[cfg(feature = "test-hooks")]
         {
