@@ -2,6 +2,7 @@
 //! base scenario files, `runs.parquet`, `summary.parquet` and `robustness.md`, and the
 //! column readers the figures use.
 
+use crate::campaign::runner::Manifest;
 use crate::report::{PlotError, check_parquet};
 use crate::sim::scenario::{self, MissionMode, Scenario};
 use polars::prelude::*;
@@ -23,7 +24,8 @@ const NOT_INPUTS: [&str; 7] = [
 #[derive(Debug, Clone)]
 pub struct CampaignData {
     pub dir: PathBuf,
-    pub manifest: Value,
+    /// The manifest, through the one type the campaign engine writes it with.
+    pub manifest: Manifest,
     pub campaign: Value,
     /// The base scenario (criteria and limits); the reference scenario if unreadable.
     pub base: Scenario,
@@ -60,7 +62,6 @@ impl CampaignData {
         if !mp.is_file() {
             return Err(not_campaign("no manifest.json".into()));
         }
-        let manifest = read_json(&mp)?;
         for f in ["runs.parquet", "summary.parquet"] {
             if !dir.join(f).is_file() {
                 return Err(not_campaign(format!(
@@ -68,6 +69,7 @@ impl CampaignData {
                 )));
             }
         }
+        let manifest = Manifest::read(dir).map_err(|e| PlotError::Input(e.to_string()))?;
         let campaign = read_json(&dir.join("campaign.json")).unwrap_or(Value::Null);
         let base = read_json(&dir.join("base_scenario.json"))
             .ok()
@@ -114,8 +116,8 @@ impl CampaignData {
     }
 
     pub(super) fn name(&self) -> String {
-        self.manifest["name"]
-            .as_str()
+        Some(self.manifest.name.as_str())
+            .filter(|n| !n.is_empty())
             .or(self.campaign["name"].as_str())
             .unwrap_or("campaign")
             .to_string()
@@ -153,7 +155,10 @@ impl CampaignData {
                 .map(|s| s.dtype().is_primitive_numeric())
                 .unwrap_or(false)
         };
-        if let Some(f) = self.manifest["requirement"]["up_to"]["field"].as_str() {
+        if let Some(Some(r)) = &self.manifest.requirement
+            && let Some(up) = &r.up_to
+        {
+            let f = up.field.as_str();
             let c = f.replace('.', "_");
             if grid.contains(&c) && numeric(&c) {
                 return Some(c);

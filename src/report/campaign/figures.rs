@@ -6,11 +6,11 @@ use super::SENSITIVITY_ROW_PX;
 use super::data::{CampaignData, bools, f64s, strings};
 use super::labels::{num, p_text, pct, pretty};
 use super::sensitivity::{Sensitivity, bins, sensitivity};
+use crate::campaign::runner::Manifest;
 use crate::report::PlotError;
 use crate::report::style::{
     Figure, Legend, Mark, Panel, RefLine, Scale, Series, Span, lighten, palette,
 };
-use serde_json::Value;
 
 /// Eight steps of viridis, dark to light (for ordered bands).
 const VIRIDIS: [plotters::style::RGBColor; 8] = [
@@ -41,18 +41,14 @@ struct Requirement {
     holds_up_to: Option<f64>,
 }
 
-fn requirement(m: &Value) -> Option<Requirement> {
-    let r = &m["requirement"];
-    let min_pass_rate = r["min_pass_rate"].as_f64()?;
+fn requirement(m: &Manifest) -> Option<Requirement> {
+    let r = m.requirement.as_ref()?.as_ref()?;
     Some(Requirement {
-        min_pass_rate,
-        statistic: r["statistic"].as_str().unwrap_or("observed").to_string(),
-        up_to: r["up_to"]["field"]
-            .as_str()
-            .zip(r["up_to"]["value"].as_f64())
-            .map(|(f, v)| (f.to_string(), v)),
-        passed: r["passed"].as_bool(),
-        holds_up_to: r["holds_up_to"].as_f64(),
+        min_pass_rate: r.min_pass_rate,
+        statistic: r.statistic.clone(),
+        up_to: r.up_to.as_ref().map(|u| (u.field.clone(), u.value)),
+        passed: r.passed,
+        holds_up_to: r.holds_up_to,
     })
 }
 
@@ -78,11 +74,7 @@ impl<'a> FigureContext<'a> {
         let runs_n = d.runs.height();
         let sub = format!(
             "campaign {name} · seed {} · {runs_n} runs · adcs-mc {}",
-            d.manifest["seed"]
-                .as_u64()
-                .map(|s| s.to_string())
-                .unwrap_or_else(|| "?".into()),
-            d.manifest["tool_version"].as_str().unwrap_or("?")
+            d.manifest.seed, d.manifest.tool_version
         );
         Self {
             d,

@@ -42,54 +42,28 @@ pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity
     if let Some(desc) = d.campaign["description"].as_str().filter(|x| !x.is_empty()) {
         let _ = writeln!(s, "{desc}\n");
     }
-    let wall = m["total_wall_time_s"]
-        .as_f64()
-        .or(m["wall_time_s"].as_f64());
-    let res = &m["results"];
+    // Every process's wall time; a manifest without it (hand-written) gives the writer's.
+    let wall = Some(m.total_wall_time_s)
+        .filter(|w| *w > 0.0)
+        .or(m.wall_time_s);
+    let res = m.results.as_ref();
+    let count = |f: fn(&crate::campaign::runner::Results) -> u64| {
+        res.map(|r| f(r).to_string()).unwrap_or_default()
+    };
     let _ = writeln!(s, "| fact | value |\n|---|---|");
     let rows: Vec<(&str, String)> = vec![
-        (
-            "campaign file",
-            m["campaign_file"]
-                .as_str()
-                .map(|c| format!("`{c}`"))
-                .unwrap_or_default(),
-        ),
-        (
-            "campaign SHA-256",
-            m["campaign_sha256"]
-                .as_str()
-                .map(|c| format!("`{c}`"))
-                .unwrap_or_default(),
-        ),
-        (
-            "seed",
-            m["seed"]
-                .as_u64()
-                .map(|v| v.to_string())
-                .unwrap_or_default(),
-        ),
+        ("campaign file", format!("`{}`", m.campaign_file)),
+        ("campaign SHA-256", format!("`{}`", m.campaign_sha256)),
+        ("seed", m.seed.to_string()),
         (
             "runs",
             format!(
                 "{} ({} passed, {} failed; {} diverged, {} errors)",
-                res["runs"].as_u64().unwrap_or(d.runs.height() as u64),
-                res["passes"]
-                    .as_u64()
-                    .map(|v| v.to_string())
-                    .unwrap_or_default(),
-                res["failures"]
-                    .as_u64()
-                    .map(|v| v.to_string())
-                    .unwrap_or_default(),
-                res["diverged"]
-                    .as_u64()
-                    .map(|v| v.to_string())
-                    .unwrap_or_default(),
-                res["errors"]
-                    .as_u64()
-                    .map(|v| v.to_string())
-                    .unwrap_or_default()
+                res.map(|r| r.runs).unwrap_or(d.runs.height() as u64),
+                count(|r| r.passes),
+                count(|r| r.failures),
+                count(|r| r.diverged),
+                count(|r| r.errors),
             ),
         ),
         (
@@ -97,38 +71,18 @@ pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity
             match wall {
                 Some(w) => format!(
                     "{w:.1} s on {} thread(s)",
-                    m["threads"]
-                        .as_u64()
-                        .map(|t| t.to_string())
-                        .unwrap_or("?".into())
+                    m.threads.map(|t| t.to_string()).unwrap_or("?".into())
                 ),
                 None => String::new(),
             },
         ),
-        (
-            "tool version",
-            m["tool_version"]
-                .as_str()
-                .map(|v| format!("adcs-mc {v}"))
-                .unwrap_or_default(),
-        ),
+        ("tool version", format!("adcs-mc {}", m.tool_version)),
         ("machine", {
-            let mc = &m["machine"];
             let mut parts = Vec::new();
-            if let Some(c) = mc["cpu"].as_str() {
-                parts.push(c.to_string());
-            }
-            if let Some(n) = mc["logical_cpus"].as_u64() {
-                parts.push(format!("{n} logical CPUs"));
-            }
-            let os = [mc["os"].as_str(), mc["arch"].as_str()]
-                .iter()
-                .flatten()
-                .copied()
-                .collect::<Vec<_>>()
-                .join(" ");
-            if !os.is_empty() {
-                parts.push(os);
+            if let Some(mc) = &m.machine {
+                parts.push(mc.cpu.clone());
+                parts.push(format!("{} logical CPUs", mc.logical_cpus));
+                parts.push(format!("{} {}", mc.os, mc.arch));
             }
             parts.join(", ")
         }),
