@@ -69,7 +69,6 @@ impl CampaignData {
                 )));
             }
         }
-        let manifest = Manifest::read(dir).map_err(|e| PlotError::Input(e.to_string()))?;
         let campaign = read_json(&dir.join("campaign.json")).unwrap_or(Value::Null);
         let base = read_json(&dir.join("base_scenario.json"))
             .ok()
@@ -82,6 +81,9 @@ impl CampaignData {
         };
         let runs = table("runs.parquet")?;
         let summary = table("summary.parquet")?;
+        // After the tables, so that a directory of files that are not a campaign's is
+        // named by its first table.
+        let manifest = Manifest::read(dir).map_err(|e| PlotError::Input(e.to_string()))?;
         let robustness_md = std::fs::read_to_string(dir.join("robustness.md")).ok();
         for c in ["passed", "final_rate_deg_s"] {
             if runs.column(c).is_err() {
