@@ -40,8 +40,13 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
+/// Runs the binary in the checkout's root, so that relative paths name its files.
 fn run_ok(args: &[&str]) -> Vec<u8> {
-    let o = bin().args(args).output().expect("spawn adcs-mc");
+    let o = bin()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("spawn adcs-mc");
     assert!(
         o.status.success(),
         "adcs-mc {}: exit {:?}\n{}",
@@ -194,10 +199,12 @@ fn check(name: &str, got: Value) {
 fn campaign(name: &str) {
     let dir = tmp(name);
     let out = dir.join("out");
-    let file = repo(&format!("campaigns/{name}.json"));
+    // By its path relative to the checkout, as a user names it: robustness.md quotes it,
+    // and the digest must not depend on where the repository lies.
+    let file = format!("campaigns/{name}.json");
     run_ok(&[
         "run",
-        file.to_str().unwrap(),
+        &file,
         "--out",
         out.to_str().unwrap(),
         "--threads",
