@@ -19,6 +19,7 @@ pub mod report;
 pub mod sim;
 pub mod simd;
 pub mod spacecraft;
+pub mod stats;
 pub mod suggest;
 #[cfg(test)]
 mod testdata;

@@ -8,7 +8,6 @@
 //! not fitted, an actuator that stays idle) the figure says so in words.
 
 pub mod campaign;
-pub mod stats;
 pub mod style;
 pub mod trajectory;
 

@@ -31,7 +31,7 @@ mod index;
 mod labels;
 mod sensitivity;
 
-pub use crate::report::stats::{chi2_sf, wilson95};
+pub use crate::stats::special::{chi2_sf, wilson95};
 pub use data::CampaignData;
 pub use figures::campaign_figures;
 pub use html::base64;

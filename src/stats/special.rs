@@ -1,6 +1,5 @@
-//! Special functions and intervals of the report's statistics: the Wilson interval of a
-//! pass rate, and the chi-square tail (through ln Γ and the regularised incomplete gamma)
-//! that ranks the dispersed inputs.
+//! Special functions: ln Γ, the regularised incomplete gamma and the chi-square tail
+//! (which ranks the dispersed inputs in the report's sensitivity table).
 
 /// Wilson score interval at 95 % (the campaign engine's, without continuity
 /// correction).
@@ -35,7 +34,7 @@ pub(crate) fn ln_gamma(x: f64) -> f64 {
 
 /// Regularised upper incomplete gamma Q(a, x) (series below a + 1, continued fraction
 /// above; Numerical Recipes, 3rd ed., section 6.2).
-fn gamma_q(a: f64, x: f64) -> f64 {
+pub(crate) fn gamma_q(a: f64, x: f64) -> f64 {
     if x <= 0.0 {
         return 1.0;
     }
