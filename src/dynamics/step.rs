@@ -235,79 +235,100 @@ fn attitude_matrix<T: Real>(q: &[T; 4]) -> M3<T> {
     }
 }
 
-/// The face exposed on one axis: a reference for one lane, a lane-by-lane selection for
-/// several. (No closures here: they need not be inlined into the vector-compiled step.)
-enum Exposed<'a, T> {
-    Ref(&'a FaceK<T>),
-    Own(FaceK<T>),
-}
-
-impl<T> Exposed<'_, T> {
-    #[inline(always)]
-    fn get(&self) -> &FaceK<T> {
-        match self {
-            Exposed::Ref(f) => f,
-            Exposed::Own(f) => f,
-        }
-    }
-}
-
-/// The component `c` of the unit vector `u` on `axis` and the face on its side (`+` face
-/// for `c > 0`).
+/// The component of `u` on `axis` and the faces on its `+` and `-` sides.
 #[inline(always)]
-fn exposed<'a, T: Real>(faces: &'a [FaceK<T>; 6], u: &V3<T>, axis: usize) -> (T, Exposed<'a, T>) {
-    let c = u.get(axis);
-    let neg = c.is_negative();
-    let (p, m) = (&faces[2 * axis], &faces[2 * axis + 1]);
-    if let Some(neg) = T::one(neg) {
-        return (c, Exposed::Ref(if neg { m } else { p }));
-    }
-    let face = FaceK {
-        arm: V3::select_all(neg, m.arm, p.arm),
-        area: T::select(neg, m.area, p.area),
-        one_minus_rho_s: T::select(neg, m.one_minus_rho_s, p.one_minus_rho_s),
-        two_rho_s: T::select(neg, m.two_rho_s, p.two_rho_s),
-        two_thirds_rho_d: T::select(neg, m.two_thirds_rho_d, p.two_thirds_rho_d),
-        arm_cross_normal: V3::select_all(neg, m.arm_cross_normal, p.arm_cross_normal),
-    };
-    (c, Exposed::Own(face))
+fn axis_faces<'a, T: Real>(
+    faces: &'a [FaceK<T>; 6],
+    u: &V3<T>,
+    axis: usize,
+) -> (T, &'a FaceK<T>, &'a FaceK<T>) {
+    (u.get(axis), &faces[2 * axis], &faces[2 * axis + 1])
 }
+
+// Drag and radiation sum one term per axis, from the face on the side of the component's
+// sign (`+` face for `c > 0`), over the axes in order. Two things keep the vector-compiled
+// step free of the compiler's heuristics, each measured (issue 18: together 20 % of the
+// step's instructions after an unrelated change): the axes are three calls with a constant
+// axis, not a loop whose unrolling is left to the compiler; and on several lanes both
+// faces' terms are computed and the results selected, not the faces' numbers (a lane-wise
+// choice between two numbers loaded from memory may be turned into a choice of address
+// and a scalar load per lane). Each lane does the operations of its own face either way,
+// so the result is the `f64` step's bit for bit; one lane (`f64`) branches.
 
 /// Drag torque for the unit flow `v` in B (`torques::drag_along`).
 #[inline(always)]
 fn drag<T: Real>(faces: &[FaceK<T>; 6], v: &V3<T>, q: T) -> V3<T> {
-    let mut lever = V3::zero();
-    for axis in 0..3 {
-        let (c, f) = exposed(faces, v, axis);
-        let f = f.get();
-        lever = V3::select_all(
-            c.is_nonzero(),
-            lever.add(f.arm.scale(f.area * c.abs())),
-            lever,
-        );
-    }
+    let lever = drag_axis(faces, v, 0, V3::zero());
+    let lever = drag_axis(faces, v, 1, lever);
+    let lever = drag_axis(faces, v, 2, lever);
     lever.cross(*v).scale(-q)
+}
+
+/// The lever sum of [`drag`] with the term of `axis` added.
+#[inline(always)]
+fn drag_axis<T: Real>(faces: &[FaceK<T>; 6], v: &V3<T>, axis: usize, lever: V3<T>) -> V3<T> {
+    let (c, p, m) = axis_faces(faces, v, axis);
+    let neg = c.is_negative();
+    let added = match T::one(neg) {
+        Some(n) => drag_term(if n { m } else { p }, c, lever),
+        None => V3::select_all(neg, drag_term(m, c, lever), drag_term(p, c, lever)),
+    };
+    V3::select_all(c.is_nonzero(), added, lever)
+}
+
+#[inline(always)]
+fn drag_term<T: Real>(f: &FaceK<T>, c: T, lever: V3<T>) -> V3<T> {
+    lever.add(f.arm.scale(f.area * c.abs()))
 }
 
 /// Solar radiation torque for the unit Sun vector `s` in B (`torques::solar_radiation`).
 #[inline(always)]
 fn solar_radiation<T: Real>(faces: &[FaceK<T>; 6], s: &V3<T>, p: T) -> V3<T> {
-    let (mut lever, mut normal_part) = (V3::zero(), V3::zero());
-    for axis in 0..3 {
-        let (comp, f) = exposed(faces, s, axis);
-        let f = f.get();
-        let c = comp.abs();
-        let ac = f.area * c;
-        let nz = comp.is_nonzero();
-        let k = ac * (f.two_rho_s * c + f.two_thirds_rho_d);
-        lever = V3::select_all(nz, lever.add(f.arm.scale(ac * f.one_minus_rho_s)), lever);
-        normal_part = V3::select_all(
-            nz,
-            normal_part.add(f.arm_cross_normal.scale(k)),
-            normal_part,
-        );
-    }
+    let sums = (V3::zero(), V3::zero());
+    let sums = solar_axis(faces, s, 0, sums);
+    let sums = solar_axis(faces, s, 1, sums);
+    let (lever, normal_part) = solar_axis(faces, s, 2, sums);
     lever.cross(*s).add(normal_part).scale(-p)
+}
+
+/// The lever and normal sums of [`solar_radiation`] with the term of `axis` added.
+#[inline(always)]
+fn solar_axis<T: Real>(
+    faces: &[FaceK<T>; 6],
+    s: &V3<T>,
+    axis: usize,
+    sums: (V3<T>, V3<T>),
+) -> (V3<T>, V3<T>) {
+    let (comp, p, m) = axis_faces(faces, s, axis);
+    let neg = comp.is_negative();
+    let (lever, normal_part) = match T::one(neg) {
+        Some(n) => solar_term(if n { m } else { p }, comp, sums),
+        None => {
+            let (lm, nm) = solar_term(m, comp, sums);
+            let (lp, np) = solar_term(p, comp, sums);
+            (V3::select_all(neg, lm, lp), V3::select_all(neg, nm, np))
+        }
+    };
+    let nz = comp.is_nonzero();
+    (
+        V3::select_all(nz, lever, sums.0),
+        V3::select_all(nz, normal_part, sums.1),
+    )
+}
+
+#[inline(always)]
+fn solar_term<T: Real>(
+    f: &FaceK<T>,
+    comp: T,
+    (lever, normal_part): (V3<T>, V3<T>),
+) -> (V3<T>, V3<T>) {
+    let c = comp.abs();
+    let ac = f.area * c;
+    let k = ac * (f.two_rho_s * c + f.two_thirds_rho_d);
+    (
+        lever.add(f.arm.scale(ac * f.one_minus_rho_s)),
+        normal_part.add(f.arm_cross_normal.scale(k)),
+    )
 }
 
 /// Which torques some lane needs (a zero factor leaves a torque out on its lane).
