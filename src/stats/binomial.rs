@@ -32,7 +32,10 @@ use crate::stats::beta::{beta_inc_both, beta_inc_inv, beta_inc_inv_upper};
 use crate::stats::normal;
 
 fn valid(k: u64, n: u64, confidence: f64) -> bool {
-    debug_assert!(k <= n, "binomial bound: k = {k} successes exceed n = {n} trials");
+    debug_assert!(
+        k <= n,
+        "binomial bound: k = {k} successes exceed n = {n} trials"
+    );
     debug_assert!(
         confidence > 0.0 && confidence < 1.0,
         "binomial bound: confidence = {confidence}, expected 0 < C < 1"
@@ -161,9 +164,10 @@ fn valid_rc(reliability: f64, confidence: f64) -> bool {
 /// Whether n runs with `failures` failures demonstrate R at C: P(X <= f; n, 1-R) <= 1-C.
 ///
 /// 1 - R and 1 - C are exact for R, C >= 1/2 (Sterbenz), so the comparison is made on
-/// the doubles given. The cdf is good to ~1e-14 relative, and at the requested sample
-/// sizes it sits at least 1e-4 (relative) from 1 - C on either side (0.04954 and
-/// 0.05004 for 298 and 299 runs at 0.99 and 95 %), so rounding cannot move a boundary.
+/// the doubles given. The cdf is good to ~1e-14 relative; at the boundaries of the
+/// fixture's 19 plans it sits at least 6e-6 (relative) from 1 - C on either side (the
+/// closest: 0.0499997 at 4742 runs, one failure, 0.999 at 95 %), so rounding would
+/// have to be 1e8 times larger to move a boundary.
 fn demonstrates(n: u64, failures: u64, reliability: f64, confidence: f64) -> bool {
     n > failures && binomial_cdf(failures, n, 1.0 - reliability).0 <= 1.0 - confidence
 }
@@ -249,7 +253,11 @@ mod tests {
             assert_eq!(runs_needed(r, c, f), n, "runs_needed({r}, {c}, {f})");
             // The defining property, through the exact bound itself, at n and n - 1.
             assert!(exact_lower_bound(n - f, n, c) >= r, "n = {n} demonstrates");
-            assert!(exact_lower_bound(n - 1 - f, n - 1, c) < r, "n - 1 = {} does not", n - 1);
+            assert!(
+                exact_lower_bound(n - 1 - f, n - 1, c) < r,
+                "n - 1 = {} does not",
+                n - 1
+            );
             assert_eq!(max_failures(n, r, c), Some(f));
             if f == 0 {
                 assert_eq!(max_failures(n - 1, r, c), None);
@@ -264,8 +272,8 @@ mod tests {
         // n = ⌈ln(1-C)/ln R⌉ (Hanson & Beard, eq. for zero failures), an independent
         // closed form: R^n <= 1-C. Cases where ln(1-C)/ln R is within 1e-9 of an
         // integer would be decided by rounding and are skipped (none in this grid).
-        for &r in &[0.5, 0.8, 0.9, 0.95, 0.97, 0.99, 0.995, 0.999, 0.9999] {
-            for &c in &[0.5, 0.8, 0.9, 0.95, 0.99, 0.999] {
+        for &r in &[0.5_f64, 0.8, 0.9, 0.95, 0.97, 0.99, 0.995, 0.999, 0.9999] {
+            for &c in &[0.6, 0.8, 0.9, 0.95, 0.99, 0.999] {
                 let x = (1.0_f64 - c).ln() / r.ln();
                 assert!((x - x.round()).abs() > 1e-9, "tie at R = {r}, C = {c}");
                 assert_eq!(runs_needed(r, c, 0), x.ceil() as u64, "R = {r}, C = {c}");
@@ -277,30 +285,32 @@ mod tests {
     fn binomial_cdf_matches_a_direct_sum() {
         // The beta-function route against Σ_{j<=k} C(n, j) p^j (1-p)^(n-j), summed
         // from term ratios (j <= 60, n <= 5000: no underflow, error ~j ulps):
-        // relative 1e-12 on the smaller tail.
-        for &(n, p) in &[(10u64, 0.3), (299, 0.01), (1000, 0.01), (5000, 0.002), (60, 0.5)] {
+        // relative 1e-12.
+        for &(n, p) in &[
+            (10u64, 0.3_f64),
+            (299, 0.01),
+            (1000, 0.01),
+            (5000, 0.002),
+            (60, 0.5),
+        ] {
             let mut term = (n as f64 * (-p).ln_1p()).exp();
             let mut sum = 0.0;
             for k in 0..=n.min(60) {
                 sum += term;
-                let (cdf, sf) = binomial_cdf(k, n, p);
-                let (got, want) = if sum <= 0.5 { (cdf, sum) } else { (sf, 1.0 - sum) };
-                if want > 1e-300 && want > 1e-15 {
-                    assert!(((got - want) / want).abs() <= 1e-12 || sum > 0.5 && (got - want).abs() <= 1e-15,
-                        "n={n} p={p} k={k}: {got} vs {want}");
-                }
+                let got = binomial_cdf(k, n, p).0;
+                assert!(
+                    ((got - sum) / sum).abs() <= 1e-12,
+                    "n={n} p={p} k={k}: {got} vs {sum}"
+                );
                 term *= (n - k) as f64 / (k + 1) as f64 * p / (1.0 - p);
             }
         }
         assert_eq!(binomial_cdf(5, 5, 0.3), (1.0, 0.0));
     }
 
-    fn close(got: f64, want: &Value, what: &str) {
-        // 1e-9 absolute, the brief's tolerance for an independent implementation; the
-        // largest difference seen is below 1e-14 (both sides are good to about an ulp
-        // of the bound away from the far tails).
+    fn close(got: f64, want: &Value, tol: f64, what: &str) {
         let want = want.as_f64().expect("number");
-        assert!((got - want).abs() <= 1e-9, "{what}: {got} vs scipy {want}");
+        assert!((got - want).abs() <= tol, "{what}: {got} vs scipy {want}");
     }
 
     #[test]
@@ -313,16 +323,84 @@ mod tests {
             let n = c["n"].as_u64().unwrap();
             let conf = c["confidence"].as_f64().unwrap();
             let what = format!("k={k} n={n} C={conf}");
+            // proportion_ci (all eight fields): 1e-9 absolute, the brief's tolerance. Its
+            // exact bounds come from brentq with xtol 2e-12, and the largest difference
+            // is 4.9e-13 (k = 99, n = 100, C = 0.9), where mpmath agrees with us to the
+            // last digit and beta.ppf too.
             let (lo, hi) = clopper_pearson(k, n, conf);
-            close(lo, &c["exact_two_sided"][0], &format!("CP low {what}"));
-            close(hi, &c["exact_two_sided"][1], &format!("CP high {what}"));
-            close(exact_lower_bound(k, n, conf), &c["exact_lower"], &format!("exact lower {what}"));
-            close(exact_upper_bound(k, n, conf), &c["exact_upper"], &format!("exact upper {what}"));
+            let (l1, u1) = (exact_lower_bound(k, n, conf), exact_upper_bound(k, n, conf));
+            close(
+                lo,
+                &c["exact_two_sided"][0],
+                1e-9,
+                &format!("CP low {what}"),
+            );
+            close(
+                hi,
+                &c["exact_two_sided"][1],
+                1e-9,
+                &format!("CP high {what}"),
+            );
+            close(l1, &c["exact_lower"], 1e-9, &format!("exact lower {what}"));
+            close(u1, &c["exact_upper"], 1e-9, &format!("exact upper {what}"));
+            // beta.ppf / beta.isf (Boost's ibeta_inv): 4e-15 absolute. The largest
+            // difference is 1.2e-15 (k = 7, n = 10, C = 0.9), and there mpmath puts
+            // our value 2.5 ulps from the truth and Boost's 20.
+            close(
+                lo,
+                &c["exact_two_sided_beta"][0],
+                4e-15,
+                &format!("CP low {what}"),
+            );
+            close(
+                hi,
+                &c["exact_two_sided_beta"][1],
+                4e-15,
+                &format!("CP high {what}"),
+            );
+            close(
+                l1,
+                &c["exact_lower_beta"],
+                4e-15,
+                &format!("exact lower {what}"),
+            );
+            close(
+                u1,
+                &c["exact_upper_beta"],
+                4e-15,
+                &format!("exact upper {what}"),
+            );
+            // Wilson: the same closed form on both sides, z from scipy's ndtri against
+            // our quantile (an ulp apart at most): 1e-9 as asked, observed 4.8e-15.
             let (lo, hi) = wilson_interval(k, n, conf);
-            close(lo, &c["wilson_two_sided"][0], &format!("Wilson low {what}"));
-            close(hi, &c["wilson_two_sided"][1], &format!("Wilson high {what}"));
-            close(wilson_lower_bound(k, n, conf), &c["wilson_lower"], &format!("Wilson lower {what}"));
-            close(wilson_upper_bound(k, n, conf), &c["wilson_upper"], &format!("Wilson upper {what}"));
+            close(
+                lo,
+                &c["wilson_two_sided"][0],
+                1e-9,
+                &format!("Wilson low {what}"),
+            );
+            close(
+                hi,
+                &c["wilson_two_sided"][1],
+                1e-9,
+                &format!("Wilson high {what}"),
+            );
+            let (wl, wu) = (
+                wilson_lower_bound(k, n, conf),
+                wilson_upper_bound(k, n, conf),
+            );
+            close(
+                wl,
+                &c["wilson_lower"],
+                1e-9,
+                &format!("Wilson lower {what}"),
+            );
+            close(
+                wu,
+                &c["wilson_upper"],
+                1e-9,
+                &format!("Wilson upper {what}"),
+            );
         }
     }
 
@@ -339,29 +417,44 @@ mod tests {
             for (m, key) in [(n, "cdf_at_n"), (n - 1, "cdf_at_n_minus_1")] {
                 let want = c[key].as_f64().unwrap();
                 let got = binomial_cdf(f, m, 1.0 - r).0;
-                assert!(((got - want) / want).abs() <= 1e-12, "cdf({f}; {m}, {}): {got} vs {want}", 1.0 - r);
+                assert!(
+                    ((got - want) / want).abs() <= 1e-12,
+                    "cdf({f}; {m}, {}): {got} vs {want}",
+                    1.0 - r
+                );
             }
         }
         for c in doc["max_failures"].as_array().expect("max_failures") {
             let n = c["n"].as_u64().unwrap();
             let r = c["reliability"].as_f64().unwrap();
             let conf = c["confidence"].as_f64().unwrap();
-            assert_eq!(max_failures(n, r, conf), c["max_failures"].as_u64(), "max_failures({n}, {r}, {conf})");
+            assert_eq!(
+                max_failures(n, r, conf),
+                c["max_failures"].as_u64(),
+                "max_failures({n}, {r}, {conf})"
+            );
         }
     }
 
     #[test]
     fn wilson_reproduces_the_campaign_engine_bit_for_bit() {
-        use crate::campaign::summary::{wilson_interval as engine, Z95};
+        use crate::campaign::summary::{Z95, wilson_interval as engine};
         for n in [1u64, 2, 7, 30, 100, 299, 1000, 12_345, 100_000] {
             for k in [0, 1, n / 3, n / 2, n - 1, n] {
                 let (a, b) = engine(k, n, Z95);
                 let (c, d) = wilson_interval_z(k, n, Z95);
-                assert_eq!((a.to_bits(), b.to_bits()), (c.to_bits(), d.to_bits()), "k={k} n={n}");
+                assert_eq!(
+                    (a.to_bits(), b.to_bits()),
+                    (c.to_bits(), d.to_bits()),
+                    "k={k} n={n}"
+                );
                 // The confidence form uses z one ulp below Z95 (see wilson_interval_z):
                 // the same to a few ulps of the bound.
                 let (e, f) = wilson_interval(k, n, 0.95);
-                assert!((e - a).abs() <= 4e-16 && (f - b).abs() <= 4e-16, "k={k} n={n}");
+                assert!(
+                    (e - a).abs() <= 4e-16 && (f - b).abs() <= 4e-16,
+                    "k={k} n={n}"
+                );
             }
         }
         assert!(wilson_interval_z(0, 0, Z95).0.is_nan());
@@ -374,15 +467,28 @@ mod tests {
         // The lower bound L solves P(X >= k; n, L) = 1 - C, the upper U solves
         // P(X <= k; n, U) = 1 - C: relative 1e-9 (the bound is a double, and the tail's
         // relative change over an ulp of it is at most n·ulp/(L(1-L)) ~ 1e-10 here).
-        for &(k, n) in &[(1u64, 10u64), (5, 10), (299, 299), (298, 299), (9990, 10000), (3, 10000)] {
+        for &(k, n) in &[
+            (1u64, 10u64),
+            (5, 10),
+            (299, 299),
+            (298, 299),
+            (9990, 10000),
+            (3, 10000),
+        ] {
             for &c in &[0.8, 0.95, 0.999] {
                 let l = exact_lower_bound(k, n, c);
                 let tail = binomial_cdf(k - 1, n, l).1;
-                assert!(((tail - (1.0 - c)) / (1.0 - c)).abs() <= 1e-9, "k={k} n={n} C={c}: {tail}");
+                assert!(
+                    ((tail - (1.0 - c)) / (1.0 - c)).abs() <= 1e-9,
+                    "k={k} n={n} C={c}: {tail}"
+                );
                 if k < n {
                     let u = exact_upper_bound(k, n, c);
                     let tail = binomial_cdf(k, n, u).0;
-                    assert!(((tail - (1.0 - c)) / (1.0 - c)).abs() <= 1e-9, "k={k} n={n} C={c}: {tail}");
+                    assert!(
+                        ((tail - (1.0 - c)) / (1.0 - c)).abs() <= 1e-9,
+                        "k={k} n={n} C={c}: {tail}"
+                    );
                 }
             }
         }
@@ -399,7 +505,14 @@ mod tests {
     }
 
     fn conf() -> impl Strategy<Value = f64> {
-        prop_oneof![Just(0.8), Just(0.9), Just(0.95), Just(0.99), Just(0.999), 0.5f64..0.9999]
+        prop_oneof![
+            Just(0.8),
+            Just(0.9),
+            Just(0.95),
+            Just(0.99),
+            Just(0.999),
+            0.5f64..0.9999
+        ]
     }
 
     proptest! {
