@@ -558,10 +558,11 @@ mod tests {
             prop_assert!(lo <= l1 && l1 <= rate && rate <= u1 && u1 <= hi);
             let (wlo, whi) = wilson_interval(k, n, c);
             let (wl1, wu1) = (wilson_lower_bound(k, n, c), wilson_upper_bound(k, n, c));
-            // Wilson's bounds hold p̂ to rounding (at k = 0 the lower bound is a
-            // difference of equal terms, at most an ulp from 0).
+            // Wilson's bounds hold p̂ and nest to rounding: at k = 0 (k = n) the lower
+            // (upper) bound is a difference (sum) of terms that is 0 (1) in exact
+            // arithmetic, so it lands an ulp either side of the clamp.
             prop_assert!(wlo <= rate + 1e-15 && rate <= whi + 1e-15);
-            prop_assert!(wlo <= wl1 && wu1 <= whi);
+            prop_assert!(wlo <= wl1 + 1e-15 && wu1 <= whi + 1e-15);
             let c2 = 1.0 - 0.5 * (1.0 - c); // higher confidence
             prop_assert!(exact_lower_bound(k, n, c2) <= l1);
             prop_assert!(exact_upper_bound(k, n, c2) >= u1);
