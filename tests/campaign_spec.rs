@@ -137,7 +137,50 @@ fn bad_campaign_files_name_the_field() {
         ),
         (
             with(r#""requirement": {"min_pass_rate": 0.99, "statistic": "wilson_lower_95"}"#),
-            "use at least 381 runs_per_point",
+            "381 for the Wilson bound",
+        ),
+        (
+            with(r#""requirement": {"min_pass_rate": 0.99, "statistic": "exact_lower_bound"}"#),
+            "requirement.min_pass_rate = 0.99: expected a rate the exact lower bound can reach with 4 runs per point (at most 0.4729 even with every run passing); demonstrating 0.99 at 95 % confidence takes at least 299 runs per point with no failure for the exact bound (473 with one failure, 628 with two)",
+        ),
+        (
+            with(r#""requirement": {"min_pass_rate": 0.9, "statistic": "exact_lower_bound", "confidence": 1.5}"#),
+            "requirement.confidence = 1.5: expected a confidence in (0, 1)",
+        ),
+        (
+            with(r#""requirement": {"min_pass_rate": 0.9, "confidence": 0.9}"#),
+            "requirement.confidence = 0.9: expected no confidence with \"observed\"",
+        ),
+        (
+            with(r#""requirement": {"min_pass_rate": 0.9, "p0": 0.9}"#),
+            "requirement.p0 = 0.9: expected no such key unless \"statistic\" is \"sequential\"",
+        ),
+        (
+            with(r#""requirement": {"statistic": "sequential", "p0": 0.9, "p1": 0.7}"#),
+            "requirement.statistic = \"sequential\": expected a campaign with one grid point (this one has 3)",
+        ),
+        (
+            r#"{"seed": 1, "runs_per_point": 40, "requirement": {"statistic": "sequential", "p0": 0.7, "p1": 0.9}}"#.into(),
+            "requirement.p1 = 0.9: expected a pass rate below p0 = 0.7",
+        ),
+        (
+            r#"{"seed": 1, "runs_per_point": 40, "requirement": {"statistic": "sequential", "p0": 0.9, "p1": 0.7, "max_runs": 10}}"#.into(),
+            "requirement.max_runs = 10: expected the campaign's runs_per_point (40)",
+        ),
+        (
+            r#"{"seed": 1, "runs_per_point": 40, "requirement": {"statistic": "sequential", "p0": 0.99, "p1": 0.98}}"#.into(),
+            "it accepts after 291 passing runs at the earliest",
+        ),
+        (
+            r#"{"seed": 1, "runs_per_point": 40, "requirement": {"statistic": "sequential", "p0": 0.9, "p1": 0.7, "alpha": 0.6}}"#.into(),
+            "requirement.alpha = 0.6: expected an error rate in (0, 0.5)",
+        ),
+        (with(r#""confidence": 0"#), "confidence = 0: expected a confidence in (0, 1)"),
+        (with(r#""fit": {"link": "logot"}"#), "fit.link = \"logot\": expected one of \"logit\", \"probit\", \"cloglog\" (did you mean \"logit\"?)"),
+        (with(r#""fit": {"p": [1.5]}"#), "fit.p[0] = 1.5: expected a pass probability in (0, 1)"),
+        (
+            with(r#""fit": {"field": "orbit.true_anomaly_deg"}"#),
+            "fit.field = \"orbit.true_anomaly_deg\": expected a field the campaign sweeps with numbers",
         ),
         (with(r#""requirement": {"min_pass_rate": 0.9, "statistc": "observed"}"#), "requirement.statistc: unknown field (did you mean `statistic`?)"),
         (with(r#""sampling": "latin_hypercub""#), "sampling = \"latin_hypercub\": expected one of \"random\", \"latin_hypercube\" (did you mean \"latin_hypercube\"?)"),
@@ -178,8 +221,12 @@ fn validate_exit_codes() {
         String::from_utf8_lossy(&ok.stderr)
     );
     let out = String::from_utf8_lossy(&ok.stdout);
-    assert!(out.contains("grid initial.rate_deg_s"), "{out}");
-    assert!(out.contains("requirement:"), "{out}");
+    assert!(out.contains("grid: none (one point)"), "{out}");
+    // The gate's exact operating characteristic, before anything runs.
+    assert!(
+        out.contains("requirement: sequential test") && out.contains("expected runs"),
+        "{out}"
+    );
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("campaign_spec_bad");
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.json");

@@ -5,11 +5,13 @@
 //!
 //! The engine sees a run only as scenario in, outcome out:
 //! [`spec`] (file -> [`spec::Campaign`]) -> [`runner`] (run index -> scenario -> outcome,
-//! chunks, resume, shards) -> [`tables`] (Parquet) -> [`summary`] (statistics, table).
+//! chunks, resume, shards) -> [`tables`] (Parquet) -> [`summary`] (statistics, table)
+//! and [`fit`] (the pass-probability curve, `fit.json`).
 //! [`dispersion`] holds the distributions and samplers, [`streams`] the per-run random
 //! streams, [`slurm`] the job-array scripts that run the shards of a campaign on Slurm.
 
 pub mod dispersion;
+pub mod fit;
 pub mod runner;
 pub mod slurm;
 pub mod spec;

@@ -25,6 +25,8 @@
 use crate::campaign::spec::{Campaign, Statistic};
 use crate::campaign::tables::{self, Cell, ColType, ColumnDef};
 use crate::sim::parquet::TableError;
+use crate::stats::binomial;
+use crate::stats::sprt::{Decision, Sprt};
 use polars::prelude::*;
 
 /// The 97.5 % quantile of the standard normal (two-sided 95 %).
@@ -73,15 +75,24 @@ pub struct PointAcc {
     pub errors: u64,
     pub final_rates: Vec<f64>,
     pub detumble_times: Vec<f64>,
+    /// The fitted field's value and pass/fail of each run that ran (status ok or
+    /// diverged), when the campaign fits a curve.
+    pub fit_runs: Vec<(f64, bool)>,
 }
 
-/// Accumulates the rows of a runs frame into per-point tallies.
-pub fn accumulate(df: &DataFrame, accs: &mut [PointAcc]) -> PolarsResult<()> {
+/// Accumulates the rows of a runs frame into per-point tallies (with the values of the
+/// column `fit_column` for the curve fit).
+pub fn accumulate(
+    df: &DataFrame,
+    accs: &mut [PointAcc],
+    fit_column: Option<&str>,
+) -> PolarsResult<()> {
     let g = tables::u64_column(df, "grid_point")?;
     let status = tables::str_column(df, "status")?;
     let passed = tables::bool_column(df, "passed")?;
     let rate = tables::f64_column(df, "final_rate_deg_s")?;
     let det = tables::f64_column(df, "detumble_time_s")?;
+    let fit_x = fit_column.map(|c| tables::f64_column(df, c)).transpose()?;
     for i in 0..df.height() {
         let Some(a) = accs.get_mut(g[i] as usize) else {
             polars_bail!(ComputeError: "grid_point {} out of range", g[i]);
@@ -94,6 +105,9 @@ pub fn accumulate(df: &DataFrame, accs: &mut [PointAcc]) -> PolarsResult<()> {
             _ => a.errors += 1,
         }
         if status[i] != "error" {
+            if let Some(x) = &fit_x {
+                a.fit_runs.push((x[i], passed[i]));
+            }
             a.final_rates.push(if rate[i].is_finite() {
                 rate[i]
             } else {
@@ -119,8 +133,14 @@ pub struct PointSummary {
     pub diverged: u64,
     pub errors: u64,
     pub pass_rate: f64,
+    /// The two-sided 95 % Wilson interval.
     pub ci_low: f64,
     pub ci_high: f64,
+    /// The two-sided Clopper-Pearson interval at the campaign's confidence.
+    pub exact_low: f64,
+    pub exact_high: f64,
+    /// The one-sided Clopper-Pearson lower bound at the campaign's confidence.
+    pub lower_bound: f64,
     /// p50, p90, p99 of the final rate, deg/s (inf = not reached).
     pub final_rate_q: [f64; 3],
     /// p50, p90, p99 of the detumbling time, s (inf = not reached).
@@ -140,6 +160,20 @@ pub struct RequirementResult {
     pub holds_up_to: Option<f64>,
     /// Grid points in scope that fail.
     pub failing_points: Vec<u64>,
+    /// The sequential test's end (`"statistic": "sequential"`).
+    pub sequential: Option<SequentialVerdict>,
+}
+
+/// Where the sequential test ended: its decision on the runs taken.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SequentialVerdict {
+    pub decision: crate::stats::sprt::Decision,
+    pub runs: u64,
+    pub passes: u64,
+    /// ln L(p1) / L(p0) of the runs taken.
+    pub llr: f64,
+    /// Wald's thresholds: accept at or below the first, reject at or above the second.
+    pub thresholds: (f64, f64),
 }
 
 pub const QUANTILES: [f64; 3] = [0.5, 0.9, 0.99];
@@ -168,6 +202,8 @@ pub fn summarize(
         a.final_rates.sort_by(f64::total_cmp);
         a.detumble_times.sort_by(f64::total_cmp);
         let (lo, hi) = wilson_interval(a.passes, a.runs, Z95);
+        let (exact_low, exact_high) = binomial::clopper_pearson(a.passes, a.runs, c.confidence);
+        let lower_bound = binomial::exact_lower_bound(a.passes, a.runs, c.confidence);
         let pass_rate = a.passes as f64 / a.runs as f64;
         let idx = c.grid_indices(g as u64);
         let in_scope = match req.and_then(|r| r.up_to.as_ref()) {
@@ -176,12 +212,10 @@ pub fn summarize(
                 .is_some_and(|v| v <= u.value + 1e-9 * u.value.abs()),
             None => true,
         };
-        let meets = req.map(|r| {
-            let stat = match r.statistic {
-                Statistic::Observed => pass_rate,
-                Statistic::WilsonLower95 => lo,
-            };
-            stat >= r.min_pass_rate
+        let meets = req.and_then(|r| {
+            r.statistic
+                .value(a.passes, a.runs, r.confidence)
+                .map(|stat| stat >= r.min_pass_rate)
         });
         out.push(PointSummary {
             grid_point: g as u64,
@@ -193,6 +227,9 @@ pub fn summarize(
             pass_rate,
             ci_low: lo,
             ci_high: hi,
+            exact_low,
+            exact_high,
+            lower_bound,
             final_rate_q: QUANTILES.map(|p| quantile_sorted(&a.final_rates, p)),
             detumble_time_q: QUANTILES.map(|p| quantile_sorted(&a.detumble_times, p)),
             meets,
@@ -200,6 +237,30 @@ pub fn summarize(
         });
     }
     let verdict = match (req, evaluate) {
+        (Some(r), true) if r.statistic == Statistic::Sequential => {
+            let seq = r.sequential.expect("a sequential requirement has its test");
+            let sprt = Sprt::from(seq);
+            let (runs, passes) = out
+                .iter()
+                .fold((0, 0), |(n, k), p| (n + p.runs, k + p.passes));
+            let decision = sprt.decide(passes, runs - passes);
+            Some(RequirementResult {
+                passed: decision == Decision::Accept,
+                holds_up_to: None,
+                failing_points: if decision == Decision::Accept {
+                    vec![]
+                } else {
+                    out.iter().map(|p| p.grid_point).collect()
+                },
+                sequential: Some(SequentialVerdict {
+                    decision,
+                    runs,
+                    passes,
+                    llr: sprt.llr(passes, runs - passes),
+                    thresholds: sprt.thresholds(),
+                }),
+            })
+        }
         (Some(_), true) => {
             let failing: Vec<u64> = out
                 .iter()
@@ -228,6 +289,7 @@ pub fn summarize(
                 passed: failing.is_empty(),
                 holds_up_to,
                 failing_points: failing,
+                sequential: None,
             })
         }
         _ => None,
@@ -259,6 +321,9 @@ pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<Data
         "pass_rate",
         "pass_rate_ci95_low",
         "pass_rate_ci95_high",
+        "pass_rate_exact_low",
+        "pass_rate_exact_high",
+        "pass_rate_lower_bound",
         "final_rate_p50_deg_s",
         "final_rate_p90_deg_s",
         "final_rate_p99_deg_s",
@@ -287,7 +352,14 @@ pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<Data
             ] {
                 r.push(Cell::U64(x));
             }
-            for x in [p.pass_rate, p.ci_low, p.ci_high] {
+            for x in [
+                p.pass_rate,
+                p.ci_low,
+                p.ci_high,
+                p.exact_low,
+                p.exact_high,
+                p.lower_bound,
+            ] {
                 r.push(Cell::F64(x));
             }
             for x in p.final_rate_q.iter().chain(&p.detumble_time_q) {
@@ -341,6 +413,7 @@ pub fn robustness_md(
     points: &[PointSummary],
     verdict: Option<&RequirementResult>,
     f: &RunFacts,
+    fit_md: Option<&str>,
 ) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -420,12 +493,15 @@ pub fn robustness_md(
             }
         );
     }
+    let conf = crate::stats::percent(c.confidence);
     let mut head: Vec<String> = c.grid.iter().map(|a| a.field.field.to_string()).collect();
     head.extend(
         [
             "runs",
             "pass rate",
             "95 % CI (Wilson)",
+            &format!("{conf} CI (exact)"),
+            &format!("{conf} lower bound (exact)"),
             "median final rate, deg/s",
             "p90 final rate, deg/s",
             "median detumble time, s",
@@ -466,6 +542,12 @@ pub fn robustness_md(
             100.0 * p.ci_low,
             100.0 * p.ci_high
         ));
+        row.push(format!(
+            "{:.1}-{:.1} %",
+            100.0 * p.exact_low,
+            100.0 * p.exact_high
+        ));
+        row.push(format!("{:.2} %", 100.0 * p.lower_bound));
         row.push(fmt_num(p.final_rate_q[0], 3));
         row.push(fmt_num(p.final_rate_q[1], 3));
         row.push(fmt_num(p.detumble_time_q[0], 0));
@@ -489,47 +571,84 @@ pub fn robustness_md(
     }
     let _ = writeln!(s);
     if let Some(r) = &c.requirement {
-        let scope = match &r.up_to {
-            Some(u) => format!(
-                "at every grid point with {} <= {}",
-                c.grid[u.axis].field.field, u.value
-            ),
-            None => "at every grid point".into(),
-        };
-        let stat = match r.statistic {
-            Statistic::Observed => "observed pass rate",
-            Statistic::WilsonLower95 => "lower end of the 95 % Wilson interval of the pass rate",
-        };
-        let verdict_text = match verdict {
-            None => "not evaluated (partial result)".to_string(),
-            Some(v) => {
-                let holds = match (v.holds_up_to, &r.up_to) {
-                    (Some(h), Some(u)) => {
-                        format!("; it holds up to {} = {h}", c.grid[u.axis].field.field)
-                    }
-                    (Some(h), None) => format!("; it holds up to {h}"),
-                    (None, _) if !v.passed => {
-                        "; it fails already at the smallest grid value".into()
-                    }
-                    _ => String::new(),
-                };
-                format!("**{}**{holds}", if v.passed { "PASSED" } else { "FAILED" })
-            }
-        };
-        let _ = writeln!(
-            s,
-            "Requirement: {stat} >= {} {scope}: {verdict_text}.\n",
-            r.min_pass_rate
-        );
+        let _ = writeln!(s, "{}\n", requirement_text(c, r, verdict));
+    }
+    if let Some(fit) = fit_md {
+        let _ = writeln!(s, "{fit}");
     }
     let _ = writeln!(
         s,
         "The 95 % interval is the Wilson score interval (Wilson 1927) without continuity correction, \
-         as R's `prop.test(x, n, correct = FALSE)`. Quantiles are type 7 (linear interpolation, the default of R and numpy) \
+         as R's `prop.test(x, n, correct = FALSE)`; the exact interval is Clopper-Pearson's (1934) at {conf}, two-sided, \
+         and the exact lower bound the one-sided Clopper-Pearson bound at {conf}: with every run independent, the pass \
+         probability is at least that with {conf} confidence (docs/statistics.md). Quantiles are type 7 (linear interpolation, the default of R and numpy) \
          over the runs that ran; a run that never met the rate criterion counts as an infinite detumble time, so \
          \"not reached\" means that more than that share of the runs did not detumble."
     );
     s
+}
+
+/// The requirement and its verdict, one paragraph.
+fn requirement_text(
+    c: &Campaign,
+    r: &crate::campaign::spec::Requirement,
+    verdict: Option<&RequirementResult>,
+) -> String {
+    if let Some(q) = &r.sequential {
+        let head = format!(
+            "Requirement: sequential probability ratio test (Wald 1945) of the pass rate, accepting p0 = {} and rejecting p1 = {} \
+             (alpha = {}, beta = {}), decided at chunk boundaries of {} runs, at most {} runs",
+            q.p0, q.p1, q.alpha, q.beta, c.chunk_size, q.max_runs
+        );
+        let end = match verdict.and_then(|v| v.sequential.as_ref()) {
+            None => "not evaluated (partial result)".to_string(),
+            Some(v) => {
+                let word = match v.decision {
+                    Decision::Accept => "**ACCEPTED**",
+                    Decision::Reject => "**REJECTED**",
+                    Decision::Undecided => {
+                        "**UNDECIDED** (no threshold crossed by max_runs; the requirement is not demonstrated)"
+                    }
+                    Decision::Continue => "**UNFINISHED**",
+                };
+                format!(
+                    "{word} after {} runs ({} failed): log-likelihood ratio {:.3} against the thresholds {:.3} (accept) and {:.3} (reject)",
+                    v.runs,
+                    v.runs - v.passes,
+                    v.llr,
+                    v.thresholds.0,
+                    v.thresholds.1
+                )
+            }
+        };
+        return format!("{head}: {end}.");
+    }
+    let scope = match &r.up_to {
+        Some(u) => format!(
+            "at every grid point with {} <= {}",
+            c.grid[u.axis].field.field, u.value
+        ),
+        None => "at every grid point".into(),
+    };
+    let stat = r.statistic.describe(r.confidence);
+    let verdict_text = match verdict {
+        None => "not evaluated (partial result)".to_string(),
+        Some(v) => {
+            let holds = match (v.holds_up_to, &r.up_to) {
+                (Some(h), Some(u)) => {
+                    format!("; it holds up to {} = {h}", c.grid[u.axis].field.field)
+                }
+                (Some(h), None) => format!("; it holds up to {h}"),
+                (None, _) if !v.passed => "; it fails already at the smallest grid value".into(),
+                _ => String::new(),
+            };
+            format!("**{}**{holds}", if v.passed { "PASSED" } else { "FAILED" })
+        }
+    };
+    format!(
+        "Requirement: {stat} >= {} {scope}: {verdict_text}.",
+        r.min_pass_rate
+    )
 }
 
 /// Reads the chunk frames' per-point tallies (for tests and merge).

@@ -58,6 +58,18 @@ pub enum Decision {
     Undecided,
 }
 
+impl Decision {
+    /// "accept", "reject", "continue" or "undecided".
+    pub fn name(self) -> &'static str {
+        match self {
+            Decision::Accept => "accept",
+            Decision::Reject => "reject",
+            Decision::Continue => "continue",
+            Decision::Undecided => "undecided",
+        }
+    }
+}
+
 /// An out-of-range parameter: which field, its value, and what was expected.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SprtError {

@@ -2,8 +2,11 @@
 //! the robustness table and the complete manifest.
 
 use super::error::{RunError, table_write_err};
-use super::manifest::{Files, Manifest, RequirementFacts, Results, UpToFacts, machine, unix_time};
+use super::manifest::{
+    Files, Manifest, RequirementFacts, Results, SequentialFacts, UpToFacts, machine, unix_time,
+};
 use super::outdir::write_atomic;
+use crate::campaign::fit;
 use crate::campaign::spec::Campaign;
 use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts};
 use crate::campaign::tables;
@@ -20,6 +23,8 @@ pub struct Finished {
     pub manifest: Manifest,
     pub runs_executed: u64,
     pub robustness_md: String,
+    /// The curve fit's warnings (poor fit, a knee, p not bracketed), for stderr.
+    pub fit_warnings: Vec<String>,
 }
 
 impl Finished {
@@ -56,7 +61,8 @@ pub(super) fn finalize(
         0
     } else {
         tables::assemble(&files, &runs_path, |df| {
-            summary::accumulate(df, &mut accs).map_err(|source| TableError::Polars {
+            let fit_column = c.fit.as_ref().map(|f| f.column.as_str());
+            summary::accumulate(df, &mut accs, fit_column).map_err(|source| TableError::Polars {
                 path: runs_path.display().to_string(),
                 source,
             })
@@ -67,7 +73,24 @@ pub(super) fn finalize(
     let sp = out.join("summary.parquet");
     let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
     tables::write_parquet_atomic(&mut sdf, &sp).map_err(table_write_err(&sp))?;
-    let md = summary::robustness_md(c, &points, verdict.as_ref(), facts);
+    // A shard's runs are a part of each curve: fitted after the merge only.
+    let fit = if evaluate {
+        fit::fit_campaign(c, &accs, &points)
+    } else {
+        None
+    };
+    let fit_path = out.join("fit.json");
+    if let Some(f) = &fit {
+        let text = serde_json::to_string_pretty(&f.to_json()).expect("json");
+        write_atomic(&fit_path, text.as_bytes())?;
+    }
+    let md = summary::robustness_md(
+        c,
+        &points,
+        verdict.as_ref(),
+        facts,
+        fit.as_ref().map(|f| f.markdown()).as_deref(),
+    );
     write_atomic(&out.join("robustness.md"), md.as_bytes())?;
     let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
     for p in &points {
@@ -87,24 +110,41 @@ pub(super) fn finalize(
         passes,
         runs: rows,
     });
-    manifest.interval = Some(
-        "Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction".into(),
-    );
+    manifest.interval = Some(format!(
+        "Wilson score interval, 95 % (z = 1.959963984540054), without continuity correction; exact (Clopper-Pearson) two-sided interval and one-sided lower bound at {}",
+        crate::stats::percent(c.confidence)
+    ));
     manifest.quantiles = Some(
         "type 7 (linear interpolation); runs that never met the rate criterion count as infinite detumble time"
             .into(),
     );
-    manifest.requirement = Some(c.requirement.as_ref().map(|r| RequirementFacts {
-        evaluated: verdict.is_some(),
-        failing_grid_points: verdict.as_ref().map(|v| v.failing_points.clone()),
-        holds_up_to: verdict.as_ref().and_then(|v| v.holds_up_to),
-        min_pass_rate: r.min_pass_rate,
-        passed: verdict.as_ref().map(|v| v.passed),
-        statistic: r.statistic.name().into(),
-        up_to: r.up_to.as_ref().map(|u| UpToFacts {
-            field: c.grid[u.axis].field.field.clone(),
-            value: u.value,
-        }),
+    manifest.requirement = Some(c.requirement.as_ref().map(|r| {
+        RequirementFacts {
+            confidence: Some(r.confidence),
+            evaluated: verdict.is_some(),
+            failing_grid_points: verdict.as_ref().map(|v| v.failing_points.clone()),
+            holds_up_to: verdict.as_ref().and_then(|v| v.holds_up_to),
+            min_pass_rate: r.min_pass_rate,
+            passed: verdict.as_ref().map(|v| v.passed),
+            statistic: r.statistic.name().into(),
+            sequential: r
+                .sequential
+                .zip(verdict.as_ref().and_then(|v| v.sequential.as_ref()))
+                .map(|(q, v)| SequentialFacts {
+                    decision: v.decision.name().into(),
+                    runs: v.runs,
+                    passes: v.passes,
+                    p0: q.p0,
+                    p1: q.p1,
+                    alpha: q.alpha,
+                    beta: q.beta,
+                    max_runs: q.max_runs,
+                }),
+            up_to: r.up_to.as_ref().map(|u| UpToFacts {
+                field: c.grid[u.axis].field.field.clone(),
+                value: u.value,
+            }),
+        }
     }));
     manifest.files = Some(Files::standard());
     write_atomic(&out.join("manifest.json"), manifest.to_json().as_bytes())?;
@@ -114,5 +154,6 @@ pub(super) fn finalize(
         manifest,
         runs_executed: 0,
         robustness_md: md,
+        fit_warnings: fit.map(|f| f.warnings()).unwrap_or_default(),
     })
 }

@@ -180,15 +180,35 @@ pub struct Results {
 /// The campaign's requirement and its verdict.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RequirementFacts {
+    /// The confidence of a bound statistic (absent in manifests before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<f64>,
     /// Whether the verdict was computed (not for a single shard).
     pub evaluated: bool,
     pub failing_grid_points: Option<Vec<u64>>,
     pub holds_up_to: Option<f64>,
     pub min_pass_rate: f64,
     pub passed: Option<bool>,
-    /// "observed" or "lower_bound".
+    /// A [`crate::campaign::spec::Statistic`] name ("observed", "exact_lower_bound", ...).
     pub statistic: String,
+    /// The sequential test's decision ("accept", "reject", "undecided") and the runs it
+    /// took.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sequential: Option<SequentialFacts>,
     pub up_to: Option<UpToFacts>,
+}
+
+/// The outcome of a sequential requirement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SequentialFacts {
+    pub decision: String,
+    pub runs: u64,
+    pub passes: u64,
+    pub p0: f64,
+    pub p1: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub max_runs: u64,
 }
 
 /// The requirement's `up_to`: its grid field and value.

@@ -18,7 +18,12 @@ pub(super) const OWN_FILES: &[&str] = &[
 ];
 
 /// The files a finished campaign writes at its end (stale while a campaign runs).
-pub(super) const FINAL_FILES: &[&str] = &["runs.parquet", "summary.parquet", "robustness.md"];
+pub(super) const FINAL_FILES: &[&str] = &[
+    "runs.parquet",
+    "summary.parquet",
+    "robustness.md",
+    "fit.json",
+];
 
 /// What an existing `--out` holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

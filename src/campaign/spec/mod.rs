@@ -501,15 +501,118 @@ impl Dispersion {
 pub enum Statistic {
     /// The observed pass rate passes / runs.
     Observed,
-    /// The lower end of the 95 % Wilson score interval.
+    /// The one-sided Clopper-Pearson lower bound at the requirement's confidence.
+    ExactLowerBound,
+    /// The one-sided Wilson lower bound at the requirement's confidence.
+    WilsonLowerBound,
+    /// The old name: the lower end of the two-sided 95 % Wilson interval, which is the
+    /// one-sided Wilson bound at 97.5 %.
     WilsonLower95,
+    /// Wald's sequential probability ratio test on the runs in run-index order
+    /// ([`Requirement::sequential`]).
+    Sequential,
 }
 
 impl Statistic {
+    /// Every statistic, in the order of [`schema::STATISTICS`].
+    pub const ALL: [Statistic; 5] = [
+        Statistic::Observed,
+        Statistic::ExactLowerBound,
+        Statistic::WilsonLowerBound,
+        Statistic::Sequential,
+        Statistic::WilsonLower95,
+    ];
+
+    /// The statistic of a `requirement.statistic` (or manifest) name.
+    pub fn from_name(name: &str) -> Option<Statistic> {
+        Statistic::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// A short label for legends: "one-sided 95 % exact lower bound", ...
+    pub fn label(self, confidence: f64) -> String {
+        let c = crate::stats::percent(confidence);
+        match self {
+            Statistic::Observed => "observed".into(),
+            Statistic::ExactLowerBound => format!("one-sided {c} exact lower bound"),
+            Statistic::WilsonLowerBound => format!("one-sided {c} Wilson lower bound"),
+            Statistic::WilsonLower95 => "lower end of the 95 % Wilson interval".into(),
+            Statistic::Sequential => "sequential test's p0".into(),
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Statistic::Observed => "observed",
+            Statistic::ExactLowerBound => "exact_lower_bound",
+            Statistic::WilsonLowerBound => "wilson_lower_bound",
             Statistic::WilsonLower95 => "wilson_lower_95",
+            Statistic::Sequential => "sequential",
+        }
+    }
+
+    /// The statistic of `passes` out of `runs` compared with `min_pass_rate` (None for
+    /// the sequential test, which is decided over the runs in order).
+    pub fn value(self, passes: u64, runs: u64, confidence: f64) -> Option<f64> {
+        use crate::stats::binomial;
+        match self {
+            Statistic::Observed => Some(passes as f64 / runs as f64),
+            Statistic::ExactLowerBound => {
+                Some(binomial::exact_lower_bound(passes, runs, confidence))
+            }
+            Statistic::WilsonLowerBound => {
+                Some(binomial::wilson_lower_bound(passes, runs, confidence))
+            }
+            Statistic::WilsonLower95 => Some(
+                crate::campaign::summary::wilson_interval(
+                    passes,
+                    runs,
+                    crate::campaign::summary::Z95,
+                )
+                .0,
+            ),
+            Statistic::Sequential => None,
+        }
+    }
+
+    /// Words for tables: "observed pass rate", "one-sided 95 % exact lower bound", ...
+    pub fn describe(self, confidence: f64) -> String {
+        let c = crate::stats::percent(confidence);
+        match self {
+            Statistic::Observed => "observed pass rate".into(),
+            Statistic::ExactLowerBound => {
+                format!("one-sided {c} exact (Clopper-Pearson) lower bound of the pass rate")
+            }
+            Statistic::WilsonLowerBound => {
+                format!("one-sided {c} Wilson lower bound of the pass rate")
+            }
+            Statistic::WilsonLower95 => {
+                "lower end of the 95 % Wilson interval of the pass rate".into()
+            }
+            Statistic::Sequential => "sequential probability ratio test of the pass rate".into(),
+        }
+    }
+}
+
+/// Wald's sequential test of a requirement: accept a design whose pass rate is `p0`,
+/// reject one whose pass rate is `p1` (< p0), with error rates `alpha` (rejecting at p0)
+/// and `beta` (accepting at p1), over at most `max_runs` runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sequential {
+    pub p0: f64,
+    pub p1: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub max_runs: u64,
+}
+
+impl From<Sequential> for crate::stats::sprt::Sprt {
+    fn from(q: Sequential) -> Self {
+        crate::stats::sprt::Sprt {
+            p0: q.p0,
+            p1: q.p1,
+            alpha: q.alpha,
+            beta: q.beta,
+            max_runs: q.max_runs,
         }
     }
 }
@@ -517,11 +620,31 @@ impl Statistic {
 /// The campaign's pass/fail requirement (for CI).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Requirement {
+    /// The threshold of the statistic (`p0` for the sequential test).
     pub min_pass_rate: f64,
     pub statistic: Statistic,
+    /// The confidence of a bound statistic (0.975 for `wilson_lower_95`; unused by
+    /// `observed` and `sequential`).
+    pub confidence: f64,
     /// Required at every grid point whose `axis` value is at most `value` (all points
     /// when absent).
     pub up_to: Option<UpTo>,
+    /// The test's parameters when `statistic` is `sequential`.
+    pub sequential: Option<Sequential>,
+}
+
+/// The pass-probability curve a campaign fits ([`crate::campaign::fit`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSpec {
+    /// The swept field, e.g. `initial.rate_deg_s`.
+    pub field: String,
+    /// Its column in runs.parquet.
+    pub column: String,
+    /// The grid axis it is (None: a dispersion).
+    pub axis: Option<usize>,
+    pub link: crate::stats::glm::Link,
+    /// Pass probabilities whose critical value is estimated.
+    pub p: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -546,6 +669,10 @@ pub struct Campaign {
     pub dispersions: Vec<Dispersion>,
     pub requirement: Option<Requirement>,
     pub chunk_size: u64,
+    /// Confidence of the exact bounds of summary.parquet and of the fit (default 0.95).
+    pub confidence: f64,
+    /// The pass-probability curve (None: off, or no swept numeric field).
+    pub fit: Option<FitSpec>,
 }
 
 /// Largest grid and run counts accepted.
@@ -673,10 +800,22 @@ impl Campaign {
                 ));
             }
         }
+        let confidence = match get_f64(top, "", "confidence")? {
+            None => 0.95,
+            Some(c) if c > 0.0 && c < 1.0 => c,
+            Some(c) => {
+                return Err(invalid(
+                    "confidence",
+                    c,
+                    "a confidence in (0, 1), e.g. 0.95 (not a percentage)",
+                ));
+            }
+        };
         let requirement = match top.get("requirement") {
             None => None,
-            Some(r) => Some(parse_requirement(r, &grid, runs_per_point)?),
+            Some(r) => Some(parse_requirement(r, &grid, runs_per_point, confidence)?),
         };
+        let fit = parse_fit(top.get("fit"), &grid, &dispersions)?;
         let chunk_size = match get_u64(top, "", "chunk_size", "a positive integer")? {
             Some(0) => return Err(invalid("chunk_size", 0, "a positive integer")),
             Some(c) if c > 100_000 => {
@@ -698,6 +837,8 @@ impl Campaign {
             dispersions,
             requirement,
             chunk_size,
+            confidence,
+            fit,
         };
         for col in c.input_columns() {
             if columns.contains(&col.name) {
@@ -865,15 +1006,73 @@ impl Campaign {
                     ),
                     None => "at every grid point".into(),
                 };
-                let _ = writeln!(
-                    s,
-                    "requirement: pass rate ({}) >= {} {scope}",
-                    r.statistic.name(),
-                    r.min_pass_rate
-                );
+                let _ = writeln!(s, "requirement: {}", self.requirement_plan(r, &scope));
             }
         }
         s
+    }
+
+    /// What the requirement asks and whether `runs_per_point` can show it, before
+    /// anything runs: the failures a point may have, or the runs it would take.
+    fn requirement_plan(&self, r: &Requirement, scope: &str) -> String {
+        use crate::stats::{binomial, percent, sprt::Sprt};
+        let n = self.runs_per_point;
+        if let Some(q) = r.sequential {
+            let t: Sprt = q.into();
+            let oc0 = t.operating_characteristic(q.p0, self.chunk_size);
+            let oc1 = t.operating_characteristic(q.p1, self.chunk_size);
+            return format!(
+                "sequential test {scope}: accept a pass rate of {} (risk {} of rejecting it), reject {} (risk {} of accepting it), decided at chunk boundaries of {} runs, at most {} runs; accepting takes at least {} runs; expected runs {:.0} at p0 (accepted with probability {:.4}) and {:.0} at p1 (rejected with probability {:.4})",
+                q.p0,
+                q.alpha,
+                q.p1,
+                q.beta,
+                self.chunk_size,
+                q.max_runs,
+                t.min_runs_to_accept(),
+                oc0.expected_runs,
+                oc0.p_accept,
+                oc1.expected_runs,
+                oc1.p_reject,
+            );
+        }
+        let head = format!(
+            "{} >= {} {scope}",
+            r.statistic.describe(r.confidence),
+            r.min_pass_rate
+        );
+        let shows = |failures: u64| {
+            r.statistic
+                .value(n - failures, n, r.confidence)
+                .is_some_and(|v| v >= r.min_pass_rate)
+        };
+        if !shows(0) {
+            return format!(
+                "{head}; {n} runs per point cannot show it even with every run passing"
+            );
+        }
+        // The statistic falls as failures grow: bisect for the most a point may have.
+        let (mut lo, mut hi) = (0, n);
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if shows(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let exact = if r.statistic == Statistic::ExactLowerBound {
+            String::new()
+        } else if r.statistic == Statistic::Observed {
+            " (the observed rate carries no confidence)".to_string()
+        } else {
+            format!(
+                " (the exact bound at {} needs {} runs with no failure)",
+                percent(r.confidence),
+                binomial::runs_needed(r.min_pass_rate, r.confidence, 0)
+            )
+        };
+        format!("{head}; {n} runs per point show it with at most {lo} failure(s) per point{exact}")
     }
 }
 
@@ -1814,14 +2013,63 @@ fn parse_requirement(
     r: &Value,
     grid: &[GridAxis],
     runs_per_point: u64,
+    campaign_confidence: f64,
 ) -> Result<Requirement, SpecError> {
+    use crate::stats::{binomial, normal, percent};
     let path = "requirement";
     let m = as_object(
         r,
         path,
-        "with `min_pass_rate`, optional `statistic` and `up_to`",
+        "with `min_pass_rate` (or `p0` and `p1` for a sequential test), optional `statistic`, `confidence` and `up_to`",
     )?;
     check_keys(m, path, &schema::names(schema::REQUIREMENT))?;
+    let statistic = get_enum(m, path, "statistic", schema::STATISTICS)?
+        .map_or(Statistic::Observed, |s| {
+            Statistic::from_name(s).expect("schema::STATISTICS are Statistic names")
+        });
+    const SEQUENTIAL_KEYS: [&str; 5] = ["p0", "p1", "alpha", "beta", "max_runs"];
+    if statistic != Statistic::Sequential {
+        if let Some(k) = SEQUENTIAL_KEYS.iter().find(|k| m.contains_key(**k)) {
+            return Err(invalid(
+                &join(path, k),
+                &m[*k],
+                "no such key unless \"statistic\" is \"sequential\"",
+            ));
+        }
+    }
+    let confidence = match (get_f64(m, path, "confidence")?, statistic) {
+        (None, Statistic::WilsonLower95) => 0.975,
+        (None, _) => campaign_confidence,
+        (Some(c), Statistic::WilsonLower95) => {
+            return Err(invalid(
+                "requirement.confidence",
+                c,
+                "no confidence with \"wilson_lower_95\" (the lower end of the two-sided 95 % interval); \
+                 use \"statistic\": \"wilson_lower_bound\" with a confidence",
+            ));
+        }
+        (Some(c), Statistic::Observed | Statistic::Sequential) => {
+            return Err(invalid(
+                "requirement.confidence",
+                c,
+                format!(
+                    "no confidence with \"{}\" (it bounds nothing); use \"statistic\": \"exact_lower_bound\" for a bound at a confidence",
+                    statistic.name()
+                ),
+            ));
+        }
+        (Some(c), _) if c > 0.0 && c < 1.0 => c,
+        (Some(c), _) => {
+            return Err(invalid(
+                "requirement.confidence",
+                c,
+                "a confidence in (0, 1), e.g. 0.95 (not a percentage)",
+            ));
+        }
+    };
+    if statistic == Statistic::Sequential {
+        return parse_sequential(m, grid, runs_per_point);
+    }
     let p = req_f64(m, path, "min_pass_rate", "the minimum pass rate, e.g. 0.99")?;
     if !(p > 0.0 && p <= 1.0) {
         return Err(invalid(
@@ -1830,22 +2078,44 @@ fn parse_requirement(
             "a pass rate in (0, 1], e.g. 0.99 (not a percentage)",
         ));
     }
-    let statistic = match get_enum(m, path, "statistic", schema::STATISTICS)? {
-        None | Some("observed") => Statistic::Observed,
-        Some(_) => Statistic::WilsonLower95,
+    // Can runs_per_point demonstrate p at all? The best case is every run passing.
+    let bound = match statistic {
+        Statistic::ExactLowerBound => Some(("exact lower bound", confidence)),
+        Statistic::WilsonLowerBound => Some(("Wilson lower bound", confidence)),
+        Statistic::WilsonLower95 => Some(("Wilson lower bound (95 % two-sided)", 0.975)),
+        _ => None,
     };
-    if statistic == Statistic::WilsonLower95 {
-        // Best case n/n: lower bound n / (n + z^2).
-        let z2 = crate::campaign::summary::Z95 * crate::campaign::summary::Z95;
-        let best = runs_per_point as f64 / (runs_per_point as f64 + z2);
+    if let Some((what, c)) = bound {
+        let best = statistic
+            .value(runs_per_point, runs_per_point, c)
+            .unwrap_or(f64::NAN);
         if best < p {
-            let need = (p * z2 / (1.0 - p)).ceil();
+            let exact = if p < 1.0 {
+                let n: Vec<String> = (0..3)
+                    .map(|k| binomial::runs_needed(p, c, k).to_string())
+                    .collect();
+                format!(
+                    "; demonstrating {p} at {} confidence takes at least {} runs per point with no failure for the exact bound ({} with one failure, {} with two)",
+                    percent(c),
+                    n[0],
+                    n[1],
+                    n[2]
+                )
+            } else {
+                String::new()
+            };
+            let wilson = if statistic == Statistic::ExactLowerBound {
+                String::new()
+            } else {
+                let z = normal::quantile(c);
+                format!(", {} for the Wilson bound", (p * z * z / (1.0 - p)).ceil())
+            };
             return Err(invalid(
                 "requirement.min_pass_rate",
                 p,
                 format!(
-                    "a rate the Wilson lower bound can reach with {runs_per_point} runs per point (at most {best:.4} even with every run passing); \
-                     use at least {need} runs_per_point or statistic \"observed\""
+                    "a rate the {what} can reach with {runs_per_point} runs per point (at most {best:.4} even with every run passing){exact}{wilson}; \
+                     raise runs_per_point or use statistic \"observed\""
                 ),
             ));
         }
@@ -1916,13 +2186,224 @@ fn parse_requirement(
     Ok(Requirement {
         min_pass_rate: p,
         statistic,
+        confidence,
         up_to,
+        sequential: None,
     })
+}
+
+/// The sequential test's parameters (`"statistic": "sequential"`).
+fn parse_sequential(
+    m: &Map<String, Value>,
+    grid: &[GridAxis],
+    runs_per_point: u64,
+) -> Result<Requirement, SpecError> {
+    let path = "requirement";
+    for k in ["min_pass_rate", "up_to"] {
+        if let Some(v) = m.get(k) {
+            return Err(invalid(
+                &join(path, k),
+                v,
+                "no such key with \"statistic\": \"sequential\" (the test is between `p0`, a pass rate to accept, and `p1`, one to reject, over the campaign's one grid point)",
+            ));
+        }
+    }
+    let points: u64 = grid.iter().map(|a| a.values.len() as u64).product();
+    if points != 1 {
+        return Err(invalid(
+            "requirement.statistic",
+            "\"sequential\"",
+            format!(
+                "a campaign with one grid point (this one has {points}): the test takes one stream of runs in run-index order; \
+                 fix the swept field in `base.set`, or disperse it"
+            ),
+        ));
+    }
+    let rate = |key: &str, what: &str| -> Result<f64, SpecError> {
+        let v = req_f64(m, path, key, what)?;
+        if v > 0.0 && v < 1.0 {
+            Ok(v)
+        } else {
+            Err(invalid(&join(path, key), v, "a pass rate in (0, 1)"))
+        }
+    };
+    let p0 = rate("p0", "the acceptable pass rate, e.g. 0.95")?;
+    let p1 = rate("p1", "the rejectable pass rate, below p0, e.g. 0.8")?;
+    if p1 >= p0 {
+        return Err(invalid(
+            "requirement.p1",
+            p1,
+            format!("a pass rate below p0 = {p0} (the rate the gate rejects)"),
+        ));
+    }
+    let error_rate = |key: &str| -> Result<f64, SpecError> {
+        match get_f64(m, path, key)? {
+            None => Ok(0.05),
+            Some(v) if v > 0.0 && v < 0.5 => Ok(v),
+            Some(v) => Err(invalid(
+                &join(path, key),
+                v,
+                "an error rate in (0, 0.5), e.g. 0.05",
+            )),
+        }
+    };
+    let alpha = error_rate("alpha")?;
+    let beta = error_rate("beta")?;
+    let max_runs = match get_u64(m, path, "max_runs", "a positive integer")? {
+        None => runs_per_point,
+        Some(n) if n == runs_per_point => n,
+        Some(n) => {
+            return Err(invalid(
+                "requirement.max_runs",
+                n,
+                format!(
+                    "the campaign's runs_per_point ({runs_per_point}), which caps the test; give one of them, or both equal"
+                ),
+            ));
+        }
+    };
+    let seq = Sequential {
+        p0,
+        p1,
+        alpha,
+        beta,
+        max_runs,
+    };
+    let need = crate::stats::sprt::Sprt::from(seq).min_runs_to_accept();
+    if need > max_runs {
+        return Err(invalid(
+            "requirement.max_runs",
+            max_runs,
+            format!(
+                "enough runs for the test to accept at all: with p0 = {p0}, p1 = {p1}, alpha = {alpha} and beta = {beta} \
+                 it accepts after {need} passing runs at the earliest"
+            ),
+        ));
+    }
+    Ok(Requirement {
+        min_pass_rate: p0,
+        statistic: Statistic::Sequential,
+        confidence: 1.0 - alpha,
+        up_to: None,
+        sequential: Some(seq),
+    })
+}
+
+/// The pass-probability curve (`fit`): on by default when `initial.rate_deg_s` is a
+/// numeric grid axis with two values or more, or a scalar dispersion.
+fn parse_fit(
+    v: Option<&Value>,
+    grid: &[GridAxis],
+    dispersions: &[Dispersion],
+) -> Result<Option<FitSpec>, SpecError> {
+    use crate::stats::glm::Link;
+    const DEFAULT_FIELD: &str = "initial.rate_deg_s";
+    // The column of `field` in runs.parquet and its grid axis, if it is swept.
+    let swept = |field: &str| -> Option<(String, Option<usize>)> {
+        if let Some(k) = grid.iter().position(|a| a.field.field == field) {
+            let a = &grid[k];
+            return (a.numeric_values().is_some() && a.values.len() >= 2)
+                .then(|| (a.column.clone(), Some(k)));
+        }
+        dispersions
+            .iter()
+            .find(|d| d.field.field == field)
+            .filter(|d| d.columns.len() == 1 && d.columns[0].dtype == ColType::F64)
+            .map(|d| (d.columns[0].name.clone(), None))
+    };
+    let default = || {
+        swept(DEFAULT_FIELD).map(|(column, axis)| FitSpec {
+            field: DEFAULT_FIELD.into(),
+            column,
+            axis,
+            link: Link::Logit,
+            p: vec![0.5, 0.9, 0.99],
+        })
+    };
+    let m = match v {
+        None => return Ok(default()),
+        Some(Value::Bool(false)) => return Ok(None),
+        Some(Value::Bool(true)) => {
+            return default().map(Some).ok_or_else(|| {
+                invalid(
+                    "fit",
+                    "true",
+                    format!("a campaign that sweeps {DEFAULT_FIELD} (a numeric grid axis of two values or more, or a scalar dispersion); name another field in `fit.field`"),
+                )
+            });
+        }
+        Some(other) => as_object(
+            other,
+            "fit",
+            "false, true, or an object with optional `field`, `link` and `p`",
+        )?,
+    };
+    check_keys(m, "fit", &schema::names(schema::FIT))?;
+    let field = get_str(m, "fit", "field")?.unwrap_or(DEFAULT_FIELD);
+    let (column, axis) = swept(field).ok_or_else(|| {
+        let names: Vec<String> = grid
+            .iter()
+            .map(|a| a.field.field.clone())
+            .chain(dispersions.iter().map(|d| d.field.field.clone()))
+            .collect();
+        let hint = match closest(field, names.iter()) {
+            Some(s) if s != field => format!(" (did you mean \"{s}\"?)"),
+            _ => String::new(),
+        };
+        invalid(
+            "fit.field",
+            format!("\"{field}\""),
+            format!("a field the campaign sweeps with numbers: a grid axis of two values or more, or a scalar dispersion{hint}"),
+        )
+    })?;
+    let link = match get_enum(m, "fit", "link", schema::LINKS)? {
+        None => Link::Logit,
+        Some(l) => Link::parse(l).expect("a name of schema::LINKS"),
+    };
+    let p = match m.get("p") {
+        None => vec![0.5, 0.9, 0.99],
+        Some(Value::Array(a)) if !a.is_empty() && a.len() <= 20 => {
+            let mut p = Vec::new();
+            for (i, x) in a.iter().enumerate() {
+                match x.as_f64() {
+                    Some(q) if q > 0.0 && q < 1.0 => p.push(q),
+                    _ => {
+                        return Err(invalid(
+                            &format!("fit.p[{i}]"),
+                            x,
+                            "a pass probability in (0, 1), e.g. 0.99",
+                        ));
+                    }
+                }
+            }
+            p
+        }
+        Some(x) => {
+            return Err(invalid(
+                "fit.p",
+                x,
+                "a list of 1 to 20 pass probabilities in (0, 1), e.g. [0.5, 0.9, 0.99]",
+            ));
+        }
+    };
+    Ok(Some(FitSpec {
+        field: field.to_string(),
+        column,
+        axis,
+        link,
+        p,
+    }))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn statistic_names_are_the_schema_list() {
+        let names: Vec<&str> = Statistic::ALL.iter().map(|s| s.name()).collect();
+        assert_eq!(names, schema::STATISTICS);
+    }
 
     #[test]
     fn column_names_insert_components_before_units() {

@@ -34,6 +34,14 @@ pub const TOP: &[Key] = &[
     key("dispersions", "the dispersed fields, a list"),
     key("requirement", "the pass/fail requirement for CI"),
     key(
+        "confidence",
+        "the confidence of the exact bounds and the fit, in (0, 1) (default 0.95)",
+    ),
+    key(
+        "fit",
+        "the pass-probability curve: an object, or false (default: on when the rate is swept)",
+    ),
+    key(
         "chunk_size",
         "runs per output chunk (default: about 64 chunks)",
     ),
@@ -78,8 +86,42 @@ pub const DISPERSION: &[Key] = &[
 /// `requirement`.
 pub const REQUIREMENT: &[Key] = &[
     key("min_pass_rate", "the minimum pass rate in (0, 1]"),
-    key("statistic", "\"observed\" or \"wilson_lower_95\""),
+    key(
+        "statistic",
+        "what is compared with it, one of [`STATISTICS`] (default \"observed\")",
+    ),
+    key(
+        "confidence",
+        "the confidence of a bound statistic (default: the campaign's `confidence`)",
+    ),
     key("up_to", "only at grid points up to a value of one axis"),
+    key(
+        "p0",
+        "sequential: the acceptable pass rate (the gate accepts it)",
+    ),
+    key("p1", "sequential: the rejectable pass rate, below p0"),
+    key(
+        "alpha",
+        "sequential: the chance of rejecting a design at p0",
+    ),
+    key("beta", "sequential: the chance of accepting a design at p1"),
+    key(
+        "max_runs",
+        "sequential: the most runs before the gate stops undecided",
+    ),
+];
+
+/// `fit`.
+pub const FIT: &[Key] = &[
+    key(
+        "field",
+        "the swept field (default \"initial.rate_deg_s\"), a grid axis or a scalar dispersion",
+    ),
+    key("link", "one of [`LINKS`] (default \"logit\")"),
+    key(
+        "p",
+        "the pass probabilities whose rate is estimated (default [0.5, 0.9, 0.99])",
+    ),
 ];
 
 /// `requirement.up_to`.
@@ -95,7 +137,15 @@ pub const OPS: &[&str] = &["set", "add", "scale"];
 /// `dispersions[i].components`.
 pub const COMPONENTS: &[&str] = &["each", "same"];
 /// `requirement.statistic`.
-pub const STATISTICS: &[&str] = &["observed", "wilson_lower_95"];
+pub const STATISTICS: &[&str] = &[
+    "observed",
+    "exact_lower_bound",
+    "wilson_lower_bound",
+    "sequential",
+    "wilson_lower_95",
+];
+/// `fit.link`.
+pub const LINKS: &[&str] = &["logit", "probit", "cloglog"];
 
 /// One distribution (`dist`).
 #[derive(Debug, Clone, Copy)]
@@ -274,6 +324,7 @@ pub fn documented_keys() -> Vec<String> {
     section("dispersions[].", DISPERSION);
     section("requirement.", REQUIREMENT);
     section("requirement.up_to.", UP_TO);
+    section("fit.", FIT);
     let reference = serde_json::to_value(crate::sim::scenario::Scenario::default())
         .expect("the default scenario serialises");
     if let Some(c) = reference["criteria"].as_object() {

@@ -36,6 +36,7 @@ fn ramp(i: usize, n: usize) -> plotters::style::RGBColor {
 struct Requirement {
     min_pass_rate: f64,
     statistic: String,
+    confidence: Option<f64>,
     up_to: Option<(String, f64)>,
     passed: Option<bool>,
     holds_up_to: Option<f64>,
@@ -46,6 +47,7 @@ fn requirement(m: &Manifest) -> Option<Requirement> {
     Some(Requirement {
         min_pass_rate: r.min_pass_rate,
         statistic: r.statistic.clone(),
+        confidence: r.confidence,
         up_to: r.up_to.as_ref().map(|u| (u.field.clone(), u.value)),
         passed: r.passed,
         holds_up_to: r.holds_up_to,
@@ -206,11 +208,12 @@ fn pass_rate(cx: &FigureContext) -> Figure {
     }
     match requirement(&d.manifest) {
         Some(r) => {
-            let stat = if r.statistic == "wilson_lower95" {
-                "lower 95 % bound"
-            } else {
-                "observed"
-            };
+            // Manifests before `confidence` existed had only the two statistics that need
+            // none.
+            let stat = crate::campaign::spec::Statistic::from_name(&r.statistic).map_or_else(
+                || r.statistic.clone(),
+                |s| s.label(r.confidence.unwrap_or(0.95)),
+            );
             p.lines.push(RefLine {
                 horizontal: true,
                 value: 100.0 * r.min_pass_rate,

@@ -1,0 +1,441 @@
+//! The campaign's pass-probability curve: `fit.json` and its table in robustness.md.
+//!
+//! From the runs that ran (status ok or diverged; a run that errored says nothing about
+//! the design), grouped by the values of the grid axes other than the fitted field, each
+//! group's P(pass | x) is fitted by maximum likelihood as a binomial GLM
+//! ([`crate::stats::glm::fit_auto`]: the requested link in x, the knee check, and where
+//! it fires the lowest-AIC model the data do not contradict), with the critical values
+//! x_p and their one-sided profile-likelihood lower bounds at the campaign's confidence.
+//!
+//! Beside the model, the assumption-free answer: on a grid, the highest rate up to which
+//! every grid point's one-sided exact (Clopper-Pearson) lower bound reaches p; for a
+//! dispersed rate, the highest run rate x such that the runs at or below x, pooled, have
+//! an exact lower bound reaching p (a claim about the runs up to x, not about x alone).
+
+use crate::campaign::spec::{Campaign, FitSpec};
+use crate::campaign::summary::{PointAcc, PointSummary};
+use crate::stats::binomial;
+use crate::stats::glm::{self, Analysis, GlmError, ModelReport, Obs};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+
+/// One group's fit.
+#[derive(Debug, Clone)]
+pub struct GroupFit {
+    /// The other grid axes' fields and values.
+    pub group: Vec<(String, Value)>,
+    /// The observations (one per distinct rate).
+    pub data: Vec<Obs>,
+    pub analysis: Result<Analysis, GlmError>,
+    /// Per requested p, the assumption-free rate (None: not even the lowest rate).
+    pub assumption_free: Vec<(f64, Option<f64>)>,
+}
+
+/// Every group's fit.
+#[derive(Debug, Clone)]
+pub struct CampaignFit {
+    pub spec: FitSpec,
+    pub confidence: f64,
+    pub groups: Vec<GroupFit>,
+}
+
+/// The curve of every group (None when the campaign fits none).
+pub fn fit_campaign(
+    c: &Campaign,
+    accs: &[PointAcc],
+    points: &[PointSummary],
+) -> Option<CampaignFit> {
+    let spec = c.fit.clone()?;
+    // Group key: the indices of the other grid axes.
+    let others: Vec<usize> = (0..c.grid.len())
+        .filter(|k| Some(*k) != spec.axis)
+        .collect();
+    let mut groups: BTreeMap<Vec<usize>, (Vec<(f64, bool)>, Vec<&PointSummary>)> = BTreeMap::new();
+    for (g, a) in accs.iter().enumerate() {
+        if a.runs == 0 {
+            continue;
+        }
+        let idx = c.grid_indices(g as u64);
+        let key: Vec<usize> = others.iter().map(|k| idx[*k]).collect();
+        let e = groups.entry(key).or_default();
+        e.0.extend(a.fit_runs.iter().copied());
+        if let Some(p) = points.iter().find(|p| p.grid_point == g as u64) {
+            e.1.push(p);
+        }
+    }
+    let fits = groups
+        .into_iter()
+        .map(|(key, (runs, pts))| {
+            let group = others
+                .iter()
+                .zip(&key)
+                .map(|(k, i)| {
+                    (
+                        c.grid[*k].field.field.clone(),
+                        c.grid[*k].values[*i].clone(),
+                    )
+                })
+                .collect();
+            let data = glm::group_runs(&runs);
+            let analysis = glm::fit_auto(&data, Some(spec.link), &spec.p, c.confidence);
+            let assumption_free = spec
+                .p
+                .iter()
+                .map(|p| {
+                    let rate = match spec.axis {
+                        Some(k) => grid_rate(c, k, &pts, *p),
+                        None => pooled_rate(&runs, *p, c.confidence),
+                    };
+                    (*p, rate)
+                })
+                .collect();
+            GroupFit {
+                group,
+                data,
+                analysis,
+                assumption_free,
+            }
+        })
+        .collect();
+    Some(CampaignFit {
+        spec,
+        confidence: c.confidence,
+        groups: fits,
+    })
+}
+
+/// The highest value of grid axis `k` up to which every point's exact lower bound
+/// reaches `p`.
+fn grid_rate(c: &Campaign, k: usize, pts: &[&PointSummary], p: f64) -> Option<f64> {
+    let mut by_x: Vec<(f64, f64)> = pts
+        .iter()
+        .filter_map(|s| {
+            let x = c.grid[k].values[c.grid_indices(s.grid_point)[k]].as_f64()?;
+            Some((x, s.lower_bound))
+        })
+        .collect();
+    by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best = None;
+    for (x, lb) in by_x {
+        if lb < p {
+            break;
+        }
+        best = Some(x);
+    }
+    best
+}
+
+/// The highest run rate x such that the runs at or below it, pooled, have an exact
+/// lower bound reaching `p`.
+fn pooled_rate(runs: &[(f64, bool)], p: f64, confidence: f64) -> Option<f64> {
+    let mut v: Vec<(f64, bool)> = runs.iter().copied().filter(|r| r.0.is_finite()).collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut n, mut k, mut best) = (0u64, 0u64, None);
+    let mut i = 0;
+    while i < v.len() {
+        // Runs at the same rate enter together.
+        let x = v[i].0;
+        while i < v.len() && v[i].0 == x {
+            n += 1;
+            k += v[i].1 as u64;
+            i += 1;
+        }
+        if binomial::exact_lower_bound(k, n, confidence) >= p {
+            best = Some(x);
+        }
+    }
+    best
+}
+
+fn opt(x: Option<f64>) -> Value {
+    match x {
+        Some(v) if v.is_finite() => json!(v),
+        _ => Value::Null,
+    }
+}
+
+fn num(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+/// One model as fit.json writes it.
+fn model_json(m: &ModelReport) -> Value {
+    let f = &m.fit;
+    json!({
+        "model": m.name,
+        "link": f.link.name(),
+        "scale": f.scale.name(),
+        "intercept": num(f.intercept),
+        "slope": num(f.slope),
+        "intercept_se": num(f.intercept_se),
+        "slope_se": num(f.slope_se),
+        "covariance": f.covariance.iter().map(|r| r.iter().map(|x| num(*x)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "deviance": num(f.deviance),
+        "null_deviance": num(f.null_deviance),
+        "aic": num(f.aic),
+        "runs": f.runs,
+        "points": f.points,
+        "converged": f.converged,
+        "critical": m.critical.iter().map(|cv| json!({
+            "p": cv.p,
+            "estimate": num(cv.x),
+            "lower_bound": opt(cv.lower),
+            "upper_bound": opt(cv.upper),
+            "extrapolated": cv.extrapolated,
+            "bracketed": cv.bracketed,
+        })).collect::<Vec<_>>(),
+        "goodness_of_fit": m.gof.map(|g| json!({
+            "test": g.test.name(),
+            "statistic": num(g.statistic),
+            "df": g.df,
+            "p_value": num(g.p_value),
+            "groups": g.groups,
+        })),
+        "knee": {
+            "detected": m.knee.detected,
+            "region_end": opt(m.knee.region_end),
+            "region_runs": m.knee.region_runs,
+            "expected_failures": num(m.knee.expected_failures),
+            "probability": num(m.knee.probability),
+        },
+    })
+}
+
+impl CampaignFit {
+    /// fit.json.
+    pub fn to_json(&self) -> Value {
+        let fits: Vec<Value> = self
+            .groups
+            .iter()
+            .map(|g| {
+                let group: serde_json::Map<String, Value> = g.group.iter().cloned().collect();
+                let free: Vec<Value> = g
+                    .assumption_free
+                    .iter()
+                    .map(|(p, r)| json!({"p": p, "rate": opt(*r)}))
+                    .collect();
+                let top_p = self
+                    .spec
+                    .p
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let free_top = g
+                    .assumption_free
+                    .iter()
+                    .find(|(p, _)| *p == top_p)
+                    .and_then(|(_, r)| *r);
+                let mut o = serde_json::Map::new();
+                o.insert("group".into(), Value::Object(group));
+                o.insert("field".into(), json!(self.spec.field));
+                match &g.analysis {
+                    Ok(a) => {
+                        if let Value::Object(m) = model_json(&a.primary) {
+                            o.extend(m);
+                        }
+                        o.insert(
+                            "remedy".into(),
+                            match &a.remedy {
+                                None => Value::Null,
+                                Some(r) => {
+                                    let mut m = model_json(&r.report);
+                                    m["resolved"] = json!(r.resolved);
+                                    m["candidates"] =
+                                        serde_json::to_value(&r.candidates).unwrap_or(Value::Null);
+                                    m
+                                }
+                            },
+                        );
+                        o.insert("recommended".into(), json!(a.recommended().name));
+                        o.insert("warnings".into(), json!(a.warnings));
+                        o.insert("error".into(), Value::Null);
+                    }
+                    Err(e) => {
+                        o.insert("link".into(), json!(self.spec.link.name()));
+                        o.insert(
+                            "runs".into(),
+                            json!(g.data.iter().map(|d| d.trials).sum::<u64>()),
+                        );
+                        o.insert("critical".into(), json!([]));
+                        o.insert("error".into(), json!(e.to_string()));
+                        o.insert("warnings".into(), json!([e.to_string()]));
+                    }
+                }
+                o.insert(
+                    "observed".into(),
+                    json!(
+                        g.data
+                            .iter()
+                            .map(|d| json!({"x": d.x, "runs": d.trials, "passes": d.passes}))
+                            .collect::<Vec<_>>()
+                    ),
+                );
+                o.insert("assumption_free_rate".into(), opt(free_top));
+                o.insert("assumption_free".into(), json!(free));
+                Value::Object(o)
+            })
+            .collect();
+        json!({
+            "field": self.spec.field,
+            "column": self.spec.column,
+            "confidence": self.confidence,
+            "link": self.spec.link.name(),
+            "p": self.spec.p,
+            "assumption_free": if self.spec.axis.is_some() {
+                "the highest grid value up to which every grid point's one-sided exact lower bound reaches p"
+            } else {
+                "the highest run value x such that the runs at or below x, pooled, have a one-sided exact lower bound reaching p"
+            },
+            "fits": fits,
+        })
+    }
+
+    /// Every warning of every group, prefixed with its group.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for g in &self.groups {
+            let prefix = group_label(&g.group);
+            let ws: Vec<String> = match &g.analysis {
+                Ok(a) => a.warnings.clone(),
+                Err(e) => vec![format!("no curve: {e}")],
+            };
+            for w in ws {
+                out.push(if prefix.is_empty() {
+                    w
+                } else {
+                    format!("{prefix}: {w}")
+                });
+            }
+        }
+        out
+    }
+
+    /// The table of robustness.md.
+    pub fn markdown(&self) -> String {
+        use std::fmt::Write;
+        let conf = crate::stats::percent(self.confidence);
+        let f = &self.spec.field;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "## Pass probability against {f}\n\nP(pass | {f}) fitted by maximum likelihood to the runs that ran (binomial GLM, {} link requested); \
+             x_p is the value of {f} where the fitted P(pass) = p, with its one-sided {conf} lower bound (profile likelihood). \
+             \"Assumption-free\" is {}.\n",
+            self.spec.link.name(),
+            if self.spec.axis.is_some() {
+                format!(
+                    "the highest grid value up to which every grid point's one-sided {conf} exact lower bound reaches p"
+                )
+            } else {
+                format!(
+                    "the highest run value up to which the runs, pooled, have a one-sided {conf} exact lower bound reaching p"
+                )
+            }
+        );
+        let mut head = vec!["group".to_string(), "model".into()];
+        for p in &self.spec.p {
+            head.push(format!("x_{p} (lower bound)"));
+        }
+        for p in &self.spec.p {
+            head.push(format!("assumption-free, p = {p}"));
+        }
+        head.push("fit".into());
+        let _ = writeln!(s, "| {} |", head.join(" | "));
+        let _ = writeln!(
+            s,
+            "|{}|",
+            head.iter().map(|_| "---:").collect::<Vec<_>>().join("|")
+        );
+        let free_cells = |g: &GroupFit| -> Vec<String> {
+            g.assumption_free
+                .iter()
+                .map(|(_, r)| r.map_or("none".into(), |x| format!("{x}")))
+                .collect()
+        };
+        for g in &self.groups {
+            let label = match group_label(&g.group) {
+                l if l.is_empty() => "all".to_string(),
+                l => l,
+            };
+            match &g.analysis {
+                Err(e) => {
+                    let mut row = vec![label, "no curve".into()];
+                    row.extend(self.spec.p.iter().map(|_| "-".to_string()));
+                    row.extend(free_cells(g));
+                    row.push(e.to_string());
+                    let _ = writeln!(s, "| {} |", row.join(" | "));
+                }
+                Ok(a) => {
+                    let mut models = vec![(&a.primary, "requested")];
+                    if let Some(r) = &a.remedy {
+                        models.push((&r.report, "knee remedy"));
+                    }
+                    for (m, role) in models {
+                        let mut row = vec![label.clone(), format!("{} ({role})", m.name)];
+                        for cv in &m.critical {
+                            row.push(format!(
+                                "{} ({})",
+                                fmt_x(cv.x),
+                                cv.lower.map_or("unbounded".into(), fmt_x)
+                            ));
+                        }
+                        row.extend(free_cells(g));
+                        row.push(fit_quality(m));
+                        let _ = writeln!(s, "| {} |", row.join(" | "));
+                    }
+                }
+            }
+        }
+        let warnings = self.warnings();
+        if !warnings.is_empty() {
+            let _ = writeln!(s);
+            for w in warnings {
+                let _ = writeln!(s, "- **warning:** {w}");
+            }
+        }
+        s
+    }
+}
+
+fn fmt_x(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}")
+    } else {
+        "-".into()
+    }
+}
+
+fn fit_quality(m: &ModelReport) -> String {
+    let gof = match &m.gof {
+        Some(g) => format!(
+            "{} test p = {:.3}",
+            match g.test {
+                glm::GofTest::Deviance => "deviance",
+                glm::GofTest::HosmerLemeshow => "Hosmer-Lemeshow",
+            },
+            g.p_value
+        ),
+        None => "too few groups to test".into(),
+    };
+    let knee = if m.knee.detected {
+        format!(
+            "; knee: expects {:.1} failures where {} runs had none",
+            m.knee.expected_failures, m.knee.region_runs
+        )
+    } else {
+        String::new()
+    };
+    format!("{gof}{knee}")
+}
+
+/// "control.detumble.gain_scale = 2, ..." (empty without other axes).
+pub fn group_label(group: &[(String, Value)]) -> String {
+    group
+        .iter()
+        .map(|(f, v)| match v {
+            Value::String(s) => format!("{f} = {s}"),
+            v => format!("{f} = {v}"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
