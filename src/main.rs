@@ -84,6 +84,9 @@ enum Command {
     Slurm(SlurmArgs),
     /// Merge the output directories of the shards of one campaign.
     Merge(MergeArgs),
+    /// The runs a grid point needs to demonstrate a pass rate of R at confidence C with at
+    /// most K failures (exact binomial); prints JSON.
+    Plan(PlanArgs),
 }
 
 // The arguments of `adcs-mc sim`.
@@ -266,6 +269,20 @@ struct MergeArgs {
     force: bool,
 }
 
+// The arguments of `adcs-mc plan`.
+#[derive(Args)]
+struct PlanArgs {
+    /// The pass rate to demonstrate, in (0, 1), e.g. 0.99.
+    #[arg(long, allow_negative_numbers = true)]
+    reliability: f64,
+    /// The confidence of the demonstration, in (0, 1).
+    #[arg(long, default_value_t = 0.95, allow_negative_numbers = true)]
+    confidence: f64,
+    /// The failures the campaign may show and still demonstrate it.
+    #[arg(long, default_value_t = 0)]
+    failures: u64,
+}
+
 fn run_error(e: RunError) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(if e.is_input() { 2 } else { 1 })
@@ -384,13 +401,24 @@ fn report(f: &runner::Finished, out: &Path) -> ExitCode {
     println!("{}", f.robustness_md.trim_end());
     println!();
     println!("results in {}", out.display());
+    for w in &f.fit_warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some(e) = f.every_run_errored() {
         eprintln!("error: {e}");
         return ExitCode::from(e.exit_code());
     }
     match &f.verdict {
         Some(v) if !v.passed => {
-            eprintln!("requirement FAILED at grid point(s) {:?}", v.failing_points);
+            match &v.sequential {
+                Some(q) => eprintln!(
+                    "requirement FAILED: the sequential test decided \"{}\" after {} runs ({} failed)",
+                    q.decision.name(),
+                    q.runs,
+                    q.runs - q.passes
+                ),
+                None => eprintln!("requirement FAILED at grid point(s) {:?}", v.failing_points),
+            }
             ExitCode::from(3)
         }
         _ => ExitCode::SUCCESS,
@@ -453,6 +481,7 @@ fn main() -> ExitCode {
         Command::Slurm(a) => slurm_command(a),
         Command::Merge(a) => merge_command(a),
         Command::Rerun(a) => rerun_command(a),
+        Command::Plan(a) => plan_command(a),
     }
 }
 
@@ -732,6 +761,15 @@ fn slurm_command(
         Ok(c) => c,
         Err(code) => return code,
     };
+    if c.requirement
+        .as_ref()
+        .is_some_and(|r| r.sequential.is_some())
+    {
+        return input_error(format!(
+            "{}: requirement.statistic \"sequential\" decides on the runs in order and cannot be split into shards; use `adcs-mc run`",
+            campaign.display()
+        ));
+    }
     let bin = match std::env::current_exe() {
         Ok(b) => b,
         Err(e) => {
@@ -841,4 +879,43 @@ fn rerun_command(RerunArgs { dir, run_id, out }: RerunArgs) -> ExitCode {
             ExitCode::SUCCESS
         }
     }
+}
+
+/// `adcs-mc plan`.
+fn plan_command(
+    PlanArgs {
+        reliability,
+        confidence,
+        failures,
+    }: PlanArgs,
+) -> ExitCode {
+    use adcs_mc::stats::{binomial, percent};
+    for (name, v) in [("--reliability", reliability), ("--confidence", confidence)] {
+        if !(v > 0.0 && v < 1.0) {
+            return input_error(format!(
+                "{name} {v}: expected a probability strictly between 0 and 1"
+            ));
+        }
+    }
+    let runs = binomial::runs_needed(reliability, confidence, failures);
+    if runs == u64::MAX {
+        return input_error(format!(
+            "--reliability {reliability} with {failures} failure(s): the runs needed do not fit in 64 bits"
+        ));
+    }
+    let j = serde_json::json!({
+        "runs": runs,
+        "reliability": reliability,
+        "confidence": confidence,
+        "failures": failures,
+        "method": "exact binomial (Clopper-Pearson one-sided lower bound)",
+        "lower_bound": binomial::exact_lower_bound(runs - failures, runs, confidence),
+    });
+    println!("{}", serde_json::to_string_pretty(&j).expect("json"));
+    eprintln!(
+        "{runs} runs with at most {failures} failure(s) demonstrate a pass rate of at least {reliability} at {} confidence (one-sided exact binomial bound); {} runs with {failures} failure(s) would not",
+        percent(confidence),
+        runs - 1
+    );
+    ExitCode::SUCCESS
 }

@@ -107,7 +107,8 @@ pub(super) fn signal_name(n: usize) -> String {
 /// When `interrupt` becomes non-zero (a signal number) the workers take no new run; the
 /// runs in flight finish and every chunk they complete is written, then
 /// [`RunError::Interrupted`] is returned (unless every run had finished anyway). A write
-/// failure stops the workers the same way and is returned.
+/// failure stops the workers the same way and is returned. Returns `done` with the
+/// chunks written.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn execute_chunks(
     plan: &Plan,
@@ -118,7 +119,7 @@ pub(super) fn execute_chunks(
     threads: usize,
     pb: Option<&indicatif::ProgressBar>,
     interrupt: Option<&AtomicUsize>,
-) -> Result<(), RunError> {
+) -> Result<Done, RunError> {
     // The k-th pending run is in the pending chunk `j` with `first[j] <= k < first[j + 1]`
     // (`first`: pending runs before each chunk).
     let first: Vec<u64> = pending
@@ -218,5 +219,100 @@ pub(super) fn execute_chunks(
             number: sig as i32,
         });
     }
-    Ok(())
+    Ok(done)
+}
+
+/// Passes and runs in the finished chunk `ch`.
+fn chunk_tally(out: &Path, ch: &Range<u64>) -> Result<(u64, u64), RunError> {
+    let path = tables::chunk_path(out, ch);
+    let read_err = |e: String| RunError::Io {
+        path: path.display().to_string(),
+        source: std::io::Error::other(e),
+    };
+    let df = read_frame(&path).map_err(|e| read_err(e.to_string()))?;
+    let passed = tables::bool_column(&df, "passed").map_err(|e| read_err(e.to_string()))?;
+    Ok((
+        passed.iter().filter(|p| **p).count() as u64,
+        passed.len() as u64,
+    ))
+}
+
+/// Runs the chunks of `mine` (the whole campaign, in run order) under Wald's
+/// sequential test `sprt` and returns how many leading chunks the test kept and how
+/// many runs this call executed (a wave's runs past the decision included).
+///
+/// The test is decided at each chunk boundary on the runs before it, in run-index
+/// order, so its stopping point depends only on the outcomes and never on the threads:
+/// the chunks run in waves of at least one chunk (enough to keep every worker busy),
+/// after each wave the finished chunks are scanned from the first, and once the test
+/// decides (accept, reject, or undecided at `max_runs`) the chunks after the decision
+/// that a wave ran anyway are removed from the directory. A resumed campaign scans the
+/// chunks it finds the same way, so it stops where an uninterrupted one does.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn execute_sequential(
+    plan: &Plan,
+    mine: &[Range<u64>],
+    out: &Path,
+    mut done: Done,
+    pool: &rayon::ThreadPool,
+    threads: usize,
+    pb: Option<&indicatif::ProgressBar>,
+    interrupt: Option<&AtomicUsize>,
+    sprt: &crate::stats::sprt::Sprt,
+) -> Result<(usize, u64), RunError> {
+    use crate::stats::sprt::Decision;
+    let chunk = plan.campaign.chunk_size.max(1);
+    let wave = ((threads * LANES) as u64).div_ceil(chunk).max(1) as usize;
+    let mut tally: Vec<Option<(u64, u64)>> = vec![None; mine.len()];
+    let mut executed = 0;
+    loop {
+        let (mut passes, mut failures) = (0, 0);
+        let mut missing = None;
+        let mut decided = None;
+        for (k, ch) in mine.iter().enumerate() {
+            if done.get(&ch.start) != Some(&ch.end) {
+                missing = Some(k);
+                break;
+            }
+            let (p, n) = match tally[k] {
+                Some(t) => t,
+                None => *tally[k].insert(chunk_tally(out, ch)?),
+            };
+            passes += p;
+            failures += n - p;
+            if sprt.decide(passes, failures) != Decision::Continue {
+                decided = Some(k);
+                break;
+            }
+        }
+        let next = if decided.is_some() { None } else { missing };
+        let Some(first_missing) = next else {
+            let kept = decided.map_or(mine.len(), |k| k + 1);
+            let later: Vec<&Range<u64>> = mine[kept..]
+                .iter()
+                .filter(|ch| done.get(&ch.start) == Some(&ch.end))
+                .collect();
+            if !later.is_empty() {
+                // Unlist first: a process killed in between leaves only unlisted files,
+                // which a resumed campaign writes over.
+                for ch in &later {
+                    done.remove(&ch.start);
+                }
+                write_finished(out, &done)?;
+                for ch in later {
+                    let p = tables::chunk_path(out, ch);
+                    std::fs::remove_file(&p).map_err(super::error::write_err(&p))?;
+                }
+            }
+            return Ok((kept, executed));
+        };
+        let batch: Vec<Range<u64>> = mine[first_missing..]
+            .iter()
+            .filter(|ch| done.get(&ch.start) != Some(&ch.end))
+            .take(wave)
+            .cloned()
+            .collect();
+        executed += batch.iter().map(|ch| ch.end - ch.start).sum::<u64>();
+        done = execute_chunks(plan, &batch, out, done, pool, threads, pb, interrupt)?;
+    }
 }

@@ -1,6 +1,6 @@
 //! `adcs-mc run`: a campaign from its checks to its finished directory.
 
-use super::chunks::{Done, check_chunk, execute_chunks, read_finished};
+use super::chunks::{Done, check_chunk, execute_chunks, execute_sequential, read_finished};
 use super::error::{RunError, write_err};
 use super::finalize::{Finished, finalize};
 use super::manifest::{Manifest, ShardId, identity_differences, machine};
@@ -65,6 +65,16 @@ pub fn run_campaign(
             .map(|n| n.get())
             .unwrap_or(1),
     };
+    let sprt = c
+        .requirement
+        .as_ref()
+        .and_then(|r| r.sequential)
+        .map(crate::stats::sprt::Sprt::from);
+    if sprt.is_some() && opts.shard.is_some_and(|s| s.count > 1) {
+        return Err(RunError::Input(
+            "--shard: a campaign whose requirement is \"sequential\" decides on its runs in order and cannot be split into shards; run it whole".into(),
+        ));
+    }
     // Any N is valid, more shards than runs included (issue 7): such a shard finishes
     // with an empty table.
     let mut previous_wall = 0.0;
@@ -230,20 +240,38 @@ pub fn run_campaign(
                 path: "(worker threads)".into(),
                 source: std::io::Error::other(e.to_string()),
             })?;
-        let result = execute_chunks(
-            &plan,
-            &pending,
-            out,
-            done,
-            &pool,
-            threads,
-            pb.as_ref(),
-            opts.interrupt.as_deref(),
-        );
+        // The chunks the tables are made of: all of them, or those the sequential test
+        // kept.
+        let result = match &sprt {
+            None => execute_chunks(
+                &plan,
+                &pending,
+                out,
+                done,
+                &pool,
+                threads,
+                pb.as_ref(),
+                opts.interrupt.as_deref(),
+            )
+            .map(|_| (mine.len(), to_run)),
+            Some(t) => execute_sequential(
+                &plan,
+                &mine,
+                out,
+                done,
+                &pool,
+                threads,
+                pb.as_ref(),
+                opts.interrupt.as_deref(),
+                t,
+            ),
+        };
         if let Some(pb) = &pb {
             pb.finish_and_clear();
         }
-        result?;
+        let (kept, to_run) = result?;
+        let kept = &mine[..kept];
+        let kept_runs: u64 = kept.iter().map(|ch| ch.end - ch.start).sum();
         let wall = started.elapsed().as_secs_f64();
         manifest.threads = Some(threads as u64);
         manifest.runs_executed = Some(to_run);
@@ -254,7 +282,7 @@ pub fn run_campaign(
             0.0
         });
         manifest.total_wall_time_s = previous_wall + wall;
-        manifest.resumed = Some(resuming && to_run < total_mine);
+        manifest.resumed = Some(resuming && pending.len() < mine.len());
         let partial = opts
             .shard
             .filter(|s| s.count > 1)
@@ -265,14 +293,14 @@ pub fn run_campaign(
             tool_version: format!("{TOOL_VERSION} (build {TOOL_BUILD})"),
             threads,
             wall_time_s: previous_wall + wall,
-            runs: total_mine,
+            runs: kept_runs,
             partial: partial.clone(),
             machine: machine().cpu,
         };
         let mut f = finalize(
             &plan.campaign,
             out,
-            &mine,
+            kept,
             manifest,
             &facts,
             partial.is_none(),
