@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The binary under test: this build's, or the one `ADCS_MC_GOLDEN_BIN` names (`.ci/run`
-/// points it at the release build, which runs the 1 232 runs about ten times faster and is
+/// points it at the release build, which runs the 1 224 runs about ten times faster and is
 /// the build users run; both must give the same values bit for bit).
 fn bin() -> Command {
     match std::env::var_os("ADCS_MC_GOLDEN_BIN") {
