@@ -109,7 +109,10 @@ fn check_stopping_point(file: &Path, out: &Path, want: Decision) -> u64 {
     let (t, chunk) = sprt_of(file);
     let passed = outcomes(out);
     let n = passed.len() as u64;
-    assert!(n > 0 && (n % chunk == 0 || n == t.max_runs), "{n} runs");
+    assert!(
+        n > 0 && (n.is_multiple_of(chunk) || n == t.max_runs),
+        "{n} runs"
+    );
     let decide = |k: u64| {
         let s = passed[..k as usize].iter().filter(|p| **p).count() as u64;
         t.decide(s, k - s)
