@@ -4,7 +4,8 @@
 //! What is compared, per shipped campaign (`campaigns/*.json`, run with `--threads 2`):
 //! every column of `runs.parquet` and `summary.parquet` (its name, its place and a SHA-256
 //! of its values: f64 by their bits, other types by polars' value text), `robustness.md`
-//! (its one line of wall time, thread count and machine masked) and the SVG figures of
+//! (its one line of wall time, thread count and machine masked), `fit.json` (its bytes,
+//! when the campaign fits a curve) and the SVG figures of
 //! `adcs-mc report`; for the built-in reference `sim`: every field of the outcome JSON but its wall time,
 //! every history column and the SVG figures of `adcs-mc plot`.
 //!
@@ -215,6 +216,7 @@ fn campaign(name: &str) {
         "runs.parquet": table_digests(&out.join("runs.parquet")),
         "summary.parquet": table_digests(&out.join("summary.parquet")),
         "robustness.md": robustness_digest(&out.join("robustness.md")),
+        "fit.json": std::fs::read(out.join("fit.json")).map_or(Value::Null, |b| hex(&b).into()),
         "report figures": svg_digests(&out.join("report")),
     });
     check(name, got);
