@@ -29,23 +29,7 @@ use crate::stats::binomial;
 use crate::stats::sprt::{Decision, Sprt};
 use polars::prelude::*;
 
-/// The 97.5 % quantile of the standard normal (two-sided 95 %).
-pub const Z95: f64 = 1.959963984540054;
-
-/// The Wilson score interval for `x` successes in `n` trials at normal quantile `z`
-/// (NaN, NaN for n = 0).
-pub fn wilson_interval(x: u64, n: u64, z: f64) -> (f64, f64) {
-    if n == 0 {
-        return (f64::NAN, f64::NAN);
-    }
-    let n_f = n as f64;
-    let p = x as f64 / n_f;
-    let z2 = z * z;
-    let denom = 1.0 + z2 / n_f;
-    let centre = (p + z2 / (2.0 * n_f)) / denom;
-    let half = z / denom * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt();
-    ((centre - half).max(0.0), (centre + half).min(1.0))
-}
+pub use crate::stats::binomial::{Z95, wilson_interval_z as wilson_interval};
 
 /// Type-7 quantile of sorted values (NaN when empty; +inf values propagate).
 pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {

@@ -87,10 +87,14 @@ pub fn exact_upper_bound(k: u64, n: u64, confidence: f64) -> f64 {
     exact_high(k, n, 1.0 - confidence)
 }
 
-/// The Wilson score interval for a given z, in the operation order of the campaign
-/// engine's `campaign::summary::wilson_interval`, so that both give the same bits.
+/// The 97.5 % quantile of the standard normal (two-sided 95 %) as the campaign engine
+/// has always written it: the summary's `pass_rate_ci95_*` columns use this z.
+pub const Z95: f64 = 1.959963984540054;
+
+/// The Wilson score interval for a given z (the campaign engine's 95 % interval is
+/// `wilson_interval_z(k, n, Z95)`; NaN, NaN for n = 0).
 ///
-/// z is taken as given: the engine's Z95 = 1.959963984540054 is Φ⁻¹(0.975) printed to
+/// z is taken as given: Z95 = 1.959963984540054 is Φ⁻¹(0.975) printed to
 /// 16 digits, one ulp above what `normal::quantile` returns for the double 0.975 (and
 /// one below the true quantile of the decimal 0.975), so results pinned with Z95 are
 /// reproduced by `wilson_interval_z(k, n, Z95)`, not by `wilson_interval(k, n, 0.95)`,
@@ -437,19 +441,17 @@ mod tests {
     }
 
     #[test]
-    fn wilson_reproduces_the_campaign_engine_bit_for_bit() {
-        use crate::campaign::summary::{Z95, wilson_interval as engine};
+    fn wilson_at_z95_is_the_engines_published_interval() {
+        // The README's and robustness.md's 95/100 row, 88.8-97.8 %: the closed form
+        // evaluated by hand (Python floats) gives 0.8882495307680808, 0.9784563208456319;
+        // a different operation order may move the last digits, so 1e-14.
+        let (a, b) = wilson_interval_z(95, 100, Z95);
+        assert!((a - 0.8882495307680808).abs() < 1e-14 && (b - 0.9784563208456319).abs() < 1e-14);
         for n in [1u64, 2, 7, 30, 100, 299, 1000, 12_345, 100_000] {
             for k in [0, 1, n / 3, n / 2, n - 1, n] {
-                let (a, b) = engine(k, n, Z95);
-                let (c, d) = wilson_interval_z(k, n, Z95);
-                assert_eq!(
-                    (a.to_bits(), b.to_bits()),
-                    (c.to_bits(), d.to_bits()),
-                    "k={k} n={n}"
-                );
-                // The confidence form uses z one ulp below Z95 (see wilson_interval_z):
-                // the same to a few ulps of the bound.
+                let (a, b) = wilson_interval_z(k, n, Z95);
+                // The confidence form uses z one ulp below Z95: the same to a few ulps
+                // of the bound.
                 let (e, f) = wilson_interval(k, n, 0.95);
                 assert!(
                     (e - a).abs() <= 4e-16 && (f - b).abs() <= 4e-16,

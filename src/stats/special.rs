@@ -4,7 +4,7 @@
 /// Wilson score interval at 95 % (the campaign engine's, without continuity
 /// correction).
 pub fn wilson95(x: u64, n: u64) -> (f64, f64) {
-    crate::campaign::summary::wilson_interval(x, n, crate::campaign::summary::Z95)
+    crate::stats::binomial::wilson_interval_z(x, n, crate::stats::binomial::Z95)
 }
 
 /// ln Γ(x) for x > 0 (Lanczos, g = 7, n = 9; relative error below 1e-13).

@@ -562,14 +562,9 @@ impl Statistic {
             Statistic::WilsonLowerBound => {
                 Some(binomial::wilson_lower_bound(passes, runs, confidence))
             }
-            Statistic::WilsonLower95 => Some(
-                crate::campaign::summary::wilson_interval(
-                    passes,
-                    runs,
-                    crate::campaign::summary::Z95,
-                )
-                .0,
-            ),
+            Statistic::WilsonLower95 => {
+                Some(binomial::wilson_interval_z(passes, runs, binomial::Z95).0)
+            }
             Statistic::Sequential => None,
         }
     }
