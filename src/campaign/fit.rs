@@ -158,9 +158,48 @@ fn num(x: f64) -> Value {
     if x.is_finite() { json!(x) } else { Value::Null }
 }
 
-/// One model as fit.json writes it.
-fn model_json(m: &ModelReport) -> Value {
+/// Points of the drawn curve in fit.json.
+pub const CURVE_POINTS: usize = 101;
+
+/// The rates at which fit.json gives the curve: [`CURVE_POINTS`] evenly spaced over the
+/// observed range of the fit's data (positive rates only on a log scale).
+pub fn curve_xs(f: &glm::Fit) -> Vec<f64> {
+    let ok = |x: f64| x.is_finite() && (f.scale == glm::Scale::Linear || x > 0.0);
+    let (lo, hi) = f
+        .data
+        .iter()
+        .map(|o| o.x)
+        .filter(|x| ok(*x))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    if lo > hi {
+        return Vec::new();
+    }
+    if lo == hi {
+        return vec![lo];
+    }
+    let n = CURVE_POINTS - 1;
+    (0..=n)
+        .map(|i| {
+            if i == n {
+                hi
+            } else {
+                lo + (hi - lo) * i as f64 / n as f64
+            }
+        })
+        .collect()
+}
+
+/// One model as fit.json writes it; `curve` is its P(pass | x) with the pointwise
+/// two-sided band at `confidence`.
+fn model_json(m: &ModelReport, confidence: f64) -> Value {
     let f = &m.fit;
+    let curve: Vec<Value> = f
+        .curve(&curve_xs(f), confidence)
+        .iter()
+        .map(|c| json!({"x": c.x, "p": num(c.p), "lower": num(c.lower), "upper": num(c.upper)}))
+        .collect();
     json!({
         "model": m.name,
         "link": f.link.name(),
@@ -198,6 +237,7 @@ fn model_json(m: &ModelReport) -> Value {
             "expected_failures": num(m.knee.expected_failures),
             "probability": num(m.knee.probability),
         },
+        "curve": curve,
     })
 }
 
@@ -230,7 +270,7 @@ impl CampaignFit {
                 o.insert("field".into(), json!(self.spec.field));
                 match &g.analysis {
                     Ok(a) => {
-                        if let Value::Object(m) = model_json(&a.primary) {
+                        if let Value::Object(m) = model_json(&a.primary, self.confidence) {
                             o.extend(m);
                         }
                         o.insert(
@@ -238,7 +278,7 @@ impl CampaignFit {
                             match &a.remedy {
                                 None => Value::Null,
                                 Some(r) => {
-                                    let mut m = model_json(&r.report);
+                                    let mut m = model_json(&r.report, self.confidence);
                                     m["resolved"] = json!(r.resolved);
                                     m["candidates"] =
                                         serde_json::to_value(&r.candidates).unwrap_or(Value::Null);
