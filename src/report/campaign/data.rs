@@ -1,5 +1,5 @@
 //! Loading a campaign output directory for the report: the manifest, the campaign and
-//! base scenario files, `runs.parquet`, `summary.parquet` and `robustness.md`, and the
+//! base scenario files, `runs.parquet`, `summary.parquet`, `robustness.md` and `fit.json`, and the
 //! column readers the figures use.
 
 use crate::campaign::runner::Manifest;
@@ -32,6 +32,8 @@ pub struct CampaignData {
     pub runs: DataFrame,
     pub summary: DataFrame,
     pub robustness_md: Option<String>,
+    /// `fit.json` (the fitted pass-probability curves), when the campaign wrote one.
+    pub fit: Option<Value>,
 }
 
 pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PlotError + '_ {
@@ -85,6 +87,19 @@ impl CampaignData {
         // named by its first table.
         let manifest = Manifest::read(dir).map_err(|e| PlotError::Input(e.to_string()))?;
         let robustness_md = std::fs::read_to_string(dir.join("robustness.md")).ok();
+        let fp = dir.join("fit.json");
+        let fit = if fp.is_file() {
+            let v = read_json(&fp)?;
+            if !v["fits"].is_array() {
+                return Err(PlotError::Input(format!(
+                    "{}: not the fit.json of `adcs-mc run` (no list \"fits\")",
+                    fp.display()
+                )));
+            }
+            Some(v)
+        } else {
+            None
+        };
         for c in ["passed", "final_rate_deg_s"] {
             if runs.column(c).is_err() {
                 return Err(PlotError::MissingColumn {
@@ -114,6 +129,7 @@ impl CampaignData {
             runs,
             summary,
             robustness_md,
+            fit,
         })
     }
 

@@ -4,6 +4,7 @@
 use super::ReportOptions;
 use super::SENSITIVITY_ROW_PX;
 use super::data::{CampaignData, bools, f64s, strings};
+use super::fitted::{FitData, FitGroup, draw_fit, equal_count_bins, fit_notes, in_group};
 use super::labels::{num, p_text, pct, pretty};
 use super::sensitivity::{Sensitivity, bins, sensitivity};
 use crate::campaign::runner::Manifest;
@@ -104,11 +105,15 @@ pub fn campaign_figures(
 ) -> Result<(Vec<Figure>, Vec<Sensitivity>), PlotError> {
     let cx = FigureContext::new(d, opts);
     let (xr, x_label) = run_positions(&cx);
-    let mut figs = vec![
-        pass_rate(&cx),
-        final_rate(&cx, &xr, &x_label),
-        detumble_time(&cx),
-    ];
+    let mut figs = vec![pass_rate(&cx)];
+    // A fitted field that is a dispersion (no grid axis of it) gets its own figure.
+    if let Some(fd) = d.fit.as_ref().and_then(FitData::from_json)
+        && !d.grid_columns().contains(&fd.column)
+        && d.runs.column(&fd.column).is_ok()
+    {
+        figs.push(pass_probability(&cx, &fd));
+    }
+    figs.extend([final_rate(&cx, &xr, &x_label), detumble_time(&cx)]);
     let (f, ranking) = sensitivity_figure(&cx);
     figs.push(f);
     if d.tracks() {
@@ -116,6 +121,45 @@ pub fn campaign_figures(
         figs.push(wheel_momentum(&cx, &xr, &x_label));
     }
     Ok((figs, ranking))
+}
+
+/// The colour of group `gi` of `n`.
+fn group_color(gi: usize, n: usize) -> plotters::style::RGBColor {
+    if n <= 1 {
+        palette::BLUE
+    } else {
+        [
+            palette::BLUE,
+            palette::ORANGE,
+            palette::GREEN,
+            palette::PURPLE,
+            palette::BROWN,
+        ][gi % 5]
+    }
+}
+
+/// The legend suffix of the group of row `row`: the other grid columns' values,
+/// " (v1, v2)" (empty without other columns).
+fn group_suffix(df: &polars::prelude::DataFrame, others: &[String], row: usize) -> String {
+    if others.is_empty() {
+        return String::new();
+    }
+    let v: Vec<String> = others.iter().map(|c| strings(df, c)[row].clone()).collect();
+    format!(" ({})", v.join(", "))
+}
+
+/// The note naming the columns of the legend's group suffixes.
+fn group_note(others: &[String]) -> Option<String> {
+    (!others.is_empty()).then(|| {
+        format!(
+            "in parentheses: {}",
+            others
+                .iter()
+                .map(|c| pretty(c))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    })
 }
 
 /// Pass rate with its interval and the requirement.
@@ -165,26 +209,33 @@ fn pass_rate(cx: &FigureContext) -> Figure {
             groups.push(k.clone());
         }
     }
+    // The fitted curves along this panel's x (fit.json, when its field is the x column).
+    let fit = d
+        .fit
+        .as_ref()
+        .and_then(FitData::from_json)
+        .filter(|fd| cx.xcol.as_deref() == Some(fd.column.as_str()));
+    let mut xs: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    if let (Some(a), Some(b)) = (xs.first(), xs.last()) {
+        let gap = xs
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        let pad = if gap.is_finite() { 0.3 * gap } else { 1.0 };
+        p.x_range = Some((a - pad, b + pad));
+    }
+    let mut fitted: Vec<(&FitGroup, String)> = Vec::new();
     for (gi, g) in groups.iter().enumerate() {
         let mut ix: Vec<usize> = (0..s.height()).filter(|i| keys[*i] == *g).collect();
         ix.sort_by(|a, b| x[*a].total_cmp(&x[*b]));
         let pick = |v: &[f64]| ix.iter().map(|i| v[*i]).collect::<Vec<f64>>();
-        let color = if groups.len() == 1 {
-            palette::BLUE
-        } else {
-            [
-                palette::BLUE,
-                palette::ORANGE,
-                palette::GREEN,
-                palette::PURPLE,
-                palette::BROWN,
-            ][gi % 5]
-        };
-        let suffix = if g.is_empty() {
-            String::new()
-        } else {
-            format!(" ({g})")
-        };
+        let color = group_color(gi, groups.len());
+        let suffix = ix
+            .first()
+            .map(|r| group_suffix(s, &others, *r))
+            .unwrap_or_default();
         p.series.push(Series {
             name: format!("95 % interval (Wilson){suffix}"),
             color,
@@ -205,6 +256,20 @@ fn pass_rate(cx: &FigureContext) -> Figure {
         p.series.push(
             Series::line("", color, 2, pick(&x), pct(&pick(&rate))).with_mark(Mark::Points(5)),
         );
+        if let (Some(fd), Some(r)) = (&fit, ix.first())
+            && let Some(fg) = fd.group_of(s, *r)
+        {
+            let band = if groups.len() == 1 {
+                format!("fit's {} band", crate::stats::percent(fd.confidence))
+            } else {
+                String::new()
+            };
+            draw_fit(&mut p, fg, color, &suffix, &band);
+            fitted.push((fg, suffix.clone()));
+        }
+    }
+    if !fitted.is_empty() {
+        f.legend = Legend::Right(340);
     }
     match requirement(&d.manifest) {
         Some(r) => {
@@ -260,20 +325,122 @@ fn pass_rate(cx: &FigureContext) -> Figure {
     } else {
         format!("{} grid points", s.height())
     });
-    let mut xs: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
-    if let (Some(a), Some(b)) = (xs.first(), xs.last()) {
-        let gap = xs
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .fold(f64::INFINITY, f64::min);
-        let pad = if gap.is_finite() { 0.3 * gap } else { 1.0 };
-        p.x_range = Some((a - pad, b + pad));
+    if let Some(fd) = &fit {
+        p.notes.extend(fit_notes(&fitted, fd.confidence));
     }
+    p.notes.extend(group_note(&others));
     if cx.xcol.is_none() {
         p.x_ticks = Some(vec![(0.0, "all runs".into())]);
         p.x_range = Some((-1.0, s.height().max(1) as f64));
+    }
+    f.panels.push(p);
+    f
+}
+
+/// Bins per group on the pass-probability figure (fewer when a group has under four
+/// runs a bin).
+const PROBABILITY_BINS: usize = 10;
+
+/// (A campaign that disperses the fitted field) the runs' pass rate in equal-count bins
+/// of the field, with exact intervals, and the fitted curve with its band and x_p.
+fn pass_probability(cx: &FigureContext, fd: &FitData) -> Figure {
+    let d = cx.d;
+    let conf = crate::stats::percent(fd.confidence);
+    let mut f = cx.figure(
+        "pass_probability",
+        "Pass probability against the dispersed rate: fitted curve and binned runs",
+    );
+    let x = f64s(&d.runs, &fd.column);
+    let status = strings(&d.runs, "status");
+    // The runs the fit uses: those that ran (an error says nothing about the design).
+    let ran: Vec<usize> = (0..cx.runs_n)
+        .filter(|i| status[*i] != "error" && x[*i].is_finite())
+        .collect();
+    let (lo, hi) = ran
+        .iter()
+        .map(|i| x[*i])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let mut p = Panel {
+        x_label: Some(pretty(&fd.column)),
+        y_label: "Pass rate (%)".into(),
+        y_range: Some((-2.0, 102.0)),
+        ..Panel::default()
+    };
+    if lo < hi {
+        let pad = 0.03 * (hi - lo);
+        p.x_range = Some((lo - pad, hi + pad));
+    }
+    let others: Vec<String> = d.grid_columns();
+    // The fit's groups, or all runs in one when the fit has none.
+    let groups: Vec<(Option<&FitGroup>, Vec<usize>)> = if fd.groups.is_empty() {
+        vec![(None, ran.clone())]
+    } else {
+        fd.groups
+            .iter()
+            .map(|g| {
+                let m = in_group(&g.group, &d.runs, &ran);
+                let rows = ran.iter().zip(m).filter(|(_, k)| *k).map(|(i, _)| *i);
+                (Some(g), rows.collect())
+            })
+            .collect()
+    };
+    let mut fitted: Vec<(&FitGroup, String)> = Vec::new();
+    let mut counts = Vec::new();
+    for (gi, (g, rows)) in groups.iter().enumerate() {
+        let color = group_color(gi, groups.len());
+        let suffix = rows
+            .first()
+            .map(|r| group_suffix(&d.runs, &others, *r))
+            .unwrap_or_default();
+        let runs: Vec<(f64, bool)> = rows.iter().map(|i| (x[*i], cx.passed[*i])).collect();
+        let k = PROBABILITY_BINS.min((runs.len() / 4).max(1));
+        let bins = equal_count_bins(&runs, k);
+        counts.push((runs.len(), bins.len()));
+        let (bx, (rate, (blo, bhi))): (Vec<f64>, (Vec<f64>, (Vec<f64>, Vec<f64>))) = bins
+            .iter()
+            .map(|(mx, n, k)| {
+                let (l, h) = crate::stats::binomial::clopper_pearson(*k, *n, fd.confidence);
+                (*mx, (*k as f64 / *n as f64, (l, h)))
+            })
+            .unzip();
+        p.series.push(Series {
+            name: format!("binned runs, exact {conf} interval{suffix}"),
+            color,
+            alpha: 0.8,
+            mark: Mark::ErrorBars {
+                lower: pct(&blo),
+                upper: pct(&bhi),
+            },
+            x: bx.clone(),
+            y: pct(&rate),
+        });
+        p.series
+            .push(Series::line("", color, 1, bx, pct(&rate)).with_mark(Mark::Points(5)));
+        if let Some(g) = g {
+            let band = if groups.len() == 1 {
+                format!("fit's {conf} band")
+            } else {
+                String::new()
+            };
+            draw_fit(&mut p, g, color, &suffix, &band);
+            fitted.push((g, suffix));
+        }
+    }
+    f.legend = Legend::Right(340);
+    let (n, b): (usize, usize) = counts.iter().fold((0, 0), |a, c| (a.0 + c.0, a.1 + c.1));
+    p.notes.push(format!(
+        "{n} runs in {b} bins of about {} runs each (runs at one value kept together); dots at each bin's mean",
+        if b > 0 { n / b } else { 0 }
+    ));
+    p.notes.extend(fit_notes(&fitted, fd.confidence));
+    p.notes.extend(group_note(&others));
+    if let Some(r) = requirement(&d.manifest) {
+        p.lines.push(RefLine::limit(
+            100.0 * r.min_pass_rate,
+            format!("requirement ≥ {} %", num(100.0 * r.min_pass_rate)),
+        ));
     }
     f.panels.push(p);
     f

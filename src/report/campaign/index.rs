@@ -99,7 +99,7 @@ pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity
     let _ = writeln!(s, "## Figures\n");
     for f in figs {
         let _ = writeln!(s, "### {}\n", f.title);
-        let _ = writeln!(s, "{}\n", caption(&f.name));
+        let _ = writeln!(s, "{}\n", caption(f));
         let _ = writeln!(s, "![{}]({}.png)\n", f.title, f.name);
     }
     let _ = writeln!(s, "## Sensitivity ranking\n");
@@ -137,10 +137,29 @@ pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity
     s
 }
 
-fn caption(stem: &str) -> &'static str {
+/// The figure's caption; the pass-rate one says how to read the fitted curve when the
+/// figure draws one.
+fn caption(f: &Figure) -> String {
+    let fitted = f
+        .panels
+        .iter()
+        .any(|p| p.series.iter().any(|s| s.name.starts_with("fit: ")));
+    let mut c = base_caption(&f.name).to_string();
+    if fitted && f.name == "pass_rate" {
+        c.push_str(FIT_CAPTION);
+    }
+    c
+}
+
+const FIT_CAPTION: &str = " The dark line is the pass probability fitted to every run (fit.json: the model the fit recommends, with the requested model dashed when a knee contradicted it) with its pointwise band (light); each ring marks a critical rate x_p, where the fitted P(pass) = p, with a segment back to its one-sided lower bound.";
+
+fn base_caption(stem: &str) -> &'static str {
     match stem {
         "pass_rate" => {
             "Observed pass rate per grid point (line and dots) with its 95 % Wilson interval (band) and the requirement (dashed red); the shaded region is outside the requirement's scope."
+        }
+        "pass_probability" => {
+            "The fitted field is dispersed, not a grid axis: the runs' pass rate in about ten bins of equal run counts (runs at one value kept together; dots at each bin's mean, with the exact Clopper-Pearson interval at the campaign's confidence) and the pass probability fitted to every run (dark line, fit.json's recommended model) with its pointwise band (light); each ring on the curve marks a critical rate x_p, where the fitted P(pass) = p, with a segment back to its one-sided lower bound."
         }
         "final_rate" => {
             "Every run's final |ω| against its initial rate (runs at one grid value are spread sideways to be seen); green passed, red failed; the dashed line is the success criterion."

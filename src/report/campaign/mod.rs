@@ -26,6 +26,7 @@
 
 mod data;
 mod figures;
+mod fitted;
 mod html;
 mod index;
 mod labels;

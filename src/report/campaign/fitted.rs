@@ -1,0 +1,376 @@
+//! The fitted pass-probability curves of `fit.json` as the figures draw them: the
+//! recommended model's curve with its pointwise band, its critical values x_p with their
+//! one-sided lower bounds, the requested model when a knee contradicted it, and the
+//! equal-count bins of the runs of a campaign that disperses the fitted field.
+
+use super::data::{f64s, strings};
+use crate::report::style::{Mark, Panel, Series, lighten};
+use plotters::style::RGBColor;
+use polars::prelude::DataFrame;
+use serde_json::Value;
+
+/// A critical value x_p of a model.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Critical {
+    pub p: f64,
+    pub x: f64,
+    /// One-sided lower bound at the campaign's confidence (None: unbounded).
+    pub lower: Option<f64>,
+    pub extrapolated: bool,
+}
+
+/// One fitted model: its name, curve (x, p, lower, upper) and critical values.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Model {
+    pub name: String,
+    pub curve: Vec<[f64; 4]>,
+    pub critical: Vec<Critical>,
+}
+
+/// One group's fit.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct FitGroup {
+    /// (column, value) of the other grid axes.
+    pub group: Vec<(String, Value)>,
+    /// The model the report leads with (None: no curve).
+    pub recommended: Option<Model>,
+    /// The requested model when a knee contradicted it and the remedy is recommended.
+    pub contradicted: Option<Model>,
+    /// Why there is no curve.
+    pub error: Option<String>,
+}
+
+/// What the figures use of fit.json.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct FitData {
+    /// The fitted field's column in runs.parquet.
+    pub column: String,
+    pub confidence: f64,
+    pub groups: Vec<FitGroup>,
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+impl Model {
+    /// A model object of fit.json (None without a curve).
+    fn from_json(v: &Value) -> Option<Model> {
+        let curve: Vec<[f64; 4]> = v["curve"]
+            .as_array()?
+            .iter()
+            .map(|c| [f(&c["x"]), f(&c["p"]), f(&c["lower"]), f(&c["upper"])])
+            .collect();
+        if curve.is_empty() {
+            return None;
+        }
+        let name = match v["model"].as_str() {
+            Some(n) => n.to_string(),
+            None => {
+                let link = v["link"].as_str().unwrap_or("?");
+                match v["scale"].as_str() {
+                    Some("log") => format!("{link} in ln x"),
+                    _ => format!("{link} in x"),
+                }
+            }
+        };
+        let critical = v["critical"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|c| Critical {
+                        p: f(&c["p"]),
+                        x: f(&c["estimate"]),
+                        lower: c["lower_bound"].as_f64(),
+                        extrapolated: c["extrapolated"].as_bool().unwrap_or(false),
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        Some(Model {
+            name,
+            curve,
+            critical,
+        })
+    }
+}
+
+impl FitData {
+    /// From fit.json (its `fits` list checked when loaded).
+    pub fn from_json(v: &Value) -> Option<FitData> {
+        let column = v["column"].as_str()?.to_string();
+        let groups = v["fits"]
+            .as_array()?
+            .iter()
+            .map(|g| {
+                let group = g["group"]
+                    .as_object()
+                    .map(|m| {
+                        m.iter()
+                            .map(|(k, v)| (k.replace('.', "_"), v.clone()))
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                let error = g["error"].as_str().map(str::to_string);
+                let primary = Model::from_json(g);
+                let remedy = Model::from_json(&g["remedy"]);
+                let rec = g["recommended"].as_str();
+                let (recommended, contradicted) = match remedy {
+                    Some(r) if rec == Some(r.name.as_str()) => (Some(r), primary),
+                    _ => (primary, None),
+                };
+                FitGroup {
+                    group,
+                    recommended: if error.is_some() { None } else { recommended },
+                    contradicted,
+                    error,
+                }
+            })
+            .collect();
+        Some(FitData {
+            column,
+            confidence: v["confidence"].as_f64().unwrap_or(0.95),
+            groups,
+        })
+    }
+
+    /// The group whose other grid values are those of row `row` of `df`.
+    pub fn group_of(&self, df: &DataFrame, row: usize) -> Option<&FitGroup> {
+        self.groups
+            .iter()
+            .find(|g| in_group(&g.group, df, &[row])[0])
+    }
+}
+
+/// Whether each row of `rows` of `df` has the group's values.
+pub(super) fn in_group(group: &[(String, Value)], df: &DataFrame, rows: &[usize]) -> Vec<bool> {
+    let mut ok = vec![true; rows.len()];
+    for (col, v) in group {
+        if df.column(col).is_err() {
+            return vec![false; rows.len()];
+        }
+        match v.as_f64() {
+            Some(want) => {
+                let have = f64s(df, col);
+                for (k, r) in rows.iter().enumerate() {
+                    ok[k] &= have[*r] == want;
+                }
+            }
+            None => {
+                let want = match v {
+                    Value::String(s) => s.clone(),
+                    v => v.to_string(),
+                };
+                let have = strings(df, col);
+                for (k, r) in rows.iter().enumerate() {
+                    ok[k] &= have[*r] == want;
+                }
+            }
+        }
+    }
+    ok
+}
+
+/// Three significant digits, trailing zeros dropped ("17.5", "0.512", "130").
+pub(super) fn sig3(x: f64) -> String {
+    if !x.is_finite() {
+        return "n/a".into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let d = (2 - x.abs().log10().floor() as i32).clamp(0, 8) as usize;
+    let s = format!("{x:.d$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// `c` blended towards black by `f`.
+pub(super) fn darken(c: RGBColor, f: f64) -> RGBColor {
+    let m = |v: u8| (f64::from(v) * (1.0 - f)).round() as u8;
+    RGBColor(m(c.0), m(c.1), m(c.2))
+}
+
+/// The label of one critical value: "x_0.99 = 17.5 (lower bound 16.2)".
+pub(super) fn critical_label(c: &Critical) -> String {
+    let lb = c.lower.map_or_else(|| "unbounded".to_string(), sig3);
+    let extra = if c.extrapolated { ", extrapolated" } else { "" };
+    format!("x_{} = {} (lower bound {lb}{extra})", c.p, sig3(c.x))
+}
+
+/// Draws a group's fit on a pass-rate panel (y in %): the requested model thin and
+/// dashed when a knee contradicted it, the recommended model's band and curve, and each
+/// x_p as a ring at (x_p, 100 p) with a segment back to its lower bound. Marks outside
+/// the panel's `x_range` are listed, not drawn; `band_name`: the band's legend text
+/// (empty: none).
+pub(super) fn draw_fit(
+    p: &mut Panel,
+    g: &FitGroup,
+    color: RGBColor,
+    suffix: &str,
+    band_name: &str,
+) {
+    let Some(m) = &g.recommended else { return };
+    let col = |i: usize, m: &Model| m.curve.iter().map(|c| c[i]).collect::<Vec<f64>>();
+    let pc = |v: Vec<f64>| v.into_iter().map(|x| 100.0 * x).collect::<Vec<f64>>();
+    if let Some(r) = &g.contradicted {
+        p.series.push(
+            Series::line(
+                format!("{} (requested; knee){suffix}", r.name),
+                lighten(color, 0.15),
+                1,
+                col(0, r),
+                pc(col(1, r)),
+            )
+            .with_mark(Mark::Dashed(1)),
+        );
+    }
+    p.series.push(Series {
+        name: band_name.to_string(),
+        color,
+        alpha: 0.10,
+        mark: Mark::Band {
+            lower: pc(col(2, m)),
+        },
+        x: col(0, m),
+        y: pc(col(3, m)),
+    });
+    let dark = darken(color, 0.5);
+    p.series.push(Series::line(
+        format!("fit: {}{suffix}", m.name),
+        dark,
+        3,
+        col(0, m),
+        pc(col(1, m)),
+    ));
+    let (x0, x1) = p.x_range.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+    for c in &m.critical {
+        let y = 100.0 * c.p;
+        let shown = c.x.is_finite() && c.x >= x0 && c.x <= x1;
+        let mut name = format!("{}{suffix}", critical_label(c));
+        if !shown {
+            name.push_str(" (off the axis)");
+        }
+        if shown && let Some(lb) = c.lower.filter(|v| v.is_finite()) {
+            let a = lb.max(x0);
+            p.series
+                .push(Series::line("", dark, 2, vec![a, c.x], vec![y, y]));
+            if lb >= x0 {
+                p.series.push(Series::line(
+                    "",
+                    dark,
+                    2,
+                    vec![lb, lb],
+                    vec![y - 2.5, y + 2.5],
+                ));
+            }
+        }
+        let (xs, ys) = if shown {
+            (vec![c.x], vec![y])
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        p.series.push(Series {
+            name,
+            color: dark,
+            alpha: 1.0,
+            mark: Mark::Rings(7),
+            x: xs,
+            y: ys,
+        });
+    }
+}
+
+/// The notes a panel with fits carries: how to read the marks, which model is drawn
+/// where a knee contradicted the requested one, and the groups without a curve.
+pub(super) fn fit_notes(groups: &[(&FitGroup, String)], confidence: f64) -> Vec<String> {
+    let conf = crate::stats::percent(confidence);
+    let mut notes = Vec::new();
+    if groups.iter().any(|(g, _)| g.recommended.is_some()) {
+        notes.push(format!(
+            "rings: x_p, where the fitted P(pass) = p; segment: back to its one-sided {conf} lower bound; light band: the fit's pointwise {conf} band"
+        ));
+    }
+    for (g, suffix) in groups {
+        if let (Some(r), Some(m)) = (&g.contradicted, &g.recommended) {
+            notes.push(format!(
+                "knee{suffix}: the requested {} (dashed) is contradicted where every run passed; drawn: {}",
+                r.name, m.name
+            ));
+        }
+        if let Some(e) = &g.error {
+            notes.push(format!("no curve{suffix}: {e}"));
+        }
+    }
+    notes
+}
+
+/// Equal-count bins of the runs by `x` (about `k`, runs at the same x kept in one bin):
+/// each bin's mean x, runs and passes, in order of x.
+pub(super) fn equal_count_bins(runs: &[(f64, bool)], k: usize) -> Vec<(f64, u64, u64)> {
+    let mut v: Vec<(f64, bool)> = runs.iter().copied().filter(|r| r.0.is_finite()).collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = v.len();
+    let k = k.clamp(1, n.max(1));
+    let mut out = Vec::new();
+    let mut i = 0;
+    for j in 1..=k {
+        // The bin ends at the j-th quantile, extended over runs at the same x.
+        let mut e = j * n / k;
+        if e <= i {
+            continue;
+        }
+        while e < n && v[e].0 == v[e - 1].0 {
+            e += 1;
+        }
+        let bin = &v[i..e];
+        let sum: f64 = bin.iter().map(|r| r.0).sum();
+        let passes = bin.iter().filter(|r| r.1).count() as u64;
+        out.push((sum / bin.len() as f64, bin.len() as u64, passes));
+        i = e;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bins_equal_counts_ties_together() {
+        let runs: Vec<(f64, bool)> = (0..100).map(|i| (i as f64, i % 3 != 0)).collect();
+        let b = equal_count_bins(&runs, 10);
+        assert_eq!(b.len(), 10);
+        assert!(b.iter().all(|x| x.1 == 10), "{b:?}");
+        assert_eq!(b[0].0, 4.5);
+        // Ties: 30 runs at x = 1 stay in one bin.
+        let mut runs: Vec<(f64, bool)> = (0..70).map(|i| (10.0 + i as f64, true)).collect();
+        runs.extend((0..30).map(|_| (1.0, false)));
+        let b = equal_count_bins(&runs, 10);
+        assert_eq!(b[0], (1.0, 30, 0));
+        assert_eq!(b.iter().map(|x| x.1).sum::<u64>(), 100);
+        assert!(b.len() >= 7 && b.len() <= 8, "{b:?}");
+        assert!(equal_count_bins(&[], 10).is_empty());
+        assert_eq!(equal_count_bins(&[(2.0, true)], 10), vec![(2.0, 1, 1)]);
+    }
+
+    #[test]
+    fn three_significant_digits() {
+        assert_eq!(sig3(17.480441), "17.5");
+        assert_eq!(sig3(9.0977), "9.1");
+        assert_eq!(sig3(0.51234), "0.512");
+        assert_eq!(sig3(130.4), "130");
+        assert_eq!(
+            critical_label(&Critical {
+                p: 0.99,
+                x: 17.48,
+                lower: Some(16.2007),
+                extrapolated: false
+            }),
+            "x_0.99 = 17.5 (lower bound 16.2)"
+        );
+    }
+}
