@@ -538,3 +538,167 @@ fn not_a_campaign_directory() {
         "gyro initial bias x (rad/s)"
     );
 }
+
+/// Runs a small campaign with the tool (runs shortened to 600 s, success |ω| < 10 deg/s
+/// after them, so that the low rates pass and the high ones fail) into `name/out`.
+fn run_campaign(name: &str, body: serde_json::Value) -> PathBuf {
+    let dir = tmp(name);
+    let mut c = json!({
+        "name": name, "seed": 3,
+        "base": { "set": { "simulation.duration_s": 600 } },
+        "criteria": { "final_rate_deg_s": 10 },
+    });
+    for (k, v) in body.as_object().unwrap() {
+        c[k] = v.clone();
+    }
+    let file = dir.join("campaign.json");
+    std::fs::write(&file, c.to_string()).unwrap();
+    let out = dir.join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_adcs-mc"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+/// The fit of fit.json's first group: (passes, runs, recommended model).
+fn fit_summary(dir: &Path) -> (u64, u64, String) {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("fit.json")).unwrap()).unwrap();
+    let f = &v["fits"][0];
+    assert!(f["error"].is_null(), "{f}");
+    let obs = f["observed"].as_array().unwrap();
+    let sum = |k: &str| obs.iter().map(|o| o[k].as_u64().unwrap()).sum::<u64>();
+    // Every model carries its curve over the observed range, inside its band.
+    let curve = f["curve"].as_array().unwrap();
+    assert!(curve.len() >= 90, "{}", curve.len());
+    let x0 = obs[0]["x"].as_f64().unwrap();
+    let x1 = obs[obs.len() - 1]["x"].as_f64().unwrap();
+    assert_eq!(curve[0]["x"].as_f64(), Some(x0));
+    assert_eq!(curve[curve.len() - 1]["x"].as_f64(), Some(x1));
+    for c in curve {
+        let (p, lo, hi) = (
+            c["p"].as_f64().unwrap(),
+            c["lower"].as_f64().unwrap(),
+            c["upper"].as_f64().unwrap(),
+        );
+        assert!(lo <= p && p <= hi && (0.0..=1.0).contains(&p), "{c}");
+    }
+    (
+        sum("passes"),
+        sum("runs"),
+        f["recommended"].as_str().unwrap().to_string(),
+    )
+}
+
+/// A grid campaign: the pass-rate figure draws the fitted curve, its band and the x_p
+/// marks with their lower bounds; without fit.json (an older directory) it reports as
+/// before, and a malformed fit.json is an input error naming the file.
+#[test]
+fn fitted_curve_on_the_pass_rate_figure() {
+    let dir = run_campaign(
+        "fit_grid",
+        json!({ "grid": [ { "field": "initial.rate_deg_s", "values": [11, 14, 17, 20] } ],
+                "runs_per_point": 10,
+                "dispersions": [ { "field": "initial.axis", "dist": "unit_vector" } ] }),
+    );
+    let (passes, runs, model) = fit_summary(&dir);
+    assert!(passes > 0 && passes < runs, "{passes} of {runs}");
+    let out = check_report(&dir, &DETUMBLE_FIGURES);
+    let svg = text(&out, "pass_rate");
+    has(
+        &svg,
+        &[
+            &format!("fit: {model}"),
+            "95 % band of the fit",
+            "x_0.5 = ",
+            "x_0.9 = ",
+            "x_0.99 = ",
+            "(lower bound ",
+            "rings: x_p, where the fitted P(pass) = p",
+            "95 % interval (Wilson)",
+        ],
+        "pass_rate",
+    );
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    has(&md, &["each ring marks a critical rate x_p"], "index.md");
+    assert!(!out.join("pass_probability.png").exists());
+
+    // Without fit.json: the figure as before.
+    let fit = std::fs::read_to_string(dir.join("fit.json")).unwrap();
+    std::fs::remove_file(dir.join("fit.json")).unwrap();
+    let out = check_report(&dir, &DETUMBLE_FIGURES);
+    let svg = text(&out, "pass_rate");
+    has(&svg, &["95 % interval (Wilson)", "pass rate"], "pass_rate");
+    assert!(
+        !svg.contains("x_0.9") && !svg.contains("fit: "),
+        "no fit drawn"
+    );
+
+    // A malformed fit.json.
+    for bad in [&fit[..fit.len() / 2], "{\"fits\": 3}"] {
+        std::fs::write(dir.join("fit.json"), bad).unwrap();
+        let e = write_report(&dir, None, &ReportOptions::default()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains(dir.join("fit.json").to_str().unwrap()),
+            "{e}"
+        );
+    }
+}
+
+/// A campaign that disperses the rate gets the pass-probability figure: the runs in
+/// equal-count bins with exact intervals, and the fitted curve with its x_p marks.
+#[test]
+fn dispersed_rate_pass_probability_figure() {
+    let dir = run_campaign(
+        "fit_dispersed",
+        json!({ "runs_per_point": 40,
+                "dispersions": [
+                    { "field": "initial.rate_deg_s", "dist": "uniform", "low": 5, "high": 45 },
+                    { "field": "initial.axis", "dist": "unit_vector" } ] }),
+    );
+    let (passes, runs, model) = fit_summary(&dir);
+    assert!(passes > 0 && passes < runs, "{passes} of {runs}");
+    let figs = [
+        "pass_rate",
+        "pass_probability",
+        "final_rate",
+        "detumble_time",
+        "sensitivity",
+    ];
+    let out = check_report(&dir, &figs);
+    has(
+        &text(&out, "pass_probability"),
+        &[
+            "Pass probability against the dispersed rate",
+            "Initial tumble rate (deg/s)",
+            "binned runs, exact 95 % interval",
+            &format!("fit: {model}"),
+            "x_0.9 = ",
+            "(lower bound ",
+            "40 runs in 10 bins of about 4 runs each",
+        ],
+        "pass_probability",
+    );
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    has(
+        &md,
+        &[
+            "![Pass probability against the dispersed rate",
+            "pass_probability.png",
+        ],
+        "index.md",
+    );
+}

@@ -260,7 +260,7 @@ fn pass_rate(cx: &FigureContext) -> Figure {
             && let Some(fg) = fd.group_of(s, *r)
         {
             let band = if groups.len() == 1 {
-                format!("fit's {} band", crate::stats::percent(fd.confidence))
+                format!("{} band of the fit", crate::stats::percent(fd.confidence))
             } else {
                 String::new()
             };
@@ -420,7 +420,7 @@ fn pass_probability(cx: &FigureContext, fd: &FitData) -> Figure {
             .push(Series::line("", color, 1, bx, pct(&rate)).with_mark(Mark::Points(5)));
         if let Some(g) = g {
             let band = if groups.len() == 1 {
-                format!("fit's {conf} band")
+                format!("{conf} band of the fit")
             } else {
                 String::new()
             };
@@ -432,7 +432,7 @@ fn pass_probability(cx: &FigureContext, fd: &FitData) -> Figure {
     let (n, b): (usize, usize) = counts.iter().fold((0, 0), |a, c| (a.0 + c.0, a.1 + c.1));
     p.notes.push(format!(
         "{n} runs in {b} bins of about {} runs each (runs at one value kept together); dots at each bin's mean",
-        if b > 0 { n / b } else { 0 }
+        if b > 0 { (n as f64 / b as f64).round() } else { 0.0 }
     ));
     p.notes.extend(fit_notes(&fitted, fd.confidence));
     p.notes.extend(group_note(&others));
