@@ -398,13 +398,14 @@ fn pass_probability(cx: &FigureContext, fd: &FitData) -> Figure {
         let k = PROBABILITY_BINS.min((runs.len() / 4).max(1));
         let bins = equal_count_bins(&runs, k);
         counts.push((runs.len(), bins.len()));
-        let (bx, (rate, (blo, bhi))): (Vec<f64>, (Vec<f64>, (Vec<f64>, Vec<f64>))) = bins
-            .iter()
-            .map(|(mx, n, k)| {
-                let (l, h) = crate::stats::binomial::clopper_pearson(*k, *n, fd.confidence);
-                (*mx, (*k as f64 / *n as f64, (l, h)))
-            })
-            .unzip();
+        let (mut bx, mut rate, mut blo, mut bhi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (mx, n, k) in &bins {
+            let (l, h) = crate::stats::binomial::clopper_pearson(*k, *n, fd.confidence);
+            bx.push(*mx);
+            rate.push(*k as f64 / *n as f64);
+            blo.push(l);
+            bhi.push(h);
+        }
         p.series.push(Series {
             name: format!("binned runs, exact {conf} interval{suffix}"),
             color,
