@@ -50,7 +50,8 @@ pub fn fit_campaign(
     let others: Vec<usize> = (0..c.grid.len())
         .filter(|k| Some(*k) != spec.axis)
         .collect();
-    let mut groups: BTreeMap<Vec<usize>, (Vec<(f64, bool)>, Vec<&PointSummary>)> = BTreeMap::new();
+    type Group<'a> = (Vec<(f64, bool)>, Vec<&'a PointSummary>);
+    let mut groups: BTreeMap<Vec<usize>, Group> = BTreeMap::new();
     for (g, a) in accs.iter().enumerate() {
         if a.runs == 0 {
             continue;

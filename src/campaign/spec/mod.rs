@@ -2028,14 +2028,14 @@ fn parse_requirement(
             Statistic::from_name(s).expect("schema::STATISTICS are Statistic names")
         });
     const SEQUENTIAL_KEYS: [&str; 5] = ["p0", "p1", "alpha", "beta", "max_runs"];
-    if statistic != Statistic::Sequential {
-        if let Some(k) = SEQUENTIAL_KEYS.iter().find(|k| m.contains_key(**k)) {
-            return Err(invalid(
-                &join(path, k),
-                &m[*k],
-                "no such key unless \"statistic\" is \"sequential\"",
-            ));
-        }
+    if statistic != Statistic::Sequential
+        && let Some(k) = SEQUENTIAL_KEYS.iter().find(|k| m.contains_key(**k))
+    {
+        return Err(invalid(
+            &join(path, k),
+            &m[*k],
+            "no such key unless \"statistic\" is \"sequential\"",
+        ));
     }
     let confidence = match (get_f64(m, path, "confidence")?, statistic) {
         (None, Statistic::WilsonLower95) => 0.975,
