@@ -194,18 +194,19 @@ pub(super) fn darken(c: RGBColor, f: f64) -> RGBColor {
     RGBColor(m(c.0), m(c.1), m(c.2))
 }
 
-/// The label of one critical value: "x_0.99 = 17.5 (lower bound 16.2)".
+/// The label of one critical value: "x_0.99 = 17.5 (lower bound 16.2)", with a star
+/// when x_p lies outside the observed rates.
 pub(super) fn critical_label(c: &Critical) -> String {
     let lb = c.lower.map_or_else(|| "unbounded".to_string(), sig3);
-    let extra = if c.extrapolated { ", extrapolated" } else { "" };
-    format!("x_{} = {} (lower bound {lb}{extra})", c.p, sig3(c.x))
+    let star = if c.extrapolated { "*" } else { "" };
+    format!("x_{} = {}{star} (lower bound {lb})", c.p, sig3(c.x))
 }
 
 /// Draws a group's fit on a pass-rate panel (y in %): the requested model thin and
 /// dashed when a knee contradicted it, the recommended model's band and curve, and each
 /// x_p as a ring at (x_p, 100 p) with a segment back to its lower bound. Marks outside
 /// the panel's `x_range` are listed, not drawn; `band_name`: the band's legend text
-/// (empty: none).
+/// (empty: none); `suffix` names the group in the curves' legend entries.
 pub(super) fn draw_fit(
     p: &mut Panel,
     g: &FitGroup,
@@ -250,10 +251,8 @@ pub(super) fn draw_fit(
     for c in &m.critical {
         let y = 100.0 * c.p;
         let shown = c.x.is_finite() && c.x >= x0 && c.x <= x1;
-        let mut name = format!("{}{suffix}", critical_label(c));
-        if !shown {
-            name.push_str(" (off the axis)");
-        }
+        // Listed under the group's curve, in its colour: no group suffix.
+        let name = critical_label(c);
         if shown && let Some(lb) = c.lower.filter(|v| v.is_finite()) {
             let a = lb.max(x0);
             p.series
@@ -293,6 +292,15 @@ pub(super) fn fit_notes(groups: &[(&FitGroup, String)], confidence: f64) -> Vec<
         notes.push(format!(
             "rings: x_p, where the fitted P(pass) = p; segment: back to its one-sided {conf} lower bound; light band: the fit's pointwise {conf} band"
         ));
+    }
+    if groups.iter().any(|(g, _)| {
+        g.recommended
+            .as_ref()
+            .is_some_and(|m| m.critical.iter().any(|c| c.extrapolated))
+    }) {
+        notes.push(
+            "*: x_p outside the observed rates, an extrapolation (not drawn off the axis)".into(),
+        );
     }
     for (g, suffix) in groups {
         if let (Some(r), Some(m)) = (&g.contradicted, &g.recommended) {
