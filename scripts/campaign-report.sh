@@ -18,4 +18,6 @@ rm -rf "$dest"
 mkdir -p "$dest"
 cp "$work/$name"/report/* "$dest/"
 cp "$work/$name"/{manifest.json,campaign.json,robustness.md,summary.parquet} "$dest/"
+# The fitted curve, when the campaign sweeps the rate.
+if [ -f "$work/$name/fit.json" ]; then cp "$work/$name/fit.json" "$dest/"; fi
 echo "report: $dest/index.md ($dest/index.html is self-contained)" >&2

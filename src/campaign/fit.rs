@@ -390,7 +390,7 @@ impl CampaignFit {
         let free_cells = |g: &GroupFit| -> Vec<String> {
             g.assumption_free
                 .iter()
-                .map(|(_, r)| r.map_or("none".into(), |x| format!("{x}")))
+                .map(|(_, r)| r.map_or("none".into(), crate::stats::short))
                 .collect()
         };
         for g in &self.groups {

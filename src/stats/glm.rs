@@ -1611,7 +1611,7 @@ pub fn fit_auto(
                 .map(|(f, det)| (f.clone(), !det))
         };
         let chosen = best(true).or_else(|| best(false));
-        let edge = k.region_end.map_or("-".into(), |v| format!("{v}"));
+        let edge = k.region_end.map_or("-".into(), crate::stats::short);
         let region = if primary.fit.slope < 0.0 {
             format!("rates up to {edge}")
         } else {

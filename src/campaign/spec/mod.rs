@@ -528,14 +528,14 @@ impl Statistic {
         Statistic::ALL.into_iter().find(|s| s.name() == name)
     }
 
-    /// A short label for legends: "one-sided 95 % exact lower bound", ...
+    /// A short label for legends (one-sided bounds): "95 % exact lower bound", ...
     pub fn label(self, confidence: f64) -> String {
         let c = crate::stats::percent(confidence);
         match self {
             Statistic::Observed => "observed".into(),
-            Statistic::ExactLowerBound => format!("one-sided {c} exact lower bound"),
-            Statistic::WilsonLowerBound => format!("one-sided {c} Wilson lower bound"),
-            Statistic::WilsonLower95 => "lower end of the 95 % Wilson interval".into(),
+            Statistic::ExactLowerBound => format!("{c} exact lower bound"),
+            Statistic::WilsonLowerBound => format!("{c} Wilson lower bound"),
+            Statistic::WilsonLower95 => "low end of Wilson 95 % CI".into(),
             Statistic::Sequential => "sequential test's p0".into(),
         }
     }

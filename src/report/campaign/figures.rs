@@ -328,6 +328,9 @@ fn pass_rate(cx: &FigureContext) -> Figure {
     if let Some(fd) = &fit {
         p.notes.extend(fit_notes(&fitted, fd.confidence));
     }
+    if !fitted.is_empty() {
+        f.title = "Pass rate against initial tumble rate: 95 % interval and fitted curve".into();
+    }
     p.notes.extend(group_note(&others));
     if cx.xcol.is_none() {
         p.x_ticks = Some(vec![(0.0, "all runs".into())]);

@@ -7,12 +7,14 @@
 //! grid point: `grid_point`, the grid columns, `runs`, `passes`, ..., `pass_rate`,
 //! `pass_rate_ci95_low/high`, quantiles, `meets_requirement`), `runs.parquet` (one row
 //! per run: `run_id`, `grid_point`, `replicate`, the grid columns, the dispersed inputs,
-//! `simulation_seed`, `status`, `reason`, `passed` and the outcome columns) and
-//! `robustness.md` (the robustness table, reproduced in the index).
+//! `simulation_seed`, `status`, `reason`, `passed` and the outcome columns),
+//! `robustness.md` (the robustness table, reproduced in the index) and, when present,
+//! `fit.json` (the fitted pass-probability curves, [`crate::campaign::fit`]).
 //!
 //! | file | what it shows |
 //! |---|---|
-//! | `pass_rate` | pass rate against the grid's rate axis with its 95 % interval and the requirement |
+//! | `pass_rate` | pass rate against the grid's rate axis with its 95 % interval and the requirement; with fit.json, the recommended fitted curve, its band and the critical values x_p with their lower bounds |
+//! | `pass_probability` | (the fitted field dispersed, not gridded) the runs' pass rate in equal-count bins with exact intervals, and the fitted curve, band and x_p |
 //! | `final_rate` | final \|ω\| of every run against its initial rate, passes and failures, with the criterion |
 //! | `detumble_time` | empirical CDF of the time to detumble, one curve per rate band |
 //! | `sensitivity` | pass rate against each dispersed input in equal-count bins, most influential first |
