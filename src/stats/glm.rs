@@ -1471,39 +1471,73 @@ fn model_warnings(m: &ModelReport, out: &mut Vec<String>) {
             GOF_ALPHA
         ));
     }
-    let xmin = f.data.first().map_or(f64::NAN, |o| o.x);
-    let xmax = f.data.last().map_or(f64::NAN, |o| o.x);
-    for c in &m.critical {
-        if c.extrapolated {
-            out.push(format!(
-                "{name}: x_{} = {:.3} lies outside the observed rates {xmin}..{xmax}: it is \
-                 an extrapolation of the curve's shape, not a measurement",
-                c.p, c.x
-            ));
-        }
-        if !c.bracketed {
+    let xmin = crate::stats::short(f.data.first().map_or(f64::NAN, |o| o.x));
+    let xmax = crate::stats::short(f.data.last().map_or(f64::NAN, |o| o.x));
+    let lr = (f.null_deviance - f.deviance).max(0.0);
+    let estimates = |cs: &[&CriticalValue]| {
+        cs.iter()
+            .map(|c| format!("x_{} = {:.3}", c.p, c.x))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    // A curve the data cannot tell from flat leaves every lower bound unbounded: one
+    // warning says so, rather than three per p.
+    if !m.critical.is_empty() && m.critical.iter().all(|c| c.lower.is_none()) {
+        let all: Vec<&CriticalValue> = m.critical.iter().collect();
+        out.push(format!(
+            "{name}: no measurable dependence on the rate: the slope's likelihood-ratio \
+             statistic {lr:.2} does not exceed z^2 = {:.2}, so the data cannot rule out a \
+             flat curve, every {:.0} % lower bound of x_p is unbounded, and {} rest on the \
+             curve's shape alone; more runs, or a wider range of rates, are needed",
+            normal::quantile(m.critical[0].confidence).powi(2),
+            100.0 * m.critical[0].confidence,
+            estimates(&all)
+        ));
+        return;
+    }
+    let outside: Vec<&CriticalValue> = m.critical.iter().filter(|c| c.extrapolated).collect();
+    if !outside.is_empty() {
+        out.push(format!(
+            "{name}: {} outside the observed rates {xmin}..{xmax}: an extrapolation of the \
+             curve's shape, not a measurement",
+            estimates(&outside)
+        ));
+    }
+    let unbracketed: Vec<String> = m
+        .critical
+        .iter()
+        .filter(|c| !c.bracketed)
+        .map(|c| {
             let missing = if f.data.iter().any(|o| o.fraction() >= c.p) {
                 "at or below"
             } else {
                 "at or above"
             };
-            out.push(format!(
-                "{name}: the data do not bracket p = {}: no rate has an observed pass \
-                 fraction {missing} it, so x_{} rests on the curve's shape alone",
-                c.p, c.p
-            ));
-        }
-        if c.lower.is_none() {
-            out.push(format!(
-                "{name}: the {:.0} % lower bound of x_{} is unbounded: the slope's \
-                 likelihood-ratio statistic {:.2} does not exceed z^2 = {:.2}, so the data \
-                 cannot rule out a flat curve; more runs are needed",
-                100.0 * c.confidence,
-                c.p,
-                (f.null_deviance - f.deviance).max(0.0),
-                normal::quantile(c.confidence).powi(2)
-            ));
-        }
+            format!(
+                "p = {} (no rate has an observed pass fraction {missing} it)",
+                c.p
+            )
+        })
+        .collect();
+    if !unbracketed.is_empty() {
+        out.push(format!(
+            "{name}: the data do not bracket {}: those x_p rest on the curve's shape alone",
+            unbracketed.join("; ")
+        ));
+    }
+    let unbounded: Vec<String> = m
+        .critical
+        .iter()
+        .filter(|c| c.lower.is_none())
+        .map(|c| format!("x_{}", c.p))
+        .collect();
+    if !unbounded.is_empty() {
+        out.push(format!(
+            "{name}: the {:.0} % lower bound of {} is unbounded (the profile likelihood \
+             does not close below the estimate); more runs are needed",
+            100.0 * m.critical[0].confidence,
+            unbounded.join(", ")
+        ));
     }
 }
 
@@ -2107,6 +2141,32 @@ mod tests {
     }
 
     /// Critical values outside the data are flagged, and p = 0.99 with a failure at
+    /// A pass rate that does not move with x (sun_tracking's tumble rates): every lower
+    /// bound is unbounded, and one warning says why instead of three per p.
+    #[test]
+    fn a_flat_curve_gets_one_warning() {
+        let d = [
+            Obs::new(1.0, 18, 20),
+            Obs::new(2.0, 19, 20),
+            Obs::new(3.0, 18, 20),
+        ];
+        let a = fit_auto(&d, None, &[0.5, 0.9, 0.99], 0.95).unwrap();
+        assert!(a.primary.critical.iter().all(|c| c.lower.is_none()));
+        let flat = a
+            .warnings
+            .iter()
+            .filter(|w| w.contains("no measurable dependence on the rate"))
+            .count();
+        assert_eq!(flat, 1, "{:?}", a.warnings);
+        assert!(
+            !a.warnings
+                .iter()
+                .any(|w| w.contains("do not bracket") || w.contains("outside the observed")),
+            "{:?}",
+            a.warnings
+        );
+    }
+
     /// every rate is "not bracketed"; no knee without a failure-free rate.
     #[test]
     fn extrapolation_warnings() {
