@@ -1,6 +1,7 @@
 //! A campaign on a real Slurm: a single-node cluster started on this machine
 //! (scripts/slurm-local.sh: munged, slurmctld, slurmd with everything in a scratch
-//! folder), `campaigns/ci_gate.json` submitted through `adcs-mc slurm --submit` as a job
+//! folder), a gate campaign (32 runs at 5-20 deg/s: the ci_gate of before the sequential
+//! gate, which cannot be sharded) submitted through `adcs-mc slurm --submit` as a job
 //! array of 4 shards plus the dependent merge job, and the merged `runs.parquet` compared
 //! row for row with a direct unsharded run. Then a second submission has one array task
 //! cancelled mid-run: the merge job refuses (exit code 2), naming that shard; the task
@@ -320,8 +321,32 @@ fn read_json(p: &Path) -> Option<serde_json::Value> {
     serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()
 }
 
+/// 4 grid points x 8 runs with an observed-rate requirement: a campaign made of
+/// independent grid points, which shards split freely.
+const SLURM_GATE: &str = r#"{
+  "name": "slurm_gate",
+  "description": "CI gate: detumbling from 5 to 20 deg/s about random axes from random attitudes, with inertia, centre-of-mass and sensor dispersions. Requirement: at most one of the 8 runs at each rate up to 20 deg/s may end above 0.5 deg/s after one orbit (observed pass rate >= 0.85). The statistical campaign detumble_rates.json measures 100 % at 5-15 deg/s and 95 % (Wilson 95 % CI 88.8-97.8 %) at 20 deg/s; 8 runs cannot demonstrate 99 % (that takes >= 381 passing runs per point for the Wilson bound), so this gate detects regressions rather than certifying the rate.",
+  "seed": 20250320,
+  "criteria": { "final_rate_deg_s": 0.5 },
+  "grid": [ { "field": "initial.rate_deg_s", "values": [5, 10, 15, 20] } ],
+  "runs_per_point": 8,
+  "dispersions": [
+    { "field": "initial.axis", "dist": "unit_vector" },
+    { "field": "initial.q_BN", "dist": "random_rotation" },
+    { "field": "spacecraft.inertia_kg_m2", "dist": "inertia",
+      "moment_scale": { "dist": "truncated_normal", "mean": 1.0, "sigma": 0.05, "sigmas": 3 },
+      "axis_rotation_sigma_deg": 2.0 },
+    { "field": "spacecraft.com_offset_m", "dist": "normal", "mean": 0.0, "sigma": 0.003, "op": "add" },
+    { "field": "sensors.gyro.initial_bias_rad_s", "dist": "normal", "mean": 0.0, "sigma": 1e-4 },
+    { "field": "sensors.magnetometer.bias_T", "dist": "normal", "mean": 0.0, "sigma": 2e-7 },
+    { "field": "orbit.true_anomaly_deg", "dist": "uniform", "low": 0, "high": 360 }
+  ],
+  "requirement": { "min_pass_rate": 0.85, "statistic": "observed",
+                   "up_to": { "field": "initial.rate_deg_s", "value": 20 } }
+}"#;
+
 #[test]
-fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
+fn a_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
     if std::env::var("ADCS_MC_SLURM_TEST").as_deref() != Ok("1") {
         eprintln!(
             "SKIPPED: the real-Slurm test (needs root; set ADCS_MC_SLURM_TEST=1 to run it, as .ci/run does)"
@@ -347,7 +372,8 @@ fn ci_gate_as_a_slurm_job_array_with_a_task_cancelled_and_resubmitted() {
         "{} has no `slurm` subcommand: another build replaced the binary under test; run the test again",
         env!("CARGO_BIN_EXE_adcs-mc")
     );
-    let campaign = manifest_dir().join("campaigns/ci_gate.json");
+    let campaign = scratch.join("slurm_gate.json");
+    std::fs::write(&campaign, SLURM_GATE).unwrap();
     let campaign = campaign.to_str().unwrap();
 
     // The direct, unsharded run to compare with.
