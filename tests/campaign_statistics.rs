@@ -130,6 +130,10 @@ fn check_stopping_point(file: &Path, out: &Path, want: Decision) -> u64 {
     assert_eq!(seq["decision"], want.name());
     assert_eq!(seq["runs"], n);
     assert_eq!(m["results"]["runs"], n);
+    // The one grid point meets the requirement exactly when the test accepts.
+    let s = read_frame(&out.join("summary.parquet")).unwrap();
+    let meets = tables::bool_column(&s, "meets_requirement").unwrap();
+    assert_eq!(meets, [want == Decision::Accept]);
     n
 }
 

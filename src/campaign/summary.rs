@@ -228,6 +228,10 @@ pub fn summarize(
                 .iter()
                 .fold((0, 0), |(n, k), p| (n + p.runs, k + p.passes));
             let decision = sprt.decide(passes, runs - passes);
+            // The campaign's one point meets the requirement when the test accepts.
+            for p in out.iter_mut() {
+                p.meets = Some(decision == Decision::Accept);
+            }
             Some(RequirementResult {
                 passed: decision == Decision::Accept,
                 holds_up_to: None,
