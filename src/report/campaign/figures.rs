@@ -484,6 +484,28 @@ fn run_positions(cx: &FigureContext) -> (Vec<f64>, String) {
     }
 }
 
+/// Every run at (xr, y) as two scatters, passed (green) and failed (red), with their
+/// counts in the legend.
+fn push_pass_fail(p: &mut Panel, cx: &FigureContext, xr: &[f64], y: &[f64]) {
+    for (want, name, color, alpha) in [
+        (true, "passed", palette::GREEN, 0.65),
+        (false, "failed", palette::RED, 0.75),
+    ] {
+        let (x, y): (Vec<f64>, Vec<f64>) = (0..cx.runs_n)
+            .filter(|i| cx.passed[*i] == want)
+            .map(|i| (xr[i], y[i]))
+            .unzip();
+        p.series.push(Series {
+            name: format!("{name} ({})", x.len()),
+            color,
+            alpha,
+            mark: Mark::Points(3),
+            x,
+            y,
+        });
+    }
+}
+
 /// Final rate against initial rate.
 fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
     let d = cx.d;
@@ -498,32 +520,7 @@ fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
         y_scale: Scale::Log,
         ..Panel::default()
     };
-    let split = |want: bool| -> (Vec<f64>, Vec<f64>) {
-        (0..cx.runs_n)
-            .filter(|i| cx.passed[*i] == want)
-            .map(|i| (xr[i], fr[i]))
-            .unzip()
-    };
-    let (px, py) = split(true);
-    let (fx, fy) = split(false);
-    let np = px.len();
-    let nf = fx.len();
-    p.series.push(Series {
-        name: format!("passed ({np})"),
-        color: palette::GREEN,
-        alpha: 0.65,
-        mark: Mark::Points(3),
-        x: px,
-        y: py,
-    });
-    p.series.push(Series {
-        name: format!("failed ({nf})"),
-        color: palette::RED,
-        alpha: 0.75,
-        mark: Mark::Points(3),
-        x: fx,
-        y: fy,
-    });
+    push_pass_fail(&mut p, cx, xr, &fr);
     p.lines.push(RefLine {
         horizontal: true,
         value: cx.thr,
@@ -843,31 +840,7 @@ fn wheel_momentum(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
         y_from_zero: true,
         ..Panel::default()
     };
-    let split = |want: bool| -> (Vec<f64>, Vec<f64>) {
-        (0..cx.runs_n)
-            .filter(|i| cx.passed[*i] == want)
-            .map(|i| (xr[i], h[i]))
-            .unzip()
-    };
-    let (px, py) = split(true);
-    let (fx, fy) = split(false);
-    let (np, nf) = (px.len(), fx.len());
-    p.series.push(Series {
-        name: format!("passed ({np})"),
-        color: palette::GREEN,
-        alpha: 0.65,
-        mark: Mark::Points(3),
-        x: px,
-        y: py,
-    });
-    p.series.push(Series {
-        name: format!("failed ({nf})"),
-        color: palette::RED,
-        alpha: 0.75,
-        mark: Mark::Points(3),
-        x: fx,
-        y: fy,
-    });
+    push_pass_fail(&mut p, cx, xr, &h);
     p.lines.push(RefLine::limit(
         lim,
         format!("momentum limit {} mN m s", num(lim)),
