@@ -72,6 +72,10 @@ enum Command {
     Field(FieldArgs),
     /// Run a Monte Carlo campaign (campaigns/*.json) into an output directory.
     Run(RunArgs),
+    /// Find the rate where P(pass) = R adaptively: batches of runs placed where they most
+    /// narrow the estimate, until its lower confidence bound is within --tolerance of it;
+    /// prints the answer as JSON (also DIR/search.json).
+    Search(SearchArgs),
     /// Check a campaign file and print what it would run.
     Validate(ValidateArgs),
     /// Re-run one case of a finished campaign with its full time history.
@@ -207,6 +211,46 @@ struct RunArgs {
     /// Run only the K-th of N disjoint slices of the runs, "K/N" (1 <= K <= N).
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
+}
+
+// The arguments of `adcs-mc search`.
+#[derive(Args)]
+struct SearchArgs {
+    /// Campaign file (its dispersions apply to every run; its grid may sweep only --field).
+    campaign: PathBuf,
+    /// Output directory (as `run`'s, plus search.json).
+    #[arg(long)]
+    out: PathBuf,
+    /// R: the pass probability whose rate is sought, in (0, 1).
+    #[arg(long, allow_negative_numbers = true)]
+    reliability: f64,
+    /// C of the one-sided lower bound (default: the campaign's `confidence`, 0.95).
+    #[arg(long, allow_negative_numbers = true)]
+    confidence: Option<f64>,
+    /// The swept scenario field.
+    #[arg(long, default_value = adcs_mc::campaign::search::layout::DEFAULT_FIELD)]
+    field: String,
+    /// Lowest rate (default: the lowest value of the campaign's grid on --field).
+    #[arg(long, allow_negative_numbers = true)]
+    from: Option<f64>,
+    /// Highest rate (default: the highest value of the campaign's grid on --field).
+    #[arg(long, allow_negative_numbers = true)]
+    to: Option<f64>,
+    /// Most runs (whole batches of 16).
+    #[arg(long, default_value_t = adcs_mc::campaign::search::layout::DEFAULT_BUDGET)]
+    budget: u64,
+    /// Stop when estimate - lower bound <= this, in the field's unit.
+    #[arg(long, default_value_t = adcs_mc::campaign::search::layout::DEFAULT_TOLERANCE, allow_negative_numbers = true)]
+    tolerance: f64,
+    /// Worker threads (default: all cores); the answer does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Continue an interrupted search in --out.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
+    /// Replace the results of a previous campaign or search in --out.
+    #[arg(long)]
+    force: bool,
 }
 
 // The arguments of `adcs-mc validate`.
@@ -478,6 +522,7 @@ fn main() -> ExitCode {
         Command::Field(a) => field_command(a),
         Command::Validate(a) => validate_command(a),
         Command::Run(a) => run_command(a),
+        Command::Search(a) => search_command(a),
         Command::Slurm(a) => slurm_command(a),
         Command::Merge(a) => merge_command(a),
         Command::Rerun(a) => rerun_command(a),
@@ -741,6 +786,87 @@ fn run_command(
     match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
         Ok(f) => report(&f, &out),
         Err(e) => incomplete_error(e, &out, &resume_cmd),
+    }
+}
+
+/// `adcs-mc search`.
+fn search_command(a: SearchArgs) -> ExitCode {
+    use adcs_mc::campaign::search::layout::{Request, prepare};
+    let (c, text) = match load_campaign(&a.campaign) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    let req = Request {
+        field: Some(a.field.clone()),
+        from: a.from,
+        to: a.to,
+        reliability: a.reliability,
+        confidence: a.confidence,
+        tolerance: Some(a.tolerance),
+        budget: Some(a.budget),
+    };
+    let (c, settings) = match prepare(c, &req) {
+        Ok(x) => x,
+        Err(e) => return input_error(format!("{}: {e}", a.campaign.display())),
+    };
+    let mut resume_cmd = format!(
+        "adcs-mc search {} --out {} --reliability {} --field {} --budget {} --tolerance {} --from {} --to {}",
+        shell_word(&a.campaign.display().to_string()),
+        shell_word(&a.out.display().to_string()),
+        settings.reliability,
+        shell_word(&a.field),
+        settings.budget,
+        settings.tolerance,
+        c.grid[0]
+            .values
+            .first()
+            .map_or(String::new(), |v| v.to_string()),
+        c.grid[0]
+            .values
+            .last()
+            .map_or(String::new(), |v| v.to_string()),
+    );
+    if let Some(conf) = a.confidence {
+        resume_cmd.push_str(&format!(" --confidence {conf}"));
+    }
+    resume_cmd.push_str(" --resume");
+    let opts = RunOptions {
+        threads: a.threads,
+        resume: a.resume,
+        force: a.force,
+        shard: None,
+        progress: std::io::stderr().is_terminal(),
+        interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
+        ..Default::default()
+    };
+    match runner::search_campaign(
+        c,
+        &settings,
+        &a.campaign.display().to_string(),
+        &text,
+        &a.out,
+        &opts,
+    ) {
+        Ok(s) => {
+            let mut shown = s.json.clone();
+            if let Some(o) = shown.as_object_mut() {
+                o.remove("history");
+            }
+            println!("{}", serde_json::to_string_pretty(&shown).expect("json"));
+            for w in &s.answer.warnings {
+                eprintln!("warning: {w}");
+            }
+            eprintln!("{}", s.answer.sentence());
+            eprintln!("results in {}", a.out.display());
+            match s.finished.every_run_errored() {
+                Some(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(e.exit_code())
+                }
+                None => ExitCode::SUCCESS,
+            }
+        }
+        Err(e) => incomplete_error(e, &a.out, &resume_cmd),
     }
 }
 

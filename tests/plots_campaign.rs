@@ -6,12 +6,16 @@
 //! stated size, labels present, ink on the PNG) and the index must hold the facts, the
 //! table and the embedded images.
 
+use adcs_mc::campaign::fit::{CampaignFit, GroupFit};
+use adcs_mc::campaign::spec::FitSpec;
 use adcs_mc::report::campaign::{
     ReportOptions, SENSITIVITY_ROW_PX, pretty, wilson95, write_report,
 };
 use adcs_mc::report::style::Format;
 use adcs_mc::sim::parquet::write_frame_atomic;
 use adcs_mc::sim::scenario::{MissionMode, Scenario};
+use adcs_mc::stats::binomial::exact_lower_bound;
+use adcs_mc::stats::glm;
 use polars::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -702,4 +706,367 @@ fn dispersed_rate_pass_probability_figure() {
         ],
         "index.md",
     );
+}
+
+/// The estimate of x_0.9 and its lower bound after a fit (NaN / None without a curve).
+fn x90(a: &Result<glm::Analysis, glm::GlmError>) -> (f64, Option<f64>) {
+    match a {
+        Ok(a) => a
+            .recommended()
+            .critical
+            .first()
+            .map_or((f64::NAN, None), |c| (c.x, c.lower)),
+        Err(_) => (f64::NAN, None),
+    }
+}
+
+/// Writes the output directory of a search for x_0.9 of the tumble rate as `adcs-mc
+/// search` lays it out: the campaign files with one grid point, runs.parquet with the
+/// `batch` column after `replicate`, fit.json (fitted here to the runs) and search.json
+/// with the history. The rate is the campaign's one grid axis, whose values are the
+/// lattice (summary.parquet: one row per rate with runs). The runs pass with P = exp(-(x / 30)^6) (x_0.9 ~ 20.5); the first
+/// batch spreads over 5-45 deg/s, the next ones close in on the estimate so far, on a
+/// lattice of 0.2 deg/s: many distinct rates with few runs each.
+fn search_dir(name: &str) -> PathBuf {
+    let dir = tmp(name);
+    let (from, to, step, per) = (5.0f64, 45.0f64, 0.2f64, 16usize);
+    let lattice = |x: f64| from + (((x.clamp(from, to)) - from) / step).round() * step;
+    let conf = 0.95;
+    let mut runs: Vec<(f64, bool)> = Vec::new();
+    let mut history = Vec::new();
+    let mut batch = Vec::new();
+    let mut last = (f64::NAN, None);
+    let mut analysis = Err(glm::GlmError::Empty);
+    for b in 0..12usize {
+        let centre = if last.0.is_finite() { last.0 } else { 25.0 };
+        let width = 16.0 / (b as f64).sqrt().max(1.0);
+        let rates: Vec<f64> = (0..per)
+            .map(|j| {
+                let t = j as f64 / (per - 1) as f64;
+                lattice(if b == 0 {
+                    from + (to - from) * t
+                } else {
+                    centre + width * (t - 0.5)
+                })
+            })
+            .collect();
+        let first = runs.len();
+        for (j, x) in rates.iter().enumerate() {
+            let pass = u(first + j, 7) < (-(x / 30.0).powi(6)).exp();
+            runs.push((*x, pass));
+            batch.push(b as u32);
+        }
+        analysis = glm::fit_auto(
+            &glm::group_runs(&runs),
+            Some(glm::Link::Cloglog),
+            &[0.9],
+            conf,
+        );
+        last = x90(&analysis);
+        history.push(json!({
+            "batch": b, "first_run": first, "runs": per,
+            "phase": match b { 0 => "spread", 1 | 2 => "bracket", _ => "optimal" },
+            "rates": rates,
+            "passes": runs[first..].iter().filter(|r| r.1).count(),
+            "estimate": last.0.is_finite().then_some(last.0),
+            "lower_bound": last.1,
+        }));
+    }
+    let n = runs.len();
+    let passed: Vec<bool> = runs.iter().map(|r| r.1).collect();
+    // The rate is the one grid axis, its values the lattice: a run's grid point is the
+    // lattice index of its rate, its replicate the runs at that rate before it.
+    let level: Vec<u32> = runs
+        .iter()
+        .map(|r| ((r.0 - from) / step).round() as u32)
+        .collect();
+    let mut seen = std::collections::BTreeMap::<u32, u32>::new();
+    let replicate: Vec<u32> = level
+        .iter()
+        .map(|l| {
+            let c = seen.entry(*l).or_default();
+            *c += 1;
+            *c - 1
+        })
+        .collect();
+    let cols = vec![
+        Column::new("run_id".into(), (0..n as u64).collect::<Vec<u64>>()),
+        Column::new("grid_point".into(), level.clone()),
+        Column::new("replicate".into(), replicate),
+        Column::new("batch".into(), batch),
+        Column::new(
+            "initial_rate_deg_s".into(),
+            runs.iter().map(|r| r.0).collect::<Vec<f64>>(),
+        ),
+        Column::new(
+            "initial_axis_x".into(),
+            (0..n).map(|i| 2.0 * u(i, 0) - 1.0).collect::<Vec<f64>>(),
+        ),
+        Column::new(
+            "simulation_seed".into(),
+            (0..n as u64).map(|i| 1000 + i).collect::<Vec<u64>>(),
+        ),
+        Column::new("status".into(), vec!["ok"; n]),
+        Column::new("reason".into(), vec![""; n]),
+        Column::new("passed".into(), passed.clone()),
+        Column::new("duration_s".into(), vec![Some(5801.3); n]),
+        Column::new(
+            "final_rate_deg_s".into(),
+            (0..n)
+                .map(|i| {
+                    if passed[i] {
+                        0.1 + 0.3 * u(i, 3)
+                    } else {
+                        0.6 + 2.0 * u(i, 3)
+                    }
+                })
+                .collect::<Vec<f64>>(),
+        ),
+        Column::new(
+            "detumble_time_s".into(),
+            (0..n)
+                .map(|i| passed[i].then(|| 1500.0 + 150.0 * runs[i].0))
+                .collect::<Vec<_>>(),
+        ),
+        Column::new("wheel_peak_momentum_Nms".into(), vec![Some(0.0); n]),
+        Column::new("pointing_err_mean_deg".into(), vec![None::<f64>; n]),
+        Column::new("pointing_err_max_deg".into(), vec![None::<f64>; n]),
+    ];
+    let mut df = DataFrame::new(n, cols).unwrap();
+    write_frame_atomic(&mut df, &dir.join("runs.parquet")).unwrap();
+    // summary.parquet: one row per rate with runs.
+    let data = glm::group_runs(&runs);
+    let ci: Vec<(f64, f64)> = data.iter().map(|o| wilson95(o.passes, o.trials)).collect();
+    let k = data.iter().map(|o| o.passes).sum::<u64>() as usize;
+    let col = |f: fn(&glm::Obs) -> u64| data.iter().map(f).collect::<Vec<u64>>();
+    let mut summary = DataFrame::new(
+        data.len(),
+        vec![
+            Column::new(
+                "grid_point".into(),
+                data.iter()
+                    .map(|o| ((o.x - from) / step).round() as u32)
+                    .collect::<Vec<u32>>(),
+            ),
+            Column::new(
+                "initial_rate_deg_s".into(),
+                data.iter().map(|o| o.x).collect::<Vec<f64>>(),
+            ),
+            Column::new("runs".into(), col(|o| o.trials)),
+            Column::new("passes".into(), col(|o| o.passes)),
+            Column::new("failures".into(), col(|o| o.trials - o.passes)),
+            Column::new(
+                "pass_rate".into(),
+                data.iter()
+                    .map(|o| o.passes as f64 / o.trials as f64)
+                    .collect::<Vec<f64>>(),
+            ),
+            Column::new(
+                "pass_rate_ci95_low".into(),
+                ci.iter().map(|c| c.0).collect::<Vec<f64>>(),
+            ),
+            Column::new(
+                "pass_rate_ci95_high".into(),
+                ci.iter().map(|c| c.1).collect::<Vec<f64>>(),
+            ),
+        ],
+    )
+    .unwrap();
+    write_frame_atomic(&mut summary, &dir.join("summary.parquet")).unwrap();
+    let manifest = json!({
+        "campaign_sha256": "00ff", "seed": 7, "tool_version": "0.1.0", "total_runs": n, "chunk_size": 16,
+        "tool": "adcs-mc", "name": name, "campaign_file": format!("campaigns/{name}.json"), "shard": null,
+        "complete": true, "threads": 2, "wall_time_s": 3.0, "total_wall_time_s": 3.0,
+        "results": { "runs": n, "passes": k, "failures": n - k, "ok": n, "diverged": 0, "errors": 0 },
+    });
+    std::fs::write(dir.join("manifest.json"), manifest.to_string()).unwrap();
+    std::fs::write(
+        dir.join("campaign.json"),
+        json!({ "name": name, "description": "A test search.", "seed": 7 }).to_string(),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("base_scenario.json"),
+        serde_json::to_string(&Scenario::default()).unwrap(),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("robustness.md"),
+        "# Robustness\n\nA test search.\n",
+    )
+    .unwrap();
+
+    let fit = CampaignFit {
+        spec: FitSpec {
+            field: "initial.rate_deg_s".into(),
+            column: "initial_rate_deg_s".into(),
+            axis: Some(0),
+            link: glm::Link::Cloglog,
+            p: vec![0.9],
+        },
+        confidence: conf,
+        groups: vec![GroupFit {
+            group: Vec::new(),
+            data,
+            analysis: analysis.clone(),
+            assumption_free: vec![(0.9, None)],
+        }],
+    };
+    std::fs::write(dir.join("fit.json"), fit.to_json().to_string()).unwrap();
+    let (est, lb) = last;
+    let (m, mk) = runs
+        .iter()
+        .filter(|r| r.0 <= est)
+        .fold((0u64, 0u64), |a, r| (a.0 + 1, a.1 + r.1 as u64));
+    let af_lb = exact_lower_bound(mk, m, conf);
+    let converged = lb.is_some_and(|l| est - l <= 0.5);
+    let model = analysis.as_ref().unwrap().recommended().name.clone();
+    let search = json!({
+        "field": "initial.rate_deg_s", "reliability": 0.9, "confidence": conf,
+        "estimate": est, "lower_bound": lb,
+        "upper_bound": analysis.as_ref().unwrap().recommended().critical[0].upper,
+        "runs": n, "batches": history.len(), "converged": converged,
+        "status": if converged { "converged" } else { "budget_spent" },
+        "link": "cloglog", "scale": "ln x", "model": model,
+        "tolerance": 0.5, "budget": n, "batch_size": per, "from": from, "to": to, "lattice_step": step,
+        "assumption_free": { "rate": est, "runs": m, "passes": mk, "lower_bound": af_lb,
+                             "meets_reliability": af_lb >= 0.9, "statistic": "Clopper-Pearson" },
+        "warnings": [], "history": history,
+    });
+    std::fs::write(
+        dir.join("search.json"),
+        serde_json::to_string_pretty(&search).unwrap(),
+    )
+    .unwrap();
+    dir
+}
+
+/// The output of `adcs-mc search` gets the search figure first: every run at its batch,
+/// the estimate and lower bound after each batch and their final values, the pass
+/// fraction per distinct rate with the fitted curve; `batch` is no dispersed input.
+/// Without search.json the report has no search figure; a bad search.json is an input
+/// error naming the file.
+#[test]
+fn search_campaign_report() {
+    let dir = search_dir("search");
+    let figs = [
+        "search",
+        "pass_rate",
+        "final_rate",
+        "detumble_time",
+        "sensitivity",
+    ];
+    let out = check_report(&dir, &figs);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("search.json")).unwrap()).unwrap();
+    let sig3 = |x: f64| {
+        let d = (2 - x.abs().log10().floor() as i32).clamp(0, 8) as usize;
+        let t = format!("{x:.d$}");
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    let est = format!("x_0.9 = {}", sig3(s["estimate"].as_f64().unwrap()));
+    let lb = format!(
+        "95 % lower bound {}",
+        sig3(s["lower_bound"].as_f64().unwrap())
+    );
+    let svg = text(&out, "search");
+    has(
+        &svg,
+        &[
+            "Search for x_0.9 of initial.rate_deg_s",
+            "Batch (its runs spread sideways in run order)",
+            "Initial tumble rate (deg/s)",
+            "passed (",
+            "failed (",
+            "x_0.9 after each batch",
+            "its 95 % lower bound",
+            &est,
+            &lb,
+            "batches: spread 0 · bracket 1-2 · optimal 3-11",
+            "assumption-free: ",
+            &format!(
+                "{} after 192 runs in 12 batches",
+                if s["converged"] == true {
+                    "converged"
+                } else {
+                    "budget spent"
+                }
+            ),
+        ],
+        "search",
+    );
+    // The pass-rate figure of a search: dots sized by the runs at each rate, no line and
+    // no per-rate band, the fit and the search's answer as vertical lines.
+    let pr = text(&out, "pass_rate");
+    has(
+        &pr,
+        &[
+            "pass rate at a rate with 1 run",
+            "pass rate at a rate with 2-4 runs",
+            "fit: cloglog",
+            &format!("search: {est}"),
+            &format!("search: {lb}"),
+            "192 runs at ",
+            "dot size: the runs at the rate",
+        ],
+        "pass_rate",
+    );
+    assert!(!pr.contains("95 % interval (Wilson)"), "no per-rate band");
+    // 192 runs: every one drawn once, as passed or failed.
+    let n = |w: &str| {
+        let i = svg.find(w).unwrap() + w.len();
+        svg[i..]
+            .split(')')
+            .next()
+            .unwrap()
+            .parse::<usize>()
+            .unwrap()
+    };
+    assert_eq!(n("passed (") + n("failed ("), 192);
+    // `batch` is not ranked as a dispersed input.
+    let sens = text(&out, "sensitivity");
+    assert!(!sens.contains("batch"), "batch ranked as an input");
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    has(
+        &md,
+        &[
+            "### Search for x_0.9 of initial.rate_deg_s",
+            "(search.png)",
+            "every run at its batch",
+            "dots; their size: the runs at the rate",
+            "| `initial_axis_x` |",
+        ],
+        "index.md",
+    );
+    assert!(!md.contains("| `batch` |"), "batch in the ranking");
+    assert!(
+        md.find("search.png").unwrap() < md.find("pass_rate.png").unwrap(),
+        "the search leads"
+    );
+
+    // Without search.json: an ordinary report, no search figure.
+    let text_json = std::fs::read_to_string(dir.join("search.json")).unwrap();
+    std::fs::remove_file(dir.join("search.json")).unwrap();
+    // (The search's report is kept beside, to be looked at.)
+    let kept = dir.join("report_search");
+    let _ = std::fs::remove_dir_all(&kept);
+    std::fs::rename(dir.join("report"), &kept).unwrap();
+    let out = check_report(&dir, &figs[1..]);
+    assert!(!out.join("search.png").exists() && !out.join("search.svg").exists());
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    assert!(!md.contains("search.png"), "{md}");
+    let pr = text(&out, "pass_rate");
+    has(&pr, &["95 % interval (Wilson)", "pass rate"], "pass_rate");
+    assert!(!pr.contains("search: "), "no search drawn");
+
+    // A malformed search.json.
+    for bad in [&text_json[..text_json.len() / 2], "{\"field\": 3}"] {
+        std::fs::write(dir.join("search.json"), bad).unwrap();
+        let e = write_report(&dir, None, &ReportOptions::default()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains(dir.join("search.json").to_str().unwrap()),
+            "{e}"
+        );
+    }
 }

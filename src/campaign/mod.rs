@@ -13,6 +13,7 @@
 pub mod dispersion;
 pub mod fit;
 pub mod runner;
+pub mod search;
 pub mod slurm;
 pub mod spec;
 pub mod streams;

@@ -436,14 +436,21 @@ pub fn robustness_md(
     }
     let _ = writeln!(
         s,
-        "Campaign `{}` (SHA-256 `{}`), seed {}, adcs-mc {}: {} runs ({} grid point(s) x {}) on {} thread(s) in {:.1} s ({:.2} runs/s){}.\n",
+        "Campaign `{}` (SHA-256 `{}`), seed {}, adcs-mc {}: {} runs ({}) on {} thread(s) in {:.1} s ({:.2} runs/s){}.\n",
         f.campaign_file,
         f.sha256,
         c.seed,
         f.tool_version,
         f.runs,
-        c.grid_points(),
-        c.runs_per_point,
+        match &c.search {
+            Some(l) => format!(
+                "adcs-mc search over `{}`: {} rate(s) in {} batch(es), search.json",
+                l.field,
+                points.len(),
+                l.batches.last().map_or(0, |b| b + 1)
+            ),
+            None => format!("{} grid point(s) x {}", c.grid_points(), c.runs_per_point),
+        },
         f.threads,
         f.wall_time_s,
         if f.wall_time_s > 0.0 {

@@ -222,15 +222,27 @@ pub(super) fn execute_chunks(
     Ok(done)
 }
 
-/// Passes and runs in the finished chunk `ch`.
-fn chunk_tally(out: &Path, ch: &Range<u64>) -> Result<(u64, u64), RunError> {
+/// The finished chunk `ch` and a reader of its columns' errors.
+pub(super) fn read_chunk(
+    out: &Path,
+    ch: &Range<u64>,
+) -> Result<polars::prelude::DataFrame, RunError> {
     let path = tables::chunk_path(out, ch);
-    let read_err = |e: String| RunError::Io {
+    read_frame(&path).map_err(|e| chunk_read_err(&path, e.to_string()))
+}
+
+pub(super) fn chunk_read_err(path: &Path, e: String) -> RunError {
+    RunError::Io {
         path: path.display().to_string(),
         source: std::io::Error::other(e),
-    };
-    let df = read_frame(&path).map_err(|e| read_err(e.to_string()))?;
-    let passed = tables::bool_column(&df, "passed").map_err(|e| read_err(e.to_string()))?;
+    }
+}
+
+/// Passes and runs in the finished chunk `ch`.
+fn chunk_tally(out: &Path, ch: &Range<u64>) -> Result<(u64, u64), RunError> {
+    let df = read_chunk(out, ch)?;
+    let passed = tables::bool_column(&df, "passed")
+        .map_err(|e| chunk_read_err(&tables::chunk_path(out, ch), e.to_string()))?;
     Ok((
         passed.iter().filter(|p| **p).count() as u64,
         passed.len() as u64,

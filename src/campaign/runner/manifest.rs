@@ -66,6 +66,9 @@ pub struct Manifest {
     pub runs_executed: Option<u64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub runs_per_s: Option<f64>,
+    /// `adcs-mc search`: what was searched (part of the identity); absent for `run`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchFacts>,
     pub seed: u64,
     /// The shard this directory holds; `null` for the whole campaign.
     #[serde(default)]
@@ -198,6 +201,19 @@ pub struct RequirementFacts {
     pub up_to: Option<UpToFacts>,
 }
 
+/// The settings of a search (keys in alphabetical order).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SearchFacts {
+    pub batch_size: u64,
+    pub budget: u64,
+    pub confidence: f64,
+    pub field: String,
+    pub from: f64,
+    pub reliability: f64,
+    pub to: f64,
+    pub tolerance: f64,
+}
+
 /// The outcome of a sequential requirement.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SequentialFacts {
@@ -242,6 +258,7 @@ impl Manifest {
             resumed: None,
             runs_executed: None,
             runs_per_s: None,
+            search: None,
             seed: c.seed,
             shard: shard.map(ShardId::from),
             threads: None,
@@ -286,6 +303,7 @@ impl Manifest {
             && self.tool_build == other.tool_build
             && self.total_runs == other.total_runs
             && self.chunk_size == other.chunk_size
+            && self.search == other.search
     }
 }
 
@@ -447,6 +465,17 @@ pub(super) fn identity_differences(
             )),
         }
     }
+    if m.search != ident.search {
+        let show = |s: &Option<SearchFacts>| match s {
+            None => "none (a campaign run with `adcs-mc run`)".to_string(),
+            Some(s) => serde_json::to_string(s).expect("json"),
+        };
+        d.push(format!(
+            "search: {} {l0}, {} {l1}",
+            show(&m.search),
+            show(&ident.search)
+        ));
+    }
     if d.is_empty() {
         for (k, a, b) in [
             ("total runs", m.total_runs, ident.total_runs),
@@ -515,6 +544,10 @@ pub fn load_from_dir(dir: &Path) -> Result<(Campaign, String, Manifest), RunErro
             source,
         }
     })?;
+    let c = match &manifest.search {
+        None => c,
+        Some(f) => crate::campaign::search::layout::from_dir(c, f, dir)?,
+    };
     Ok((c, text, manifest))
 }
 

@@ -132,6 +132,12 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
             .expect("json")
             .as_bytes(),
     )?;
+    if first.search.is_some() {
+        // A search's rates are in its search.json (`layout::from_dir` reads them back).
+        let src = shards[0].join("search.json");
+        let bytes = std::fs::read(&src).map_err(io_err(&src))?;
+        write_atomic(&out.join("search.json"), &bytes)?;
+    }
     for (start, (end, dir)) in &owner {
         let src = tables::chunk_path(dir, &(*start..*end));
         let dst = tables::chunk_path(out, &(*start..*end));
@@ -151,6 +157,12 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         } else {
             0.0
         }),
+        search: first.search.clone(),
+        total_runs: if first.search.is_some() {
+            first.total_runs
+        } else {
+            c.total_runs()
+        },
         ..Manifest::new(&c, &first.campaign_file, &text, None)
     };
     let facts = RunFacts {

@@ -44,18 +44,19 @@ mod outdir;
 mod plan;
 mod rerun;
 mod run;
+mod search;
 mod shard;
 
 pub use error::{EXIT_EVERY_RUN_ERRORED, RunError};
 pub use finalize::Finished;
 pub use manifest::{
-    Files, Machine, Manifest, MergedShard, RequirementFacts, Results, ShardId, UpToFacts,
-    json_differences, load_from_dir,
+    Files, Machine, Manifest, MergedShard, RequirementFacts, Results, SearchFacts, ShardId,
+    UpToFacts, json_differences, load_from_dir,
 };
 pub use merge::merge;
 pub use plan::{BuiltRun, LhsTable, Plan};
 pub use rerun::{Rerun, rerun};
-pub use run::{RunOptions, run_campaign};
+pub use run::{RunOptions, Searched, run_campaign, search_campaign};
 pub use shard::Shard;
 
 use sha2::{Digest, Sha256};

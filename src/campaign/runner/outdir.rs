@@ -15,6 +15,7 @@ pub(super) const OWN_FILES: &[&str] = &[
     "campaign.json",
     "base_scenario.json",
     "manifest.json",
+    "search.json",
 ];
 
 /// The files a finished campaign writes at its end (stale while a campaign runs).

@@ -128,9 +128,12 @@ impl Plan {
     pub fn build_run(&self, run: u64) -> BuiltRun {
         let c = &self.campaign;
         let n = c.runs_per_point;
-        let (g, r) = (run / n, run % n);
+        let (g, r) = c.point_of(run);
         let mut v = c.base.clone();
         let mut cells = vec![Cell::U64(run), Cell::U32(g as u32), Cell::U32(r as u32)];
+        if let Some(s) = &c.search {
+            cells.push(Cell::U32(s.batches[run as usize]));
+        }
         let idx = c.grid_indices(g);
         for (k, a) in c.grid.iter().enumerate() {
             let val = a.values[idx[k]].clone();
@@ -284,12 +287,11 @@ impl Plan {
 
     /// Input cells of a run that could not even be built (ids only).
     pub(super) fn bare_inputs(&self, run: u64) -> Vec<Cell> {
-        let n = self.campaign.runs_per_point;
-        let mut cells = vec![
-            Cell::U64(run),
-            Cell::U32((run / n) as u32),
-            Cell::U32((run % n) as u32),
-        ];
+        let (g, r) = self.campaign.point_of(run);
+        let mut cells = vec![Cell::U64(run), Cell::U32(g as u32), Cell::U32(r as u32)];
+        if let Some(s) = &self.campaign.search {
+            cells.push(Cell::U32(s.batches[run as usize]));
+        }
         cells.resize(self.campaign.input_columns().len(), Cell::Null);
         cells
     }

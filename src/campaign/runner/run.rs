@@ -3,13 +3,15 @@
 use super::chunks::{Done, check_chunk, execute_chunks, execute_sequential, read_finished};
 use super::error::{RunError, write_err};
 use super::finalize::{Finished, finalize};
-use super::manifest::{Manifest, ShardId, identity_differences, machine};
+use super::manifest::{Manifest, SearchFacts, ShardId, identity_differences, machine};
 use super::outdir::{
     DirState, FINAL_FILES, check_out, dir_state, lock_dir, remove_results, write_atomic,
 };
 use super::plan::Plan;
+use super::search::{execute_search, write_search_json};
 use super::shard::{Shard, layout};
 use super::{TOOL_BUILD, TOOL_VERSION};
+use crate::campaign::search::design::Settings;
 use crate::campaign::spec::Campaign;
 use crate::campaign::summary::RunFacts;
 use crate::campaign::tables;
@@ -55,8 +57,68 @@ pub fn run_campaign(
     out: &Path,
     opts: &RunOptions,
 ) -> Result<Finished, RunError> {
+    execute(c, campaign_file, text, out, opts, None).map(|(f, _)| f)
+}
+
+/// A finished search: the campaign's tables and the search's answer.
+#[derive(Debug, Clone)]
+pub struct Searched {
+    pub finished: Finished,
+    pub answer: crate::campaign::search::Answer,
+    /// `search.json` as written.
+    pub json: serde_json::Value,
+}
+
+/// Runs the search `c` (a campaign [`crate::campaign::search::layout::prepare`]d for it)
+/// into `out`: the same directory, checks, resume and failure handling as
+/// [`run_campaign`], the runs placed batch by batch by the search, and `search.json`.
+pub fn search_campaign(
+    c: Campaign,
+    settings: &Settings,
+    campaign_file: &str,
+    text: &str,
+    out: &Path,
+    opts: &RunOptions,
+) -> Result<Searched, RunError> {
+    if opts.shard.is_some() {
+        return Err(RunError::Input(
+            "--shard: a search places each batch from the outcomes of the ones before, so it cannot be split into shards".into(),
+        ));
+    }
+    let (finished, searched) = execute(c, campaign_file, text, out, opts, Some(settings))?;
+    let (answer, json) = searched.expect("a search");
+    Ok(Searched {
+        finished,
+        answer,
+        json,
+    })
+}
+
+type SearchResult = Option<(crate::campaign::search::Answer, serde_json::Value)>;
+
+fn execute(
+    c: Campaign,
+    campaign_file: &str,
+    text: &str,
+    out: &Path,
+    opts: &RunOptions,
+    search: Option<&Settings>,
+) -> Result<(Finished, SearchResult), RunError> {
     let started = Instant::now();
-    let ident = Manifest::new(&c, campaign_file, text, opts.shard);
+    let mut ident = Manifest::new(&c, campaign_file, text, opts.shard);
+    if let (Some(s), Some(layout)) = (search, &c.search) {
+        ident.search = Some(SearchFacts {
+            batch_size: s.batch,
+            budget: s.budget,
+            confidence: s.confidence,
+            field: layout.field.clone(),
+            from: layout.lattice.from,
+            reliability: s.reliability,
+            to: layout.lattice.to,
+            tolerance: s.tolerance,
+        });
+        ident.total_runs = s.budget;
+    }
     let manifest_path = out.join("manifest.json");
     let threads = match opts.threads {
         Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),
@@ -128,7 +190,10 @@ pub fn run_campaign(
     }
 
     // Everything from here on writes; a failure keeps what is finished (Incomplete).
-    let mine = layout(&c, opts.shard);
+    let mine = match search {
+        Some(s) => c.chunks_of(0..s.budget),
+        None => layout(&c, opts.shard),
+    };
     let sizes: Vec<u64> = mine.iter().map(|ch| ch.end - ch.start).collect();
     let incomplete = |cause: RunError| {
         if cause.is_input() {
@@ -146,7 +211,7 @@ pub fn run_campaign(
             total_chunks: mine.len() as u64,
         }
     };
-    let body = || -> Result<Finished, RunError> {
+    let body = || -> Result<(Finished, SearchResult), RunError> {
         // Nothing was written up to here.
         std::fs::create_dir_all(out).map_err(write_err(out))?;
         let _late_lock = if early_lock.is_none() {
@@ -240,10 +305,26 @@ pub fn run_campaign(
                 path: "(worker threads)".into(),
                 source: std::io::Error::other(e.to_string()),
             })?;
-        // The chunks the tables are made of: all of them, or those the sequential test
-        // kept.
-        let result = match &sprt {
-            None => execute_chunks(
+        // The chunks the tables are made of: all of them, those the sequential test
+        // kept, or those of the search's runs.
+        let mut trace = None;
+        let result = match (&sprt, search) {
+            (_, Some(s)) => execute_search(
+                &mut plan,
+                out,
+                done,
+                &pool,
+                threads,
+                pb.as_ref(),
+                opts.interrupt.as_deref(),
+                s,
+            )
+            .map(|(t, executed)| {
+                let kept = plan.campaign.chunks_of(0..t.runs.len() as u64).len();
+                trace = Some(t);
+                (kept, executed)
+            }),
+            (None, None) => execute_chunks(
                 &plan,
                 &pending,
                 out,
@@ -254,7 +335,7 @@ pub fn run_campaign(
                 opts.interrupt.as_deref(),
             )
             .map(|_| (mine.len(), to_run)),
-            Some(t) => execute_sequential(
+            (Some(t), None) => execute_sequential(
                 &plan,
                 &mine,
                 out,
@@ -306,7 +387,18 @@ pub fn run_campaign(
             partial.is_none(),
         )?;
         f.runs_executed = to_run;
-        Ok(f)
+        let searched = match (search, trace) {
+            (Some(s), Some(t)) => {
+                let layout = plan.campaign.search.as_ref().expect("a search");
+                let answer =
+                    crate::campaign::search::Answer::new(&layout.field, s, &layout.lattice, &t);
+                let json = answer.to_json(&t);
+                write_search_json(out, &json)?;
+                Some((answer, json))
+            }
+            _ => None,
+        };
+        Ok((f, searched))
     };
     body().map_err(incomplete)
 }

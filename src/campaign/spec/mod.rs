@@ -237,7 +237,7 @@ const MANAGED: &[(&str, &str)] = &[(
 )];
 
 /// Resolves `field` (the value found at campaign path `at`) against the full base scenario.
-fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecError> {
+pub(crate) fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecError> {
     if let Some((_, why)) = MANAGED.iter().find(|(f, _)| *f == field) {
         return Err(invalid(
             at,
@@ -668,6 +668,8 @@ pub struct Campaign {
     pub confidence: f64,
     /// The pass-probability curve (None: off, or no swept numeric field).
     pub fit: Option<FitSpec>,
+    /// `adcs-mc search`: the rate of each run chosen by the search (None for `run`).
+    pub search: Option<crate::campaign::search::layout::Layout>,
 }
 
 /// Largest grid and run counts accepted.
@@ -834,6 +836,7 @@ impl Campaign {
             chunk_size,
             confidence,
             fit,
+            search: None,
         };
         for col in c.input_columns() {
             if columns.contains(&col.name) {
@@ -854,7 +857,19 @@ impl Campaign {
     }
 
     pub fn total_runs(&self) -> u64 {
-        self.grid_points() * self.runs_per_point
+        match &self.search {
+            Some(s) => s.levels.len() as u64,
+            None => self.grid_points() * self.runs_per_point,
+        }
+    }
+
+    /// Grid point and replicate of run `run` (for a search: the lattice level and the
+    /// runs at that level before it).
+    pub fn point_of(&self, run: u64) -> (u64, u64) {
+        match &self.search {
+            Some(s) => s.point_of(run),
+            None => (run / self.runs_per_point, run % self.runs_per_point),
+        }
     }
 
     /// Number of chunks: ceil(total / chunk_size).
@@ -896,6 +911,9 @@ impl Campaign {
             ColumnDef::new("grid_point", ColType::U32),
             ColumnDef::new("replicate", ColType::U32),
         ];
+        if self.search.is_some() {
+            cols.push(ColumnDef::new("batch", ColType::U32));
+        }
         for a in &self.grid {
             cols.push(ColumnDef::new(&a.column, a.field.shape.col_type()));
         }

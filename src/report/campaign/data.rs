@@ -1,6 +1,6 @@
 //! Loading a campaign output directory for the report: the manifest, the campaign and
-//! base scenario files, `runs.parquet`, `summary.parquet`, `robustness.md` and `fit.json`, and the
-//! column readers the figures use.
+//! base scenario files, `runs.parquet`, `summary.parquet`, `robustness.md`, `fit.json` and
+//! (the output of `adcs-mc search`) `search.json`, and the column readers the figures use.
 
 use crate::campaign::runner::Manifest;
 use crate::report::{PlotError, check_parquet};
@@ -10,10 +10,12 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 /// Columns of `runs.parquet` that are not dispersed inputs.
-const NOT_INPUTS: [&str; 7] = [
+const NOT_INPUTS: [&str; 8] = [
     "run_id",
     "grid_point",
     "replicate",
+    // The batch index of a run of `adcs-mc search`.
+    "batch",
     "simulation_seed",
     "status",
     "reason",
@@ -34,6 +36,9 @@ pub struct CampaignData {
     pub robustness_md: Option<String>,
     /// `fit.json` (the fitted pass-probability curves), when the campaign wrote one.
     pub fit: Option<Value>,
+    /// `search.json` (the answer and history of `adcs-mc search`), when the directory
+    /// is a search's.
+    pub search: Option<Value>,
 }
 
 pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PlotError + '_ {
@@ -100,6 +105,19 @@ impl CampaignData {
         } else {
             None
         };
+        let sp = dir.join("search.json");
+        let search = if sp.is_file() {
+            let v = read_json(&sp)?;
+            if !(v["field"].is_string() && v["history"].is_array()) {
+                return Err(PlotError::Input(format!(
+                    "{}: not the search.json of `adcs-mc search` (no \"field\" and list \"history\")",
+                    sp.display()
+                )));
+            }
+            Some(v)
+        } else {
+            None
+        };
         for c in ["passed", "final_rate_deg_s"] {
             if runs.column(c).is_err() {
                 return Err(PlotError::MissingColumn {
@@ -130,6 +148,7 @@ impl CampaignData {
             summary,
             robustness_md,
             fit,
+            search,
         })
     }
 

@@ -6,6 +6,7 @@ use super::SENSITIVITY_ROW_PX;
 use super::data::{CampaignData, bools, f64s, strings};
 use super::fitted::{FitData, FitGroup, draw_fit, equal_count_bins, fit_notes, in_group};
 use super::labels::{num, p_text, pct, pretty};
+use super::search::{push_sized_dots, search_figure, search_lines};
 use super::sensitivity::{Sensitivity, bins, sensitivity};
 use crate::campaign::runner::Manifest;
 use crate::report::PlotError;
@@ -57,18 +58,18 @@ fn requirement(m: &Manifest) -> Option<Requirement> {
 
 /// What every figure of the report shares: the campaign, the options, the subtitle and
 /// the columns most figures read.
-struct FigureContext<'a> {
-    d: &'a CampaignData,
+pub(super) struct FigureContext<'a> {
+    pub(super) d: &'a CampaignData,
     opts: &'a ReportOptions,
     /// "campaign NAME · seed S · N runs · adcs-mc VERSION", under every title.
     sub: String,
-    runs_n: usize,
+    pub(super) runs_n: usize,
     /// The grid column along x (see [`CampaignData::x_column`]).
     xcol: Option<String>,
     /// The success criterion on the final |ω|, deg/s.
     thr: f64,
     /// Whether each run passed.
-    passed: Vec<bool>,
+    pub(super) passed: Vec<bool>,
 }
 
 impl<'a> FigureContext<'a> {
@@ -91,7 +92,7 @@ impl<'a> FigureContext<'a> {
     }
 
     /// An empty figure with the campaign subtitle.
-    fn figure(&self, stem: &str, title: &str) -> Figure {
+    pub(super) fn figure(&self, stem: &str, title: &str) -> Figure {
         let mut f = Figure::new(stem, title);
         f.subtitle = Some(self.sub.clone());
         f
@@ -105,7 +106,12 @@ pub fn campaign_figures(
 ) -> Result<(Vec<Figure>, Vec<Sensitivity>), PlotError> {
     let cx = FigureContext::new(d, opts);
     let (xr, x_label) = run_positions(&cx);
-    let mut figs = vec![pass_rate(&cx)];
+    let mut figs = Vec::new();
+    // The output of `adcs-mc search` leads with its search.
+    if let Some(s) = &d.search {
+        figs.push(search_figure(&cx, s));
+    }
+    figs.push(pass_rate(&cx));
     // A fitted field that is a dispersion (no grid axis of it) gets its own figure.
     if let Some(fd) = d.fit.as_ref().and_then(FitData::from_json)
         && !d.grid_columns().contains(&fd.column)
@@ -177,6 +183,9 @@ fn pass_rate(cx: &FigureContext) -> Figure {
         Some(c) => f64s(s, c),
         None => (0..s.height()).map(|i| i as f64).collect(),
     };
+    let runs = f64s(s, "runs");
+    // A search's rates: many, with few runs each (no line or per-rate band).
+    let sparse = d.search.is_some() && cx.xcol.is_some();
     let mut p = Panel {
         x_label: Some(
             cx.xcol
@@ -236,26 +245,37 @@ fn pass_rate(cx: &FigureContext) -> Figure {
             .first()
             .map(|r| group_suffix(s, &others, *r))
             .unwrap_or_default();
-        p.series.push(Series {
-            name: format!("95 % interval (Wilson){suffix}"),
-            color,
-            alpha: 0.18,
-            mark: Mark::Band {
-                lower: pct(&pick(&lo)),
-            },
-            x: pick(&x),
-            y: pct(&pick(&hi)),
-        });
-        p.series.push(Series::line(
-            format!("pass rate{suffix}"),
-            color,
-            2,
-            pick(&x),
-            pct(&pick(&rate)),
-        ));
-        p.series.push(
-            Series::line("", color, 2, pick(&x), pct(&pick(&rate))).with_mark(Mark::Points(5)),
-        );
+        if sparse {
+            push_sized_dots(
+                &mut p,
+                color,
+                &suffix,
+                &pick(&x),
+                &pct(&pick(&rate)),
+                &pick(&runs),
+            );
+        } else {
+            p.series.push(Series {
+                name: format!("95 % interval (Wilson){suffix}"),
+                color,
+                alpha: 0.18,
+                mark: Mark::Band {
+                    lower: pct(&pick(&lo)),
+                },
+                x: pick(&x),
+                y: pct(&pick(&hi)),
+            });
+            p.series.push(Series::line(
+                format!("pass rate{suffix}"),
+                color,
+                2,
+                pick(&x),
+                pct(&pick(&rate)),
+            ));
+            p.series.push(
+                Series::line("", color, 2, pick(&x), pct(&pick(&rate))).with_mark(Mark::Points(5)),
+            );
+        }
         if let (Some(fd), Some(r)) = (&fit, ix.first())
             && let Some(fg) = fd.group_of(s, *r)
         {
@@ -312,7 +332,9 @@ fn pass_rate(cx: &FigureContext) -> Figure {
         }
         None => p.notes.push("the campaign states no requirement".into()),
     }
-    let runs = f64s(s, "runs");
+    if sparse && let Some(sj) = &d.search {
+        p.lines.extend(search_lines(sj));
+    }
     let per: Vec<String> = runs
         .iter()
         .filter(|v| v.is_finite())
@@ -320,7 +342,13 @@ fn pass_rate(cx: &FigureContext) -> Figure {
         .collect();
     let mut per_d = per.clone();
     per_d.dedup();
-    p.notes.push(if per_d.len() == 1 {
+    p.notes.push(if sparse {
+        format!(
+            "{} runs at {} rates; dot size: the runs at the rate",
+            runs.iter().filter(|v| v.is_finite()).sum::<f64>(),
+            s.height()
+        )
+    } else if per_d.len() == 1 {
         format!("{} runs per point", per_d[0])
     } else {
         format!("{} grid points", s.height())
@@ -328,7 +356,9 @@ fn pass_rate(cx: &FigureContext) -> Figure {
     if let Some(fd) = &fit {
         p.notes.extend(fit_notes(&fitted, fd.confidence));
     }
-    if !fitted.is_empty() {
+    if sparse {
+        f.title = "Pass rate at each rate of the search, and the fitted curve".into();
+    } else if !fitted.is_empty() {
         f.title = "Pass rate against initial tumble rate: 95 % interval and fitted curve".into();
     }
     p.notes.extend(group_note(&others));
@@ -486,7 +516,7 @@ fn run_positions(cx: &FigureContext) -> (Vec<f64>, String) {
 
 /// Every run at (xr, y) as two scatters, passed (green) and failed (red), with their
 /// counts in the legend.
-fn push_pass_fail(p: &mut Panel, cx: &FigureContext, xr: &[f64], y: &[f64]) {
+pub(super) fn push_pass_fail(p: &mut Panel, cx: &FigureContext, xr: &[f64], y: &[f64]) {
     for (want, name, color, alpha) in [
         (true, "passed", palette::GREEN, 0.65),
         (false, "failed", palette::RED, 0.75),

@@ -144,17 +144,31 @@ fn caption(f: &Figure) -> String {
         .panels
         .iter()
         .any(|p| p.series.iter().any(|s| s.name.starts_with("fit: ")));
-    let mut c = base_caption(&f.name).to_string();
+    let sized = f.panels.iter().any(|p| {
+        p.series
+            .iter()
+            .any(|s| s.name.starts_with("pass rate at a rate with"))
+    });
+    let mut c = if sized && f.name == "pass_rate" {
+        SEARCH_PASS_RATE_CAPTION.to_string()
+    } else {
+        base_caption(&f.name).to_string()
+    };
     if fitted && f.name == "pass_rate" {
         c.push_str(FIT_CAPTION);
     }
     c
 }
 
+const SEARCH_PASS_RATE_CAPTION: &str = "The observed pass rate at each rate the search ran (dots; their size: the runs at the rate, most rates having only a few) and the search's final estimate of x_R and its one-sided lower bound (vertical lines).";
+
 const FIT_CAPTION: &str = " The dark line is the pass probability fitted to every run (fit.json: the model the fit recommends, with the requested model dashed when a knee contradicted it) with its pointwise band (light); each ring marks a critical rate x_p, where the fitted P(pass) = p, with a segment back to its one-sided lower bound.";
 
 fn base_caption(stem: &str) -> &'static str {
     match stem {
+        "search" => {
+            "The search of `adcs-mc search`, batch by batch: every run at its batch (runs of a batch spread sideways in run order; green passed, red failed) with the estimate of x_R after each batch (line) and its one-sided lower bound (dashed), and their final values (horizontal lines)."
+        }
         "pass_rate" => {
             "Observed pass rate per grid point (line and dots) with its 95 % Wilson interval (band) and the requirement (dashed red); the shaded region is outside the requirement's scope."
         }

@@ -9,11 +9,14 @@
 //! per run: `run_id`, `grid_point`, `replicate`, the grid columns, the dispersed inputs,
 //! `simulation_seed`, `status`, `reason`, `passed` and the outcome columns),
 //! `robustness.md` (the robustness table, reproduced in the index) and, when present,
-//! `fit.json` (the fitted pass-probability curves, [`crate::campaign::fit`]).
+//! `fit.json` (the fitted pass-probability curves, [`crate::campaign::fit`]) and, for the
+//! output of `adcs-mc search`, `search.json` (its answer and the history of its batches;
+//! runs.parquet then has a column `batch` after `replicate`).
 //!
 //! | file | what it shows |
 //! |---|---|
-//! | `pass_rate` | pass rate against the grid's rate axis with its 95 % interval and the requirement; with fit.json, the recommended fitted curve, its band and the critical values x_p with their lower bounds |
+//! | `search` | (a search's directory) every run at its batch, passes and failures, with the estimate of x_R and its lower bound after each batch and their final values |
+//! | `pass_rate` | pass rate against the grid's rate axis with its 95 % interval and the requirement; with fit.json, the recommended fitted curve, its band and the critical values x_p with their lower bounds; for a search, dots sized by the runs at each rate (no interval band) and the search's estimate and lower bound |
 //! | `pass_probability` | (the fitted field dispersed, not gridded) the runs' pass rate in equal-count bins with exact intervals, and the fitted curve, band and x_p |
 //! | `final_rate` | final \|ω\| of every run against its initial rate, passes and failures, with the criterion |
 //! | `detumble_time` | empirical CDF of the time to detumble, one curve per rate band |
@@ -32,6 +35,7 @@ mod fitted;
 mod html;
 mod index;
 mod labels;
+mod search;
 mod sensitivity;
 
 pub use crate::stats::special::{chi2_sf, wilson95};

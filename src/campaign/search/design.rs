@@ -1,0 +1,625 @@
+//! The sequential design of `adcs-mc search`: where the next batch of runs goes, and
+//! when the answer is good enough.
+//!
+//! The target is x_R, the rate where P(pass | x) = R, with its one-sided lower
+//! confidence bound at C from the profile likelihood of the fitted curve
+//! ([`crate::stats::glm`]). Every batch is placed on a lattice of candidate rates
+//! ([`Lattice`]) in one of three ways, in the spirit of the three-phase optimal design
+//! for extreme quantiles of Wu & Tian ("Three-phase optimal design of sensitivity
+//! experiments", J. Statistical Planning and Inference 149, 2014):
+//!
+//! 1. **Spread** (first batch): evenly over the range, endpoints included, so that the
+//!    first fit sees the whole curve.
+//! 2. **Bracket** (while no maximum-likelihood curve exists): the data are then
+//!    separated (every pass below every failure) or one-sided. A separated batch goes
+//!    evenly over the gap between the highest pass and the lowest failure (widened by
+//!    two lattice steps each way when they touch), so that passes and failures come to
+//!    overlap; with no failure yet the batch goes to the top of the range (the one place
+//!    a failure is likeliest), with no pass yet to the bottom.
+//! 3. **Optimal** (once a curve is fitted): each run in turn goes to the lattice rate
+//!    that most reduces the asymptotic variance of the estimate of u_R = (g(R) - b0)/b1
+//!    (u = x or ln x) under the current fit: a sequential, locally c-optimal design
+//!    (Ford, Torsney & Wu, "The use of a canonical form in the construction of locally
+//!    optimal designs for non-linear problems", JRSS B 54(2), 1992). With
+//!    M = sum_i w_i v_i v_i^T the Fisher information of the runs so far (v = [1, u],
+//!    w = (dmu/deta)^2 / (mu (1 - mu)) at the current fit) and c = [1, u_R] (the
+//!    gradient of u_R up to a factor), one more run at u lowers c^T M^-1 c by
+//!
+//!    ```text
+//!      gain_c(u) = w (c^T M^-1 v)^2 / (1 + w v^T M^-1 v)      (Sherman-Morrison)
+//!    ```
+//!
+//!    and the run goes where that is largest (ties: the lowest rate); M takes it in and
+//!    the next run is placed the same way. Every second run is placed by Neyer's
+//!    D-optimal rule instead (Technometrics 36(1), 1994: the largest
+//!    det(M + w v v^T) / det(M) = 1 + w v^T M^-1 v), so that the slope is learnt at the
+//!    pace of the quantile. The c-optimal rule alone puts nearly every run at one rate
+//!    near x_R; the slope is then known only from the first batches, and the bound's
+//!    width (about se(eta) / |slope|) is noisy enough that stopping at a narrow one
+//!    under-covers (85 % instead of 95 % on synthetic logistic outcomes; with the
+//!    alternation 93-95 %, docs/statistics.md).
+//!
+//!    The last [`CHECK_RUNS`] runs of each batch check the model instead: they go
+//!    below the estimate of x_R, at rates spread over [from, x_R] by the van der Corput
+//!    sequence, batch after batch. The c- and D-optimal runs all sit where failures are
+//!    common, and without runs in the failure-free region the knee check of
+//!    [`glm::fit_auto`] has nothing to test: on the shipped campaign the logit in x
+//!    then stays the model, extrapolates into the knee, and the search spends its
+//!    budget; with the checks the knee is seen and the cloglog in ln x takes over.
+//!
+//! The model is the one the automatic analysis recommends ([`glm::fit_auto`]: the
+//! requested link in x, or the knee remedy), refitted after every batch, so the design
+//! follows the model that will report the answer.
+//!
+//! The bound is looked at only at checkpoints ([`next_check`]): the first once a curve
+//! exists, each later one where the current width predicts the tolerance is reached
+//! (width ~ 1/sqrt(runs): runs x (width / tolerance)^2, at least one batch on and at
+//! most twice the runs so far). Every look is a chance to stop on a bound that happens
+//! to be narrow; a few planned looks instead of one after every batch keep that
+//! selection small (Stein's two-stage idea, 1945, applied repeatedly).
+//!
+//! The search stops after a batch when (in this order) the fitted x_R is inside the
+//! range and its lower bound at C is within the tolerance of it at a checkpoint
+//! ([`Status::Converged`]);
+//! the runs at the top of the range demonstrate P(pass) >= R there (exact one-sided
+//! Clopper-Pearson bound at C: x_R is above the range, [`Status::AboveRange`]); the runs
+//! at the bottom show P(pass) < R there (x_R is below it, [`Status::BelowRange`]); or
+//! the next batch would exceed the budget ([`Status::Budget`]).
+//!
+//! Everything here is a pure function of the settings and the outcomes so far, in run
+//! order: the same outcomes give the same next batch, bit for bit, whatever ran them.
+
+use crate::stats::binomial;
+use crate::stats::glm::{self, Analysis, CriticalValue, Link, Obs, Scale};
+use serde_json::{Value, json};
+
+/// The candidate rates `from, from + step, ..., to`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lattice {
+    pub from: f64,
+    pub to: f64,
+    pub step: f64,
+    levels: Vec<f64>,
+}
+
+/// Most candidate rates a lattice has.
+pub const MAX_LEVELS: usize = 4001;
+
+impl Lattice {
+    /// The lattice over `[from, to]` whose step is the largest 1, 2 or 5 times a power
+    /// of ten at most `tolerance / 2` (finer than the answer needs, so that the lattice
+    /// never limits it), coarsened if that would give more than [`MAX_LEVELS`] rates.
+    /// Levels are rounded to the step's decimals (17.25, not 17.250000000000004); the
+    /// last is `to` itself.
+    pub fn new(from: f64, to: f64, tolerance: f64) -> Lattice {
+        let span = to - from;
+        let mut step = nice_step(tolerance / 2.0);
+        while span / step > (MAX_LEVELS - 1) as f64 {
+            step = next_nice_step(step);
+        }
+        let decimals = (-step.log10().floor()).max(0.0) as i32 + 1;
+        let round = |x: f64| {
+            let f = 10f64.powi(decimals);
+            (x * f).round() / f
+        };
+        let n = (span / step + 1e-9).floor() as usize;
+        let mut levels: Vec<f64> = (0..=n).map(|k| round(from + k as f64 * step)).collect();
+        if let Some(last) = levels.last_mut()
+            && (to - *last).abs() <= 1e-9 * step
+        {
+            *last = to;
+        } else {
+            levels.push(to);
+        }
+        Lattice {
+            from,
+            to,
+            step,
+            levels,
+        }
+    }
+
+    pub fn levels(&self) -> &[f64] {
+        &self.levels
+    }
+
+    pub fn len(&self) -> usize {
+        self.levels.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.levels.is_empty()
+    }
+
+    pub fn level(&self, k: usize) -> f64 {
+        self.levels[k]
+    }
+
+    /// The index of the level nearest `x` (the lower one on a tie).
+    pub fn nearest(&self, x: f64) -> usize {
+        let k = self.levels.partition_point(|l| *l < x);
+        if k == 0 {
+            return 0;
+        }
+        if k == self.levels.len() {
+            return k - 1;
+        }
+        if x - self.levels[k - 1] <= self.levels[k] - x {
+            k - 1
+        } else {
+            k
+        }
+    }
+
+    /// `n` levels evenly over the indices `lo..=hi` (both ends included when n >= 2).
+    fn spread(&self, lo: usize, hi: usize, n: usize) -> Vec<usize> {
+        if n == 1 || hi == lo {
+            return vec![(lo + hi) / 2; n];
+        }
+        (0..n)
+            .map(|j| lo + ((j * (hi - lo)) as f64 / (n - 1) as f64).round() as usize)
+            .collect()
+    }
+}
+
+/// The largest 1, 2 or 5 times a power of ten at most `x` (x > 0).
+fn nice_step(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s <= x * (1.0 + 1e-12))
+        .unwrap_or(p)
+}
+
+/// The next 1, 2 or 5 times a power of ten above the nice step `x`.
+fn next_nice_step(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s > x * (1.0 + 1e-9))
+        .unwrap_or(10.0 * p)
+}
+
+/// What the search aims at and how long it may go on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// R: the pass probability whose rate is sought.
+    pub reliability: f64,
+    /// C of the one-sided lower bound.
+    pub confidence: f64,
+    /// Converged when estimate - lower bound <= tolerance (in the field's unit).
+    pub tolerance: f64,
+    /// Most runs.
+    pub budget: u64,
+    /// Runs per batch.
+    pub batch: u64,
+    /// The link of the primary model (None: logit), as the campaign's `fit.link`.
+    pub link: Option<Link>,
+}
+
+/// How a batch was placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Spread,
+    Bracket,
+    Optimal,
+}
+
+impl Phase {
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Spread => "spread",
+            Phase::Bracket => "bracket",
+            Phase::Optimal => "optimal",
+        }
+    }
+}
+
+/// Why the search stopped (or that it has not).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Running,
+    Converged,
+    AboveRange,
+    BelowRange,
+    Budget,
+}
+
+impl Status {
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Running => "running",
+            Status::Converged => "converged",
+            Status::AboveRange => "above_range",
+            Status::BelowRange => "below_range",
+            Status::Budget => "budget_spent",
+        }
+    }
+}
+
+/// One run's outcome: its lattice level and whether it passed.
+pub type Outcome = (usize, bool);
+
+/// The fit of the runs so far and what it says about x_R.
+#[derive(Debug, Clone)]
+pub struct Assessment {
+    /// The automatic analysis (Err: no curve, e.g. separated data).
+    pub analysis: Result<Analysis, String>,
+    /// The model the search uses: the analysis' recommended one.
+    pub chosen: Option<glm::Fit>,
+    /// The recommended model's x_R with its bounds.
+    pub critical: Option<CriticalValue>,
+    pub status: Status,
+}
+
+impl Assessment {
+    /// The recommended model's fit, if any.
+    pub fn model(&self) -> Option<&glm::Fit> {
+        self.chosen.as_ref()
+    }
+}
+
+/// The outcomes as observations, one per level visited.
+pub fn observations(lattice: &Lattice, runs: &[Outcome]) -> Vec<Obs> {
+    let mut count = vec![(0u64, 0u64); lattice.len()];
+    for (k, pass) in runs {
+        count[*k].0 += *pass as u64;
+        count[*k].1 += 1;
+    }
+    count
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, n))| *n > 0)
+        .map(|(k, (s, n))| Obs::new(lattice.level(k), *s, *n))
+        .collect()
+}
+
+/// Fits the runs so far and decides whether the search may stop (see the module
+/// documentation for the order of the rules).
+pub fn assess(s: &Settings, lattice: &Lattice, runs: &[Outcome]) -> Assessment {
+    let data = observations(lattice, runs);
+    let analysis =
+        glm::fit_auto(&data, s.link, &[s.reliability], s.confidence).map_err(|e| e.to_string());
+    let chosen = analysis.as_ref().ok().map(|a| a.recommended().fit.clone());
+    let critical = chosen
+        .as_ref()
+        .and_then(|f| f.critical_value(s.reliability, s.confidence).ok());
+    let converged = critical.is_some_and(|c| {
+        c.x.is_finite()
+            && c.x >= lattice.from
+            && c.x <= lattice.to
+            && c.lower.is_some_and(|l| c.x - l <= s.tolerance)
+    });
+    let at = |k: usize| {
+        data.iter()
+            .find(|o| o.x == lattice.level(k))
+            .map_or((0, 0), |o| (o.passes, o.trials))
+    };
+    let (top_s, top_n) = at(lattice.len() - 1);
+    let (bot_s, bot_n) = at(0);
+    let status = if converged {
+        Status::Converged
+    } else if top_n > 0 && binomial::exact_lower_bound(top_s, top_n, s.confidence) >= s.reliability
+    {
+        Status::AboveRange
+    } else if bot_n > 0 && binomial::exact_upper_bound(bot_s, bot_n, s.confidence) < s.reliability {
+        Status::BelowRange
+    } else if runs.len() as u64 + s.batch > s.budget {
+        Status::Budget
+    } else {
+        Status::Running
+    };
+    Assessment {
+        analysis,
+        chosen,
+        critical,
+        status,
+    }
+}
+
+/// The run count of the next checkpoint after one at `n` runs that did not converge:
+/// where the width of the bound (`critical`) predicts the tolerance is met, at least one
+/// batch on and at most `2 n`.
+pub fn next_check(s: &Settings, n: u64, critical: Option<&CriticalValue>) -> u64 {
+    let width = critical
+        .and_then(|c| c.lower.map(|l| c.x - l))
+        .filter(|w| w.is_finite())
+        .unwrap_or(f64::INFINITY);
+    let want = (n as f64 * (width / s.tolerance).powi(2)).min(2.0 * n as f64);
+    (want.ceil() as u64).max(n + s.batch)
+}
+
+/// The levels of the next batch of `n` runs, and how they were chosen.
+pub fn next_batch(
+    s: &Settings,
+    lattice: &Lattice,
+    runs: &[Outcome],
+    last: Option<&Assessment>,
+    n: usize,
+) -> (Phase, Vec<usize>) {
+    let top = lattice.len() - 1;
+    if runs.is_empty() {
+        return (Phase::Spread, lattice.spread(0, top, n));
+    }
+    if let Some(f) = last.and_then(Assessment::model) {
+        let checks = CHECK_RUNS.min(n / 4);
+        let mut levels = c_and_d_optimal(s, lattice, runs, f, n - checks);
+        // The model checks: below x_R, spread over [from, x_R] batch after batch.
+        let x_r = f.critical_x(s.reliability).clamp(lattice.from, lattice.to);
+        let batch = runs.len() / n.max(1);
+        for j in 0..checks {
+            let q = van_der_corput((batch * checks + j) as u64 + 1);
+            levels.push(lattice.nearest(lattice.from + q * (x_r - lattice.from)));
+        }
+        return (Phase::Optimal, levels);
+    }
+    let max_pass = runs.iter().filter(|r| r.1).map(|r| r.0).max();
+    let min_fail = runs.iter().filter(|r| !r.1).map(|r| r.0).min();
+    let levels = match (max_pass, min_fail) {
+        (Some(_), None) => vec![top; n],
+        (None, _) => vec![0; n],
+        (Some(p), Some(f)) => {
+            let (mut lo, mut hi) = (p.min(f), p.max(f));
+            if hi - lo < 2 {
+                lo = lo.saturating_sub(2);
+                hi = (hi + 2).min(top);
+            }
+            lattice.spread(lo, hi, n)
+        }
+    };
+    (Phase::Bracket, levels)
+}
+
+/// Runs of each optimal batch placed below x_R to check the model's tail.
+pub const CHECK_RUNS: usize = 2;
+
+/// The base-2 van der Corput sequence: 1/2, 1/4, 3/4, 1/8, 5/8, ... (k >= 1).
+fn van_der_corput(mut k: u64) -> f64 {
+    let (mut q, mut f) = (0.0, 0.5);
+    while k > 0 {
+        q += f * (k & 1) as f64;
+        k >>= 1;
+        f *= 0.5;
+    }
+    q
+}
+
+/// Fisher weight per run of the model at eta: (dmu/deta)^2 / (mu (1 - mu)).
+fn weight(link: Link, eta: f64) -> f64 {
+    let d = link.inverse_derivative(eta);
+    let v = link.inverse(eta) * link.inverse_complement(eta);
+    if v > 0.0 && d.is_finite() {
+        (d * d / v).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// `n` levels placed one at a time, alternately where each most lowers c^T M^-1 c
+/// and where each most raises det M (module documentation, phase 3).
+fn c_and_d_optimal(
+    s: &Settings,
+    lattice: &Lattice,
+    runs: &[Outcome],
+    f: &glm::Fit,
+    n: usize,
+) -> Vec<usize> {
+    let (link, scale) = (f.link, f.scale);
+    let us: Vec<f64> = lattice.levels().iter().map(|x| scale.apply(*x)).collect();
+    let ws: Vec<f64> = us
+        .iter()
+        .map(|u| weight(link, f.intercept + f.slope * u))
+        .collect();
+    // M, kept as [a b; b c].
+    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+    for (k, _) in runs {
+        let (u, w) = (us[*k], ws[*k]);
+        a += w;
+        b += w * u;
+        c += w * u * u;
+    }
+    let u_r = (link.link(s.reliability) - f.intercept) / f.slope;
+    let u_r = if u_r.is_finite() {
+        u_r
+    } else {
+        us[us.len() / 2]
+    };
+    let mut out = Vec::with_capacity(n);
+    for j in 0..n {
+        let d_optimal = j % 2 == 1;
+        let det = a * c - b * b;
+        let mut best = (f64::NEG_INFINITY, nearest_u(&us, u_r));
+        if det.is_finite() && det > 0.0 {
+            // M^-1 x = [c -b; -b a] x / det.
+            let minv = |x0: f64, x1: f64| ((c * x0 - b * x1) / det, (a * x1 - b * x0) / det);
+            let (m0, m1) = minv(1.0, u_r);
+            for (k, (&u, &w)) in us.iter().zip(&ws).enumerate() {
+                if w <= 0.0 {
+                    continue;
+                }
+                let (q0, q1) = minv(1.0, u);
+                let vv = q0 + q1 * u;
+                let gain = if d_optimal {
+                    // det(M + w v v^T) / det(M) - 1
+                    w * vv
+                } else {
+                    let cv = m0 + m1 * u;
+                    w * cv * cv / (1.0 + w * vv)
+                };
+                if gain > best.0 {
+                    best = (gain, k);
+                }
+            }
+        }
+        let k = best.1;
+        let (u, w) = (us[k], ws[k]);
+        a += w;
+        b += w * u;
+        c += w * u * u;
+        out.push(k);
+    }
+    out
+}
+
+fn nearest_u(us: &[f64], u: f64) -> usize {
+    us.iter()
+        .enumerate()
+        .min_by(|x, y| (x.1 - u).abs().total_cmp(&(y.1 - u).abs()))
+        .map_or(0, |(k, _)| k)
+}
+
+/// A critical value as JSON numbers (null where unbounded).
+pub fn critical_json(c: &CriticalValue) -> Value {
+    json!({
+        "estimate": c.x,
+        "lower_bound": c.lower,
+        "upper_bound": c.upper,
+        "extrapolated": c.extrapolated,
+        "bracketed": c.bracketed,
+    })
+}
+
+/// The model's name and link of an analysis ("logit in x", "logit", "linear").
+pub fn model_names(f: &glm::Fit) -> (String, &'static str, &'static str) {
+    (
+        glm::model_name(f.link, f.scale),
+        f.link.name(),
+        match f.scale {
+            Scale::Linear => "x",
+            Scale::Log => "ln x",
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lattice_levels_are_round_and_end_at_to() {
+        let l = Lattice::new(5.0, 45.0, 0.5);
+        assert_eq!(l.step, 0.2);
+        assert_eq!(l.len(), 201);
+        assert_eq!(l.level(1), 5.2);
+        assert_eq!(l.level(62), 17.4);
+        assert_eq!(*l.levels().last().unwrap(), 45.0);
+        let l = Lattice::new(0.0, 1.0, 0.3);
+        assert_eq!(l.step, 0.1);
+        assert_eq!(l.levels().len(), 11);
+        // A range that is not a whole number of steps still ends at `to`.
+        let l = Lattice::new(1.0, 2.05, 0.2);
+        assert_eq!(*l.levels().last().unwrap(), 2.05);
+        assert_eq!(l.nearest(1.04), 0);
+        assert_eq!(l.nearest(1.06), 1);
+        assert_eq!(l.nearest(99.0), l.len() - 1);
+        // Never more than MAX_LEVELS levels.
+        assert!(Lattice::new(0.0, 1e6, 0.5).len() <= MAX_LEVELS);
+    }
+
+    #[test]
+    fn van_der_corput_fills_the_unit_interval() {
+        let v: Vec<f64> = (1..=4).map(van_der_corput).collect();
+        assert_eq!(v, vec![0.5, 0.25, 0.75, 0.125]);
+    }
+
+    #[test]
+    fn nice_steps() {
+        assert_eq!(nice_step(0.25), 0.2);
+        assert_eq!(nice_step(0.5), 0.5);
+        assert_eq!(nice_step(3.0), 2.0);
+        assert_eq!(nice_step(0.099), 0.05);
+        assert_eq!(next_nice_step(0.2), 0.5);
+        assert_eq!(next_nice_step(0.5), 1.0);
+        assert_eq!(next_nice_step(2.0), 5.0);
+    }
+
+    fn settings(r: f64) -> Settings {
+        Settings {
+            reliability: r,
+            confidence: 0.95,
+            tolerance: 0.5,
+            budget: 10_000,
+            batch: 16,
+            link: None,
+        }
+    }
+
+    #[test]
+    fn first_batch_spreads_over_the_range_and_brackets_follow_the_data() {
+        let l = Lattice::new(5.0, 45.0, 0.5);
+        let s = settings(0.9);
+        let (ph, first) = next_batch(&s, &l, &[], None, 5);
+        assert_eq!(ph, Phase::Spread);
+        assert_eq!(first, vec![0, 50, 100, 150, 200]);
+        // All passed: the top of the range.
+        let runs: Vec<Outcome> = first.iter().map(|k| (*k, true)).collect();
+        let a = assess(&s, &l, &runs);
+        assert!(a.model().is_none());
+        assert_eq!(
+            next_batch(&s, &l, &runs, Some(&a), 3),
+            (Phase::Bracket, vec![200; 3])
+        );
+        // Separated: evenly over the gap between the highest pass and the lowest failure.
+        let runs = vec![(0, true), (50, true), (100, false), (150, false)];
+        let a = assess(&s, &l, &runs);
+        assert_eq!(
+            next_batch(&s, &l, &runs, Some(&a), 3),
+            (Phase::Bracket, vec![50, 75, 100])
+        );
+    }
+
+    #[test]
+    fn the_optimal_phase_places_runs_around_the_quantile() {
+        // Data from a logistic curve with x_0.5 = 20, scale 2: x_0.9 = 20 - 2 ln 9 = 15.6.
+        let l = Lattice::new(5.0, 45.0, 0.5);
+        let s = settings(0.9);
+        let mut runs = Vec::new();
+        for k in (0..l.len()).step_by(10) {
+            let p = 1.0 / (1.0 + ((l.level(k) - 20.0) / 2.0).exp());
+            for j in 0..20 {
+                runs.push((k, (j as f64 + 0.5) / 20.0 < p));
+            }
+        }
+        let a = assess(&s, &l, &runs);
+        let f = a.model().expect("a curve");
+        assert!(
+            (f.critical_x(0.9) - 15.6).abs() < 1.5,
+            "{}",
+            f.critical_x(0.9)
+        );
+        let (ph, next) = next_batch(&s, &l, &runs, Some(&a), 16);
+        assert_eq!(ph, Phase::Optimal);
+        // The c- and D-optimal runs lie between x_0.9 and the D-optimal support
+        // P(pass) = 0.18 (x = 20 + 2 x 1.54 = 23.1); the checks below the estimate.
+        let x_r = f.critical_x(0.9);
+        for (j, k) in next.iter().enumerate() {
+            let x = l.level(*k);
+            if j < 16 - CHECK_RUNS {
+                assert!((14.0..=24.0).contains(&x), "run {j}: {x}");
+            } else {
+                assert!(x <= x_r + l.step, "check run {j}: {x} above {x_r}");
+            }
+        }
+        // Both rules were used: some runs at the quantile's side, some beyond x_0.5.
+        assert!(next.iter().any(|k| l.level(*k) < 20.0));
+        assert!(next.iter().any(|k| l.level(*k) > 21.0));
+    }
+
+    #[test]
+    fn edges_of_the_range_stop_the_search() {
+        let l = Lattice::new(5.0, 45.0, 0.5);
+        let s = settings(0.9);
+        // 29 clean runs at the top: the exact lower bound 0.05^(1/29) = 0.9019 >= 0.9.
+        let runs: Vec<Outcome> = vec![(l.len() - 1, true); 29];
+        assert_eq!(assess(&s, &l, &runs).status, Status::AboveRange);
+        let runs: Vec<Outcome> = vec![(l.len() - 1, true); 28];
+        assert_eq!(assess(&s, &l, &runs).status, Status::Running);
+        let runs: Vec<Outcome> = vec![(0, false); 2];
+        assert_eq!(assess(&s, &l, &runs).status, Status::BelowRange);
+        let s = Settings { budget: 17, ..s };
+        let runs: Vec<Outcome> = vec![(3, true), (5, false)];
+        assert_eq!(assess(&s, &l, &runs).status, Status::Budget);
+    }
+}
