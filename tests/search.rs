@@ -162,3 +162,68 @@ fn bad_search_input_is_refused_before_anything_is_written() {
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
     }
 }
+
+/// A search killed (SIGKILL) in the middle of a batch and again in the next one, and
+/// resumed each time, ends with the same files as one that was never interrupted.
+#[test]
+fn a_killed_search_resumed_equals_an_uninterrupted_one() {
+    use std::time::Duration;
+    let dir = scratch("search_kill");
+    let c = campaign();
+    let whole = dir.join("whole");
+    let ws = whole.to_str().unwrap().to_string();
+    let out = dir.join("killed");
+    let os = out.to_str().unwrap().to_string();
+    let args_for = |o: &str, resume: bool| {
+        let mut a = vec![
+            "search",
+            c.as_str(),
+            "--out",
+            o,
+            "--reliability",
+            "0.9",
+            "--budget",
+            "48",
+            "--threads",
+            "2",
+        ];
+        if resume {
+            a.push("--resume");
+        }
+        a.into_iter().map(String::from).collect::<Vec<String>>()
+    };
+    let args = |resume: bool| args_for(&os, resume);
+    let o = adcs(
+        &args_for(&ws, false)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // Chunks of 8 runs, batches of two chunks: kill after 3 chunks (inside the second
+    // batch) and after 5 (inside the third).
+    for (k, chunks) in [(0, 3), (1, 5)] {
+        let a = args(k > 0);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let mut child = Guard::spawn(&a, &[("ADCS_MC_TEST_RUN_DELAY_MS", "20")]);
+        wait_until(
+            &mut child,
+            Duration::from_secs(300),
+            "chunks to finish",
+            || listed_chunks(&out, 8).len() >= chunks,
+        );
+        child.kill();
+        assert_eq!(
+            manifest(&out)["complete"],
+            false,
+            "kill {k}: marked complete"
+        );
+    }
+    let a = args(true);
+    let o = adcs(&a.iter().map(String::as_str).collect::<Vec<_>>(), &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    same_table(&whole.join("runs.parquet"), &out.join("runs.parquet"));
+    same_table(&whole.join("summary.parquet"), &out.join("summary.parquet"));
+    assert_eq!(search_json(&whole), search_json(&out));
+}
