@@ -122,6 +122,30 @@ fn a_search_answers_the_same_whatever_the_threads_and_interruptions() {
     );
 }
 
+/// `merge` of a search directory gives the same tables and search.json, and `rerun`
+/// works on the merged directory.
+#[test]
+fn a_search_directory_merges_and_reruns() {
+    let dir = scratch("search_merge");
+    let one = dir.join("one");
+    let o = search(&one, "2", &[], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let merged = dir.join("merged");
+    let (os, ms) = (one.to_str().unwrap(), merged.to_str().unwrap());
+    let o = adcs(&["merge", os, "--out", ms], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    same_table(&one.join("runs.parquet"), &merged.join("runs.parquet"));
+    same_table(
+        &one.join("summary.parquet"),
+        &merged.join("summary.parquet"),
+    );
+    assert_eq!(search_json(&one), search_json(&merged));
+    assert_eq!(manifest(&merged)["search"], manifest(&one)["search"]);
+    let traj = dir.join("run25.parquet");
+    let o = adcs(&["rerun", ms, "25", "--out", traj.to_str().unwrap()], &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
 #[test]
 fn bad_search_input_is_refused_before_anything_is_written() {
     let dir = scratch("search_bad_input");
