@@ -130,10 +130,7 @@ impl Plan {
         let n = c.runs_per_point;
         let (g, r) = c.point_of(run);
         let mut v = c.base.clone();
-        let mut cells = vec![Cell::U64(run), Cell::U32(g as u32), Cell::U32(r as u32)];
-        if let Some(s) = &c.search {
-            cells.push(Cell::U32(s.batches[run as usize]));
-        }
+        let mut cells = self.id_cells(run);
         let idx = c.grid_indices(g);
         for (k, a) in c.grid.iter().enumerate() {
             let val = a.values[idx[k]].clone();
@@ -285,13 +282,20 @@ impl Plan {
         }
     }
 
-    /// Input cells of a run that could not even be built (ids only).
-    pub(super) fn bare_inputs(&self, run: u64) -> Vec<Cell> {
+    /// The identifier cells of run `run`: run_id, grid_point, replicate, and a search's
+    /// batch.
+    fn id_cells(&self, run: u64) -> Vec<Cell> {
         let (g, r) = self.campaign.point_of(run);
         let mut cells = vec![Cell::U64(run), Cell::U32(g as u32), Cell::U32(r as u32)];
         if let Some(s) = &self.campaign.search {
             cells.push(Cell::U32(s.batches[run as usize]));
         }
+        cells
+    }
+
+    /// Input cells of a run that could not even be built (ids only).
+    pub(super) fn bare_inputs(&self, run: u64) -> Vec<Cell> {
+        let mut cells = self.id_cells(run);
         cells.resize(self.campaign.input_columns().len(), Cell::Null);
         cells
     }

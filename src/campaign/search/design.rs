@@ -247,8 +247,6 @@ pub type Outcome = (usize, bool);
 pub struct Assessment {
     /// The automatic analysis (Err: no curve, e.g. separated data).
     pub analysis: Result<Analysis, String>,
-    /// The model the search uses: the analysis' recommended one.
-    pub chosen: Option<glm::Fit>,
     /// The recommended model's x_R with its bounds.
     pub critical: Option<CriticalValue>,
     pub status: Status,
@@ -257,7 +255,7 @@ pub struct Assessment {
 impl Assessment {
     /// The recommended model's fit, if any.
     pub fn model(&self) -> Option<&glm::Fit> {
-        self.chosen.as_ref()
+        self.analysis.as_ref().ok().map(|a| &a.recommended().fit)
     }
 }
 
@@ -282,10 +280,11 @@ pub fn assess(s: &Settings, lattice: &Lattice, runs: &[Outcome]) -> Assessment {
     let data = observations(lattice, runs);
     let analysis =
         glm::fit_auto(&data, s.link, &[s.reliability], s.confidence).map_err(|e| e.to_string());
-    let chosen = analysis.as_ref().ok().map(|a| a.recommended().fit.clone());
-    let critical = chosen
+    // fit_auto computed x_R (the only p asked) at C for the recommended model.
+    let critical = analysis
         .as_ref()
-        .and_then(|f| f.critical_value(s.reliability, s.confidence).ok());
+        .ok()
+        .and_then(|a| a.recommended().critical.first().copied());
     let converged = critical.is_some_and(|c| {
         c.x.is_finite()
             && c.x >= lattice.from
@@ -313,7 +312,6 @@ pub fn assess(s: &Settings, lattice: &Lattice, runs: &[Outcome]) -> Assessment {
     };
     Assessment {
         analysis,
-        chosen,
         critical,
         status,
     }
