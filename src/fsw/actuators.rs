@@ -2,6 +2,10 @@
 //!
 //! - Magnetorquers: three orthogonal rods along x, y, z; the applied dipole is the command
 //!   clamped to each rod's limit (0.31, 0.31, 0.34 A m^2 by default); torque `m x b_B`.
+//!   Duty cycled (`actuators.magnetorquer.duty_cycle` d < 1), the coils are off for a
+//!   window of (1 - d) of each flight-software cycle in which the magnetometer is read; the
+//!   applied dipole is then d times the clamped command, its mean over the cycle (the
+//!   cycle, 0.1 s, is short against the attitude motion, so the mean torque is what acts).
 //! - Reaction wheels: three along x, y, z, optionally a fourth along (1, 1, 1)/sqrt(3).
 //!   Each wheel's torque is clamped to its limit, then to what keeps its momentum within
 //!   the momentum limit at the end of the step (the torque is held over the step, so
@@ -14,6 +18,9 @@ use nalgebra::{Matrix3x4, Matrix4x3, Vector3, Vector4};
 pub struct Magnetorquers {
     /// Per-axis dipole limits, A m^2.
     pub max_dipole_am2: Vector3<f64>,
+    /// Fraction of each cycle the coils are on, (0, 1]: the applied dipole is the clamped
+    /// command times it (its mean over the cycle).
+    pub duty_cycle: f64,
 }
 
 impl Magnetorquers {
@@ -28,6 +35,9 @@ impl Magnetorquers {
                 out[i] = lim.copysign(out[i]);
                 sat = true;
             }
+        }
+        if self.duty_cycle != 1.0 {
+            out *= self.duty_cycle;
         }
         (out, sat)
     }
@@ -144,13 +154,20 @@ mod tests {
 
     #[test]
     fn magnetorquer_clamps_each_axis() {
-        let m = Magnetorquers {
+        let mut m = Magnetorquers {
             max_dipole_am2: Vector3::new(0.31, 0.31, 0.34),
+            duty_cycle: 1.0,
         };
         let (a, s) = m.apply(&Vector3::new(1.0, -0.2, -5.0));
         assert_eq!(a, Vector3::new(0.31, -0.2, -0.34));
         assert!(s);
         assert!(!m.apply(&Vector3::new(0.3, 0.0, 0.0)).1);
+        // Duty cycled: the mean dipole over the cycle, clamped first (the limit is the
+        // rod's while it is on).
+        m.duty_cycle = 0.8;
+        let (a, s) = m.apply(&Vector3::new(1.0, -0.2, -5.0));
+        assert_eq!(a, Vector3::new(0.31 * 0.8, -0.2 * 0.8, -0.34 * 0.8));
+        assert!(s);
     }
 
     /// The pseudo-inverse is a right inverse (A A^+ = I) for 3 and 4 wheels, and for four

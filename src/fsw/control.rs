@@ -6,6 +6,25 @@
 //! keep its direction. Default gain (Avanzini & Giulietti 2012, "Magnetic detumbling of a
 //! rigid spacecraft", JGCD 35(4)): `k_d = 2 n (1 + sin xi_m) I_min`.
 //!
+//! **B-dot laws** (`control.detumble.law`), from the magnetometer alone (no gyro):
+//!
+//! - `bdot`, Avanzini & Giulietti's normalised form (2012, eq. 20):
+//!   `m = -(k / |b|) d(b_hat)/dt`, `b_hat = b / |b|`, with the same gain rule. In a field
+//!   frozen in inertial space `d(b_hat)/dt = -w x b_hat` in the body frame, so
+//!   `m = (k / |b|) w x b_hat`, which is exactly the rate-feedback dipole
+//!   `(b x (-k w)) / |b|^2`: the two laws differ only by how `d(b_hat)/dt` is obtained and
+//!   by the field's own rotation along the orbit (about 2n), which B-dot takes for body
+//!   rate; hence its limit cycle near twice the orbital rate (Avanzini & Giulietti, sec. V).
+//! - `bdot_bang_bang`: `m_i = -m_max,i sign(d(b_hat)_i/dt)`, each rod off while
+//!   `|d(b_hat)_i/dt|` is inside a dead band (Stickler & Alfriend 1976, "Elementary
+//!   magnetic attitude control system", JSR 13(5); the sign of `d(b_hat)/dt` equals the
+//!   sign of `db/dt` but for the slow change of `|b|` along the orbit, which the
+//!   normalisation removes).
+//!
+//! `d(b_hat)/dt` comes from successive magnetometer samples, `(b_hat_k - b_hat_(k-1)) /
+//! (t_k - t_(k-1))`, smoothed by a first-order low-pass of time constant tau
+//! ([`BdotFilter`]).
+//!
 //! **Sun tracking** (seed 4.3, algorithm 2, eqs. 34-37): target frame x to the Sun,
 //! z along `r_S x v_S`, y = z x x, `A_d = [x y z]^T`; `w_d` from `W = -dA_d/dt A_d^T`;
 //! `A_err = A_BN A_d^T`, `w_e = w - A_err w_d`,
@@ -36,6 +55,123 @@ pub enum RateTerm {
     Direct,
     /// `-k1 I w_e`, as printed in the seed's eq. 35.
     InertiaWeighted,
+}
+
+/// The detumbling law (`control.detumble.law`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetumbleLaw {
+    /// `u = -k w_m` from the gyro, made by the magnetorquers (seed 4.2; the default).
+    RateFeedback,
+    /// Normalised B-dot from the magnetometer alone.
+    Bdot,
+    /// Bang-bang B-dot: each rod at its limit against the sign of the field's derivative.
+    BdotBangBang,
+}
+
+impl DetumbleLaw {
+    /// Whether the law differentiates the magnetometer's field direction.
+    pub fn uses_bdot(self) -> bool {
+        !matches!(self, DetumbleLaw::RateFeedback)
+    }
+}
+
+/// Derivative of the measured field direction from successive magnetometer samples,
+/// smoothed by a first-order low-pass `tau y' + y = u` (backward Euler:
+/// `y_k = y_(k-1) + dt / (tau + dt) (u_k - y_(k-1))`, with `u_k` the difference quotient;
+/// the first quotient initialises `y`). The quotient is centred half a sample back, a lag
+/// of `dt / 2 + tau` in all.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BdotFilter {
+    /// Last sample's direction and time.
+    last: Option<(Vector3<f64>, f64)>,
+    /// Filtered `d(b_hat)/dt`, 1/s (None before two samples).
+    pub rate: Option<Vector3<f64>>,
+}
+
+impl BdotFilter {
+    /// Takes the magnetometer sample `b` (any unit) taken at `t`; a sample at the time of
+    /// the last one (no new reading) or a zero field changes nothing.
+    pub fn update(&mut self, b: &Vector3<f64>, t: f64, tau: f64) {
+        let n = b.norm();
+        if n == 0.0 {
+            return;
+        }
+        let bh = b / n;
+        match self.last {
+            Some((_, t0)) if t <= t0 => {}
+            Some((b0, t0)) => {
+                let dt = t - t0;
+                let u = (bh - b0) / dt;
+                self.rate = Some(match self.rate {
+                    Some(y) => y + (u - y) * (dt / (tau + dt)),
+                    None => u,
+                });
+                self.last = Some((bh, t));
+            }
+            None => self.last = Some((bh, t)),
+        }
+    }
+}
+
+/// Dipole of the normalised B-dot law `m = -(k / |b|) d(b_hat)/dt`, saturated as
+/// [`detumble_dipole`]'s, and whether it was saturated.
+#[inline]
+pub fn bdot_dipole(
+    gain: f64,
+    b_hat_rate: &Vector3<f64>,
+    b_m: &Vector3<f64>,
+    max_dipole: &Vector3<f64>,
+    saturation: DipoleSaturation,
+) -> (Vector3<f64>, bool) {
+    let n = b_m.norm();
+    if n == 0.0 {
+        return (Vector3::zeros(), false);
+    }
+    saturate(-(gain / n) * b_hat_rate, max_dipole, saturation)
+}
+
+/// Dipole of the bang-bang B-dot law: `m_i = -m_max,i sign(d(b_hat)_i/dt)`, zero while
+/// `|d(b_hat)_i/dt| <= dead_band` (1/s). It always sits at the limits: never "saturated".
+#[inline]
+pub fn bang_bang_dipole(
+    b_hat_rate: &Vector3<f64>,
+    max_dipole: &Vector3<f64>,
+    dead_band: f64,
+) -> Vector3<f64> {
+    Vector3::from_fn(|i, _| {
+        let d = b_hat_rate[i];
+        if d.abs() <= dead_band {
+            0.0
+        } else {
+            -max_dipole[i].copysign(d)
+        }
+    })
+}
+
+/// Brings a dipole command within the rods' limits: unchanged when it is within them,
+/// else clamped per axis or scaled as a whole.
+#[inline(always)]
+fn saturate(
+    mut m: Vector3<f64>,
+    max_dipole: &Vector3<f64>,
+    saturation: DipoleSaturation,
+) -> (Vector3<f64>, bool) {
+    let ratio = (0..3)
+        .map(|i| m[i].abs() / max_dipole[i])
+        .fold(0.0, f64::max);
+    if ratio <= 1.0 {
+        return (m, false);
+    }
+    match saturation {
+        DipoleSaturation::PerAxis => {
+            for i in 0..3 {
+                m[i] = m[i].clamp(-max_dipole[i], max_dipole[i]);
+            }
+        }
+        DipoleSaturation::Scale => m /= ratio,
+    }
+    (m, true)
 }
 
 /// Default detumbling gain `k_d = 2 n (1 + sin xi_m) I_min` (N m s) for mean motion `n`,
@@ -73,22 +209,7 @@ pub fn detumble_dipole(
         return (Vector3::zeros(), false);
     }
     let u = -gain * w_m;
-    let mut m = b_m.cross(&u) / b2;
-    let ratio = (0..3)
-        .map(|i| m[i].abs() / max_dipole[i])
-        .fold(0.0, f64::max);
-    if ratio <= 1.0 {
-        return (m, false);
-    }
-    match saturation {
-        DipoleSaturation::PerAxis => {
-            for i in 0..3 {
-                m[i] = m[i].clamp(-max_dipole[i], max_dipole[i]);
-            }
-        }
-        DipoleSaturation::Scale => m /= ratio,
-    }
-    (m, true)
+    saturate(b_m.cross(&u) / b2, max_dipole, saturation)
 }
 
 /// Target attitude matrix `A_d` (rows x, y, z of the target frame in N) from the
@@ -231,6 +352,73 @@ mod tests {
         );
         assert!(sat && (ms.normalize() - m.normalize()).norm() < 1e-12);
         assert!((ms.amax() - 1e-3).abs() < 1e-15);
+    }
+
+    /// In a field frozen in inertial space, B-dot from two successive samples commands the
+    /// rate-feedback dipole to first order in the sample interval h: the difference
+    /// quotient is d(b_hat)/dt at t - h/2, where b_hat is turned from its value at t by
+    /// |w| h / 2, so the relative gap is at most about |w| h / 2 (plus O((w h)^2)); it is
+    /// asserted below 0.6 |w| h, and halving h must halve it (ratio 2 +- 10 %).
+    #[test]
+    fn bdot_equals_rate_feedback_in_a_frozen_field() {
+        let w = Vector3::new(0.12, -0.05, 0.15); // 11.6 deg/s
+        let b_n = Vector3::new(2.1e-5, -1.3e-5, 3.4e-5);
+        let q0 = quat_from_axis_angle(&Vector3::new(0.3, 1.0, -0.2), 0.7);
+        // Body-fixed rotation at constant w: A_BN(t) = R(w_hat, -|w| t) A_BN(0), so
+        // b_B(t) = A_BN(t) b_N turns as db/dt = -w x b.
+        let b_at = |t: f64| {
+            let r = attitude_matrix(&quat_from_axis_angle(&w, w.norm() * t));
+            r * attitude_matrix(&q0) * b_n
+        };
+        let k = 1.6246e-4;
+        let big = Vector3::new(10.0, 10.0, 10.0);
+        let gap = |h: f64| {
+            let mut f = BdotFilter::default();
+            f.update(&b_at(0.0), 0.0, 0.0);
+            f.update(&b_at(h), h, 0.0);
+            let b = b_at(h);
+            let (m_bdot, _) = bdot_dipole(k, &f.rate.unwrap(), &b, &big, DipoleSaturation::PerAxis);
+            let (m_rf, _) = detumble_dipole(k, &w, &b, &big, DipoleSaturation::PerAxis);
+            (m_bdot - m_rf).norm() / m_rf.norm()
+        };
+        for h in [0.1, 0.05, 0.01] {
+            let g = gap(h);
+            assert!(g < 0.6 * w.norm() * h, "h {h}: relative gap {g:e}");
+            let ratio = g / gap(h / 2.0);
+            assert!(
+                (ratio - 2.0).abs() < 0.2,
+                "h {h}: first order, ratio {ratio}"
+            );
+        }
+    }
+
+    /// The filter's first quotient initialises it, a repeated sample time changes nothing,
+    /// and on a constant input quotient it moves by dt / (tau + dt) of the gap per sample.
+    #[test]
+    fn bdot_filter_steps() {
+        let mut f = BdotFilter::default();
+        f.update(&Vector3::new(1.0, 0.0, 0.0), 0.0, 0.5);
+        assert_eq!(f.rate, None);
+        let b1 = Vector3::new(1.0, 0.1, 0.0);
+        f.update(&b1, 0.1, 0.5);
+        let u1 = (b1.normalize() - Vector3::x()) / 0.1;
+        assert!((f.rate.unwrap() - u1).norm() < 1e-15);
+        f.update(&(b1 * 3.0), 0.1, 0.5); // same time: no new sample
+        assert!((f.rate.unwrap() - u1).norm() < 1e-15);
+        f.update(&b1, 0.2, 0.5); // the direction stands still: the quotient is zero
+        let expect = u1 * (1.0 - 0.1 / 0.6);
+        assert!((f.rate.unwrap() - expect).norm() < 1e-14, "{:?}", f.rate);
+    }
+
+    /// Bang-bang: each rod at its limit against the sign of its derivative component, off
+    /// inside the dead band (at its edge too).
+    #[test]
+    fn bang_bang_signs_and_dead_band() {
+        let max = Vector3::new(0.31, 0.31, 0.34);
+        let m = bang_bang_dipole(&Vector3::new(0.02, -0.01, 0.004), &max, 0.005);
+        assert_eq!(m, Vector3::new(-0.31, 0.31, 0.0));
+        let m = bang_bang_dipole(&Vector3::new(0.005, -0.0051, 0.0), &max, 0.005);
+        assert_eq!(m, Vector3::new(0.0, 0.31, 0.0));
     }
 
     /// At the target attitude with the target rate, the law's feedback terms vanish and

@@ -20,7 +20,8 @@ use crate::dynamics::gyrostat::State;
 use crate::env::EnvSample;
 use crate::frames::{Propagator, Quat, attitude_matrix, quat_identity, quat_propagate};
 use crate::fsw::control::{
-    RateTerm, detumble_dipole, sun_target, sun_tracking_torque, wheel_command,
+    BdotFilter, DetumbleLaw, RateTerm, bang_bang_dipole, bdot_dipole, detumble_dipole, sun_target,
+    sun_tracking_torque, wheel_command,
 };
 use crate::fsw::determination::{Method, Observation, determine};
 use crate::fsw::modes::{Mode, ModeLogic};
@@ -35,6 +36,10 @@ pub(crate) struct Fsw {
     /// over the interval between cycles.
     pub(crate) w_prev: Vector3<f64>,
     pub(crate) b_meas: Vector3<f64>,
+    /// Time of the magnetometer sample `b_meas`.
+    pub(crate) b_time: f64,
+    /// The B-dot laws' derivative of the measured field direction.
+    pub(crate) bdot: BdotFilter,
     /// Last Sun sample (None when the last sample was blind).
     pub(crate) sun: Option<Held>,
     /// A Sun sample arrived since the last determination attempt.
@@ -58,6 +63,8 @@ impl Fsw {
             w_meas: Vector3::zeros(),
             w_prev: Vector3::zeros(),
             b_meas: Vector3::zeros(),
+            b_time: f64::NEG_INFINITY,
+            bdot: BdotFilter::default(),
             sun: None,
             sun_fresh: false,
             nadir: None,
@@ -224,19 +231,34 @@ impl Simulator {
         match mode {
             Mode::Detumble => {
                 fsw.hdot_cmd = Vector4::zeros();
-                if k >= self.control_start_step {
-                    let (m, sat) = detumble_dipole(
+                if self.detumble_law.uses_bdot() && fsw.b_time > f64::NEG_INFINITY {
+                    // The derivative is followed from the first sample on (also while
+                    // control waits), so that it is settled when control starts.
+                    fsw.bdot.update(&fsw.b_meas, fsw.b_time, self.bdot_filter_s);
+                }
+                let max = &self.magnetorquers.max_dipole_am2;
+                let (m, sat) = match (k >= self.control_start_step, self.detumble_law) {
+                    (false, _) => (Vector3::zeros(), false),
+                    (true, DetumbleLaw::RateFeedback) => detumble_dipole(
                         self.detumble_gain,
                         &fsw.w_meas,
                         &fsw.b_meas,
-                        &self.magnetorquers.max_dipole_am2,
+                        max,
                         self.saturation,
-                    );
-                    fsw.m_cmd = m;
-                    fsw.mtq_saturated = sat;
-                } else {
-                    fsw.m_cmd = Vector3::zeros();
-                }
+                    ),
+                    (true, DetumbleLaw::Bdot) => match &fsw.bdot.rate {
+                        Some(d) => {
+                            bdot_dipole(self.detumble_gain, d, &fsw.b_meas, max, self.saturation)
+                        }
+                        None => (Vector3::zeros(), false),
+                    },
+                    (true, DetumbleLaw::BdotBangBang) => match &fsw.bdot.rate {
+                        Some(d) => (bang_bang_dipole(d, max, self.dead_band_rad_s), false),
+                        None => (Vector3::zeros(), false),
+                    },
+                };
+                fsw.m_cmd = m;
+                fsw.mtq_saturated = sat;
             }
             Mode::Track => {
                 fsw.m_cmd = Vector3::zeros();

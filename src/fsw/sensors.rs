@@ -62,9 +62,15 @@ pub fn rotate_by_vector(v: &Vector3<f64>, theta: &Vector3<f64>) -> Vector3<f64> 
     v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
 }
 
-/// Rate gyro with white noise and bias random walk.
+/// Rate gyro with white noise and bias random walk, optionally with a per-axis range
+/// (each measured component clamped to +-range) or failed (reading zero).
 #[derive(Debug, Clone)]
 pub struct Gyro {
+    /// Per-axis range, rad/s (infinite: unlimited).
+    pub range: f64,
+    /// A failed gyro reads zero (its noise streams still advance, so a failure changes
+    /// no other draw).
+    pub failed: bool,
     /// White-noise sigma per sample, rad/s.
     pub sigma_sample: f64,
     /// Bias random-walk sigma per sample, rad/s.
@@ -84,6 +90,8 @@ impl Gyro {
         rng: ChaCha8Rng,
     ) -> Self {
         Self {
+            range: f64::INFINITY,
+            failed: false,
             sigma_sample: sigma_n / dt_s.sqrt(),
             sigma_bias_step: sigma_b * dt_s.sqrt(),
             bias: bias0,
@@ -99,6 +107,12 @@ impl Gyro {
         }
         if self.sigma_bias_step > 0.0 {
             self.bias += normal3(&mut self.rng) * self.sigma_bias_step;
+        }
+        if self.failed {
+            return Vector3::zeros();
+        }
+        if self.range < f64::INFINITY {
+            out = out.map(|x| x.clamp(-self.range, self.range));
         }
         out
     }

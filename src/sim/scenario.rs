@@ -4,7 +4,7 @@
 //! value and what was expected.
 
 use crate::env::sun::SunModel;
-use crate::fsw::control::{DipoleSaturation, RateTerm};
+use crate::fsw::control::{DetumbleLaw, DipoleSaturation, RateTerm};
 use crate::fsw::determination::Method;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -217,6 +217,10 @@ pub struct GyroSpec {
     #[serde(rename = "bias_walk_rad_s2_rtHz")]
     pub bias_walk: f64,
     pub initial_bias_rad_s: [f64; 3],
+    /// Per-axis range: each measured component is clamped to +-range (null = unlimited).
+    pub range_deg_s: Option<f64>,
+    /// A failed gyro reads zero on every axis (the B-dot laws do not need it).
+    pub failed: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -227,6 +231,11 @@ pub struct MagnetometerSpec {
     pub noise_density: f64,
     #[serde(rename = "bias_T")]
     pub bias: [f64; 3],
+    /// Coil-to-magnetometer coupling C (T per A m^2, rows = magnetometer axes): the
+    /// magnetometer reads b + C m with m the applied dipole, unless the coils are duty
+    /// cycled (actuators.magnetorquer.duty_cycle < 1: it is read while they are off).
+    #[serde(rename = "coil_coupling_T_per_Am2")]
+    pub coil_coupling: [[f64; 3]; 3],
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -255,6 +264,10 @@ pub struct SensorsSpec {
 pub struct MagnetorquerSpec {
     #[serde(rename = "max_dipole_Am2")]
     pub max_dipole_am2: [f64; 3],
+    /// Fraction of each flight-software cycle the coils are on, in (0, 1]; below 1 the
+    /// magnetometer is read in the off window and the applied dipole is the command times
+    /// the duty (its mean over the cycle).
+    pub duty_cycle: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -299,12 +312,26 @@ pub struct FswSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetumbleSpec {
+    /// Detumbling law: rate feedback from the gyro (default), or B-dot from the
+    /// magnetometer (normalised or bang-bang).
+    pub law: DetumbleLaw,
     /// Control starts at t >= wait_s (gyro settling).
     pub wait_s: f64,
     /// k_d, N m s; null = the default 2 n (1 + sin xi_m) I_min.
     #[serde(rename = "gain_Nms")]
     pub gain_nms: Option<f64>,
+    /// Multiplies the gain (the rule's or gain_Nms), so designs can say "2x the default".
+    pub gain_scale: f64,
     pub saturation: DipoleSaturation,
+    /// Time constant of the low-pass on the B-dot laws' field-direction derivative, s
+    /// (0 = the raw difference of successive samples). The default 0.5 s cuts the
+    /// difference's noise from 1.5e-2 to 1.9e-3 rad/s per axis (reference magnetometer,
+    /// |b| = 33 uT) for a lag of 0.55 s (25 deg of phase at 45 deg/s).
+    pub bdot_filter_s: f64,
+    /// Bang-bang B-dot: a rod is off while |d(b_hat)_i/dt| is at most this, rad/s. The
+    /// default 5e-3 is 2.6 sigma of the filtered noise above, so a rod seldom switches on
+    /// noise alone.
+    pub dead_band_rad_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -466,6 +493,8 @@ impl Default for GyroSpec {
             noise_density: 3e-4,
             bias_walk: 3e-6,
             initial_bias_rad_s: [0.0; 3],
+            range_deg_s: None,
+            failed: false,
         }
     }
 }
@@ -476,6 +505,7 @@ impl Default for MagnetometerSpec {
             rate_hz: 10.0,
             noise_density: 16e-9,
             bias: [0.0; 3],
+            coil_coupling: [[0.0; 3]; 3],
         }
     }
 }
@@ -513,6 +543,7 @@ impl Default for MagnetorquerSpec {
     fn default() -> Self {
         Self {
             max_dipole_am2: [0.31, 0.31, 0.34],
+            duty_cycle: 1.0,
         }
     }
 }
@@ -544,9 +575,13 @@ impl Default for FswSpec {
 impl Default for DetumbleSpec {
     fn default() -> Self {
         Self {
+            law: DetumbleLaw::RateFeedback,
             wait_s: 30.0,
             gain_nms: None,
+            gain_scale: 1.0,
             saturation: DipoleSaturation::PerAxis,
+            bdot_filter_s: 0.5,
+            dead_band_rad_s: 5e-3,
         }
     }
 }
@@ -1254,6 +1289,15 @@ impl Scenario {
             sn.magnetometer.noise_density,
         )?;
         finite_arr("sensors.magnetometer.bias_T", &sn.magnetometer.bias)?;
+        if let Some(r) = sn.gyro.range_deg_s {
+            positive("sensors.gyro.range_deg_s", r)?;
+        }
+        for (i, row) in sn.magnetometer.coil_coupling.iter().enumerate() {
+            finite_arr(
+                &format!("sensors.magnetometer.coil_coupling_T_per_Am2[{i}]"),
+                row,
+            )?;
+        }
         for (p, vs) in [
             ("sensors.sun_sensor", &sn.sun_sensor),
             ("sensors.horizon_sensor", &sn.horizon_sensor),
@@ -1284,6 +1328,14 @@ impl Scenario {
                 self.actuators.magnetorquer.max_dipole_am2[i],
             )?;
         }
+        let duty = self.actuators.magnetorquer.duty_cycle;
+        if !(duty > 0.0 && duty <= 1.0) {
+            return Err(invalid(
+                "actuators.magnetorquer.duty_cycle",
+                num(duty),
+                "a fraction of the cycle in (0, 1] (1 = coils always on)",
+            ));
+        }
         positive(
             "actuators.wheels.max_torque_Nm",
             self.actuators.wheels.max_torque_nm,
@@ -1305,6 +1357,18 @@ impl Scenario {
         if let Some(g) = self.control.detumble.gain_nms {
             non_negative("control.detumble.gain_Nms", g)?;
         }
+        non_negative(
+            "control.detumble.gain_scale",
+            self.control.detumble.gain_scale,
+        )?;
+        non_negative(
+            "control.detumble.bdot_filter_s",
+            self.control.detumble.bdot_filter_s,
+        )?;
+        non_negative(
+            "control.detumble.dead_band_rad_s",
+            self.control.detumble.dead_band_rad_s,
+        )?;
         non_negative("control.tracking.k1", self.control.tracking.k1)?;
         non_negative("control.tracking.k2", self.control.tracking.k2)?;
         positive(

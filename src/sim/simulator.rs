@@ -28,7 +28,7 @@ use crate::frames::{
 };
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
 use crate::fsw::control::{
-    DipoleSaturation, TrackingGains, default_detumble_gain, geomagnetic_inclination,
+    DetumbleLaw, DipoleSaturation, TrackingGains, default_detumble_gain, geomagnetic_inclination,
 };
 use crate::fsw::cycle::{Fsw, Held};
 use crate::fsw::determination::Method;
@@ -77,6 +77,14 @@ pub struct Simulator {
     pub control_start_step: u64,
     pub tracking: TrackingGains,
     pub saturation: DipoleSaturation,
+    pub detumble_law: DetumbleLaw,
+    /// Time constant of the B-dot laws' derivative filter, s.
+    pub bdot_filter_s: f64,
+    /// Bang-bang B-dot dead band on |d(b_hat)_i/dt|, 1/s.
+    pub dead_band_rad_s: f64,
+    /// Coil-to-magnetometer coupling (T per A m^2), when it acts: non-zero and the coils
+    /// not duty cycled.
+    pub coil_coupling: Option<Matrix3<f64>>,
     pub method: Method,
     /// sin of the least Sun-nadir separation for a determination fix.
     pub min_separation_sin: f64,
@@ -204,7 +212,7 @@ impl Simulator {
             fsw: period_in_steps("fsw.rate_hz", 1.0 / s.fsw.rate_hz, dt)?,
             sample: period_in_steps("simulation.sample_s", s.simulation.sample_s, dt)?,
         };
-        let detumble_gain = match s.control.detumble.gain_nms {
+        let rule_gain = match s.control.detumble.gain_nms {
             Some(k) => k,
             None => {
                 let xi =
@@ -216,13 +224,24 @@ impl Simulator {
                 )
             }
         };
+        // Scaled only when asked, so that the default gain keeps its bits.
+        let detumble_gain = if s.control.detumble.gain_scale == 1.0 {
+            rule_gain
+        } else {
+            rule_gain * s.control.detumble.gain_scale
+        };
+        let mtq = &s.actuators.magnetorquer;
+        let coupling = Matrix3::from_fn(|i, j| s.sensors.magnetometer.coil_coupling[i][j]);
+        let coil_coupling =
+            (mtq.duty_cycle == 1.0 && coupling != Matrix3::zeros()).then_some(coupling);
         let control_start_step = (s.control.detumble.wait_s / dt - 1e-9).ceil().max(0.0) as u64;
         Ok(Self {
             scenario: s.clone(),
             env,
             spacecraft,
             magnetorquers: Magnetorquers {
-                max_dipole_am2: Vector3::from(s.actuators.magnetorquer.max_dipole_am2),
+                max_dipole_am2: Vector3::from(mtq.max_dipole_am2),
+                duty_cycle: mtq.duty_cycle,
             },
             wheels: ReactionWheels::new(
                 s.actuators.wheels.skewed_fourth,
@@ -240,6 +259,10 @@ impl Simulator {
                 rate_term: s.control.tracking.rate_term,
             },
             saturation: s.control.detumble.saturation,
+            detumble_law: s.control.detumble.law,
+            bdot_filter_s: s.control.detumble.bdot_filter_s,
+            dead_band_rad_s: s.control.detumble.dead_band_rad_s,
+            coil_coupling,
             method: s.fsw.determination,
             min_separation_sin: s.fsw.min_separation_deg.to_radians().sin(),
         })
@@ -659,6 +682,8 @@ struct Run<'a> {
     sun_due: Every,
     fsw_every: Every,
     sample_due: Every,
+    /// The dipole applied over the last step (the coils' field at the magnetometer).
+    m_applied: Vector3<f64>,
     /// The step being taken.
     k: u64,
     /// The run has ended (last step recorded, or diverged).
@@ -674,13 +699,17 @@ impl<'a> Run<'a> {
         let dt = sim.dt;
         let sched = sim.schedule;
         let on = |x: f64| if noise { x } else { 0.0 };
-        let gyro = Gyro::new(
+        let mut gyro = Gyro::new(
             on(sn.gyro.noise_density),
             on(sn.gyro.bias_walk),
             sched.gyro as f64 * dt,
             Vector3::from(sn.gyro.initial_bias_rad_s),
             sensors::stream(seed, sensors::STREAM_GYRO),
         );
+        gyro.failed = sn.gyro.failed;
+        if let Some(r) = sn.gyro.range_deg_s {
+            gyro.range = r.to_radians();
+        }
         let mag = Magnetometer::new(
             on(sn.magnetometer.noise_density),
             sn.magnetometer.rate_hz,
@@ -738,6 +767,7 @@ impl<'a> Run<'a> {
             sun_due: Every::new(sched.sun_sensor),
             fsw_every: Every::new(sched.fsw),
             sample_due: Every::new(sched.sample),
+            m_applied: Vector3::zeros(),
             k: 0,
             over: false,
         }
@@ -773,7 +803,13 @@ impl<'a> Run<'a> {
             fsw.w_meas = self.gyro.sample(&x.w);
         }
         if self.mag_due.tick() {
-            fsw.b_meas = self.mag.sample(&b_b);
+            fsw.b_meas = match &sim.coil_coupling {
+                // The coils are on while it reads: it sees their field C m too (the
+                // dipole applied since the last cycle).
+                Some(c) => self.mag.sample(&(b_b + c * self.m_applied)),
+                None => self.mag.sample(&b_b),
+            };
+            fsw.b_time = t;
         }
         if self.horizon_due.tick() {
             let nadir_n = -env.r_n.normalize();
@@ -809,6 +845,7 @@ impl<'a> Run<'a> {
 
         // Actuators.
         let (m_app, mtq_sat) = sim.magnetorquers.apply(&fsw.m_cmd);
+        self.m_applied = m_app;
         let wheel = sim.wheels.apply(&fsw.hdot_cmd, &x.h, dt);
 
         // Truth-side diagnostics (the pointing angle only where it is used).
