@@ -1,10 +1,11 @@
 //! Statistics of the campaign engine and the report: special functions, the standard
-//! normal, binomial confidence bounds and sample sizes, the pass-probability curve and the
-//! sequential test.
+//! normal, binomial confidence bounds and sample sizes, the pass-probability curve, the
+//! sequential test, and paired comparisons of two designs on the same cases (`paired`).
 pub mod beta;
 pub mod binomial;
 pub mod glm;
 pub mod normal;
+pub mod paired;
 pub mod special;
 pub mod sprt;
 
