@@ -222,7 +222,7 @@ pub struct MedianEstimate {
 /// Median of paired differences with its distribution-free two-sided interval at
 /// `confidence` (order statistics from the sign test / binomial(n, 1/2), the interval with
 /// coverage >= confidence; None for the interval when n is too small to reach it). NaNs
-/// are excluded by the caller (document this). Returns None for an empty slice.
+/// are excluded by the caller (below). Returns None for an empty slice.
 ///
 /// `diffs` must hold no NaN (debug-asserted): a case whose metric is undefined under
 /// either design is the caller's to drop or to count, and that choice changes the
