@@ -71,10 +71,13 @@ pub fn fit_campaign(
                 .iter()
                 .zip(&key)
                 .map(|(k, i)| {
-                    (
-                        c.grid[*k].field.field.clone(),
-                        c.grid[*k].values[*i].clone(),
-                    )
+                    let a = &c.grid[*k];
+                    let v = if a.is_labelled() {
+                        Value::String(a.label(*i))
+                    } else {
+                        a.values[*i].clone()
+                    };
+                    (a.field.field.clone(), v)
                 })
                 .collect();
             let data = glm::group_runs(&runs);

@@ -293,14 +293,11 @@ fn finite_or_nan(x: f64) -> f64 {
 pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<DataFrame> {
     let mut cols = vec![ColumnDef::new("grid_point", ColType::U32)];
     for a in &c.grid {
-        cols.push(ColumnDef::new(
-            &a.column,
-            match a.values[0] {
-                serde_json::Value::String(_) => ColType::Str,
-                serde_json::Value::Bool(_) => ColType::Bool,
-                _ => ColType::F64,
-            },
-        ));
+        cols.extend(a.columns(match a.values[0] {
+            serde_json::Value::String(_) => ColType::Str,
+            serde_json::Value::Bool(_) => ColType::Bool,
+            _ => ColType::F64,
+        }));
     }
     for n in ["runs", "passes", "failures", "ok", "diverged", "errors"] {
         cols.push(ColumnDef::new(n, ColType::U64));
@@ -328,7 +325,7 @@ pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<Data
             let mut r = vec![Cell::U32(p.grid_point as u32)];
             let idx = c.grid_indices(p.grid_point);
             for (k, a) in c.grid.iter().enumerate() {
-                r.push(json_cell(&a.values[idx[k]]));
+                r.extend(a.cells(idx[k]));
             }
             for x in [
                 p.runs,
@@ -481,11 +478,31 @@ pub fn robustness_md(
         let _ = writeln!(
             s,
             "- sensor noise: {}\n",
-            if b.sensors.noise {
-                "on, an independent seed per run"
-            } else {
-                "off"
+            match (b.sensors.noise, c.pairing.mode) {
+                (false, _) => "off",
+                (true, crate::campaign::spec::PairingMode::Independent) =>
+                    "on, an independent seed per run",
+                (true, crate::campaign::spec::PairingMode::Common) =>
+                    "on, one seed per case, shared by the designs",
             }
+        );
+    }
+    if c.pairing.mode == crate::campaign::spec::PairingMode::Common {
+        let _ = writeln!(
+            s,
+            "Paired designs (common random numbers): at each {} and replicate, the {} designs ({}) see the same dispersion draws and sensor noise; baseline design: {}.\n",
+            match c.pairing.case_axis {
+                Some(k) => format!("value of {}", c.grid[k].field.field),
+                None => "case".into(),
+            },
+            c.design_count(),
+            c.pairing
+                .design_axes
+                .iter()
+                .map(|k| c.grid[*k].field.field.as_str())
+                .collect::<Vec<_>>()
+                .join(" x "),
+            c.design_label(c.baseline_design())
         );
     }
     let conf = crate::stats::percent(c.confidence);
@@ -521,6 +538,7 @@ pub fn robustness_md(
             .iter()
             .enumerate()
             .map(|(k, a)| match &a.values[idx[k]] {
+                _ if a.is_labelled() => a.label(idx[k]),
                 serde_json::Value::String(x) => x.clone(),
                 v => v.to_string(),
             })

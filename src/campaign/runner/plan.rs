@@ -12,7 +12,8 @@ use crate::sim::scenario::{self, Scenario};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 
-/// Latin hypercube strata of every grid point: `perms[(g * dims + d) * n + r]`.
+/// Latin hypercube strata of every grid point (with pairing: of every case-axis
+/// value, shared by the designs): `perms[(g * dims + d) * n + r]`.
 #[derive(Debug, Clone)]
 pub struct LhsTable {
     pub dims: usize,
@@ -24,8 +25,9 @@ impl LhsTable {
     pub fn new(c: &Campaign) -> Self {
         let dims = c.lhs_dims();
         let n = c.runs_per_point;
-        let mut perms = Vec::with_capacity(c.grid_points() as usize * dims * n as usize);
-        for g in 0..c.grid_points() {
+        let groups = c.lhs_groups();
+        let mut perms = Vec::with_capacity(groups as usize * dims * n as usize);
+        for g in 0..groups {
             let mut rng = streams::lhs_rng(c.seed, g);
             for _ in 0..dims {
                 perms.extend(crate::campaign::dispersion::permutation(
@@ -36,7 +38,8 @@ impl LhsTable {
         Self { dims, n, perms }
     }
 
-    /// Strata of replicate `r` at grid point `g`, one per dimension.
+    /// Strata of replicate `r` in Latin hypercube group `g` (the grid point, or with
+    /// pairing its case index: [`Campaign::lhs_group`]), one per dimension.
     pub fn strata(&self, g: u64, r: u64) -> Vec<u32> {
         (0..self.dims)
             .map(|d| self.perms[((g as usize * self.dims + d) * self.n as usize) + r as usize])
@@ -133,13 +136,14 @@ impl Plan {
         let mut cells = self.id_cells(run);
         let idx = c.grid_indices(g);
         for (k, a) in c.grid.iter().enumerate() {
-            let val = a.values[idx[k]].clone();
-            cells.push(json_cell(&val));
-            set_at(&mut v, &a.field.parts, val);
+            cells.extend(a.cells(idx[k]));
+            a.apply(&mut v, idx[k]);
         }
-        let mut rng = streams::dispersion_rng(c.seed, run);
+        // Without pairing the case is the run itself; with it, shared by the designs.
+        let case = c.case_of(run);
+        let mut rng = streams::dispersion_rng(c.seed, case);
         let mut src = UniformSource {
-            strata: self.lhs.as_ref().map(|t| t.strata(g, r)),
+            strata: self.lhs.as_ref().map(|t| t.strata(c.lhs_group(g), r)),
             cursor: 0,
             n,
         };
@@ -265,7 +269,7 @@ impl Plan {
                 set_at(&mut v, &d.field.parts, new);
             }
         }
-        let noise_seed = streams::noise_seed(c.seed, run);
+        let noise_seed = streams::noise_seed(c.seed, case);
         cells.push(Cell::U64(noise_seed));
         set_at(
             &mut v,

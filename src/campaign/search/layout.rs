@@ -10,7 +10,8 @@
 
 use super::design::{Lattice, Settings};
 use crate::campaign::spec::{
-    Campaign, FitSpec, GridAxis, Requirement, Sampling, Shape, column_name, resolve_field,
+    Campaign, FitSpec, GridAxis, PairingMode, Requirement, Sampling, Shape, column_name,
+    resolve_field,
 };
 use crate::stats::glm::Link;
 use serde_json::Value;
@@ -134,6 +135,18 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
             a.field.field
         ));
     }
+    if c.pairing.mode == PairingMode::Common {
+        return Err(
+            "pairing \"common\": a search varies only --field and compares no designs, so there is nothing to pair; remove `pairing` (and `baseline`), or run the paired campaign with `adcs-mc run`"
+                .into(),
+        );
+    }
+    if let Some(a) = c.grid.iter().find(|a| !a.with.is_empty()) {
+        return Err(format!(
+            "grid: the axis of {} sets further fields with its values (`with`); a search sets only --field {field}, so remove `with` (set those fields in `base.set`)",
+            a.field.field
+        ));
+    }
     if c.sampling == Sampling::LatinHypercube {
         return Err(
             "sampling \"latin_hypercube\": a search draws every run's dispersions independently (the strata of a grid point need its run count in advance); use \"random\""
@@ -167,11 +180,12 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
     let link = c.fit.as_ref().map(|f| f.link);
     let lattice = Lattice::new(from, to, tolerance);
     let column = column_name(&field, None);
-    c.grid = vec![GridAxis {
-        field: fref,
-        values: lattice.levels().iter().map(|x| Value::from(*x)).collect(),
-        column: column.clone(),
-    }];
+    c.grid = vec![GridAxis::plain(
+        fref,
+        lattice.levels().iter().map(|x| Value::from(*x)).collect(),
+        column.clone(),
+    )];
+    c.pairing = Default::default();
     c.runs_per_point = 1;
     c.chunk_size = CHUNK_RUNS;
     c.fit = Some(FitSpec {

@@ -362,14 +362,129 @@ fn component_labels(n: usize) -> Vec<String> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridAxis {
     pub field: FieldRef,
+    /// The values applied to the field (for `op` "add" and "scale": the given values
+    /// combined with the base value), one per design of the axis.
     pub values: Vec<Value>,
+    pub column: String,
+    /// The values as written in the campaign file (equal to `values` for `op` "set").
+    pub given: Vec<Value>,
+    /// How the given values combine with the base value of the field.
+    pub op: Op,
+    /// One short label per value (`labels`), which adds the column `{column}_label`.
+    pub labels: Option<Vec<String>>,
+    /// Further fields set together with the axis value (`with`), in the file's order.
+    pub with: Vec<WithField>,
+}
+
+/// A field a grid axis sets together with its own (`grid[].with`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WithField {
+    pub field: FieldRef,
+    /// One value per value of the axis.
+    pub values: Vec<Value>,
+    /// Its column in runs.parquet and summary.parquet.
     pub column: String,
 }
 
 impl GridAxis {
+    /// A plain axis: `values` set as given, no labels, no `with` fields.
+    pub fn plain(field: FieldRef, values: Vec<Value>, column: String) -> GridAxis {
+        GridAxis {
+            field,
+            given: values.clone(),
+            values,
+            column,
+            op: Op::Set,
+            labels: None,
+            with: Vec::new(),
+        }
+    }
+
     /// The values as numbers (None if the axis is not numeric).
     pub fn numeric_values(&self) -> Option<Vec<f64>> {
         self.values.iter().map(Value::as_f64).collect()
+    }
+
+    /// The column of the labels (`{column}_label`), when the axis has labels.
+    pub fn label_column(&self) -> Option<String> {
+        self.labels
+            .as_ref()
+            .map(|_| format!("{}_label", self.column))
+    }
+
+    /// Whether the axis names its designs beyond its values (labels or `with` fields):
+    /// then the reports show [`GridAxis::label`] instead of the value.
+    pub fn is_labelled(&self) -> bool {
+        self.labels.is_some() || !self.with.is_empty()
+    }
+
+    /// The human name of value `i`: its label when the axis has labels; otherwise the
+    /// value as written (numbers by [`crate::stats::short`]; for `op` "scale" `"2x"`, for
+    /// "add" `"+0.5"`), followed by the `with` values in parentheses, each after the
+    /// last part of its field (`"bdot (gain_scale 0.5)"`).
+    pub fn label(&self, i: usize) -> String {
+        if let Some(l) = &self.labels {
+            return l[i].clone();
+        }
+        let human = |v: &Value| match v {
+            Value::String(s) => s.clone(),
+            Value::Number(n) => n
+                .as_f64()
+                .map(crate::stats::short)
+                .unwrap_or_else(|| n.to_string()),
+            v => v.to_string(),
+        };
+        let g = human(&self.given[i]);
+        let mut s = match self.op {
+            Op::Set => g,
+            Op::Scale => format!("{g}x"),
+            Op::Add if g.starts_with('-') => g,
+            Op::Add => format!("+{g}"),
+        };
+        if !self.with.is_empty() {
+            let parts: Vec<String> = self
+                .with
+                .iter()
+                .map(|w| {
+                    let name = w.field.parts.last().map_or("", String::as_str);
+                    format!("{name} {}", human(&w.values[i]))
+                })
+                .collect();
+            s = format!("{s} ({})", parts.join(", "));
+        }
+        s
+    }
+
+    /// The cells of value `i` in runs.parquet and summary.parquet: the value, its label
+    /// (with labels) and its `with` values.
+    pub fn cells(&self, i: usize) -> Vec<crate::campaign::tables::Cell> {
+        use crate::campaign::summary::json_cell;
+        let mut out = vec![json_cell(&self.values[i])];
+        if let Some(l) = &self.labels {
+            out.push(crate::campaign::tables::Cell::Str(l[i].clone()));
+        }
+        out.extend(self.with.iter().map(|w| json_cell(&w.values[i])));
+        out
+    }
+
+    /// The columns of [`GridAxis::cells`], the value's typed `value_type`.
+    pub fn columns(&self, value_type: ColType) -> Vec<ColumnDef> {
+        let mut cols = vec![ColumnDef::new(&self.column, value_type)];
+        if let Some(l) = self.label_column() {
+            cols.push(ColumnDef::new(&l, ColType::Str));
+        }
+        for w in &self.with {
+            cols.push(ColumnDef::new(&w.column, w.field.shape.col_type()));
+        }
+        cols
+    }
+
+    /// Sets value `i` (and its `with` values) in a scenario document.
+    pub fn apply(&self, doc: &mut Value, i: usize) {
+        set_at(doc, &self.field.parts, self.values[i].clone());
+        for w in &self.with {
+            set_at(doc, &w.field.parts, w.values[i].clone());
+        }
     }
 }
 
@@ -387,6 +502,31 @@ pub enum Op {
     Set,
     Add,
     Scale,
+}
+
+impl Op {
+    /// The value of a field whose value is `cur` after `x` is applied (the arithmetic of
+    /// the dispersions' `op`).
+    pub fn apply(self, cur: &Value, x: &Value) -> Value {
+        match self {
+            Op::Set => x.clone(),
+            Op::Add => {
+                Value::from(cur.as_f64().unwrap_or(f64::NAN) + x.as_f64().unwrap_or(f64::NAN))
+            }
+            Op::Scale => {
+                Value::from(cur.as_f64().unwrap_or(f64::NAN) * x.as_f64().unwrap_or(f64::NAN))
+            }
+        }
+    }
+
+    /// The word of `op` in the campaign file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Op::Set => "set",
+            Op::Add => "add",
+            Op::Scale => "scale",
+        }
+    }
 }
 
 /// Whether a scalar distribution on a vector field draws each component or one value.
@@ -649,6 +789,44 @@ pub struct UpTo {
     pub value: f64,
 }
 
+/// How the random cases of runs relate across designs (`pairing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PairingMode {
+    /// Every run draws its own dispersions and noise (from its run index).
+    #[default]
+    Independent,
+    /// Common random numbers: the runs of every design at one (case-axis value,
+    /// replicate) share their dispersions and noise.
+    Common,
+}
+
+/// The campaign's designs and cases (`pairing`, `baseline`).
+///
+/// The *case axis* is the grid axis of the fitted field (`fit.field`, default
+/// `initial.rate_deg_s`) when the grid sweeps it; every other grid axis is a *design
+/// axis*. A design is a combination of the design axes' values, numbered like grid
+/// points (last design axis fastest); a case is `case_index * runs_per_point +
+/// replicate`, with `case_index` the run's index on the case axis (0 without one).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Pairing {
+    pub mode: PairingMode,
+    /// Index of the case axis in the grid.
+    pub case_axis: Option<usize>,
+    /// Indices of the design axes in the grid, in grid order.
+    pub design_axes: Vec<usize>,
+    /// The baseline's value index on each design axis (parallel to `design_axes`).
+    pub baseline: Vec<usize>,
+}
+
+impl PairingMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            PairingMode::Independent => "independent",
+            PairingMode::Common => "common",
+        }
+    }
+}
+
 /// A validated campaign.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Campaign {
@@ -670,6 +848,8 @@ pub struct Campaign {
     pub fit: Option<FitSpec>,
     /// `adcs-mc search`: the rate of each run chosen by the search (None for `run`).
     pub search: Option<crate::campaign::search::layout::Layout>,
+    /// Designs, cases and whether the designs share their random cases.
+    pub pairing: Pairing,
 }
 
 /// Largest grid and run counts accepted.
@@ -821,6 +1001,7 @@ impl Campaign {
             Some(c) => c,
             None => default_chunk_size(total),
         };
+        let pairing = parse_pairing(top, &grid, fit.as_ref())?;
         let mut columns: Vec<String> = Vec::new();
         let c = Campaign {
             name,
@@ -837,6 +1018,7 @@ impl Campaign {
             confidence,
             fit,
             search: None,
+            pairing,
         };
         for col in c.input_columns() {
             if columns.contains(&col.name) {
@@ -898,6 +1080,109 @@ impl Campaign {
         idx
     }
 
+    /// The case of run `run`: the stream id of its dispersion draws and noise seed.
+    /// Without pairing, the run index; with `"pairing": "common"`, `case_index *
+    /// runs_per_point + replicate`, the same for every design.
+    pub fn case_of(&self, run: u64) -> u64 {
+        if self.pairing.mode == PairingMode::Independent || self.search.is_some() {
+            return run;
+        }
+        let (g, r) = self.point_of(run);
+        self.case_index(g) * self.runs_per_point + r
+    }
+
+    /// The index of grid point `g`'s value on the case axis (0 without one).
+    pub fn case_index(&self, g: u64) -> u64 {
+        match self.pairing.case_axis {
+            Some(k) => self.grid_indices(g)[k] as u64,
+            None => 0,
+        }
+    }
+
+    /// Number of designs (1 without a design axis).
+    pub fn design_count(&self) -> u64 {
+        self.pairing
+            .design_axes
+            .iter()
+            .map(|k| self.grid[*k].values.len() as u64)
+            .product()
+    }
+
+    /// The design of grid point `g`: its indices on the design axes as one number (last
+    /// design axis fastest), i.e. the grid point with the case axis removed.
+    pub fn design_of(&self, g: u64) -> u64 {
+        let idx = self.grid_indices(g);
+        self.design_number(
+            &self
+                .pairing
+                .design_axes
+                .iter()
+                .map(|k| idx[*k])
+                .collect::<Vec<_>>(),
+        )
+    }
+
+    fn design_number(&self, idx: &[usize]) -> u64 {
+        self.pairing
+            .design_axes
+            .iter()
+            .zip(idx)
+            .fold(0, |acc, (k, i)| {
+                acc * self.grid[*k].values.len() as u64 + *i as u64
+            })
+    }
+
+    /// The value index on each design axis of design `design` (parallel to
+    /// `pairing.design_axes`).
+    pub fn design_indices(&self, design: u64) -> Vec<usize> {
+        let mut idx = vec![0; self.pairing.design_axes.len()];
+        let mut rest = design;
+        for (j, k) in self.pairing.design_axes.iter().enumerate().rev() {
+            let n = self.grid[*k].values.len() as u64;
+            idx[j] = (rest % n) as usize;
+            rest /= n;
+        }
+        idx
+    }
+
+    /// The baseline design (`baseline`; default: the first value of every design axis).
+    pub fn baseline_design(&self) -> u64 {
+        self.design_number(&self.pairing.baseline)
+    }
+
+    /// The design's name: the labels ([`GridAxis::label`]) of its design-axis values,
+    /// joined with ", " ("baseline" when the campaign has no design axis).
+    pub fn design_label(&self, design: u64) -> String {
+        if self.pairing.design_axes.is_empty() {
+            return "baseline".into();
+        }
+        self.pairing
+            .design_axes
+            .iter()
+            .zip(self.design_indices(design))
+            .map(|(k, i)| self.grid[*k].label(i))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The Latin hypercube group of grid point `g`: the grid point itself, or with
+    /// pairing its case index (the designs share their strata).
+    pub fn lhs_group(&self, g: u64) -> u64 {
+        match self.pairing.mode {
+            PairingMode::Independent => g,
+            PairingMode::Common => self.case_index(g),
+        }
+    }
+
+    /// Number of Latin hypercube groups ([`Campaign::lhs_group`]).
+    pub fn lhs_groups(&self) -> u64 {
+        match (self.pairing.mode, self.pairing.case_axis) {
+            (PairingMode::Independent, _) => self.grid_points(),
+            (PairingMode::Common, Some(k)) => self.grid[k].values.len() as u64,
+            (PairingMode::Common, None) => 1,
+        }
+    }
+
     /// Total Latin hypercube dimensions.
     pub fn lhs_dims(&self) -> usize {
         self.dispersions.iter().map(Dispersion::lhs_dims).sum()
@@ -915,7 +1200,7 @@ impl Campaign {
             cols.push(ColumnDef::new("batch", ColType::U32));
         }
         for a in &self.grid {
-            cols.push(ColumnDef::new(&a.column, a.field.shape.col_type()));
+            cols.extend(a.columns(a.field.shape.col_type()));
         }
         for d in &self.dispersions {
             cols.extend(d.columns.iter().cloned());
@@ -969,13 +1254,41 @@ impl Campaign {
         }
         for a in &self.grid {
             let vals: Vec<String> = a.values.iter().map(|v| v.to_string()).collect();
+            let list = |v: &[Value]| {
+                v.iter()
+                    .map(Value::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let op = match a.op {
+                Op::Set => String::new(),
+                o => format!(
+                    " ({} [{}] on the base value {})",
+                    if o == Op::Add { "add" } else { "scale by" },
+                    list(&a.given),
+                    get_at(&self.base, &a.field.parts).unwrap_or(&Value::Null)
+                ),
+            };
+            let labels = match &a.labels {
+                Some(l) => format!(
+                    ", labelled [{}]",
+                    l.iter()
+                        .map(|x| format!("\"{x}\""))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                None => String::new(),
+            };
             let _ = writeln!(
                 s,
-                "grid {}: {} values [{}]",
+                "grid {}: {} values [{}]{op}{labels}",
                 a.field.field,
                 a.values.len(),
                 vals.join(", ")
             );
+            for w in &a.with {
+                let _ = writeln!(s, "  with {}: [{}]", w.field.field, list(&w.values));
+            }
         }
         let _ = writeln!(
             s,
@@ -990,6 +1303,30 @@ impl Campaign {
             self.chunk_count(),
             self.chunk_size
         );
+        if self.pairing.mode == PairingMode::Common {
+            let case = match self.pairing.case_axis {
+                Some(k) => format!(
+                    "{} values of {} x {} replicates",
+                    self.grid[k].values.len(),
+                    self.grid[k].field.field,
+                    self.runs_per_point
+                ),
+                None => format!("{} replicates", self.runs_per_point),
+            };
+            let _ = writeln!(
+                s,
+                "pairing: common random numbers: {} designs ({}) see the same {} cases ({case}): the same dispersion draws and sensor noise; baseline design: {}",
+                self.design_count(),
+                self.pairing
+                    .design_axes
+                    .iter()
+                    .map(|k| self.grid[*k].field.field.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" x "),
+                self.lhs_groups() * self.runs_per_point,
+                self.design_label(self.baseline_design())
+            );
+        }
         if self.dispersions.is_empty() {
             let _ = writeln!(s, "dispersions: none");
         } else {
@@ -1000,7 +1337,11 @@ impl Campaign {
         }
         let _ = writeln!(
             s,
-            "  simulation.seed = per-run sensor-noise seed from (seed, run index){}",
+            "  simulation.seed = per-run sensor-noise seed from (seed, {}){}",
+            match self.pairing.mode {
+                PairingMode::Independent => "run index",
+                PairingMode::Common => "case index",
+            },
             if self.base_scenario.sensors.noise {
                 ""
             } else {
@@ -1240,6 +1581,18 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
                 format!("a field not already swept (grid[{prev}] sweeps it)"),
             ));
         }
+        if let Some(prev) = axes
+            .iter()
+            .position(|a| a.with.iter().any(|w| w.field.field == f.field))
+        {
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!(
+                    "a field not already swept (grid[{prev}] sets it with its values, in `with`)"
+                ),
+            ));
+        }
         let has_range = m.contains_key("from") || m.contains_key("to") || m.contains_key("step");
         let values: Vec<Value> = match (m.get("values"), has_range) {
             (Some(_), true) => {
@@ -1319,28 +1672,245 @@ fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecErro
                 format!("at most {MAX_GRID_POINTS} grid points (a grid too large to run)"),
             ));
         }
-        for (i, v) in values.iter().enumerate() {
+        let given = values;
+        let op = match get_enum(m, &path, "op", schema::OPS)? {
+            None | Some("set") => Op::Set,
+            Some("add") => Op::Add,
+            Some(_) => Op::Scale,
+        };
+        let base_value = get_at(base, &f.parts).cloned().unwrap_or(Value::Null);
+        if op != Op::Set {
+            let opath = join(&path, "op");
+            let word = format!("\"{}\"", op.name());
+            match f.shape {
+                Shape::Number => {}
+                Shape::OptionalNumber => {
+                    return Err(invalid(
+                        &opath,
+                        word,
+                        format!(
+                            "\"set\": {field} is null in the base scenario (computed by its rule), so there is no base value to {} ; \
+                             give it a base value in `base.set`, or sweep a relative knob of the design with \"set\"",
+                            if op == Op::Add { "add to" } else { "scale" }
+                        ),
+                    ));
+                }
+                s => {
+                    return Err(invalid(
+                        &opath,
+                        word,
+                        format!(
+                            "\"set\" for a field that is not a number ({field} is {})",
+                            s.describe()
+                        ),
+                    ));
+                }
+            }
+        }
+        let labels = parse_labels(m, &path, given.len())?;
+        let with = parse_with(m, &path, base, &f, &axes, given.len())?;
+        let mut values: Vec<Value> = Vec::with_capacity(given.len());
+        for (i, v) in given.iter().enumerate() {
             let vp = if m.contains_key("values") {
                 format!("{path}.values[{i}]")
             } else {
                 format!("{path} (value {v})")
             };
             if !f.shape.admits(v) {
-                return Err(invalid(&vp, v, f.shape.describe()));
+                return Err(invalid(
+                    &vp,
+                    v,
+                    match op {
+                        Op::Set => f.shape.describe(),
+                        Op::Add => "a number (added to the base value)".into(),
+                        Op::Scale => "a number (the factor on the base value)".into(),
+                    },
+                ));
             }
-            if values[..i].contains(v) {
-                return Err(invalid(&vp, v, "distinct values"));
+            let applied = op.apply(&base_value, v);
+            if op != Op::Set && !applied.as_f64().is_some_and(f64::is_finite) {
+                return Err(invalid(
+                    &vp,
+                    v,
+                    format!(
+                        "a value giving a finite {field} (base value {base_value}, op \"{}\")",
+                        op.name()
+                    ),
+                ));
             }
-            check_value_on_base(base, &f, v, &vp)?;
+            let same =
+                |j: usize| values[j] == applied && with.iter().all(|w| w.values[j] == w.values[i]);
+            if let Some(j) = (0..i).find(|j| same(*j)) {
+                let what = match (op, with.is_empty()) {
+                    (Op::Set, true) => "distinct values".to_string(),
+                    (_, true) => format!(
+                        "distinct values once applied (value {j} gives the same {field} = {applied})"
+                    ),
+                    (_, false) => format!(
+                        "distinct designs: value {j} has the same value and the same `with` values"
+                    ),
+                };
+                return Err(invalid(&vp, v, what));
+            }
+            if with.is_empty() {
+                check_value_on_base(base, &f, &applied, &vp)?;
+            } else {
+                let mut trial = base.clone();
+                set_at(&mut trial, &f.parts, applied.clone());
+                for w in &with {
+                    set_at(&mut trial, &w.field.parts, w.values[i].clone());
+                }
+                scenario::from_value(trial)
+                    .and_then(|s| s.validate())
+                    .map_err(|source| SpecError::Scenario {
+                        path: format!("{vp} with its `with` values"),
+                        source,
+                    })?;
+            }
+            values.push(applied);
         }
         let column = column_name(&f.field, None);
         axes.push(GridAxis {
             field: f,
             values,
             column,
+            given,
+            op,
+            labels,
+            with,
         });
     }
     Ok(axes)
+}
+
+/// Longest label of a grid value (`grid[].labels`).
+pub const MAX_LABEL_CHARS: usize = 32;
+
+/// `grid[i].labels`: one short, distinct, non-empty label per value.
+fn parse_labels(
+    m: &Map<String, Value>,
+    path: &str,
+    n: usize,
+) -> Result<Option<Vec<String>>, SpecError> {
+    let Some(l) = m.get("labels") else {
+        return Ok(None);
+    };
+    let lp = join(path, "labels");
+    let Value::Array(a) = l else {
+        return Err(invalid(
+            &lp,
+            l,
+            format!("a list of {n} labels (strings), one per value"),
+        ));
+    };
+    if a.len() != n {
+        return Err(invalid(
+            &lp,
+            format!("{} labels", a.len()),
+            format!("one label per value ({n})"),
+        ));
+    }
+    let mut out: Vec<String> = Vec::with_capacity(n);
+    for (i, x) in a.iter().enumerate() {
+        let ip = format!("{lp}[{i}]");
+        let Value::String(s) = x else {
+            return Err(invalid(&ip, x, "a label (a string)"));
+        };
+        if s.trim().is_empty() {
+            return Err(invalid(&ip, x, "a non-empty label"));
+        }
+        if s.chars().count() > MAX_LABEL_CHARS {
+            return Err(invalid(
+                &ip,
+                x,
+                format!("a short label (at most {MAX_LABEL_CHARS} characters)"),
+            ));
+        }
+        if let Some(j) = out.iter().position(|o| o == s) {
+            return Err(invalid(
+                &ip,
+                x,
+                format!("distinct labels (labels[{j}] is the same)"),
+            ));
+        }
+        out.push(s.clone());
+    }
+    Ok(Some(out))
+}
+
+/// `grid[i].with`: further scalar fields set with the axis's values, one value each.
+fn parse_with(
+    m: &Map<String, Value>,
+    path: &str,
+    base: &Value,
+    main: &FieldRef,
+    axes: &[GridAxis],
+    n: usize,
+) -> Result<Vec<WithField>, SpecError> {
+    let Some(w) = m.get("with") else {
+        return Ok(Vec::new());
+    };
+    let wp = join(path, "with");
+    let wm = as_object(
+        w,
+        &wp,
+        "of further scenario fields to lists of values, one per value of the axis",
+    )?;
+    let mut out: Vec<WithField> = Vec::new();
+    for (k, list) in wm {
+        let kp = format!("{wp}.\"{k}\"");
+        let f = resolve_field(base, k, &wp)?;
+        if !f.shape.is_scalar() {
+            return Err(invalid(
+                &wp,
+                format!("\"{k}\""),
+                format!("a scalar field (this one is {})", f.shape.describe()),
+            ));
+        }
+        if f.field == main.field {
+            return Err(invalid(
+                &wp,
+                format!("\"{k}\""),
+                "another field than the axis's own `field`",
+            ));
+        }
+        if let Some(prev) = axes.iter().position(|a| {
+            a.field.field == f.field || a.with.iter().any(|x| x.field.field == f.field)
+        }) {
+            return Err(invalid(
+                &wp,
+                format!("\"{k}\""),
+                format!("a field no other axis sweeps (grid[{prev}] sweeps it)"),
+            ));
+        }
+        let Value::Array(a) = list else {
+            return Err(invalid(
+                &kp,
+                list,
+                format!("a list of {n} values, one per value of the axis"),
+            ));
+        };
+        if a.len() != n {
+            return Err(invalid(
+                &kp,
+                format!("{} values", a.len()),
+                format!("one value per value of the axis ({n})"),
+            ));
+        }
+        for (i, v) in a.iter().enumerate() {
+            let ok = f.shape.admits(v) || (f.shape == Shape::OptionalNumber && v.is_null());
+            if !ok {
+                return Err(invalid(&format!("{kp}[{i}]"), v, f.shape.describe()));
+            }
+        }
+        let column = column_name(&f.field, None);
+        out.push(WithField {
+            field: f,
+            values: a.clone(),
+            column,
+        });
+    }
+    Ok(out)
 }
 
 /// A scalar distribution from an object with `dist` and its parameters (`extra` keys
@@ -1591,6 +2161,18 @@ fn parse_dispersions(
                 &fpath,
                 format!("\"{field}\""),
                 format!("a field that is not swept by the grid (grid[{k}] sweeps it)"),
+            ));
+        }
+        if let Some(k) = grid
+            .iter()
+            .position(|a| a.with.iter().any(|w| w.field.field == f.field))
+        {
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!(
+                    "a field that is not set by the grid (grid[{k}] sets it per grid point, in `with`)"
+                ),
             ));
         }
         if let Some(j) = out.iter().position(|o| o.field.field == f.field) {
@@ -2302,6 +2884,146 @@ fn parse_sequential(
     })
 }
 
+/// `pairing` and `baseline`: the case axis (the grid axis of the fitted field, or of
+/// `initial.rate_deg_s` without a fit), the design axes (every other one) and the
+/// baseline design.
+fn parse_pairing(
+    top: &Map<String, Value>,
+    grid: &[GridAxis],
+    fit: Option<&FitSpec>,
+) -> Result<Pairing, SpecError> {
+    let mode = match get_enum(top, "", "pairing", schema::PAIRINGS)? {
+        None | Some("independent") => PairingMode::Independent,
+        Some(_) => PairingMode::Common,
+    };
+    let case_field = fit.map_or("initial.rate_deg_s", |f| f.field.as_str());
+    let case_axis = grid.iter().position(|a| a.field.field == case_field);
+    let design_axes: Vec<usize> = (0..grid.len()).filter(|k| Some(*k) != case_axis).collect();
+    let mut baseline = vec![0; design_axes.len()];
+    if mode == PairingMode::Common && design_axes.is_empty() {
+        let why = match case_axis {
+            Some(k) => format!(
+                "the grid's only axis, grid[{k}] ({case_field}), is the case axis: its values are cases, not designs"
+            ),
+            None => "the campaign has no grid".into(),
+        };
+        return Err(invalid(
+            "pairing",
+            "\"common\"",
+            format!(
+                "a campaign with designs to pair: a grid axis other than the case axis ({case_field}, the fitted field); {why}. \
+                 Add an axis of designs, or remove `pairing`"
+            ),
+        ));
+    }
+    if let Some(b) = top.get("baseline") {
+        if mode != PairingMode::Common {
+            return Err(invalid(
+                "baseline",
+                b,
+                "no `baseline` without \"pairing\": \"common\" (it names the design the paired designs are compared with)",
+            ));
+        }
+        let bm = as_object(
+            b,
+            "baseline",
+            "mapping design axis fields to one of their values or labels",
+        )?;
+        let names: Vec<String> = design_axes
+            .iter()
+            .map(|k| grid[*k].field.field.clone())
+            .collect();
+        for (k, v) in bm {
+            let kp = format!("baseline.\"{k}\"");
+            let Some(j) = names.iter().position(|n| n == k) else {
+                let why = if k == case_field && case_axis.is_some() {
+                    format!(" ({k} is the case axis: its values are cases, not designs)")
+                } else {
+                    match closest(k, names.iter()) {
+                        Some(s) => format!(" (did you mean \"{s}\"?)"),
+                        None => String::new(),
+                    }
+                };
+                return Err(invalid(
+                    "baseline",
+                    format!("\"{k}\""),
+                    format!(
+                        "the field of a design axis, one of {}{why}",
+                        names
+                            .iter()
+                            .map(|n| format!("\"{n}\""))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
+            };
+            let a = &grid[design_axes[j]];
+            let n = a.values.len();
+            let by_label: Vec<usize> = match (&a.labels, v) {
+                (Some(l), Value::String(s)) => (0..n).filter(|i| l[*i] == *s).collect(),
+                _ => Vec::new(),
+            };
+            let num_eq = |x: &Value| match (x.as_f64(), v.as_f64()) {
+                (Some(p), Some(q)) => p == q,
+                _ => x == v,
+            };
+            let hits = if by_label.is_empty() {
+                (0..n)
+                    .filter(|i| num_eq(&a.given[*i]) || num_eq(&a.values[*i]))
+                    .collect()
+            } else {
+                by_label
+            };
+            match hits.as_slice() {
+                [i] => baseline[j] = *i,
+                [] => {
+                    let vals: Vec<String> = a.given.iter().map(Value::to_string).collect();
+                    let labels = match &a.labels {
+                        Some(l) => format!(
+                            " or one of its labels {}",
+                            l.iter()
+                                .map(|x| format!("\"{x}\""))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                        None => String::new(),
+                    };
+                    return Err(invalid(
+                        &kp,
+                        v,
+                        format!(
+                            "one of the values of grid[{}] [{}]{labels}",
+                            design_axes[j],
+                            vals.join(", ")
+                        ),
+                    ));
+                }
+                [i, i2, ..] => {
+                    return Err(invalid(
+                        &kp,
+                        v,
+                        format!(
+                            "one design of grid[{}]: values[{i}] and values[{i2}] both have this value (with different `with` values); {}",
+                            design_axes[j],
+                            if a.labels.is_some() {
+                                "name it by its label"
+                            } else {
+                                "give the axis `labels` and name the baseline by its label"
+                            }
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(Pairing {
+        mode,
+        case_axis,
+        design_axes,
+        baseline,
+    })
+}
+
 /// The pass-probability curve (`fit`): on by default when `initial.rate_deg_s` is a
 /// numeric grid axis with two values or more, or a scalar dispersion.
 fn parse_fit(
@@ -2411,6 +3133,7 @@ fn parse_fit(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     #[test]
     fn statistic_names_are_the_schema_list() {
@@ -2460,6 +3183,287 @@ mod tests {
         assert_eq!(c.total_runs(), 3);
         assert_eq!(c.grid_points(), 1);
         assert_eq!(c.chunk_size, 8);
+    }
+
+    fn parse(text: &str) -> Result<Campaign, SpecError> {
+        Campaign::from_json_str(text, Path::new("."), "x", None)
+    }
+
+    fn err(text: &str) -> String {
+        parse(text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn grid_op_scale_and_add_apply_to_the_base_value() {
+        let c = parse(
+            r#"{"seed": 1, "runs_per_point": 1, "grid": [
+                {"field": "actuators.wheels.max_torque_Nm", "op": "scale", "values": [0.5, 1, 2]},
+                {"field": "initial.rate_deg_s", "op": "add", "values": [-5, 0, 5]}]}"#,
+        )
+        .unwrap();
+        let t = c.base["actuators"]["wheels"]["max_torque_Nm"]
+            .as_f64()
+            .unwrap();
+        let r = c.base["initial"]["rate_deg_s"].as_f64().unwrap();
+        assert_eq!(
+            c.grid[0].numeric_values().unwrap(),
+            vec![0.5 * t, t, 2.0 * t]
+        );
+        assert_eq!(c.grid[0].given, vec![json!(0.5), json!(1), json!(2)]);
+        assert_eq!(
+            c.grid[1].numeric_values().unwrap(),
+            vec![r - 5.0, r, r + 5.0]
+        );
+        assert_eq!(c.grid[0].label(2), "2x");
+        assert_eq!(c.grid[1].label(0), "-5");
+        assert_eq!(c.grid[1].label(2), "+5");
+        assert!(
+            c.describe()
+                .contains("scale by [0.5, 1, 2] on the base value")
+        );
+        // Plain axes keep their columns; no label column without labels.
+        let names: Vec<String> = c.input_columns().into_iter().map(|c| c.name).collect();
+        assert_eq!(
+            names[3..5],
+            ["actuators_wheels_max_torque_Nm", "initial_rate_deg_s"]
+        );
+    }
+
+    #[test]
+    fn grid_op_errors_name_the_field_and_the_fix() {
+        let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+                {"field": "control.detumble.gain_Nms", "op": "scale", "values": [0.5, 2]}]}"#);
+        assert!(e.starts_with("grid[0].op = \"scale\""), "{e}");
+        assert!(
+            e.contains("null in the base") && e.contains("base.set"),
+            "{e}"
+        );
+        let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+                {"field": "fsw.determination", "op": "add", "values": ["triad"]}]}"#);
+        assert!(e.contains("not a number"), "{e}");
+        let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+                {"field": "initial.rate_deg_s", "op": "scale", "values": [1, "x"]}]}"#);
+        assert!(e.starts_with("grid[0].values[1] = \"x\""), "{e}");
+        // With a base value, scaling the gain is fine.
+        let c = parse(
+            r#"{"seed": 1, "runs_per_point": 1, "base": {"set": {"control.detumble.gain_Nms": 0.01}},
+                "grid": [{"field": "control.detumble.gain_Nms", "op": "scale", "values": [0.5, 2]}]}"#,
+        )
+        .unwrap();
+        assert_eq!(c.grid[0].numeric_values().unwrap(), vec![0.005, 0.02]);
+        // An applied value must still be valid: a negative gain is not.
+        let e = err(
+            r#"{"seed": 1, "runs_per_point": 1, "base": {"set": {"control.detumble.gain_Nms": 0.01}},
+                "grid": [{"field": "control.detumble.gain_Nms", "op": "add", "values": [0, -1]}]}"#,
+        );
+        assert!(e.contains("grid[0].values[1]"), "{e}");
+    }
+
+    #[test]
+    fn labels_add_a_column_and_are_checked() {
+        let c = parse(
+            r#"{"seed": 1, "runs_per_point": 1, "grid": [
+                {"field": "fsw.determination", "values": ["triad", "q_method"], "labels": ["TRIAD", "q-method"]}]}"#,
+        )
+        .unwrap();
+        let names: Vec<String> = c.input_columns().into_iter().map(|c| c.name).collect();
+        assert_eq!(
+            names[3..5],
+            ["fsw_determination", "fsw_determination_label"]
+        );
+        assert_eq!(c.grid[0].label(1), "q-method");
+        let base = r#"{"seed": 1, "runs_per_point": 1, "grid": [
+                {"field": "fsw.determination", "values": ["triad", "q_method"], "labels": LABELS}]}"#;
+        let e = err(&base.replace("LABELS", r#"["a"]"#));
+        assert!(
+            e.starts_with("grid[0].labels = 1 labels: expected one label per value (2)"),
+            "{e}"
+        );
+        let e = err(&base.replace("LABELS", r#"["a", "a"]"#));
+        assert!(
+            e.starts_with("grid[0].labels[1] = \"a\": expected distinct labels"),
+            "{e}"
+        );
+        let e = err(&base.replace("LABELS", r#"["a", ""]"#));
+        assert!(e.contains("non-empty"), "{e}");
+        let e = err(&base.replace("LABELS", r#"["a", 3]"#));
+        assert!(e.starts_with("grid[0].labels[1] = 3"), "{e}");
+        let e = err(&base.replace("LABELS", &format!("[\"a\", \"{}\"]", "x".repeat(33))));
+        assert!(e.contains("at most 32 characters"), "{e}");
+    }
+
+    const WITH: &str = r#"{"seed": 1, "runs_per_point": 1, "grid": [
+        {"field": "fsw.determination", "values": ["triad", "triad", "q_method"],
+         "with": {"actuators.wheels.max_torque_Nm": [0.001, 0.002, 0.001]}}]}"#;
+
+    #[test]
+    fn with_fields_are_set_together_and_make_columns() {
+        let c = parse(WITH).unwrap();
+        let a = &c.grid[0];
+        assert_eq!(a.with.len(), 1);
+        let names: Vec<String> = c.input_columns().into_iter().map(|c| c.name).collect();
+        assert_eq!(
+            names[3..5],
+            ["fsw_determination", "actuators_wheels_max_torque_Nm"]
+        );
+        assert_eq!(a.label(1), "triad (max_torque_Nm 0.002)");
+        let mut doc = c.base.clone();
+        a.apply(&mut doc, 2);
+        assert_eq!(doc["fsw"]["determination"], json!("q_method"));
+        assert_eq!(doc["actuators"]["wheels"]["max_torque_Nm"], json!(0.001));
+        assert!(
+            c.describe()
+                .contains("  with actuators.wheels.max_torque_Nm: [0.001, 0.002, 0.001]")
+        );
+    }
+
+    #[test]
+    fn with_errors() {
+        // Length mismatch.
+        let e = err(&WITH.replace("[0.001, 0.002, 0.001]", "[0.001, 0.002]"));
+        assert!(
+            e.starts_with("grid[0].with.\"actuators.wheels.max_torque_Nm\" = 2 values: expected one value per value of the axis (3)"),
+            "{e}"
+        );
+        // The same design twice.
+        let e = err(&WITH.replace("[0.001, 0.002, 0.001]", "[0.001, 0.001, 0.002]"));
+        assert!(
+            e.starts_with("grid[0].values[1] = \"triad\": expected distinct designs"),
+            "{e}"
+        );
+        // A with field swept by another axis, or dispersed.
+        let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "fsw.determination", "values": ["triad"], "with": {"actuators.wheels.max_torque_Nm": [0.001]}},
+            {"field": "actuators.wheels.max_torque_Nm", "values": [0.003]}]}"#);
+        assert!(
+            e.starts_with("grid[1].field = \"actuators.wheels.max_torque_Nm\""),
+            "{e}"
+        );
+        assert!(e.contains("grid[0] sets it"), "{e}");
+        let two = r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "actuators.wheels.max_torque_Nm", "values": [0.003]},
+            {"field": "fsw.determination", "values": ["triad"], "with": {"actuators.wheels.max_torque_Nm": [0.001]}}]}"#;
+        let e = err(two);
+        assert!(
+            e.starts_with("grid[1].with = \"actuators.wheels.max_torque_Nm\""),
+            "{e}"
+        );
+        assert!(e.contains("grid[0] sweeps it"), "{e}");
+        let e = err(&WITH.replace(
+            "\"runs_per_point\": 1,",
+            r#""runs_per_point": 1, "dispersions": [{"field": "actuators.wheels.max_torque_Nm", "dist": "uniform", "low": 0.001, "high": 0.002}],"#,
+        ));
+        assert!(e.starts_with("dispersions[0].field"), "{e}");
+        assert!(e.contains("in `with`"), "{e}");
+        // A with field must exist, be scalar, and not be the axis's own field.
+        let e = err(&WITH.replace(
+            "actuators.wheels.max_torque_Nm",
+            "actuators.wheels.max_torq_Nm",
+        ));
+        assert!(e.contains("unknown scenario field"), "{e}");
+        let e = err(&WITH.replace("actuators.wheels.max_torque_Nm", "fsw.determination"));
+        assert!(e.contains("another field than the axis"), "{e}");
+        let e = err(&WITH.replace("0.002", "\"big\""));
+        assert!(
+            e.starts_with("grid[0].with.\"actuators.wheels.max_torque_Nm\"[1] = \"big\""),
+            "{e}"
+        );
+    }
+
+    const PAIRED: &str = r#"{"seed": 1, "runs_per_point": 3, "pairing": "common", "grid": [
+        {"field": "fsw.determination", "values": ["triad", "q_method"], "labels": ["T", "Q"]},
+        {"field": "initial.rate_deg_s", "values": [5, 10]},
+        {"field": "actuators.wheels.max_torque_Nm", "values": [0.001, 0.002]}]}"#;
+
+    #[test]
+    fn pairing_cases_and_designs() {
+        let c = parse(PAIRED).unwrap();
+        assert_eq!(c.pairing.mode, PairingMode::Common);
+        assert_eq!(c.pairing.case_axis, Some(1));
+        assert_eq!(c.pairing.design_axes, vec![0, 2]);
+        assert_eq!(c.design_count(), 4);
+        assert_eq!(c.baseline_design(), 0);
+        assert_eq!(c.design_label(0), "T, 0.001");
+        assert_eq!(c.design_label(3), "Q, 0.002");
+        // Grid point g = (i0 * 2 + i1) * 2 + i2; design = i0 * 2 + i2; case = i1 * 3 + r.
+        for g in 0..c.grid_points() {
+            let idx = c.grid_indices(g);
+            assert_eq!(c.design_of(g), (idx[0] * 2 + idx[2]) as u64);
+            assert_eq!(c.design_indices(c.design_of(g)), vec![idx[0], idx[2]]);
+            for r in 0..3 {
+                let run = g * 3 + r;
+                assert_eq!(c.case_of(run), idx[1] as u64 * 3 + r);
+            }
+        }
+        let i = parse(&PAIRED.replace("\"common\"", "\"independent\"")).unwrap();
+        assert_eq!(i.case_of(17), 17);
+        assert_eq!(i.lhs_group(5), 5);
+        assert!(
+            c.describe()
+                .contains("pairing: common random numbers: 4 designs")
+        );
+        // The baseline by label and by value.
+        let b = parse(&PAIRED.replace(
+            "\"pairing\": \"common\",",
+            r#""pairing": "common", "baseline": {"fsw.determination": "Q", "actuators.wheels.max_torque_Nm": 0.002},"#,
+        ))
+        .unwrap();
+        assert_eq!(b.pairing.baseline, vec![1, 1]);
+        assert_eq!(b.baseline_design(), 3);
+        let b = parse(&PAIRED.replace(
+            "\"pairing\": \"common\",",
+            r#""pairing": "common", "baseline": {"fsw.determination": "q_method"},"#,
+        ))
+        .unwrap();
+        assert_eq!(b.baseline_design(), 2);
+    }
+
+    #[test]
+    fn pairing_errors() {
+        let with_baseline = |b: &str| {
+            err(&PAIRED.replace(
+                "\"pairing\": \"common\",",
+                &format!(r#""pairing": "common", "baseline": {b},"#),
+            ))
+        };
+        let e = with_baseline(r#"{"fsw.determinatio": "T"}"#);
+        assert!(
+            e.starts_with("baseline = \"fsw.determinatio\": expected the field of a design axis"),
+            "{e}"
+        );
+        assert!(e.contains("did you mean \"fsw.determination\""), "{e}");
+        let e = with_baseline(r#"{"initial.rate_deg_s": 5}"#);
+        assert!(e.contains("is the case axis"), "{e}");
+        let e = with_baseline(r#"{"fsw.determination": "davenport"}"#);
+        assert!(
+            e.starts_with("baseline.\"fsw.determination\" = \"davenport\": expected one of the values of grid[0] [\"triad\", \"q_method\"] or one of its labels \"T\", \"Q\""),
+            "{e}"
+        );
+        let e = err(&PAIRED.replace(
+            "\"pairing\": \"common\",",
+            r#""baseline": {"fsw.determination": "T"},"#,
+        ));
+        assert!(e.starts_with("baseline = "), "{e}");
+        assert!(e.contains("without \"pairing\": \"common\""), "{e}");
+        let e = err(r#"{"seed": 1, "runs_per_point": 3, "pairing": "common",
+            "grid": [{"field": "initial.rate_deg_s", "values": [5, 10]}]}"#);
+        assert!(
+            e.starts_with("pairing = \"common\": expected a campaign with designs to pair"),
+            "{e}"
+        );
+        let e = err(r#"{"seed": 1, "runs_per_point": 3, "pairing": "common"}"#);
+        assert!(e.contains("no grid"), "{e}");
+        let e = err(r#"{"seed": 1, "runs_per_point": 3, "pairing": "paired"}"#);
+        assert!(e.contains("one of \"independent\", \"common\""), "{e}");
+        // An ambiguous value (repeated with different `with` values) needs a label.
+        let e = err(&WITH.replace(
+            "\"runs_per_point\": 1,",
+            r#""runs_per_point": 1, "pairing": "common", "baseline": {"fsw.determination": "triad"},"#,
+        ));
+        assert!(
+            e.contains("values[0] and values[1] both have this value"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -45,6 +45,14 @@ pub const TOP: &[Key] = &[
         "chunk_size",
         "runs per output chunk (default: about 64 chunks)",
     ),
+    key(
+        "pairing",
+        "\"independent\" (default) or \"common\": every design sees the same random cases",
+    ),
+    key(
+        "baseline",
+        "with pairing \"common\": the baseline design, design axis field -> value or label",
+    ),
 ];
 
 /// `base`.
@@ -66,6 +74,18 @@ pub const GRID_AXIS: &[Key] = &[
     key("from", "the first value of a range"),
     key("to", "the last value of a range (inclusive)"),
     key("step", "the positive spacing of a range"),
+    key(
+        "op",
+        "how the values combine with the base value: \"set\", \"add\" or \"scale\"",
+    ),
+    key(
+        "labels",
+        "one short label per value (adds a `_label` column)",
+    ),
+    key(
+        "with",
+        "further fields set with the values: field -> list, one per value",
+    ),
 ];
 
 /// The keys of every dispersion (`dispersions[i]`), besides its distribution's
@@ -134,6 +154,8 @@ pub const UP_TO: &[Key] = &[
 pub const SAMPLING: &[&str] = &["random", "latin_hypercube"];
 /// `dispersions[i].op`.
 pub const OPS: &[&str] = &["set", "add", "scale"];
+/// `pairing`.
+pub const PAIRINGS: &[&str] = &["independent", "common"];
 /// `dispersions[i].components`.
 pub const COMPONENTS: &[&str] = &["each", "same"];
 /// `requirement.statistic`.
