@@ -123,6 +123,12 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
             base_value.map_or("absent".into(), |v| v.to_string())
         ));
     }
+    if c.pairing.mode == PairingMode::Common {
+        return Err(
+            "pairing \"common\": a search varies only --field and compares no designs, so there is nothing to pair; remove `pairing` (and `baseline`), or run the paired campaign with `adcs-mc run`"
+                .into(),
+        );
+    }
     if let Some(d) = c.dispersions.iter().find(|d| d.field.field == field) {
         return Err(format!(
             "--field {field}: the campaign disperses it (dispersions: {}); a search sets it for every run, so remove that dispersion or search another field",
@@ -134,12 +140,6 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
             "grid: the campaign also sweeps {}; a search varies only --field {field} (every other field as in the base scenario or dispersed), so remove that axis or run one search per value",
             a.field.field
         ));
-    }
-    if c.pairing.mode == PairingMode::Common {
-        return Err(
-            "pairing \"common\": a search varies only --field and compares no designs, so there is nothing to pair; remove `pairing` (and `baseline`), or run the paired campaign with `adcs-mc run`"
-                .into(),
-        );
     }
     if let Some(a) = c.grid.iter().find(|a| !a.with.is_empty()) {
         return Err(format!(
