@@ -316,6 +316,31 @@ fn bad_design_and_pairing_input_exits_2_and_writes_nothing() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("pairing \"common\": a search"), "{err}");
     assert!(!out.exists());
+    // ... and an axis of the searched field with `with` fields (it would drop them).
+    std::fs::write(
+        &file,
+        format!(
+            r#"{{"seed": 1, "runs_per_point": 1, {short},
+            "grid": [{{"field": "initial.rate_deg_s", "values": [5, 10],
+                      "with": {{"actuators.wheels.max_torque_Nm": [0.001, 0.002]}}}}]}}"#
+        ),
+    )
+    .unwrap();
+    let o = adcs(&[
+        "search",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--reliability",
+        "0.9",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sets further fields with its values (`with`)"),
+        "{err}"
+    );
+    assert!(!out.exists());
 }
 
 /// A design axis (determination and gyro noise), a rate axis (the case axis) and every

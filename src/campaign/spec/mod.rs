@@ -3419,6 +3419,28 @@ mod tests {
     }
 
     #[test]
+    fn a_fit_on_an_axis_with_with_fields_is_the_case_axis() {
+        let c = parse(
+            r#"{"seed": 1, "runs_per_point": 2, "pairing": "common", "grid": [
+                {"field": "fsw.determination", "values": ["triad", "q_method"]},
+                {"field": "initial.rate_deg_s", "values": [5, 5, 10],
+                 "with": {"actuators.wheels.max_torque_Nm": [0.001, 0.002, 0.001]}}]}"#,
+        )
+        .unwrap();
+        let fit = c.fit.as_ref().unwrap();
+        assert_eq!(
+            (fit.axis, fit.column.as_str()),
+            (Some(1), "initial_rate_deg_s")
+        );
+        assert_eq!(c.pairing.case_axis, Some(1));
+        assert_eq!(c.pairing.design_axes, vec![0]);
+        // Run 11 = grid point 5 = (1, 2), replicate 1: case 2 * 2 + 1.
+        assert_eq!(c.case_of(11), 5);
+        assert_eq!(c.case_of(5), 5);
+        assert_eq!(c.lhs_groups(), 3);
+    }
+
+    #[test]
     fn pairing_errors() {
         let with_baseline = |b: &str| {
             err(&PAIRED.replace(
