@@ -3,7 +3,9 @@
 //!
 //! Each purpose has its own ChaCha8 key, `key = seed (8 bytes LE) || domain tag (8 bytes)
 //! || "adcs-mc\0" || 0^8`, and the run index (or, for the Latin hypercube strata, the
-//! grid-point index) is the ChaCha stream id (its 64-bit nonce). ChaCha is a
+//! grid-point index) is the ChaCha stream id (its 64-bit nonce); with `"pairing":
+//! "common"` the run's case index (`Campaign::case_of`) and, for the strata, the case
+//! axis's value index take their place. ChaCha is a
 //! pseudo-random function of (key, nonce, counter), so the streams are independent for
 //! every practical purpose, and a run can be regenerated alone (`adcs-mc rerun`).
 //!

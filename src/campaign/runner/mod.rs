@@ -6,7 +6,10 @@
 //! dispersions drawn in file order from `dispersion_rng(seed, i)`, and
 //! `simulation.seed = noise_seed(seed, i)` ([`crate::campaign::streams`]). With Latin
 //! hypercube sampling the stratum of each scalar draw is `pi_{g,d}(r)`, the permutations
-//! drawn from `lhs_rng(seed, g)` before anything runs. Nothing depends on the worker that
+//! drawn from `lhs_rng(seed, g)` before anything runs. With `"pairing": "common"` the
+//! streams and strata are keyed by the run's case instead (`Campaign::case_of(i)`, and
+//! `lhs_rng(seed, case_index)`), so every design sees the same random cases. Nothing
+//! depends on the worker that
 //! runs `i` or on when it finishes, so the results are identical for any thread count,
 //! any shard split and after any interruption.
 //!
