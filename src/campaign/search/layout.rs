@@ -10,7 +10,8 @@
 
 use super::design::{Lattice, Settings};
 use crate::campaign::spec::{
-    Campaign, FitSpec, GridAxis, Requirement, Sampling, Shape, column_name, resolve_field,
+    Campaign, FitSpec, GridAxis, PairingMode, Requirement, Sampling, Shape, column_name,
+    resolve_field,
 };
 use crate::stats::glm::Link;
 use serde_json::Value;
@@ -122,6 +123,12 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
             base_value.map_or("absent".into(), |v| v.to_string())
         ));
     }
+    if c.pairing.mode == PairingMode::Common {
+        return Err(
+            "pairing \"common\": a search varies only --field and compares no designs, so there is nothing to pair; remove `pairing` (and `baseline`), or run the paired campaign with `adcs-mc run`"
+                .into(),
+        );
+    }
     if let Some(d) = c.dispersions.iter().find(|d| d.field.field == field) {
         return Err(format!(
             "--field {field}: the campaign disperses it (dispersions: {}); a search sets it for every run, so remove that dispersion or search another field",
@@ -131,6 +138,12 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
     if let Some(a) = c.grid.iter().find(|a| a.field.field != field) {
         return Err(format!(
             "grid: the campaign also sweeps {}; a search varies only --field {field} (every other field as in the base scenario or dispersed), so remove that axis or run one search per value",
+            a.field.field
+        ));
+    }
+    if let Some(a) = c.grid.iter().find(|a| !a.with.is_empty()) {
+        return Err(format!(
+            "grid: the axis of {} sets further fields with its values (`with`); a search sets only --field {field}, so remove `with` (set those fields in `base.set`)",
             a.field.field
         ));
     }
@@ -167,11 +180,12 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
     let link = c.fit.as_ref().map(|f| f.link);
     let lattice = Lattice::new(from, to, tolerance);
     let column = column_name(&field, None);
-    c.grid = vec![GridAxis {
-        field: fref,
-        values: lattice.levels().iter().map(|x| Value::from(*x)).collect(),
-        column: column.clone(),
-    }];
+    c.grid = vec![GridAxis::plain(
+        fref,
+        lattice.levels().iter().map(|x| Value::from(*x)).collect(),
+        column.clone(),
+    )];
+    c.pairing = Default::default();
     c.runs_per_point = 1;
     c.chunk_size = CHUNK_RUNS;
     c.fit = Some(FitSpec {
