@@ -240,6 +240,22 @@ fn bad_command_line_exits_2_and_writes_nothing() {
             "spacecraft.mass_kg: duplicated key",
         ),
         (
+            r#"{"actuators": {"magnetorquer": {"duty_cycle": 0}}}"#,
+            "actuators.magnetorquer.duty_cycle = 0: expected a fraction of the cycle in (0, 1] (1 = coils always on)",
+        ),
+        (
+            r#"{"control": {"detumble": {"law": "b_dot"}}}"#,
+            "control.detumble.law",
+        ),
+        (
+            r#"{"sensors": {"gyro": {"range_deg_s": -5}}}"#,
+            "sensors.gyro.range_deg_s = -5: expected a positive number",
+        ),
+        (
+            r#"{"control": {"detumble": {"gain_scale": -1}}}"#,
+            "control.detumble.gain_scale = -1: expected",
+        ),
+        (
             r#"{"epoch_utc": "2031-01-01T00:00:00Z"}"#,
             "epoch_utc = \"2031-01-01T00:00:00Z\": expected a date within the validity of IGRF-14",
         ),

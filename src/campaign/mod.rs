@@ -6,10 +6,12 @@
 //! The engine sees a run only as scenario in, outcome out:
 //! [`spec`] (file -> [`spec::Campaign`]) -> [`runner`] (run index -> scenario -> outcome,
 //! chunks, resume, shards) -> [`tables`] (Parquet) -> [`summary`] (statistics, table)
-//! and [`fit`] (the pass-probability curve, `fit.json`).
+//! and [`fit`] (the pass-probability curve, `fit.json`), and for a paired campaign
+//! [`compare`] (each design against the baseline on the same cases, `comparison.parquet`).
 //! [`dispersion`] holds the distributions and samplers, [`streams`] the per-run random
 //! streams, [`slurm`] the job-array scripts that run the shards of a campaign on Slurm.
 
+pub mod compare;
 pub mod dispersion;
 pub mod fit;
 pub mod runner;

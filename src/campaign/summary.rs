@@ -62,14 +62,17 @@ pub struct PointAcc {
     /// The fitted field's value and pass/fail of each run that ran (status ok or
     /// diverged), when the campaign fits a curve.
     pub fit_runs: Vec<(f64, bool)>,
+    /// Each run that ran, by replicate, in a paired campaign (for the comparison).
+    pub cases: Vec<crate::campaign::compare::CaseOutcome>,
 }
 
 /// Accumulates the rows of a runs frame into per-point tallies (with the values of the
-/// column `fit_column` for the curve fit).
+/// column `fit_column` for the curve fit, and each run's case when `keep_cases`).
 pub fn accumulate(
     df: &DataFrame,
     accs: &mut [PointAcc],
     fit_column: Option<&str>,
+    keep_cases: bool,
 ) -> PolarsResult<()> {
     let g = tables::u64_column(df, "grid_point")?;
     let status = tables::str_column(df, "status")?;
@@ -77,6 +80,9 @@ pub fn accumulate(
     let rate = tables::f64_column(df, "final_rate_deg_s")?;
     let det = tables::f64_column(df, "detumble_time_s")?;
     let fit_x = fit_column.map(|c| tables::f64_column(df, c)).transpose()?;
+    let replicate = keep_cases
+        .then(|| tables::u64_column(df, "replicate"))
+        .transpose()?;
     for i in 0..df.height() {
         let Some(a) = accs.get_mut(g[i] as usize) else {
             polars_bail!(ComputeError: "grid_point {} out of range", g[i]);
@@ -102,6 +108,14 @@ pub fn accumulate(
             } else {
                 f64::INFINITY
             });
+            if let Some(r) = &replicate {
+                a.cases.push(crate::campaign::compare::CaseOutcome {
+                    replicate: r[i],
+                    passed: passed[i],
+                    final_rate: *a.final_rates.last().expect("pushed"),
+                    detumble_time: *a.detumble_times.last().expect("pushed"),
+                });
+            }
         }
     }
     Ok(())

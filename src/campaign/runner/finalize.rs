@@ -6,10 +6,10 @@ use super::manifest::{
     Files, Manifest, RequirementFacts, Results, SequentialFacts, UpToFacts, machine, unix_time,
 };
 use super::outdir::write_atomic;
-use crate::campaign::fit;
 use crate::campaign::spec::Campaign;
 use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts};
 use crate::campaign::tables;
+use crate::campaign::{compare, fit};
 use crate::sim::parquet::TableError;
 
 use std::ops::Range;
@@ -62,7 +62,13 @@ pub(super) fn finalize(
     } else {
         tables::assemble(&files, &runs_path, |df| {
             let fit_column = c.fit.as_ref().map(|f| f.column.as_str());
-            summary::accumulate(df, &mut accs, fit_column).map_err(|source| TableError::Polars {
+            summary::accumulate(
+                df,
+                &mut accs,
+                fit_column,
+                c.pairing.mode == crate::campaign::spec::PairingMode::Common,
+            )
+            .map_err(|source| TableError::Polars {
                 path: runs_path.display().to_string(),
                 source,
             })
@@ -84,12 +90,30 @@ pub(super) fn finalize(
         let text = serde_json::to_string_pretty(&f.to_json()).expect("json");
         write_atomic(&fit_path, text.as_bytes())?;
     }
+    // Like the fit, the comparison needs every case: after the merge only.
+    let comparison = if evaluate {
+        compare::compare(c, &accs)
+    } else {
+        None
+    };
+    let cp = out.join("comparison.parquet");
+    if let Some(cmp) = &comparison {
+        let mut df = cmp.frame().map_err(summary::table_err(&cp))?;
+        tables::write_parquet_atomic(&mut df, &cp).map_err(table_write_err(&cp))?;
+    }
+    let extra: Vec<String> = [
+        fit.as_ref().map(|f| f.markdown()),
+        comparison.as_ref().map(|c| c.markdown()),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let md = summary::robustness_md(
         c,
         &points,
         verdict.as_ref(),
         facts,
-        fit.as_ref().map(|f| f.markdown()).as_deref(),
+        (!extra.is_empty()).then(|| extra.join("\n")).as_deref(),
     );
     write_atomic(&out.join("robustness.md"), md.as_bytes())?;
     let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);

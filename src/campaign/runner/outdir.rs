@@ -24,6 +24,7 @@ pub(super) const FINAL_FILES: &[&str] = &[
     "summary.parquet",
     "robustness.md",
     "fit.json",
+    "comparison.parquet",
 ];
 
 /// What an existing `--out` holds.
