@@ -29,4 +29,6 @@ cp "$work/$name"/{manifest.json,campaign.json,robustness.md,summary.parquet} "$d
 # The fitted curve, when the campaign sweeps the rate.
 if [ -f "$work/$name/fit.json" ]; then cp "$work/$name/fit.json" "$dest/"; fi
 if [ -f "$work/$name/search.json" ]; then cp "$work/$name/search.json" "$dest/"; fi
+# The paired comparison of designs, when the campaign is paired.
+if [ -f "$work/$name/comparison.parquet" ]; then cp "$work/$name/comparison.parquet" "$dest/"; fi
 echo "report: $dest/index.md ($dest/index.html is self-contained)" >&2

@@ -5,7 +5,8 @@
 //! every column of `runs.parquet` and `summary.parquet` (its name, its place and a SHA-256
 //! of its values: f64 by their bits, other types by polars' value text), `robustness.md`
 //! (its one line of wall time, thread count and machine masked), `fit.json` (its bytes,
-//! when the campaign fits a curve) and the SVG figures of
+//! when the campaign fits a curve), `comparison.parquet` (every column, when the campaign
+//! is paired) and the SVG figures of
 //! `adcs-mc report`; for the built-in reference `sim`: every field of the outcome JSON but its wall time,
 //! every history column and the SVG figures of `adcs-mc plot`.
 //!
@@ -199,6 +200,11 @@ fn check(name: &str, got: Value) {
 }
 
 fn campaign(name: &str) {
+    campaign_then(name, |_| {});
+}
+
+/// [`campaign`], then `then` on the output directory before it is removed.
+fn campaign_then(name: &str, then: impl FnOnce(&Path)) {
     let dir = tmp(name);
     let out = dir.join("out");
     // By its path relative to the checkout, as a user names it: robustness.md quotes it,
@@ -213,14 +219,20 @@ fn campaign(name: &str) {
         "2",
     ]);
     run_ok(&["report", out.to_str().unwrap(), "--format", "svg"]);
-    let got = json!({
+    let mut got = json!({
         "runs.parquet": table_digests(&out.join("runs.parquet")),
         "summary.parquet": table_digests(&out.join("summary.parquet")),
         "robustness.md": robustness_digest(&out.join("robustness.md")),
         "fit.json": std::fs::read(out.join("fit.json")).map_or(Value::Null, |b| hex(&b).into()),
         "report figures": svg_digests(&out.join("report")),
     });
+    // A paired campaign's comparison (the key only where there is one).
+    let cmp = out.join("comparison.parquet");
+    if cmp.is_file() {
+        got["comparison.parquet"] = table_digests(&cmp);
+    }
     check(name, got);
+    then(&out);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -242,6 +254,42 @@ fn sun_tracking_values_unchanged() {
 #[test]
 fn mission_values_unchanged() {
     campaign("mission");
+}
+
+/// The shipped comparison of detumbling laws, and on it what pairing buys: for every
+/// design, the paired interval of its pass-rate difference from the baseline, pooled over
+/// the rates, is narrower than the interval the same counts would get as two independent
+/// samples (the designs' outcomes on a common case are positively correlated).
+#[test]
+fn detumble_laws_values_unchanged_and_pairing_narrows_the_intervals() {
+    campaign_then("detumble_laws", |out| {
+        let p = out.join("comparison.parquet");
+        let df = ParquetReader::new(std::fs::File::open(&p).unwrap())
+            .finish()
+            .unwrap();
+        let col = |n: &str| -> Vec<Option<f64>> {
+            let s = df.column(n).unwrap().as_materialized_series().clone();
+            s.f64().unwrap().iter().collect()
+        };
+        let (rate, lo, hi, ulo, uhi) = (
+            col("initial_rate_deg_s"),
+            col("difference_ci_low"),
+            col("difference_ci_high"),
+            col("unpaired_ci_low"),
+            col("unpaired_ci_high"),
+        );
+        let mut pooled = 0;
+        for i in (0..df.height()).filter(|i| rate[*i].is_none()) {
+            let paired = hi[i].unwrap() - lo[i].unwrap();
+            let unpaired = uhi[i].unwrap() - ulo[i].unwrap();
+            assert!(
+                paired < unpaired,
+                "row {i}: paired width {paired} >= unpaired {unpaired}"
+            );
+            pooled += 1;
+        }
+        assert_eq!(pooled, 6, "one pooled row per design but the baseline");
+    });
 }
 
 /// The README's first command: the built-in reference scenario, its outcome and history.
