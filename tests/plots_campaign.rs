@@ -1070,3 +1070,581 @@ fn search_campaign_report() {
         );
     }
 }
+
+/// A design of a synthetic design campaign: its value columns' values and label; a run
+/// passes when its tumble axis' x component is below `axis_x + (passes_up_to - rate) / 10`.
+struct Design {
+    law: &'static str,
+    label: Option<&'static str>,
+    gain_scale: f64,
+    passes_up_to: f64,
+    axis_x: f64,
+}
+
+const THREE: [Design; 3] = [
+    Design {
+        law: "rate_feedback",
+        label: Some("rate feedback"),
+        gain_scale: 1.0,
+        passes_up_to: 20.0,
+        axis_x: 0.2,
+    },
+    Design {
+        law: "bdot",
+        label: Some("B-dot"),
+        gain_scale: 1.0,
+        passes_up_to: 10.0,
+        axis_x: -0.3,
+    },
+    // Same law value as the one before: told apart by its label and `with` column.
+    Design {
+        law: "bdot",
+        label: Some("B-dot, gain ×2"),
+        gain_scale: 2.0,
+        passes_up_to: 20.0,
+        axis_x: 0.6,
+    },
+];
+
+/// Writes a design campaign as the campaign engine lays it out: a design axis
+/// `control.detumble.law` (with labels when the designs have them) with the `with` field
+/// `control.detumble.gain_scale`, then the rate axis (RATES), PER_POINT runs per point;
+/// with `paired`, every design sees the same tumble axis at each (rate, replicate)
+/// (common random numbers) and the directory has comparison.parquet against the first
+/// design; with `fit`, fit.json has one group per design.
+fn design_dir(name: &str, designs: &[Design], paired: bool, fit: bool) -> PathBuf {
+    let dir = tmp(name);
+    let labelled = designs.iter().all(|d| d.label.is_some());
+    let points: Vec<(usize, usize)> = (0..designs.len())
+        .flat_map(|d| (0..RATES.len()).map(move |r| (d, r)))
+        .collect();
+    let n = points.len() * PER_POINT;
+    let (mut run_id, mut grid_point, mut replicate) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut law, mut label, mut gain, mut rate) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut ax, mut com, mut seed, mut passed) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut final_rate, mut detumble) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        let g = i / PER_POINT;
+        let rep = i % PER_POINT;
+        let (di, ri) = points[g];
+        let de = &designs[di];
+        // The case: shared by the designs when paired.
+        let case = if paired { ri * PER_POINT + rep } else { i };
+        let x = 2.0 * u(case, 0) - 1.0;
+        run_id.push(i as u64);
+        grid_point.push(g as u32);
+        replicate.push(rep as u32);
+        law.push(de.law);
+        label.push(de.label.unwrap_or(""));
+        gain.push(de.gain_scale);
+        rate.push(RATES[ri]);
+        ax.push(x);
+        com.push(0.018 + 0.003 * (2.0 * u(case, 2) - 1.0));
+        seed.push(1000 + case as u64);
+        // The tumble axis' x component below a threshold that falls with the rate.
+        let pass = x < de.axis_x + (de.passes_up_to - RATES[ri]) / 10.0;
+        passed.push(pass);
+        final_rate.push(if pass {
+            0.1 + 0.3 * u(case, 3)
+        } else {
+            0.6 + 2.0 * u(case, 3)
+        });
+        detumble.push(pass.then(|| 1500.0 + 150.0 * RATES[ri] + 800.0 * u(case, 4)));
+    }
+    let mut grid_cols = vec![Column::new("control_detumble_law".into(), law.clone())];
+    if labelled {
+        grid_cols.push(Column::new(
+            "control_detumble_law_label".into(),
+            label.clone(),
+        ));
+    }
+    grid_cols.push(Column::new(
+        "control_detumble_gain_scale".into(),
+        gain.clone(),
+    ));
+    grid_cols.push(Column::new("initial_rate_deg_s".into(), rate.clone()));
+    let mut cols = vec![
+        Column::new("run_id".into(), run_id),
+        Column::new("grid_point".into(), grid_point.clone()),
+        Column::new("replicate".into(), replicate),
+    ];
+    cols.extend(grid_cols.iter().cloned());
+    cols.extend([
+        Column::new("initial_axis_x".into(), ax.clone()),
+        Column::new("spacecraft_com_offset_x_m".into(), com),
+        Column::new("simulation_seed".into(), seed),
+        Column::new("status".into(), vec!["ok"; n]),
+        Column::new("reason".into(), vec![""; n]),
+        Column::new("passed".into(), passed.clone()),
+        Column::new("duration_s".into(), vec![Some(5801.3); n]),
+        Column::new("final_rate_deg_s".into(), final_rate),
+        Column::new("detumble_time_s".into(), detumble),
+        Column::new("wheel_peak_momentum_Nms".into(), vec![Some(0.0); n]),
+        Column::new("pointing_err_mean_deg".into(), vec![None::<f64>; n]),
+        Column::new("pointing_err_max_deg".into(), vec![None::<f64>; n]),
+    ]);
+    let mut runs = DataFrame::new(n, cols).unwrap();
+    write_frame_atomic(&mut runs, &dir.join("runs.parquet")).unwrap();
+
+    // summary.parquet: the grid columns of each point's first run.
+    let pts = points.len();
+    let first: Vec<usize> = (0..pts).map(|g| g * PER_POINT).collect();
+    let passes: Vec<u64> = (0..pts)
+        .map(|g| {
+            passed[g * PER_POINT..(g + 1) * PER_POINT]
+                .iter()
+                .filter(|p| **p)
+                .count() as u64
+        })
+        .collect();
+    let ci: Vec<(f64, f64)> = passes
+        .iter()
+        .map(|k| wilson95(*k, PER_POINT as u64))
+        .collect();
+    let mut s_cols = vec![Column::new(
+        "grid_point".into(),
+        (0..pts as u32).collect::<Vec<u32>>(),
+    )];
+    for c in &grid_cols {
+        let s = c.as_materialized_series();
+        let idx = IdxCa::from_vec("i".into(), first.iter().map(|i| *i as IdxSize).collect());
+        s_cols.push(s.take(&idx).unwrap().into_column());
+    }
+    s_cols.extend([
+        Column::new("runs".into(), vec![PER_POINT as u64; pts]),
+        Column::new("passes".into(), passes.clone()),
+        Column::new(
+            "pass_rate".into(),
+            passes
+                .iter()
+                .map(|k| *k as f64 / PER_POINT as f64)
+                .collect::<Vec<f64>>(),
+        ),
+        Column::new(
+            "pass_rate_ci95_low".into(),
+            ci.iter().map(|c| c.0).collect::<Vec<f64>>(),
+        ),
+        Column::new(
+            "pass_rate_ci95_high".into(),
+            ci.iter().map(|c| c.1).collect::<Vec<f64>>(),
+        ),
+    ]);
+    let mut summary = DataFrame::new(pts, s_cols).unwrap();
+    write_frame_atomic(&mut summary, &dir.join("summary.parquet")).unwrap();
+
+    let k = passed.iter().filter(|p| **p).count();
+    let manifest = json!({
+        "campaign_sha256": "00ff", "seed": 5, "tool_version": "0.1.0", "total_runs": n, "chunk_size": 10,
+        "tool": "adcs-mc", "name": name, "campaign_file": format!("campaigns/{name}.json"), "shard": null,
+        "complete": true, "threads": 2, "wall_time_s": 2.0, "total_wall_time_s": 2.0,
+        "results": { "runs": n, "passes": k, "failures": n - k, "ok": n, "diverged": 0, "errors": 0 },
+        "requirement": { "min_pass_rate": 0.9, "statistic": "observed",
+                         "up_to": { "field": "initial.rate_deg_s", "value": 20.0 }, "evaluated": true,
+                         "passed": false, "holds_up_to": 10.0, "failing_grid_points": [] },
+        "pairing": if paired { "common" } else { "independent" },
+    });
+    std::fs::write(dir.join("manifest.json"), manifest.to_string()).unwrap();
+    let mut axis = json!({ "field": "control.detumble.law",
+        "values": designs.iter().map(|d| d.law).collect::<Vec<_>>(),
+        "with": { "control.detumble.gain_scale": designs.iter().map(|d| d.gain_scale).collect::<Vec<_>>() } });
+    if labelled {
+        axis["labels"] = json!(designs.iter().map(|d| d.label.unwrap()).collect::<Vec<_>>());
+    }
+    let campaign = json!({ "name": name, "description": "A test design campaign.", "seed": 5,
+        "grid": [ axis, { "field": "initial.rate_deg_s", "values": RATES } ],
+        "pairing": if paired { "common" } else { "independent" }, "confidence": 0.95 });
+    std::fs::write(dir.join("campaign.json"), campaign.to_string()).unwrap();
+    std::fs::write(
+        dir.join("base_scenario.json"),
+        serde_json::to_string(&Scenario::default()).unwrap(),
+    )
+    .unwrap();
+    std::fs::write(dir.join("robustness.md"), "# Robustness\n\nA test.\n").unwrap();
+    let name_of = |d: &Design| match d.label {
+        Some(l) => l.to_string(),
+        None => format!("{}, {}", d.law, d.gain_scale),
+    };
+
+    if fit {
+        let groups = (0..designs.len())
+            .map(|di| {
+                let runs: Vec<(f64, bool)> = (0..n)
+                    .filter(|i| points[i / PER_POINT].0 == di)
+                    .map(|i| (rate[i], passed[i]))
+                    .collect();
+                let data = glm::group_runs(&runs);
+                let analysis = glm::fit_auto(&data, Some(glm::Link::Cloglog), &[0.9], 0.95);
+                let v = match designs[di].label {
+                    Some(l) => json!(l),
+                    None => json!(designs[di].law),
+                };
+                GroupFit {
+                    group: vec![("control.detumble.law".into(), v)],
+                    data,
+                    analysis,
+                    assumption_free: vec![(0.9, None)],
+                }
+            })
+            .collect();
+        let f = CampaignFit {
+            spec: FitSpec {
+                field: "initial.rate_deg_s".into(),
+                column: "initial_rate_deg_s".into(),
+                axis: Some(1),
+                link: glm::Link::Cloglog,
+                p: vec![0.9],
+            },
+            confidence: 0.95,
+            groups,
+        };
+        std::fs::write(dir.join("fit.json"), f.to_json().to_string()).unwrap();
+    }
+
+    if paired {
+        // comparison.parquet: every design but the baseline (the first), per rate and
+        // pooled (rate null).
+        let mut c: Vec<(u32, String, Option<f64>, [u64; 4])> = Vec::new();
+        for di in 1..designs.len() {
+            let mut pooled = [0u64; 4];
+            for ri in 0..RATES.len() {
+                let mut t = [0u64; 4];
+                for rep in 0..PER_POINT {
+                    let b = passed[ri * PER_POINT + rep];
+                    let d = passed[(di * RATES.len() + ri) * PER_POINT + rep];
+                    t[match (b, d) {
+                        (true, true) => 0,
+                        (true, false) => 1,
+                        (false, true) => 2,
+                        (false, false) => 3,
+                    }] += 1;
+                }
+                (0..4).for_each(|k| pooled[k] += t[k]);
+                c.push((di as u32, name_of(&designs[di]), Some(RATES[ri]), t));
+            }
+            c.push((di as u32, name_of(&designs[di]), None, pooled));
+        }
+        let f = |t: &[u64; 4]| t.map(|v| v as f64);
+        let m = c.len();
+        let col =
+            |g: &dyn Fn(&[f64; 4]) -> f64| c.iter().map(|r| g(&f(&r.3))).collect::<Vec<f64>>();
+        let n_ = |t: &[f64; 4]| t.iter().sum::<f64>();
+        let diff = |t: &[f64; 4]| (t[2] - t[1]) / n_(t);
+        // A normal approximation of the paired interval (the figure only draws it).
+        let se = |t: &[f64; 4]| {
+            ((t[1] + t[2]) - (t[2] - t[1]).powi(2) / n_(t))
+                .max(0.0)
+                .sqrt()
+                / n_(t)
+        };
+        let mut df = DataFrame::new(
+            m,
+            vec![
+                Column::new("design".into(), c.iter().map(|r| r.0).collect::<Vec<u32>>()),
+                Column::new(
+                    "design_label".into(),
+                    c.iter().map(|r| r.1.clone()).collect::<Vec<String>>(),
+                ),
+                Column::new("baseline_label".into(), vec![name_of(&designs[0]); m]),
+                Column::new(
+                    "initial_rate_deg_s".into(),
+                    c.iter().map(|r| r.2).collect::<Vec<Option<f64>>>(),
+                ),
+                Column::new(
+                    "pairs".into(),
+                    c.iter()
+                        .map(|r| r.3.iter().sum::<u64>())
+                        .collect::<Vec<u64>>(),
+                ),
+                Column::new(
+                    "both_pass".into(),
+                    c.iter().map(|r| r.3[0]).collect::<Vec<u64>>(),
+                ),
+                Column::new(
+                    "baseline_only".into(),
+                    c.iter().map(|r| r.3[1]).collect::<Vec<u64>>(),
+                ),
+                Column::new(
+                    "design_only".into(),
+                    c.iter().map(|r| r.3[2]).collect::<Vec<u64>>(),
+                ),
+                Column::new(
+                    "neither".into(),
+                    c.iter().map(|r| r.3[3]).collect::<Vec<u64>>(),
+                ),
+                Column::new("baseline_pass_rate".into(), col(&|t| (t[0] + t[1]) / n_(t))),
+                Column::new("design_pass_rate".into(), col(&|t| (t[0] + t[2]) / n_(t))),
+                Column::new("difference".into(), col(&diff)),
+                Column::new("difference_ci_low".into(), col(&|t| diff(t) - 1.96 * se(t))),
+                Column::new(
+                    "difference_ci_high".into(),
+                    col(&|t| diff(t) + 1.96 * se(t)),
+                ),
+                Column::new("unpaired_ci_low".into(), col(&|t| diff(t) - 2.6 * se(t))),
+                Column::new("unpaired_ci_high".into(), col(&|t| diff(t) + 2.6 * se(t))),
+                Column::new(
+                    "mcnemar_p".into(),
+                    col(&|t| {
+                        if t[1] + t[2] == 0.0 {
+                            1.0
+                        } else {
+                            adcs_mc::report::campaign::chi2_sf(
+                                ((t[1] - t[2]).abs() - 1.0).max(0.0).powi(2) / (t[1] + t[2]),
+                                1.0,
+                            )
+                        }
+                    }),
+                ),
+                Column::new("final_rate_diff_median_deg_s".into(), vec![Some(0.0); m]),
+                Column::new("final_rate_diff_ci_low_deg_s".into(), vec![Some(-0.1); m]),
+                Column::new("final_rate_diff_ci_high_deg_s".into(), vec![Some(0.1); m]),
+                Column::new("detumble_time_diff_median_s".into(), vec![None::<f64>; m]),
+                Column::new("detumble_time_diff_ci_low_s".into(), vec![None::<f64>; m]),
+                Column::new("detumble_time_diff_ci_high_s".into(), vec![None::<f64>; m]),
+                Column::new("detumble_time_pairs".into(), vec![0u64; m]),
+            ],
+        )
+        .unwrap();
+        write_frame_atomic(&mut df, &dir.join("comparison.parquet")).unwrap();
+    }
+    dir
+}
+
+/// Renders the report in both formats; every figure in `figures` with its stated size
+/// (None: any, at least 1200 x 700), PNG and SVG of the same size, no other figure, no
+/// label cut short with an ellipsis; returns the report directory.
+fn check_sized(dir: &Path, figures: &[(&str, Option<u32>, Option<u32>)]) -> PathBuf {
+    let files = write_report(
+        dir,
+        None,
+        &ReportOptions {
+            format: Format::Both,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let out = dir.join("report");
+    assert_eq!(files.len(), 2 * figures.len() + 2, "{files:?}");
+    for (stem, w, h) in figures {
+        let png = out.join(format!("{stem}.png"));
+        let (pw, ph) = png_size(&png);
+        match h {
+            Some(h) => assert_eq!(ph, *h, "{stem}"),
+            None => assert!(ph >= 700, "{stem}: {ph}"),
+        }
+        match w {
+            Some(w) => assert_eq!(pw, *w, "{stem}"),
+            None => assert!(pw >= 1200, "{stem}: {pw}"),
+        }
+        assert!(ink(&png) > 0.01, "{stem}: almost blank");
+        let s = svg(&out.join(format!("{stem}.svg")), pw, ph);
+        assert!(
+            !s.contains("...") && !s.contains('…'),
+            "{stem}: an ellipsis"
+        );
+    }
+    out
+}
+
+/// The font sizes of the SVG text elements whose text contains `what`.
+fn text_sizes(svg: &str, what: &str) -> Vec<u32> {
+    svg.split("<text")
+        .skip(1)
+        .filter(|t| {
+            t.split_once('>')
+                .is_some_and(|(_, rest)| rest.split("</text>").next().unwrap_or("").contains(what))
+        })
+        .filter_map(|t| {
+            let i = t.find("font-size=\"")? + 11;
+            t[i..]
+                .split('"')
+                .next()?
+                .parse::<f64>()
+                .ok()
+                .map(|v| v as u32)
+        })
+        .collect()
+}
+
+fn read_svg(out: &Path, stem: &str) -> String {
+    std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap()
+}
+
+/// A paired campaign of three labelled designs (one told apart from another only by its
+/// label and its `with` column), 4 rates and 40 runs a point, with fit.json per design and
+/// comparison.parquet: every figure is split by design and names the designs by their
+/// labels, at the legend's full size (never shrunk, never cut), the fitted curve of each
+/// design is drawn, and the comparison figure shows the paired differences.
+#[test]
+fn paired_design_campaign_report() {
+    let dir = design_dir("designs", &THREE, true, true);
+    let figs = [
+        ("pass_rate", Some(1200), Some(700)),
+        ("final_rate", Some(1200), Some(890)),
+        ("detumble_time", Some(1200), Some(890)),
+        ("sensitivity", None, Some(3 * SENSITIVITY_ROW_PX + 100)),
+        ("comparison", Some(1200), Some(1000)),
+    ];
+    let out = check_sized(&dir, &figs);
+    let labels = ["rate feedback (baseline)", "B-dot", "B-dot, gain ×2"];
+    for (stem, ..) in figs {
+        has(&read_svg(&out, stem), &labels, stem);
+    }
+    let pr = read_svg(&out, "pass_rate");
+    has(
+        &pr,
+        &[
+            "95 % interval (Wilson)",
+            "requirement ≥ 90 % (observed)",
+            "one colour per design (3); thick: the baseline",
+            "x_0.9 = ",
+        ],
+        "pass_rate",
+    );
+    // One fitted curve per design, and no crude group suffix.
+    assert_eq!(pr.matches("fit: cloglog").count(), 3, "three fits");
+    assert!(!pr.contains("in parentheses"), "the old group note");
+    // The legend entries at the renderer's full legend size (that of a campaign without
+    // designs): not shrunk to fit.
+    let control = campaign_dir("designs_control", Outcome::Mixed, false);
+    let full = text_sizes(
+        &text(&check_report(&control, &DETUMBLE_FIGURES), "pass_rate"),
+        "95 % interval (Wilson)",
+    );
+    assert_eq!(full.len(), 1);
+    for l in labels.iter().chain(&["95 % interval (Wilson)"]) {
+        let sizes = text_sizes(&pr, l);
+        assert!(
+            !sizes.is_empty() && sizes.iter().all(|s| *s == full[0]),
+            "{l}: {sizes:?} (full size {full:?})"
+        );
+    }
+    // One panel per design on the scatter and CDF figures.
+    has(
+        &read_svg(&out, "final_rate"),
+        &["passed (", "failed (", "criterion 0.5 deg/s"],
+        "final_rate",
+    );
+    has(
+        &read_svg(&out, "detumble_time"),
+        &["5 deg/s: 100 % of 40"],
+        "detumble_time",
+    );
+    // The sensitivity page: one row per design, each ranked on its own runs.
+    let sens = read_svg(&out, "sensitivity");
+    has(
+        &sens,
+        &["B-dot: axis x · p", "Sensitivity per design"],
+        "sensitivity",
+    );
+    let cmp = read_svg(&out, "comparison");
+    has(
+        &cmp,
+        &[
+            "(a) Pass rate of each design",
+            "(b) Paired difference in pass rate, design − baseline",
+            "Difference from the baseline (points)",
+            "all rates",
+            "no difference",
+            "B-dot, all rates: ",
+            "McNemar p ",
+            "bars: paired 95 % interval (Newcombe)",
+        ],
+        "comparison",
+    );
+    let md = std::fs::read_to_string(out.join("index.md")).unwrap();
+    has(
+        &md,
+        &[
+            "(comparison.png)",
+            "paired Newcombe interval",
+            "One colour per design",
+            "### B-dot, gain ×2",
+            "Ranked per design",
+        ],
+        "index.md",
+    );
+
+    // Without comparison.parquet: every figure but the comparison.
+    let cp = dir.join("comparison.parquet");
+    let kept = dir.join("comparison.kept");
+    std::fs::rename(&cp, &kept).unwrap();
+    let _ = std::fs::rename(dir.join("report"), dir.join("report_paired"));
+    check_sized(&dir, &figs[..4]);
+    // A malformed one: an input error naming the file and the column.
+    let mut df = polars::prelude::ParquetReader::new(std::fs::File::open(&kept).unwrap())
+        .finish()
+        .unwrap();
+    let _ = df.drop_in_place("difference_ci_high").unwrap();
+    write_frame_atomic(&mut df, &cp).unwrap();
+    let e = write_report(&dir, None, &ReportOptions::default()).unwrap_err();
+    let e = e.to_string();
+    assert!(
+        e.contains(cp.to_str().unwrap()) && e.contains("difference_ci_high"),
+        "{e}"
+    );
+    let mut df = polars::prelude::ParquetReader::new(std::fs::File::open(&kept).unwrap())
+        .finish()
+        .unwrap();
+    df.with_column(Column::new("mcnemar_p".into(), vec!["low"; df.height()]))
+        .unwrap();
+    write_frame_atomic(&mut df, &cp).unwrap();
+    let e = write_report(&dir, None, &ReportOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("comparison.parquet") && e.contains("mcnemar_p"),
+        "{e}"
+    );
+    std::fs::rename(&kept, &cp).unwrap();
+}
+
+/// Eight unlabelled designs (more than colours tell apart): labels from the values
+/// (`pretty(column) = value`, numbers in engineering notation), one panel per design on
+/// the pass-rate figure too; a campaign without designs keeps today's figure set.
+#[test]
+fn many_unlabelled_designs_and_none() {
+    let gains = [2e-4, 5e-4, 1e-3, 2e-3, 0.5, 1.0, 2.0, 4.0];
+    let designs: Vec<Design> = gains
+        .iter()
+        .enumerate()
+        .map(|(i, g)| Design {
+            law: if i % 2 == 0 { "bdot" } else { "rate_feedback" },
+            label: None,
+            gain_scale: *g,
+            passes_up_to: if i < 4 { 10.0 } else { 20.0 },
+            axis_x: -0.5 + 0.15 * i as f64,
+        })
+        .collect();
+    let dir = design_dir("many_designs", &designs, false, false);
+    let figs = [
+        ("pass_rate", None, None),
+        ("final_rate", None, None),
+        ("detumble_time", None, None),
+        ("sensitivity", None, Some(8 * SENSITIVITY_ROW_PX + 100)),
+    ];
+    let out = check_sized(&dir, &figs);
+    let pr = read_svg(&out, "pass_rate");
+    has(
+        &pr,
+        &[
+            "detumble law = bdot, detumble gain scale = 200e-6",
+            "detumble law = rate_feedback, detumble gain scale = 4",
+            "one panel per design (8)",
+        ],
+        "pass_rate",
+    );
+    assert!(!pr.contains("(baseline)"), "no baseline without pairing");
+    has(
+        &read_svg(&out, "final_rate"),
+        &["detumble law = bdot, detumble gain scale = 1e-3"],
+        "final_rate",
+    );
+
+    // No design: the figures of today, no comparison.
+    let dir = campaign_dir("no_designs", Outcome::Mixed, false);
+    let out = check_report(&dir, &DETUMBLE_FIGURES);
+    assert!(!out.join("comparison.png").exists());
+    let pr = text(&out, "pass_rate");
+    has(&pr, &["pass rate", "95 % interval (Wilson)"], "pass_rate");
+    assert!(!pr.contains("one colour per design"), "{pr}");
+}

@@ -39,6 +39,9 @@ pub struct CampaignData {
     /// `search.json` (the answer and history of `adcs-mc search`), when the directory
     /// is a search's.
     pub search: Option<Value>,
+    /// `comparison.parquet` (a paired campaign's comparison of its designs with the
+    /// baseline), when the campaign wrote one.
+    pub comparison: Option<DataFrame>,
 }
 
 pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PlotError + '_ {
@@ -139,7 +142,7 @@ impl CampaignData {
                 });
             }
         }
-        Ok(Self {
+        let mut d = Self {
             dir: dir.to_path_buf(),
             manifest,
             campaign,
@@ -149,7 +152,15 @@ impl CampaignData {
             robustness_md,
             fit,
             search,
-        })
+            comparison: None,
+        };
+        let cp = dir.join("comparison.parquet");
+        if cp.is_file() {
+            let df = table("comparison.parquet")?;
+            super::comparison::check(&df, &cp, d.x_column().as_deref())?;
+            d.comparison = Some(df);
+        }
+        Ok(d)
     }
 
     pub(super) fn name(&self) -> String {

@@ -3,7 +3,9 @@
 
 use super::ReportOptions;
 use super::SENSITIVITY_ROW_PX;
+use super::comparison::comparison_figure;
 use super::data::{CampaignData, bools, f64s, strings};
+use super::designs::{Designs, legend_width, multiples_layout, text_width};
 use super::fitted::{FitData, FitGroup, draw_fit, equal_count_bins, fit_notes, in_group};
 use super::labels::{num, p_text, pct, pretty};
 use super::search::{push_sized_dots, search_figure, search_lines};
@@ -13,6 +15,7 @@ use crate::report::PlotError;
 use crate::report::style::{
     Figure, Legend, Mark, Panel, RefLine, Scale, Series, Span, lighten, palette,
 };
+use plotters::style::RGBColor;
 
 /// Eight steps of viridis, dark to light (for ordered bands).
 const VIRIDIS: [plotters::style::RGBColor; 8] = [
@@ -65,11 +68,13 @@ pub(super) struct FigureContext<'a> {
     sub: String,
     pub(super) runs_n: usize,
     /// The grid column along x (see [`CampaignData::x_column`]).
-    xcol: Option<String>,
+    pub(super) xcol: Option<String>,
     /// The success criterion on the final |ω|, deg/s.
     thr: f64,
     /// Whether each run passed.
     pub(super) passed: Vec<bool>,
+    /// The designs the campaign compares (None: no grid column but x).
+    pub(super) designs: Option<Designs>,
 }
 
 impl<'a> FigureContext<'a> {
@@ -88,6 +93,7 @@ impl<'a> FigureContext<'a> {
             xcol: d.x_column(),
             thr: d.base.criteria.final_rate_deg_s,
             passed: bools(&d.runs, "passed"),
+            designs: Designs::of(d),
         }
     }
 
@@ -103,7 +109,7 @@ impl<'a> FigureContext<'a> {
 pub fn campaign_figures(
     d: &CampaignData,
     opts: &ReportOptions,
-) -> Result<(Vec<Figure>, Vec<Sensitivity>), PlotError> {
+) -> Result<(Vec<Figure>, Ranking), PlotError> {
     let cx = FigureContext::new(d, opts);
     let (xr, x_label) = run_positions(&cx);
     let mut figs = Vec::new();
@@ -126,7 +132,26 @@ pub fn campaign_figures(
         figs.push(pointing_error(&cx));
         figs.push(wheel_momentum(&cx, &xr, &x_label));
     }
+    // A paired campaign's comparison of its designs (comparison.parquet).
+    figs.extend(comparison_figure(&cx));
     Ok((figs, ranking))
+}
+
+/// The widest legend column a figure of 1200 px gives its designs (the chart keeps the
+/// rest); wider labels get one panel per design.
+const MAX_LEGEND_PX: u32 = 520;
+
+/// The legend texts of a panel, as the renderer lists them.
+fn entry_names(p: &Panel) -> Vec<String> {
+    let mut v: Vec<String> = p
+        .series
+        .iter()
+        .filter(|s| !s.name.is_empty())
+        .map(|s| s.name.clone())
+        .collect();
+    v.extend(p.lines.iter().map(|l| l.label.clone()));
+    v.extend(p.spans.iter().map(|s| s.label.clone()));
+    v
 }
 
 /// The colour of group `gi` of `n`.
@@ -168,7 +193,10 @@ fn group_note(others: &[String]) -> Option<String> {
     })
 }
 
-/// Pass rate with its interval and the requirement.
+/// Pass rate with its interval and the requirement. With designs: one colour per design
+/// (its label in the legend, one grey legend entry for the intervals), or one panel per
+/// design when there are more than [`designs::MAX_COLORED`] or their legend would not fit;
+/// each design's fitted curve (fit.json) in its colour.
 fn pass_rate(cx: &FigureContext) -> Figure {
     let d = cx.d;
     let mut f = cx.figure(
@@ -197,27 +225,14 @@ fn pass_rate(cx: &FigureContext) -> Figure {
         y_range: Some((-2.0, 102.0)),
         ..Panel::default()
     };
-    // Groups: the other grid columns' values.
-    let others: Vec<String> = d
-        .grid_columns()
-        .into_iter()
-        .filter(|c| Some(c) != cx.xcol.as_ref())
-        .collect();
-    let keys: Vec<String> = (0..s.height())
-        .map(|i| {
-            others
-                .iter()
-                .map(|c| format!("{c} = {}", strings(s, c)[i]))
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-        .collect();
-    let mut groups: Vec<String> = Vec::new();
-    for k in &keys {
-        if !groups.contains(k) {
-            groups.push(k.clone());
-        }
-    }
+    // Groups: the designs, or all grid points in one.
+    let ds = cx.designs.as_ref();
+    let groups: Vec<Vec<usize>> = match ds {
+        None => vec![(0..s.height()).collect()],
+        Some(ds) => (0..ds.len())
+            .map(|i| (0..s.height()).filter(|r| ds.of_summary[*r] == i).collect())
+            .collect(),
+    };
     // The fitted curves along this panel's x (fit.json, when its field is the x column).
     let fit = d
         .fit
@@ -235,19 +250,63 @@ fn pass_rate(cx: &FigureContext) -> Figure {
         let pad = if gap.is_finite() { 0.3 * gap } else { 1.0 };
         p.x_range = Some((a - pad, b + pad));
     }
+    let conf_band = fit
+        .as_ref()
+        .map(|fd| format!("{} band of the fit", crate::stats::percent(fd.confidence)))
+        .unwrap_or_default();
+    // One panel per design when colours would not do.
+    let mut multiples = ds.is_some_and(|ds| ds.multiples());
+    if let Some(ds) = ds
+        && !multiples
+    {
+        let names: Vec<String> = (0..ds.len()).map(|i| ds.legend(i)).collect();
+        multiples = legend_width(names.iter().map(String::as_str), 0) > MAX_LEGEND_PX;
+    }
+    let mut panels: Vec<Panel> = if multiples {
+        groups.iter().map(|_| p.clone()).collect()
+    } else {
+        vec![p]
+    };
     let mut fitted: Vec<(&FitGroup, String)> = Vec::new();
-    for (gi, g) in groups.iter().enumerate() {
-        let mut ix: Vec<usize> = (0..s.height()).filter(|i| keys[*i] == *g).collect();
+    for (gi, ix) in groups.iter().enumerate() {
+        let mut ix = ix.clone();
         ix.sort_by(|a, b| x[*a].total_cmp(&x[*b]));
         let pick = |v: &[f64]| ix.iter().map(|i| v[*i]).collect::<Vec<f64>>();
-        let color = group_color(gi, groups.len());
-        let suffix = ix
-            .first()
-            .map(|r| group_suffix(s, &others, *r))
-            .unwrap_or_default();
+        let q = if multiples {
+            &mut panels[gi]
+        } else {
+            &mut panels[0]
+        };
+        // Names: a single group or a design's own panel as before; designs in one panel
+        // by their labels.
+        let (color, band_name, line_name, width) = match ds {
+            None => (
+                group_color(0, 1),
+                "95 % interval (Wilson)".to_string(),
+                "pass rate".to_string(),
+                2,
+            ),
+            Some(ds) => {
+                q.title = multiples.then(|| ds.legend(gi));
+                let w = if ds.baseline == Some(gi) { 3 } else { 2 };
+                if multiples {
+                    (
+                        ds.color(gi),
+                        "95 % interval (Wilson)".into(),
+                        "pass rate".into(),
+                        w,
+                    )
+                } else {
+                    (ds.color(gi), String::new(), ds.legend(gi), w)
+                }
+            }
+        };
         if sparse {
+            let suffix = ds
+                .map(|ds| format!(" · {}", ds.labels[gi]))
+                .unwrap_or_default();
             push_sized_dots(
-                &mut p,
+                q,
                 color,
                 &suffix,
                 &pick(&x),
@@ -255,8 +314,8 @@ fn pass_rate(cx: &FigureContext) -> Figure {
                 &pick(&runs),
             );
         } else {
-            p.series.push(Series {
-                name: format!("95 % interval (Wilson){suffix}"),
+            q.series.push(Series {
+                name: band_name,
                 color,
                 alpha: 0.18,
                 mark: Mark::Band {
@@ -265,108 +324,187 @@ fn pass_rate(cx: &FigureContext) -> Figure {
                 x: pick(&x),
                 y: pct(&pick(&hi)),
             });
-            p.series.push(Series::line(
-                format!("pass rate{suffix}"),
+            q.series.push(Series::line(
+                line_name,
                 color,
-                2,
+                width,
                 pick(&x),
                 pct(&pick(&rate)),
             ));
-            p.series.push(
-                Series::line("", color, 2, pick(&x), pct(&pick(&rate))).with_mark(Mark::Points(5)),
+            q.series.push(
+                Series::line("", color, width, pick(&x), pct(&pick(&rate)))
+                    .with_mark(Mark::Points(5)),
             );
         }
         if let (Some(fd), Some(r)) = (&fit, ix.first())
             && let Some(fg) = fd.group_of(s, *r)
         {
-            let band = if groups.len() == 1 {
-                format!("{} band of the fit", crate::stats::percent(fd.confidence))
+            let band = if groups.len() == 1 || multiples {
+                conf_band.clone()
             } else {
                 String::new()
             };
-            draw_fit(&mut p, fg, color, &suffix, &band);
-            fitted.push((fg, suffix.clone()));
+            draw_fit(q, fg, color, "", &band);
+            let note_suffix = ds
+                .map(|ds| format!(" ({})", ds.labels[gi]))
+                .unwrap_or_default();
+            fitted.push((fg, note_suffix));
+        }
+    }
+    if ds.is_some() && !multiples && !sparse {
+        // One legend entry for every design's interval band.
+        panels[0].series.push(Series {
+            name: "95 % interval (Wilson)".into(),
+            color: palette::GREY,
+            alpha: 0.3,
+            mark: Mark::Band { lower: Vec::new() },
+            x: Vec::new(),
+            y: Vec::new(),
+        });
+        if !fitted.is_empty() {
+            panels[0].series.push(Series {
+                name: format!("{conf_band}s (light)"),
+                color: palette::GREY,
+                alpha: 0.15,
+                mark: Mark::Band { lower: Vec::new() },
+                x: Vec::new(),
+                y: Vec::new(),
+            });
         }
     }
     if !fitted.is_empty() {
         f.legend = Legend::Right(340);
     }
-    match requirement(&d.manifest) {
-        Some(r) => {
-            // Manifests before `confidence` existed had only the two statistics that need
-            // none.
-            let stat = crate::campaign::spec::Statistic::from_name(&r.statistic).map_or_else(
-                || r.statistic.clone(),
-                |s| s.label(r.confidence.unwrap_or(0.95)),
-            );
-            p.lines.push(RefLine {
-                horizontal: true,
-                value: 100.0 * r.min_pass_rate,
-                label: format!("requirement ≥ {} % ({stat})", num(100.0 * r.min_pass_rate)),
-                color: palette::LIMIT,
-                dashed: true,
-            });
-            if let Some((field, v)) = &r.up_to {
-                let _ = field;
-                p.lines.push(RefLine::event(
-                    *v,
-                    format!("requirement scope: up to {}", num(*v)),
-                    palette::GREY,
-                ));
-                p.spans.push(Span {
-                    x0: *v,
-                    x1: f64::INFINITY,
-                    label: "outside the requirement's scope".into(),
-                    color: palette::SHADE,
-                    alpha: 0.10,
+    for (k, p) in panels.iter_mut().enumerate() {
+        let first = k == 0;
+        match requirement(&d.manifest) {
+            Some(r) => {
+                // Manifests before `confidence` existed had only the two statistics that
+                // need none.
+                let stat = crate::campaign::spec::Statistic::from_name(&r.statistic).map_or_else(
+                    || r.statistic.clone(),
+                    |s| s.label(r.confidence.unwrap_or(0.95)),
+                );
+                p.lines.push(RefLine {
+                    horizontal: true,
+                    value: 100.0 * r.min_pass_rate,
+                    label: format!("requirement ≥ {} % ({stat})", num(100.0 * r.min_pass_rate)),
+                    color: palette::LIMIT,
+                    dashed: true,
                 });
+                if let Some((field, v)) = &r.up_to {
+                    let _ = field;
+                    p.lines.push(RefLine::event(
+                        *v,
+                        format!("requirement scope: up to {}", num(*v)),
+                        palette::GREY,
+                    ));
+                    p.spans.push(Span {
+                        x0: *v,
+                        x1: f64::INFINITY,
+                        label: "outside the requirement's scope".into(),
+                        color: palette::SHADE,
+                        alpha: 0.10,
+                    });
+                }
+                if first {
+                    p.notes.push(match r.passed {
+                        Some(true) => "requirement PASSED".to_string(),
+                        Some(false) => "requirement FAILED".to_string(),
+                        None => "requirement not evaluated (partial result)".to_string(),
+                    });
+                    if let Some(h) = r.holds_up_to {
+                        p.notes.push(format!("it holds up to {}", num(h)));
+                    }
+                }
             }
-            p.notes.push(match r.passed {
-                Some(true) => "requirement PASSED".to_string(),
-                Some(false) => "requirement FAILED".to_string(),
-                None => "requirement not evaluated (partial result)".to_string(),
-            });
-            if let Some(h) = r.holds_up_to {
-                p.notes.push(format!("it holds up to {}", num(h)));
-            }
+            None if first => p.notes.push("the campaign states no requirement".into()),
+            None => {}
         }
-        None => p.notes.push("the campaign states no requirement".into()),
-    }
-    if sparse && let Some(sj) = &d.search {
-        p.lines.extend(search_lines(sj));
-    }
-    let per: Vec<String> = runs
-        .iter()
-        .filter(|v| v.is_finite())
-        .map(|v| num(*v))
-        .collect();
-    let mut per_d = per.clone();
-    per_d.dedup();
-    p.notes.push(if sparse {
-        format!(
-            "{} runs at {} rates; dot size: the runs at the rate",
-            runs.iter().filter(|v| v.is_finite()).sum::<f64>(),
-            s.height()
-        )
-    } else if per_d.len() == 1 {
-        format!("{} runs per point", per_d[0])
-    } else {
-        format!("{} grid points", s.height())
-    });
-    if let Some(fd) = &fit {
-        p.notes.extend(fit_notes(&fitted, fd.confidence));
+        if sparse && let Some(sj) = &d.search {
+            p.lines.extend(search_lines(sj));
+        }
+        if !first {
+            continue;
+        }
+        let per: Vec<String> = runs
+            .iter()
+            .filter(|v| v.is_finite())
+            .map(|v| num(*v))
+            .collect();
+        let mut per_d = per.clone();
+        per_d.dedup();
+        p.notes.push(if sparse {
+            format!(
+                "{} runs at {} rates; dot size: the runs at the rate",
+                runs.iter().filter(|v| v.is_finite()).sum::<f64>(),
+                s.height()
+            )
+        } else if per_d.len() == 1 {
+            format!("{} runs per point", per_d[0])
+        } else {
+            format!("{} grid points", s.height())
+        });
+        if let Some(ds) = ds {
+            let thick = if ds.baseline.is_some() {
+                "; thick: the baseline"
+            } else {
+                ""
+            };
+            p.notes.push(if multiples {
+                format!("one panel per design ({}){thick}", ds.len())
+            } else {
+                format!("one colour per design ({}){thick}", ds.len())
+            });
+        }
+        if let Some(fd) = &fit {
+            // After the design note (a long note on a failed fit must not push it out).
+            p.notes.extend(fit_notes(&fitted, fd.confidence));
+        }
     }
     if sparse {
         f.title = "Pass rate at each rate of the search, and the fitted curve".into();
     } else if !fitted.is_empty() {
         f.title = "Pass rate against initial tumble rate: 95 % interval and fitted curve".into();
     }
-    p.notes.extend(group_note(&others));
     if cx.xcol.is_none() {
-        p.x_ticks = Some(vec![(0.0, "all runs".into())]);
-        p.x_range = Some((-1.0, s.height().max(1) as f64));
+        for p in &mut panels {
+            p.x_ticks = Some(vec![(0.0, "all runs".into())]);
+            p.x_range = Some((-1.0, s.height().max(1) as f64));
+        }
     }
-    f.panels.push(p);
+    if ds.is_some() {
+        let min = if fitted.is_empty() { 275 } else { 340 };
+        if multiples {
+            // The shared entries (requirement, its scope, the interval) listed once, in
+            // the first panel's legend; each panel's title names its design.
+            for q in panels.iter_mut().skip(1) {
+                for l in &mut q.lines {
+                    l.label.clear();
+                }
+                for sp in &mut q.spans {
+                    sp.label.clear();
+                }
+                for se in &mut q.series {
+                    if !se.name.starts_with("x_") && !se.name.starts_with("fit: ") {
+                        se.name.clear();
+                    }
+                }
+                q.x_tick_target = Some(6);
+            }
+            panels[0].x_tick_target = Some(6);
+            let lw = legend_width(entry_names(&panels[0]).iter().map(String::as_str), 240);
+            if let Some(ds) = ds {
+                lay_out_multiples(&mut f, ds, lw);
+            }
+        } else {
+            f.legend = Legend::Right(legend_width(
+                entry_names(&panels[0]).iter().map(|s| s.as_str()),
+                min,
+            ));
+        }
+    }
+    f.panels = panels;
     f
 }
 
@@ -422,11 +560,20 @@ fn pass_probability(cx: &FigureContext, fd: &FitData) -> Figure {
     let mut fitted: Vec<(&FitGroup, String)> = Vec::new();
     let mut counts = Vec::new();
     for (gi, (g, rows)) in groups.iter().enumerate() {
-        let color = group_color(gi, groups.len());
-        let suffix = rows
-            .first()
-            .map(|r| group_suffix(&d.runs, &others, *r))
-            .unwrap_or_default();
+        // A design's colour and label, or the other grid values in parentheses.
+        let design = cx
+            .designs
+            .as_ref()
+            .and_then(|ds| rows.first().and_then(|r| ds.of_run[*r]).map(|i| (ds, i)));
+        let (color, suffix) = match design {
+            Some((ds, i)) => (ds.color(i), format!(" · {}", ds.legend(i))),
+            None => (
+                group_color(gi, groups.len()),
+                rows.first()
+                    .map(|r| group_suffix(&d.runs, &others, *r))
+                    .unwrap_or_default(),
+            ),
+        };
         let runs: Vec<(f64, bool)> = rows.iter().map(|i| (x[*i], cx.passed[*i])).collect();
         let k = PROBABILITY_BINS.min((runs.len() / 4).max(1));
         let bins = equal_count_bins(&runs, k);
@@ -469,11 +616,19 @@ fn pass_probability(cx: &FigureContext, fd: &FitData) -> Figure {
         if b > 0 { (n as f64 / b as f64).round() } else { 0.0 }
     ));
     p.notes.extend(fit_notes(&fitted, fd.confidence));
-    p.notes.extend(group_note(&others));
+    if cx.designs.is_none() {
+        p.notes.extend(group_note(&others));
+    }
     if let Some(r) = requirement(&d.manifest) {
         p.lines.push(RefLine::limit(
             100.0 * r.min_pass_rate,
             format!("requirement ≥ {} %", num(100.0 * r.min_pass_rate)),
+        ));
+    }
+    if cx.designs.is_some() {
+        f.legend = Legend::Right(legend_width(
+            entry_names(&p).iter().map(String::as_str),
+            340,
         ));
     }
     f.panels.push(p);
@@ -517,11 +672,19 @@ fn run_positions(cx: &FigureContext) -> (Vec<f64>, String) {
 /// Every run at (xr, y) as two scatters, passed (green) and failed (red), with their
 /// counts in the legend.
 pub(super) fn push_pass_fail(p: &mut Panel, cx: &FigureContext, xr: &[f64], y: &[f64]) {
+    let all: Vec<usize> = (0..cx.runs_n).collect();
+    push_pass_fail_rows(p, cx, &all, xr, y);
+}
+
+/// [`push_pass_fail`] of the runs `rows`.
+fn push_pass_fail_rows(p: &mut Panel, cx: &FigureContext, rows: &[usize], xr: &[f64], y: &[f64]) {
     for (want, name, color, alpha) in [
         (true, "passed", palette::GREEN, 0.65),
         (false, "failed", palette::RED, 0.75),
     ] {
-        let (x, y): (Vec<f64>, Vec<f64>) = (0..cx.runs_n)
+        let (x, y): (Vec<f64>, Vec<f64>) = rows
+            .iter()
+            .copied()
             .filter(|i| cx.passed[*i] == want)
             .map(|i| (xr[i], y[i]))
             .unzip();
@@ -550,7 +713,6 @@ fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
         y_scale: Scale::Log,
         ..Panel::default()
     };
-    push_pass_fail(&mut p, cx, xr, &fr);
     p.lines.push(RefLine {
         horizontal: true,
         value: cx.thr,
@@ -558,7 +720,34 @@ fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
         color: palette::BLACK,
         dashed: true,
     });
-    let missing = fr.iter().filter(|v| !(v.is_finite() && **v > 0.0)).count();
+    let shown = |v: &f64| v.is_finite() && *v > 0.0;
+    if let Some(ds) = &cx.designs {
+        // One panel per design on shared axes (whole decades).
+        let (lo, hi) = fr
+            .iter()
+            .copied()
+            .filter(shown)
+            .chain([cx.thr].into_iter().filter(|t| *t > 0.0))
+            .fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+        if lo <= hi {
+            let (a, b) = (lo.log10().floor(), hi.log10().ceil());
+            p.y_range = Some((10f64.powf(a), 10f64.powf(if b > a { b } else { a + 1.0 })));
+        }
+        p.x_range = shared_x_range(xr);
+        scatter_multiples(&mut f, ds, &p, |q, rows| {
+            push_pass_fail_rows(q, cx, rows, xr, &fr);
+            let missing = rows.iter().filter(|i| !shown(&fr[**i])).count();
+            if missing > 0 {
+                q.notes
+                    .push(format!("{missing} run(s) without a final rate not shown"));
+            }
+        });
+        f.title = "Final |ω| of every run against its initial rate, one panel per design".into();
+        return f;
+    }
+    push_pass_fail(&mut p, cx, xr, &fr);
+    // (The criterion line is listed after the scatters, whatever the push order.)
+    let missing = fr.iter().filter(|v| !shown(v)).count();
     if missing > 0 {
         p.notes.push(format!(
             "{missing} run(s) without a final rate (error or non-finite) not shown"
@@ -566,6 +755,56 @@ fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
     }
     f.panels.push(p);
     f
+}
+
+/// The x range of every run's position, padded by 5 % (shared by a figure's panels).
+fn shared_x_range(xr: &[f64]) -> Option<(f64, f64)> {
+    let (lo, hi) = xr
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    (lo <= hi).then(|| {
+        let pad = if hi > lo { 0.05 * (hi - lo) } else { 1.0 };
+        (lo - pad, hi + pad)
+    })
+}
+
+/// One panel per design, each a copy of `template` titled by the design's label and
+/// filled by `fill` with the design's runs, laid out by [`multiples_layout`].
+fn scatter_multiples(
+    f: &mut Figure,
+    ds: &Designs,
+    template: &Panel,
+    mut fill: impl FnMut(&mut Panel, &[usize]),
+) {
+    let mut names = Vec::new();
+    for i in 0..ds.len() {
+        let mut q = template.clone();
+        q.title = Some(ds.legend(i));
+        q.x_tick_target = Some(6);
+        fill(&mut q, &ds.runs_of(i));
+        names.extend(entry_names(&q));
+        f.panels.push(q);
+    }
+    let lw = legend_width(names.iter().map(String::as_str), 200);
+    lay_out_multiples(f, ds, lw);
+}
+
+/// Sizes a figure of one panel per design (see [`multiples_layout`]) with a legend
+/// column of `lw` px.
+fn lay_out_multiples(f: &mut Figure, ds: &Designs, lw: u32) {
+    let title = (0..ds.len())
+        .map(|i| text_width(&ds.legend(i), 19))
+        .max()
+        .unwrap_or(0);
+    let (cols, w, h) = multiples_layout(ds.len(), title, lw);
+    f.columns = cols;
+    f.width = w;
+    f.height = h;
+    f.legend = Legend::Right(lw);
 }
 
 /// Time to detumble: empirical CDF per rate band.
@@ -601,71 +840,95 @@ fn detumble_time(cx: &FigureContext) -> Figure {
         x_range: Some((0.0, t_end)),
         ..Panel::default()
     };
-    for b in 0..nb {
-        let members: Vec<usize> = (0..cx.runs_n).filter(|i| band_of[*i] == Some(b)).collect();
-        let n = members.len();
-        if n == 0 {
-            continue;
+    let fill = |p: &mut Panel, keep: &dyn Fn(usize) -> bool| {
+        for b in 0..nb {
+            let members: Vec<usize> = (0..cx.runs_n)
+                .filter(|i| band_of[*i] == Some(b) && keep(*i))
+                .collect();
+            let n = members.len();
+            if n == 0 {
+                continue;
+            }
+            let mut t: Vec<f64> = members
+                .iter()
+                .map(|i| dt[*i] / 60.0)
+                .filter(|x| x.is_finite())
+                .collect();
+            t.sort_by(f64::total_cmp);
+            let (mut sx, mut sy) = (vec![0.0], vec![0.0]);
+            for (k, v) in t.iter().enumerate() {
+                sx.push(*v);
+                sy.push(100.0 * k as f64 / n as f64);
+                sx.push(*v);
+                sy.push(100.0 * (k + 1) as f64 / n as f64);
+            }
+            sx.push(t_end);
+            sy.push(100.0 * t.len() as f64 / n as f64);
+            let vals: Vec<f64> = members.iter().map(|i| xv[*i]).collect();
+            let (lo, hi) = vals
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), v| {
+                    (a.min(*v), c.max(*v))
+                });
+            let unit = cx
+                .xcol
+                .as_deref()
+                .map(|c| if c.ends_with("deg_s") { " deg/s" } else { "" })
+                .unwrap_or("");
+            let band = if cx.xcol.is_none() {
+                "all runs".to_string()
+            } else if lo == hi {
+                format!("{}{unit}", num(lo))
+            } else {
+                format!("{}-{}{unit}", num(lo), num(hi))
+            };
+            let share = 100.0 * t.len() as f64 / n as f64;
+            p.series.push(Series::line(
+                format!("{band}: {share:.0} % of {n}"),
+                ramp(b, nb),
+                2,
+                sx,
+                sy,
+            ));
         }
-        let mut t: Vec<f64> = members
-            .iter()
-            .map(|i| dt[*i] / 60.0)
-            .filter(|x| x.is_finite())
-            .collect();
-        t.sort_by(f64::total_cmp);
-        let (mut sx, mut sy) = (vec![0.0], vec![0.0]);
-        for (k, v) in t.iter().enumerate() {
-            sx.push(*v);
-            sy.push(100.0 * k as f64 / n as f64);
-            sx.push(*v);
-            sy.push(100.0 * (k + 1) as f64 / n as f64);
+    };
+    let note = "a run that never stays below the criterion keeps its band's curve under 100 %";
+    if let Some(ds) = &cx.designs {
+        // One panel per design (each already has a curve per rate band).
+        scatter_multiples(&mut f, ds, &p, |q, rows| {
+            let mut mine = vec![false; cx.runs_n];
+            rows.iter().for_each(|r| mine[*r] = true);
+            fill(q, &|i| mine[i]);
+        });
+        if let Some(q) = f.panels.first_mut() {
+            q.notes.push(note.into());
         }
-        sx.push(t_end);
-        sy.push(100.0 * t.len() as f64 / n as f64);
-        let vals: Vec<f64> = members.iter().map(|i| xv[*i]).collect();
-        let (lo, hi) = vals
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), v| {
-                (a.min(*v), c.max(*v))
-            });
-        let unit = cx
-            .xcol
-            .as_deref()
-            .map(|c| if c.ends_with("deg_s") { " deg/s" } else { "" })
-            .unwrap_or("");
-        let band = if cx.xcol.is_none() {
-            "all runs".to_string()
-        } else if lo == hi {
-            format!("{}{unit}", num(lo))
-        } else {
-            format!("{}-{}{unit}", num(lo), num(hi))
-        };
-        let share = 100.0 * t.len() as f64 / n as f64;
-        p.series.push(Series::line(
-            format!("{band}: {share:.0} % of {n}"),
-            ramp(b, nb),
-            2,
-            sx,
-            sy,
-        ));
+        f.title =
+            "Time to detumble, one panel per design: runs below the criterion for good".into();
+        return f;
     }
-    p.notes.push(
-        "a run that never stays below the criterion keeps its band's curve under 100 %".into(),
-    );
+    fill(&mut p, &|_| true);
+    p.notes.push(note.into());
     f.panels.push(p);
     f
 }
 
-/// Sensitivity to each dispersed input, and the ranking it draws.
-fn sensitivity_figure(cx: &FigureContext) -> (Figure, Vec<Sensitivity>) {
+/// The sensitivity ranking of the runs `member` (every run, or a design's): the inputs
+/// most influential first, the runs used (described) and their overall pass rate, %.
+struct Ranked {
+    ranking: Vec<Sensitivity>,
+    scope: String,
+    overall: f64,
+}
+
+fn rank(cx: &FigureContext, member: &[bool]) -> Ranked {
     let d = cx.d;
-    let sub = &cx.sub;
     let mut ranking = Vec::new();
     let g = f64s(&d.runs, "grid_point");
     // Grid points with both outcomes.
     let mut mixed: Vec<f64> = Vec::new();
     let mut seen: Vec<(f64, bool, bool)> = Vec::new();
-    for i in 0..cx.runs_n {
+    for i in (0..cx.runs_n).filter(|i| member[*i]) {
         match seen.iter_mut().find(|s| s.0 == g[i]) {
             Some(s) => {
                 s.1 |= cx.passed[i];
@@ -680,9 +943,12 @@ fn sensitivity_figure(cx: &FigureContext) -> (Figure, Vec<Sensitivity>) {
         }
     }
     let use_run: Vec<bool> = if mixed.is_empty() {
-        vec![true; cx.runs_n]
+        member.to_vec()
     } else {
-        g.iter().map(|v| mixed.contains(v)).collect()
+        g.iter()
+            .zip(member)
+            .map(|(v, m)| *m && mixed.contains(v))
+            .collect()
     };
     let used = use_run.iter().filter(|u| **u).count();
     let used_pass = (0..cx.runs_n)
@@ -714,6 +980,98 @@ fn sensitivity_figure(cx: &FigureContext) -> (Figure, Vec<Sensitivity>) {
             mixed.len()
         )
     };
+    let overall = if used > 0 {
+        100.0 * used_pass as f64 / used as f64
+    } else {
+        f64::NAN
+    };
+    Ranked {
+        ranking,
+        scope,
+        overall,
+    }
+}
+
+/// One input's panel of the sensitivity page.
+fn sensitivity_panel(s: &Sensitivity, overall: f64, title: String, color: RGBColor) -> Panel {
+    let mut p = Panel {
+        title: Some(title),
+        y_label: "Pass rate (%)".into(),
+        y_range: Some((-2.0, 102.0)),
+        x_tick_target: Some(4),
+        ..Panel::default()
+    };
+    p.series.push(Series {
+        name: String::new(),
+        color: color,
+        alpha: 1.0,
+        mark: Mark::ErrorBars {
+            lower: pct(&s.lo),
+            upper: pct(&s.hi),
+        },
+        x: s.centre.clone(),
+        y: pct(&s.rates()),
+    });
+    p.series.push(Series::line(
+        "",
+        lighten(color, 0.3),
+        1,
+        s.centre.clone(),
+        pct(&s.rates()),
+    ));
+    p.series.push(
+        Series::line("", color, 1, s.centre.clone(), pct(&s.rates())).with_mark(Mark::Points(4)),
+    );
+    p.lines.push(RefLine {
+        horizontal: true,
+        value: overall,
+        label: String::new(),
+        color: palette::GREY,
+        dashed: true,
+    });
+    p
+}
+
+fn input_title(s: &Sensitivity) -> String {
+    if s.p.is_finite() {
+        format!("{} · p {}", pretty(&s.column), p_text(s.p))
+    } else {
+        pretty(&s.column)
+    }
+}
+
+/// The sensitivity rankings: of every run, and with designs of each design's runs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Ranking {
+    /// Of every run (without designs; empty with them).
+    pub overall: Vec<Sensitivity>,
+    /// With designs: each design's label, the runs ranked (described) and its ranking.
+    pub by_design: Vec<(String, String, Vec<Sensitivity>)>,
+}
+
+/// Sensitivity to each dispersed input, and the ranking it draws.
+///
+/// With designs the ranking is computed per design, over the design's own runs at its
+/// grid points with both outcomes, and the page has one row per design with its most
+/// influential inputs (at most four, as many as `max_sensitivity_panels` allows): a
+/// design changes what its failures depend on (a B-dot law fails where the field is
+/// near the tumble axis, a rate-feedback law where the gyro saturates), so a pooled
+/// ranking would mix the designs' failures and the design's own effect on the pass rate
+/// into one test, and would show what matters for none of them. Each panel's title
+/// names the design, the input and its p-value; the dashed line is the design's own
+/// overall pass rate over the runs ranked.
+fn sensitivity_figure(cx: &FigureContext) -> (Figure, Ranking) {
+    let d = cx.d;
+    let sub = &cx.sub;
+    if let Some(ds) = &cx.designs {
+        return sensitivity_by_design(cx, ds);
+    }
+    let Ranked {
+        ranking,
+        scope,
+        overall,
+    } = rank(cx, &vec![true; cx.runs_n]);
+    let _ = d;
     let mut f = cx.figure(
         "sensitivity",
         "Sensitivity: pass rate against each dispersed input, most influential first",
@@ -730,54 +1088,9 @@ fn sensitivity_figure(cx: &FigureContext) -> (Figure, Vec<Sensitivity>) {
             .div_ceil(4) as u32
         + 100;
     f.legend = Legend::None;
-    let overall = if used > 0 {
-        100.0 * used_pass as f64 / used as f64
-    } else {
-        f64::NAN
-    };
     for s in ranking.iter().take(cx.opts.max_sensitivity_panels.max(1)) {
-        let title = if s.p.is_finite() {
-            format!("{} · p {}", pretty(&s.column), p_text(s.p))
-        } else {
-            pretty(&s.column)
-        };
-        let mut p = Panel {
-            title: Some(title),
-            y_label: "Pass rate (%)".into(),
-            y_range: Some((-2.0, 102.0)),
-            x_tick_target: Some(4),
-            ..Panel::default()
-        };
-        p.series.push(Series {
-            name: String::new(),
-            color: palette::BLUE,
-            alpha: 1.0,
-            mark: Mark::ErrorBars {
-                lower: pct(&s.lo),
-                upper: pct(&s.hi),
-            },
-            x: s.centre.clone(),
-            y: pct(&s.rates()),
-        });
-        p.series.push(Series::line(
-            "",
-            lighten(palette::BLUE, 0.3),
-            1,
-            s.centre.clone(),
-            pct(&s.rates()),
-        ));
-        p.series.push(
-            Series::line("", palette::BLUE, 1, s.centre.clone(), pct(&s.rates()))
-                .with_mark(Mark::Points(4)),
-        );
-        p.lines.push(RefLine {
-            horizontal: true,
-            value: overall,
-            label: String::new(),
-            color: palette::GREY,
-            dashed: true,
-        });
-        f.panels.push(p);
+        f.panels
+            .push(sensitivity_panel(s, overall, input_title(s), palette::BLUE));
     }
     if f.panels.is_empty() {
         f.panels.push(Panel {
@@ -788,7 +1101,107 @@ fn sensitivity_figure(cx: &FigureContext) -> (Figure, Vec<Sensitivity>) {
         f.columns = 1;
     }
     f.row_weights = Vec::new();
-    (f, ranking)
+    (
+        f,
+        Ranking {
+            overall: ranking,
+            by_design: Vec::new(),
+        },
+    )
+}
+
+/// The sensitivity page with designs: one row per design (see [`sensitivity_figure`]).
+fn sensitivity_by_design(cx: &FigureContext, ds: &Designs) -> (Figure, Ranking) {
+    let sub = &cx.sub;
+    let per = cx.opts.max_sensitivity_panels.clamp(1, 4);
+    let ranked: Vec<Ranked> = (0..ds.len())
+        .map(|i| {
+            let member: Vec<bool> = ds.of_run.iter().map(|r| *r == Some(i)).collect();
+            rank(cx, &member)
+        })
+        .collect();
+    let cols = ranked
+        .iter()
+        .map(|r| r.ranking.len().min(per))
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let titles: Vec<Vec<String>> = ranked
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.ranking
+                .iter()
+                .take(cols)
+                .map(|s| format!("{}: {}", ds.legend(i), input_title(s)))
+                .collect()
+        })
+        .collect();
+    // The page is widened (up to 2400 px), then given fewer panels a row, until every
+    // title fits its panel (captions are 16 px on panels under 600 px, else 19 px).
+    let fits = |width: u32, c: usize| {
+        let aw = width / c as u32;
+        let px = if aw < 600 { 16 } else { 19 };
+        titles
+            .iter()
+            .flatten()
+            .all(|t| text_width(t, px) + 24 <= aw)
+    };
+    let mut layout = (cols, 400 * cols as u32);
+    'search: for c in (1..=cols).rev() {
+        for w in (400 * cols as u32..=2400).step_by(100) {
+            if fits(w, c) {
+                layout = (c, w);
+                break 'search;
+            }
+        }
+        layout = (c, 2400);
+    }
+    let (cols, width) = layout;
+    let mut f = cx.figure(
+        "sensitivity",
+        "Sensitivity per design: pass rate against its most influential inputs",
+    );
+    f.subtitle = Some(format!(
+        "{sub} · each design's runs at its grid points with both passes and failures · dots: pass rate in equal-count bins with 95 % intervals; dashed: their overall pass rate"
+    ));
+    f.width = width.max(1600);
+    f.columns = cols;
+    f.legend = Legend::None;
+    let mut by_design = Vec::new();
+    for (i, r) in ranked.into_iter().enumerate() {
+        let shown = r.ranking.len().min(cols);
+        for s in r.ranking.iter().take(shown) {
+            f.panels.push(sensitivity_panel(
+                s,
+                r.overall,
+                format!("{}: {}", ds.legend(i), input_title(s)),
+                ds.color(i),
+            ));
+        }
+        for _ in shown..cols {
+            f.panels.push(Panel {
+                title: Some(ds.legend(i)),
+                y_label: "Pass rate (%)".into(),
+                notes: vec![if shown == 0 {
+                    format!("{}: no input varies over these runs", r.scope)
+                } else {
+                    "no further input varies over these runs".into()
+                }],
+                ..Panel::default()
+            });
+        }
+        by_design.push((ds.labels[i].clone(), r.scope, r.ranking));
+    }
+    let rows = f.panels.len().div_ceil(cols).max(1) as u32;
+    f.height = SENSITIVITY_ROW_PX * rows + 100;
+    (
+        f,
+        Ranking {
+            overall: Vec::new(),
+            by_design,
+        },
+    )
 }
 
 /// (Tracking campaigns) the steady pointing error over the runs.
@@ -826,20 +1239,76 @@ fn pointing_error(cx: &FigureContext) -> Figure {
         x_range: Some((0.0, 100.0)),
         ..Panel::default()
     };
-    p.series.push(Series::line(
-        "mean over the window",
-        palette::BLUE,
-        2,
-        mx.clone(),
-        my,
-    ));
-    p.series.push(Series::line(
-        "maximum over the window",
-        palette::ORANGE,
-        2,
-        xx,
-        xy,
-    ));
+    match &cx.designs {
+        Some(ds) if !ds.multiples() => {
+            // One colour per design: its mean solid, its maximum dashed.
+            for i in 0..ds.len() {
+                let rows = ds.runs_of(i);
+                let of = |v: &[f64]| rows.iter().map(|r| v[*r]).collect::<Vec<f64>>();
+                let (mx, my) = sorted(&of(&mean));
+                let (xx, xy) = sorted(&of(&max));
+                let c = ds.color(i);
+                let w = if ds.baseline == Some(i) { 3 } else { 2 };
+                p.series.push(Series::line(ds.legend(i), c, w, mx, my));
+                p.series
+                    .push(Series::line("", c, w, xx, xy).with_mark(Mark::Dashed(w)));
+            }
+            for (name, mark) in [
+                ("mean over the window (solid)", Mark::Line(2)),
+                ("maximum over the window (dashed)", Mark::Dashed(2)),
+            ] {
+                p.series.push(
+                    Series::line(name, palette::BLACK, 2, Vec::new(), Vec::new()).with_mark(mark),
+                );
+            }
+        }
+        Some(ds) => {
+            // Too many designs for colours: one panel each.
+            if let Some(r) = d.base.criteria.max_pointing_error_deg {
+                p.lines
+                    .push(RefLine::limit(r, format!("requirement ≤ {} deg", num(r))));
+            }
+            let mut q = p.clone();
+            q.y_range = None;
+            let template = q;
+            scatter_multiples(&mut f, ds, &template, |q, rows| {
+                let of = |v: &[f64]| rows.iter().map(|r| v[*r]).collect::<Vec<f64>>();
+                let (mx, my) = sorted(&of(&mean));
+                let (xx, xy) = sorted(&of(&max));
+                q.series.push(Series::line(
+                    "mean over the window",
+                    palette::BLUE,
+                    2,
+                    mx,
+                    my,
+                ));
+                q.series.push(Series::line(
+                    "maximum over the window",
+                    palette::ORANGE,
+                    2,
+                    xx,
+                    xy,
+                ));
+            });
+            return f;
+        }
+        None => {
+            p.series.push(Series::line(
+                "mean over the window",
+                palette::BLUE,
+                2,
+                mx.clone(),
+                my,
+            ));
+            p.series.push(Series::line(
+                "maximum over the window",
+                palette::ORANGE,
+                2,
+                xx,
+                xy,
+            ));
+        }
+    }
     if let Some(r) = d.base.criteria.max_pointing_error_deg {
         p.lines
             .push(RefLine::limit(r, format!("requirement ≤ {} deg", num(r))));
@@ -847,6 +1316,12 @@ fn pointing_error(cx: &FigureContext) -> Figure {
     let none = mean.iter().filter(|v| !v.is_finite()).count();
     if none > 0 {
         p.notes.push(format!("{none} of {runs_n} runs have no steady window (tracking never started or started too late)"));
+    }
+    if cx.designs.is_some() {
+        f.legend = Legend::Right(legend_width(
+            entry_names(&p).iter().map(String::as_str),
+            275,
+        ));
     }
     f.panels.push(p);
     f
@@ -870,6 +1345,27 @@ fn wheel_momentum(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
         y_from_zero: true,
         ..Panel::default()
     };
+    if let Some(ds) = &cx.designs {
+        p.lines.push(RefLine::limit(
+            lim,
+            format!("momentum limit {} mN m s", num(lim)),
+        ));
+        let top = h
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(lim, f64::max);
+        p.y_range = Some((0.0, 1.06 * top));
+        p.x_range = shared_x_range(xr);
+        scatter_multiples(&mut f, ds, &p, |q, rows| {
+            push_pass_fail_rows(q, cx, rows, xr, &h);
+            let over = rows.iter().filter(|i| h[**i] >= lim * (1.0 - 1e-9)).count();
+            q.notes
+                .push(format!("{over} of {} runs reach the limit", rows.len()));
+        });
+        f.title = "Peak wheel momentum of every run against its limit, one panel per design".into();
+        return f;
+    }
     push_pass_fail(&mut p, cx, xr, &h);
     p.lines.push(RefLine::limit(
         lim,

@@ -161,7 +161,14 @@ pub(super) fn in_group(group: &[(String, Value)], df: &DataFrame, rows: &[usize]
                     Value::String(s) => s.clone(),
                     v => v.to_string(),
                 };
-                let have = strings(df, col);
+                // A labelled axis is named by its label in fit.json.
+                let label = format!("{col}_label");
+                let by = if df.column(&label).is_ok() {
+                    label.as_str()
+                } else {
+                    col.as_str()
+                };
+                let have = strings(df, by);
                 for (k, r) in rows.iter().enumerate() {
                     ok[k] &= have[*r] == want;
                 }

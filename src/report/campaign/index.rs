@@ -2,6 +2,8 @@
 //! their captions and the sensitivity ranking.
 
 use super::data::CampaignData;
+use super::designs::Designs;
+use super::figures::Ranking;
 use super::labels::p_text;
 use super::sensitivity::Sensitivity;
 use crate::report::style::{Figure, fmt_tick};
@@ -35,7 +37,7 @@ fn robustness_section(md: &str) -> String {
 }
 
 /// The Markdown of the index, from the campaign and its figures.
-pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity]) -> String {
+pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &Ranking) -> String {
     let m = &d.manifest;
     let mut s = String::new();
     let _ = writeln!(s, "# Campaign report: {}\n", d.name());
@@ -97,12 +99,35 @@ pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity
         None => s.push_str("(no robustness.md in the campaign directory)\n\n"),
     }
     let _ = writeln!(s, "## Figures\n");
+    let designs = Designs::of(d).map(|ds| ds.len());
     for f in figs {
         let _ = writeln!(s, "### {}\n", f.title);
-        let _ = writeln!(s, "{}\n", caption(f));
+        let mut c = caption(f);
+        if let Some(n) = designs {
+            c.push_str(design_caption(f, n));
+        }
+        let _ = writeln!(s, "{c}\n");
         let _ = writeln!(s, "![{}]({}.png)\n", f.title, f.name);
     }
     let _ = writeln!(s, "## Sensitivity ranking\n");
+    if ranking.by_design.is_empty() {
+        ranking_table(&mut s, &ranking.overall);
+    } else {
+        let _ = writeln!(
+            s,
+            "Ranked per design, over the design's own runs (those at its grid points with both passes and failures).\n"
+        );
+        for (label, scope, r) in &ranking.by_design {
+            let _ = writeln!(s, "### {label}\n");
+            let _ = writeln!(s, "Runs ranked: {scope}.\n");
+            ranking_table(&mut s, r);
+        }
+    }
+    s
+}
+
+/// The ranking's sentence and table (or that there is no dispersed input).
+fn ranking_table(s: &mut String, ranking: &[Sensitivity]) {
     if ranking.is_empty() {
         let _ = writeln!(s, "No dispersed input.\n");
     } else {
@@ -134,7 +159,6 @@ pub(super) fn index_md(d: &CampaignData, figs: &[Figure], ranking: &[Sensitivity
         }
         let _ = writeln!(s);
     }
-    s
 }
 
 /// The figure's caption; the pass-rate one says how to read the fitted curve when the
@@ -164,6 +188,30 @@ const SEARCH_PASS_RATE_CAPTION: &str = "The observed pass rate at each rate the 
 
 const FIT_CAPTION: &str = " The dark line is the pass probability fitted to every run (fit.json: the model the fit recommends, with the requested model dashed when a knee contradicted it) with its pointwise band (light); each ring marks a critical rate x_p, where the fitted P(pass) = p, with a segment back to its one-sided lower bound.";
 
+/// What a figure does with the `n` designs of a campaign that compares designs.
+fn design_caption(f: &Figure, n: usize) -> &'static str {
+    let panels = f.panels.len() > 1;
+    match f.name.as_str() {
+        "pass_rate" | "pointing_error" if panels => {
+            " One panel per design (its label above it): too many designs for colours."
+        }
+        "pass_rate" => {
+            " One colour per design, named by its label in the legend (the baseline of a paired campaign thick); the grey legend entry stands for every design's interval band and each design's fitted curve is drawn in its colour."
+        }
+        "pointing_error" => {
+            " One colour per design: its mean over the window solid, its maximum dashed."
+        }
+        "pass_probability" => " One colour per design, named in the legend.",
+        "final_rate" | "wheel_momentum" | "detumble_time" => {
+            " One panel per design (its label above it), on shared axes."
+        }
+        "sensitivity" if n > 0 => {
+            " Ranked per design: one row of panels per design with its most influential inputs, tested over the design's own runs, the dashed line its own overall pass rate."
+        }
+        _ => "",
+    }
+}
+
 fn base_caption(stem: &str) -> &'static str {
     match stem {
         "search" => {
@@ -189,6 +237,9 @@ fn base_caption(stem: &str) -> &'static str {
         }
         "wheel_momentum" => {
             "Peak wheel momentum of every run against its initial rate, with the momentum limit."
+        }
+        "comparison" => {
+            "The designs of a paired campaign (common random numbers: at each rate and replicate every design flies the same case) compared with the baseline: (a) each design's pass rate against the rate with its 95 % Wilson interval (the baseline thick) and, at \"all rates\", over every paired case; (b) each design's paired difference in pass rate from the baseline (design minus baseline, percentage points) with its paired Newcombe interval at the campaign's confidence, the zero line, and the difference over all rates (rings), which the notes state with the unpaired interval of the same difference and McNemar's p."
         }
         _ => "",
     }

@@ -29,7 +29,9 @@
 //! grid points where both passes and failures occur (where an input can make the
 //! difference), or over every run when there is no such point.
 
+mod comparison;
 mod data;
+mod designs;
 mod figures;
 mod fitted;
 mod html;
@@ -40,7 +42,7 @@ mod sensitivity;
 
 pub use crate::stats::special::{chi2_sf, wilson95};
 pub use data::CampaignData;
-pub use figures::campaign_figures;
+pub use figures::{Ranking, campaign_figures};
 pub use html::base64;
 pub use labels::pretty;
 pub use sensitivity::{Sensitivity, sensitivity};
