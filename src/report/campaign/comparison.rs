@@ -14,7 +14,7 @@
 use super::data::{CampaignData, f64s, strings};
 use super::designs::{Designs, legend_width};
 use super::figures::FigureContext;
-use super::labels::{num, pct, pretty};
+use super::labels::{num, p_text, pct, pretty};
 use crate::report::PlotError;
 use crate::report::style::{Figure, Legend, Mark, Panel, RefLine, Series, palette};
 use crate::stats::special::wilson95;
@@ -136,16 +136,6 @@ fn pts(x: f64) -> String {
         format!("{:+.1}", 100.0 * x)
     } else {
         "n/a".into()
-    }
-}
-
-fn p_value(p: f64) -> String {
-    if !p.is_finite() {
-        "n/a".into()
-    } else if p < 1e-4 {
-        format!("{p:.1e}")
-    } else {
-        format!("{p:.3}")
     }
 }
 
@@ -293,6 +283,8 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
         ));
     }
     a.lines.push(separator.clone());
+    a.notes
+        .push("at all rates: each design's pass rate over the paired cases".into());
 
     // (b) The paired difference from the baseline.
     let mut b = panel(
@@ -359,7 +351,7 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
                 pts(r.diff),
                 pts(r.lo),
                 pts(r.hi),
-                p_value(r.p),
+                p_text(r.p),
                 num(r.pairs),
                 num(r.design_only),
                 num(r.base_only),

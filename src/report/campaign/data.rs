@@ -195,8 +195,21 @@ impl CampaignData {
 
     /// The grid column drawn along x: the requirement's `up_to` axis, else the first
     /// numeric grid column.
+    /// Only the axes' own columns are candidates when campaign.json lists the grid (not
+    /// their label or `with` columns).
     pub(super) fn x_column(&self) -> Option<String> {
-        let grid = self.grid_columns();
+        let mut grid = self.grid_columns();
+        let axes: Vec<String> = match &self.campaign["grid"] {
+            Value::Array(a) => a.iter().collect(),
+            v @ Value::Object(_) => vec![v],
+            _ => Vec::new(),
+        }
+        .iter()
+        .filter_map(|a| a["field"].as_str().map(|f| f.replace('.', "_")))
+        .collect();
+        if !axes.is_empty() {
+            grid.retain(|c| axes.contains(c));
+        }
         let numeric = |c: &String| {
             self.summary
                 .column(c)

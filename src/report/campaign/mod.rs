@@ -9,9 +9,10 @@
 //! per run: `run_id`, `grid_point`, `replicate`, the grid columns, the dispersed inputs,
 //! `simulation_seed`, `status`, `reason`, `passed` and the outcome columns),
 //! `robustness.md` (the robustness table, reproduced in the index) and, when present,
-//! `fit.json` (the fitted pass-probability curves, [`crate::campaign::fit`]) and, for the
+//! `fit.json` (the fitted pass-probability curves, [`crate::campaign::fit`]), for the
 //! output of `adcs-mc search`, `search.json` (its answer and the history of its batches;
-//! runs.parquet then has a column `batch` after `replicate`).
+//! runs.parquet then has a column `batch` after `replicate`) and, for a paired campaign,
+//! `comparison.parquet` (its designs against the baseline, [`comparison`]).
 //!
 //! | file | what it shows |
 //! |---|---|
@@ -23,6 +24,17 @@
 //! | `sensitivity` | pass rate against each dispersed input in equal-count bins, most influential first |
 //! | `pointing_error` | (tracking) distribution of the steady pointing error over the runs, with the requirement |
 //! | `wheel_momentum` | (tracking) peak wheel momentum of every run against its limit |
+//! | `comparison` | (a paired campaign's `comparison.parquet`) (a) every design's pass rate against the rate with its 95 % interval, the baseline thick; (b) each design's paired difference in pass rate from the baseline with its paired interval, the zero line and the difference over all rates with McNemar's p |
+//!
+//! A campaign that compares *designs* (grid columns besides the x column: design axes
+//! with their `_label` and `with` columns; [`designs`] says how they are named) gets every
+//! figure split by design: `pass_rate` and `pointing_error` one colour per design named by
+//! its label in the legend (one panel per design beyond six designs or a legend too
+//! wide), each design's fitted curve in its colour; `final_rate`, `wheel_momentum` and
+//! `detumble_time` one panel per design on shared axes (their colours already mean
+//! passed/failed and rate bands); `pass_probability` one colour per design; `sensitivity`
+//! one row per design, ranked on the design's own runs. Without design columns every
+//! figure is drawn as before.
 //!
 //! The sensitivity view ranks inputs by a chi-square test of homogeneity of the pass
 //! rate across the bins (2 x k table, k - 1 degrees of freedom), over the runs of the
