@@ -1111,9 +1111,15 @@ const THREE: [Design; 3] = [
 /// `control.detumble.gain_scale`, then the rate axis (RATES), PER_POINT runs per point;
 /// with `paired`, every design sees the same tumble axis at each (rate, replicate)
 /// (common random numbers) and the directory has comparison.parquet against the first
-/// design; with `fit`, fit.json has one group per design.
-fn design_dir(name: &str, designs: &[Design], paired: bool, fit: bool) -> PathBuf {
+/// design; with `fit`, fit.json has one group per design; with `tracking`, the base
+/// scenario tracks (pointing errors and wheel momentum, larger when a run failed).
+fn design_dir(name: &str, designs: &[Design], paired: bool, fit: bool, tracking: bool) -> PathBuf {
     let dir = tmp(name);
+    let mut base = Scenario::default();
+    if tracking {
+        base.mission.mode = MissionMode::Mission;
+        base.criteria.max_pointing_error_deg = Some(5.0);
+    }
     let labelled = designs.iter().all(|d| d.label.is_some());
     let points: Vec<(usize, usize)> = (0..designs.len())
         .flat_map(|d| (0..RATES.len()).map(move |r| (d, r)))
@@ -1123,6 +1129,7 @@ fn design_dir(name: &str, designs: &[Design], paired: bool, fit: bool) -> PathBu
     let (mut law, mut label, mut gain, mut rate) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut ax, mut com, mut seed, mut passed) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut final_rate, mut detumble) = (Vec::new(), Vec::new());
+    let (mut pmean, mut pmax, mut wheel) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..n {
         let g = i / PER_POINT;
         let rep = i % PER_POINT;
@@ -1150,6 +1157,14 @@ fn design_dir(name: &str, designs: &[Design], paired: bool, fit: bool) -> PathBu
             0.6 + 2.0 * u(case, 3)
         });
         detumble.push(pass.then(|| 1500.0 + 150.0 * RATES[ri] + 800.0 * u(case, 4)));
+        let worse = if pass { 1.0 } else { 20.0 } * (1.0 + di as f64);
+        pmean.push(tracking.then(|| 0.05 * (1.0 + 10.0 * u(case, 6)) * worse));
+        pmax.push(tracking.then(|| 0.2 * (1.0 + 10.0 * u(case, 6)) * worse));
+        wheel.push(Some(if tracking {
+            (0.01 + 0.02 * u(case, 5)) * (1.0 + 0.3 * di as f64)
+        } else {
+            0.0
+        }));
     }
     let mut grid_cols = vec![Column::new("control_detumble_law".into(), law.clone())];
     if labelled {
@@ -1179,9 +1194,9 @@ fn design_dir(name: &str, designs: &[Design], paired: bool, fit: bool) -> PathBu
         Column::new("duration_s".into(), vec![Some(5801.3); n]),
         Column::new("final_rate_deg_s".into(), final_rate),
         Column::new("detumble_time_s".into(), detumble),
-        Column::new("wheel_peak_momentum_Nms".into(), vec![Some(0.0); n]),
-        Column::new("pointing_err_mean_deg".into(), vec![None::<f64>; n]),
-        Column::new("pointing_err_max_deg".into(), vec![None::<f64>; n]),
+        Column::new("wheel_peak_momentum_Nms".into(), wheel),
+        Column::new("pointing_err_mean_deg".into(), pmean),
+        Column::new("pointing_err_max_deg".into(), pmax),
     ]);
     let mut runs = DataFrame::new(n, cols).unwrap();
     write_frame_atomic(&mut runs, &dir.join("runs.parquet")).unwrap();
@@ -1256,7 +1271,7 @@ fn design_dir(name: &str, designs: &[Design], paired: bool, fit: bool) -> PathBu
     std::fs::write(dir.join("campaign.json"), campaign.to_string()).unwrap();
     std::fs::write(
         dir.join("base_scenario.json"),
-        serde_json::to_string(&Scenario::default()).unwrap(),
+        serde_json::to_string(&base).unwrap(),
     )
     .unwrap();
     std::fs::write(dir.join("robustness.md"), "# Robustness\n\nA test.\n").unwrap();
@@ -1476,12 +1491,14 @@ fn read_svg(out: &Path, stem: &str) -> String {
 /// design is drawn, and the comparison figure shows the paired differences.
 #[test]
 fn paired_design_campaign_report() {
-    let dir = design_dir("designs", &THREE, true, true);
+    let dir = design_dir("designs", &THREE, true, true, true);
     let figs = [
         ("pass_rate", Some(1200), Some(700)),
         ("final_rate", Some(1200), Some(890)),
         ("detumble_time", Some(1200), Some(890)),
         ("sensitivity", None, Some(3 * SENSITIVITY_ROW_PX + 100)),
+        ("pointing_error", Some(1200), Some(700)),
+        ("wheel_momentum", Some(1200), Some(890)),
         ("comparison", Some(1200), Some(1000)),
     ];
     let out = check_sized(&dir, &figs);
@@ -1569,7 +1586,7 @@ fn paired_design_campaign_report() {
     let kept = dir.join("comparison.kept");
     std::fs::rename(&cp, &kept).unwrap();
     let _ = std::fs::rename(dir.join("report"), dir.join("report_paired"));
-    check_sized(&dir, &figs[..4]);
+    check_sized(&dir, &figs[..6]);
     // A malformed one: an input error naming the file and the column.
     let mut df = polars::prelude::ParquetReader::new(std::fs::File::open(&kept).unwrap())
         .finish()
@@ -1615,12 +1632,14 @@ fn many_unlabelled_designs_and_none() {
             axis_x: -0.5 + 0.15 * i as f64,
         })
         .collect();
-    let dir = design_dir("many_designs", &designs, false, false);
+    let dir = design_dir("many_designs", &designs, false, false, true);
     let figs = [
         ("pass_rate", None, None),
         ("final_rate", None, None),
         ("detumble_time", None, None),
         ("sensitivity", None, Some(8 * SENSITIVITY_ROW_PX + 100)),
+        ("pointing_error", None, None),
+        ("wheel_momentum", None, None),
     ];
     let out = check_sized(&dir, &figs);
     let pr = read_svg(&out, "pass_rate");

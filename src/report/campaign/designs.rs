@@ -46,8 +46,6 @@ pub(super) struct Designs {
     /// Each design's display label, designs in order of first appearance in
     /// summary.parquet (the grid's order).
     pub labels: Vec<String>,
-    /// Each design's key: its design columns' values as text.
-    keys: Vec<Vec<String>>,
     /// The design of each row of summary.parquet.
     pub of_summary: Vec<usize>,
     /// The design of each run (None: a run of no design of the summary).
@@ -165,7 +163,6 @@ impl Designs {
         Some(Designs {
             columns,
             labels,
-            keys,
             of_summary,
             of_run,
             baseline,
@@ -200,12 +197,6 @@ impl Designs {
         (0..self.of_run.len())
             .filter(|r| self.of_run[*r] == Some(i))
             .collect()
-    }
-
-    /// The design whose key (design columns' values) is `key`.
-    #[allow(dead_code)]
-    pub(super) fn find(&self, key: &[String]) -> Option<usize> {
-        self.keys.iter().position(|k| k == key)
     }
 }
 

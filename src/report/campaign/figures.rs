@@ -723,17 +723,10 @@ fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
     let shown = |v: &f64| v.is_finite() && *v > 0.0;
     if let Some(ds) = &cx.designs {
         // One panel per design on shared axes (whole decades).
-        let (lo, hi) = fr
-            .iter()
-            .copied()
-            .filter(shown)
-            .chain([cx.thr].into_iter().filter(|t| *t > 0.0))
-            .fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-        if lo <= hi {
-            let (a, b) = (lo.log10().floor(), hi.log10().ceil());
-            p.y_range = Some((10f64.powf(a), 10f64.powf(if b > a { b } else { a + 1.0 })));
-        }
+        p.y_range = decades(fr.iter().copied().chain([cx.thr]));
         p.x_range = shared_x_range(xr);
+        let (xl, spread) = multiples_x_label(cx, x_label);
+        p.x_label = xl;
         scatter_multiples(&mut f, ds, &p, |q, rows| {
             push_pass_fail_rows(q, cx, rows, xr, &fr);
             let missing = rows.iter().filter(|i| !shown(&fr[**i])).count();
@@ -742,6 +735,9 @@ fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
                     .push(format!("{missing} run(s) without a final rate not shown"));
             }
         });
+        if let Some(q) = f.panels.first_mut() {
+            q.notes.extend(spread);
+        }
         f.title = "Final |ω| of every run against its initial rate, one panel per design".into();
         return f;
     }
@@ -755,6 +751,30 @@ fn final_rate(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
     }
     f.panels.push(p);
     f
+}
+
+/// Whole decades covering the positive finite values of `v` (a log axis shared by a
+/// figure's panels).
+fn decades(v: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = v
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+    (lo <= hi).then(|| {
+        let (a, b) = (lo.log10().floor(), hi.log10().ceil());
+        (10f64.powf(a), 10f64.powf(if b > a { b } else { a + 1.0 }))
+    })
+}
+
+/// The x label of a panel of one design: the axis' name (narrow panels have no room for
+/// how the runs are spread, which the first panel's note says).
+fn multiples_x_label(cx: &FigureContext, x_label: &str) -> (Option<String>, Option<String>) {
+    match &cx.xcol {
+        Some(c) => (
+            Some(pretty(c)),
+            Some("runs spread sideways within each value".to_string()),
+        ),
+        None => (Some(x_label.to_string()), None),
+    }
 }
 
 /// The x range of every run's position, padded by 5 % (shared by a figure's panels).
@@ -1003,7 +1023,7 @@ fn sensitivity_panel(s: &Sensitivity, overall: f64, title: String, color: RGBCol
     };
     p.series.push(Series {
         name: String::new(),
-        color: color,
+        color,
         alpha: 1.0,
         mark: Mark::ErrorBars {
             lower: pct(&s.lo),
@@ -1268,9 +1288,14 @@ fn pointing_error(cx: &FigureContext) -> Figure {
                 p.lines
                     .push(RefLine::limit(r, format!("requirement ≤ {} deg", num(r))));
             }
-            let mut q = p.clone();
-            q.y_range = None;
-            let template = q;
+            let mut template = p.clone();
+            // Shared y axes.
+            let vals = || mean.iter().chain(&max).copied().filter(|v| v.is_finite());
+            template.y_range = if log {
+                decades(vals())
+            } else {
+                Some((0.0, 1.06 * vals().fold(0.0, f64::max).max(1e-9)))
+            };
             scatter_multiples(&mut f, ds, &template, |q, rows| {
                 let of = |v: &[f64]| rows.iter().map(|r| v[*r]).collect::<Vec<f64>>();
                 let (mx, my) = sorted(&of(&mean));
@@ -1357,12 +1382,17 @@ fn wheel_momentum(cx: &FigureContext, xr: &[f64], x_label: &str) -> Figure {
             .fold(lim, f64::max);
         p.y_range = Some((0.0, 1.06 * top));
         p.x_range = shared_x_range(xr);
+        let (xl, spread) = multiples_x_label(cx, x_label);
+        p.x_label = xl;
         scatter_multiples(&mut f, ds, &p, |q, rows| {
             push_pass_fail_rows(q, cx, rows, xr, &h);
             let over = rows.iter().filter(|i| h[**i] >= lim * (1.0 - 1e-9)).count();
             q.notes
                 .push(format!("{over} of {} runs reach the limit", rows.len()));
         });
+        if let Some(q) = f.panels.first_mut() {
+            q.notes.extend(spread);
+        }
         f.title = "Peak wheel momentum of every run against its limit, one panel per design".into();
         return f;
     }
