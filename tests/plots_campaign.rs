@@ -1499,7 +1499,7 @@ fn paired_design_campaign_report() {
         ("sensitivity", None, Some(3 * SENSITIVITY_ROW_PX + 100)),
         ("pointing_error", Some(1200), Some(700)),
         ("wheel_momentum", Some(1200), Some(890)),
-        ("comparison", Some(1200), Some(1000)),
+        ("comparison", Some(1200), Some(1100)),
     ];
     let out = check_sized(&dir, &figs);
     let labels = ["rate feedback (baseline)", "B-dot", "B-dot, gain ×2"];
@@ -1562,8 +1562,9 @@ fn paired_design_campaign_report() {
             "Difference from the baseline (points)",
             "all rates",
             "no difference",
-            "B-dot, all rates: ",
-            "McNemar p ",
+            "over all rates:",
+            "exact p",
+            "B-dot: ",
             "bars: paired 95 % interval (Newcombe)",
         ],
         "comparison",

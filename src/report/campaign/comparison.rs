@@ -301,6 +301,7 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
     b.lines.push(separator);
     let others: Vec<usize> = (0..ds.len()).filter(|i| *i != baseline).collect();
     let m = others.len().max(1) as f64;
+    let mut pooled_notes = Vec::new();
     for (j, i) in others.iter().enumerate() {
         let mut mine: Vec<&Row> = all.iter().filter(|r| design_of(r) == Some(*i)).collect();
         if mine.is_empty() {
@@ -340,19 +341,29 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
                 Series::line("", c, 2, vec![pooled_x + off], vec![100.0 * r.diff])
                     .with_mark(Mark::Rings(7)),
             );
-            let unpaired = if r.unpaired.0.is_finite() && r.unpaired.1.is_finite() {
-                format!("; unpaired {} to {}", pts(r.unpaired.0), pts(r.unpaired.1))
-            } else {
-                String::new()
-            };
-            b.notes.push(format!(
-                "{}, all rates: {} points, {conf} CI {} to {}{unpaired}; McNemar p {} ({} pairs: {} only the design passed, {} only the baseline)",
+            // Beside the ring, faint: the interval the same counts would get unpaired.
+            if r.unpaired.0.is_finite() && r.unpaired.1.is_finite() {
+                b.series.push(Series {
+                    name: String::new(),
+                    color: c,
+                    alpha: 0.35,
+                    mark: Mark::ErrorBars {
+                        lower: vec![100.0 * r.unpaired.0],
+                        upper: vec![100.0 * r.unpaired.1],
+                    },
+                    x: vec![pooled_x + off + 0.04 * gap],
+                    y: vec![100.0 * r.diff],
+                });
+            }
+            // One short line a design, so that seven designs fit under the legend (the
+            // unpaired interval is in robustness.md and comparison.parquet).
+            pooled_notes.push(format!(
+                "{}: {} [{}, {}], p {}, {}/{}",
                 ds.labels[*i],
                 pts(r.diff),
                 pts(r.lo),
                 pts(r.hi),
                 p_text(r.p),
-                num(r.pairs),
                 num(r.design_only),
                 num(r.base_only),
             ));
@@ -363,8 +374,14 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
             .push("comparison.parquet holds no design other than the baseline".into());
     }
     b.notes.push(format!(
-        "bars: paired {conf} interval (Newcombe); ring: over all rates; points: percentage points"
+        "bars: paired {conf} interval (Newcombe); ring: over all rates, with the unpaired interval of the same counts faint beside it; points: percentage points"
     ));
+    if !pooled_notes.is_empty() {
+        b.notes.push(format!(
+            "over all rates: design − baseline [paired {conf} CI], McNemar's exact p, cases only the design / only the baseline passed"
+        ));
+        b.notes.extend(pooled_notes);
+    }
     let mut f = cx.figure(
         "comparison",
         &format!(
@@ -372,7 +389,7 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
             ds.labels[baseline]
         ),
     );
-    f.height = 1000;
+    f.height = 1100;
     let names: Vec<String> = [&a, &b]
         .iter()
         .flat_map(|p| {
