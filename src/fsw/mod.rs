@@ -5,5 +5,6 @@ pub mod actuators;
 pub mod control;
 pub mod cycle;
 pub mod determination;
+pub mod mekf;
 pub mod modes;
 pub mod sensors;
