@@ -52,6 +52,8 @@ fn campaign_cases() -> Vec<(String, &'static str)> {
         // Negative mass or step; a physically impossible spacecraft.
         (with(r#""base": {"set": {"spacecraft.mass_kg": -9}}"#), "base: spacecraft.mass_kg = -9: expected a positive number"),
         (with(r#""base": {"set": {"simulation.step_s": -0.1}}"#), "base: simulation.step_s = -0.1: expected a positive number"),
+        (with(r#""base": {"set": {"fsw.mekf.field_degree": 14}}"#), "base: fsw.mekf.field_degree = 14: expected a degree from 1 to 13, or null for the truth model's field"),
+        (with(r#""base": {"set": {"fsw.mekf.initial_bias_sigma_rad_s": 0}}"#), "base: fsw.mekf.initial_bias_sigma_rad_s = 0: expected a positive number"),
         (scenario(r#"{"spacecraft": {"inertia_kg_m2": [[0.1, 0, 0], [0, 0.08, 0], [0, 0, -0.04]]}}"#), "base: spacecraft.inertia_kg_m2 = [[0.1, 0.0, 0.0], [0.0, 0.08, 0.0], [0.0, 0.0, -0.04]]: expected a positive definite matrix (principal moments [-0.04, 0.08, 0.1])"),
         (scenario(r#"{"spacecraft": {"inertia_kg_m2": [[0, 0, 0], [0, 0, 0], [0, 0, 0]]}}"#), "base: spacecraft.inertia_kg_m2 = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]: expected a positive definite matrix"),
         (scenario(r#"{"spacecraft": {"inertia_kg_m2": [[0.3, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]}}"#), "expected principal moments obeying the triangle inequality (each at most the sum of the other two; got [0.1, 0.1, 0.3])"),

@@ -409,6 +409,10 @@ mod tests {
                 "det_err_rms_deg",
                 "det_err_max_deg",
                 "det_err_run_rms_deg",
+                // Appended with the MEKF (issue 22): the earlier columns keep their places.
+                "bias_error_final_rad_s",
+                "bias_3sigma_final_rad_s",
+                "attitude_3sigma_max_deg",
             ]
         );
     }

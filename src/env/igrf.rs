@@ -422,6 +422,18 @@ impl Coefficients {
         (br * k(NT), bt * k(NT), bp * k(NT))
     }
 
+    /// The same model truncated to degree `n` (the terms of degree above `n` zeroed,
+    /// `nmax = min(nmax, n)`): the flight software's lower-degree onboard field.
+    pub fn truncated(&self, n: usize) -> Coefficients {
+        let mut c = *self;
+        for deg in n + 1..N1 {
+            c.g[deg] = [0.0; N1];
+            c.h[deg] = [0.0; N1];
+        }
+        c.nmax = self.nmax.min(n);
+        c
+    }
+
     /// Dipole vector m = [g₁¹, h₁¹, g₁⁰] (nT) in ECEF: the n = 1 field is
     /// B = (a/r)³ [3 (m·r̂) r̂ − m] (the physical dipole moment is parallel to m, i.e.
     /// roughly toward geographic south).
@@ -555,6 +567,44 @@ mod tests {
     use crate::env::time::Epoch;
 
     use crate::testdata::csv;
+
+    /// Truncation: degree 13 is the model itself bit for bit, degree 1 is the centred
+    /// dipole (an independent formula, [`dipole_field_ecef`]; 1e-12 relative), and the
+    /// degree-6 model's error at 500 km altitude, the onboard field of the MEKF
+    /// (docs/models.md sec. 11a), has an RMS per axis over the sphere (area-weighted
+    /// grid of 5 deg) of 100-150 nT, the default `fsw.mekf.field_model_sigma_T` of 150 nT
+    /// rounded up from it (measured: printed).
+    #[test]
+    fn truncated_models() {
+        let c = model(IgrfGeneration::Igrf14)
+            .coefficients_at(2025.0)
+            .unwrap();
+        let c6 = c.truncated(6);
+        assert_eq!((c.truncated(13), c6.nmax), (c, 6));
+        let r = REFERENCE_RADIUS_M + 500e3;
+        let (mut sum2, mut wsum, mut bsum) = (0.0, 0.0, 0.0);
+        for i in 0..36 {
+            let lat = (-87.5 + 5.0 * i as f64).to_radians();
+            for j in 0..72 {
+                let lon = (2.5 + 5.0 * j as f64).to_radians();
+                let p = Vector3::new(lat.cos() * lon.cos(), lat.cos() * lon.sin(), lat.sin()) * r;
+                let full = c.field_ecef(&p);
+                assert_eq!(c.truncated(13).field_ecef(&p), full);
+                let d1 = c.truncated(1).field_ecef(&p) - dipole_field_ecef(&c, &p);
+                assert!(d1.norm() < 1e-12 * full.norm(), "{d1}");
+                let w = lat.cos();
+                sum2 += w * (full - c6.field_ecef(&p)).norm_squared() / 3.0;
+                bsum += w * full.norm();
+                wsum += w;
+            }
+        }
+        let rms_axis_nt = (sum2 / wsum).sqrt() / NT;
+        println!(
+            "degree-6 truncation error at 500 km: {rms_axis_nt:.1} nT per axis (mean |B| {:.0} nT)",
+            bsum / wsum / NT
+        );
+        assert!((100.0..150.0).contains(&rms_axis_nt), "{rms_axis_nt}");
+    }
 
     #[test]
     fn parsed_models() {

@@ -18,14 +18,17 @@
 
 use crate::dynamics::gyrostat::State;
 use crate::env::EnvSample;
+use crate::env::igrf::Coefficients;
+use crate::env::{EnvError, Environment};
 use crate::frames::{Propagator, Quat, attitude_matrix, quat_identity, quat_propagate};
 use crate::fsw::control::{
     BdotFilter, DetumbleLaw, RateTerm, bang_bang_dipole, bdot_dipole, detumble_dipole, sun_target,
     sun_tracking_torque, wheel_command,
 };
 use crate::fsw::determination::{Method, Observation, determine};
+use crate::fsw::mekf::{GyroNoise, Mekf};
 use crate::fsw::modes::{Mode, ModeLogic};
-use crate::sim::scenario::{Acquisition, WithoutSun};
+use crate::sim::scenario::{Acquisition, Scenario, WithoutSun};
 use crate::sim::simulator::Simulator;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -46,6 +49,15 @@ pub(crate) struct Fsw {
     pub(crate) sun_fresh: bool,
     /// Last nadir sample.
     pub(crate) nadir: Option<Held>,
+    /// A nadir sample arrived since the last cycle (read by the MEKF only).
+    pub(crate) nadir_fresh: bool,
+    /// A magnetometer sample arrived since the last cycle (read by the MEKF only).
+    pub(crate) mag_fresh: bool,
+    /// The MEKF (`fsw.determination = "mekf"`), from its first fix on.
+    pub(crate) mekf: Option<Mekf>,
+    /// Since when the onboard ephemeris has had the Sun up (MEKF only: its lost clock
+    /// runs from the later of this and the last Sun update).
+    pub(crate) sun_up_since: Option<f64>,
     /// Time of the last Sun-based fix (None before the first: acquisition).
     pub(crate) last_sun_fix: Option<f64>,
     pub(crate) q_est: Option<Quat>,
@@ -68,6 +80,10 @@ impl Fsw {
             sun: None,
             sun_fresh: false,
             nadir: None,
+            nadir_fresh: false,
+            mag_fresh: false,
+            mekf: None,
+            sun_up_since: None,
             last_sun_fix: None,
             q_est: None,
             modes,
@@ -75,6 +91,68 @@ impl Fsw {
             hdot_cmd: Vector4::zeros(),
             mtq_saturated: false,
         }
+    }
+}
+
+/// The MEKF's fixed models (docs/models.md sec. 11a): its process and measurement noise
+/// from the scenario's sensor specs and its onboard field model.
+#[derive(Debug, Clone)]
+pub struct MekfParams {
+    /// Gyro angle and rate random walks (floored, see [`MekfParams::new`]).
+    pub gyro: GyroNoise,
+    /// Per-axis sigma of a Sun and of a horizon-sensor direction, rad.
+    pub sun_sigma_rad: f64,
+    pub nadir_sigma_rad: f64,
+    /// Per-axis variance of a magnetometer sample (noise plus the white-noise equivalent
+    /// of the field model's error), T^2.
+    pub mag_var_t2: f64,
+    pub use_magnetometer: bool,
+    /// The onboard field model: the IGRF at the epoch truncated to the stated degree
+    /// (None: the truth model's field).
+    pub field: Option<Coefficients>,
+    pub initial_attitude_sigma_rad: f64,
+    pub initial_bias_sigma_rad_s: f64,
+}
+
+/// Floors of the filter's noise when a sensor's noise is off (`sensors.noise = false`, or
+/// a zero density): small enough to be far below every noisy default, large enough to
+/// keep `P` well conditioned in double precision (docs/models.md sec. 11a).
+pub const FLOOR_SIGMA_N: f64 = 1e-6;
+pub const FLOOR_SIGMA_B: f64 = 1e-8;
+pub const FLOOR_VECTOR_SIGMA_RAD: f64 = 1e-5;
+pub const FLOOR_MAG_SIGMA_T: f64 = 1e-9;
+
+impl MekfParams {
+    pub fn new(s: &Scenario, env: &Environment) -> Result<Self, EnvError> {
+        let sn = &s.sensors;
+        let on = |x: f64| if sn.noise { x } else { 0.0 };
+        let mk = &s.fsw.mekf;
+        let mag_sigma = on(sn.magnetometer.noise_density * (sn.magnetometer.rate_hz / 2.0).sqrt())
+            .max(FLOOR_MAG_SIGMA_T);
+        let field = match mk.field_degree {
+            Some(n) => Some(env.coefficients(0.0)?.truncated(n)),
+            None => None,
+        };
+        let model_var = if field.is_some() {
+            mk.field_model_sigma_t.powi(2) * mk.field_model_correlation_s * sn.magnetometer.rate_hz
+        } else {
+            0.0
+        };
+        Ok(Self {
+            gyro: GyroNoise {
+                sigma_n: on(sn.gyro.noise_density).max(FLOOR_SIGMA_N),
+                sigma_b: on(sn.gyro.bias_walk).max(FLOOR_SIGMA_B),
+            },
+            sun_sigma_rad: (on(sn.sun_sensor.sigma_deg.to_radians()) / 2f64.sqrt())
+                .max(FLOOR_VECTOR_SIGMA_RAD),
+            nadir_sigma_rad: (on(sn.horizon_sensor.sigma_deg.to_radians()) / 2f64.sqrt())
+                .max(FLOOR_VECTOR_SIGMA_RAD),
+            mag_var_t2: mag_sigma * mag_sigma + model_var,
+            use_magnetometer: mk.magnetometer,
+            field,
+            initial_attitude_sigma_rad: mk.initial_attitude_sigma_deg.to_radians(),
+            initial_bias_sigma_rad_s: mk.initial_bias_sigma_rad_s,
+        })
     }
 }
 
@@ -153,6 +231,11 @@ impl Simulator {
         } else {
             fsw.w_meas
         };
+        if let Some(p) = &self.mekf {
+            self.mekf_cycle(p, fsw, k, t, fsw_dt, env, &w_mid);
+            self.control(fsw, k, t, x, env);
+            return;
+        }
         let over_cycle = Propagator::new(&w_mid, fsw_dt);
         if k > 0
             && let Some(q) = fsw.q_est
@@ -224,6 +307,135 @@ impl Simulator {
         self.control(fsw, k, t, x, env);
     }
 
+    /// Determination of one cycle with the MEKF (docs/models.md sec. 11a): propagation
+    /// with the bias-corrected mean gyro rate, then either the initialisation from a
+    /// snapshot fix (before the first fix, and when the Sun has been lost) or the
+    /// sequential updates with each sensor's fresh sample: Sun, nadir, magnetometer
+    /// against the onboard field model.
+    #[allow(clippy::too_many_arguments)]
+    fn mekf_cycle(
+        &self,
+        p: &MekfParams,
+        fsw: &mut Fsw,
+        k: u64,
+        t: f64,
+        fsw_dt: f64,
+        env: &EnvSample,
+        w_mid: &Vector3<f64>,
+    ) {
+        let w_hat = match &fsw.mekf {
+            Some(f) => f.rate(w_mid),
+            None => *w_mid,
+        };
+        if k > 0
+            && let Some(f) = &mut fsw.mekf
+        {
+            f.propagate(w_mid, fsw_dt, &p.gyro);
+        }
+        let over_cycle = Propagator::new(&w_hat, fsw_dt);
+        let cycle = attitude_matrix(&over_cycle.rotation());
+        for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
+            held.carry(&w_hat, t, (&cycle, fsw_dt));
+        }
+        // The magnetometer sample in the current body frame (it is taken at a cycle's
+        // step with the reference rates; otherwise carried like the held vectors).
+        let b_body = if fsw.b_time < t {
+            attitude_matrix(&crate::frames::quat_propagate(
+                &quat_identity(),
+                &w_hat,
+                t - fsw.b_time,
+            )) * fsw.b_meas
+        } else {
+            fsw.b_meas
+        };
+        fsw.w_prev = fsw.w_meas;
+        let b_onboard = match &p.field {
+            Some(c) => self.env.field_n(c, &env.r_n, env.gmst_unwrapped_rad),
+            None => env.b_n,
+        };
+        // Lost: no Sun update for fsw.reacquire_after_s while the Sun has been up (the
+        // clock starts again at each eclipse exit: the filter carries its estimate
+        // through the eclipse).
+        fsw.sun_up_since = match (env.eclipse, fsw.sun_up_since) {
+            (true, _) => None,
+            (false, None) => Some(t),
+            (false, since) => since,
+        };
+        let lost = match (fsw.last_sun_fix, fsw.sun_up_since) {
+            (Some(t0), Some(up)) => t - t0.max(up) > self.scenario.fsw.reacquire_after_s,
+            _ => false,
+        };
+        let (sun_fresh, nadir_fresh, mag_fresh) = (fsw.sun_fresh, fsw.nadir_fresh, fsw.mag_fresh);
+        (fsw.sun_fresh, fsw.nadir_fresh, fsw.mag_fresh) = (false, false, false);
+        if fsw.mekf.is_none() || lost {
+            // A snapshot fix: Sun and nadir (TRIAD, the separation rule applies), else the
+            // acquisition's magnetometer and nadir against the onboard field.
+            let mut fix = None;
+            if sun_fresh && let (Some(sun), Some(nadir)) = (fsw.sun, fsw.nadir) {
+                let (sb, nb) = (sun.body_now(), nadir.body_now());
+                if separation_sin(&sb, &nb) >= self.min_separation_sin
+                    && let Ok(q) =
+                        crate::fsw::determination::triad(&sb, &nb, &sun.reference, &nadir.reference)
+                {
+                    fix = Some((q, true));
+                }
+            }
+            if fix.is_none()
+                && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir
+                && let Some(nadir) = fsw.nadir
+            {
+                let nb = nadir.body_now();
+                if separation_sin(&b_body, &nb) >= self.min_separation_sin
+                    && let Ok(q) =
+                        crate::fsw::determination::triad(&b_body, &nb, &b_onboard, &nadir.reference)
+                {
+                    fix = Some((q, false));
+                }
+            }
+            if let Some((q, sun_based)) = fix {
+                let mut f = Mekf::new(
+                    q,
+                    Vector3::zeros(),
+                    p.initial_attitude_sigma_rad,
+                    p.initial_bias_sigma_rad_s,
+                );
+                // A re-initialisation keeps the bias estimate and its covariance.
+                if let Some(old) = &fsw.mekf {
+                    f.bias = old.bias;
+                    f.p.fixed_view_mut::<3, 3>(3, 3)
+                        .copy_from(&old.p.fixed_view::<3, 3>(3, 3));
+                }
+                fsw.q_est = Some(f.q);
+                fsw.mekf = Some(f);
+                // A Sun-based fix, or the restart of the lost clock after a re-init.
+                if sun_based || lost {
+                    fsw.last_sun_fix = Some(t);
+                }
+            }
+            return;
+        }
+        let Some(f) = &mut fsw.mekf else {
+            return;
+        };
+        if sun_fresh
+            && let Some(sun) = &fsw.sun
+            && f.update_vector(&sun.body_now(), &sun.reference, p.sun_sigma_rad)
+                .is_some()
+        {
+            fsw.last_sun_fix = Some(t);
+        }
+        if nadir_fresh && let Some(nadir) = &fsw.nadir {
+            f.update_vector(&nadir.body_now(), &nadir.reference, p.nadir_sigma_rad);
+        }
+        if mag_fresh && p.use_magnetometer {
+            let bn = b_onboard.norm();
+            if bn > 0.0 {
+                f.update_vector(&b_body, &b_onboard, p.mag_var_t2.sqrt() / bn);
+            }
+        }
+        fsw.q_est = Some(f.q);
+    }
+
     /// Mode logic and control law of one flight-software cycle.
     fn control(&self, fsw: &mut Fsw, k: u64, t: f64, x: &State, env: &EnvSample) {
         let mode = fsw.modes.update(t, fsw.w_meas.norm());
@@ -263,7 +475,11 @@ impl Simulator {
             Mode::Track => {
                 fsw.m_cmd = Vector3::zeros();
                 let inertia = &self.spacecraft.inertia;
-                let w = fsw.w_meas;
+                // The MEKF's bias-corrected rate when it runs, else the gyro's.
+                let w = match &fsw.mekf {
+                    Some(f) => f.rate(&fsw.w_meas),
+                    None => fsw.w_meas,
+                };
                 let u = match fsw.q_est {
                     Some(q) => {
                         let (a_d, w_d) = self.target(t, env);

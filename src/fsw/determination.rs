@@ -236,10 +236,14 @@ pub enum Method {
     Quest,
     /// Markley's SVD method.
     Svd,
+    /// The multiplicative EKF with gyro-bias estimation ([`crate::fsw::mekf`]), run by the
+    /// flight-software cycle; its snapshot fixes (initialisation) are TRIAD's, which
+    /// [`determine`] gives for it.
+    Mekf,
 }
 
 impl Method {
-    /// Every method, in declaration order.
+    /// Every snapshot method, in declaration order (the MEKF, a filter, is not one).
     pub const ALL: [Method; 4] = [Method::Triad, Method::QMethod, Method::Quest, Method::Svd];
 }
 
@@ -248,7 +252,7 @@ impl Method {
 /// solvers use all of them with their weights.
 pub fn determine(method: Method, obs: &[Observation]) -> Result<Quat, DeterminationError> {
     match method {
-        Method::Triad => {
+        Method::Triad | Method::Mekf => {
             if obs.len() < 2 {
                 return Err(DeterminationError::TooFewObservations {
                     needed: 2,

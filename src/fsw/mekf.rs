@@ -258,7 +258,10 @@ mod tests {
         let dx = f.update_vector(&b, &r, s).unwrap();
         let d = pa * pa + s * s;
         let close = |a: f64, b: f64, what: &str| {
-            assert!((a - b).abs() <= 1e-15 * b.abs().max(1e-30), "{what}: {a} vs {b}");
+            assert!(
+                (a - b).abs() <= 1e-15 * b.abs().max(1e-30),
+                "{what}: {a} vs {b}"
+            );
         };
         close(dx[2], pa * pa / d * (-y_y), "dtheta_z");
         close(dx[5], c / d * (-y_y), "dbeta_z");
@@ -311,9 +314,8 @@ mod tests {
         // Known rotation: a coning motion, body rate w(t) = [0.02 cos, 0.02 sin, 0.01].
         let dt = 0.1;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let n3 = |rng: &mut rand_chacha::ChaCha8Rng| {
-            Vector3::from_fn(|_, _| StandardNormal.sample(rng))
-        };
+        let n3 =
+            |rng: &mut rand_chacha::ChaCha8Rng| Vector3::from_fn(|_, _| StandardNormal.sample(rng));
         let refs = [
             Vector3::new(1.0, 0.2, 0.1).normalize(),
             Vector3::new(-0.1, 1.0, 0.4).normalize(),
@@ -388,7 +390,12 @@ mod tests {
         let db = bias - f.bias;
         let sb = f.bias_sigma();
         for i in 0..3 {
-            assert!(db[i].abs() < 3.0 * sb[i], "axis {i}: {} vs {}", db[i], sb[i]);
+            assert!(
+                db[i].abs() < 3.0 * sb[i],
+                "axis {i}: {} vs {}",
+                db[i],
+                sb[i]
+            );
         }
         let e = f.error_state(&q_true, &bias);
         let sa = f.attitude_sigma();

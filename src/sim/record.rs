@@ -147,6 +147,16 @@ history_columns! {
     rho_kg_m3: f64 = [rho_kg_m3],
     /// Solar radiation pressure, N/m^2.
     p_srp_N_m2: f64 = [p_srp_N_m2],
+    /// MEKF gyro-bias estimate, rad/s (NaN without the MEKF).
+    bias_est_rad_s: [f64; 3] = [bias_est_x_rad_s, bias_est_y_rad_s, bias_est_z_rad_s],
+    /// True gyro bias minus the MEKF's estimate, rad/s.
+    bias_err_rad_s: [f64; 3] = [bias_err_x_rad_s, bias_err_y_rad_s, bias_err_z_rad_s],
+    /// MEKF 3-sigma of the gyro-bias error per body axis, rad/s.
+    bias_3sigma_rad_s: [f64; 3] = [bias_3sigma_x_rad_s, bias_3sigma_y_rad_s, bias_3sigma_z_rad_s],
+    /// MEKF 3-sigma of the attitude error per body axis, deg.
+    att_3sigma_deg: [f64; 3] = [att_3sigma_x_deg, att_3sigma_y_deg, att_3sigma_z_deg],
+    /// MEKF normalised estimation error squared of the 6-state error against the truth.
+    mekf_nees: f64 = [mekf_nees],
 }
 
 /// Number of numeric columns.
@@ -338,6 +348,9 @@ run_outcome! {
     det_err_rms_deg: "RMS attitude-determination error over the same window, deg",
     det_err_max_deg: "largest attitude-determination error over the same window, deg",
     det_err_run_rms_deg: "RMS determination error over the whole run wherever an estimate existed, deg",
+    bias_error_final_rad_s: "MEKF: |true gyro bias - estimate| at the last cycle (NaN without the MEKF), rad/s",
+    bias_3sigma_final_rad_s: "MEKF: largest per-axis 3-sigma of the bias error at the last cycle, rad/s",
+    attitude_3sigma_max_deg: "MEKF: largest per-axis attitude 3-sigma at the cycles of the pointing window, deg",
 }
 
 /// NaN-aware JSON for outcomes: NaN becomes null.
@@ -381,10 +394,13 @@ mod tests {
             det_err_rms_deg: 0.0,
             det_err_max_deg: 0.0,
             det_err_run_rms_deg: 0.0,
+            bias_error_final_rad_s: 0.0,
+            bias_3sigma_final_rad_s: 0.0,
+            attitude_3sigma_max_deg: 0.0,
         };
         // Distinct values, so that a value read from the wrong field shows.
         o.duration_s = 1.0;
-        o.det_err_run_rms_deg = 16.0;
+        o.attitude_3sigma_max_deg = 16.0;
         let text = serde_json::to_string(&o).unwrap();
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();
         let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
@@ -408,12 +424,12 @@ mod tests {
     /// `COLUMNS` (exact: they are integers and strings).
     #[test]
     fn column_constants_match_the_name_list() {
-        assert_eq!(NCOLS, 62);
+        assert_eq!(NCOLS, 75);
         assert_eq!(COLUMNS[col::t_s], name::t_s);
         assert_eq!(COLUMNS[col::w_y_rad_s], "w_y_rad_s");
         assert_eq!(col::w_y_rad_s, 2);
         assert_eq!(COLUMNS[col::hdot_rw4_Nm], name::hdot_rw4_Nm);
-        assert_eq!(col::p_srp_N_m2, NCOLS - 1);
+        assert_eq!(col::mekf_nees, NCOLS - 1);
         for (i, c) in COLUMNS.iter().enumerate() {
             assert_eq!(column_index(c), Some(i));
         }
@@ -449,6 +465,11 @@ mod tests {
             alt_km: 59.0,
             rho_kg_m3: 60.0,
             p_srp_N_m2: 61.0,
+            bias_est_rad_s: [62.0, 63.0, 64.0],
+            bias_err_rad_s: [65.0, 66.0, 67.0],
+            bias_3sigma_rad_s: [68.0, 69.0, 70.0],
+            att_3sigma_deg: [71.0, 72.0, 73.0],
+            mekf_nees: 74.0,
         };
         let a = r.to_array();
         for (i, v) in a.iter().enumerate() {

@@ -307,6 +307,42 @@ pub struct FswSpec {
     /// Acquire again (see `acquisition`) when the Sun should be up but no Sun fix has been
     /// made for this long, s.
     pub reacquire_after_s: f64,
+    /// The multiplicative EKF's settings (used when `determination = "mekf"`).
+    pub mekf: MekfSpec,
+}
+
+/// Settings of the MEKF (`fsw.determination = "mekf"`; docs/models.md sec. 11a).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MekfSpec {
+    /// Degree of the onboard IGRF the magnetometer update uses (1-13); null = the truth
+    /// model's field itself (no model error).
+    pub field_degree: Option<usize>,
+    /// RMS per axis of the onboard field model's error (the truncation), T.
+    #[serde(rename = "field_model_sigma_T")]
+    pub field_model_sigma_t: f64,
+    /// Correlation time of that error along the orbit, s: each magnetometer update counts
+    /// it with the variance `sigma^2 tau / dt_mag`, the white-noise equivalent.
+    pub field_model_correlation_s: f64,
+    /// Use the magnetometer in the filter.
+    pub magnetometer: bool,
+    /// Initial attitude 1-sigma per axis at the first fix, deg.
+    pub initial_attitude_sigma_deg: f64,
+    /// Initial gyro-bias 1-sigma per axis, rad/s (the estimate starts at 0).
+    pub initial_bias_sigma_rad_s: f64,
+}
+
+impl Default for MekfSpec {
+    fn default() -> Self {
+        Self {
+            field_degree: Some(6),
+            field_model_sigma_t: 150e-9,
+            field_model_correlation_s: 120.0,
+            magnetometer: true,
+            initial_attitude_sigma_deg: 2.0,
+            initial_bias_sigma_rad_s: 1e-3,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -568,6 +604,7 @@ impl Default for FswSpec {
             acquisition: Acquisition::MagnetometerNadir,
             without_sun: WithoutSun::Propagate,
             reacquire_after_s: 60.0,
+            mekf: MekfSpec::default(),
         }
     }
 }
@@ -1346,6 +1383,36 @@ impl Scenario {
         )?;
         non_negative("fsw.min_separation_deg", self.fsw.min_separation_deg)?;
         positive("fsw.reacquire_after_s", self.fsw.reacquire_after_s)?;
+        let mk = &self.fsw.mekf;
+        if let Some(n) = mk.field_degree
+            && !(1..=crate::env::igrf::NMAX).contains(&n)
+        {
+            return Err(invalid(
+                "fsw.mekf.field_degree",
+                n,
+                "a degree from 1 to 13, or null for the truth model's field",
+            ));
+        }
+        non_negative("fsw.mekf.field_model_sigma_T", mk.field_model_sigma_t)?;
+        positive(
+            "fsw.mekf.field_model_correlation_s",
+            mk.field_model_correlation_s,
+        )?;
+        positive(
+            "fsw.mekf.initial_attitude_sigma_deg",
+            mk.initial_attitude_sigma_deg,
+        )?;
+        if mk.initial_attitude_sigma_deg > 180.0 {
+            return Err(invalid(
+                "fsw.mekf.initial_attitude_sigma_deg",
+                num(mk.initial_attitude_sigma_deg),
+                "an angle of at most 180 deg",
+            ));
+        }
+        positive(
+            "fsw.mekf.initial_bias_sigma_rad_s",
+            mk.initial_bias_sigma_rad_s,
+        )?;
         if self.fsw.min_separation_deg >= 90.0 {
             return Err(invalid(
                 "fsw.min_separation_deg",

@@ -88,6 +88,8 @@ pub struct Simulator {
     pub method: Method,
     /// sin of the least Sun-nadir separation for a determination fix.
     pub min_separation_sin: f64,
+    /// The MEKF's noise model and onboard field (`fsw.determination = "mekf"` only).
+    pub mekf: Option<crate::fsw::cycle::MekfParams>,
 }
 
 /// Due every `period` steps from step 0: `tick()` at steps 0, 1, 2, ... is true exactly
@@ -129,6 +131,38 @@ struct Summary {
     pointing: StatsAcc,
     det: StatsAcc,
     det_run: StatsAcc,
+    /// Largest per-axis attitude 3-sigma of the MEKF at each cycle in the window, deg.
+    att_3sigma: StatsAcc,
+}
+
+/// The MEKF's outputs at the last cycle, with the truth-side errors (NaN without it).
+#[derive(Debug, Clone, Copy)]
+struct FilterDiag {
+    bias_est_rad_s: Vector3<f64>,
+    bias_err_rad_s: Vector3<f64>,
+    bias_3sigma_rad_s: Vector3<f64>,
+    att_3sigma_deg: Vector3<f64>,
+    nees: f64,
+}
+
+impl FilterDiag {
+    const NONE: FilterDiag = FilterDiag {
+        bias_est_rad_s: Vector3::new(f64::NAN, f64::NAN, f64::NAN),
+        bias_err_rad_s: Vector3::new(f64::NAN, f64::NAN, f64::NAN),
+        bias_3sigma_rad_s: Vector3::new(f64::NAN, f64::NAN, f64::NAN),
+        att_3sigma_deg: Vector3::new(f64::NAN, f64::NAN, f64::NAN),
+        nees: f64::NAN,
+    };
+
+    fn of(f: &crate::fsw::mekf::Mekf, q_true: &crate::frames::Quat, bias: &Vector3<f64>) -> Self {
+        FilterDiag {
+            bias_est_rad_s: f.bias,
+            bias_err_rad_s: bias - f.bias,
+            bias_3sigma_rad_s: f.bias_sigma() * 3.0,
+            att_3sigma_deg: (f.attitude_sigma() * 3.0).map(f64::to_degrees),
+            nees: f.nees(q_true, bias),
+        }
+    }
 }
 
 impl Simulator {
@@ -235,6 +269,11 @@ impl Simulator {
         let coil_coupling =
             (mtq.duty_cycle == 1.0 && coupling != Matrix3::zeros()).then_some(coupling);
         let control_start_step = (s.control.detumble.wait_s / dt - 1e-9).ceil().max(0.0) as u64;
+        let mekf = if s.fsw.determination == Method::Mekf {
+            Some(crate::fsw::cycle::MekfParams::new(s, &env)?)
+        } else {
+            None
+        };
         Ok(Self {
             scenario: s.clone(),
             env,
@@ -265,6 +304,7 @@ impl Simulator {
             coil_coupling,
             method: s.fsw.determination,
             min_separation_sin: s.fsw.min_separation_deg.to_radians().sin(),
+            mekf,
         })
     }
 
@@ -669,6 +709,10 @@ struct Run<'a> {
     reason: String,
     t_end: f64,
     det_err: f64,
+    /// The gyro's true bias in its last sample, rad/s.
+    gyro_bias: Vector3<f64>,
+    /// The MEKF's outputs at the last cycle.
+    filter: FilterDiag,
     /// In a batch, the knowledge error of this step's cycle is finished after every run's
     /// first half ([`Run::finish_knowledge`]): its angle is then taken for the batch's runs
     /// together in lanes instead of inside each run's step.
@@ -759,6 +803,8 @@ impl<'a> Run<'a> {
             reason: String::new(),
             t_end: 0.0,
             det_err: f64::NAN,
+            gyro_bias: Vector3::zeros(),
+            filter: FilterDiag::NONE,
             defer_knowledge: false,
             pending_knowledge: None,
             gyro_due: Every::new(sched.gyro),
@@ -800,6 +846,8 @@ impl<'a> Run<'a> {
 
         // Sensors (true state at t_k).
         if self.gyro_due.tick() {
+            // The bias in this sample (the walk steps after it): the MEKF's truth.
+            self.gyro_bias = self.gyro.bias;
             fsw.w_meas = self.gyro.sample(&x.w);
         }
         if self.mag_due.tick() {
@@ -810,6 +858,7 @@ impl<'a> Run<'a> {
                 None => self.mag.sample(&b_b),
             };
             fsw.b_time = t;
+            fsw.mag_fresh = true;
         }
         if self.horizon_due.tick() {
             let nadir_n = -env.r_n.normalize();
@@ -817,6 +866,7 @@ impl<'a> Run<'a> {
                 .horizon
                 .sample(&(a * nadir_n), true)
                 .map(|v| Held::new(v, nadir_n, t));
+            fsw.nadir_fresh = fsw.nadir.is_some();
         }
         if self.sun_due.tick() {
             fsw.sun = self
@@ -839,6 +889,9 @@ impl<'a> Run<'a> {
                 }
                 Some(q) => self.det_err = attitude_error_angle(&q, &x.q).to_degrees(),
                 None => self.det_err = f64::NAN,
+            }
+            if let Some(f) = &fsw.mekf {
+                self.filter = FilterDiag::of(f, &x.q, &self.gyro_bias);
             }
         }
         let det_err = self.det_err;
@@ -873,6 +926,7 @@ impl<'a> Run<'a> {
                 &wheel.h_dot,
                 pointing,
                 det_err,
+                &self.filter,
             );
         }
         if k == sim.steps {
@@ -898,6 +952,9 @@ impl<'a> Run<'a> {
             sum.det_run.push(det_err);
         }
         if in_window {
+            if fsw_due && fsw.mekf.is_some() {
+                sum.att_3sigma.push(self.filter.att_3sigma_deg.max());
+            }
             sum.pointing.push(pointing);
             if fsw_due && self.pending_knowledge.is_none() {
                 sum.det.push(det_err);
@@ -1025,6 +1082,15 @@ impl<'a> Run<'a> {
             det_err_rms_deg: de.rms,
             det_err_max_deg: de.max,
             det_err_run_rms_deg: sum.det_run.finish().rms,
+            bias_error_final_rad_s: match &self.fsw.mekf {
+                Some(_) => self.filter.bias_err_rad_s.norm(),
+                None => f64::NAN,
+            },
+            bias_3sigma_final_rad_s: match &self.fsw.mekf {
+                Some(_) => self.filter.bias_3sigma_rad_s.max(),
+                None => f64::NAN,
+            },
+            attitude_3sigma_max_deg: sum.att_3sigma.finish().max,
         }
     }
 }
@@ -1043,6 +1109,7 @@ impl Simulator {
         h_dot: &Vector4<f64>,
         pointing: f64,
         det_err: f64,
+        filter: &FilterDiag,
     ) {
         let a = attitude_matrix(&x.q);
         let dist = &self.scenario.disturbances;
@@ -1093,6 +1160,11 @@ impl Simulator {
             alt_km: env.h_m / 1000.0,
             rho_kg_m3: env.rho,
             p_srp_N_m2: env.p_srp,
+            bias_est_rad_s: filter.bias_est_rad_s.into(),
+            bias_err_rad_s: filter.bias_err_rad_s.into(),
+            bias_3sigma_rad_s: filter.bias_3sigma_rad_s.into(),
+            att_3sigma_deg: filter.att_3sigma_deg.into(),
+            mekf_nees: filter.nees,
         };
         tr.push(&row, fsw.modes.mode.name(), env.eclipse, fsw.sun.is_some());
     }
