@@ -69,6 +69,13 @@ fn scenarios() -> Vec<Scenario> {
         s.initial.axis = [0.0, 0.0, 1.0];
         s.simulation.seed = 7;
     });
+    add(&|s| {
+        // The MEKF's cycle (docs/models.md sec. 11a).
+        s.mission.mode = MissionMode::Track;
+        s.initial.rate_deg_s = 0.5;
+        s.fsw.determination = adcs_mc::fsw::determination::Method::Mekf;
+        s.simulation.seed = 3;
+    });
     v
 }
 

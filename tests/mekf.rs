@@ -172,6 +172,7 @@ fn eclipse_pointing_stays_within_the_covariance_bound() {
     let (sy, sz) = (col(&tr, "att_3sigma_y_deg"), col(&tr, "att_3sigma_z_deg"));
     let det = col(&tr, "det_err_deg");
     let ecl = &tr.eclipse;
+    let mut min_bound = f64::INFINITY;
     let (mut max_p, mut max_bound, mut max_triad, mut worst_margin) =
         (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
     let mut sunlit = 0.0f64;
@@ -193,11 +194,12 @@ fn eclipse_pointing_stays_within_the_covariance_bound() {
         let bound = (sy[i] * sy[i] + sz[i] * sz[i]).sqrt() + e_c;
         max_p = max_p.max(p[i]);
         max_bound = max_bound.max(bound);
+        min_bound = min_bound.min(bound);
         max_triad = max_triad.max(p_triad[i]);
         worst_margin = worst_margin.min(bound - p[i]);
     }
     eprintln!(
-        "eclipse ({n_ecl} samples): MEKF pointing max {max_p:.3} deg, bound max {max_bound:.3} deg (control error {e_c:.4} deg), least margin {worst_margin:.3} deg; propagate-only pointing max {max_triad:.2} deg; outcome pointing max {:.3} (MEKF) vs {:.2} (TRIAD), attitude 3-sigma max {:.3} deg",
+        "eclipse ({n_ecl} samples): MEKF pointing max {max_p:.3} deg, bound {min_bound:.3}-{max_bound:.3} deg (control error {e_c:.4} deg), least margin {worst_margin:.3} deg; propagate-only pointing max {max_triad:.2} deg; outcome pointing max {:.3} (MEKF) vs {:.2} (TRIAD), attitude 3-sigma max {:.3} deg",
         mekf.pointing_err_max_deg, triad.pointing_err_max_deg, mekf.attitude_3sigma_max_deg
     );
     assert!(n_ecl > 100);
