@@ -23,14 +23,14 @@ fn run(s: &Scenario) -> (RunOutcome, Trajectory) {
 /// the replicate), the filter's prior on the bias the same 1e-4 rad/s, and the onboard
 /// field the truth model's (`field_degree = null`): the magnetometer's error is then the
 /// white noise the filter models, so the test is of the filter, not of the field model.
-fn nees_scenario(seed: u64) -> Scenario {
+fn nees_scenario(seed: u64, field_degree: Option<usize>) -> Scenario {
     let mut s = Scenario::default();
     s.mission.mode = MissionMode::Track;
     s.initial.rate_deg_s = 1.0;
     s.simulation.sample_s = 10.0;
     s.simulation.seed = seed;
     s.fsw.determination = Method::Mekf;
-    s.fsw.mekf.field_degree = None;
+    s.fsw.mekf.field_degree = field_degree;
     s.fsw.mekf.initial_bias_sigma_rad_s = 1e-4;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + seed);
     let n = Normal::new(0.0, 1e-4).unwrap();
@@ -78,40 +78,9 @@ fn chi2_quantile(k: f64, z: f64) -> f64 {
 #[test]
 fn nees_is_consistent_and_the_bias_converges() {
     let n = 50;
-    let runs = run_all((1..=n as u64).map(nees_scenario).collect());
-    let t = runs[0].1.column("t_s").unwrap();
-    let nees: Vec<Vec<f64>> = runs
-        .iter()
-        .map(|(_, tr)| tr.column("mekf_nees").unwrap())
-        .collect();
-    let (lo, hi) = (
-        chi2_quantile(6.0 * n as f64, -1.959964) / n as f64,
-        chi2_quantile(6.0 * n as f64, 1.959964) / n as f64,
-    );
-    let (mut inside, mut total, mut below, mut above) = (0, 0, 0, 0);
-    let mut grand = 0.0;
-    for (i, ti) in t.iter().enumerate() {
-        if *ti < 120.0 {
-            continue;
-        }
-        let mean = nees.iter().map(|v| v[i]).sum::<f64>() / n as f64;
-        assert!(mean.is_finite(), "t = {ti}: {mean}");
-        grand += mean;
-        total += 1;
-        if mean < lo {
-            below += 1;
-        } else if mean > hi {
-            above += 1;
-        } else {
-            inside += 1;
-        }
-    }
-    let frac = inside as f64 / total as f64;
-    eprintln!(
-        "NEES: band [{lo:.3}, {hi:.3}], {inside}/{total} samples inside ({:.1} %), {below} below, {above} above, time-mean {:.3}",
-        100.0 * frac,
-        grand / total as f64
-    );
+    let runs = run_all((1..=n as u64).map(|k| nees_scenario(k, None)).collect());
+    let nees = nees_band(&runs);
+    let frac = nees.inside as f64 / nees.total as f64;
     // (b)
     let (mut ok, mut all) = (0, 0);
     for (_, tr) in &runs {
@@ -137,6 +106,78 @@ fn nees_is_consistent_and_the_bias_converges() {
     );
     assert!(frac >= 0.90, "NEES in band for {:.1} %", 100.0 * frac);
     assert!(bias_frac >= 0.95, "{bias_frac}");
+}
+
+/// The run-averaged NEES against its band: counts of samples after 120 s inside, below
+/// and above it, and its time mean.
+struct NeesBand {
+    inside: usize,
+    below: usize,
+    above: usize,
+    total: usize,
+    time_mean: f64,
+}
+
+fn nees_band(runs: &[(RunOutcome, Trajectory)]) -> NeesBand {
+    let n = runs.len();
+    let t = runs[0].1.column("t_s").unwrap();
+    let nees: Vec<Vec<f64>> = runs
+        .iter()
+        .map(|(_, tr)| tr.column("mekf_nees").unwrap())
+        .collect();
+    let (lo, hi) = (
+        chi2_quantile(6.0 * n as f64, -1.959964) / n as f64,
+        chi2_quantile(6.0 * n as f64, 1.959964) / n as f64,
+    );
+    let mut b = NeesBand {
+        inside: 0,
+        below: 0,
+        above: 0,
+        total: 0,
+        time_mean: 0.0,
+    };
+    for (i, ti) in t.iter().enumerate() {
+        if *ti < 120.0 {
+            continue;
+        }
+        let mean = nees.iter().map(|v| v[i]).sum::<f64>() / n as f64;
+        assert!(mean.is_finite(), "t = {ti}: {mean}");
+        b.time_mean += mean;
+        b.total += 1;
+        if mean < lo {
+            b.below += 1;
+        } else if mean > hi {
+            b.above += 1;
+        } else {
+            b.inside += 1;
+        }
+    }
+    b.time_mean /= b.total as f64;
+    eprintln!(
+        "NEES over {n} runs: band [{lo:.3}, {hi:.3}], {}/{} samples inside ({:.1} %), {} below, {} above, time-mean {:.3}",
+        b.inside,
+        b.total,
+        100.0 * b.inside as f64 / b.total as f64,
+        b.below,
+        b.above,
+        b.time_mean
+    );
+    b
+}
+
+/// The same 50 runs with the default onboard field (degree 6 against the truth's 13,
+/// with the model-error term of docs/models.md sec. 11a): the model error is correlated
+/// along the orbit, and its white-noise equivalent must not make the filter overconfident.
+/// Overconfidence shows as a NEES above the band: it may be there at no more than 5 % of
+/// the samples (the share a consistent filter leaves above the two-sided band is 2.5 %;
+/// correlated samples scatter it), and the time mean may not exceed the band's upper edge.
+/// (Measured: 1.8 % above, 9.3 % below, time mean 5.83: slightly conservative.)
+#[test]
+fn nees_with_the_onboard_field_model_is_not_overconfident() {
+    let runs = run_all((1..=50).map(|k| nees_scenario(k, Some(6))).collect());
+    let b = nees_band(&runs);
+    assert!(b.above as f64 <= 0.05 * b.total as f64, "{} above", b.above);
+    assert!(b.time_mean <= chi2_quantile(300.0, 1.959964) / 50.0);
 }
 
 fn median(v: &[f64]) -> f64 {
