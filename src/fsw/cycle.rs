@@ -12,6 +12,11 @@
 //! 4. the mode logic and the control law issue the magnetorquer dipole and the wheel
 //!    torque command.
 //!
+//! With `fsw.determination = "mekf"` steps 1-3 are the multiplicative EKF's instead
+//! (`Simulator::mekf_cycle`, docs/models.md sec. 11a): propagation with the
+//! bias-corrected rate, initialisation from a snapshot fix, then sequential Sun, nadir and
+//! magnetometer updates.
+//!
 //! [`Fsw`] is the state carried between cycles; the cycle reads the run's fixed models,
 //! gains and limits from its [`Simulator`] (built once from the scenario). The loop's
 //! schedule (which step is a cycle) stays with the loop.
