@@ -159,7 +159,14 @@ fn coil_coupling_and_duty_cycle() {
     s.sensors.magnetometer.coil_coupling = [[0.0; 3]; 3];
     let (without_c, tr_0) = run(&s);
     assert_eq!(format!("{with_c:?}"), format!("{without_c:?}"));
-    assert_eq!(tr_c.rows, tr_0.rows);
+    // Bit for bit (the columns of an unused filter are NaN, which == would refuse).
+    let bits = |tr: &Trajectory| -> Vec<Vec<u64>> {
+        tr.rows
+            .iter()
+            .map(|r| r.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    assert_eq!(bits(&tr_c), bits(&tr_0));
     // Applied dipole = 0.9 x the (clamped) command: the first command at 30 s is the
     // per-axis clamp (0.31, ., -0.34) of the reference run.
     let first = tr_0
