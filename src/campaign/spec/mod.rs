@@ -158,6 +158,11 @@ fn get_enum<'a>(
     }
 }
 
+/// The strings of `v` as `&str`s (for [`quoted`]).
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
 fn quoted(options: &[&str]) -> String {
     options
         .iter()
@@ -1270,13 +1275,7 @@ impl Campaign {
                 ),
             };
             let labels = match &a.labels {
-                Some(l) => format!(
-                    ", labelled [{}]",
-                    l.iter()
-                        .map(|x| format!("\"{x}\""))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
+                Some(l) => format!(", labelled [{}]", quoted(&strs(l))),
                 None => String::new(),
             };
             let _ = writeln!(
@@ -2979,13 +2978,7 @@ fn parse_pairing(
                 [] => {
                     let vals: Vec<String> = a.given.iter().map(Value::to_string).collect();
                     let labels = match &a.labels {
-                        Some(l) => format!(
-                            " or one of its labels {}",
-                            l.iter()
-                                .map(|x| format!("\"{x}\""))
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        ),
+                        Some(l) => format!(" or one of its labels {}", quoted(&strs(l))),
                         None => String::new(),
                     };
                     return Err(invalid(
