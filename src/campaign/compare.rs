@@ -19,7 +19,7 @@
 use crate::campaign::spec::{Campaign, PairingMode};
 use crate::campaign::summary::PointAcc;
 use crate::campaign::tables::{Cell, ColType, ColumnDef};
-use crate::stats::paired::{self, Pairs};
+use crate::stats::paired::{self, MedianEstimate, Pairs};
 use polars::prelude::*;
 use std::collections::BTreeMap;
 
@@ -34,14 +34,6 @@ pub struct CaseOutcome {
     pub detumble_time: f64,
 }
 
-/// A median paired difference with its interval.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MedianDiff {
-    pub median: f64,
-    pub interval: Option<(f64, f64)>,
-    pub pairs: usize,
-}
-
 /// One row of `comparison.parquet`: a design against the baseline at one rate (or pooled).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ComparisonRow {
@@ -53,8 +45,8 @@ pub struct ComparisonRow {
     pub difference_ci: Option<(f64, f64)>,
     pub unpaired_ci: Option<(f64, f64)>,
     pub mcnemar_p: f64,
-    pub final_rate: Option<MedianDiff>,
-    pub detumble_time: Option<MedianDiff>,
+    pub final_rate: Option<MedianEstimate>,
+    pub detumble_time: Option<MedianEstimate>,
 }
 
 /// Every comparison of a paired campaign.
@@ -68,16 +60,8 @@ pub struct Comparison {
     pub rows: Vec<ComparisonRow>,
 }
 
-/// Cases of one (design, rate) cell, by replicate.
-type Cell_ = BTreeMap<u64, CaseOutcome>;
-
-fn median_diff(d: &[f64], confidence: f64) -> Option<MedianDiff> {
-    paired::median_with_interval(d, confidence).map(|m| MedianDiff {
-        median: m.median,
-        interval: m.interval,
-        pairs: m.n,
-    })
-}
+/// The cases of one (design, rate) cell, by replicate.
+type ByReplicate = BTreeMap<u64, CaseOutcome>;
 
 /// The row of `design` against the baseline over the matched cases `cases`.
 fn row(
@@ -115,8 +99,8 @@ fn row(
             confidence,
         ),
         mcnemar_p: paired::mcnemar_exact(pairs.baseline_only, pairs.design_only),
-        final_rate: median_diff(&fr, confidence),
-        detumble_time: median_diff(&dt, confidence),
+        final_rate: paired::median_with_interval(&fr, confidence),
+        detumble_time: paired::median_with_interval(&dt, confidence),
     }
 }
 
@@ -129,7 +113,7 @@ pub fn compare(c: &Campaign, accs: &[PointAcc]) -> Option<Comparison> {
     let case_axis = c.pairing.case_axis;
     let baseline = c.baseline_design();
     // (design, rate index) -> cases by replicate.
-    let mut cells: BTreeMap<(u64, usize), Cell_> = BTreeMap::new();
+    let mut cells: BTreeMap<(u64, usize), ByReplicate> = BTreeMap::new();
     for (g, a) in accs.iter().enumerate() {
         let ri = case_axis.map_or(0, |k| c.grid_indices(g as u64)[k]);
         let e = cells.entry((c.design_of(g as u64), ri)).or_default();
@@ -231,7 +215,7 @@ impl Comparison {
                 let p = &r.pairs;
                 let n = p.n();
                 let rate_of = |x: u64| (n > 0).then(|| x as f64 / n as f64);
-                let med = |m: &Option<MedianDiff>| {
+                let med = |m: &Option<MedianEstimate>| {
                     [
                         opt(m.map(|m| m.median)),
                         opt(m.and_then(|m| m.interval).map(|i| i.0)),
@@ -259,7 +243,7 @@ impl Comparison {
                 ];
                 cells.extend(med(&r.final_rate));
                 cells.extend(med(&r.detumble_time));
-                cells.push(Cell::U64(r.detumble_time.map_or(0, |m| m.pairs as u64)));
+                cells.push(Cell::U64(r.detumble_time.map_or(0, |m| m.n as u64)));
                 cells
             })
             .collect();
@@ -303,13 +287,13 @@ impl Comparison {
                 let _ = writeln!(s, "| {} | 0 | - | - | - | - | - | - | - |", r.design_label);
                 continue;
             }
-            let med = |m: &Option<MedianDiff>, digits: usize| match m {
+            let med = |m: &Option<MedianEstimate>, digits: usize| match m {
                 Some(m) => format!(
                     "{:+.*} {} (n = {})",
                     digits,
                     m.median,
                     ci(m.interval, &|x| format!("{x:+.digits$}")),
-                    m.pairs
+                    m.n
                 ),
                 None => "-".into(),
             };
@@ -430,10 +414,10 @@ mod tests {
         // Final-rate differences (design - baseline) over the five cases:
         // -0.1, 0.3, -0.5 at 10 deg/s and -1.7, -2.0 at 30: median -0.5.
         let fr = all.final_rate.unwrap();
-        assert_eq!((fr.pairs, fr.median), (5, -0.5));
+        assert_eq!((fr.n, fr.median), (5, -0.5));
         // Detumble time: only case (10, 0) has both finite: 2500 - 3000.
         let dt = all.detumble_time.unwrap();
-        assert_eq!((dt.pairs, dt.median), (1, -500.0));
+        assert_eq!((dt.n, dt.median), (1, -500.0));
         let df = cmp.frame().unwrap();
         assert_eq!(df.height(), 3);
         let md = cmp.markdown();

@@ -268,14 +268,7 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
             );
         }
     }
-    a.series.push(Series {
-        name: "95 % interval (Wilson)".into(),
-        color: palette::GREY,
-        alpha: 0.3,
-        mark: Mark::Band { lower: Vec::new() },
-        x: Vec::new(),
-        y: Vec::new(),
-    });
+    a.series.push(super::figures::interval_legend());
     if let Some(Some(r)) = &d.manifest.requirement {
         a.lines.push(RefLine::limit(
             100.0 * r.min_pass_rate,

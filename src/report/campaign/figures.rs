@@ -193,6 +193,19 @@ fn group_note(others: &[String]) -> Option<String> {
     })
 }
 
+/// One grey legend entry that stands for every design's Wilson interval band (a band
+/// with no points: it draws nothing but its legend line).
+pub(super) fn interval_legend() -> Series {
+    Series {
+        name: "95 % interval (Wilson)".into(),
+        color: palette::GREY,
+        alpha: 0.3,
+        mark: Mark::Band { lower: Vec::new() },
+        x: Vec::new(),
+        y: Vec::new(),
+    }
+}
+
 /// Pass rate with its interval and the requirement. With designs: one colour per design
 /// (its label in the legend, one grey legend entry for the intervals), or one panel per
 /// design when there are more than [`designs::MAX_COLORED`] or their legend would not fit;
@@ -353,14 +366,7 @@ fn pass_rate(cx: &FigureContext) -> Figure {
     }
     if ds.is_some() && !multiples && !sparse {
         // One legend entry for every design's interval band.
-        panels[0].series.push(Series {
-            name: "95 % interval (Wilson)".into(),
-            color: palette::GREY,
-            alpha: 0.3,
-            mark: Mark::Band { lower: Vec::new() },
-            x: Vec::new(),
-            y: Vec::new(),
-        });
+        panels[0].series.push(interval_legend());
         if !fitted.is_empty() {
             panels[0].series.push(Series {
                 name: format!("{conf_band}s (light)"),
