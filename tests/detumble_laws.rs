@@ -5,22 +5,16 @@
 
 use adcs_mc::frames::attitude_matrix;
 use adcs_mc::fsw::control::DetumbleLaw;
-use adcs_mc::sim::record::{RunOutcome, Trajectory, column_index};
+use adcs_mc::sim::record::{Trajectory, column_index};
 use adcs_mc::sim::scenario::Scenario;
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Vector3, Vector4};
 
-fn run(s: &Scenario) -> (RunOutcome, Trajectory) {
-    let sim = Simulator::new(s).unwrap();
-    let mut tr = Trajectory::with_capacity(sim.sample_count());
-    let o = sim.run(Some(&mut tr));
-    (o, tr)
-}
+mod common;
 
-fn v3(row: &[f64], name: &str) -> Vector3<f64> {
-    let i = column_index(name).unwrap();
-    Vector3::new(row[i], row[i + 1], row[i + 2])
-}
+use common::run_with_history as run;
+
+use common::row_v3 as v3;
 
 fn noiseless(law: DetumbleLaw) -> Scenario {
     let mut s = Scenario::default();

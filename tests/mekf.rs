@@ -7,16 +7,12 @@
 use adcs_mc::fsw::determination::Method;
 use adcs_mc::sim::record::{RunOutcome, Trajectory};
 use adcs_mc::sim::scenario::{MissionMode, Scenario};
-use adcs_mc::sim::simulator::Simulator;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
-fn run(s: &Scenario) -> (RunOutcome, Trajectory) {
-    let sim = Simulator::new(s).unwrap();
-    let mut tr = Trajectory::with_capacity(sim.sample_count());
-    let o = sim.run(Some(&mut tr));
-    (o, tr)
-}
+mod common;
+
+use common::run_with_history as run;
 
 /// Sun tracking from 1 deg/s over one orbit with the MEKF, replicate `seed`: the true
 /// initial gyro bias drawn from N(0, (1e-4 rad/s)^2) per axis (its own stream, seeded by

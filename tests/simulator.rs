@@ -7,17 +7,11 @@ use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
-fn run(s: &Scenario) -> (adcs_mc::sim::record::RunOutcome, Trajectory) {
-    let sim = Simulator::new(s).unwrap();
-    let mut tr = Trajectory::with_capacity(sim.sample_count());
-    let o = sim.run(Some(&mut tr));
-    (o, tr)
-}
+mod common;
 
-fn v3(row: &[f64], name: &str) -> Vector3<f64> {
-    let i = column_index(name).unwrap();
-    Vector3::new(row[i], row[i + 1], row[i + 2])
-}
+use common::run_with_history as run;
+
+use common::row_v3 as v3;
 
 /// With every disturbance off and the controller's gain at zero the full loop is a
 /// torque-free rigid body: inertial angular momentum and kinetic energy hold to 1e-9

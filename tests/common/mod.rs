@@ -28,3 +28,22 @@ pub fn col(head: &[String], name: &str) -> usize {
         .position(|h| h == name)
         .unwrap_or_else(|| panic!("no column {name}"))
 }
+
+/// One run of scenario `s` with its whole time history.
+pub fn run_with_history(
+    s: &adcs_mc::sim::scenario::Scenario,
+) -> (
+    adcs_mc::sim::record::RunOutcome,
+    adcs_mc::sim::record::Trajectory,
+) {
+    let sim = adcs_mc::sim::simulator::Simulator::new(s).unwrap();
+    let mut tr = adcs_mc::sim::record::Trajectory::with_capacity(sim.sample_count());
+    let o = sim.run(Some(&mut tr));
+    (o, tr)
+}
+
+/// The three history columns from `name` on (x, y, z) of a row.
+pub fn row_v3(row: &[f64], name: &str) -> nalgebra::Vector3<f64> {
+    let i = adcs_mc::sim::record::column_index(name).unwrap();
+    nalgebra::Vector3::new(row[i], row[i + 1], row[i + 2])
+}
