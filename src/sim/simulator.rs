@@ -154,13 +154,20 @@ impl FilterDiag {
         nees: f64::NAN,
     };
 
-    fn of(f: &crate::fsw::mekf::Mekf, q_true: &crate::frames::Quat, bias: &Vector3<f64>) -> Self {
+    /// The diagnostics of filter `f`; its NEES (a Cholesky solve) only when `nees`, that
+    /// is when a time history is recorded: no outcome uses it.
+    fn of(
+        f: &crate::fsw::mekf::Mekf,
+        q_true: &crate::frames::Quat,
+        bias: &Vector3<f64>,
+        nees: bool,
+    ) -> Self {
         FilterDiag {
             bias_est_rad_s: f.bias,
             bias_err_rad_s: bias - f.bias,
             bias_3sigma_rad_s: f.bias_sigma() * 3.0,
             att_3sigma_deg: (f.attitude_sigma() * 3.0).map(f64::to_degrees),
-            nees: f.nees(q_true, bias),
+            nees: if nees { f.nees(q_true, bias) } else { f64::NAN },
         }
     }
 }
@@ -891,7 +898,7 @@ impl<'a> Run<'a> {
                 None => self.det_err = f64::NAN,
             }
             if let Some(f) = &fsw.mekf {
-                self.filter = FilterDiag::of(f, &x.q, &self.gyro_bias);
+                self.filter = FilterDiag::of(f, &x.q, &self.gyro_bias, self.traj.is_some());
             }
         }
         let det_err = self.det_err;
