@@ -17,32 +17,49 @@
 //!    overlap; with no failure yet the batch goes to the top of the range (the one place
 //!    a failure is likeliest), with no pass yet to the bottom.
 //! 3. **Optimal** (once a curve is fitted): each run in turn goes to the lattice rate
-//!    that most reduces the asymptotic variance of the estimate of u_R = (g(R) - b0)/b1
-//!    (u = x or ln x) under the current fit: a sequential, locally c-optimal design
-//!    (Ford, Torsney & Wu, "The use of a canonical form in the construction of locally
-//!    optimal designs for non-linear problems", JRSS B 54(2), 1992). With
+//!    that most lowers a weighted sum of two asymptotic variances under the current fit:
+//!    that of the estimate of u_R = (g(R) - b0)/b1 (u = x or ln x), which the answer
+//!    needs, and that of the slope b1, which the answer's bound needs to be honest. With
 //!    M = sum_i w_i v_i v_i^T the Fisher information of the runs so far (v = [1, u],
-//!    w = (dmu/deta)^2 / (mu (1 - mu)) at the current fit) and c = [1, u_R] (the
-//!    gradient of u_R up to a factor), one more run at u lowers c^T M^-1 c by
+//!    w = (dmu/deta)^2 / (mu (1 - mu)) at the current fit), c = [1, u_R] (the gradient
+//!    of u_R up to a factor) and e = [0, 1], the criterion is
+//!    Phi(M) = c^T M^-1 c / V_c + lambda e^T M^-1 e / V_e, V_c and V_e the two
+//!    variances before the run (so that each term is a relative change), and one more
+//!    run at u lowers it by (Sherman-Morrison)
 //!
 //!    ```text
-//!      gain_c(u) = w (c^T M^-1 v)^2 / (1 + w v^T M^-1 v)      (Sherman-Morrison)
+//!      gain(u) = w [(c^T M^-1 v)^2 / V_c + lambda (e^T M^-1 v)^2 / V_e] / (1 + w v^T M^-1 v)
 //!    ```
 //!
-//!    and the run goes where that is largest (ties: the lowest rate); M takes it in and
-//!    the next run is placed the same way. Every second run is placed by Neyer's
-//!    D-optimal rule instead (Technometrics 36(1), 1994: the largest
-//!    det(M + w v v^T) / det(M) = 1 + w v^T M^-1 v), so that the slope is learnt at the
-//!    pace of the quantile. The c-optimal rule alone puts nearly every run at one rate
-//!    near x_R; the slope is then known only from the first batches, and the bound's
-//!    width (about se(eta) / |slope|) is noisy enough that stopping at a narrow one
-//!    under-covers (85 % instead of 95 % on synthetic logistic outcomes; with the
-//!    alternation 93-95 %, docs/statistics.md).
+//!    The run goes where that is largest (ties: the lowest rate); M takes it in and the
+//!    next run is placed the same way. This is the sequential construction of a
+//!    linear (L-) optimal design (Fedorov, "Theory of Optimal Experiments", 1972, ch. 4;
+//!    Ford, Torsney & Wu, JRSS B 54(2), 1992, for the locally optimal designs of binary
+//!    models), a compound of the c-optimal design for u_R (lambda = 0) and of the
+//!    c-optimal design for the slope; by Cook & Wong (JASA 89, 1994) it is also the
+//!    design that is best for u_R under a bound on the slope's variance.
+//!    lambda = [`SLOPE_WEIGHT`] = 0.5. Why neither extreme:
+//!    - lambda = 0 puts nearly every run at one rate near x_R; the slope is then known
+//!      only from the first batches, and the bound's width (about se(eta) / |slope|) is
+//!      noisy enough that stopping at a narrow one under-covers (85 % instead of 95 % on
+//!      synthetic logistic outcomes);
+//!    - the design before this one alternated the c-optimal rule with Neyer's D-optimal
+//!      rule (Technometrics 36(1), 1994). On the shipped campaign that sent 40 % of the
+//!      runs to 40-45 deg/s, the D-optimal support at P(pass) ~ 0.2, where they carried
+//!      0.1 % of the information about x_0.9; the compound criterion learns the slope
+//!      from runs nearer x_R that also inform x_R. On a synthetic logistic curve
+//!      (x_50 = 30, scale 1.5, 1000 seeded replications) lambda = 0.5 needs 532 runs
+//!      for x_0.9 where the alternation needed 686, and 1920 for x_0.99 instead of 2054,
+//!      with the same coverage (93.7 % and 94.9 %; the alternation 93.5 % and 95.0 %);
+//!      lambda = 0.25 saves a few per cent more but covers 92.1 % and 93.4 %, lambda = 1
+//!      covers no better than 0.5 and needs more runs (590 and 1957).
+//!
+//!    How far the result is from the best any design can do is in `search.json`'s
+//!    `efficiency` ([`super::efficiency`]).
 //!
 //!    The last [`CHECK_RUNS`] runs of each batch check the model instead: they go
 //!    below the estimate of x_R, at rates spread over [from, x_R] by the van der Corput
-//!    sequence, batch after batch. The c- and D-optimal runs all sit where failures are
-//!    common, and without runs in the failure-free region the knee check of
+//!    sequence, batch after batch. The optimal runs all sit where failures are common, and without runs in the failure-free region the knee check of
 //!    [`glm::fit_auto`] has nothing to test: on the shipped campaign the logit in x
 //!    then stays the model, extrapolates into the knee, and the search spends its
 //!    budget; with the checks the knee is seen and the cloglog in ln x takes over.
@@ -52,11 +69,17 @@
 //! follows the model that will report the answer.
 //!
 //! The bound is looked at only at checkpoints ([`next_check`]): the first once a curve
-//! exists, each later one where the current width predicts the tolerance is reached
-//! (width ~ 1/sqrt(runs): runs x (width / tolerance)^2, at least one batch on and at
-//! most twice the runs so far). Every look is a chance to stop on a bound that happens
-//! to be narrow; a few planned looks instead of one after every batch keep that
-//! selection small (Stein's two-stage idea, 1945, applied repeatedly).
+//! exists, each later one where the current width predicts [`PLAN_MARGIN`] = 0.9 of the
+//! tolerance is reached (width ~ 1/sqrt(runs): runs x (width / (0.9 tolerance))^2, at
+//! least one batch on and at most twice the runs so far). Every look is a chance to stop
+//! on a bound that happens to be narrow; a few planned looks instead of one after every
+//! batch keep that selection small (Stein's two-stage idea, 1945, applied repeatedly),
+//! and planning for a width a little under the tolerance makes the planned look the one
+//! that stops, nearly always, instead of a run of looks a batch apart at the margin. On
+//! the synthetic curve above, planning for the tolerance itself (margin 1) covered
+//! 92.3 % for x_0.9 with 482 runs; the margin 0.9 buys 1.4 points for 50 runs. With a
+//! fixed budget instead of the stopping rule the design covers 95 %: what is left of the
+//! shortfall comes from the run count depending on the data.
 //!
 //! The search stops after a batch when (in this order) the fitted x_R is inside the
 //! range and its lower bound at C is within the tolerance of it at a checkpoint
@@ -197,6 +220,9 @@ pub struct Settings {
     pub batch: u64,
     /// The link of the primary model (None: logit), as the campaign's `fit.link`.
     pub link: Option<Link>,
+    /// The flat grid the answer's efficiency is measured against (search.json's
+    /// `efficiency`): the campaign's own grid on the field, within the range.
+    pub reference_grid: Vec<f64>,
 }
 
 /// How a batch was placed.
@@ -325,7 +351,7 @@ pub fn next_check(s: &Settings, n: u64, critical: Option<&CriticalValue>) -> u64
         .and_then(|c| c.lower.map(|l| c.x - l))
         .filter(|w| w.is_finite())
         .unwrap_or(f64::INFINITY);
-    let want = (n as f64 * (width / s.tolerance).powi(2)).min(2.0 * n as f64);
+    let want = (n as f64 * (width / (PLAN_MARGIN * s.tolerance)).powi(2)).min(2.0 * n as f64);
     (want.ceil() as u64).max(n + s.batch)
 }
 
@@ -343,7 +369,7 @@ pub fn next_batch(
     }
     if let Some(f) = last.and_then(Assessment::model) {
         let checks = CHECK_RUNS.min(n / 4);
-        let mut levels = c_and_d_optimal(s, lattice, runs, f, n - checks);
+        let mut levels = optimal_runs(s, lattice, runs, f, n - checks, SLOPE_WEIGHT);
         // The model checks: below x_R, spread over [from, x_R] batch after batch.
         let x_r = f.critical_x(s.reliability).clamp(lattice.from, lattice.to);
         let batch = runs.len() / n.max(1);
@@ -385,7 +411,7 @@ fn van_der_corput(mut k: u64) -> f64 {
 }
 
 /// Fisher weight per run of the model at eta: (dmu/deta)^2 / (mu (1 - mu)).
-fn weight(link: Link, eta: f64) -> f64 {
+pub(crate) fn weight(link: Link, eta: f64) -> f64 {
     let d = link.inverse_derivative(eta);
     let v = link.inverse(eta) * link.inverse_complement(eta);
     if v > 0.0 && d.is_finite() {
@@ -395,14 +421,15 @@ fn weight(link: Link, eta: f64) -> f64 {
     }
 }
 
-/// `n` levels placed one at a time, alternately where each most lowers c^T M^-1 c
-/// and where each most raises det M (module documentation, phase 3).
-fn c_and_d_optimal(
+/// `n` levels placed one at a time, each where it most lowers the relative variance of
+/// u_R plus `lambda` times that of the slope (module documentation, phase 3).
+fn optimal_runs(
     s: &Settings,
     lattice: &Lattice,
     runs: &[Outcome],
     f: &glm::Fit,
     n: usize,
+    lambda: f64,
 ) -> Vec<usize> {
     let (link, scale) = (f.link, f.scale);
     let us: Vec<f64> = lattice.levels().iter().map(|x| scale.apply(*x)).collect();
@@ -425,27 +452,24 @@ fn c_and_d_optimal(
         us[us.len() / 2]
     };
     let mut out = Vec::with_capacity(n);
-    for j in 0..n {
-        let d_optimal = j % 2 == 1;
+    for _ in 0..n {
         let det = a * c - b * b;
         let mut best = (f64::NEG_INFINITY, nearest_u(&us, u_r));
         if det.is_finite() && det > 0.0 {
             // M^-1 x = [c -b; -b a] x / det.
             let minv = |x0: f64, x1: f64| ((c * x0 - b * x1) / det, (a * x1 - b * x0) / det);
+            // M^-1 c and M^-1 e (e = [0, 1], the slope), with c^T M^-1 c and e^T M^-1 e.
             let (m0, m1) = minv(1.0, u_r);
+            let (e0, e1) = minv(0.0, 1.0);
+            let (vc, ve) = (m0 + m1 * u_r, e1);
             for (k, (&u, &w)) in us.iter().zip(&ws).enumerate() {
                 if w <= 0.0 {
                     continue;
                 }
                 let (q0, q1) = minv(1.0, u);
                 let vv = q0 + q1 * u;
-                let gain = if d_optimal {
-                    // det(M + w v v^T) / det(M) - 1
-                    w * vv
-                } else {
-                    let cv = m0 + m1 * u;
-                    w * cv * cv / (1.0 + w * vv)
-                };
+                let (cv, ev) = (m0 + m1 * u, e0 + e1 * u);
+                let gain = w * (cv * cv / vc + lambda * ev * ev / ve) / (1.0 + w * vv);
                 if gain > best.0 {
                     best = (gain, k);
                 }
@@ -460,6 +484,14 @@ fn c_and_d_optimal(
     }
     out
 }
+
+/// lambda: the weight of the slope's relative variance against that of u_R in the
+/// criterion of the optimal phase (module documentation).
+pub const SLOPE_WEIGHT: f64 = 0.5;
+
+/// A checkpoint is planned where the width is predicted to be this fraction of the
+/// tolerance (module documentation).
+pub const PLAN_MARGIN: f64 = 0.9;
 
 fn nearest_u(us: &[f64], u: f64) -> usize {
     us.iter()
@@ -541,6 +573,7 @@ mod tests {
             budget: 10_000,
             batch: 16,
             link: None,
+            reference_grid: Vec::new(),
         }
     }
 
@@ -589,20 +622,52 @@ mod tests {
         );
         let (ph, next) = next_batch(&s, &l, &runs, Some(&a), 16);
         assert_eq!(ph, Phase::Optimal);
-        // The c- and D-optimal runs lie between x_0.9 and the D-optimal support
-        // P(pass) = 0.18 (x = 20 + 2 x 1.54 = 23.1); the checks below the estimate.
+        // The fitted curve's rates at eta = z: x(z) = (z - b0) / b1 (u = x here).
+        assert_eq!(f.scale, Scale::Linear);
+        let x_at = |z: f64| (z - f.intercept) / f.slope;
         let x_r = f.critical_x(0.9);
+        // lambda = 0.5: between P(pass) = 0.95 and 0.05; the checks below the estimate.
         for (j, k) in next.iter().enumerate() {
             let x = l.level(*k);
             if j < 16 - CHECK_RUNS {
-                assert!((14.0..=24.0).contains(&x), "run {j}: {x}");
+                assert!((x_at(2.944)..=x_at(-2.944)).contains(&x), "run {j}: {x}");
             } else {
                 assert!(x <= x_r + l.step, "check run {j}: {x} above {x_r}");
             }
         }
-        // Both rules were used: some runs at the quantile's side, some beyond x_0.5.
-        assert!(next.iter().any(|k| l.level(*k) < 20.0));
-        assert!(next.iter().any(|k| l.level(*k) > 21.0));
+        // A long sequence converges to the optimal design of its criterion (Wynn 1970;
+        // Wu & Wynn 1978), the 180 runs above soon outweighed: 4000 runs, and the
+        // fit's curve taken for the truth.
+        // lambda = 0, the c-optimal rule alone: for the logit at R = 0.9 the c-optimal
+        // design is the single rate x_0.9 (Elfving; tests/data/stats/
+        // design_efficiency_scipy.json, "logit x ... R = 0.9"), so the runs go there.
+        let n = 4000;
+        let c_only = optimal_runs(&s, &l, &runs, f, n, 0.0);
+        let near = c_only
+            .iter()
+            .filter(|k| (l.level(**k) - x_r).abs() <= 0.5)
+            .count();
+        assert!(near >= n * 9 / 10, "{near} of {n} within 0.5 of {x_r}");
+        // lambda large, the slope alone: its optimal design for the logit has equal
+        // weights at eta = +-z*, z* tanh(z*/2) = 2, z* = 2.3994 (P = 0.917 and 0.083).
+        let slope_only = optimal_runs(&s, &l, &runs, f, n, 1e9);
+        let (lo, hi) = (x_at(2.3994), x_at(-2.3994));
+        let at_lo = slope_only
+            .iter()
+            .filter(|k| (l.level(**k) - lo).abs() <= 0.5)
+            .count();
+        let at_hi = slope_only
+            .iter()
+            .filter(|k| (l.level(**k) - hi).abs() <= 0.5)
+            .count();
+        assert!(
+            at_lo + at_hi >= n * 9 / 10,
+            "{at_lo} near {lo}, {at_hi} near {hi} of {n}"
+        );
+        assert!(
+            at_lo.abs_diff(at_hi) <= n / 10,
+            "{at_lo} near {lo}, {at_hi} near {hi}"
+        );
     }
 
     #[test]

@@ -179,6 +179,7 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
     }
     let link = c.fit.as_ref().map(|f| f.link);
     let lattice = Lattice::new(from, to, tolerance);
+    let reference_grid = reference_grid(c.grid.first(), from, to);
     let column = column_name(&field, None);
     c.grid = vec![GridAxis::plain(
         fref,
@@ -204,8 +205,33 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
         budget,
         batch,
         link,
+        reference_grid,
     };
     Ok((c, settings))
+}
+
+/// Points of the flat grid a search's efficiency is measured against when the campaign
+/// has no grid of its own on the field (or fewer than 3 of its values lie in the range).
+pub const REFERENCE_GRID_POINTS: usize = 17;
+
+/// The campaign's grid values on the searched field within [from, to], sorted; without
+/// at least 3 of them, [`REFERENCE_GRID_POINTS`] even steps from `from` to `to`.
+fn reference_grid(axis: Option<&GridAxis>, from: f64, to: f64) -> Vec<f64> {
+    let mut v: Vec<f64> = axis
+        .and_then(GridAxis::numeric_values)
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|x| (from..=to).contains(x))
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    if v.len() >= 3 {
+        return v;
+    }
+    let n = REFERENCE_GRID_POINTS - 1;
+    (0..=n)
+        .map(|k| from + (to - from) * k as f64 / n as f64)
+        .collect()
 }
 
 impl Request {

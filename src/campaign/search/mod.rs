@@ -11,6 +11,7 @@
 //! call the latter: no campaign file or flag reaches it.
 
 pub mod design;
+pub mod efficiency;
 pub mod layout;
 pub mod synthetic;
 
@@ -117,6 +118,8 @@ pub struct Answer {
     pub batches: u32,
     /// The exact binomial check of the runs at or below the reported rate.
     pub assumption_free: Option<AssumptionFree>,
+    /// The runs a flat grid and the c-optimal design would need for the same precision.
+    pub efficiency: Option<efficiency::Efficiency>,
     pub warnings: Vec<String>,
 }
 
@@ -169,6 +172,16 @@ impl Answer {
                 },
             }
         });
+        let efficiency = a.and_then(Assessment::model).and_then(|f| {
+            let rates: Vec<f64> = t.runs.iter().map(|(k, _)| lattice.level(*k)).collect();
+            efficiency::efficiency(
+                f,
+                s.reliability,
+                &rates,
+                &s.reference_grid,
+                lattice.levels(),
+            )
+        });
         match status {
             Status::Budget => warnings.push(format!(
                 "budget spent: {} runs without the lower bound coming within {} of the estimate",
@@ -209,6 +222,7 @@ impl Answer {
             runs: t.runs.len() as u64,
             batches: t.batches.len() as u32,
             assumption_free,
+            efficiency,
             warnings,
         }
     }
@@ -269,8 +283,17 @@ impl Answer {
                 "meets_reliability": a.lower_bound >= s.reliability,
                 "statistic": "Clopper-Pearson one-sided lower bound of the pooled pass rate of the runs at or below `rate`",
             })),
+            "efficiency": self.efficiency.as_ref().map(|e| json!({
+                "basis": "asymptotic variance of the estimate of x_R under the final fitted curve (Fisher information; src/campaign/search/efficiency.rs)",
+                "grid": e.grid,
+                "grid_runs": e.grid_runs.ceil(),
+                "optimal_runs": e.optimal_runs.ceil(),
+                "optimal_design": e.optimal_design.iter().map(|(x, w)| json!({"rate": x, "share": w})).collect::<Vec<_>>(),
+                "fraction_of_grid": self.runs as f64 / e.grid_runs,
+                "optimal_fraction_of_grid": e.optimal_runs / e.grid_runs,
+            })),
             "warnings": self.warnings,
-            "design": "spread, bracket, then a pair of rates bracketing x_R under the current fit (src/campaign/search/design.rs, docs/statistics.md)",
+            "design": "spread, bracket, then sequential c- and D-optimal runs for x_R under the current fit, with model checks below it (src/campaign/search/design.rs, docs/statistics.md)",
             "history": history,
         })
     }

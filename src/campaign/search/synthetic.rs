@@ -64,7 +64,9 @@ mod tests {
     /// Coverage of the search's one-sided 95 % lower bound of x_R on a known logistic
     /// curve (x_50 = 30, scale 1.5 deg/s, so x_0.9 = 26.70 and x_0.99 = 23.11; range
     /// 5-45, tolerance 0.5), over seeded replications (seeds 1000 + k). Measured:
-    /// 374 of 400 (93.5 %) for R = 0.9 and 190 of 200 (95.0 %) for R = 0.99. The band
+    /// 377 of 400 (94.3 %) for R = 0.9 with 535 runs on average, and 191 of 200
+    /// (95.5 %) for R = 0.99 with 1920 (over 1000 replications: 93.7 % and 94.9 %,
+    /// src/campaign/search/design.rs). The band
     /// asked of the search is 93-97 %: a correct 95 % bound falls outside it with
     /// probability about 4 % over 400 replications and 13 % over 200 (binomial), so
     /// the band is a real check of calibration, not a formality.
@@ -81,15 +83,21 @@ mod tests {
             budget: 20_000,
             batch: 16,
             link: None,
+            reference_grid: Vec::new(),
         };
         let x = truth.critical(r);
-        let mut covered = 0;
+        let (mut covered, mut runs) = (0, 0);
         for rep in 0..reps {
             let t = search(&truth, &s, &lattice, 1000 + rep);
             assert_eq!(t.status(), Status::Converged, "replication {rep}");
             let c = t.last.as_ref().unwrap().critical.unwrap();
             covered += c.lower.is_some_and(|l| l <= x) as u64;
+            runs += t.runs.len();
         }
+        eprintln!(
+            "R = {r}: covered {covered} of {reps}, {:.0} runs on average",
+            runs as f64 / reps as f64
+        );
         (covered, reps)
     }
 
