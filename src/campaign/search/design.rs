@@ -58,8 +58,11 @@
 //!    `efficiency` ([`super::efficiency`]).
 //!
 //!    The last [`CHECK_RUNS`] runs of each batch check the model instead: they go
-//!    below the estimate of x_R, at rates spread over [from, x_R] by the van der Corput
-//!    sequence, batch after batch. The optimal runs all sit where failures are common, and without runs in the failure-free region the knee check of
+//!    below the estimate of x_R, at rates spread over [from, x_c] by the van der Corput
+//!    sequence, batch after batch, where x_c is the fitted x_R, or x_0.9 when R > 0.9
+//!    ([`CHECK_UP_TO`]): below x_0.99 a wrong model's tail predicts too few failures
+//!    to be caught soon (on the shipped campaign the logit in x, whose x_0.99 sat at
+//!    9 deg/s, took 2 400 runs to be replaced with checks up to x_0.99 alone). The optimal runs all sit where failures are common, and without runs in the failure-free region the knee check of
 //!    [`glm::fit_auto`] has nothing to test: on the shipped campaign the logit in x
 //!    then stays the model, extrapolates into the knee, and the search spends its
 //!    budget; with the checks the knee is seen and the cloglog in ln x takes over.
@@ -74,6 +77,9 @@
 //! least one batch on and at most twice the runs so far). Every look is a chance to stop
 //! on a bound that happens to be narrow; a few planned looks instead of one after every
 //! batch keep that selection small (Stein's two-stage idea, 1945, applied repeatedly),
+//! with two more looks where a plan no longer holds: after a batch whose refit changed
+//! the model (the plan predicted another model's width), and before a batch that would
+//! exceed the budget (the last chance to stop on the bound),
 //! and planning for a width a little under the tolerance makes the planned look the one
 //! that stops, nearly always, instead of a run of looks a batch apart at the margin. On
 //! the synthetic curve above, planning for the tolerance itself (margin 1) covered
@@ -370,7 +376,8 @@ pub fn next_batch(
     if let Some(f) = last.and_then(Assessment::model) {
         let checks = CHECK_RUNS.min(n / 4);
         let mut levels = optimal_runs(s, lattice, runs, f, n - checks, SLOPE_WEIGHT);
-        // The model checks: below x_R, spread over [from, x_R] batch after batch.
+        // The model checks: spread over [from, x_c] batch after batch, x_c the fitted
+        // x_R, or x_0.9 for R > 0.9.
         let x_r = f.critical_x(s.reliability).clamp(lattice.from, lattice.to);
         let batch = runs.len() / n.max(1);
         for j in 0..checks {
@@ -398,6 +405,8 @@ pub fn next_batch(
 
 /// Runs of each optimal batch placed below x_R to check the model's tail.
 pub const CHECK_RUNS: usize = 2;
+/// The checks go up to the fitted rate of this pass probability when R is higher.
+pub const CHECK_UP_TO: f64 = 0.9;
 
 /// The base-2 van der Corput sequence: 1/2, 1/4, 3/4, 1/8, 5/8, ... (k >= 1).
 fn van_der_corput(mut k: u64) -> f64 {

@@ -79,14 +79,18 @@ pub fn drive<E>(
         t.batches.push(batch);
         let mut a = design::assess(s, lattice, &t.runs);
         let n = t.runs.len() as u64;
-        if n < t.next_check {
+        // A checkpoint is also due when the model changed (the planned one predicted
+        // another model's width) and before a batch that would exceed the budget.
+        let model_changed =
+            t.last.as_ref().and_then(Assessment::model).map(model_key) != a.model().map(model_key);
+        let last_chance = n + s.batch > s.budget;
+        if model_changed && n < t.next_check {
+            t.next_check = design::next_check(s, n, a.critical.as_ref());
+        }
+        if n < t.next_check && !last_chance {
             // Between checkpoints the search does not stop on its bound.
             if a.status == Status::Converged {
-                a.status = if n + s.batch > s.budget {
-                    Status::Budget
-                } else {
-                    Status::Running
-                };
+                a.status = Status::Running;
             }
         } else if a.status != Status::Converged {
             t.next_check = design::next_check(s, n, a.critical.as_ref());
@@ -97,6 +101,11 @@ pub fn drive<E>(
         after(&t)?;
     }
     Ok(t)
+}
+
+/// Which model a fit is (link and scale).
+fn model_key(f: &crate::stats::glm::Fit) -> (crate::stats::glm::Link, crate::stats::glm::Scale) {
+    (f.link, f.scale)
 }
 
 /// The answer of a search: what `search.json` holds and stdout shows.
