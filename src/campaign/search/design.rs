@@ -58,11 +58,8 @@
 //!    `efficiency` ([`super::efficiency`]).
 //!
 //!    The last [`CHECK_RUNS`] runs of each batch check the model instead: they go
-//!    below the estimate of x_R, at rates spread over [from, x_c] by the van der Corput
-//!    sequence, batch after batch, where x_c is the fitted x_R, or x_0.9 when R > 0.9
-//!    ([`CHECK_UP_TO`]): below x_0.99 a wrong model's tail predicts too few failures
-//!    to be caught soon (on the shipped campaign the logit in x, whose x_0.99 sat at
-//!    9 deg/s, took 2 400 runs to be replaced with checks up to x_0.99 alone). The optimal runs all sit where failures are common, and without runs in the failure-free region the knee check of
+//!    below the estimate of x_R, at rates spread over [from, x_R] by the van der Corput
+//!    sequence, batch after batch. The optimal runs all sit where failures are common, and without runs in the failure-free region the knee check of
 //!    [`glm::fit_auto`] has nothing to test: on the shipped campaign the logit in x
 //!    then stays the model, extrapolates into the knee, and the search spends its
 //!    budget; with the checks the knee is seen and the cloglog in ln x takes over.
@@ -77,15 +74,22 @@
 //! least one batch on and at most twice the runs so far). Every look is a chance to stop
 //! on a bound that happens to be narrow; a few planned looks instead of one after every
 //! batch keep that selection small (Stein's two-stage idea, 1945, applied repeatedly),
-//! with two more looks where a plan no longer holds: after a batch whose refit changed
-//! the model (the plan predicted another model's width), and before a batch that would
-//! exceed the budget (the last chance to stop on the bound),
 //! and planning for a width a little under the tolerance makes the planned look the one
 //! that stops, nearly always, instead of a run of looks a batch apart at the margin. On
 //! the synthetic curve above, planning for the tolerance itself (margin 1) covered
 //! 92.3 % for x_0.9 with 482 runs; the margin 0.9 buys 1.4 points for 50 runs. With a
 //! fixed budget instead of the stopping rule the design covers 95 %: what is left of the
 //! shortfall comes from the run count depending on the data.
+//!
+//! Two amendments where a plan no longer holds: a refit that changes the model re-plans
+//! the next checkpoint from the new model's width (the plan predicted another model's;
+//! on the shipped campaign's x_0.99 the knee check replaces the logit in x after about
+//! 2 400 runs, whose plan would have run to the budget), and the batch before one that
+//! would exceed the budget is a checkpoint (the last chance to stop on the bound).
+//! Tried and set aside: a look at every change of model (92.6 % and 92.8 % over 1000
+//! synthetic replications for x_0.9 and x_0.99; with the re-plan 93.8 % and 93.7 %), and
+//! checks up to x_0.9 when R = 0.99, to catch a wrong model's tail sooner (89.5 % over
+//! 200).
 //!
 //! The search stops after a batch when (in this order) the fitted x_R is inside the
 //! range and its lower bound at C is within the tolerance of it at a checkpoint
@@ -376,8 +380,7 @@ pub fn next_batch(
     if let Some(f) = last.and_then(Assessment::model) {
         let checks = CHECK_RUNS.min(n / 4);
         let mut levels = optimal_runs(s, lattice, runs, f, n - checks, SLOPE_WEIGHT);
-        // The model checks: spread over [from, x_c] batch after batch, x_c the fitted
-        // x_R, or x_0.9 for R > 0.9.
+        // The model checks: below x_R, spread over [from, x_R] batch after batch.
         let x_r = f.critical_x(s.reliability).clamp(lattice.from, lattice.to);
         let batch = runs.len() / n.max(1);
         for j in 0..checks {
@@ -405,8 +408,6 @@ pub fn next_batch(
 
 /// Runs of each optimal batch placed below x_R to check the model's tail.
 pub const CHECK_RUNS: usize = 2;
-/// The checks go up to the fitted rate of this pass probability when R is higher.
-pub const CHECK_UP_TO: f64 = 0.9;
 
 /// The base-2 van der Corput sequence: 1/2, 1/4, 3/4, 1/8, 5/8, ... (k >= 1).
 fn van_der_corput(mut k: u64) -> f64 {
