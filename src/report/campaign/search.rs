@@ -249,6 +249,15 @@ pub(super) fn search_figure(cx: &FigureContext, s: &Value) -> Figure {
             short(rel)
         ));
     }
+    let eff = &s["efficiency"];
+    if let (Some(g), Some(o)) = (eff["grid_runs"].as_f64(), eff["optimal_runs"].as_f64()) {
+        p.notes.push(format!(
+            "same precision (asymptotic, fitted curve): a flat grid over {} values needs {} runs, the best possible design {}",
+            eff["grid"].as_array().map_or(0, Vec::len),
+            g,
+            o
+        ));
+    }
     if let Some(w) = s["warnings"].as_array() {
         p.notes.extend(
             w.iter()
