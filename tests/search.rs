@@ -70,6 +70,17 @@ fn a_search_answers_the_same_whatever_the_threads_and_interruptions() {
     assert_eq!(answer["converged"], false);
     let sj = search_json(&one);
     assert_eq!(sj["history"].as_array().unwrap().len(), 2);
+    // The efficiency: against the campaign's own grid (5 to 45 in steps of 2.5), and
+    // the c-optimal design, which no design over the lattice, the search's included,
+    // can beat (Elfving): optimal_runs <= runs and <= grid_runs, whatever the outcomes.
+    let e = &sj["efficiency"];
+    assert_eq!(e["grid"].as_array().map(Vec::len), Some(17), "{e}");
+    let (g, o) = (
+        e["grid_runs"].as_f64().unwrap(),
+        e["optimal_runs"].as_f64().unwrap(),
+    );
+    assert!(o > 0.0 && o <= 32.0 && o <= g, "{e}");
+    assert_eq!(answer["efficiency"], sj["efficiency"]);
     assert_eq!(sj["history"][0]["phase"], "spread");
     // The first batch spreads over the campaign's grid range, 5 to 45 deg/s.
     let first: Vec<f64> = sj["history"][0]["rates"]

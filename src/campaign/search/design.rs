@@ -48,11 +48,12 @@
 //!      runs to 40-45 deg/s, the D-optimal support at P(pass) ~ 0.2, where they carried
 //!      0.1 % of the information about x_0.9; the compound criterion learns the slope
 //!      from runs nearer x_R that also inform x_R. On a synthetic logistic curve
-//!      (x_50 = 30, scale 1.5, 1000 seeded replications) lambda = 0.5 needs 532 runs
-//!      for x_0.9 where the alternation needed 686, and 1920 for x_0.99 instead of 2054,
-//!      with the same coverage (93.7 % and 94.9 %; the alternation 93.5 % and 95.0 %);
-//!      lambda = 0.25 saves a few per cent more but covers 92.1 % and 93.4 %, lambda = 1
-//!      covers no better than 0.5 and needs more runs (590 and 1957).
+//!      (x_50 = 30, scale 1.5, 1000 seeded replications) the search now needs 531 runs
+//!      for x_0.9 where the alternation needed 686, and 1892 for x_0.99 instead of 2054,
+//!      covering 93.8 % and 93.7 % (the alternation 93.5 % and 95.0 %). Measured with
+//!      the stopping rule of the time (before the amendments below): lambda = 0.25
+//!      saved a few per cent more but covered 92.1 % and 93.4 %; lambda = 1 covered no
+//!      better than 0.5 and needed more runs (590 and 1957 against 532 and 1920).
 //!
 //!    How far the result is from the best any design can do is in `search.json`'s
 //!    `efficiency` ([`super::efficiency`]).
