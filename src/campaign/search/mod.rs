@@ -79,8 +79,9 @@ pub fn drive<E>(
         t.batches.push(batch);
         let mut a = design::assess(s, lattice, &t.runs);
         let n = t.runs.len() as u64;
-        // A checkpoint is also due when the model changed (the planned one predicted
-        // another model's width) and before a batch that would exceed the budget.
+        // A change of model re-plans the next checkpoint (the plan predicted another
+        // model's width); the batch before one that would exceed the budget is always
+        // a checkpoint (design.rs, module documentation).
         let model_changed =
             t.last.as_ref().and_then(Assessment::model).map(model_key) != a.model().map(model_key);
         let last_chance = n + s.batch > s.budget;
@@ -302,7 +303,7 @@ impl Answer {
                 "optimal_fraction_of_grid": e.optimal_runs / e.grid_runs,
             })),
             "warnings": self.warnings,
-            "design": "spread, bracket, then sequential c- and D-optimal runs for x_R under the current fit, with model checks below it (src/campaign/search/design.rs, docs/statistics.md)",
+            "design": "spread, bracket, then sequential L-optimal runs (the relative variance of x_R plus half that of the slope) under the current fit, with model checks below x_R (src/campaign/search/design.rs, docs/statistics.md)",
             "history": history,
         })
     }
