@@ -950,7 +950,7 @@ impl Fit {
     }
 
     /// u_p = (g(p) - b0) / b1.
-    fn u_critical(&self, p: f64) -> f64 {
+    pub fn u_critical(&self, p: f64) -> f64 {
         (self.link.link(p) - self.intercept) / self.slope
     }
 

@@ -60,7 +60,8 @@
 //!
 //!    The last [`CHECK_RUNS`] runs of each batch check the model instead: they go
 //!    below the estimate of x_R, at rates spread over [from, x_R] by the van der Corput
-//!    sequence, batch after batch. The optimal runs all sit where failures are common, and without runs in the failure-free region the knee check of
+//!    sequence, batch after batch. The optimal runs all sit where failures are common,
+//!    and without runs in the failure-free region the knee check of
 //!    [`glm::fit_auto`] has nothing to test: on the shipped campaign the logit in x
 //!    then stays the model, extrapolates into the knee, and the search spends its
 //!    budget; with the checks the knee is seen and the cloglog in ln x takes over.
@@ -103,6 +104,7 @@
 //! Everything here is a pure function of the settings and the outcomes so far, in run
 //! order: the same outcomes give the same next batch, bit for bit, whatever ran them.
 
+use super::efficiency::Info;
 use crate::stats::binomial;
 use crate::stats::glm::{self, Analysis, CriticalValue, Link, Obs, Scale};
 use serde_json::{Value, json};
@@ -448,15 +450,11 @@ fn optimal_runs(
         .iter()
         .map(|u| weight(link, f.intercept + f.slope * u))
         .collect();
-    // M, kept as [a b; b c].
-    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+    let mut m = Info::default();
     for (k, _) in runs {
-        let (u, w) = (us[*k], ws[*k]);
-        a += w;
-        b += w * u;
-        c += w * u * u;
+        m.add(ws[*k], us[*k]);
     }
-    let u_r = (link.link(s.reliability) - f.intercept) / f.slope;
+    let u_r = f.u_critical(s.reliability);
     let u_r = if u_r.is_finite() {
         u_r
     } else {
@@ -464,6 +462,7 @@ fn optimal_runs(
     };
     let mut out = Vec::with_capacity(n);
     for _ in 0..n {
+        let Info { a, b, c } = m;
         let det = a * c - b * b;
         let mut best = (f64::NEG_INFINITY, nearest_u(&us, u_r));
         if det.is_finite() && det > 0.0 {
@@ -487,10 +486,7 @@ fn optimal_runs(
             }
         }
         let k = best.1;
-        let (u, w) = (us[k], ws[k]);
-        a += w;
-        b += w * u;
-        c += w * u * u;
+        m.add(ws[k], us[k]);
         out.push(k);
     }
     out

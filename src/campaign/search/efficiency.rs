@@ -43,16 +43,17 @@ pub struct Efficiency {
     pub optimal_design: Vec<(f64, f64)>,
 }
 
-/// 2x2 symmetric information [a b; b c].
+/// The 2x2 symmetric information [a b; b c] = sum w [1 u]^T [1 u].
 #[derive(Debug, Clone, Copy, Default)]
-struct Info {
-    a: f64,
-    b: f64,
-    c: f64,
+pub(crate) struct Info {
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
 }
 
 impl Info {
-    fn add(&mut self, w: f64, u: f64) {
+    /// Takes in one run of weight `w` at `u`.
+    pub fn add(&mut self, w: f64, u: f64) {
         self.a += w;
         self.b += w * u;
         self.c += w * u * u;
@@ -75,7 +76,7 @@ pub fn optimal_variance(
     reliability: f64,
     levels: &[f64],
 ) -> Option<(f64, Vec<(f64, f64)>)> {
-    let u_r = (f.link.link(reliability) - f.intercept) / f.slope;
+    let u_r = f.u_critical(reliability);
     let pts: Vec<(f64, f64, f64)> = levels
         .iter()
         .map(|&x| {
@@ -114,7 +115,7 @@ pub fn optimal_variance(
 
 /// c^T Mbar^-1 c per run of a flat grid over `grid` (equal runs at each value).
 pub fn grid_variance(f: &Fit, reliability: f64, grid: &[f64]) -> Option<f64> {
-    let u_r = (f.link.link(reliability) - f.intercept) / f.slope;
+    let u_r = f.u_critical(reliability);
     let mut m = Info::default();
     for &x in grid {
         let u = f.scale.apply(x);
@@ -128,7 +129,7 @@ pub fn grid_variance(f: &Fit, reliability: f64, grid: &[f64]) -> Option<f64> {
 
 /// c^T M^-1 c of the runs at the rates `runs` (one entry per run).
 pub fn runs_variance(f: &Fit, reliability: f64, runs: &[f64]) -> Option<f64> {
-    let u_r = (f.link.link(reliability) - f.intercept) / f.slope;
+    let u_r = f.u_critical(reliability);
     let mut m = Info::default();
     for &x in runs {
         let u = f.scale.apply(x);

@@ -182,16 +182,22 @@ impl Answer {
                 },
             }
         });
-        let efficiency = a.and_then(Assessment::model).and_then(|f| {
-            let rates: Vec<f64> = t.runs.iter().map(|(k, _)| lattice.level(*k)).collect();
-            efficiency::efficiency(
-                f,
-                s.reliability,
-                &rates,
-                &s.reference_grid,
-                lattice.levels(),
-            )
-        });
+        // The efficiency is the finished answer's (an O(levels^2) search over pairs of
+        // rates): not worked out for the search.json written after every batch.
+        let finished = status != Status::Running;
+        let efficiency = a
+            .and_then(Assessment::model)
+            .filter(|_| finished)
+            .and_then(|f| {
+                let rates: Vec<f64> = t.runs.iter().map(|(k, _)| lattice.level(*k)).collect();
+                efficiency::efficiency(
+                    f,
+                    s.reliability,
+                    &rates,
+                    &s.reference_grid,
+                    lattice.levels(),
+                )
+            });
         match status {
             Status::Budget => warnings.push(format!(
                 "budget spent: {} runs without the lower bound coming within {} of the estimate",
