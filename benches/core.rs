@@ -11,7 +11,7 @@ use adcs_mc::dynamics::torques;
 use adcs_mc::env::Environment;
 use adcs_mc::env::igrf::{IgrfGeneration, model};
 use adcs_mc::frames::attitude_matrix;
-use adcs_mc::sim::scenario::Scenario;
+use adcs_mc::scenario::Scenario;
 use adcs_mc::sim::simulator::{Simulator, run_batch_with};
 use adcs_mc::simd::{Batch, Isa, LANES, Lane, V3};
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};

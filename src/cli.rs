@@ -1,7 +1,7 @@
 //! The command-line front end's library half: building a scenario from a file and
 //! command-line overrides. Kept in the library so tests can drive it without a process.
 
-use crate::sim::scenario::{self, Scenario, ScenarioError};
+use crate::scenario::{self, Scenario, ScenarioError};
 use serde_json::Value;
 use std::path::Path;
 

@@ -16,6 +16,7 @@ pub mod frames;
 pub mod fsio;
 pub mod fsw;
 pub mod report;
+pub mod scenario;
 pub mod sim;
 pub mod simd;
 pub mod spacecraft;

@@ -585,7 +585,7 @@ fn sim_command(
     };
     let mut j = outcome_json(&outcome);
     j["scenario"] = serde_json::Value::String(s.name.clone());
-    j["detumble_gain_Nms"] = serde_json::json!(sim.detumble_gain);
+    j["detumble_gain_Nms"] = serde_json::json!(sim.fsw.detumble_gain);
     j["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
     println!("{}", serde_json::to_string_pretty(&j).expect("json"));
     ExitCode::SUCCESS
@@ -616,7 +616,7 @@ fn plot_command(
         (None, Some(own)) => match report::trajectory::with_overrides(own, &o.sets) {
             Ok(s) => {
                 // Said as before for the reference run itself.
-                let from = if s == adcs_mc::sim::scenario::Scenario::default() {
+                let from = if s == adcs_mc::scenario::Scenario::default() {
                     "limits of the reference scenario"
                 } else {
                     "limits of the scenario stored in the history"

@@ -48,14 +48,32 @@ pub struct Spacecraft {
     pub residual_dipole_am2: Vector3<f64>,
 }
 
-/// Index of a face in [`Spacecraft::faces`] from its name ("+x", "-x", ... "-z").
-pub fn face_index(name: &str) -> Option<usize> {
-    ["+x", "-x", "+y", "-y", "+z", "-z"]
-        .iter()
-        .position(|n| *n == name)
-}
+use crate::scenario::SpacecraftSpec;
+pub use crate::scenario::face_index;
 
 impl Spacecraft {
+    /// The spacecraft of a validated scenario's `spacecraft` section.
+    pub fn from_spec(sc: &SpacecraftSpec) -> Self {
+        Spacecraft::rectangular_box(
+            sc.mass_kg,
+            Matrix3::from_fn(|i, j| sc.inertia_kg_m2[i][j]),
+            Vector3::from(sc.com_offset_m),
+            Vector3::from(sc.dimensions_m),
+            Optical {
+                rho_s: sc.body_optical.specular,
+                rho_d: sc.body_optical.diffuse,
+            },
+            Optical {
+                rho_s: sc.panel_optical.specular,
+                rho_d: sc.panel_optical.diffuse,
+            },
+            face_index(&sc.solar_panel_face)
+                .expect("a validated scenario: its panel face is one of six"),
+            sc.drag_coefficient,
+            Vector3::from(sc.residual_dipole_am2),
+        )
+    }
+
     /// A rectangular box of edge lengths `dims_m` (x, y, z) whose face `panel_face`
     /// carries the solar panel with its own optical coefficients.
     #[allow(clippy::too_many_arguments)]

@@ -7,7 +7,7 @@
 //! instruction set the CPU has. This is what keeps a campaign's results independent of
 //! how its runs were grouped onto threads.
 
-use adcs_mc::sim::scenario::{MissionMode, Scenario};
+use adcs_mc::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::{Simulator, run_batch, run_batch_with};
 use adcs_mc::simd::{Isa, LANES};
 
@@ -143,7 +143,7 @@ fn batched_runs_equal_single_runs_bit_for_bit() {
 /// does not co-rotate, so its batch samples run by run).
 #[test]
 fn runs_sampling_their_environments_together_equal_single_runs_bit_for_bit() {
-    use adcs_mc::sim::scenario::{FieldModelKind, HeightModel};
+    use adcs_mc::scenario::{FieldModelKind, HeightModel};
     let mut v = Vec::new();
     let mut add = |f: &dyn Fn(&mut Scenario)| {
         let mut s = Scenario::default();

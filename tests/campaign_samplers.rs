@@ -216,7 +216,7 @@ fn inertia_draws_are_always_physical() {
     let mut r = rng(8);
     let mut redraws = 0u64;
     let mut angles = Vec::with_capacity(N);
-    let mut sc = adcs_mc::sim::scenario::Scenario::default();
+    let mut sc = adcs_mc::scenario::Scenario::default();
     for _ in 0..N {
         let draw = d.sample(&frame, &mut r).unwrap();
         redraws += draw.redraws as u64;

@@ -5,8 +5,8 @@
 
 use adcs_mc::frames::attitude_matrix;
 use adcs_mc::fsw::control::DetumbleLaw;
+use adcs_mc::scenario::Scenario;
 use adcs_mc::sim::record::{Trajectory, column_index};
-use adcs_mc::sim::scenario::Scenario;
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Vector3, Vector4};
 
@@ -115,12 +115,12 @@ fn the_bdot_laws_detumble_without_a_gyro() {
 #[test]
 fn gain_scale_multiplies_the_gain() {
     let mut s = Scenario::default();
-    let rule = Simulator::new(&s).unwrap().detumble_gain;
+    let rule = Simulator::new(&s).unwrap().fsw.detumble_gain;
     s.control.detumble.gain_scale = 2.0;
-    assert_eq!(Simulator::new(&s).unwrap().detumble_gain, 2.0 * rule);
+    assert_eq!(Simulator::new(&s).unwrap().fsw.detumble_gain, 2.0 * rule);
     s.control.detumble.gain_nms = Some(3e-4);
     s.control.detumble.gain_scale = 0.5;
-    assert_eq!(Simulator::new(&s).unwrap().detumble_gain, 1.5e-4);
+    assert_eq!(Simulator::new(&s).unwrap().fsw.detumble_gain, 1.5e-4);
 }
 
 /// With the coils always on the magnetometer reads b + C m, m the dipole applied since

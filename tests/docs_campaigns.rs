@@ -14,7 +14,7 @@
 //! Tolerance: exact (sets of strings, and each example accepted or not).
 
 use adcs_mc::campaign::spec::{Campaign, schema};
-use adcs_mc::sim::scenario;
+use adcs_mc::scenario;
 use std::collections::BTreeSet;
 use std::path::Path;
 

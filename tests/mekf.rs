@@ -5,8 +5,8 @@
 //! asserted.
 
 use adcs_mc::fsw::determination::Method;
+use adcs_mc::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::record::{RunOutcome, Trajectory};
-use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 

@@ -12,8 +12,8 @@ use adcs_mc::report::campaign::{
     ReportOptions, SENSITIVITY_ROW_PX, pretty, wilson95, write_report,
 };
 use adcs_mc::report::style::Format;
+use adcs_mc::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::parquet::write_frame_atomic;
-use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::stats::binomial::exact_lower_bound;
 use adcs_mc::stats::glm;
 use polars::prelude::*;

@@ -6,12 +6,12 @@
 use adcs_mc::report::style::Format;
 use adcs_mc::report::trajectory::FIGURES;
 use adcs_mc::report::{Limits, PlotError, PlotOptions, plot_trajectory, read_history};
+use adcs_mc::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::parquet::{
     HISTORY_FORMAT, read_frame, read_history_metadata, trajectory_frame, write_frame_atomic,
     write_trajectory,
 };
 use adcs_mc::sim::record::{Trajectory, column_index};
-use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::Simulator;
 use std::path::{Path, PathBuf};
 

@@ -6,7 +6,7 @@
 
 mod common;
 use adcs_mc::env::Environment;
-use adcs_mc::sim::scenario::Scenario;
+use adcs_mc::scenario::Scenario;
 use common::{col, read_csv};
 use nalgebra::Vector3;
 

@@ -6,8 +6,8 @@
 //! a gap above 1e-3 deg/s here means a modelling difference.
 
 mod common;
+use adcs_mc::scenario::Scenario;
 use adcs_mc::sim::record::{Trajectory, column_index};
-use adcs_mc::sim::scenario::Scenario;
 use adcs_mc::sim::simulator::Simulator;
 use common::{col, read_csv};
 
@@ -48,7 +48,7 @@ fn interpolated_environment_matches_the_exact_path() {
             s.simulation.seed = 5;
         }),
         Box::new(|s| {
-            s.mission.mode = adcs_mc::sim::scenario::MissionMode::Track;
+            s.mission.mode = adcs_mc::scenario::MissionMode::Track;
             s.initial.rate_deg_s = 1.0;
         }),
     ];
@@ -179,7 +179,7 @@ fn history(s: &Scenario) -> Trajectory {
 fn sensitivities_match_the_reference_notes() {
     let base = history(&reference_scenario());
     let mut s = reference_scenario();
-    s.environment.height = adcs_mc::sim::scenario::HeightModel::Spherical;
+    s.environment.height = adcs_mc::scenario::HeightModel::Spherical;
     let gap = max_rate_gap(&base, &history(&s));
     eprintln!("spherical height: {gap:.4} deg/s");
     assert!(
@@ -205,7 +205,7 @@ fn sensitivities_match_the_reference_notes() {
 #[test]
 fn optional_environment_models_run() {
     use adcs_mc::env::sun::SunModel;
-    use adcs_mc::sim::scenario::FieldModelKind;
+    use adcs_mc::scenario::FieldModelKind;
     let base = history(&reference_scenario());
     let mut s = reference_scenario();
     s.environment.sun = SunModel::Circular;

@@ -19,7 +19,7 @@
 
 use adcs_mc::campaign::runner::Plan;
 use adcs_mc::campaign::spec::Campaign;
-use adcs_mc::sim::scenario::{self, Scenario};
+use adcs_mc::scenario::{self, Scenario};
 use proptest::prelude::*;
 use proptest::test_runner::Config;
 use serde_json::{Map, Value, json};

@@ -2,8 +2,8 @@
 //! determinism. Each tolerance is argued where it is asserted.
 
 use adcs_mc::frames::attitude_matrix;
+use adcs_mc::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::record::{Status, Trajectory, column_index};
-use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -240,7 +240,7 @@ fn divergence_is_detected_and_reported() {
 fn options_run() {
     for method in ["q_method", "quest", "svd"] {
         let mut v = serde_json::to_value(Scenario::default()).unwrap();
-        adcs_mc::sim::scenario::apply_overrides(
+        adcs_mc::scenario::apply_overrides(
             &mut v,
             &[
                 format!("fsw.determination={method}"),
@@ -254,7 +254,7 @@ fn options_run() {
             ],
         )
         .unwrap();
-        let s = adcs_mc::sim::scenario::from_value(v).unwrap();
+        let s = adcs_mc::scenario::from_value(v).unwrap();
         let (o, tr) = run(&s);
         assert!(
             o.pointing_err_max_deg < 0.01,
@@ -355,7 +355,7 @@ fn sun_acquisition_from_outside_the_field_of_view() {
     s.initial.q_bn = [0.0, 0.0, 1.0, 0.0];
     let (o, _) = run(&s);
     assert!(o.pointing_err_max_deg < 0.01, "{}", o.pointing_err_max_deg);
-    s.fsw.acquisition = adcs_mc::sim::scenario::Acquisition::None;
+    s.fsw.acquisition = adcs_mc::scenario::Acquisition::None;
     let (o, _) = run(&s);
     assert!(
         o.pointing_err_mean_deg > 60.0,
@@ -375,7 +375,7 @@ fn magnetometer_fixes_without_sun_bound_the_eclipse_drift() {
     s.initial.rate_deg_s = 1.0;
     s.simulation.seed = 1;
     let (gyro_only, _) = run(&s);
-    s.fsw.without_sun = adcs_mc::sim::scenario::WithoutSun::MagnetometerNadir;
+    s.fsw.without_sun = adcs_mc::scenario::WithoutSun::MagnetometerNadir;
     let (with_mag, _) = run(&s);
     eprintln!(
         "pointing max {:.2} -> {:.2} deg",

@@ -39,6 +39,7 @@
 //! time between Jan-1 epochs, which differs by up to ~0.2 nT.
 
 use crate::env::geodesy;
+use crate::scenario::FieldModelKind;
 use crate::simd::{Batch, Isa, LANES, Lanes, Real, dispatch};
 use nalgebra::Vector3;
 use std::sync::OnceLock;
@@ -559,6 +560,17 @@ fn ned_geodetic(
         down_nt: ned.z,
         total_nt: ned.norm(),
     })
+}
+
+impl FieldModelKind {
+    /// The IGRF generation whose coefficients (and validity) the model uses: the dipole
+    /// is IGRF-14's n = 1 terms.
+    pub fn igrf_generation(self) -> IgrfGeneration {
+        match self {
+            FieldModelKind::Igrf13 => IgrfGeneration::Igrf13,
+            FieldModelKind::Igrf14 | FieldModelKind::Dipole => IgrfGeneration::Igrf14,
+        }
+    }
 }
 
 #[cfg(test)]

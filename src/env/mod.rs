@@ -31,7 +31,7 @@ pub mod time;
 
 use crate::constants::{OMEGA_EARTH, R_EARTH};
 use crate::frames::r3;
-use crate::sim::scenario::{FieldModelKind, HeightModel, Scenario};
+use crate::scenario::{FieldModelKind, HeightModel, Scenario};
 use crate::simd::{Isa, LANES, Lane, Lanes, Real, V3, lane_struct};
 use igrf::{Coefficients, IgrfGeneration};
 use nalgebra::Vector3;
@@ -623,6 +623,21 @@ impl Environment {
         }
     }
 
+    /// The same models without the interpolation nodes of the run's samples: what the
+    /// onboard software evaluates itself (the Sun ephemeris, the field at a position).
+    pub fn models_only(&self) -> Environment {
+        Environment {
+            epoch: self.epoch,
+            orbit: self.orbit,
+            field: self.field,
+            sun: self.sun,
+            density_scale: self.density_scale,
+            height: self.height,
+            corotating_atmosphere: self.corotating_atmosphere,
+            nodes: None,
+        }
+    }
+
     /// Everything at `t_s` after the epoch.
     pub fn sample(&self, t_s: f64) -> EnvSample {
         EnvSample::from(&self.sample_k(t_s))
@@ -679,7 +694,7 @@ mod tests {
     /// instruction set.
     #[test]
     fn environments_built_together_are_those_built_alone_bit_for_bit() {
-        use crate::sim::scenario::{FieldModelKind, HeightModel};
+        use crate::scenario::{FieldModelKind, HeightModel};
         type Edit = Box<dyn Fn(&mut Scenario)>;
         let variants: Vec<Edit> = vec![
             Box::new(|_| {}),
@@ -746,7 +761,7 @@ mod tests {
             env_of(&|s| s.orbit.true_anomaly_deg = 200.0),
             env_of(&|s| {
                 s.environment.density_scale = 0.6;
-                s.environment.magnetic_field = crate::sim::scenario::FieldModelKind::Igrf13;
+                s.environment.magnetic_field = crate::scenario::FieldModelKind::Igrf13;
                 s.epoch_utc = "2023-03-01T00:00:00Z".into();
             }),
         ];

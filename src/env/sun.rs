@@ -16,19 +16,9 @@
 //! `|r - (r . s_E) s_E| < R_E`, with `s_E` the unit Earth-to-Sun vector.
 
 use crate::constants::{AU, P_SUN_1AU, R_EARTH};
+pub use crate::scenario::SunModel;
 use crate::simd::{Real, V3};
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
-
-/// Which Sun model the environment uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SunModel {
-    /// Astronomical Almanac low-precision ephemeris (default).
-    Almanac,
-    /// The seed's circular orbit in the ecliptic (eqs. 14-16).
-    Circular,
-}
 
 /// Mean motion of the seed's circular Sun model, rad/s.
 pub const CIRCULAR_SUN_RATE: f64 = 1.9924e-7;

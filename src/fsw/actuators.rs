@@ -65,6 +65,11 @@ pub struct WheelActuation {
 }
 
 impl ReactionWheels {
+    /// The wheels of a scenario's `actuators.wheels` section.
+    pub fn from_spec(w: &crate::scenario::WheelSpec) -> Self {
+        Self::new(w.skewed_fourth, w.max_torque_nm, w.max_momentum_nms)
+    }
+
     pub fn new(skewed_fourth: bool, max_torque_nm: f64, max_momentum_nms: f64) -> Self {
         let mut axes = Matrix3x4::zeros();
         for i in 0..3 {

@@ -34,40 +34,8 @@
 //! 1e-13 rad/s^2 for a Sun-pointing target) is neglected.
 
 use crate::frames::vee;
+pub use crate::scenario::{DetumbleLaw, DipoleSaturation, RateTerm};
 use nalgebra::{Matrix3, Matrix3x4, Matrix4x3, Vector3, Vector4};
-use serde::{Deserialize, Serialize};
-
-/// How an over-limit dipole command is brought within the rods' limits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DipoleSaturation {
-    /// Clamp each axis at its limit (seed eq. 32).
-    PerAxis,
-    /// Scale the whole vector so that the most-loaded axis sits at its limit.
-    Scale,
-}
-
-/// Form of the rate term of the tracking law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RateTerm {
-    /// `-k1 w_e` (default: converges at 10 Hz with the seed's gains).
-    Direct,
-    /// `-k1 I w_e`, as printed in the seed's eq. 35.
-    InertiaWeighted,
-}
-
-/// The detumbling law (`control.detumble.law`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DetumbleLaw {
-    /// `u = -k w_m` from the gyro, made by the magnetorquers (seed 4.2; the default).
-    RateFeedback,
-    /// Normalised B-dot from the magnetometer alone.
-    Bdot,
-    /// Bang-bang B-dot: each rod at its limit against the sign of the field's derivative.
-    BdotBangBang,
-}
 
 impl DetumbleLaw {
     /// Whether the law differentiates the magnetometer's field direction.

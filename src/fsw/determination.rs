@@ -77,8 +77,8 @@
 // `!(x > limit)` is used on purpose so that NaN fails the check.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub use crate::scenario::Method;
 use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
-use serde::{Deserialize, Serialize};
 
 use crate::frames::{
     Quat, attitude_matrix, mat_mul, quat_compose, quat_from_matrix, quat_propagate,
@@ -222,29 +222,6 @@ pub enum DeterminationError {
     /// A linear-algebra routine (SVD, eigen-decomposition) failed.
     #[error("{0} did not converge")]
     Decomposition(&'static str),
-}
-
-/// Attitude determination method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
-    /// TRIAD with the first two observations, the first one matched exactly.
-    Triad,
-    /// Davenport's q-method (eigenvector of `K`).
-    QMethod,
-    /// Shuster's QUEST.
-    Quest,
-    /// Markley's SVD method.
-    Svd,
-    /// The multiplicative EKF with gyro-bias estimation ([`crate::fsw::mekf`]), run by the
-    /// flight-software cycle; its snapshot fixes (initialisation) are TRIAD's, which
-    /// [`determine`] gives for it.
-    Mekf,
-}
-
-impl Method {
-    /// Every snapshot method, in declaration order (the MEKF, a filter, is not one).
-    pub const ALL: [Method; 4] = [Method::Triad, Method::QMethod, Method::Quest, Method::Svd];
 }
 
 /// Determine the attitude `q_BN` from the observations with `method`. TRIAD uses the
@@ -1213,6 +1190,7 @@ mod tests {
     /// deserializer.
     #[test]
     fn method_serde_names() {
+        use serde::Deserialize;
         use serde::de::IntoDeserializer;
         use serde::de::value::{Error, StrDeserializer};
         for (name, m) in [

@@ -3,7 +3,7 @@
 //! stayed below a threshold for a dwell time). The flight software decides on the
 //! *measured* rate, the only one it has.
 
-use crate::sim::scenario::MissionMode;
+use crate::scenario::MissionMode;
 use serde::Serialize;
 
 /// The active control mode.

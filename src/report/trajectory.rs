@@ -20,9 +20,9 @@ use super::style::{
     DEFAULT_HEIGHT, DEFAULT_WIDTH, Figure, Format, Mark, Panel, RefLine, Scale, Series, Span,
     lighten, palette, render,
 };
+use crate::scenario::{self, Scenario, ScenarioError};
 use crate::sim::parquet::{HISTORY_SCENARIO_KEY, read_frame, read_history_metadata};
 use crate::sim::record::{ECLIPSE_COLUMN, MODE_COLUMN, SUN_VISIBLE_COLUMN, group, name};
-use crate::sim::scenario::{self, Scenario, ScenarioError};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 

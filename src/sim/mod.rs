@@ -1,5 +1,5 @@
 //! The simulator: scenario in, time history and outcome out.
 pub mod parquet;
 pub mod record;
-pub mod scenario;
 pub mod simulator;
+mod validate;

@@ -2,8 +2,8 @@
 //! the target directory, synced, then renamed (`crate::fsio`), so an interrupted write
 //! never leaves a half-written file under the final name.
 
+use crate::scenario::Scenario;
 use crate::sim::record::{COLUMNS, ECLIPSE_COLUMN, MODE_COLUMN, SUN_VISIBLE_COLUMN, Trajectory};
-use crate::sim::scenario::Scenario;
 use polars::prelude::*;
 use std::path::Path;
 

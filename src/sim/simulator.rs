@@ -4,10 +4,11 @@
 //! At step k (t_k = k dt):
 //! 1. the environment is evaluated once at t_k and held through the RK4 stages;
 //! 2. each sensor whose period is due samples the true state at t_k;
-//! 3. when the flight-software period is due, one flight-software cycle
-//!    ([`crate::fsw::cycle`]): the estimate is propagated with the gyro, refreshed by the
-//!    determination method when a fresh Sun sample and a nadir vector are available, the
-//!    mode logic and control law run, and commands are issued;
+//! 3. when the flight-software period is due, one flight-software cycle through the seam
+//!    ([`crate::fsw::seam`]): the cycle's sensor samples, the wheel tachometers and the
+//!    onboard knowledge in, commands out; by default the built-in flight software
+//!    ([`crate::fsw::builtin`]), any [`FlightSoftware`] with
+//!    [`Simulator::run_with_flight_software`];
 //! 4. the actuators clamp the commands (the wheels again every step, so that the
 //!    momentum limit holds whatever the flight-software rate);
 //! 5. a row is recorded when the sample period is due;
@@ -27,17 +28,13 @@ use crate::frames::{
     attitude_matrix,
 };
 use crate::fsw::actuators::{Magnetorquers, ReactionWheels};
-use crate::fsw::control::{
-    DetumbleLaw, DipoleSaturation, TrackingGains, default_detumble_gain, geomagnetic_inclination,
-};
-use crate::fsw::cycle::{Fsw, Held};
-use crate::fsw::determination::Method;
-use crate::fsw::modes::ModeLogic;
+use crate::fsw::builtin::Builtin;
+use crate::fsw::seam::{Commands, FlightSoftware, FswInput, MagSample, Nav, VectorSample};
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
+use crate::scenario::{Scenario, ScenarioError, period_in_steps};
 use crate::sim::record::{HistoryRow, RunOutcome, StatsAcc, Status, Trajectory};
-use crate::sim::scenario::{Scenario, ScenarioError, period_in_steps};
 use crate::simd::{Batch, Isa, LANES, Lane, Lanes, Real, V3, dispatch, lane_struct};
-use crate::spacecraft::{Optical, Spacecraft, face_index};
+use crate::spacecraft::Spacecraft;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
 /// Errors building a simulator from a scenario.
@@ -71,25 +68,13 @@ pub struct Simulator {
     pub dt: f64,
     pub steps: u64,
     pub schedule: Schedule,
-    /// Detumbling gain k_d, N m s (the default law's or the scenario's).
-    pub detumble_gain: f64,
-    /// First step at which detumbling control is on (t_k >= wait_s).
-    pub control_start_step: u64,
-    pub tracking: TrackingGains,
-    pub saturation: DipoleSaturation,
-    pub detumble_law: DetumbleLaw,
-    /// Time constant of the B-dot laws' derivative filter, s.
-    pub bdot_filter_s: f64,
-    /// Bang-bang B-dot dead band on |d(b_hat)_i/dt|, 1/s.
-    pub dead_band_rad_s: f64,
     /// Coil-to-magnetometer coupling (T per A m^2), when it acts: non-zero and the coils
     /// not duty cycled.
     pub coil_coupling: Option<Matrix3<f64>>,
-    pub method: Method,
-    /// sin of the least Sun-nadir separation for a determination fix.
-    pub min_separation_sin: f64,
-    /// The MEKF's noise model and onboard field (`fsw.determination = "mekf"` only).
-    pub mekf: Option<crate::fsw::cycle::MekfParams>,
+    /// The onboard clock's epoch, UTC seconds since J2000.0.
+    pub epoch_utc_s_since_j2000: f64,
+    /// The built-in flight software of the scenario (its gains, limits, onboard models).
+    pub fsw: Builtin,
 }
 
 /// Due every `period` steps from step 0: `tick()` at steps 0, 1, 2, ... is true exactly
@@ -214,24 +199,7 @@ impl Simulator {
         let s = scenario;
         let dt = s.simulation.step_s;
         let steps = s.step_count();
-        let sc = &s.spacecraft;
-        let spacecraft = Spacecraft::rectangular_box(
-            sc.mass_kg,
-            Matrix3::from_fn(|i, j| sc.inertia_kg_m2[i][j]),
-            Vector3::from(sc.com_offset_m),
-            Vector3::from(sc.dimensions_m),
-            Optical {
-                rho_s: sc.body_optical.specular,
-                rho_d: sc.body_optical.diffuse,
-            },
-            Optical {
-                rho_s: sc.panel_optical.specular,
-                rho_d: sc.panel_optical.diffuse,
-            },
-            face_index(&sc.solar_panel_face).expect("validated"),
-            sc.drag_coefficient,
-            Vector3::from(sc.residual_dipole_am2),
-        );
+        let spacecraft = Spacecraft::from_spec(&s.spacecraft);
         let sn = &s.sensors;
         let schedule = Schedule {
             gyro: period_in_steps("sensors.gyro.rate_hz", 1.0 / sn.gyro.rate_hz, dt)?,
@@ -253,65 +221,27 @@ impl Simulator {
             fsw: period_in_steps("fsw.rate_hz", 1.0 / s.fsw.rate_hz, dt)?,
             sample: period_in_steps("simulation.sample_s", s.simulation.sample_s, dt)?,
         };
-        let rule_gain = match s.control.detumble.gain_nms {
-            Some(k) => k,
-            None => {
-                let xi =
-                    geomagnetic_inclination(&env.orbit.normal(), &env.dipole_axis_n_at_epoch());
-                default_detumble_gain(
-                    env.orbit.mean_motion(),
-                    xi,
-                    spacecraft.min_principal_inertia(),
-                )
-            }
-        };
-        // Scaled only when asked, so that the default gain keeps its bits.
-        let detumble_gain = if s.control.detumble.gain_scale == 1.0 {
-            rule_gain
-        } else {
-            rule_gain * s.control.detumble.gain_scale
-        };
         let mtq = &s.actuators.magnetorquer;
         let coupling = Matrix3::from_fn(|i, j| s.sensors.magnetometer.coil_coupling[i][j]);
         let coil_coupling =
             (mtq.duty_cycle == 1.0 && coupling != Matrix3::zeros()).then_some(coupling);
-        let control_start_step = (s.control.detumble.wait_s / dt - 1e-9).ceil().max(0.0) as u64;
-        let mekf = if s.fsw.determination == Method::Mekf {
-            Some(crate::fsw::cycle::MekfParams::new(s, &env)?)
-        } else {
-            None
-        };
+        let wheels = ReactionWheels::from_spec(&s.actuators.wheels);
+        let fsw = Builtin::new(s, &env)?;
         Ok(Self {
             scenario: s.clone(),
+            epoch_utc_s_since_j2000: env.epoch.seconds_since_j2000(),
             env,
             spacecraft,
             magnetorquers: Magnetorquers {
                 max_dipole_am2: Vector3::from(mtq.max_dipole_am2),
                 duty_cycle: mtq.duty_cycle,
             },
-            wheels: ReactionWheels::new(
-                s.actuators.wheels.skewed_fourth,
-                s.actuators.wheels.max_torque_nm,
-                s.actuators.wheels.max_momentum_nms,
-            ),
+            wheels,
             dt,
             steps,
             schedule,
-            detumble_gain,
-            control_start_step,
-            tracking: TrackingGains {
-                k1: s.control.tracking.k1,
-                k2: s.control.tracking.k2,
-                rate_term: s.control.tracking.rate_term,
-            },
-            saturation: s.control.detumble.saturation,
-            detumble_law: s.control.detumble.law,
-            bdot_filter_s: s.control.detumble.bdot_filter_s,
-            dead_band_rad_s: s.control.detumble.dead_band_rad_s,
             coil_coupling,
-            method: s.fsw.determination,
-            min_separation_sin: s.fsw.min_separation_deg.to_radians().sin(),
-            mekf,
+            fsw,
         })
     }
 
@@ -363,12 +293,28 @@ impl Simulator {
         dispatch!(isa, |_,
                         sim: &Simulator,
                         traj: Option<&mut Trajectory>|
-         -> RunOutcome { sim.run_for(traj) })
+         -> RunOutcome {
+            sim.run_for(Box::new(sim.fsw.start()), traj)
+        })
+    }
+
+    /// [`Simulator::run`] with another flight software in the loop (driven through the
+    /// seam exactly as the built-in one is, from cycle 0 on).
+    pub fn run_with_flight_software(
+        &self,
+        fsw: Box<dyn FlightSoftware + '_>,
+        traj: Option<&mut Trajectory>,
+    ) -> RunOutcome {
+        self.run_for(fsw, traj)
     }
 
     #[inline(always)]
-    fn run_for(&self, traj: Option<&mut Trajectory>) -> RunOutcome {
-        let mut run = Run::new(self, traj);
+    fn run_for<'a>(
+        &'a self,
+        fsw: Box<dyn FlightSoftware + 'a>,
+        traj: Option<&'a mut Trajectory>,
+    ) -> RunOutcome {
+        let mut run = Run::new(self, fsw, traj);
         let body = self.body();
         let switches = self.switches();
         while let Some(t) = run.next_time() {
@@ -577,7 +523,7 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
 /// whole: with AVX2 the runs' own scalar code inlined here (sensors, detumbling law,
 /// clamps, statistics, checks) is encoded with VEX's three-operand instructions too, which
 /// need none of the register copies that SSE2's two-operand forms do. The flight-software
-/// cycle stays out of line for the baseline target ([`Simulator::fsw_cycle`]). The same
+/// cycle stays out of line for the baseline target (`BuiltinFsw::cycle` in `crate::fsw::builtin`). The same
 /// operations either way.
 fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
     dispatch!(isa, |isa, group: &[&Simulator]| -> Vec<RunOutcome> {
@@ -591,7 +537,7 @@ fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
         .iter()
         .map(|s| Run {
             defer_knowledge: true,
-            ..Run::new(s, None)
+            ..Run::new(s, Box::new(s.fsw.start()), None)
         })
         .collect();
     // Lanes without a run (a short last group) repeat the first run and are ignored; a
@@ -699,18 +645,25 @@ struct Run<'a> {
     mag: Magnetometer,
     sun_sensor: VectorSensor,
     horizon: VectorSensor,
-    /// Optimal Wahba weights of the Sun sensor and the horizon sensor.
-    w_sun: f64,
-    w_nadir: f64,
     /// Success threshold on |w| and divergence limit, rad/s.
     thr: f64,
     max_rate: f64,
-    fsw_dt: f64,
     settle: f64,
     x: State,
     /// |x.w|: the step forms it for its checks, so the next step's statistics reuse it.
     rate: f64,
-    fsw: Fsw,
+    /// The flight software in the loop, and what it gets and gave: the latest sample of
+    /// each sensor (fresh since the last cycle or not), the commands of its last cycle,
+    /// since when it tracks, whether it runs a filter, and its cycle count.
+    fsw: Box<dyn FlightSoftware + 'a>,
+    gyro_sample: Vector3<f64>,
+    mag_sample: MagSample,
+    sun_sample: VectorSample,
+    nadir_sample: VectorSample,
+    cmd: Commands,
+    tracking_since: Option<f64>,
+    filter_on: bool,
+    cycles: u64,
     sum: Summary,
     status: Status,
     reason: String,
@@ -742,7 +695,11 @@ struct Run<'a> {
 }
 
 impl<'a> Run<'a> {
-    fn new(sim: &'a Simulator, traj: Option<&'a mut Trajectory>) -> Self {
+    fn new(
+        sim: &'a Simulator,
+        fsw: Box<dyn FlightSoftware + 'a>,
+        traj: Option<&'a mut Trajectory>,
+    ) -> Self {
         let s = &sim.scenario;
         let sn = &s.sensors;
         let seed = s.simulation.seed;
@@ -779,16 +736,8 @@ impl<'a> Run<'a> {
             sn.horizon_sensor.fov_half_angle_deg.map(f64::to_radians),
             sensors::stream(seed, sensors::STREAM_HORIZON),
         );
-        // Optimal Wahba weights 1/sigma^2 (noise-free sensors get the noisy sigma so the
-        // weights stay finite and keep their ratio).
-        let w_sun = 1.0 / sn.sun_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
-        let w_nadir = 1.0 / sn.horizon_sensor.sigma_deg.to_radians().max(1e-6).powi(2);
         let x0 = sim.initial_state();
-        let fsw = Fsw::new(ModeLogic::new(
-            s.mission.mode,
-            s.mission.handover_rate_deg_s.to_radians(),
-            s.mission.handover_dwell_s,
-        ));
+        let tracking_since = fsw.telemetry().tracking_since;
         Run {
             sim,
             traj,
@@ -796,15 +745,24 @@ impl<'a> Run<'a> {
             mag,
             sun_sensor,
             horizon,
-            w_sun,
-            w_nadir,
             thr: s.criteria.final_rate_deg_s.to_radians(),
             max_rate: s.simulation.max_rate_deg_s.to_radians(),
-            fsw_dt: sched.fsw as f64 * dt,
             settle: s.criteria.tracking_settle_s,
             rate: x0.w.norm(),
             x: x0,
             fsw,
+            gyro_sample: Vector3::zeros(),
+            mag_sample: MagSample {
+                b_t: Vector3::zeros(),
+                t_s: f64::NEG_INFINITY,
+                fresh: false,
+            },
+            sun_sample: VectorSample::NONE,
+            nadir_sample: VectorSample::NONE,
+            cmd: Commands::NONE,
+            tracking_since,
+            filter_on: false,
+            cycles: 0,
             sum: Summary::default(),
             status: Status::Ok,
             reason: String::new(),
@@ -849,47 +807,76 @@ impl<'a> Run<'a> {
         let a = attitude_matrix(&x.q);
         let b_b = a * env.b_n;
         let sun_b = a * env.sun_dir_sc_n;
-        let fsw = &mut self.fsw;
 
-        // Sensors (true state at t_k).
+        // Sensors (true state at t_k); each sample is held for the next cycle with its
+        // time and, for the vector sensors, the onboard models' reference at that time.
         if self.gyro_due.tick() {
             // The bias in this sample (the walk steps after it): the MEKF's truth.
             self.gyro_bias = self.gyro.bias;
-            fsw.w_meas = self.gyro.sample(&x.w);
+            self.gyro_sample = self.gyro.sample(&x.w);
         }
         if self.mag_due.tick() {
-            fsw.b_meas = match &sim.coil_coupling {
+            let b_t = match &sim.coil_coupling {
                 // The coils are on while it reads: it sees their field C m too (the
                 // dipole applied since the last cycle).
                 Some(c) => self.mag.sample(&(b_b + c * self.m_applied)),
                 None => self.mag.sample(&b_b),
             };
-            fsw.b_time = t;
-            fsw.mag_fresh = true;
+            self.mag_sample = MagSample {
+                b_t,
+                t_s: t,
+                fresh: true,
+            };
         }
         if self.horizon_due.tick() {
             let nadir_n = -env.r_n.normalize();
-            fsw.nadir = self
-                .horizon
-                .sample(&(a * nadir_n), true)
-                .map(|v| Held::new(v, nadir_n, t));
-            fsw.nadir_fresh = fsw.nadir.is_some();
+            self.nadir_sample = VectorSample {
+                body: self.horizon.sample(&(a * nadir_n), true),
+                reference_n: nadir_n,
+                t_s: t,
+                fresh: true,
+            };
         }
         if self.sun_due.tick() {
-            fsw.sun = self
-                .sun_sensor
-                .sample(&sun_b, !env.eclipse)
-                .map(|v| Held::new(v, env.sun_dir_sc_n, t));
-            fsw.sun_fresh = fsw.sun.is_some();
+            self.sun_sample = VectorSample {
+                body: self.sun_sensor.sample(&sun_b, !env.eclipse),
+                reference_n: env.sun_dir_sc_n,
+                t_s: t,
+                fresh: true,
+            };
         }
 
-        // Flight software.
+        // Flight software, through the seam: the samples, the wheel tachometers and the
+        // onboard knowledge in, the commands out.
         let fsw_due = self.fsw_every.tick();
         if fsw_due {
-            sim.fsw_cycle(fsw, k, t, self.fsw_dt, env, &x, self.w_sun, self.w_nadir);
+            let input = FswInput {
+                cycle: self.cycles,
+                t_s: t,
+                utc_s_since_j2000: sim.epoch_utc_s_since_j2000 + t,
+                gyro_rad_s: self.gyro_sample,
+                mag: self.mag_sample,
+                sun: self.sun_sample,
+                nadir: self.nadir_sample,
+                wheel_h_nms: x.h,
+                nav: Nav {
+                    r_eci_m: env.r_n,
+                    v_eci_m_s: env.v_n,
+                    gmst_rad: env.gmst_unwrapped_rad,
+                    b_model_n_t: env.b_n,
+                    sun_up: !env.eclipse,
+                },
+            };
+            self.cmd = self.fsw.cycle(&input);
+            self.cycles += 1;
+            self.mag_sample.fresh = false;
+            self.sun_sample.fresh = false;
+            self.nadir_sample.fresh = false;
+            let tel = self.fsw.telemetry();
+            self.tracking_since = tel.tracking_since;
             // The estimate refers to the cycle's time: its error is measured then and held
             // until the next cycle.
-            match fsw.q_est {
+            match tel.q_est {
                 Some(q) if self.defer_knowledge => {
                     let (v, s4) = attitude_error_parts(&q, &x.q);
                     self.pending_knowledge = Some((v, s4, false));
@@ -897,23 +884,21 @@ impl<'a> Run<'a> {
                 Some(q) => self.det_err = attitude_error_angle(&q, &x.q).to_degrees(),
                 None => self.det_err = f64::NAN,
             }
-            if let Some(f) = &fsw.mekf {
+            if let Some(f) = tel.filter {
+                self.filter_on = true;
                 self.filter = FilterDiag::of(f, &x.q, &self.gyro_bias, self.traj.is_some());
             }
         }
         let det_err = self.det_err;
 
         // Actuators.
-        let (m_app, mtq_sat) = sim.magnetorquers.apply(&fsw.m_cmd);
+        let (m_app, mtq_sat) = sim.magnetorquers.apply(&self.cmd.m_cmd_am2);
         self.m_applied = m_app;
-        let wheel = sim.wheels.apply(&fsw.hdot_cmd, &x.h, dt);
+        let wheel = sim.wheels.apply(&self.cmd.wheel_torque_nm, &x.h, dt);
 
         // Truth-side diagnostics (the pointing angle only where it is used).
         let rate = self.rate;
-        let in_window = fsw
-            .modes
-            .tracking_since
-            .is_some_and(|t0| t >= t0 + self.settle);
+        let in_window = self.tracking_since.is_some_and(|t0| t >= t0 + self.settle);
         let sample_now = self.sample_due.tick();
         let recording = self.traj.is_some() && (sample_now || k == sim.steps);
         let pointing = if in_window || recording {
@@ -926,7 +911,12 @@ impl<'a> Run<'a> {
                 tr,
                 &x,
                 env,
-                fsw,
+                &Sampled {
+                    w_meas: &self.gyro_sample,
+                    b_meas: &self.mag_sample.b_t,
+                    sun_valid: self.sun_sample.body.is_some(),
+                    fsw: &*self.fsw,
+                },
                 &b_b,
                 &sun_b,
                 &m_app,
@@ -948,7 +938,7 @@ impl<'a> Run<'a> {
             sum.last_above_step = Some(k);
         }
         sum.peak_dipole_sq = sum.peak_dipole_sq.max(m_app.norm_squared());
-        sum.mtq_sat_steps += u64::from(mtq_sat || fsw.mtq_saturated);
+        sum.mtq_sat_steps += u64::from(mtq_sat || self.cmd.mtq_saturated);
         sum.wheel_peak = sum.wheel_peak.max(crate::fsw::actuators::max_abs4(&x.h));
         sum.wheel_torque_sat_steps += u64::from(wheel.torque_saturated);
         sum.wheel_mom_sat_steps += u64::from(wheel.momentum_saturated);
@@ -959,7 +949,7 @@ impl<'a> Run<'a> {
             sum.det_run.push(det_err);
         }
         if in_window {
-            if fsw_due && fsw.mekf.is_some() {
+            if fsw_due && self.filter_on {
                 sum.att_3sigma.push(self.filter.att_3sigma_deg.max());
             }
             sum.pointing.push(pointing);
@@ -1059,8 +1049,7 @@ impl<'a> Run<'a> {
         let pt = sum.pointing.finish();
         let de = sum.det.finish();
         let mut passed = status == Status::Ok && final_rate < thr;
-        if self.fsw.modes.tracking_since.is_some()
-            || s.mission.mode != crate::sim::scenario::MissionMode::Detumble
+        if self.tracking_since.is_some() || s.mission.mode != crate::scenario::MissionMode::Detumble
         {
             if let Some(maxp) = s.criteria.max_pointing_error_deg {
                 passed &= pt.count > 0 && pt.max <= maxp;
@@ -1081,7 +1070,7 @@ impl<'a> Run<'a> {
             wheel_peak_momentum_Nms: sum.wheel_peak.max(x.h.amax()),
             wheel_torque_saturated_s: sum.wheel_torque_sat_steps as f64 * dt,
             wheel_momentum_saturated_s: sum.wheel_mom_sat_steps as f64 * dt,
-            tracking_start_s: self.fsw.modes.tracking_since.unwrap_or(f64::NAN),
+            tracking_start_s: self.tracking_since.unwrap_or(f64::NAN),
             pointing_err_mean_deg: pt.mean,
             pointing_err_rms_deg: pt.rms,
             pointing_err_max_deg: pt.max,
@@ -1089,17 +1078,28 @@ impl<'a> Run<'a> {
             det_err_rms_deg: de.rms,
             det_err_max_deg: de.max,
             det_err_run_rms_deg: sum.det_run.finish().rms,
-            bias_error_final_rad_s: match &self.fsw.mekf {
-                Some(_) => self.filter.bias_err_rad_s.norm(),
-                None => f64::NAN,
+            bias_error_final_rad_s: if self.filter_on {
+                self.filter.bias_err_rad_s.norm()
+            } else {
+                f64::NAN
             },
-            bias_3sigma_final_rad_s: match &self.fsw.mekf {
-                Some(_) => self.filter.bias_3sigma_rad_s.max(),
-                None => f64::NAN,
+            bias_3sigma_final_rad_s: if self.filter_on {
+                self.filter.bias_3sigma_rad_s.max()
+            } else {
+                f64::NAN
             },
             attitude_3sigma_max_deg: sum.att_3sigma.finish().max,
         }
     }
+}
+
+/// What a history row takes of the flight software's side: the latest samples it was
+/// given and its telemetry.
+struct Sampled<'s> {
+    w_meas: &'s Vector3<f64>,
+    b_meas: &'s Vector3<f64>,
+    sun_valid: bool,
+    fsw: &'s dyn FlightSoftware,
 }
 
 impl Simulator {
@@ -1109,7 +1109,7 @@ impl Simulator {
         tr: &mut Trajectory,
         x: &State,
         env: &EnvSample,
-        fsw: &Fsw,
+        sampled: &Sampled,
         b_b: &Vector3<f64>,
         sun_b: &Vector3<f64>,
         m_app: &Vector3<f64>,
@@ -1141,16 +1141,17 @@ impl Simulator {
         let mt = torques::magnetic(m_app, b_b);
         let ax = &self.wheels.axes;
         let rw = -(ax * h_dot) - x.w.cross(&(ax * x.h));
-        let qe = fsw.q_est.unwrap_or(Vector4::repeat(f64::NAN));
+        let tel = sampled.fsw.telemetry();
+        let qe = tel.q_est.unwrap_or(Vector4::repeat(f64::NAN));
         let row = HistoryRow {
             t_s: env.t_s,
             w_rad_s: x.w.into(),
             rate_deg_s: x.w.norm().to_degrees(),
-            w_meas_rad_s: fsw.w_meas.into(),
+            w_meas_rad_s: (*sampled.w_meas).into(),
             q: x.q.into(),
             q_est: qe.into(),
             b_T: (*b_b).into(),
-            b_meas_T: fsw.b_meas.into(),
+            b_meas_T: (*sampled.b_meas).into(),
             m_Am2: (*m_app).into(),
             tau_gg_Nm: gg.into(),
             tau_drag_Nm: dr.into(),
@@ -1173,7 +1174,7 @@ impl Simulator {
             att_3sigma_deg: filter.att_3sigma_deg.into(),
             mekf_nees: filter.nees,
         };
-        tr.push(&row, fsw.modes.mode.name(), env.eclipse, fsw.sun.is_some());
+        tr.push(&row, tel.mode.name(), env.eclipse, sampled.sun_valid);
     }
 }
 

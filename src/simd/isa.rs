@@ -89,7 +89,7 @@ impl Isa {
 /// inlined into the caller; the AVX2 copy is a function of its own (a function with other
 /// target features is not inlined into baseline code), into which the body is inlined.
 /// What the body calls keeps its own pins: a callee that must stay out of line, or stay
-/// baseline code, says `#[inline(never)]` itself (`Simulator::fsw_cycle`).
+/// baseline code, says `#[inline(never)]` itself (`BuiltinFsw::cycle`).
 ///
 /// Safety: the AVX2 copy runs only when `isa` is `Isa::Avx2`, which only
 /// [`Isa::available`] makes, after checking the CPU.

@@ -31,7 +31,7 @@ pub fn col(head: &[String], name: &str) -> usize {
 
 /// One run of scenario `s` with its whole time history.
 pub fn run_with_history(
-    s: &adcs_mc::sim::scenario::Scenario,
+    s: &adcs_mc::scenario::Scenario,
 ) -> (
     adcs_mc::sim::record::RunOutcome,
     adcs_mc::sim::record::Trajectory,

@@ -3,8 +3,8 @@
 
 use super::plan::Plan;
 use crate::campaign::tables::{Cell, RunRecord};
+use crate::scenario::Scenario;
 use crate::sim::record::{RunOutcome, Status, Trajectory};
-use crate::sim::scenario::Scenario;
 use crate::sim::simulator::{SimError, Simulator, run_batch};
 
 impl Plan {
@@ -111,7 +111,7 @@ impl Plan {
         match batch {
             Ok(outcomes) => {
                 for ((j, inputs, sim), o) in ready.into_iter().zip(outcomes) {
-                    recs[j] = Some(record(inputs, o, sim.detumble_gain));
+                    recs[j] = Some(record(inputs, o, sim.fsw.detumble_gain));
                 }
             }
             Err(_) => {
@@ -155,9 +155,9 @@ pub(super) fn run_alone(
         sim.run(traj)
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
-        Ok(o) => record(inputs, o, sim.detumble_gain),
+        Ok(o) => record(inputs, o, sim.fsw.detumble_gain),
         Err(p) => RunRecord {
-            detumble_gain_nms: sim.detumble_gain,
+            detumble_gain_nms: sim.fsw.detumble_gain,
             ..error_record(inputs, format!("panic: {}", panic_message(&p)))
         },
     }

@@ -8,7 +8,7 @@ use crate::campaign::spec::{
 use crate::campaign::streams;
 use crate::campaign::summary::json_cell;
 use crate::campaign::tables::{self, Cell, ColumnDef};
-use crate::sim::scenario::{self, Scenario};
+use crate::scenario::{self, Scenario};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 

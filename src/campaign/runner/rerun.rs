@@ -7,9 +7,9 @@ use super::manifest::load_from_dir;
 use super::plan::Plan;
 use crate::campaign::summary;
 use crate::campaign::tables::{self, RunRecord};
+use crate::scenario::Scenario;
 use crate::sim::parquet::read_frame;
 use crate::sim::record::Trajectory;
-use crate::sim::scenario::Scenario;
 use crate::sim::simulator::Simulator;
 use std::path::Path;
 

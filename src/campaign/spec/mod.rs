@@ -10,7 +10,7 @@
 
 use crate::campaign::dispersion::{InertiaDispersion, PrincipalFrame, Scalar};
 use crate::campaign::tables::{ColType, ColumnDef};
-use crate::sim::scenario::{self, Scenario, ScenarioError};
+use crate::scenario::{self, Scenario, ScenarioError};
 use crate::suggest::closest;
 pub use crate::suggest::suggest;
 use serde_json::{Map, Value};

@@ -347,7 +347,7 @@ pub fn documented_keys() -> Vec<String> {
     section("requirement.", REQUIREMENT);
     section("requirement.up_to.", UP_TO);
     section("fit.", FIT);
-    let reference = serde_json::to_value(crate::sim::scenario::Scenario::default())
+    let reference = serde_json::to_value(crate::scenario::Scenario::default())
         .expect("the default scenario serialises");
     if let Some(c) = reference["criteria"].as_object() {
         out.extend(c.keys().map(|k| format!("criteria.{k}")));

@@ -4,7 +4,7 @@
 
 use crate::campaign::runner::Manifest;
 use crate::report::{PlotError, check_parquet};
-use crate::sim::scenario::{self, MissionMode, Scenario};
+use crate::scenario::{self, MissionMode, Scenario};
 use polars::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};

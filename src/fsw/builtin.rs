@@ -17,66 +17,148 @@
 //! bias-corrected rate, initialisation from a snapshot fix, then sequential Sun, nadir and
 //! magnetometer updates.
 //!
-//! [`Fsw`] is the state carried between cycles; the cycle reads the run's fixed models,
-//! gains and limits from its [`Simulator`] (built once from the scenario). The loop's
-//! schedule (which step is a cycle) stays with the loop.
+//! [`Builtin`] holds what is fixed for a run (gains, limits, the onboard models), built
+//! once from the scenario; [`BuiltinFsw`] is one run's flight software, its state carried
+//! between cycles. It is driven through the seam ([`crate::fsw::seam`]) like any other
+//! flight software: it sees the cycle's sensor samples and the onboard knowledge only.
 
-use crate::dynamics::gyrostat::State;
-use crate::env::EnvSample;
 use crate::env::igrf::Coefficients;
 use crate::env::{EnvError, Environment};
 use crate::frames::{Propagator, Quat, attitude_matrix, quat_identity, quat_propagate};
+use crate::fsw::actuators::ReactionWheels;
 use crate::fsw::control::{
-    BdotFilter, DetumbleLaw, RateTerm, bang_bang_dipole, bdot_dipole, detumble_dipole, sun_target,
+    BdotFilter, DetumbleLaw, DipoleSaturation, RateTerm, TrackingGains, bang_bang_dipole,
+    bdot_dipole, default_detumble_gain, detumble_dipole, geomagnetic_inclination, sun_target,
     sun_tracking_torque, wheel_command,
 };
 use crate::fsw::determination::{Method, Observation, determine};
 use crate::fsw::mekf::{GyroNoise, Mekf};
 use crate::fsw::modes::{Mode, ModeLogic};
-use crate::sim::scenario::{Acquisition, Scenario, WithoutSun};
-use crate::sim::simulator::Simulator;
+use crate::fsw::seam::{Commands, FlightSoftware, FswInput, Nav, Telemetry};
+use crate::scenario::{Acquisition, MissionMode, Scenario, WithoutSun, period_in_steps};
+use crate::spacecraft::Spacecraft;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
-/// Flight-software state carried between cycles.
-pub(crate) struct Fsw {
-    pub(crate) w_meas: Vector3<f64>,
-    /// Rate measurement of the previous cycle: with the current one it gives the mean rate
-    /// over the interval between cycles.
-    pub(crate) w_prev: Vector3<f64>,
-    pub(crate) b_meas: Vector3<f64>,
-    /// Time of the magnetometer sample `b_meas`.
-    pub(crate) b_time: f64,
-    /// The B-dot laws' derivative of the measured field direction.
-    pub(crate) bdot: BdotFilter,
-    /// Last Sun sample (None when the last sample was blind).
-    pub(crate) sun: Option<Held>,
-    /// A Sun sample arrived since the last determination attempt.
-    pub(crate) sun_fresh: bool,
-    /// Last nadir sample.
-    pub(crate) nadir: Option<Held>,
-    /// A nadir sample arrived since the last cycle (read by the MEKF only).
-    pub(crate) nadir_fresh: bool,
-    /// A magnetometer sample arrived since the last cycle (read by the MEKF only).
-    pub(crate) mag_fresh: bool,
-    /// The MEKF (`fsw.determination = "mekf"`), from its first fix on.
-    pub(crate) mekf: Option<Mekf>,
-    /// Since when the onboard ephemeris has had the Sun up (MEKF only: its lost clock
-    /// runs from the later of this and the last Sun update).
-    pub(crate) sun_up_since: Option<f64>,
-    /// Time of the last Sun-based fix (None before the first: acquisition).
-    pub(crate) last_sun_fix: Option<f64>,
-    pub(crate) q_est: Option<Quat>,
-    pub(crate) modes: ModeLogic,
-    pub(crate) m_cmd: Vector3<f64>,
-    pub(crate) hdot_cmd: Vector4<f64>,
-    pub(crate) mtq_saturated: bool,
+/// What is fixed for a run of the built-in flight software: its gains, limits, timing and
+/// onboard models, built once from the scenario.
+#[derive(Debug, Clone)]
+pub struct Builtin {
+    /// Flight-software period h, s.
+    pub period_s: f64,
+    pub method: Method,
+    /// Add the magnetometer to the Wahba solvers (`fsw.use_magnetometer`).
+    pub use_magnetometer: bool,
+    /// Per-axis sigma of a magnetometer sample, T (floored at 1 nT): the Wahba weight.
+    pub mag_sigma_t: f64,
+    /// Optimal Wahba weights 1/sigma^2 of the Sun sensor and the horizon sensor.
+    pub w_sun: f64,
+    pub w_nadir: f64,
+    /// sin of the least Sun-nadir separation for a determination fix.
+    pub min_separation_sin: f64,
+    pub acquisition: Acquisition,
+    pub without_sun: WithoutSun,
+    pub reacquire_after_s: f64,
+    /// The MEKF's noise model and onboard field (`fsw.determination = "mekf"` only).
+    pub mekf: Option<MekfParams>,
+    /// Detumbling gain k_d, N m s (the default law's or the scenario's).
+    pub detumble_gain: f64,
+    pub detumble_law: DetumbleLaw,
+    /// First cycle at which detumbling control is on (t_k >= wait_s).
+    pub control_start_cycle: u64,
+    pub saturation: DipoleSaturation,
+    /// Time constant of the B-dot laws' derivative filter, s.
+    pub bdot_filter_s: f64,
+    /// Bang-bang B-dot dead band on |d(b_hat)_i/dt|, 1/s.
+    pub dead_band_rad_s: f64,
+    /// The rods' dipole limits, A m^2 (the laws saturate against them).
+    pub max_dipole_am2: Vector3<f64>,
+    pub tracking: TrackingGains,
+    /// Onboard inertia, kg m^2 (the spacecraft's: the reference scenario's onboard model).
+    pub inertia: Matrix3<f64>,
+    /// The wheel configuration (axes and their pseudo-inverse) the wheel command uses.
+    pub wheels: ReactionWheels,
+    pub mission: MissionMode,
+    pub handover_rate_rad_s: f64,
+    pub handover_dwell_s: f64,
+    /// Onboard Sun ephemeris and field model (the environment's models, without its
+    /// interpolation nodes: the onboard software evaluates them itself).
+    pub onboard: Environment,
 }
 
-impl Fsw {
-    /// The state before the first cycle: no measurement, no estimate, no command, the
-    /// mode logic in its starting mode.
-    pub(crate) fn new(modes: ModeLogic) -> Self {
-        Fsw {
+impl Builtin {
+    /// The built-in flight software of a validated scenario, with its onboard models from
+    /// the run's environment models (`env`: the scenario's, [`Environment::from_scenario`]).
+    pub fn new(s: &Scenario, env: &Environment) -> Result<Self, EnvError> {
+        let spacecraft = Spacecraft::from_spec(&s.spacecraft);
+        let dt = s.simulation.step_s;
+        let period = period_in_steps("fsw.rate_hz", 1.0 / s.fsw.rate_hz, dt)
+            .expect("a validated scenario: its flight-software period is whole steps");
+        let rule_gain = match s.control.detumble.gain_nms {
+            Some(k) => k,
+            None => {
+                let xi =
+                    geomagnetic_inclination(&env.orbit.normal(), &env.dipole_axis_n_at_epoch());
+                default_detumble_gain(
+                    env.orbit.mean_motion(),
+                    xi,
+                    spacecraft.min_principal_inertia(),
+                )
+            }
+        };
+        // Scaled only when asked, so that the default gain keeps its bits.
+        let detumble_gain = if s.control.detumble.gain_scale == 1.0 {
+            rule_gain
+        } else {
+            rule_gain * s.control.detumble.gain_scale
+        };
+        let control_start_step = (s.control.detumble.wait_s / dt - 1e-9).ceil().max(0.0) as u64;
+        let sn = &s.sensors;
+        let mekf = if s.fsw.determination == Method::Mekf {
+            Some(MekfParams::new(s, env)?)
+        } else {
+            None
+        };
+        Ok(Builtin {
+            period_s: period as f64 * dt,
+            method: s.fsw.determination,
+            use_magnetometer: s.fsw.use_magnetometer,
+            mag_sigma_t: (sn.magnetometer.noise_density * (sn.magnetometer.rate_hz / 2.0).sqrt())
+                .max(1e-9),
+            // Noise-free sensors get the noisy sigma so the weights stay finite and keep
+            // their ratio.
+            w_sun: 1.0 / sn.sun_sensor.sigma_deg.to_radians().max(1e-6).powi(2),
+            w_nadir: 1.0 / sn.horizon_sensor.sigma_deg.to_radians().max(1e-6).powi(2),
+            min_separation_sin: s.fsw.min_separation_deg.to_radians().sin(),
+            acquisition: s.fsw.acquisition,
+            without_sun: s.fsw.without_sun,
+            reacquire_after_s: s.fsw.reacquire_after_s,
+            mekf,
+            detumble_gain,
+            detumble_law: s.control.detumble.law,
+            control_start_cycle: control_start_step.div_ceil(period),
+            saturation: s.control.detumble.saturation,
+            bdot_filter_s: s.control.detumble.bdot_filter_s,
+            dead_band_rad_s: s.control.detumble.dead_band_rad_s,
+            max_dipole_am2: Vector3::from(s.actuators.magnetorquer.max_dipole_am2),
+            tracking: TrackingGains {
+                k1: s.control.tracking.k1,
+                k2: s.control.tracking.k2,
+                rate_term: s.control.tracking.rate_term,
+            },
+            inertia: spacecraft.inertia,
+            wheels: ReactionWheels::from_spec(&s.actuators.wheels),
+            mission: s.mission.mode,
+            handover_rate_rad_s: s.mission.handover_rate_deg_s.to_radians(),
+            handover_dwell_s: s.mission.handover_dwell_s,
+            onboard: env.models_only(),
+        })
+    }
+
+    /// One run's flight software, before its first cycle: no measurement, no estimate, no
+    /// command, the mode logic in its starting mode.
+    pub fn start(&self) -> BuiltinFsw<'_> {
+        BuiltinFsw {
+            cfg: self,
             w_meas: Vector3::zeros(),
             w_prev: Vector3::zeros(),
             b_meas: Vector3::zeros(),
@@ -91,10 +173,69 @@ impl Fsw {
             sun_up_since: None,
             last_sun_fix: None,
             q_est: None,
-            modes,
-            m_cmd: Vector3::zeros(),
-            hdot_cmd: Vector4::zeros(),
-            mtq_saturated: false,
+            modes: ModeLogic::new(
+                self.mission,
+                self.handover_rate_rad_s,
+                self.handover_dwell_s,
+            ),
+            cmd: Commands::NONE,
+        }
+    }
+}
+
+/// One run of the built-in flight software: its state carried between cycles.
+pub struct BuiltinFsw<'a> {
+    cfg: &'a Builtin,
+    w_meas: Vector3<f64>,
+    /// Rate measurement of the previous cycle: with the current one it gives the mean rate
+    /// over the interval between cycles.
+    w_prev: Vector3<f64>,
+    b_meas: Vector3<f64>,
+    /// Time of the magnetometer sample `b_meas`.
+    b_time: f64,
+    /// The B-dot laws' derivative of the measured field direction.
+    bdot: BdotFilter,
+    /// Last Sun sample (None when the last sample was blind).
+    sun: Option<Held>,
+    /// A Sun sample arrived since the last determination attempt.
+    sun_fresh: bool,
+    /// Last nadir sample.
+    nadir: Option<Held>,
+    /// A nadir sample arrived since the last cycle (read by the MEKF only).
+    nadir_fresh: bool,
+    /// A magnetometer sample arrived since the last cycle (read by the MEKF only).
+    mag_fresh: bool,
+    /// The MEKF (`fsw.determination = "mekf"`), from its first fix on.
+    mekf: Option<Mekf>,
+    /// Since when the onboard ephemeris has had the Sun up (MEKF only: its lost clock
+    /// runs from the later of this and the last Sun update).
+    sun_up_since: Option<f64>,
+    /// Time of the last Sun-based fix (None before the first: acquisition).
+    last_sun_fix: Option<f64>,
+    q_est: Option<Quat>,
+    modes: ModeLogic,
+    /// The commands of the last cycle.
+    cmd: Commands,
+}
+
+impl FlightSoftware for BuiltinFsw<'_> {
+    /// Out of line and compiled for the baseline target even in a group compiled for AVX2
+    /// (`run_group`): inlined there, or compiled for AVX2 on its own, the cycle ran 4-5 %
+    /// slower over a campaign though it took 3.5 % fewer instructions
+    /// (docs/performance.md).
+    #[inline(never)]
+    fn cycle(&mut self, input: &FswInput) -> Commands {
+        self.take_samples(input);
+        self.run_cycle(input);
+        self.cmd
+    }
+
+    fn telemetry(&self) -> Telemetry<'_> {
+        Telemetry {
+            q_est: self.q_est,
+            mode: self.modes.mode,
+            tracking_since: self.modes.tracking_since,
+            filter: self.mekf.as_ref(),
         }
     }
 }
@@ -211,24 +352,32 @@ impl Held {
     }
 }
 
-impl Simulator {
-    /// One flight-software cycle at step `k`. Out of line and compiled for the baseline
-    /// target even in a group compiled for AVX2 (`run_group`): inlined there, or compiled
-    /// for AVX2 on its own, it ran 4-5 % slower over a campaign though it took 3.5 % fewer
-    /// instructions (docs/performance.md).
-    #[allow(clippy::too_many_arguments)]
-    #[inline(never)]
-    pub(crate) fn fsw_cycle(
-        &self,
-        fsw: &mut Fsw,
-        k: u64,
-        t: f64,
-        fsw_dt: f64,
-        env: &EnvSample,
-        x: &State,
-        w_sun: f64,
-        w_nadir: f64,
-    ) {
+impl BuiltinFsw<'_> {
+    /// The cycle's samples into the state: the latest gyro and magnetometer samples, and
+    /// the Sun and nadir samples taken since the last cycle as held vectors.
+    fn take_samples(&mut self, input: &FswInput) {
+        self.w_meas = input.gyro_rad_s;
+        self.b_meas = input.mag.b_t;
+        self.b_time = input.mag.t_s;
+        if input.mag.fresh {
+            self.mag_fresh = true;
+        }
+        if input.sun.fresh {
+            self.sun = (input.sun.body).map(|v| Held::new(v, input.sun.reference_n, input.sun.t_s));
+            self.sun_fresh = self.sun.is_some();
+        }
+        if input.nadir.fresh {
+            self.nadir =
+                (input.nadir.body).map(|v| Held::new(v, input.nadir.reference_n, input.nadir.t_s));
+            self.nadir_fresh = self.nadir.is_some();
+        }
+    }
+
+    /// One flight-software cycle on the samples taken.
+    fn run_cycle(&mut self, input: &FswInput) {
+        let cfg = self.cfg;
+        let (k, t, fsw_dt, nav) = (input.cycle, input.t_s, cfg.period_s, &input.nav);
+        let fsw = self;
         // 1. Propagate the estimate and carry the held vectors over the last interval at
         //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
         let w_mid = if k > 0 {
@@ -236,9 +385,9 @@ impl Simulator {
         } else {
             fsw.w_meas
         };
-        if let Some(p) = &self.mekf {
-            self.mekf_cycle(p, fsw, k, t, fsw_dt, env, &w_mid);
-            self.control(fsw, k, t, x, env);
+        if let Some(p) = &cfg.mekf {
+            fsw.mekf_cycle(p, k, t, fsw_dt, nav, &w_mid);
+            fsw.control(k, t, &input.wheel_h_nms, nav);
             return;
         }
         let over_cycle = Propagator::new(&w_mid, fsw_dt);
@@ -260,21 +409,20 @@ impl Simulator {
                 // Near the subsolar point the Sun and nadir are nearly collinear and the
                 // rotation about them is unobservable: TRIAD's error grows as 1/sin(angle).
                 // Then no fix is made and the estimate is propagated with the gyro.
-                if separation_sin(&sun_b, &nb) >= self.min_separation_sin {
-                    let obs_sun = Observation::new(sun_b, sun.reference, w_sun);
-                    let obs_nadir = Observation::new(nb, nadir.reference, w_nadir);
-                    let result =
-                        if self.scenario.fsw.use_magnetometer && self.method != Method::Triad {
-                            let b_sigma = (self.scenario.sensors.magnetometer.noise_density
-                                * (self.scenario.sensors.magnetometer.rate_hz / 2.0).sqrt())
-                            .max(1e-9)
-                                / env.b_n.norm();
-                            let obs_mag =
-                                Observation::new(fsw.b_meas, env.b_n, 1.0 / (b_sigma * b_sigma));
-                            determine(self.method, &[obs_sun, obs_nadir, obs_mag])
-                        } else {
-                            determine(self.method, &[obs_sun, obs_nadir])
-                        };
+                if separation_sin(&sun_b, &nb) >= cfg.min_separation_sin {
+                    let obs_sun = Observation::new(sun_b, sun.reference, cfg.w_sun);
+                    let obs_nadir = Observation::new(nb, nadir.reference, cfg.w_nadir);
+                    let result = if cfg.use_magnetometer && cfg.method != Method::Triad {
+                        let b_sigma = cfg.mag_sigma_t / nav.b_model_n_t.norm();
+                        let obs_mag = Observation::new(
+                            fsw.b_meas,
+                            nav.b_model_n_t,
+                            1.0 / (b_sigma * b_sigma),
+                        );
+                        determine(cfg.method, &[obs_sun, obs_nadir, obs_mag])
+                    } else {
+                        determine(cfg.method, &[obs_sun, obs_nadir])
+                    };
                     if let Ok(q) = result {
                         fsw.q_est = Some(q);
                         fsw.last_sun_fix = Some(t);
@@ -293,23 +441,26 @@ impl Simulator {
         // eclipse pointed the Sun sensor away: acquire again.
         let lost = fsw
             .last_sun_fix
-            .is_some_and(|t0| !env.eclipse && t - t0 > self.scenario.fsw.reacquire_after_s);
+            .is_some_and(|t0| nav.sun_up && t - t0 > cfg.reacquire_after_s);
         let acquiring = (fsw.last_sun_fix.is_none() || lost)
-            && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir;
-        let sunless =
-            fsw.sun.is_none() && self.scenario.fsw.without_sun == WithoutSun::MagnetometerNadir;
+            && cfg.acquisition == Acquisition::MagnetometerNadir;
+        let sunless = fsw.sun.is_none() && cfg.without_sun == WithoutSun::MagnetometerNadir;
         if (acquiring || sunless)
             && let Some(nadir) = fsw.nadir
         {
             let nb = nadir.body_now();
-            if separation_sin(&fsw.b_meas, &nb) >= self.min_separation_sin
-                && let Ok(q) =
-                    crate::fsw::determination::triad(&fsw.b_meas, &nb, &env.b_n, &nadir.reference)
+            if separation_sin(&fsw.b_meas, &nb) >= cfg.min_separation_sin
+                && let Ok(q) = crate::fsw::determination::triad(
+                    &fsw.b_meas,
+                    &nb,
+                    &nav.b_model_n_t,
+                    &nadir.reference,
+                )
             {
                 fsw.q_est = Some(q);
             }
         }
-        self.control(fsw, k, t, x, env);
+        fsw.control(k, t, &input.wheel_h_nms, nav);
     }
 
     /// Determination of one cycle with the MEKF (docs/models.md sec. 11a): propagation
@@ -319,15 +470,16 @@ impl Simulator {
     /// against the onboard field model.
     #[allow(clippy::too_many_arguments)]
     fn mekf_cycle(
-        &self,
+        &mut self,
         p: &MekfParams,
-        fsw: &mut Fsw,
         k: u64,
         t: f64,
         fsw_dt: f64,
-        env: &EnvSample,
+        nav: &Nav,
         w_mid: &Vector3<f64>,
     ) {
+        let cfg = self.cfg;
+        let fsw = self;
         let w_hat = match &fsw.mekf {
             Some(f) => f.rate(w_mid),
             None => *w_mid,
@@ -355,19 +507,19 @@ impl Simulator {
         };
         fsw.w_prev = fsw.w_meas;
         let b_onboard = match &p.field {
-            Some(c) => self.env.field_n(c, &env.r_n, env.gmst_unwrapped_rad),
-            None => env.b_n,
+            Some(c) => cfg.onboard.field_n(c, &nav.r_eci_m, nav.gmst_rad),
+            None => nav.b_model_n_t,
         };
         // Lost: no Sun update for fsw.reacquire_after_s while the Sun has been up (the
         // clock starts again at each eclipse exit: the filter carries its estimate
         // through the eclipse).
-        fsw.sun_up_since = match (env.eclipse, fsw.sun_up_since) {
-            (true, _) => None,
-            (false, None) => Some(t),
-            (false, since) => since,
+        fsw.sun_up_since = match (nav.sun_up, fsw.sun_up_since) {
+            (false, _) => None,
+            (true, None) => Some(t),
+            (true, since) => since,
         };
         let lost = match (fsw.last_sun_fix, fsw.sun_up_since) {
-            (Some(t0), Some(up)) => t - t0.max(up) > self.scenario.fsw.reacquire_after_s,
+            (Some(t0), Some(up)) => t - t0.max(up) > cfg.reacquire_after_s,
             _ => false,
         };
         let (sun_fresh, nadir_fresh, mag_fresh) = (fsw.sun_fresh, fsw.nadir_fresh, fsw.mag_fresh);
@@ -378,7 +530,7 @@ impl Simulator {
             let mut fix = None;
             if sun_fresh && let (Some(sun), Some(nadir)) = (fsw.sun, fsw.nadir) {
                 let (sb, nb) = (sun.body_now(), nadir.body_now());
-                if separation_sin(&sb, &nb) >= self.min_separation_sin
+                if separation_sin(&sb, &nb) >= cfg.min_separation_sin
                     && let Ok(q) =
                         crate::fsw::determination::triad(&sb, &nb, &sun.reference, &nadir.reference)
                 {
@@ -386,11 +538,11 @@ impl Simulator {
                 }
             }
             if fix.is_none()
-                && self.scenario.fsw.acquisition == Acquisition::MagnetometerNadir
+                && cfg.acquisition == Acquisition::MagnetometerNadir
                 && let Some(nadir) = fsw.nadir
             {
                 let nb = nadir.body_now();
-                if separation_sin(&b_body, &nb) >= self.min_separation_sin
+                if separation_sin(&b_body, &nb) >= cfg.min_separation_sin
                     && let Ok(q) =
                         crate::fsw::determination::triad(&b_body, &nb, &b_onboard, &nadir.reference)
                 {
@@ -442,44 +594,46 @@ impl Simulator {
     }
 
     /// Mode logic and control law of one flight-software cycle.
-    fn control(&self, fsw: &mut Fsw, k: u64, t: f64, x: &State, env: &EnvSample) {
+    fn control(&mut self, k: u64, t: f64, wheel_h: &Vector4<f64>, nav: &Nav) {
+        let cfg = self.cfg;
+        let fsw = self;
         let mode = fsw.modes.update(t, fsw.w_meas.norm());
-        fsw.mtq_saturated = false;
+        fsw.cmd.mtq_saturated = false;
         match mode {
             Mode::Detumble => {
-                fsw.hdot_cmd = Vector4::zeros();
-                if self.detumble_law.uses_bdot() && fsw.b_time > f64::NEG_INFINITY {
+                fsw.cmd.wheel_torque_nm = Vector4::zeros();
+                if cfg.detumble_law.uses_bdot() && fsw.b_time > f64::NEG_INFINITY {
                     // The derivative is followed from the first sample on (also while
                     // control waits), so that it is settled when control starts.
-                    fsw.bdot.update(&fsw.b_meas, fsw.b_time, self.bdot_filter_s);
+                    fsw.bdot.update(&fsw.b_meas, fsw.b_time, cfg.bdot_filter_s);
                 }
-                let max = &self.magnetorquers.max_dipole_am2;
-                let (m, sat) = match (k >= self.control_start_step, self.detumble_law) {
+                let max = &cfg.max_dipole_am2;
+                let (m, sat) = match (k >= cfg.control_start_cycle, cfg.detumble_law) {
                     (false, _) => (Vector3::zeros(), false),
                     (true, DetumbleLaw::RateFeedback) => detumble_dipole(
-                        self.detumble_gain,
+                        cfg.detumble_gain,
                         &fsw.w_meas,
                         &fsw.b_meas,
                         max,
-                        self.saturation,
+                        cfg.saturation,
                     ),
                     (true, DetumbleLaw::Bdot) => match &fsw.bdot.rate {
                         Some(d) => {
-                            bdot_dipole(self.detumble_gain, d, &fsw.b_meas, max, self.saturation)
+                            bdot_dipole(cfg.detumble_gain, d, &fsw.b_meas, max, cfg.saturation)
                         }
                         None => (Vector3::zeros(), false),
                     },
                     (true, DetumbleLaw::BdotBangBang) => match &fsw.bdot.rate {
-                        Some(d) => (bang_bang_dipole(d, max, self.dead_band_rad_s), false),
+                        Some(d) => (bang_bang_dipole(d, max, cfg.dead_band_rad_s), false),
                         None => (Vector3::zeros(), false),
                     },
                 };
-                fsw.m_cmd = m;
-                fsw.mtq_saturated = sat;
+                fsw.cmd.m_cmd_am2 = m;
+                fsw.cmd.mtq_saturated = sat;
             }
             Mode::Track => {
-                fsw.m_cmd = Vector3::zeros();
-                let inertia = &self.spacecraft.inertia;
+                fsw.cmd.m_cmd_am2 = Vector3::zeros();
+                let inertia = &cfg.inertia;
                 // The MEKF's bias-corrected rate when it runs, else the gyro's.
                 let w = match &fsw.mekf {
                     Some(f) => f.rate(&fsw.w_meas),
@@ -487,9 +641,9 @@ impl Simulator {
                 };
                 let u = match fsw.q_est {
                     Some(q) => {
-                        let (a_d, w_d) = self.target(t, env);
+                        let (a_d, w_d) = cfg.target(t, nav);
                         sun_tracking_torque(
-                            &self.tracking,
+                            &cfg.tracking,
                             inertia,
                             &attitude_matrix(&q),
                             &a_d,
@@ -499,23 +653,31 @@ impl Simulator {
                     }
                     // No attitude yet: damp the rate until the first fix.
                     None => {
-                        let damp = match self.tracking.rate_term {
-                            RateTerm::Direct => w * self.tracking.k1,
-                            RateTerm::InertiaWeighted => inertia * w * self.tracking.k1,
+                        let damp = match cfg.tracking.rate_term {
+                            RateTerm::Direct => w * cfg.tracking.k1,
+                            RateTerm::InertiaWeighted => inertia * w * cfg.tracking.k1,
                         };
                         -damp + w.cross(&(inertia * w))
                     }
                 };
-                fsw.hdot_cmd = wheel_command(&self.wheels.pinv, &self.wheels.axes, &u, &w, &x.h);
+                fsw.cmd.wheel_torque_nm =
+                    wheel_command(&cfg.wheels.pinv, &cfg.wheels.axes, &u, &w, wheel_h);
             }
         }
     }
+}
 
+impl Builtin {
     /// Target attitude matrix and rate at `t` (seed algorithm 2) from the onboard models:
-    /// the spacecraft's position and velocity of the step's environment sample and the
+    /// the onboard orbit's position and velocity and the
     /// Sun's position, velocity and acceleration ([`crate::env::Environment::sun_motion`]).
-    fn target(&self, t: f64, env: &EnvSample) -> (Matrix3<f64>, Vector3<f64>) {
-        let (sun, sun_v, sun_a) = self.env.sun_motion(t);
-        sun_target(&(sun - env.r_n), &(sun_v - env.v_n), &sun_v, &sun_a)
+    fn target(&self, t: f64, nav: &Nav) -> (Matrix3<f64>, Vector3<f64>) {
+        let (sun, sun_v, sun_a) = self.onboard.sun_motion(t);
+        sun_target(
+            &(sun - nav.r_eci_m),
+            &(sun_v - nav.v_eci_m_s),
+            &sun_v,
+            &sun_a,
+        )
     }
 }
