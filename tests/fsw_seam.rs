@@ -5,8 +5,9 @@
 use adcs_mc::env::Environment;
 use adcs_mc::frames::Quat;
 use adcs_mc::fsw::builtin::Builtin;
+use adcs_mc::fsw::mekf::Mekf;
 use adcs_mc::fsw::seam::{
-    Commands, FlightSoftware, FswInput, MagSample, Nav, Telemetry, VectorSample,
+    Commands, FlightSoftware, FswInput, MagSample, Nav, Output, VectorSample,
 };
 use adcs_mc::scenario::{self, Scenario};
 use adcs_mc::sim::simulator::Simulator;
@@ -24,14 +25,18 @@ struct Recorder<F> {
 }
 
 impl<F: FlightSoftware> FlightSoftware for Recorder<F> {
-    fn cycle(&mut self, input: &FswInput) -> Commands {
-        let c = self.inner.cycle(input);
-        let q = self.inner.telemetry().q_est;
-        self.log.borrow_mut().push((*input, c, q));
-        c
+    fn cycle(&mut self, input: &FswInput) -> &Output {
+        let out = self.inner.cycle(input);
+        self.log
+            .borrow_mut()
+            .push((*input, out.commands, out.telemetry.q_est));
+        out
     }
-    fn telemetry(&self) -> Telemetry<'_> {
-        self.inner.telemetry()
+    fn output(&self) -> &Output {
+        self.inner.output()
+    }
+    fn filter(&self) -> Option<&Mekf> {
+        self.inner.filter()
     }
 }
 
@@ -55,8 +60,9 @@ fn scenario(sets: &[&str]) -> Scenario {
 /// Runs `s` with the built-in flight software behind a recorder, checks that the outcome
 /// is the default run's bit for bit, then replays every recorded input into a new
 /// built-in flight software built from the scenario alone (no simulator) and checks each
-/// cycle's commands and estimate bit for bit.
-fn replay(s: &Scenario) -> usize {
+/// cycle's commands and estimate bit for bit. Returns the number of cycles and of those
+/// that commanded the wheels (Sun tracking).
+fn replay(s: &Scenario) -> (usize, usize) {
     let sim = Simulator::new(s).unwrap();
     let log = Rc::new(RefCell::new(Vec::new()));
     let recorded = sim.run_with_flight_software(
@@ -78,7 +84,8 @@ fn replay(s: &Scenario) -> usize {
     let log = log.borrow();
     for (i, (input, cmd, q)) in log.iter().enumerate() {
         assert_eq!(input.cycle, i as u64);
-        let c = alone.cycle(input);
+        let out = *alone.cycle(input);
+        let c = out.commands;
         assert_eq!(
             bits3(&c.m_cmd_am2),
             bits3(&cmd.m_cmd_am2),
@@ -91,38 +98,47 @@ fn replay(s: &Scenario) -> usize {
         );
         assert_eq!(c.mtq_saturated, cmd.mtq_saturated, "cycle {i}");
         assert_eq!(
-            alone.telemetry().q_est.map(|q| bits4(&q)),
+            out.telemetry.q_est.map(|q| bits4(&q)),
             q.map(|q| bits4(&q)),
             "cycle {i}: estimate"
         );
     }
-    log.len()
+    let tracking = log
+        .iter()
+        .filter(|(_, c, _)| c.wheel_torque_nm != Vector4::zeros())
+        .count();
+    (log.len(), tracking)
 }
 
 /// Detumbling from 10 deg/s over one orbit: 58 014 cycles at 10 Hz.
 #[test]
 fn reference_detumbling_replays_bit_for_bit() {
-    let n = replay(&Scenario::default());
-    assert_eq!(n, 58_014);
+    let (n, tracking) = replay(&Scenario::default());
+    assert_eq!((n, tracking), (58_014, 0));
 }
 
-/// Detumbling, handover and Sun tracking with the wheels, TRIAD with acquisition fixes;
+/// Detumbling from 2 deg/s, handover and Sun tracking with the wheels, TRIAD with
+/// acquisition fixes;
 /// and the same with the MEKF, a Sun sensor at 1 Hz and a magnetometer at 2 Hz (samples
 /// between cycles and cycles without a fresh sample).
 #[test]
 fn mission_and_mekf_replay_bit_for_bit() {
-    replay(&scenario(&[
+    let (_, tracking) = replay(&scenario(&[
         "mission.mode=\"mission\"",
-        "simulation.duration_s=3000",
+        "simulation.duration_s=4000",
+        "initial.rate_deg_s=2",
     ]));
-    replay(&scenario(&[
+    assert!(tracking > 1000, "{tracking} tracking cycles");
+    let (_, tracking) = replay(&scenario(&[
         "mission.mode=\"mission\"",
-        "simulation.duration_s=3000",
+        "simulation.duration_s=4000",
+        "initial.rate_deg_s=2",
         "fsw.determination=\"mekf\"",
         "sensors.sun_sensor.rate_hz=1",
         "sensors.magnetometer.rate_hz=2",
         "fsw.rate_hz=5",
     ]));
+    assert!(tracking > 500, "{tracking} tracking cycles");
 }
 
 /// A hand-made cycle of the rate-feedback law: m = b x (-k w) / |b|^2 (seed eq. 31)
@@ -159,7 +175,8 @@ fn hand_made_cycle_gives_the_rate_feedback_dipole() {
         },
     };
     let mut alone = fsw.start();
-    let c = alone.cycle(&input);
+    let out = *alone.cycle(&input);
+    let c = out.commands;
     let u = -k * w;
     let want = Vector3::new(
         b.y * u.z - b.z * u.y,
@@ -174,7 +191,7 @@ fn hand_made_cycle_gives_the_rate_feedback_dipole() {
     }
     assert_eq!(c.wheel_torque_nm, Vector4::zeros());
     assert!(!c.mtq_saturated);
-    let t = alone.telemetry();
+    let t = out.telemetry;
     assert_eq!(t.q_est, None, "no Sun, no nadir: no estimate");
     assert_eq!(t.mode.name(), "detumble");
 }

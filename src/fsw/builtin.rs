@@ -1,5 +1,5 @@
 //! The flight software's cycle: what runs every flight-software period of the simulation
-//! loop ([`crate::sim::simulator`], step 3), on what the sensors delivered since the last
+//! loop (`src/sim/simulator.rs`, step 3), on what the sensors delivered since the last
 //! cycle and the onboard models, never on the true state (the wheel momenta it reads are
 //! the wheel tachometers').
 //!
@@ -13,7 +13,7 @@
 //!    torque command.
 //!
 //! With `fsw.determination = "mekf"` steps 1-3 are the multiplicative EKF's instead
-//! (`Simulator::mekf_cycle`, docs/models.md sec. 11a): propagation with the
+//! (`BuiltinFsw::mekf_cycle`, docs/models.md sec. 11a): propagation with the
 //! bias-corrected rate, initialisation from a snapshot fix, then sequential Sun, nadir and
 //! magnetometer updates.
 //!
@@ -34,7 +34,7 @@ use crate::fsw::control::{
 use crate::fsw::determination::{Method, Observation, determine};
 use crate::fsw::mekf::{GyroNoise, Mekf};
 use crate::fsw::modes::{Mode, ModeLogic};
-use crate::fsw::seam::{Commands, FlightSoftware, FswInput, Nav, Telemetry};
+use crate::fsw::seam::{Commands, FlightSoftware, FswInput, Nav, Output, Telemetry};
 use crate::scenario::{Acquisition, MissionMode, Scenario, WithoutSun, period_in_steps};
 use crate::spacecraft::Spacecraft;
 use nalgebra::{Matrix3, Vector3, Vector4};
@@ -157,12 +157,14 @@ impl Builtin {
     /// One run's flight software, before its first cycle: no measurement, no estimate, no
     /// command, the mode logic in its starting mode.
     pub fn start(&self) -> BuiltinFsw<'_> {
+        let modes = ModeLogic::new(
+            self.mission,
+            self.handover_rate_rad_s,
+            self.handover_dwell_s,
+        );
         BuiltinFsw {
             cfg: self,
-            w_meas: Vector3::zeros(),
             w_prev: Vector3::zeros(),
-            b_meas: Vector3::zeros(),
-            b_time: f64::NEG_INFINITY,
             bdot: BdotFilter::default(),
             sun: None,
             sun_fresh: false,
@@ -173,12 +175,16 @@ impl Builtin {
             sun_up_since: None,
             last_sun_fix: None,
             q_est: None,
-            modes: ModeLogic::new(
-                self.mission,
-                self.handover_rate_rad_s,
-                self.handover_dwell_s,
-            ),
-            cmd: Commands::NONE,
+            out: Output {
+                commands: Commands::NONE,
+                telemetry: Telemetry {
+                    q_est: None,
+                    mode: modes.mode,
+                    tracking_since: modes.tracking_since,
+                    filter: false,
+                },
+            },
+            modes,
         }
     }
 }
@@ -186,13 +192,9 @@ impl Builtin {
 /// One run of the built-in flight software: its state carried between cycles.
 pub struct BuiltinFsw<'a> {
     cfg: &'a Builtin,
-    w_meas: Vector3<f64>,
     /// Rate measurement of the previous cycle: with the current one it gives the mean rate
     /// over the interval between cycles.
     w_prev: Vector3<f64>,
-    b_meas: Vector3<f64>,
-    /// Time of the magnetometer sample `b_meas`.
-    b_time: f64,
     /// The B-dot laws' derivative of the measured field direction.
     bdot: BdotFilter,
     /// Last Sun sample (None when the last sample was blind).
@@ -214,8 +216,8 @@ pub struct BuiltinFsw<'a> {
     last_sun_fix: Option<f64>,
     q_est: Option<Quat>,
     modes: ModeLogic,
-    /// The commands of the last cycle.
-    cmd: Commands,
+    /// The commands and telemetry of the last cycle.
+    out: Output,
 }
 
 impl FlightSoftware for BuiltinFsw<'_> {
@@ -224,19 +226,24 @@ impl FlightSoftware for BuiltinFsw<'_> {
     /// slower over a campaign though it took 3.5 % fewer instructions
     /// (docs/performance.md).
     #[inline(never)]
-    fn cycle(&mut self, input: &FswInput) -> Commands {
+    fn cycle(&mut self, input: &FswInput) -> &Output {
         self.take_samples(input);
         self.run_cycle(input);
-        self.cmd
-    }
-
-    fn telemetry(&self) -> Telemetry<'_> {
-        Telemetry {
+        self.out.telemetry = Telemetry {
             q_est: self.q_est,
             mode: self.modes.mode,
             tracking_since: self.modes.tracking_since,
-            filter: self.mekf.as_ref(),
-        }
+            filter: self.mekf.is_some(),
+        };
+        &self.out
+    }
+
+    fn output(&self) -> &Output {
+        &self.out
+    }
+
+    fn filter(&self) -> Option<&Mekf> {
+        self.mekf.as_ref()
     }
 }
 
@@ -353,12 +360,10 @@ impl Held {
 }
 
 impl BuiltinFsw<'_> {
-    /// The cycle's samples into the state: the latest gyro and magnetometer samples, and
-    /// the Sun and nadir samples taken since the last cycle as held vectors.
+    /// The cycle's samples into the state: the Sun and nadir samples taken since the last
+    /// cycle as held vectors, and whether a magnetometer sample is new (the gyro and
+    /// magnetometer samples are read from the input where they are used).
     fn take_samples(&mut self, input: &FswInput) {
-        self.w_meas = input.gyro_rad_s;
-        self.b_meas = input.mag.b_t;
-        self.b_time = input.mag.t_s;
         if input.mag.fresh {
             self.mag_fresh = true;
         }
@@ -381,13 +386,13 @@ impl BuiltinFsw<'_> {
         // 1. Propagate the estimate and carry the held vectors over the last interval at
         //    the mean of the gyro samples at its ends (trapezoidal: second-order accurate).
         let w_mid = if k > 0 {
-            0.5 * (fsw.w_prev + fsw.w_meas)
+            0.5 * (fsw.w_prev + input.gyro_rad_s)
         } else {
-            fsw.w_meas
+            input.gyro_rad_s
         };
         if let Some(p) = &cfg.mekf {
-            fsw.mekf_cycle(p, k, t, fsw_dt, nav, &w_mid);
-            fsw.control(k, t, &input.wheel_h_nms, nav);
+            fsw.mekf_cycle(p, input, &w_mid);
+            fsw.control(input);
             return;
         }
         let over_cycle = Propagator::new(&w_mid, fsw_dt);
@@ -400,7 +405,7 @@ impl BuiltinFsw<'_> {
         for held in [&mut fsw.sun, &mut fsw.nadir].into_iter().flatten() {
             held.carry(&w_mid, t, (&cycle, fsw_dt));
         }
-        fsw.w_prev = fsw.w_meas;
+        fsw.w_prev = input.gyro_rad_s;
         // 2. Determination with a fresh Sun sample and the nadir, both carried to now.
         if fsw.sun_fresh {
             fsw.sun_fresh = false;
@@ -415,7 +420,7 @@ impl BuiltinFsw<'_> {
                     let result = if cfg.use_magnetometer && cfg.method != Method::Triad {
                         let b_sigma = cfg.mag_sigma_t / nav.b_model_n_t.norm();
                         let obs_mag = Observation::new(
-                            fsw.b_meas,
+                            input.mag.b_t,
                             nav.b_model_n_t,
                             1.0 / (b_sigma * b_sigma),
                         );
@@ -449,9 +454,9 @@ impl BuiltinFsw<'_> {
             && let Some(nadir) = fsw.nadir
         {
             let nb = nadir.body_now();
-            if separation_sin(&fsw.b_meas, &nb) >= cfg.min_separation_sin
+            if separation_sin(&input.mag.b_t, &nb) >= cfg.min_separation_sin
                 && let Ok(q) = crate::fsw::determination::triad(
-                    &fsw.b_meas,
+                    &input.mag.b_t,
                     &nb,
                     &nav.b_model_n_t,
                     &nadir.reference,
@@ -460,7 +465,7 @@ impl BuiltinFsw<'_> {
                 fsw.q_est = Some(q);
             }
         }
-        fsw.control(k, t, &input.wheel_h_nms, nav);
+        fsw.control(input);
     }
 
     /// Determination of one cycle with the MEKF (docs/models.md sec. 11a): propagation
@@ -468,17 +473,9 @@ impl BuiltinFsw<'_> {
     /// snapshot fix (before the first fix, and when the Sun has been lost) or the
     /// sequential updates with each sensor's fresh sample: Sun, nadir, magnetometer
     /// against the onboard field model.
-    #[allow(clippy::too_many_arguments)]
-    fn mekf_cycle(
-        &mut self,
-        p: &MekfParams,
-        k: u64,
-        t: f64,
-        fsw_dt: f64,
-        nav: &Nav,
-        w_mid: &Vector3<f64>,
-    ) {
+    fn mekf_cycle(&mut self, p: &MekfParams, input: &FswInput, w_mid: &Vector3<f64>) {
         let cfg = self.cfg;
+        let (k, t, fsw_dt, nav) = (input.cycle, input.t_s, cfg.period_s, &input.nav);
         let fsw = self;
         let w_hat = match &fsw.mekf {
             Some(f) => f.rate(w_mid),
@@ -496,16 +493,16 @@ impl BuiltinFsw<'_> {
         }
         // The magnetometer sample in the current body frame (it is taken at a cycle's
         // step with the reference rates; otherwise carried like the held vectors).
-        let b_body = if fsw.b_time < t {
+        let b_body = if input.mag.t_s < t {
             attitude_matrix(&crate::frames::quat_propagate(
                 &quat_identity(),
                 &w_hat,
-                t - fsw.b_time,
-            )) * fsw.b_meas
+                t - input.mag.t_s,
+            )) * input.mag.b_t
         } else {
-            fsw.b_meas
+            input.mag.b_t
         };
-        fsw.w_prev = fsw.w_meas;
+        fsw.w_prev = input.gyro_rad_s;
         let b_onboard = match &p.field {
             Some(c) => cfg.onboard.field_n(c, &nav.r_eci_m, nav.gmst_rad),
             None => nav.b_model_n_t,
@@ -594,32 +591,34 @@ impl BuiltinFsw<'_> {
     }
 
     /// Mode logic and control law of one flight-software cycle.
-    fn control(&mut self, k: u64, t: f64, wheel_h: &Vector4<f64>, nav: &Nav) {
+    fn control(&mut self, input: &FswInput) {
         let cfg = self.cfg;
+        let (k, t, wheel_h, nav) = (input.cycle, input.t_s, &input.wheel_h_nms, &input.nav);
         let fsw = self;
-        let mode = fsw.modes.update(t, fsw.w_meas.norm());
-        fsw.cmd.mtq_saturated = false;
+        let mode = fsw.modes.update(t, input.gyro_rad_s.norm());
+        fsw.out.commands.mtq_saturated = false;
         match mode {
             Mode::Detumble => {
-                fsw.cmd.wheel_torque_nm = Vector4::zeros();
-                if cfg.detumble_law.uses_bdot() && fsw.b_time > f64::NEG_INFINITY {
+                fsw.out.commands.wheel_torque_nm = Vector4::zeros();
+                if cfg.detumble_law.uses_bdot() && input.mag.t_s > f64::NEG_INFINITY {
                     // The derivative is followed from the first sample on (also while
                     // control waits), so that it is settled when control starts.
-                    fsw.bdot.update(&fsw.b_meas, fsw.b_time, cfg.bdot_filter_s);
+                    fsw.bdot
+                        .update(&input.mag.b_t, input.mag.t_s, cfg.bdot_filter_s);
                 }
                 let max = &cfg.max_dipole_am2;
                 let (m, sat) = match (k >= cfg.control_start_cycle, cfg.detumble_law) {
                     (false, _) => (Vector3::zeros(), false),
                     (true, DetumbleLaw::RateFeedback) => detumble_dipole(
                         cfg.detumble_gain,
-                        &fsw.w_meas,
-                        &fsw.b_meas,
+                        &input.gyro_rad_s,
+                        &input.mag.b_t,
                         max,
                         cfg.saturation,
                     ),
                     (true, DetumbleLaw::Bdot) => match &fsw.bdot.rate {
                         Some(d) => {
-                            bdot_dipole(cfg.detumble_gain, d, &fsw.b_meas, max, cfg.saturation)
+                            bdot_dipole(cfg.detumble_gain, d, &input.mag.b_t, max, cfg.saturation)
                         }
                         None => (Vector3::zeros(), false),
                     },
@@ -628,16 +627,16 @@ impl BuiltinFsw<'_> {
                         None => (Vector3::zeros(), false),
                     },
                 };
-                fsw.cmd.m_cmd_am2 = m;
-                fsw.cmd.mtq_saturated = sat;
+                fsw.out.commands.m_cmd_am2 = m;
+                fsw.out.commands.mtq_saturated = sat;
             }
             Mode::Track => {
-                fsw.cmd.m_cmd_am2 = Vector3::zeros();
+                fsw.out.commands.m_cmd_am2 = Vector3::zeros();
                 let inertia = &cfg.inertia;
                 // The MEKF's bias-corrected rate when it runs, else the gyro's.
                 let w = match &fsw.mekf {
-                    Some(f) => f.rate(&fsw.w_meas),
-                    None => fsw.w_meas,
+                    Some(f) => f.rate(&input.gyro_rad_s),
+                    None => input.gyro_rad_s,
                 };
                 let u = match fsw.q_est {
                     Some(q) => {
@@ -660,7 +659,7 @@ impl BuiltinFsw<'_> {
                         -damp + w.cross(&(inertia * w))
                     }
                 };
-                fsw.cmd.wheel_torque_nm =
+                fsw.out.commands.wheel_torque_nm =
                     wheel_command(&cfg.wheels.pinv, &cfg.wheels.axes, &u, &w, wheel_h);
             }
         }

@@ -8,7 +8,7 @@
 //! cycle, the wheel tachometers, the onboard clock and the onboard orbit knowledge. No
 //! field of [`FswInput`] is the true attitude, rate or wheel state, or the true
 //! environment at the spacecraft (density, pressure, torques): the types make it so, and
-//! the simulator ([`crate::sim::simulator`]) builds an input from nothing else.
+//! the simulator (`src/sim/simulator.rs`) builds an input from nothing else.
 //!
 //! Onboard knowledge. The reference scenario gives the flight software perfect orbit
 //! knowledge and onboard Sun-ephemeris and field models equal to the truth models
@@ -115,25 +115,38 @@ impl Commands {
 }
 
 /// What the flight software reports after a cycle, for the outcome and the history.
-#[derive(Debug, Clone, Copy)]
-pub struct Telemetry<'a> {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Telemetry {
     /// The attitude estimate q_BN, scalar last (None before the first fix).
     pub q_est: Option<Quat>,
     pub mode: Mode,
     /// Onboard time at which tracking began (None while it has not).
     pub tracking_since: Option<f64>,
-    /// The attitude filter's state, for its diagnostics (None without a filter).
-    pub filter: Option<&'a Mekf>,
+    /// The flight software runs an attitude filter whose state
+    /// [`FlightSoftware::filter`] gives, for its diagnostics.
+    pub filter: bool,
+}
+
+/// What one cycle gives: the commands and the telemetry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Output {
+    pub commands: Commands,
+    pub telemetry: Telemetry,
 }
 
 /// Flight software as the simulator drives it: one call a cycle, the cycle's samples in,
-/// the commands out, and its telemetry read after the call. An implementation owns its
-/// onboard models, gains and state; it is built for one run and driven from cycle 0 on.
+/// the commands and telemetry out. An implementation owns its onboard models, gains and
+/// state; it is built for one run and driven from cycle 0 on.
 pub trait FlightSoftware {
     /// One flight-software cycle.
-    fn cycle(&mut self, input: &FswInput) -> Commands;
+    fn cycle(&mut self, input: &FswInput) -> &Output;
 
-    /// The telemetry after the last cycle (before the first: no estimate, the starting
-    /// mode).
-    fn telemetry(&self) -> Telemetry<'_>;
+    /// The output of the last cycle (before the first: no command, no estimate, the
+    /// starting mode).
+    fn output(&self) -> &Output;
+
+    /// The attitude filter's state when [`Telemetry::filter`] says there is one.
+    fn filter(&self) -> Option<&Mekf> {
+        None
+    }
 }

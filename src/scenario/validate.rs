@@ -1,7 +1,7 @@
 //! The scenario's own checks: every field's physical and numerical validity, and the
 //! warnings for values that are valid but implausible together. The checks that need a
 //! model (the epoch's calendar, the field model's dates) are the models' own
-//! (`crate::sim::validate`).
+//! (`src/sim/validate.rs`).
 
 use super::{Scenario, ScenarioError, invalid};
 
@@ -89,7 +89,7 @@ pub fn period_in_steps(path: &str, period: f64, step: f64) -> Result<u64, Scenar
 
 impl Scenario {
     /// Physical and numerical validity of every field that needs no model; the whole
-    /// check, with the models' domains, is `Scenario::validate` (`crate::sim::validate`).
+    /// check, with the models' domains, is `Scenario::validate` (`src/sim/validate.rs`).
     pub fn validate_fields(&self) -> Result<(), ScenarioError> {
         let o = &self.orbit;
         positive("orbit.semi_major_axis_m", o.semi_major_axis_m)?;

@@ -652,14 +652,11 @@ struct Run<'a> {
     x: State,
     /// |x.w|: the step forms it for its checks, so the next step's statistics reuse it.
     rate: f64,
-    /// The flight software in the loop, and what it gets and gave: the latest sample of
-    /// each sensor (fresh since the last cycle or not), the commands of its last cycle,
-    /// since when it tracks, whether it runs a filter, and its cycle count.
+    /// The flight software in the loop, and what it gets and gave: its next input (the
+    /// sensors write their latest samples into it as they take them), the commands of its
+    /// last cycle, since when it tracks, whether it runs a filter, and its cycle count.
     fsw: Box<dyn FlightSoftware + 'a>,
-    gyro_sample: Vector3<f64>,
-    mag_sample: MagSample,
-    sun_sample: VectorSample,
-    nadir_sample: VectorSample,
+    input: FswInput,
     cmd: Commands,
     tracking_since: Option<f64>,
     filter_on: bool,
@@ -737,7 +734,7 @@ impl<'a> Run<'a> {
             sensors::stream(seed, sensors::STREAM_HORIZON),
         );
         let x0 = sim.initial_state();
-        let tracking_since = fsw.telemetry().tracking_since;
+        let tracking_since = fsw.output().telemetry.tracking_since;
         Run {
             sim,
             traj,
@@ -751,14 +748,27 @@ impl<'a> Run<'a> {
             rate: x0.w.norm(),
             x: x0,
             fsw,
-            gyro_sample: Vector3::zeros(),
-            mag_sample: MagSample {
-                b_t: Vector3::zeros(),
-                t_s: f64::NEG_INFINITY,
-                fresh: false,
+            input: FswInput {
+                cycle: 0,
+                t_s: 0.0,
+                utc_s_since_j2000: sim.epoch_utc_s_since_j2000,
+                gyro_rad_s: Vector3::zeros(),
+                mag: MagSample {
+                    b_t: Vector3::zeros(),
+                    t_s: f64::NEG_INFINITY,
+                    fresh: false,
+                },
+                sun: VectorSample::NONE,
+                nadir: VectorSample::NONE,
+                wheel_h_nms: Vector4::zeros(),
+                nav: Nav {
+                    r_eci_m: Vector3::zeros(),
+                    v_eci_m_s: Vector3::zeros(),
+                    gmst_rad: 0.0,
+                    b_model_n_t: Vector3::zeros(),
+                    sun_up: false,
+                },
             },
-            sun_sample: VectorSample::NONE,
-            nadir_sample: VectorSample::NONE,
             cmd: Commands::NONE,
             tracking_since,
             filter_on: false,
@@ -813,7 +823,7 @@ impl<'a> Run<'a> {
         if self.gyro_due.tick() {
             // The bias in this sample (the walk steps after it): the MEKF's truth.
             self.gyro_bias = self.gyro.bias;
-            self.gyro_sample = self.gyro.sample(&x.w);
+            self.input.gyro_rad_s = self.gyro.sample(&x.w);
         }
         if self.mag_due.tick() {
             let b_t = match &sim.coil_coupling {
@@ -822,7 +832,7 @@ impl<'a> Run<'a> {
                 Some(c) => self.mag.sample(&(b_b + c * self.m_applied)),
                 None => self.mag.sample(&b_b),
             };
-            self.mag_sample = MagSample {
+            self.input.mag = MagSample {
                 b_t,
                 t_s: t,
                 fresh: true,
@@ -830,7 +840,7 @@ impl<'a> Run<'a> {
         }
         if self.horizon_due.tick() {
             let nadir_n = -env.r_n.normalize();
-            self.nadir_sample = VectorSample {
+            self.input.nadir = VectorSample {
                 body: self.horizon.sample(&(a * nadir_n), true),
                 reference_n: nadir_n,
                 t_s: t,
@@ -838,7 +848,7 @@ impl<'a> Run<'a> {
             };
         }
         if self.sun_due.tick() {
-            self.sun_sample = VectorSample {
+            self.input.sun = VectorSample {
                 body: self.sun_sensor.sample(&sun_b, !env.eclipse),
                 reference_n: env.sun_dir_sc_n,
                 t_s: t,
@@ -850,29 +860,25 @@ impl<'a> Run<'a> {
         // onboard knowledge in, the commands out.
         let fsw_due = self.fsw_every.tick();
         if fsw_due {
-            let input = FswInput {
-                cycle: self.cycles,
-                t_s: t,
-                utc_s_since_j2000: sim.epoch_utc_s_since_j2000 + t,
-                gyro_rad_s: self.gyro_sample,
-                mag: self.mag_sample,
-                sun: self.sun_sample,
-                nadir: self.nadir_sample,
-                wheel_h_nms: x.h,
-                nav: Nav {
-                    r_eci_m: env.r_n,
-                    v_eci_m_s: env.v_n,
-                    gmst_rad: env.gmst_unwrapped_rad,
-                    b_model_n_t: env.b_n,
-                    sun_up: !env.eclipse,
-                },
+            let input = &mut self.input;
+            input.cycle = self.cycles;
+            input.t_s = t;
+            input.utc_s_since_j2000 = sim.epoch_utc_s_since_j2000 + t;
+            input.wheel_h_nms = x.h;
+            input.nav = Nav {
+                r_eci_m: env.r_n,
+                v_eci_m_s: env.v_n,
+                gmst_rad: env.gmst_unwrapped_rad,
+                b_model_n_t: env.b_n,
+                sun_up: !env.eclipse,
             };
-            self.cmd = self.fsw.cycle(&input);
+            let out = self.fsw.cycle(input);
+            self.cmd = out.commands;
+            let tel = out.telemetry;
             self.cycles += 1;
-            self.mag_sample.fresh = false;
-            self.sun_sample.fresh = false;
-            self.nadir_sample.fresh = false;
-            let tel = self.fsw.telemetry();
+            input.mag.fresh = false;
+            input.sun.fresh = false;
+            input.nadir.fresh = false;
             self.tracking_since = tel.tracking_since;
             // The estimate refers to the cycle's time: its error is measured then and held
             // until the next cycle.
@@ -884,7 +890,9 @@ impl<'a> Run<'a> {
                 Some(q) => self.det_err = attitude_error_angle(&q, &x.q).to_degrees(),
                 None => self.det_err = f64::NAN,
             }
-            if let Some(f) = tel.filter {
+            if tel.filter
+                && let Some(f) = self.fsw.filter()
+            {
                 self.filter_on = true;
                 self.filter = FilterDiag::of(f, &x.q, &self.gyro_bias, self.traj.is_some());
             }
@@ -912,9 +920,9 @@ impl<'a> Run<'a> {
                 &x,
                 env,
                 &Sampled {
-                    w_meas: &self.gyro_sample,
-                    b_meas: &self.mag_sample.b_t,
-                    sun_valid: self.sun_sample.body.is_some(),
+                    w_meas: &self.input.gyro_rad_s,
+                    b_meas: &self.input.mag.b_t,
+                    sun_valid: self.input.sun.body.is_some(),
                     fsw: &*self.fsw,
                 },
                 &b_b,
@@ -1141,7 +1149,7 @@ impl Simulator {
         let mt = torques::magnetic(m_app, b_b);
         let ax = &self.wheels.axes;
         let rw = -(ax * h_dot) - x.w.cross(&(ax * x.h));
-        let tel = sampled.fsw.telemetry();
+        let tel = sampled.fsw.output().telemetry;
         let qe = tel.q_est.unwrap_or(Vector4::repeat(f64::NAN));
         let row = HistoryRow {
             t_s: env.t_s,

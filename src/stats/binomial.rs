@@ -228,6 +228,12 @@ pub fn max_failures(n: u64, reliability: f64, confidence: f64) -> Option<u64> {
     Some(lo)
 }
 
+/// Wilson score interval at 95 % (the campaign engine's, without continuity
+/// correction).
+pub fn wilson95(x: u64, n: u64) -> (f64, f64) {
+    wilson_interval_z(x, n, Z95)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -569,5 +575,17 @@ mod tests {
             prop_assert!(exact_lower_bound(k, n, c2) <= l1);
             prop_assert!(exact_upper_bound(k, n, c2) >= u1);
         }
+    }
+
+    /// Wilson interval against R's prop.test(x, n, correct = FALSE)$conf.int.
+    #[test]
+    fn wilson_interval_values() {
+        let (lo, hi) = wilson95(95, 100);
+        assert!(
+            (lo - 0.8882).abs() < 1e-4 && (hi - 0.9785).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        let (lo, hi) = wilson95(100, 100);
+        assert!((lo - 0.9630).abs() < 1e-4 && hi == 1.0);
     }
 }

@@ -212,6 +212,18 @@ fn inverse_mills(t: f64) -> f64 {
 }
 
 impl Link {
+    /// Fisher information per Bernoulli observation at `eta`: (dmu/deta)^2 / (mu (1 - mu))
+    /// (0 where the variance vanishes or the derivative is not finite).
+    pub fn fisher_weight(self, eta: f64) -> f64 {
+        let d = self.inverse_derivative(eta);
+        let v = self.inverse(eta) * self.inverse_complement(eta);
+        if v > 0.0 && d.is_finite() {
+            (d * d / v).max(0.0)
+        } else {
+            0.0
+        }
+    }
+
     pub const ALL: [Link; 3] = [Link::Logit, Link::Probit, Link::Cloglog];
 
     pub fn name(self) -> &'static str {

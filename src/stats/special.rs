@@ -1,12 +1,6 @@
 //! Special functions: ln Γ, the regularised incomplete gamma and the chi-square tail
 //! (which ranks the dispersed inputs in the report's sensitivity table).
 
-/// Wilson score interval at 95 % (the campaign engine's, without continuity
-/// correction).
-pub fn wilson95(x: u64, n: u64) -> (f64, f64) {
-    crate::stats::binomial::wilson_interval_z(x, n, crate::stats::binomial::Z95)
-}
-
 /// ln Γ(x) for x > 0 (Lanczos, g = 7, n = 9; relative error below 1e-13).
 pub(crate) fn ln_gamma(x: f64) -> f64 {
     const C: [f64; 9] = [
@@ -106,17 +100,5 @@ mod tests {
             );
         }
         assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
-    }
-
-    /// Wilson interval against R's prop.test(x, n, correct = FALSE)$conf.int.
-    #[test]
-    fn wilson_interval_values() {
-        let (lo, hi) = wilson95(95, 100);
-        assert!(
-            (lo - 0.8882).abs() < 1e-4 && (hi - 0.9785).abs() < 1e-4,
-            "{lo} {hi}"
-        );
-        let (lo, hi) = wilson95(100, 100);
-        assert!((lo - 0.9630).abs() < 1e-4 && hi == 1.0);
     }
 }

@@ -423,17 +423,6 @@ fn van_der_corput(mut k: u64) -> f64 {
     q
 }
 
-/// Fisher weight per run of the model at eta: (dmu/deta)^2 / (mu (1 - mu)).
-pub(crate) fn weight(link: Link, eta: f64) -> f64 {
-    let d = link.inverse_derivative(eta);
-    let v = link.inverse(eta) * link.inverse_complement(eta);
-    if v > 0.0 && d.is_finite() {
-        (d * d / v).max(0.0)
-    } else {
-        0.0
-    }
-}
-
 /// `n` levels placed one at a time, each where it most lowers the relative variance of
 /// u_R plus `lambda` times that of the slope (module documentation, phase 3).
 fn optimal_runs(
@@ -448,7 +437,7 @@ fn optimal_runs(
     let us: Vec<f64> = lattice.levels().iter().map(|x| scale.apply(*x)).collect();
     let ws: Vec<f64> = us
         .iter()
-        .map(|u| weight(link, f.intercept + f.slope * u))
+        .map(|u| link.fisher_weight(f.intercept + f.slope * u))
         .collect();
     let mut m = Info::default();
     for (k, _) in runs {

@@ -27,7 +27,6 @@
 //! take the fitted curve for the truth). They answer "how far is this search from the
 //! best possible, and what did it save against a grid?" without running either.
 
-use super::design::weight;
 use crate::stats::glm::Fit;
 
 /// The runs other designs would need for the search's variance of x_R.
@@ -81,7 +80,7 @@ pub fn optimal_variance(
         .iter()
         .map(|&x| {
             let u = f.scale.apply(x);
-            (x, u, weight(f.link, f.intercept + f.slope * u))
+            (x, u, f.link.fisher_weight(f.intercept + f.slope * u))
         })
         .filter(|p| p.2 > 0.0 && p.1.is_finite())
         .collect();
@@ -120,7 +119,7 @@ pub fn grid_variance(f: &Fit, reliability: f64, grid: &[f64]) -> Option<f64> {
     for &x in grid {
         let u = f.scale.apply(x);
         m.add(
-            weight(f.link, f.intercept + f.slope * u) / grid.len() as f64,
+            f.link.fisher_weight(f.intercept + f.slope * u) / grid.len() as f64,
             u,
         );
     }
@@ -133,7 +132,7 @@ pub fn runs_variance(f: &Fit, reliability: f64, runs: &[f64]) -> Option<f64> {
     let mut m = Info::default();
     for &x in runs {
         let u = f.scale.apply(x);
-        m.add(weight(f.link, f.intercept + f.slope * u), u);
+        m.add(f.link.fisher_weight(f.intercept + f.slope * u), u);
     }
     m.c_variance(u_r)
 }

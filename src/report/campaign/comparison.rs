@@ -17,7 +17,7 @@ use super::figures::FigureContext;
 use super::labels::{num, p_text, pct, pretty};
 use crate::report::PlotError;
 use crate::report::style::{Figure, Legend, Mark, Panel, RefLine, Series, palette};
-use crate::stats::special::wilson95;
+use crate::stats::binomial::wilson95;
 use polars::prelude::*;
 use std::path::Path;
 

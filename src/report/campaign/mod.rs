@@ -52,7 +52,8 @@ mod labels;
 mod search;
 mod sensitivity;
 
-pub use crate::stats::special::{chi2_sf, wilson95};
+pub use crate::stats::binomial::wilson95;
+pub use crate::stats::special::chi2_sf;
 pub use data::CampaignData;
 pub use figures::{Ranking, campaign_figures};
 pub use html::base64;

@@ -2,7 +2,8 @@
 //! and a chi-square test of homogeneity across the bins (2 x k table, k - 1 degrees of
 //! freedom).
 
-use crate::stats::special::{chi2_sf, wilson95};
+use crate::stats::binomial::wilson95;
+use crate::stats::special::chi2_sf;
 
 /// Pass rate of one input in bins, and the test of its influence.
 #[derive(Debug, Clone, PartialEq)]
