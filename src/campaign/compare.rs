@@ -17,22 +17,11 @@
 //!   distribution-free intervals ([`paired::median_with_interval`]).
 
 use crate::campaign::spec::{Campaign, PairingMode};
-use crate::campaign::summary::PointAcc;
 use crate::campaign::tables::{Cell, ColType, ColumnDef};
+use crate::campaign::tally::{CaseOutcome, PointAcc};
 use crate::stats::paired::{self, MedianEstimate, Pairs};
 use polars::prelude::*;
 use std::collections::BTreeMap;
-
-/// What one run that ran contributes to the comparison.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CaseOutcome {
-    pub replicate: u64,
-    pub passed: bool,
-    /// deg/s (inf when not finite).
-    pub final_rate: f64,
-    /// s (inf when never reached).
-    pub detumble_time: f64,
-}
 
 /// One row of `comparison.parquet`: a design against the baseline at one rate (or pooled).
 #[derive(Debug, Clone, PartialEq)]

@@ -13,7 +13,8 @@
 //! an exact lower bound reaching p (a claim about the runs up to x, not about x alone).
 
 use crate::campaign::spec::{Campaign, FitSpec};
-use crate::campaign::summary::{PointAcc, PointSummary};
+use crate::campaign::summary::PointSummary;
+use crate::campaign::tally::PointAcc;
 use crate::stats::binomial;
 use crate::stats::glm::{self, Analysis, GlmError, ModelReport, Obs};
 use serde_json::{Value, json};

@@ -8,8 +8,9 @@
 //! chunks, resume, shards) -> [`tables`] (Parquet) -> [`summary`] (statistics, table)
 //! and [`fit`] (the pass-probability curve, `fit.json`), and for a paired campaign
 //! [`compare`] (each design against the baseline on the same cases, `comparison.parquet`).
-//! [`dispersion`] holds the distributions and samplers, [`streams`] the per-run random
-//! streams, [`slurm`] the job-array scripts that run the shards of a campaign on Slurm.
+//! [`tally`] holds the per-point tallies these three start from, [`dispersion`] the
+//! distributions and samplers, [`streams`] the per-run random streams, [`slurm`] the
+//! job-array scripts that run the shards of a campaign on Slurm.
 
 pub mod compare;
 pub mod dispersion;
@@ -21,3 +22,4 @@ pub mod spec;
 pub mod streams;
 pub mod summary;
 pub mod tables;
+pub mod tally;

@@ -8,8 +8,8 @@ use super::manifest::{
 use super::outdir::write_atomic;
 use crate::campaign::spec::Campaign;
 use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts};
-use crate::campaign::tables;
 use crate::campaign::{compare, fit};
+use crate::campaign::{tables, tally};
 use crate::sim::parquet::TableError;
 
 use std::ops::Range;
@@ -50,7 +50,7 @@ pub(super) fn finalize(
         .iter()
         .map(|ch| tables::chunk_path(out, ch))
         .collect();
-    let mut accs = summary::new_accs(c);
+    let mut accs = tally::new_accs(c);
     let runs_path = out.join("runs.parquet");
     let rows = if files.is_empty() {
         // A shard with no run (more shards than runs): its table has the columns and
@@ -62,7 +62,7 @@ pub(super) fn finalize(
     } else {
         tables::assemble(&files, &runs_path, |df| {
             let fit_column = c.fit.as_ref().map(|f| f.column.as_str());
-            summary::accumulate(
+            tally::accumulate(
                 df,
                 &mut accs,
                 fit_column,

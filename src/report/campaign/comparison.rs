@@ -11,67 +11,13 @@
 //! and the pooled difference at "all rates", which the notes also state with its interval,
 //! the unpaired interval and McNemar's p.
 
+use super::context::{FigureContext, interval_legend};
 use super::data::{CampaignData, f64s, strings};
 use super::designs::{Designs, legend_width};
-use super::figures::FigureContext;
 use super::labels::{num, p_text, pct, pretty};
-use crate::report::PlotError;
 use crate::report::style::{Figure, Legend, Mark, Panel, RefLine, Series, palette};
 use crate::stats::special::wilson95;
 use polars::prelude::*;
-use std::path::Path;
-
-/// The columns of comparison.parquet the figure reads: (name, numeric).
-const COLUMNS: [(&str, bool); 14] = [
-    ("design", true),
-    ("design_label", false),
-    ("baseline_label", false),
-    ("pairs", true),
-    ("both_pass", true),
-    ("baseline_only", true),
-    ("design_only", true),
-    ("neither", true),
-    ("baseline_pass_rate", true),
-    ("design_pass_rate", true),
-    ("difference", true),
-    ("difference_ci_low", true),
-    ("difference_ci_high", true),
-    ("mcnemar_p", true),
-];
-
-/// Checks the comparison table read from `path`: every column the figure reads, of its
-/// type, and the rate column `rate` (f64, null on the pooled rows).
-pub(super) fn check(df: &DataFrame, path: &Path, rate: Option<&str>) -> Result<(), PlotError> {
-    let bad = |c: &str, why: &str| {
-        PlotError::Input(format!(
-            "{}: column `{c}` {why} (the comparison table of a paired campaign)",
-            path.display()
-        ))
-    };
-    let mut want: Vec<(&str, bool)> = COLUMNS.to_vec();
-    if let Some(r) = rate {
-        want.push((r, true));
-    }
-    for (c, numeric) in want {
-        let col = df.column(c).map_err(|_| bad(c, "is missing"))?;
-        let ok = if numeric {
-            col.dtype().is_primitive_numeric() || col.dtype() == &DataType::Null
-        } else {
-            col.dtype() == &DataType::String
-        };
-        if !ok {
-            return Err(bad(
-                c,
-                &format!(
-                    "is {}, expected {}",
-                    col.dtype(),
-                    if numeric { "a number" } else { "a string" }
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
 
 /// A comparison row as the figure uses it.
 struct Row {
@@ -268,7 +214,7 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
             );
         }
     }
-    a.series.push(super::figures::interval_legend());
+    a.series.push(interval_legend());
     if let Some(Some(r)) = &d.manifest.requirement {
         a.lines.push(RefLine::limit(
             100.0 * r.min_pass_rate,

@@ -157,7 +157,7 @@ impl CampaignData {
         let cp = dir.join("comparison.parquet");
         if cp.is_file() {
             let df = table("comparison.parquet")?;
-            super::comparison::check(&df, &cp, d.x_column().as_deref())?;
+            check_comparison(&df, &cp, d.x_column().as_deref())?;
             d.comparison = Some(df);
         }
         Ok(d)
@@ -298,4 +298,56 @@ pub(super) fn strings(df: &DataFrame, name: &str) -> Vec<String> {
                 .map(|ca| ca.iter().map(|v| v.unwrap_or("").to_string()).collect())
         })
         .unwrap_or_else(|| vec![String::new(); df.height()])
+}
+
+/// The columns of comparison.parquet the comparison figure reads: (name, numeric).
+const COLUMNS: [(&str, bool); 14] = [
+    ("design", true),
+    ("design_label", false),
+    ("baseline_label", false),
+    ("pairs", true),
+    ("both_pass", true),
+    ("baseline_only", true),
+    ("design_only", true),
+    ("neither", true),
+    ("baseline_pass_rate", true),
+    ("design_pass_rate", true),
+    ("difference", true),
+    ("difference_ci_low", true),
+    ("difference_ci_high", true),
+    ("mcnemar_p", true),
+];
+
+/// Checks the comparison table read from `path`: every column the figure reads, of its
+/// type, and the rate column `rate` (f64, null on the pooled rows).
+fn check_comparison(df: &DataFrame, path: &Path, rate: Option<&str>) -> Result<(), PlotError> {
+    let bad = |c: &str, why: &str| {
+        PlotError::Input(format!(
+            "{}: column `{c}` {why} (the comparison table of a paired campaign)",
+            path.display()
+        ))
+    };
+    let mut want: Vec<(&str, bool)> = COLUMNS.to_vec();
+    if let Some(r) = rate {
+        want.push((r, true));
+    }
+    for (c, numeric) in want {
+        let col = df.column(c).map_err(|_| bad(c, "is missing"))?;
+        let ok = if numeric {
+            col.dtype().is_primitive_numeric() || col.dtype() == &DataType::Null
+        } else {
+            col.dtype() == &DataType::String
+        };
+        if !ok {
+            return Err(bad(
+                c,
+                &format!(
+                    "is {}, expected {}",
+                    col.dtype(),
+                    if numeric { "a number" } else { "a string" }
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

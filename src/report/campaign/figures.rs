@@ -4,7 +4,8 @@
 use super::ReportOptions;
 use super::SENSITIVITY_ROW_PX;
 use super::comparison::comparison_figure;
-use super::data::{CampaignData, bools, f64s, strings};
+use super::context::{FigureContext, interval_legend, push_pass_fail, push_pass_fail_rows};
+use super::data::{CampaignData, f64s, strings};
 use super::designs::{Designs, legend_width, multiples_layout, text_width};
 use super::fitted::{FitData, FitGroup, draw_fit, equal_count_bins, fit_notes, in_group};
 use super::labels::{num, p_text, pct, pretty};
@@ -57,52 +58,6 @@ fn requirement(m: &Manifest) -> Option<Requirement> {
         passed: r.passed,
         holds_up_to: r.holds_up_to,
     })
-}
-
-/// What every figure of the report shares: the campaign, the options, the subtitle and
-/// the columns most figures read.
-pub(super) struct FigureContext<'a> {
-    pub(super) d: &'a CampaignData,
-    opts: &'a ReportOptions,
-    /// "campaign NAME · seed S · N runs · adcs-mc VERSION", under every title.
-    sub: String,
-    pub(super) runs_n: usize,
-    /// The grid column along x (see [`CampaignData::x_column`]).
-    pub(super) xcol: Option<String>,
-    /// The success criterion on the final |ω|, deg/s.
-    thr: f64,
-    /// Whether each run passed.
-    pub(super) passed: Vec<bool>,
-    /// The designs the campaign compares (None: no grid column but x).
-    pub(super) designs: Option<Designs>,
-}
-
-impl<'a> FigureContext<'a> {
-    fn new(d: &'a CampaignData, opts: &'a ReportOptions) -> Self {
-        let name = d.name();
-        let runs_n = d.runs.height();
-        let sub = format!(
-            "campaign {name} · seed {} · {runs_n} runs · adcs-mc {}",
-            d.manifest.seed, d.manifest.tool_version
-        );
-        Self {
-            d,
-            opts,
-            sub,
-            runs_n,
-            xcol: d.x_column(),
-            thr: d.base.criteria.final_rate_deg_s,
-            passed: bools(&d.runs, "passed"),
-            designs: Designs::of(d),
-        }
-    }
-
-    /// An empty figure with the campaign subtitle.
-    pub(super) fn figure(&self, stem: &str, title: &str) -> Figure {
-        let mut f = Figure::new(stem, title);
-        f.subtitle = Some(self.sub.clone());
-        f
-    }
 }
 
 /// The figures of the report and the sensitivity ranking (most influential first).
@@ -191,19 +146,6 @@ fn group_note(others: &[String]) -> Option<String> {
                 .join(", ")
         )
     })
-}
-
-/// One grey legend entry that stands for every design's Wilson interval band (a band
-/// with no points: it draws nothing but its legend line).
-pub(super) fn interval_legend() -> Series {
-    Series {
-        name: "95 % interval (Wilson)".into(),
-        color: palette::GREY,
-        alpha: 0.3,
-        mark: Mark::Band { lower: Vec::new() },
-        x: Vec::new(),
-        y: Vec::new(),
-    }
 }
 
 /// Pass rate with its interval and the requirement. With designs: one colour per design
@@ -672,36 +614,6 @@ fn run_positions(cx: &FigureContext) -> (Vec<f64>, String) {
             (0..cx.runs_n).map(|i| i as f64).collect(),
             "run".to_string(),
         ),
-    }
-}
-
-/// Every run at (xr, y) as two scatters, passed (green) and failed (red), with their
-/// counts in the legend.
-pub(super) fn push_pass_fail(p: &mut Panel, cx: &FigureContext, xr: &[f64], y: &[f64]) {
-    let all: Vec<usize> = (0..cx.runs_n).collect();
-    push_pass_fail_rows(p, cx, &all, xr, y);
-}
-
-/// [`push_pass_fail`] of the runs `rows`.
-fn push_pass_fail_rows(p: &mut Panel, cx: &FigureContext, rows: &[usize], xr: &[f64], y: &[f64]) {
-    for (want, name, color, alpha) in [
-        (true, "passed", palette::GREEN, 0.65),
-        (false, "failed", palette::RED, 0.75),
-    ] {
-        let (x, y): (Vec<f64>, Vec<f64>) = rows
-            .iter()
-            .copied()
-            .filter(|i| cx.passed[*i] == want)
-            .map(|i| (xr[i], y[i]))
-            .unzip();
-        p.series.push(Series {
-            name: format!("{name} ({})", x.len()),
-            color,
-            alpha,
-            mark: Mark::Points(3),
-            x,
-            y,
-        });
     }
 }
 

@@ -4,6 +4,7 @@
 //! equal-count bins of the runs of a campaign that disperses the fitted field.
 
 use super::data::{f64s, strings};
+use super::labels::sig3;
 use crate::report::style::{Mark, Panel, Series, lighten};
 use plotters::style::RGBColor;
 use polars::prelude::DataFrame;
@@ -176,23 +177,6 @@ pub(super) fn in_group(group: &[(String, Value)], df: &DataFrame, rows: &[usize]
         }
     }
     ok
-}
-
-/// Three significant digits, trailing zeros dropped ("17.5", "0.512", "130").
-pub(super) fn sig3(x: f64) -> String {
-    if !x.is_finite() {
-        return "n/a".into();
-    }
-    if x == 0.0 {
-        return "0".into();
-    }
-    let d = (2 - x.abs().log10().floor() as i32).clamp(0, 8) as usize;
-    let s = format!("{x:.d$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
 }
 
 /// `c` blended towards black by `f`.

@@ -90,3 +90,20 @@ pub(super) fn p_text(p: f64) -> String {
         format!("= {p:.4}")
     }
 }
+
+/// Three significant digits, trailing zeros dropped ("17.5", "0.512", "130").
+pub(super) fn sig3(x: f64) -> String {
+    if !x.is_finite() {
+        return "n/a".into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let d = (2 - x.abs().log10().floor() as i32).clamp(0, 8) as usize;
+    let s = format!("{x:.d$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}

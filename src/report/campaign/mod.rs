@@ -42,6 +42,7 @@
 //! difference), or over every run when there is no such point.
 
 mod comparison;
+mod context;
 mod data;
 mod designs;
 mod figures;

@@ -10,10 +10,9 @@
 //! and per-rate band of a grid, and the search's final estimate and lower bound as
 //! vertical lines ([`push_sized_dots`], [`search_lines`]).
 
+use super::context::{FigureContext, push_pass_fail};
 use super::data::f64s;
-use super::figures::{FigureContext, push_pass_fail};
-use super::fitted::sig3;
-use super::labels::pretty;
+use super::labels::{pretty, sig3};
 use crate::report::style::{Figure, Legend, Mark, Panel, RefLine, Series, lighten, palette};
 use crate::stats::{percent, short};
 use plotters::style::RGBColor;
