@@ -1,14 +1,34 @@
-//! What the figure modules share, below all of them: the [`FigureContext`] (the
-//! campaign, the options, the subtitle and the columns most figures read) and the marks
-//! several figures draw alike (every run as passed and failed dots, the one legend entry
-//! of the interval bands). The figure modules ([`super::figures`], [`super::comparison`],
+//! What the figure modules share, below all of them: the [`ReportOptions`], the
+//! [`FigureContext`] (the campaign, the options, the subtitle and the columns most
+//! figures read) and the marks several figures draw alike (every run as passed and
+//! failed dots, the one legend entry of the interval bands). The figure modules ([`super::figures`], [`super::comparison`],
 //! [`super::search`], [`super::fitted`]) import this module and never each other's
 //! context.
 
-use super::ReportOptions;
 use super::data::{CampaignData, bools};
 use super::designs::Designs;
-use crate::report::style::{Figure, Mark, Panel, Series, palette};
+use crate::report::style::{Figure, Format, Mark, Panel, Series, palette};
+
+/// How to draw the report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportOptions {
+    /// Figure format(s); the HTML index embeds the PNGs, so PNGs are always written.
+    pub format: Format,
+    /// Most panels on the sensitivity page.
+    pub max_sensitivity_panels: usize,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        Self {
+            format: Format::Png,
+            max_sensitivity_panels: 12,
+        }
+    }
+}
+
+/// Height of one row of the sensitivity page, px (three rows: 1600 x 1000).
+pub const SENSITIVITY_ROW_PX: u32 = 300;
 
 /// What every figure of the report shares: the campaign, the options, the subtitle and
 /// the columns most figures read.

@@ -1,16 +1,17 @@
 //! The report's figures, one function a figure, each described as data
 //! ([`Figure`]) for [`crate::report::style::render`].
 
-use super::ReportOptions;
-use super::SENSITIVITY_ROW_PX;
 use super::comparison::comparison_figure;
-use super::context::{FigureContext, interval_legend, push_pass_fail, push_pass_fail_rows};
+use super::context::{
+    FigureContext, ReportOptions, SENSITIVITY_ROW_PX, interval_legend, push_pass_fail,
+    push_pass_fail_rows,
+};
 use super::data::{CampaignData, f64s, strings};
 use super::designs::{Designs, legend_width, multiples_layout, text_width};
 use super::fitted::{FitData, FitGroup, draw_fit, equal_count_bins, fit_notes, in_group};
 use super::labels::{num, p_text, pct, pretty};
 use super::search::{push_sized_dots, search_figure, search_lines};
-use super::sensitivity::{Sensitivity, bins, sensitivity};
+use super::sensitivity::{Ranking, Sensitivity, bins, sensitivity};
 use crate::campaign::runner::Manifest;
 use crate::report::PlotError;
 use crate::report::style::{
@@ -976,15 +977,6 @@ fn input_title(s: &Sensitivity) -> String {
     } else {
         pretty(&s.column)
     }
-}
-
-/// The sensitivity rankings: of every run, and with designs of each design's runs.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Ranking {
-    /// Of every run (without designs; empty with them).
-    pub overall: Vec<Sensitivity>,
-    /// With designs: each design's label, the runs ranked (described) and its ranking.
-    pub by_design: Vec<(String, String, Vec<Sensitivity>)>,
 }
 
 /// Sensitivity to each dispersed input, and the ranking it draws.

@@ -3,9 +3,8 @@
 
 use super::data::CampaignData;
 use super::designs::Designs;
-use super::figures::Ranking;
 use super::labels::p_text;
-use super::sensitivity::Sensitivity;
+use super::sensitivity::{Ranking, Sensitivity};
 use crate::report::style::{Figure, fmt_tick};
 use std::fmt::Write as _;
 

@@ -54,37 +54,17 @@ mod search;
 mod sensitivity;
 
 pub use crate::stats::special::{chi2_sf, wilson95};
+pub use context::{ReportOptions, SENSITIVITY_ROW_PX};
 pub use data::CampaignData;
-pub use figures::{Ranking, campaign_figures};
+pub use figures::campaign_figures;
 pub use html::base64;
 pub use labels::pretty;
-pub use sensitivity::{Sensitivity, sensitivity};
+pub use sensitivity::{Ranking, Sensitivity, sensitivity};
 
 use super::PlotError;
 use super::style::{Format, render};
 use data::io_err;
 use std::path::{Path, PathBuf};
-
-/// How to draw the report.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ReportOptions {
-    /// Figure format(s); the HTML index embeds the PNGs, so PNGs are always written.
-    pub format: Format,
-    /// Most panels on the sensitivity page.
-    pub max_sensitivity_panels: usize,
-}
-
-impl Default for ReportOptions {
-    fn default() -> Self {
-        Self {
-            format: Format::Png,
-            max_sensitivity_panels: 12,
-        }
-    }
-}
-
-/// Height of one row of the sensitivity page, px (three rows: 1600 x 1000).
-pub const SENSITIVITY_ROW_PX: u32 = 300;
 
 /// Writes the report of the campaign in `dir` into `out` (default `dir/report`):
 /// the figures, `index.md` and `index.html`; returns the files written.

@@ -137,6 +137,15 @@ pub fn sensitivity(
     })
 }
 
+/// The sensitivity rankings: of every run, and with designs of each design's runs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Ranking {
+    /// Of every run (without designs; empty with them).
+    pub overall: Vec<Sensitivity>,
+    /// With designs: each design's label, the runs ranked (described) and its ranking.
+    pub by_design: Vec<(String, String, Vec<Sensitivity>)>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
