@@ -7,6 +7,7 @@
 //! state. Conventions are stated once in [`frames`]: SI units, `q_BN` scalar last,
 //! `v_B = A_BN v_N`.
 
+pub mod app;
 pub mod build_identity;
 pub mod campaign;
 pub mod cli;

@@ -1,17 +1,14 @@
-//! `adcs-mc`: the thin command-line binary. Parses arguments, calls the library, prints,
-//! and maps failures to exit codes: 0 success, 1 a runtime failure (I/O), 2 bad input,
-//! 3 a campaign whose requirement fails (so that CI can gate on it).
+//! `adcs-mc`: the thin command-line binary. Parses arguments, calls the library (each
+//! command's work is in `adcs_mc::app`, `plot` and `report` in `adcs_mc::report`),
+//! prints, and maps failures to exit codes: 0 success, 1 a runtime failure (I/O), 2 bad
+//! input, 3 a campaign whose requirement fails (so that CI can gate on it).
 
-use adcs_mc::campaign::runner::{self, RunError, RunOptions, Shard};
+use adcs_mc::app::{self, field::FieldModel, rerun::Reproduced, run::Ending};
+use adcs_mc::campaign::runner::{self, RunError, RunOptions};
 use adcs_mc::campaign::slurm;
-use adcs_mc::campaign::spec::Campaign;
-use adcs_mc::cli::{InputError, SimOverrides, build_scenario, parse_axis};
-use adcs_mc::env::igrf::{self, IgrfGeneration};
-use adcs_mc::env::time::Epoch;
+use adcs_mc::cli::{SimOverrides, build_scenario, parse_axis};
+use adcs_mc::env::igrf::IgrfGeneration;
 use adcs_mc::report::{self, PlotError};
-use adcs_mc::sim::parquet::write_trajectory;
-use adcs_mc::sim::record::{Trajectory, outcome_json};
-use adcs_mc::sim::simulator::Simulator;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -332,29 +329,22 @@ fn run_error(e: RunError) -> ExitCode {
     ExitCode::from(if e.is_input() { 2 } else { 1 })
 }
 
-/// A path as a shell word.
-fn shell_word(s: &str) -> String {
-    if !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "_./-=:,+@%".contains(c))
-    {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
-    }
+fn input_error(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
 }
 
-/// The command that continues this campaign.
-fn resume_command(campaign: &Path, out: &Path, shard: Option<&str>) -> String {
-    let mut c = format!(
-        "adcs-mc run {} --out {} --resume",
-        shell_word(&campaign.display().to_string()),
-        shell_word(&out.display().to_string())
-    );
-    if let Some(s) = shard {
-        c.push_str(&format!(" --shard {}", shell_word(s)));
-    }
-    c
+/// Exit code of a failure that is either bad input (2) or a runtime failure (1).
+fn error(e: impl std::fmt::Display, is_input: bool) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(if is_input { 2 } else { 1 })
+}
+
+/// Exit code of a plotting failure: 2 for input that is not what the command reads, 1
+/// for I/O and drawing failures.
+fn plot_error(e: PlotError) -> ExitCode {
+    let input = e.is_input();
+    error(e, input)
 }
 
 /// SIGINT and SIGTERM: the first sets `flag` to the signal number (the runner then
@@ -401,43 +391,23 @@ fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
 /// Reports a campaign that stopped before its end and maps it to the exit code: 128 +
 /// the signal for a signal (130 for Ctrl-C), 1 for an I/O failure.
 fn incomplete_error(e: RunError, out: &Path, resume: &str) -> ExitCode {
-    let RunError::Incomplete {
-        cause,
-        saved_runs,
-        total_runs,
-        saved_chunks,
-        total_chunks,
-    } = &e
-    else {
+    let Some(s) = app::run::stopped(&e, out, resume) else {
         return run_error(e);
     };
-    eprintln!("error: {cause}");
-    let code = match cause.signal() {
-        Some(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
-        None => ExitCode::from(1),
-    };
-    if *saved_chunks == 0 && !out.join("manifest.json").exists() {
-        return code; // nothing was started
+    eprintln!("error: {}", s.cause);
+    if let Some(kept) = s.kept {
+        eprintln!("{kept}");
     }
-    let when = if cause.signal().is_some() {
-        ""
-    } else {
-        " once the problem is fixed,"
-    };
-    eprintln!(
-        "{saved_chunks} of {total_chunks} chunks ({saved_runs} of {total_runs} runs) are finished and kept in {};{when} continue with:\n  {resume}",
-        out.display()
-    );
-    code
+    ExitCode::from(e.exit_code())
 }
 
-fn load_campaign(path: &Path) -> Result<(Campaign, String), ExitCode> {
-    let (c, text) =
-        Campaign::from_file(path).map_err(|e| input_error(format!("{}: {e}", path.display())))?;
-    for w in c.base_scenario.warnings() {
-        eprintln!("warning: {}: base: {w}", path.display());
+/// Reads a campaign file and says its warnings.
+fn load_campaign(path: &Path) -> Result<app::Loaded, ExitCode> {
+    let l = app::load_campaign(path).map_err(input_error)?;
+    for w in &l.warnings {
+        eprintln!("warning: {w}");
     }
-    Ok((c, text))
+    Ok(l)
 }
 
 /// Prints the outcome of a campaign and maps its requirement to the exit code.
@@ -448,69 +418,21 @@ fn report(f: &runner::Finished, out: &Path) -> ExitCode {
     for w in &f.fit_warnings {
         eprintln!("warning: {w}");
     }
-    if let Some(e) = f.every_run_errored() {
-        eprintln!("error: {e}");
-        return ExitCode::from(e.exit_code());
-    }
-    match &f.verdict {
-        Some(v) if !v.passed => {
-            match &v.sequential {
-                Some(q) => eprintln!(
-                    "requirement FAILED: the sequential test decided \"{}\" after {} runs ({} failed)",
-                    q.decision.name(),
-                    q.runs,
-                    q.runs - q.passes
-                ),
-                None => eprintln!("requirement FAILED at grid point(s) {:?}", v.failing_points),
-            }
+    match app::run::ending(f) {
+        Ending::Met => ExitCode::SUCCESS,
+        Ending::EveryRunErrored(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+        Ending::RequirementFailed(why) => {
+            eprintln!("{why}");
             ExitCode::from(3)
         }
-        _ => ExitCode::SUCCESS,
     }
 }
 
-/// What `validate` prints after the description: a dry draw of up to 200 runs (no
-/// simulation), to catch dispersions that produce invalid scenarios.
-fn dry_draw(c: Campaign) -> String {
-    let plan = runner::Plan::new(c);
-    let total = plan.campaign.total_runs();
-    let n = total.min(200);
-    let mut bad = 0;
-    let mut first = None;
-    for k in 0..n {
-        let run = k * total / n;
-        let b = plan.build_run(run);
-        let err = match b.scenario {
-            Err(e) => Some(e),
-            Ok(s) => s.validate().err().map(|e| e.to_string()),
-        };
-        if let Some(e) = err {
-            bad += 1;
-            first.get_or_insert((run, e));
-        }
-    }
-    match first {
-        None => format!("dry draw of {n} runs: every dispersed scenario is valid"),
-        Some((run, e)) => format!(
-            "warning: dry draw of {n} runs: {bad} have invalid dispersed parameters and would be recorded as errors (first: run {run}: {e})"
-        ),
-    }
-}
-
-fn input_error(e: impl std::fmt::Display) -> ExitCode {
-    eprintln!("error: {e}");
-    ExitCode::from(2)
-}
-
-/// Exit code of a plotting failure: 2 for input that is not what the command reads, 1
-/// for I/O and drawing failures.
-fn plot_error(e: PlotError) -> ExitCode {
-    if e.is_input() {
-        input_error(e)
-    } else {
-        eprintln!("error: {e}");
-        ExitCode::from(1)
-    }
+fn print_json(j: &serde_json::Value) {
+    println!("{}", serde_json::to_string_pretty(j).expect("json"));
 }
 
 fn main() -> ExitCode {
@@ -566,29 +488,17 @@ fn sim_command(
     for w in s.warnings() {
         eprintln!("warning: {w}");
     }
-    let sim = match Simulator::new(&s) {
+    let sim = match app::sim::SimRun::new(s) {
         Ok(sim) => sim,
         Err(e) => return input_error(e),
     };
-    let start = std::time::Instant::now();
-    let outcome = match &out {
-        Some(path) => {
-            let mut tr = Trajectory::with_capacity(sim.sample_count());
-            let outcome = sim.run(Some(&mut tr));
-            if let Err(e) = write_trajectory(&tr, &s, path) {
-                eprintln!("error: writing the time history: {e}");
-                return ExitCode::from(1);
-            }
-            outcome
+    match sim.run(out.as_deref()) {
+        Ok(j) => {
+            print_json(&j);
+            ExitCode::SUCCESS
         }
-        None => sim.run(None),
-    };
-    let mut j = outcome_json(&outcome);
-    j["scenario"] = serde_json::Value::String(s.name.clone());
-    j["detumble_gain_Nms"] = serde_json::json!(sim.detumble_gain);
-    j["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
-    println!("{}", serde_json::to_string_pretty(&j).expect("json"));
-    ExitCode::SUCCESS
+        Err(e) => error(e, false),
+    }
 }
 
 /// `adcs-mc plot`.
@@ -603,71 +513,33 @@ fn plot_command(
         height,
     }: PlotArgs,
 ) -> ExitCode {
-    let o = SimOverrides {
-        sets,
-        ..Default::default()
-    };
     let history = match report::read_history(&traj) {
         Ok(h) => h,
         Err(e) => return plot_error(e),
     };
-    // The run's own scenario (history metadata) unless a file is named.
-    let (s, limits_from) = match (&scenario, &history.scenario) {
-        (None, Some(own)) => match report::trajectory::with_overrides(own, &o.sets) {
-            Ok(s) => {
-                // Said as before for the reference run itself.
-                let from = if s == adcs_mc::sim::scenario::Scenario::default() {
-                    "limits of the reference scenario"
-                } else {
-                    "limits of the scenario stored in the history"
-                };
-                (s, from.to_string())
-            }
-            Err(e) => return input_error(e),
-        },
-        _ => {
-            if scenario.is_none() {
-                eprintln!(
-                    "note: {} carries no scenario (written before histories did); drawing the reference scenario's limits",
-                    traj.display()
-                );
-            }
-            match build_scenario(scenario.as_deref(), &o) {
-                Ok(s) => (
-                    s,
-                    match &scenario {
-                        Some(p) => format!("limits of {}", p.display()),
-                        None => "limits of the reference scenario".to_string(),
-                    },
-                ),
-                Err(e) => return input_error(e),
-            }
-        }
-    };
-    let label = traj
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let opts = report::PlotOptions {
+    let req = report::plot::PlotRequest {
+        traj: &traj,
+        out: &out,
         format: format.into(),
         width,
         height,
-        subtitle: Some(format!("{label} · {limits_from}")),
+        scenario: scenario.as_deref(),
+        sets: &sets,
     };
-    let result = report::plot_trajectory(
-        &history.frame,
-        &report::Limits::from_scenario(&s),
-        &out,
-        &opts,
-    );
-    match result {
+    if let Some(note) = report::plot::missing_scenario_note(&req, &history) {
+        eprintln!("{note}");
+    }
+    match report::plot::plot(&req, &history) {
         Ok(files) => {
             for f in files {
                 println!("{}", f.display());
             }
             ExitCode::SUCCESS
         }
-        Err(e) => plot_error(e),
+        Err(e) => {
+            let input = e.is_input();
+            error(e, input)
+        }
     }
 }
 
@@ -713,25 +585,13 @@ fn field_command(
         model,
     }: FieldArgs,
 ) -> ExitCode {
-    let epoch = match Epoch::parse_iso8601(&date) {
-        Ok(e) => e,
-        Err(e) => return input_error(InputError::Argument(format!("--date: {e}"))),
+    let model = match model {
+        FieldModelArg::Igrf14 => FieldModel::Igrf(IgrfGeneration::Igrf14),
+        FieldModelArg::Igrf13 => FieldModel::Igrf(IgrfGeneration::Igrf13),
+        FieldModelArg::Dipole => FieldModel::Dipole,
     };
-    let year = epoch.decimal_year();
-    let result = match model {
-        FieldModelArg::Igrf14 => {
-            igrf::field_ned_geodetic(IgrfGeneration::Igrf14, year, lat_deg, lon_deg, alt_km)
-        }
-        FieldModelArg::Igrf13 => {
-            igrf::field_ned_geodetic(IgrfGeneration::Igrf13, year, lat_deg, lon_deg, alt_km)
-        }
-        FieldModelArg::Dipole => igrf::dipole_ned_geodetic(year, lat_deg, lon_deg, alt_km),
-    };
-    match result {
-        Ok(n) => {
-            let j = serde_json::json!({
-                "north_nT": n.north_nt, "east_nT": n.east_nt, "down_nT": n.down_nt, "total_nT": n.total_nt,
-            });
+    match app::field::field(&date, lat_deg, lon_deg, alt_km, model) {
+        Ok(j) => {
             println!("{j}");
             ExitCode::SUCCESS
         }
@@ -741,12 +601,12 @@ fn field_command(
 
 /// `adcs-mc validate`.
 fn validate_command(ValidateArgs { campaign }: ValidateArgs) -> ExitCode {
-    let (c, _) = match load_campaign(&campaign) {
-        Ok(c) => c,
+    let c = match load_campaign(&campaign) {
+        Ok(l) => l.campaign,
         Err(code) => return code,
     };
     print!("{}", c.describe());
-    println!("{}", dry_draw(c));
+    println!("{}", app::validate::dry_draw(c));
     println!("{}: ok", campaign.display());
     ExitCode::SUCCESS
 }
@@ -762,97 +622,63 @@ fn run_command(
         shard,
     }: RunArgs,
 ) -> ExitCode {
-    let shard_text = shard.clone();
-    let shard = match shard.as_deref().map(Shard::parse).transpose() {
-        Ok(s) => s,
+    let p = match app::run::prepare(&campaign, &out, shard.as_deref()) {
+        Ok(p) => p,
         Err(e) => return input_error(e),
     };
-    let (c, text) = match load_campaign(&campaign) {
-        Ok(c) => c,
-        Err(code) => return code,
-    };
-    let resume_cmd = resume_command(&campaign, &out, shard_text.as_deref());
+    for w in &p.loaded.warnings {
+        eprintln!("warning: {w}");
+    }
     let opts = RunOptions {
         threads,
         resume,
         force,
-        shard,
+        shard: p.shard,
         progress: std::io::stderr().is_terminal(),
-        interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
+        interrupt: Some(install_interrupt_handler(p.resume_command.clone())),
         // The test hook ADCS_MC_TEST_PANIC_RUN is read by the runner (feature
         // `test-hooks`).
         ..Default::default()
     };
-    match runner::run_campaign(c, &campaign.display().to_string(), &text, &out, &opts) {
+    let file = campaign.display().to_string();
+    match runner::run_campaign(p.loaded.campaign, &file, &p.loaded.text, &out, &opts) {
         Ok(f) => report(&f, &out),
-        Err(e) => incomplete_error(e, &out, &resume_cmd),
+        Err(e) => incomplete_error(e, &out, &p.resume_command),
     }
 }
 
 /// `adcs-mc search`.
 fn search_command(a: SearchArgs) -> ExitCode {
-    use adcs_mc::campaign::search::layout::{Request, prepare};
-    let (c, text) = match load_campaign(&a.campaign) {
-        Ok(c) => c,
+    let loaded = match load_campaign(&a.campaign) {
+        Ok(l) => l,
         Err(code) => return code,
     };
-    let req = Request {
-        field: Some(a.field.clone()),
+    let o = app::search::SearchOptions {
+        field: a.field,
         from: a.from,
         to: a.to,
         reliability: a.reliability,
         confidence: a.confidence,
-        tolerance: Some(a.tolerance),
-        budget: Some(a.budget),
+        tolerance: a.tolerance,
+        budget: a.budget,
     };
-    let (c, settings) = match prepare(c, &req) {
-        Ok(x) => x,
-        Err(e) => return input_error(format!("{}: {e}", a.campaign.display())),
+    let p = match app::search::prepare(loaded, &a.campaign, &a.out, &o) {
+        Ok(p) => p,
+        Err(e) => return input_error(e),
     };
-    let mut resume_cmd = format!(
-        "adcs-mc search {} --out {} --reliability {} --field {} --budget {} --tolerance {} --from {} --to {}",
-        shell_word(&a.campaign.display().to_string()),
-        shell_word(&a.out.display().to_string()),
-        settings.reliability,
-        shell_word(&a.field),
-        settings.budget,
-        settings.tolerance,
-        c.grid[0]
-            .values
-            .first()
-            .map_or(String::new(), |v| v.to_string()),
-        c.grid[0]
-            .values
-            .last()
-            .map_or(String::new(), |v| v.to_string()),
-    );
-    if let Some(conf) = a.confidence {
-        resume_cmd.push_str(&format!(" --confidence {conf}"));
-    }
-    resume_cmd.push_str(" --resume");
     let opts = RunOptions {
         threads: a.threads,
         resume: a.resume,
         force: a.force,
         shard: None,
         progress: std::io::stderr().is_terminal(),
-        interrupt: Some(install_interrupt_handler(resume_cmd.clone())),
+        interrupt: Some(install_interrupt_handler(p.resume_command.clone())),
         ..Default::default()
     };
-    match runner::search_campaign(
-        c,
-        &settings,
-        &a.campaign.display().to_string(),
-        &text,
-        &a.out,
-        &opts,
-    ) {
+    let file = a.campaign.display().to_string();
+    match runner::search_campaign(p.campaign, &p.settings, &file, &p.text, &a.out, &opts) {
         Ok(s) => {
-            let mut shown = s.json.clone();
-            if let Some(o) = shown.as_object_mut() {
-                o.remove("history");
-            }
-            println!("{}", serde_json::to_string_pretty(&shown).expect("json"));
+            print_json(&app::search::shown(&s));
             for w in &s.answer.warnings {
                 eprintln!("warning: {w}");
             }
@@ -866,7 +692,7 @@ fn search_command(a: SearchArgs) -> ExitCode {
                 None => ExitCode::SUCCESS,
             }
         }
-        Err(e) => incomplete_error(e, &a.out, &resume_cmd),
+        Err(e) => incomplete_error(e, &a.out, &p.resume_command),
     }
 }
 
@@ -883,25 +709,9 @@ fn slurm_command(
         tasks,
     }: SlurmArgs,
 ) -> ExitCode {
-    let (c, text) = match load_campaign(&campaign) {
-        Ok(c) => c,
+    let loaded = match load_campaign(&campaign) {
+        Ok(l) => l,
         Err(code) => return code,
-    };
-    if c.requirement
-        .as_ref()
-        .is_some_and(|r| r.sequential.is_some())
-    {
-        return input_error(format!(
-            "{}: requirement.statistic \"sequential\" decides on the runs in order and cannot be split into shards; use `adcs-mc run`",
-            campaign.display()
-        ));
-    }
-    let bin = match std::env::current_exe() {
-        Ok(b) => b,
-        Err(e) => {
-            eprintln!("error: cannot tell where this adcs-mc binary is: {e}");
-            return ExitCode::from(1);
-        }
     };
     let opts = slurm::SlurmOptions {
         shards,
@@ -909,17 +719,18 @@ fn slurm_command(
         time,
         cpus_per_task,
     };
-    let scripts = match slurm::write_scripts(&bin, &campaign, &text, &c, &out, &opts) {
-        Ok(s) => s,
-        Err(e) => return run_error(e),
+    let scripts = match app::slurm::write(&loaded, &campaign, &out, &opts) {
+        Ok(w) => {
+            if let Some(note) = w.note {
+                eprintln!("{note}");
+            }
+            w.scripts
+        }
+        Err(e) => {
+            let input = e.is_input();
+            return error(e, input);
+        }
     };
-    if shards > c.total_runs() {
-        eprintln!(
-            "note: {shards} shards of {} runs: {} task(s) will have no run to do",
-            c.total_runs(),
-            shards - c.total_runs()
-        );
-    }
     println!("wrote {}", scripts.array.display());
     println!("wrote {}", scripts.merge.display());
     if !submit {
@@ -966,42 +777,31 @@ fn merge_command(MergeArgs { shards, out, force }: MergeArgs) -> ExitCode {
 
 /// `adcs-mc rerun`.
 fn rerun_command(RerunArgs { dir, run_id, out }: RerunArgs) -> ExitCode {
-    let r = match runner::rerun(&dir, run_id) {
+    let r = match app::rerun::Rerun::new(&dir, run_id) {
         Ok(r) => r,
         Err(e) => return run_error(e),
     };
-    if let Some(o) = &r.record.outcome {
-        let mut j = outcome_json(o);
-        j["run_id"] = serde_json::json!(run_id);
-        println!("{}", serde_json::to_string_pretty(&j).expect("json"));
-    } else {
-        eprintln!("error: run {run_id} did not run: {}", r.record.reason);
-        return ExitCode::from(1);
+    match r.outcome_json() {
+        Ok(j) => print_json(&j),
+        Err(e) => return error(e, false),
     }
-    if let Err(e) = write_trajectory(
-        &r.trajectory,
-        r.scenario
-            .as_ref()
-            .expect("a run with an outcome has its scenario"),
-        &out,
-    ) {
-        eprintln!("error: writing the time history: {e}");
-        return ExitCode::from(1);
+    if let Err(e) = r.write_history(&out) {
+        return error(e, false);
     }
-    match r.comparison {
-        Ok(None) => {
+    match r.reproduced() {
+        Reproduced::Identical => {
             eprintln!(
                 "run {run_id}: outcome identical to the stored row, bit for bit; time history in {}",
                 out.display()
             );
             ExitCode::SUCCESS
         }
-        Ok(Some(diff)) => {
+        Reproduced::Differs(diff) => {
             eprintln!("error: run {run_id} does not reproduce the stored row: {diff}");
             ExitCode::from(1)
         }
-        Err(e) => {
-            eprintln!("warning: {e}; time history written to {}", out.display());
+        Reproduced::Unchecked(why) => {
+            eprintln!("warning: {why}; time history written to {}", out.display());
             ExitCode::SUCCESS
         }
     }
@@ -1015,33 +815,12 @@ fn plan_command(
         failures,
     }: PlanArgs,
 ) -> ExitCode {
-    use adcs_mc::stats::{binomial, percent};
-    for (name, v) in [("--reliability", reliability), ("--confidence", confidence)] {
-        if !(v > 0.0 && v < 1.0) {
-            return input_error(format!(
-                "{name} {v}: expected a probability strictly between 0 and 1"
-            ));
+    match app::plan::demonstration(reliability, confidence, failures) {
+        Ok(d) => {
+            print_json(&d.json());
+            eprintln!("{}", d.sentence());
+            ExitCode::SUCCESS
         }
+        Err(e) => input_error(e),
     }
-    let runs = binomial::runs_needed(reliability, confidence, failures);
-    if runs == u64::MAX {
-        return input_error(format!(
-            "--reliability {reliability} with {failures} failure(s): the runs needed do not fit in 64 bits"
-        ));
-    }
-    let j = serde_json::json!({
-        "runs": runs,
-        "reliability": reliability,
-        "confidence": confidence,
-        "failures": failures,
-        "method": "exact binomial (Clopper-Pearson one-sided lower bound)",
-        "lower_bound": binomial::exact_lower_bound(runs - failures, runs, confidence),
-    });
-    println!("{}", serde_json::to_string_pretty(&j).expect("json"));
-    eprintln!(
-        "{runs} runs with at most {failures} failure(s) demonstrate a pass rate of at least {reliability} at {} confidence (one-sided exact binomial bound); {} runs with {failures} failure(s) would not",
-        percent(confidence),
-        runs - 1
-    );
-    ExitCode::SUCCESS
 }

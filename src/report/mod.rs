@@ -8,6 +8,7 @@
 //! not fitted, an actuator that stays idle) the figure says so in words.
 
 pub mod campaign;
+pub mod plot;
 pub mod style;
 pub mod trajectory;
 
