@@ -77,12 +77,13 @@ impl Fnv {
     }
 }
 
-/// Why a source cannot be read as Rust tokens.
+/// Why a source cannot be read as Rust tokens: a comment, string or char literal that
+/// does not end, opened at this byte offset.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum LexError {
-    UnterminatedComment(usize),
-    UnterminatedString(usize),
-    UnterminatedChar(usize),
+    Comment(usize),
+    String(usize),
+    Char(usize),
 }
 
 /// What stands between two tokens inside `assert!(..)`, `debug_assert!(..)` and
@@ -133,7 +134,7 @@ pub fn rust_tokens(src: &str) -> Result<Vec<&str>, LexError> {
             let mut depth = 0usize;
             loop {
                 if i >= b.len() {
-                    return Err(LexError::UnterminatedComment(start));
+                    return Err(LexError::Comment(start));
                 }
                 if b[i] == b'/' && at(i + 1) == b'*' {
                     depth += 1;
@@ -309,7 +310,7 @@ fn string_end(src: &str, q: usize) -> Result<usize, LexError> {
             _ => k += 1,
         }
     }
-    Err(LexError::UnterminatedString(q))
+    Err(LexError::String(q))
 }
 
 /// The end of a raw string that starts at `start`, whose hashes run from `hashes` to the
@@ -318,7 +319,7 @@ fn raw_string_end(src: &str, start: usize, hashes: usize, q: usize) -> Result<us
     let close = format!("\"{}", "#".repeat(q - hashes));
     match src[q + 1..].find(&close) {
         Some(k) => Ok(ident_end(src, q + 1 + k + close.len())),
-        None => Err(LexError::UnterminatedString(start)),
+        None => Err(LexError::String(start)),
     }
 }
 
@@ -332,12 +333,12 @@ fn char_end(src: &str, q: usize) -> Result<usize, LexError> {
     }
     while k < b.len() && b[k] != b'\'' {
         if b[k] == b'\n' {
-            return Err(LexError::UnterminatedChar(q));
+            return Err(LexError::Char(q));
         }
         k += 1;
     }
     if k >= b.len() {
-        return Err(LexError::UnterminatedChar(q));
+        return Err(LexError::Char(q));
     }
     Ok(ident_end(src, k + 1))
 }
@@ -544,11 +545,8 @@ pub fn step<'a>( x : &'a [ f64 ] , c : char ) -> f64 {
 
     #[test]
     fn what_is_not_rust_enters_byte_for_byte() {
-        assert_eq!(
-            rust_tokens("a /* open"),
-            Err(LexError::UnterminatedComment(2))
-        );
-        assert_eq!(rust_tokens("\"open"), Err(LexError::UnterminatedString(0)));
+        assert_eq!(rust_tokens("a /* open"), Err(LexError::Comment(2)));
+        assert_eq!(rust_tokens("\"open"), Err(LexError::String(0)));
         // Unreadable sources still differ by every byte.
         assert_ne!(digest("\"open /* a"), digest("\"open /* b"));
         assert_ne!(digest("\"open"), digest("\"open "));
