@@ -1,9 +1,9 @@
 //! `adcs-mc sim`: one run of a resolved scenario, its outcome as JSON and optionally its
 //! time history.
 
+use crate::scenario::Scenario;
 use crate::sim::parquet::{TableError, write_trajectory};
 use crate::sim::record::{Trajectory, outcome_json};
-use crate::sim::scenario::Scenario;
 use crate::sim::simulator::{SimError, Simulator};
 use serde_json::{Value, json};
 use std::path::Path;
@@ -44,7 +44,7 @@ impl SimRun {
         };
         let mut j = outcome_json(&outcome);
         j["scenario"] = Value::String(self.scenario.name.clone());
-        j["detumble_gain_Nms"] = json!(self.sim.detumble_gain);
+        j["detumble_gain_Nms"] = json!(self.sim.fsw.detumble_gain);
         j["wall_time_s"] = json!(start.elapsed().as_secs_f64());
         Ok(j)
     }

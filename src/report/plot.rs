@@ -6,7 +6,7 @@
 use super::trajectory::{History, Limits, PlotOptions, plot_trajectory, with_overrides};
 use super::{Format, PlotError};
 use crate::cli::{InputError, SimOverrides, build_scenario};
-use crate::sim::scenario::{Scenario, ScenarioError};
+use crate::scenario::{Scenario, ScenarioError};
 use std::path::{Path, PathBuf};
 
 /// Why `plot` drew nothing.
