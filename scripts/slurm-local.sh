@@ -9,7 +9,7 @@
 # sbatch, squeue, scontrol and scancel then talk to it and to nothing else.
 #
 # Made for Debian 12 as root without systemd (a CI machine, a container, a workstation
-# for trying `adcs-mc slurm` out); it is how tests/slurm_cluster.rs gets its cluster.
+# for trying `adcs-mc slurm` out); it is how tests/slurm/slurm_cluster.rs gets its cluster.
 # Nothing outside DIR is changed (apart from installing the Debian packages): the munge
 # key, munged's socket, Slurm's state, spool, PID and log files all live in DIR, and the
 # daemons listen on free ports picked at start (SLURM_LOCAL_PORT=P forces P and P+1).

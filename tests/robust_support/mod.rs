@@ -1,4 +1,4 @@
-//! Helpers of the robustness tests (tests/robust_*.rs): the binary, scratch
+//! Helpers of the robustness tests (tests/robust/*.rs): the binary, scratch
 //! directories, children that are killed when a test fails, and checks of an output
 //! directory's invariants.
 #![allow(dead_code)]

@@ -10,7 +10,7 @@ use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 
-mod common;
+use crate::common;
 
 use common::run_with_history as run;
 

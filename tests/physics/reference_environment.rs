@@ -4,7 +4,7 @@
 //! same closed forms), far below any modelling difference; the measured worst cases are
 //! printed and quoted beside each bound.
 
-mod common;
+use crate::common;
 use adcs_mc::env::Environment;
 use adcs_mc::sim::scenario::Scenario;
 use common::{col, read_csv};

@@ -5,7 +5,7 @@
 //! torques at t = 0. Known legitimate modelling differences are 0.005 deg/s or more, so
 //! a gap above 1e-3 deg/s here means a modelling difference.
 
-mod common;
+use crate::common;
 use adcs_mc::sim::record::{Trajectory, column_index};
 use adcs_mc::sim::scenario::Scenario;
 use adcs_mc::sim::simulator::Simulator;

@@ -15,7 +15,7 @@
 //!
 //! Tolerance: none. Any difference in any cell is a failure.
 
-mod robust_support;
+use crate::robust_support;
 
 use robust_support::*;
 use std::path::{Path, PathBuf};

@@ -8,7 +8,7 @@
 //! the summary's exact bounds are compared with their closed form for all-pass points
 //! to 1e-12 (two evaluations of the same beta quantile).
 
-mod robust_support;
+use crate::robust_support;
 
 use adcs_mc::campaign::spec::Campaign;
 use adcs_mc::campaign::tables;

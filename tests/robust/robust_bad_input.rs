@@ -6,7 +6,7 @@
 //!
 //! Tolerance: exact text. A changed message must be changed here on purpose.
 
-mod robust_support;
+use crate::robust_support;
 
 use robust_support::*;
 
@@ -80,7 +80,7 @@ fn campaign_cases() -> Vec<(String, &'static str)> {
         (with(r#""requirement": {"min_pass_rate": 95}"#), "requirement.min_pass_rate = 95: expected a pass rate in (0, 1], e.g. 0.99 (not a percentage)"),
         (with(r#""chunk_size": 0"#), "chunk_size = 0: expected a positive integer"),
         ("".into(), "not valid JSON at line 1 column 0: EOF while parsing a value"),
-        // Values that validated once but could not run (found by tests/robust_fuzz.rs).
+        // Values that validated once but could not run (found by tests/robust/robust_fuzz.rs).
         (
             with(r#""dispersions": [{"field": "epoch_utc", "dist": "uniform", "low": 0, "high": 1e300, "op": "add"}]"#),
             "dispersions[0] = offsets up to 1e300 s: expected epoch offsets within +-3.2e11 s (10 000 years), so that the epoch stays a date",

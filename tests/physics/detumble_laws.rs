@@ -10,7 +10,7 @@ use adcs_mc::sim::scenario::Scenario;
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Vector3, Vector4};
 
-mod common;
+use crate::common;
 
 use common::run_with_history as run;
 

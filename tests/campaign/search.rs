@@ -5,7 +5,7 @@
 //! Tolerances: none; the search is deterministic, so tables and search.json are compared
 //! byte for byte.
 
-mod robust_support;
+use crate::robust_support;
 
 use robust_support::*;
 use serde_json::Value;

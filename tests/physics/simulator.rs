@@ -7,7 +7,7 @@ use adcs_mc::sim::scenario::{MissionMode, Scenario};
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
-mod common;
+use crate::common;
 
 use common::run_with_history as run;
 

@@ -1,6 +1,5 @@
 //! The `adcs-mc` binary as a user runs it: outputs, formats and errors.
 
-mod common;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 

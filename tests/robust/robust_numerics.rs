@@ -14,7 +14,7 @@
 //! Tolerance: exact counts; the divergence time in the reason equals `duration_s` to the
 //! 0.1 s it is printed with.
 
-mod robust_support;
+use crate::robust_support;
 
 use adcs_mc::sim::parquet::read_frame;
 use robust_support::*;

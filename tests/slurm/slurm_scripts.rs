@@ -3,7 +3,7 @@
 //! than runs included) and any merge order; merge refuses foreign, missing and unfinished
 //! shards, naming them; the generated scripts run as plain bash (as GNU parallel or any
 //! batch system would run them) and `--submit` calls sbatch as documented (a stand-in
-//! sbatch records its arguments). The real Slurm cluster is tests/slurm_cluster.rs.
+//! sbatch records its arguments). The real Slurm cluster is tests/slurm/slurm_cluster.rs.
 
 use adcs_mc::campaign::runner::{self, RunOptions, Shard};
 use adcs_mc::campaign::spec::Campaign;

@@ -17,7 +17,7 @@
 //!
 //! Tolerance: none (tables compared bit for bit, directories byte for byte).
 
-mod robust_support;
+use crate::robust_support;
 
 use robust_support::*;
 use std::path::{Path, PathBuf};
