@@ -367,6 +367,8 @@ struct Golden {
     scratch: PathBuf,
     update: bool,
     problems: Vec<String>,
+    /// How to look further into the problems (not counted as one).
+    notes: Vec<String>,
 }
 
 impl Golden {
@@ -382,6 +384,7 @@ impl Golden {
             scratch: scratch.to_path_buf(),
             update,
             problems: Vec::new(),
+            notes: Vec::new(),
         }
     }
 
@@ -468,21 +471,29 @@ impl Golden {
         let old: Value =
             serde_json::from_str(&std::fs::read_to_string(stored.unwrap()).unwrap()).unwrap();
         let (old, new) = (old.as_object().unwrap(), new.as_object().unwrap());
+        let mut changed = false;
         for (name, digest) in old {
             match new.get(name) {
                 None => self.problems.push(format!("figure {name}: not drawn now")),
-                Some(d) if d != digest => self.problems.push(format!(
-                    "figure {name}: its SVG changed (the new one is {}; the stored values \
-                     keep its SHA-256 only: to see the old one, run `{command}` with the \
-                     binary of the last commit whose golden values pass)",
-                    dir.join(name).display()
-                )),
+                Some(d) if d != digest => {
+                    changed = true;
+                    self.problems.push(format!(
+                        "figure {name}: its SVG changed; the new one is {}",
+                        dir.join(name).display()
+                    ))
+                }
                 Some(_) => {}
             }
         }
         for name in new.keys().filter(|k| !old.contains_key(*k)) {
             self.problems
                 .push(format!("figure {name}: new (not in the stored values)"));
+        }
+        if changed {
+            self.notes.push(format!(
+                "(the stored values keep a figure's SHA-256 only: to see the old one, run \
+                 `{command}` with the binary of the last commit whose golden values pass)"
+            ));
         }
     }
 
@@ -493,7 +504,7 @@ impl Golden {
         } else {
             assert!(
                 self.problems.is_empty(),
-                "golden values of `{}`: {} difference(s) from the stored ones in {}:\n\n{}\n\n\
+                "golden values of `{}`: {} difference(s) from the stored ones in {}:\n\n{}\n{}\n\
                  The new outputs are in {}. A change on purpose regenerates the stored \
                  values with `{UPDATE}=1 cargo test --test golden_values` and says in its \
                  commit which values changed and why (tests/README.md).",
@@ -501,6 +512,10 @@ impl Golden {
                 self.problems.len(),
                 self.dir.display(),
                 self.problems.join("\n"),
+                self.notes
+                    .iter()
+                    .map(|n| n.clone() + "\n")
+                    .collect::<String>(),
                 self.scratch.display()
             );
         }
