@@ -40,12 +40,12 @@
 //! - a change made only here (a faster form) must keep every operation of the reference;
 //!   if it cannot, change the reference too, on purpose, and say so (the results change).
 //!
-//! Enforced by `tests/step_mirrors_reference.rs`: one step of this file (`f64`) against
+//! Enforced by `tests/physics/step_mirrors_reference.rs`: one step of this file (`f64`) against
 //! `gyrostat::rk4_step` with the `torques` functions, bit for bit, over random states,
 //! spacecraft, wheels and environments (proptest, every torque on and off, flows and Sun
 //! directions along an axis). The unit tests below repeat that over 4 000 seeded cases and
 //! check every lane of a batch against the `f64` step on each instruction set; whole runs,
-//! batched and alone: `tests/batch_equals_single.rs`.
+//! batched and alone: `tests/physics/batch_equals_single.rs`.
 
 /// The SIMD types at the paths they had when they lived here.
 pub use crate::simd::{Batch, Isa, LANES, V3};

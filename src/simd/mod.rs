@@ -9,7 +9,8 @@
 //! never contracts `a * b + c` into an FMA), and branches become per-lane selects of the
 //! same two values. A run's result therefore does not depend on whether it was stepped
 //! alone or in a batch, on which runs shared its batch, nor on the CPU's vector width
-//! (tested bit for bit in [`lanes`], `dynamics::step` and `tests/batch_equals_single.rs`).
+//! (tested bit for bit in [`lanes`], `dynamics::step` and
+//! `tests/physics/batch_equals_single.rs`).
 //! The one freedom IEEE-754 leaves, the sign and payload of a NaN, does not reach a
 //! result: a non-finite state ends the run as diverged.
 //!

@@ -2,7 +2,7 @@
 //!
 //! The parser ([`super`]) takes every key list, every distribution's parameters and
 //! every option word from here (unknown-key checks, "did you mean" hints, the "one of"
-//! lists of its messages), and `tests/docs_campaigns.rs` compares [`documented_keys`]
+//! lists of its messages), and `tests/usage/docs_campaigns.rs` compares [`documented_keys`]
 //! with the keys docs/campaigns.md documents, both ways. A key added here without a
 //! line in the docs, or the other way round, fails that test.
 
