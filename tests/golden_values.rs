@@ -1,7 +1,8 @@
 //! Golden values: the shipped campaigns and `sim` give the same table values, reports and
 //! time history, bit for bit, as those stored in `tests/data/golden/` (tests/README.md).
 //!
-//! What is compared, per shipped campaign (`campaigns/*.json`, run with `--threads 2`), with
+//! What is compared, for the shipped campaigns `ci_gate`, `detumble_rates`, `sun_tracking`,
+//! `mission` and `detumble_laws` (`campaigns/<campaign>.json`, run with `--threads 2`), with
 //! the stored copy in `tests/data/golden/<campaign>/`: every value of `runs.parquet`,
 //! `summary.parquet` and (when the campaign is paired) `comparison.parquet`, column by
 //! column (f64 by their bits, other types by polars' value text; the column names, their
@@ -22,9 +23,10 @@
 //!
 //! The binary under test: the one `ADCS_MC_GOLDEN_BIN` names (`.ci/run` points it at the
 //! release build it has just made), else this checkout's release build, which the test
-//! brings up to date with `cargo build --release` (a no-op after the README's first command;
-//! the release build runs the campaigns' 7 624 runs about ten times faster than the test
-//! build). Every build must give the same values bit for bit.
+//! brings up to date with `cargo build --release` (a no-op after the README's first
+//! command, a rebuild of this crate after a change of its sources). The release build runs
+//! the campaigns' 7 624 runs about ten times faster than the test build; every build must
+//! give the same values bit for bit.
 
 use polars::prelude::*;
 use serde_json::{Map, Value};
