@@ -1,0 +1,206 @@
+//! Scenario fields named by dotted paths: their resolution against the base scenario
+//! (shape, managed fields, "did you mean" hints) and the column names they give.
+
+use super::error::{SpecError, invalid, join};
+use crate::campaign::tables::{ColType, ColumnDef};
+use crate::suggest::suggest;
+use serde_json::Value;
+
+/// The shape of a scenario field's value, from the resolved base scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    Number,
+    /// An optional number whose base value is null (e.g. `control.detumble.gain_Nms`).
+    OptionalNumber,
+    Str,
+    Bool,
+    /// An array of `n` numbers.
+    Vector(usize),
+    /// The 3x3 inertia matrix.
+    Matrix3,
+}
+
+impl Shape {
+    pub(super) fn describe(self) -> String {
+        match self {
+            Shape::Number => "a number".into(),
+            Shape::OptionalNumber => "an optional number (null in the base)".into(),
+            Shape::Str => "a string".into(),
+            Shape::Bool => "a boolean".into(),
+            Shape::Vector(n) => format!("a vector of {n} numbers"),
+            Shape::Matrix3 => "a 3x3 matrix".into(),
+        }
+    }
+
+    pub(super) fn is_scalar(self) -> bool {
+        matches!(
+            self,
+            Shape::Number | Shape::OptionalNumber | Shape::Str | Shape::Bool
+        )
+    }
+
+    pub(super) fn col_type(self) -> ColType {
+        match self {
+            Shape::Str => ColType::Str,
+            Shape::Bool => ColType::Bool,
+            _ => ColType::F64,
+        }
+    }
+
+    /// Whether `v` is a value of this shape.
+    pub(super) fn admits(self, v: &Value) -> bool {
+        match self {
+            Shape::Number | Shape::OptionalNumber => v.is_number(),
+            Shape::Str => v.is_string(),
+            Shape::Bool => v.is_boolean(),
+            Shape::Vector(n) => v
+                .as_array()
+                .is_some_and(|a| a.len() == n && a.iter().all(Value::is_number)),
+            Shape::Matrix3 => false,
+        }
+    }
+}
+
+/// A scenario field addressed by a dotted path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldRef {
+    /// The dotted path as written (`initial.rate_deg_s`).
+    pub field: String,
+    pub parts: Vec<String>,
+    pub shape: Shape,
+}
+
+/// Fields the campaign itself manages.
+const MANAGED: &[(&str, &str)] = &[(
+    "simulation.seed",
+    "the campaign sets simulation.seed for every run from its own `seed` and the run index",
+)];
+
+/// Resolves `field` (the value found at campaign path `at`) against the full base scenario.
+pub(crate) fn resolve_field(base: &Value, field: &str, at: &str) -> Result<FieldRef, SpecError> {
+    if let Some((_, why)) = MANAGED.iter().find(|(f, _)| *f == field) {
+        return Err(invalid(
+            at,
+            format!("\"{field}\""),
+            format!("a field the campaign does not manage ({why})"),
+        ));
+    }
+    let parts: Vec<String> = field.split('.').map(String::from).collect();
+    let mut cur = base;
+    for (i, part) in parts.iter().enumerate() {
+        let obj = cur
+            .as_object()
+            .ok_or_else(|| invalid(at, format!("\"{field}\""), "a scenario field path"))?;
+        match obj.get(part) {
+            Some(next) => cur = next,
+            None => {
+                let prefix = parts[..i].join(".");
+                let hint = match suggest(part, obj.keys()) {
+                    Some(s) => format!(" (did you mean `{}`?)", join(&prefix, &s)),
+                    None => format!(
+                        " ({} has: {})",
+                        if prefix.is_empty() {
+                            "the scenario"
+                        } else {
+                            &prefix
+                        },
+                        obj.keys().cloned().collect::<Vec<_>>().join(", ")
+                    ),
+                };
+                return Err(SpecError::UnknownScenarioField {
+                    path: at.into(),
+                    field: field.into(),
+                    hint,
+                });
+            }
+        }
+    }
+    let shape = match cur {
+        Value::Number(_) => Shape::Number,
+        Value::Null => Shape::OptionalNumber,
+        Value::String(_) => Shape::Str,
+        Value::Bool(_) => Shape::Bool,
+        Value::Array(a) if a.iter().all(Value::is_number) => Shape::Vector(a.len()),
+        Value::Array(a)
+            if a.len() == 3 && a.iter().all(|r| r.as_array().is_some_and(|r| r.len() == 3)) =>
+        {
+            Shape::Matrix3
+        }
+        Value::Object(o) => {
+            return Err(invalid(
+                at,
+                format!("\"{field}\""),
+                format!(
+                    "a scenario value, not a section (`{field}` has: {})",
+                    o.keys().cloned().collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+        _ => {
+            return Err(invalid(
+                at,
+                format!("\"{field}\""),
+                "a field holding a number, string, boolean or vector",
+            ));
+        }
+    };
+    Ok(FieldRef {
+        field: field.into(),
+        parts,
+        shape,
+    })
+}
+
+/// The value at `parts` in a scenario document.
+pub fn get_at<'a>(v: &'a Value, parts: &[String]) -> Option<&'a Value> {
+    parts.iter().try_fold(v, |cur, p| cur.get(p))
+}
+
+/// Sets the value at `parts` (which must exist: paths are resolved against the base).
+pub fn set_at(v: &mut Value, parts: &[String], value: Value) {
+    let mut cur = v;
+    for p in &parts[..parts.len() - 1] {
+        cur = cur
+            .get_mut(p)
+            .expect("path resolved against the base scenario");
+    }
+    cur.as_object_mut()
+        .expect("object")
+        .insert(parts[parts.len() - 1].clone(), value);
+}
+
+/// A scenario path as a column stem: dots become underscores, and a component label is
+/// inserted before a trailing SI unit (`spacecraft.com_offset_m`, "x" ->
+/// `spacecraft_com_offset_x_m`).
+pub fn column_name(field: &str, component: Option<&str>) -> String {
+    let base = field.replace('.', "_");
+    let Some(c) = component else { return base };
+    const UNITS: [&str; 12] = [
+        "deg_s", "rad_s", "kg_m2", "rtHz", "Am2", "Nms", "Nm", "deg", "kg", "Hz", "T", "m",
+    ];
+    for u in UNITS {
+        if let Some(stem) = base.strip_suffix(&format!("_{u}")) {
+            return format!("{stem}_{c}_{u}");
+        }
+    }
+    // A trailing `_s` (seconds) is checked last so that `_deg_s` and `_rad_s` win.
+    if let Some(stem) = base.strip_suffix("_s") {
+        return format!("{stem}_{c}_s");
+    }
+    format!("{base}_{c}")
+}
+
+pub(super) fn component_labels(n: usize) -> Vec<String> {
+    if n == 3 {
+        vec!["x".into(), "y".into(), "z".into()]
+    } else {
+        (1..=n).map(|i| i.to_string()).collect()
+    }
+}
+
+pub(super) fn vector_columns(field: &str, n: usize) -> Vec<ColumnDef> {
+    component_labels(n)
+        .iter()
+        .map(|c| ColumnDef::new(&column_name(field, Some(c)), ColType::F64))
+        .collect()
+}

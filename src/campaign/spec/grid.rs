@@ -1,0 +1,387 @@
+//! `grid`: the swept axes, their values (a list or a range, set, added or scaled), labels
+//! and `with` fields.
+
+use super::base::check_value_on_base;
+use super::error::{SpecError, as_object, check_keys, get_enum, get_str, invalid, join, req_f64};
+use super::fields::{FieldRef, Shape, column_name, get_at, resolve_field, set_at};
+use super::model::{GridAxis, MAX_GRID_POINTS, Op, WithField};
+use super::schema;
+use crate::sim::scenario;
+use serde_json::{Map, Value};
+
+pub(super) fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecError> {
+    let items: Vec<(String, &Value)> = match g {
+        None => return Ok(vec![]),
+        Some(Value::Array(a)) => a
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (format!("grid[{i}]"), v))
+            .collect(),
+        Some(v @ Value::Object(_)) => vec![("grid".to_string(), v)],
+        Some(v) => {
+            return Err(invalid(
+                "grid",
+                v,
+                "a list of axes like [{\"field\": \"initial.rate_deg_s\", \"values\": [5, 10]}]",
+            ));
+        }
+    };
+    let mut axes: Vec<GridAxis> = Vec::new();
+    for (path, item) in items {
+        let m = as_object(
+            item,
+            &path,
+            "a grid axis with `field` and `values` or `from`/`to`/`step`",
+        )?;
+        check_keys(m, &path, &schema::names(schema::GRID_AXIS))?;
+        let field = get_str(m, &path, "field")?.ok_or_else(|| SpecError::Missing {
+            path: join(&path, "field"),
+            expected: "a scenario field path, e.g. \"initial.rate_deg_s\"".into(),
+        })?;
+        let fpath = join(&path, "field");
+        let f = resolve_field(base, field, &fpath)?;
+        if !f.shape.is_scalar() {
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!("a scalar field (this one is {})", f.shape.describe()),
+            ));
+        }
+        if let Some(prev) = axes.iter().position(|a| a.field.field == f.field) {
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!("a field not already swept (grid[{prev}] sweeps it)"),
+            ));
+        }
+        if let Some(prev) = axes
+            .iter()
+            .position(|a| a.with.iter().any(|w| w.field.field == f.field))
+        {
+            return Err(invalid(
+                &fpath,
+                format!("\"{field}\""),
+                format!(
+                    "a field not already swept (grid[{prev}] sets it with its values, in `with`)"
+                ),
+            ));
+        }
+        let has_range = m.contains_key("from") || m.contains_key("to") || m.contains_key("step");
+        let values: Vec<Value> = match (m.get("values"), has_range) {
+            (Some(_), true) => {
+                return Err(invalid(
+                    &path,
+                    "both `values` and `from`/`to`/`step`",
+                    "either a list of `values` or a range `from`, `to`, `step`",
+                ));
+            }
+            (Some(Value::Array(a)), false) => {
+                if a.is_empty() {
+                    return Err(invalid(&join(&path, "values"), "[]", "at least one value"));
+                }
+                a.clone()
+            }
+            (Some(v), false) => return Err(invalid(&join(&path, "values"), v, "a list of values")),
+            (None, true) => {
+                let from = req_f64(m, &path, "from", "the first value of the range")?;
+                let to = req_f64(m, &path, "to", "the last value of the range (inclusive)")?;
+                let step = req_f64(m, &path, "step", "the positive spacing of the range")?;
+                if step <= 0.0 {
+                    return Err(invalid(&join(&path, "step"), step, "a positive step"));
+                }
+                if to < from {
+                    return Err(invalid(
+                        &join(&path, "to"),
+                        to,
+                        format!("a value >= from ({from})"),
+                    ));
+                }
+                let n = ((to - from) / step + 1e-9).floor() + 1.0;
+                if n > 10_000.0 {
+                    return Err(invalid(
+                        &join(&path, "step"),
+                        step,
+                        "at most 10000 values per axis",
+                    ));
+                }
+                (0..n as u64)
+                    .map(|k| {
+                        let x = from + k as f64 * step;
+                        // Whole numbers stay integers in JSON (prints "5", not "5.0").
+                        if x.fract() == 0.0 && x.abs() < 9e15 {
+                            Value::from(x as i64)
+                        } else {
+                            Value::from(x)
+                        }
+                    })
+                    .collect()
+            }
+            (None, false) => {
+                return Err(SpecError::Missing {
+                    path: join(&path, "values"),
+                    expected: "a list of `values`, or `from`, `to` and `step`".into(),
+                });
+            }
+        };
+        if values.len() > 10_000 {
+            return Err(invalid(
+                &join(&path, "values"),
+                format!("{} values", values.len()),
+                "at most 10000 values per axis",
+            ));
+        }
+        // The grid's size is known before its values are checked one by one.
+        let sizes: Vec<String> = axes
+            .iter()
+            .map(|a| a.values.len().to_string())
+            .chain([values.len().to_string()])
+            .collect();
+        let points =
+            axes.iter().map(|a| a.values.len() as u64).product::<u64>() * values.len() as u64;
+        if points > MAX_GRID_POINTS {
+            return Err(invalid(
+                "grid",
+                format!("{points} points ({})", sizes.join(" x ")),
+                format!("at most {MAX_GRID_POINTS} grid points (a grid too large to run)"),
+            ));
+        }
+        let given = values;
+        let op = match get_enum(m, &path, "op", schema::OPS)? {
+            None | Some("set") => Op::Set,
+            Some("add") => Op::Add,
+            Some(_) => Op::Scale,
+        };
+        let base_value = get_at(base, &f.parts).cloned().unwrap_or(Value::Null);
+        if op != Op::Set {
+            let opath = join(&path, "op");
+            let word = format!("\"{}\"", op.name());
+            match f.shape {
+                Shape::Number => {}
+                Shape::OptionalNumber => {
+                    return Err(invalid(
+                        &opath,
+                        word,
+                        format!(
+                            "\"set\": {field} is null in the base scenario (computed by its rule), so there is no base value to {} ; \
+                             give it a base value in `base.set`, or sweep a relative knob of the design with \"set\"",
+                            if op == Op::Add { "add to" } else { "scale" }
+                        ),
+                    ));
+                }
+                s => {
+                    return Err(invalid(
+                        &opath,
+                        word,
+                        format!(
+                            "\"set\" for a field that is not a number ({field} is {})",
+                            s.describe()
+                        ),
+                    ));
+                }
+            }
+        }
+        let labels = parse_labels(m, &path, given.len())?;
+        let with = parse_with(m, &path, base, &f, &axes, given.len())?;
+        let mut values: Vec<Value> = Vec::with_capacity(given.len());
+        for (i, v) in given.iter().enumerate() {
+            let vp = if m.contains_key("values") {
+                format!("{path}.values[{i}]")
+            } else {
+                format!("{path} (value {v})")
+            };
+            if !f.shape.admits(v) {
+                return Err(invalid(
+                    &vp,
+                    v,
+                    match op {
+                        Op::Set => f.shape.describe(),
+                        Op::Add => "a number (added to the base value)".into(),
+                        Op::Scale => "a number (the factor on the base value)".into(),
+                    },
+                ));
+            }
+            let applied = op.apply(&base_value, v);
+            if op != Op::Set && !applied.as_f64().is_some_and(f64::is_finite) {
+                return Err(invalid(
+                    &vp,
+                    v,
+                    format!(
+                        "a value giving a finite {field} (base value {base_value}, op \"{}\")",
+                        op.name()
+                    ),
+                ));
+            }
+            let same =
+                |j: usize| values[j] == applied && with.iter().all(|w| w.values[j] == w.values[i]);
+            if let Some(j) = (0..i).find(|j| same(*j)) {
+                let what = match (op, with.is_empty()) {
+                    (Op::Set, true) => "distinct values".to_string(),
+                    (_, true) => format!(
+                        "distinct values once applied (value {j} gives the same {field} = {applied})"
+                    ),
+                    (_, false) => format!(
+                        "distinct designs: value {j} has the same value and the same `with` values"
+                    ),
+                };
+                return Err(invalid(&vp, v, what));
+            }
+            if with.is_empty() {
+                check_value_on_base(base, &f, &applied, &vp)?;
+            } else {
+                let mut trial = base.clone();
+                set_at(&mut trial, &f.parts, applied.clone());
+                for w in &with {
+                    set_at(&mut trial, &w.field.parts, w.values[i].clone());
+                }
+                scenario::from_value(trial)
+                    .and_then(|s| s.validate())
+                    .map_err(|source| SpecError::Scenario {
+                        path: format!("{vp} with its `with` values"),
+                        source,
+                    })?;
+            }
+            values.push(applied);
+        }
+        let column = column_name(&f.field, None);
+        axes.push(GridAxis {
+            field: f,
+            values,
+            column,
+            given,
+            op,
+            labels,
+            with,
+        });
+    }
+    Ok(axes)
+}
+
+/// Longest label of a grid value (`grid[].labels`).
+pub const MAX_LABEL_CHARS: usize = 32;
+
+/// `grid[i].labels`: one short, distinct, non-empty label per value.
+pub(super) fn parse_labels(
+    m: &Map<String, Value>,
+    path: &str,
+    n: usize,
+) -> Result<Option<Vec<String>>, SpecError> {
+    let Some(l) = m.get("labels") else {
+        return Ok(None);
+    };
+    let lp = join(path, "labels");
+    let Value::Array(a) = l else {
+        return Err(invalid(
+            &lp,
+            l,
+            format!("a list of {n} labels (strings), one per value"),
+        ));
+    };
+    if a.len() != n {
+        return Err(invalid(
+            &lp,
+            format!("{} labels", a.len()),
+            format!("one label per value ({n})"),
+        ));
+    }
+    let mut out: Vec<String> = Vec::with_capacity(n);
+    for (i, x) in a.iter().enumerate() {
+        let ip = format!("{lp}[{i}]");
+        let Value::String(s) = x else {
+            return Err(invalid(&ip, x, "a label (a string)"));
+        };
+        if s.trim().is_empty() {
+            return Err(invalid(&ip, x, "a non-empty label"));
+        }
+        if s.chars().count() > MAX_LABEL_CHARS {
+            return Err(invalid(
+                &ip,
+                x,
+                format!("a short label (at most {MAX_LABEL_CHARS} characters)"),
+            ));
+        }
+        if let Some(j) = out.iter().position(|o| o == s) {
+            return Err(invalid(
+                &ip,
+                x,
+                format!("distinct labels (labels[{j}] is the same)"),
+            ));
+        }
+        out.push(s.clone());
+    }
+    Ok(Some(out))
+}
+
+/// `grid[i].with`: further scalar fields set with the axis's values, one value each.
+pub(super) fn parse_with(
+    m: &Map<String, Value>,
+    path: &str,
+    base: &Value,
+    main: &FieldRef,
+    axes: &[GridAxis],
+    n: usize,
+) -> Result<Vec<WithField>, SpecError> {
+    let Some(w) = m.get("with") else {
+        return Ok(Vec::new());
+    };
+    let wp = join(path, "with");
+    let wm = as_object(
+        w,
+        &wp,
+        "of further scenario fields to lists of values, one per value of the axis",
+    )?;
+    let mut out: Vec<WithField> = Vec::new();
+    for (k, list) in wm {
+        let kp = format!("{wp}.\"{k}\"");
+        let f = resolve_field(base, k, &wp)?;
+        if !f.shape.is_scalar() {
+            return Err(invalid(
+                &wp,
+                format!("\"{k}\""),
+                format!("a scalar field (this one is {})", f.shape.describe()),
+            ));
+        }
+        if f.field == main.field {
+            return Err(invalid(
+                &wp,
+                format!("\"{k}\""),
+                "another field than the axis's own `field`",
+            ));
+        }
+        if let Some(prev) = axes.iter().position(|a| {
+            a.field.field == f.field || a.with.iter().any(|x| x.field.field == f.field)
+        }) {
+            return Err(invalid(
+                &wp,
+                format!("\"{k}\""),
+                format!("a field no other axis sweeps (grid[{prev}] sweeps it)"),
+            ));
+        }
+        let Value::Array(a) = list else {
+            return Err(invalid(
+                &kp,
+                list,
+                format!("a list of {n} values, one per value of the axis"),
+            ));
+        };
+        if a.len() != n {
+            return Err(invalid(
+                &kp,
+                format!("{} values", a.len()),
+                format!("one value per value of the axis ({n})"),
+            ));
+        }
+        for (i, v) in a.iter().enumerate() {
+            let ok = f.shape.admits(v) || (f.shape == Shape::OptionalNumber && v.is_null());
+            if !ok {
+                return Err(invalid(&format!("{kp}[{i}]"), v, f.shape.describe()));
+            }
+        }
+        let column = column_name(&f.field, None);
+        out.push(WithField {
+            field: f,
+            values: a.clone(),
+            column,
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,188 @@
+//! The top-level object of the campaign file: its own keys, and the sections read in
+//! order (base, grid, dispersions, requirement, fit, pairing) into a [`Campaign`].
+
+use super::base::resolve_base;
+use super::dispersions::parse_dispersions;
+use super::error::{
+    SpecError, as_object, check_keys, get_enum, get_f64, get_str, get_u64, invalid,
+};
+use super::fit::parse_fit;
+use super::grid::parse_grid;
+use super::model::{
+    Campaign, MAX_GRID_POINTS, MAX_LHS_STRATA, MAX_RUNS, Sampling, default_chunk_size,
+};
+use super::pairing::parse_pairing;
+use super::requirement::parse_requirement;
+use super::schema;
+use crate::sim::scenario;
+use serde_json::Value;
+use std::path::Path;
+
+impl Campaign {
+    /// Reads and validates a campaign file (scenario files are relative to it).
+    pub fn from_file(path: &Path) -> Result<(Campaign, String), SpecError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "campaign".into());
+        let c = Campaign::from_json_str(&text, dir, &stem, None)?;
+        Ok((c, text))
+    }
+
+    /// Parses and validates campaign text. `base_override` replaces the base section's
+    /// resolution by an already resolved scenario document (used by `rerun`/`--resume`
+    /// from the copy stored with the results).
+    pub fn from_json_str(
+        text: &str,
+        dir: &Path,
+        default_name: &str,
+        base_override: Option<&Value>,
+    ) -> Result<Campaign, SpecError> {
+        let v: Value = serde_json::from_str(text).map_err(|e| {
+            let (path, message) = scenario::json_syntax_error(text, &e);
+            SpecError::Json {
+                message: match path {
+                    Some(p) => format!("{p}: {message}"),
+                    None => message,
+                },
+            }
+        })?;
+        if let Some(path) = scenario::duplicate_key(text) {
+            return Err(SpecError::DuplicateKey { path });
+        }
+        let top = as_object(&v, "(root)", "the campaign")?;
+        check_keys(top, "", &schema::names(schema::TOP))?;
+        let name = get_str(top, "", "name")?
+            .unwrap_or(default_name)
+            .to_string();
+        let description = get_str(top, "", "description")?.unwrap_or("").to_string();
+        let seed = get_u64(top, "", "seed", "a non-negative integer (u64)")?.ok_or_else(|| {
+            SpecError::Missing {
+                path: "seed".into(),
+                expected: "the campaign seed, a non-negative integer".into(),
+            }
+        })?;
+
+        let base_scenario = match base_override {
+            Some(b) => scenario::from_value(b.clone()).map_err(|source| SpecError::Scenario {
+                path: "base".into(),
+                source,
+            })?,
+            None => resolve_base(top, dir)?,
+        };
+        base_scenario
+            .validate()
+            .map_err(|source| SpecError::Scenario {
+                path: "base".into(),
+                source,
+            })?;
+        let base = serde_json::to_value(&base_scenario).expect("scenario serialises");
+
+        let grid = parse_grid(top.get("grid"), &base)?;
+        let points: u64 = grid.iter().map(|a| a.values.len() as u64).product();
+        if points > MAX_GRID_POINTS {
+            return Err(invalid(
+                "grid",
+                format!("{points} points"),
+                format!("at most {MAX_GRID_POINTS} grid points"),
+            ));
+        }
+        let runs_per_point =
+            get_u64(top, "", "runs_per_point", "a positive integer")?.ok_or_else(|| {
+                SpecError::Missing {
+                    path: "runs_per_point".into(),
+                    expected: "runs per grid point, a positive integer".into(),
+                }
+            })?;
+        if runs_per_point == 0 {
+            return Err(invalid("runs_per_point", 0, "a positive integer"));
+        }
+        let total = points
+            .checked_mul(runs_per_point)
+            .filter(|t| *t <= MAX_RUNS)
+            .ok_or_else(|| {
+                invalid(
+                    "runs_per_point",
+                    runs_per_point,
+                    format!("at most {MAX_RUNS} runs in all ({points} grid points)"),
+                )
+            })?;
+        let sampling = match get_enum(top, "", "sampling", schema::SAMPLING)? {
+            None | Some("random") => Sampling::Random,
+            Some(_) => Sampling::LatinHypercube,
+        };
+        let dispersions = parse_dispersions(top.get("dispersions"), &base, &grid)?;
+        if sampling == Sampling::LatinHypercube {
+            let dims: u64 = dispersions.iter().map(|d| d.lhs_dims() as u64).sum();
+            if total.saturating_mul(dims) > MAX_LHS_STRATA {
+                return Err(invalid(
+                    "sampling",
+                    "\"latin_hypercube\"",
+                    format!(
+                        "at most {MAX_LHS_STRATA} strata held in memory ({total} runs x {dims} stratified dimensions here); \
+                         use fewer runs or \"random\" sampling"
+                    ),
+                ));
+            }
+        }
+        let confidence = match get_f64(top, "", "confidence")? {
+            None => 0.95,
+            Some(c) if c > 0.0 && c < 1.0 => c,
+            Some(c) => {
+                return Err(invalid(
+                    "confidence",
+                    c,
+                    "a confidence in (0, 1), e.g. 0.95 (not a percentage)",
+                ));
+            }
+        };
+        let requirement = match top.get("requirement") {
+            None => None,
+            Some(r) => Some(parse_requirement(r, &grid, runs_per_point, confidence)?),
+        };
+        let fit = parse_fit(top.get("fit"), &grid, &dispersions)?;
+        let chunk_size = match get_u64(top, "", "chunk_size", "a positive integer")? {
+            Some(0) => return Err(invalid("chunk_size", 0, "a positive integer")),
+            Some(c) if c > 100_000 => {
+                return Err(invalid("chunk_size", c, "at most 100000 runs per chunk"));
+            }
+            Some(c) => c,
+            None => default_chunk_size(total),
+        };
+        let pairing = parse_pairing(top, &grid, fit.as_ref())?;
+        let mut columns: Vec<String> = Vec::new();
+        let c = Campaign {
+            name,
+            description,
+            seed,
+            base,
+            base_scenario,
+            grid,
+            runs_per_point,
+            sampling,
+            dispersions,
+            requirement,
+            chunk_size,
+            confidence,
+            fit,
+            search: None,
+            pairing,
+        };
+        for col in c.input_columns() {
+            if columns.contains(&col.name) {
+                return Err(invalid(
+                    "dispersions",
+                    &col.name,
+                    "distinct column names (two fields map to the same column)",
+                ));
+            }
+            columns.push(col.name);
+        }
+        Ok(c)
+    }
+}

@@ -1,0 +1,374 @@
+//! The campaign reader's unit tests: whole campaign texts, read and refused.
+
+use super::*;
+use serde_json::json;
+use std::path::Path;
+
+#[test]
+fn statistic_names_are_the_schema_list() {
+    let names: Vec<&str> = Statistic::ALL.iter().map(|s| s.name()).collect();
+    assert_eq!(names, schema::STATISTICS);
+}
+
+#[test]
+fn column_names_insert_components_before_units() {
+    assert_eq!(
+        column_name("spacecraft.com_offset_m", Some("x")),
+        "spacecraft_com_offset_x_m"
+    );
+    assert_eq!(column_name("initial.axis", Some("y")), "initial_axis_y");
+    assert_eq!(column_name("initial.q_BN", Some("4")), "initial_q_BN_4");
+    assert_eq!(
+        column_name("sensors.gyro.initial_bias_rad_s", Some("z")),
+        "sensors_gyro_initial_bias_z_rad_s"
+    );
+    assert_eq!(
+        column_name("sensors.magnetometer.bias_T", Some("x")),
+        "sensors_magnetometer_bias_x_T"
+    );
+    assert_eq!(
+        column_name("actuators.magnetorquer.max_dipole_Am2", Some("x")),
+        "actuators_magnetorquer_max_dipole_x_Am2"
+    );
+    assert_eq!(
+        column_name("initial.rate_deg_s", None),
+        "initial_rate_deg_s"
+    );
+    assert_eq!(
+        column_name("spacecraft.inertia_kg_m2", Some("xy")),
+        "spacecraft_inertia_xy_kg_m2"
+    );
+}
+
+#[test]
+fn minimal_campaign() {
+    let c = Campaign::from_json_str(
+        r#"{"seed": 1, "runs_per_point": 3}"#,
+        Path::new("."),
+        "x",
+        None,
+    )
+    .unwrap();
+    assert_eq!(c.total_runs(), 3);
+    assert_eq!(c.grid_points(), 1);
+    assert_eq!(c.chunk_size, 8);
+}
+
+fn parse(text: &str) -> Result<Campaign, SpecError> {
+    Campaign::from_json_str(text, Path::new("."), "x", None)
+}
+
+fn err(text: &str) -> String {
+    parse(text).unwrap_err().to_string()
+}
+
+#[test]
+fn grid_op_scale_and_add_apply_to_the_base_value() {
+    let c = parse(
+        r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "actuators.wheels.max_torque_Nm", "op": "scale", "values": [0.5, 1, 2]},
+            {"field": "initial.rate_deg_s", "op": "add", "values": [-5, 0, 5]}]}"#,
+    )
+    .unwrap();
+    let t = c.base["actuators"]["wheels"]["max_torque_Nm"]
+        .as_f64()
+        .unwrap();
+    let r = c.base["initial"]["rate_deg_s"].as_f64().unwrap();
+    assert_eq!(
+        c.grid[0].numeric_values().unwrap(),
+        vec![0.5 * t, t, 2.0 * t]
+    );
+    assert_eq!(c.grid[0].given, vec![json!(0.5), json!(1), json!(2)]);
+    assert_eq!(
+        c.grid[1].numeric_values().unwrap(),
+        vec![r - 5.0, r, r + 5.0]
+    );
+    assert_eq!(c.grid[0].label(2), "2x");
+    assert_eq!(c.grid[1].label(0), "-5");
+    assert_eq!(c.grid[1].label(2), "+5");
+    assert!(
+        c.describe()
+            .contains("scale by [0.5, 1, 2] on the base value")
+    );
+    // Plain axes keep their columns; no label column without labels.
+    let names: Vec<String> = c.input_columns().into_iter().map(|c| c.name).collect();
+    assert_eq!(
+        names[3..5],
+        ["actuators_wheels_max_torque_Nm", "initial_rate_deg_s"]
+    );
+}
+
+#[test]
+fn grid_op_errors_name_the_field_and_the_fix() {
+    let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "control.detumble.gain_Nms", "op": "scale", "values": [0.5, 2]}]}"#);
+    assert!(e.starts_with("grid[0].op = \"scale\""), "{e}");
+    assert!(
+        e.contains("null in the base") && e.contains("base.set"),
+        "{e}"
+    );
+    let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "fsw.determination", "op": "add", "values": ["triad"]}]}"#);
+    assert!(e.contains("not a number"), "{e}");
+    let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "initial.rate_deg_s", "op": "scale", "values": [1, "x"]}]}"#);
+    assert!(e.starts_with("grid[0].values[1] = \"x\""), "{e}");
+    // With a base value, scaling the gain is fine.
+    let c = parse(
+        r#"{"seed": 1, "runs_per_point": 1, "base": {"set": {"control.detumble.gain_Nms": 0.01}},
+            "grid": [{"field": "control.detumble.gain_Nms", "op": "scale", "values": [0.5, 2]}]}"#,
+    )
+    .unwrap();
+    assert_eq!(c.grid[0].numeric_values().unwrap(), vec![0.005, 0.02]);
+    // An applied value must still be valid: a negative gain is not.
+    let e = err(
+        r#"{"seed": 1, "runs_per_point": 1, "base": {"set": {"control.detumble.gain_Nms": 0.01}},
+            "grid": [{"field": "control.detumble.gain_Nms", "op": "add", "values": [0, -1]}]}"#,
+    );
+    assert!(e.contains("grid[0].values[1]"), "{e}");
+}
+
+#[test]
+fn labels_add_a_column_and_are_checked() {
+    let c = parse(
+        r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "fsw.determination", "values": ["triad", "q_method"], "labels": ["TRIAD", "q-method"]}]}"#,
+    )
+    .unwrap();
+    let names: Vec<String> = c.input_columns().into_iter().map(|c| c.name).collect();
+    assert_eq!(
+        names[3..5],
+        ["fsw_determination", "fsw_determination_label"]
+    );
+    assert_eq!(c.grid[0].label(1), "q-method");
+    let base = r#"{"seed": 1, "runs_per_point": 1, "grid": [
+            {"field": "fsw.determination", "values": ["triad", "q_method"], "labels": LABELS}]}"#;
+    let e = err(&base.replace("LABELS", r#"["a"]"#));
+    assert!(
+        e.starts_with("grid[0].labels = 1 labels: expected one label per value (2)"),
+        "{e}"
+    );
+    let e = err(&base.replace("LABELS", r#"["a", "a"]"#));
+    assert!(
+        e.starts_with("grid[0].labels[1] = \"a\": expected distinct labels"),
+        "{e}"
+    );
+    let e = err(&base.replace("LABELS", r#"["a", ""]"#));
+    assert!(e.contains("non-empty"), "{e}");
+    let e = err(&base.replace("LABELS", r#"["a", 3]"#));
+    assert!(e.starts_with("grid[0].labels[1] = 3"), "{e}");
+    let e = err(&base.replace("LABELS", &format!("[\"a\", \"{}\"]", "x".repeat(33))));
+    assert!(e.contains("at most 32 characters"), "{e}");
+}
+
+const WITH: &str = r#"{"seed": 1, "runs_per_point": 1, "grid": [
+    {"field": "fsw.determination", "values": ["triad", "triad", "q_method"],
+     "with": {"actuators.wheels.max_torque_Nm": [0.001, 0.002, 0.001]}}]}"#;
+
+#[test]
+fn with_fields_are_set_together_and_make_columns() {
+    let c = parse(WITH).unwrap();
+    let a = &c.grid[0];
+    assert_eq!(a.with.len(), 1);
+    let names: Vec<String> = c.input_columns().into_iter().map(|c| c.name).collect();
+    assert_eq!(
+        names[3..5],
+        ["fsw_determination", "actuators_wheels_max_torque_Nm"]
+    );
+    assert_eq!(a.label(1), "triad (max_torque_Nm 0.002)");
+    let mut doc = c.base.clone();
+    a.apply(&mut doc, 2);
+    assert_eq!(doc["fsw"]["determination"], json!("q_method"));
+    assert_eq!(doc["actuators"]["wheels"]["max_torque_Nm"], json!(0.001));
+    assert!(
+        c.describe()
+            .contains("  with actuators.wheels.max_torque_Nm: [0.001, 0.002, 0.001]")
+    );
+}
+
+#[test]
+fn with_errors() {
+    // Length mismatch.
+    let e = err(&WITH.replace("[0.001, 0.002, 0.001]", "[0.001, 0.002]"));
+    assert!(
+        e.starts_with("grid[0].with.\"actuators.wheels.max_torque_Nm\" = 2 values: expected one value per value of the axis (3)"),
+        "{e}"
+    );
+    // The same design twice.
+    let e = err(&WITH.replace("[0.001, 0.002, 0.001]", "[0.001, 0.001, 0.002]"));
+    assert!(
+        e.starts_with("grid[0].values[1] = \"triad\": expected distinct designs"),
+        "{e}"
+    );
+    // A with field swept by another axis, or dispersed.
+    let e = err(r#"{"seed": 1, "runs_per_point": 1, "grid": [
+        {"field": "fsw.determination", "values": ["triad"], "with": {"actuators.wheels.max_torque_Nm": [0.001]}},
+        {"field": "actuators.wheels.max_torque_Nm", "values": [0.003]}]}"#);
+    assert!(
+        e.starts_with("grid[1].field = \"actuators.wheels.max_torque_Nm\""),
+        "{e}"
+    );
+    assert!(e.contains("grid[0] sets it"), "{e}");
+    let two = r#"{"seed": 1, "runs_per_point": 1, "grid": [
+        {"field": "actuators.wheels.max_torque_Nm", "values": [0.003]},
+        {"field": "fsw.determination", "values": ["triad"], "with": {"actuators.wheels.max_torque_Nm": [0.001]}}]}"#;
+    let e = err(two);
+    assert!(
+        e.starts_with("grid[1].with = \"actuators.wheels.max_torque_Nm\""),
+        "{e}"
+    );
+    assert!(e.contains("grid[0] sweeps it"), "{e}");
+    let e = err(&WITH.replace(
+        "\"runs_per_point\": 1,",
+        r#""runs_per_point": 1, "dispersions": [{"field": "actuators.wheels.max_torque_Nm", "dist": "uniform", "low": 0.001, "high": 0.002}],"#,
+    ));
+    assert!(e.starts_with("dispersions[0].field"), "{e}");
+    assert!(e.contains("in `with`"), "{e}");
+    // A with field must exist, be scalar, and not be the axis's own field.
+    let e = err(&WITH.replace(
+        "actuators.wheels.max_torque_Nm",
+        "actuators.wheels.max_torq_Nm",
+    ));
+    assert!(e.contains("unknown scenario field"), "{e}");
+    let e = err(&WITH.replace("actuators.wheels.max_torque_Nm", "fsw.determination"));
+    assert!(e.contains("another field than the axis"), "{e}");
+    let e = err(&WITH.replace("0.002", "\"big\""));
+    assert!(
+        e.starts_with("grid[0].with.\"actuators.wheels.max_torque_Nm\"[1] = \"big\""),
+        "{e}"
+    );
+}
+
+const PAIRED: &str = r#"{"seed": 1, "runs_per_point": 3, "pairing": "common", "grid": [
+    {"field": "fsw.determination", "values": ["triad", "q_method"], "labels": ["T", "Q"]},
+    {"field": "initial.rate_deg_s", "values": [5, 10]},
+    {"field": "actuators.wheels.max_torque_Nm", "values": [0.001, 0.002]}]}"#;
+
+#[test]
+fn pairing_cases_and_designs() {
+    let c = parse(PAIRED).unwrap();
+    assert_eq!(c.pairing.mode, PairingMode::Common);
+    assert_eq!(c.pairing.case_axis, Some(1));
+    assert_eq!(c.pairing.design_axes, vec![0, 2]);
+    assert_eq!(c.design_count(), 4);
+    assert_eq!(c.baseline_design(), 0);
+    assert_eq!(c.design_label(0), "T, 0.001");
+    assert_eq!(c.design_label(3), "Q, 0.002");
+    // Grid point g = (i0 * 2 + i1) * 2 + i2; design = i0 * 2 + i2; case = i1 * 3 + r.
+    for g in 0..c.grid_points() {
+        let idx = c.grid_indices(g);
+        assert_eq!(c.design_of(g), (idx[0] * 2 + idx[2]) as u64);
+        assert_eq!(c.design_indices(c.design_of(g)), vec![idx[0], idx[2]]);
+        for r in 0..3 {
+            let run = g * 3 + r;
+            assert_eq!(c.case_of(run), idx[1] as u64 * 3 + r);
+        }
+    }
+    let i = parse(&PAIRED.replace("\"common\"", "\"independent\"")).unwrap();
+    assert_eq!(i.case_of(17), 17);
+    assert_eq!(i.lhs_group(5), 5);
+    assert!(
+        c.describe()
+            .contains("pairing: common random numbers: 4 designs")
+    );
+    // The baseline by label and by value.
+    let b = parse(&PAIRED.replace(
+        "\"pairing\": \"common\",",
+        r#""pairing": "common", "baseline": {"fsw.determination": "Q", "actuators.wheels.max_torque_Nm": 0.002},"#,
+    ))
+    .unwrap();
+    assert_eq!(b.pairing.baseline, vec![1, 1]);
+    assert_eq!(b.baseline_design(), 3);
+    let b = parse(&PAIRED.replace(
+        "\"pairing\": \"common\",",
+        r#""pairing": "common", "baseline": {"fsw.determination": "q_method"},"#,
+    ))
+    .unwrap();
+    assert_eq!(b.baseline_design(), 2);
+}
+
+#[test]
+fn a_fit_on_an_axis_with_with_fields_is_the_case_axis() {
+    let c = parse(
+        r#"{"seed": 1, "runs_per_point": 2, "pairing": "common", "grid": [
+            {"field": "fsw.determination", "values": ["triad", "q_method"]},
+            {"field": "initial.rate_deg_s", "values": [5, 5, 10],
+             "with": {"actuators.wheels.max_torque_Nm": [0.001, 0.002, 0.001]}}]}"#,
+    )
+    .unwrap();
+    let fit = c.fit.as_ref().unwrap();
+    assert_eq!(
+        (fit.axis, fit.column.as_str()),
+        (Some(1), "initial_rate_deg_s")
+    );
+    assert_eq!(c.pairing.case_axis, Some(1));
+    assert_eq!(c.pairing.design_axes, vec![0]);
+    // Run 11 = grid point 5 = (1, 2), replicate 1: case 2 * 2 + 1.
+    assert_eq!(c.case_of(11), 5);
+    assert_eq!(c.case_of(5), 5);
+    assert_eq!(c.lhs_groups(), 3);
+}
+
+#[test]
+fn pairing_errors() {
+    let with_baseline = |b: &str| {
+        err(&PAIRED.replace(
+            "\"pairing\": \"common\",",
+            &format!(r#""pairing": "common", "baseline": {b},"#),
+        ))
+    };
+    let e = with_baseline(r#"{"fsw.determinatio": "T"}"#);
+    assert!(
+        e.starts_with("baseline = \"fsw.determinatio\": expected the field of a design axis"),
+        "{e}"
+    );
+    assert!(e.contains("did you mean \"fsw.determination\""), "{e}");
+    let e = with_baseline(r#"{"initial.rate_deg_s": 5}"#);
+    assert!(e.contains("is the case axis"), "{e}");
+    let e = with_baseline(r#"{"fsw.determination": "davenport"}"#);
+    assert!(
+        e.starts_with("baseline.\"fsw.determination\" = \"davenport\": expected one of the values of grid[0] [\"triad\", \"q_method\"] or one of its labels \"T\", \"Q\""),
+        "{e}"
+    );
+    let e = err(&PAIRED.replace(
+        "\"pairing\": \"common\",",
+        r#""baseline": {"fsw.determination": "T"},"#,
+    ));
+    assert!(e.starts_with("baseline = "), "{e}");
+    assert!(e.contains("without \"pairing\": \"common\""), "{e}");
+    let e = err(r#"{"seed": 1, "runs_per_point": 3, "pairing": "common",
+        "grid": [{"field": "initial.rate_deg_s", "values": [5, 10]}]}"#);
+    assert!(
+        e.starts_with("pairing = \"common\": expected a campaign with designs to pair"),
+        "{e}"
+    );
+    let e = err(r#"{"seed": 1, "runs_per_point": 3, "pairing": "common"}"#);
+    assert!(e.contains("no grid"), "{e}");
+    let e = err(r#"{"seed": 1, "runs_per_point": 3, "pairing": "paired"}"#);
+    assert!(e.contains("one of \"independent\", \"common\""), "{e}");
+    // An ambiguous value (repeated with different `with` values) needs a label.
+    let e = err(&WITH.replace(
+        "\"runs_per_point\": 1,",
+        r#""runs_per_point": 1, "pairing": "common", "baseline": {"fsw.determination": "triad"},"#,
+    ));
+    assert!(
+        e.contains("values[0] and values[1] both have this value"),
+        "{e}"
+    );
+}
+
+#[test]
+fn grid_range_and_indices() {
+    let c = Campaign::from_json_str(
+        r#"{"seed": 1, "runs_per_point": 2, "grid": [{"field": "initial.rate_deg_s", "from": 5, "to": 40, "step": 5},
+            {"field": "mission.mode", "values": ["detumble", "mission"]}]}"#,
+        Path::new("."),
+        "x",
+        None,
+    )
+    .unwrap();
+    assert_eq!(c.grid[0].values.len(), 8);
+    assert_eq!(c.grid_points(), 16);
+    assert_eq!(c.grid_indices(3), vec![1, 1]);
+    assert_eq!(c.grid_indices(15), vec![7, 1]);
+}
