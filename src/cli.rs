@@ -1,8 +1,8 @@
 //! The command-line front end's library half: building a scenario from a file and
 //! command-line overrides. Kept in the library so tests can drive it without a process.
 
-use crate::sim::scenario::{self, Scenario, ScenarioError};
-use serde_json::Value;
+use crate::campaign::spec::setters;
+use crate::sim::scenario::{self, MissionMode, Scenario, ScenarioError};
 use std::path::Path;
 
 /// Errors of the command line (all are the user's input: exit code 2).
@@ -26,7 +26,7 @@ pub struct SimOverrides {
     pub axis: Option<[f64; 3]>,
     pub no_noise: bool,
     pub orbits: Option<f64>,
-    pub mode: Option<String>,
+    pub mode: Option<MissionMode>,
     pub sample_s: Option<f64>,
     pub seed: Option<u64>,
     pub sets: Vec<String>,
@@ -52,69 +52,58 @@ pub fn parse_axis(s: &str) -> Result<[f64; 3], String> {
     Ok(out)
 }
 
+impl SimOverrides {
+    /// Writes the flags into `s`, each into its typed field (the `--set` overrides come
+    /// after them and win).
+    pub fn apply_flags(&self, s: &mut Scenario) {
+        if let Some(r) = self.rate_deg_s {
+            s.initial.rate_deg_s = r;
+        }
+        if let Some(a) = self.axis {
+            s.initial.axis = a;
+        }
+        if self.no_noise {
+            s.sensors.noise = false;
+        }
+        if let Some(n) = self.orbits {
+            s.simulation.duration_orbits = n;
+            s.simulation.duration_s = None;
+        }
+        if let Some(m) = self.mode {
+            s.mission.mode = m;
+        }
+        if let Some(x) = self.sample_s {
+            s.simulation.sample_s = x;
+        }
+        if let Some(n) = self.seed {
+            s.simulation.seed = n;
+        }
+    }
+}
+
 /// The scenario from an optional JSON file plus overrides, validated.
 pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario, InputError> {
     let label = file
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "built-in reference scenario".into());
-    let mut v: Value = match file {
+    let err = |source| InputError::Scenario {
+        file: label.clone(),
+        source,
+    };
+    let mut s = match file {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|source| InputError::Read {
                 path: p.display().to_string(),
                 source,
             })?;
-            scenario::parse_json(&text).map_err(|source| InputError::Scenario {
-                file: label.clone(),
-                source,
-            })?
+            scenario::from_json_str(&text).map_err(err)?
         }
-        None => serde_json::to_value(Scenario::default()).expect("default serialises"),
+        None => Scenario::default(),
     };
-    let mut sets = Vec::new();
-    if let Some(r) = o.rate_deg_s {
-        sets.push(format!("initial.rate_deg_s={}", json_num(r)));
+    o.apply_flags(&mut s);
+    for set in &o.sets {
+        setters::apply_override(&mut s, set).map_err(err)?;
     }
-    if let Some(a) = o.axis {
-        sets.push(format!(
-            "initial.axis=[{},{},{}]",
-            json_num(a[0]),
-            json_num(a[1]),
-            json_num(a[2])
-        ));
-    }
-    if o.no_noise {
-        sets.push("sensors.noise=false".into());
-    }
-    if let Some(n) = o.orbits {
-        sets.push(format!("simulation.duration_orbits={}", json_num(n)));
-        sets.push("simulation.duration_s=null".into());
-    }
-    if let Some(m) = &o.mode {
-        sets.push(format!("mission.mode=\"{m}\""));
-    }
-    if let Some(s) = o.sample_s {
-        sets.push(format!("simulation.sample_s={}", json_num(s)));
-    }
-    if let Some(s) = o.seed {
-        sets.push(format!("simulation.seed={s}"));
-    }
-    sets.extend(o.sets.iter().cloned());
-    let err = |source| InputError::Scenario {
-        file: label.clone(),
-        source,
-    };
-    scenario::apply_overrides(&mut v, &sets).map_err(err)?;
-    let s = scenario::from_value(v).map_err(err)?;
     s.validate().map_err(err)?;
     Ok(s)
-}
-
-/// A finite number as JSON; NaN and infinities become strings so that validation names
-/// them instead of the JSON parser failing obscurely.
-fn json_num(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x:?}")
-    } else {
-        format!("\"{x}\"")
-    }
 }

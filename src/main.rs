@@ -551,9 +551,9 @@ fn sim_command(
         no_noise,
         orbits,
         mode: mode.map(|m| match m {
-            ModeArg::Detumble => "detumble".into(),
-            ModeArg::Track => "track".into(),
-            ModeArg::Mission => "mission".into(),
+            ModeArg::Detumble => adcs_mc::sim::scenario::MissionMode::Detumble,
+            ModeArg::Track => adcs_mc::sim::scenario::MissionMode::Track,
+            ModeArg::Mission => adcs_mc::sim::scenario::MissionMode::Mission,
         }),
         sample_s,
         seed,

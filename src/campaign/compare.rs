@@ -173,7 +173,7 @@ impl Comparison {
         let rate = self
             .rate_column
             .clone()
-            .unwrap_or_else(|| "initial_rate_deg_s".into());
+            .unwrap_or_else(|| crate::campaign::spec::RATE_COLUMN.into());
         let mut cols = vec![
             ColumnDef::new("design", ColType::U32),
             ColumnDef::new("design_label", ColType::Str),

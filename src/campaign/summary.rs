@@ -74,14 +74,14 @@ pub fn accumulate(
     fit_column: Option<&str>,
     keep_cases: bool,
 ) -> PolarsResult<()> {
-    let g = tables::u64_column(df, "grid_point")?;
+    let g = tables::u64_column(df, tables::col::GRID_POINT)?;
     let status = tables::str_column(df, "status")?;
-    let passed = tables::bool_column(df, "passed")?;
+    let passed = tables::bool_column(df, tables::col::PASSED)?;
     let rate = tables::f64_column(df, "final_rate_deg_s")?;
     let det = tables::f64_column(df, "detumble_time_s")?;
     let fit_x = fit_column.map(|c| tables::f64_column(df, c)).transpose()?;
     let replicate = keep_cases
-        .then(|| tables::u64_column(df, "replicate"))
+        .then(|| tables::u64_column(df, tables::col::REPLICATE))
         .transpose()?;
     for i in 0..df.height() {
         let Some(a) = accs.get_mut(g[i] as usize) else {
@@ -305,7 +305,7 @@ fn finite_or_nan(x: f64) -> f64 {
 
 /// The summary as a frame (one row per grid point with runs).
 pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<DataFrame> {
-    let mut cols = vec![ColumnDef::new("grid_point", ColType::U32)];
+    let mut cols = vec![ColumnDef::new(tables::col::GRID_POINT, ColType::U32)];
     for a in &c.grid {
         cols.extend(a.columns(match a.values[0] {
             serde_json::Value::String(_) => ColType::Str,
@@ -313,13 +313,20 @@ pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<Data
             _ => ColType::F64,
         }));
     }
-    for n in ["runs", "passes", "failures", "ok", "diverged", "errors"] {
+    for n in [
+        tables::col::RUNS,
+        "passes",
+        "failures",
+        "ok",
+        "diverged",
+        "errors",
+    ] {
         cols.push(ColumnDef::new(n, ColType::U64));
     }
     for n in [
-        "pass_rate",
-        "pass_rate_ci95_low",
-        "pass_rate_ci95_high",
+        tables::col::PASS_RATE,
+        tables::col::PASS_RATE_CI95_LOW,
+        tables::col::PASS_RATE_CI95_HIGH,
         "pass_rate_exact_low",
         "pass_rate_exact_high",
         "pass_rate_lower_bound",

@@ -8,6 +8,28 @@ use crate::sim::record::{OUTCOME_NUMERIC_COUNT, RunOutcome, Status};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
+/// The names of the tables' fixed columns, each spelled once: the writers (the campaign's
+/// inputs, [`run_columns`], the summary) and the readers (resume, rerun, the report) use
+/// these.
+pub mod col {
+    /// `runs.parquet`: the run index, its grid point and replicate.
+    pub const RUN_ID: &str = "run_id";
+    pub const GRID_POINT: &str = "grid_point";
+    pub const REPLICATE: &str = "replicate";
+    /// The batch of a run of `adcs-mc search`.
+    pub const BATCH: &str = "batch";
+    /// The run's sensor-noise seed (the last input column).
+    pub const SIMULATION_SEED: &str = "simulation_seed";
+    pub const STATUS: &str = "status";
+    pub const REASON: &str = "reason";
+    pub const PASSED: &str = "passed";
+    /// `summary.parquet`: runs of the grid point and the pass rate with its 95 % interval.
+    pub const RUNS: &str = "runs";
+    pub const PASS_RATE: &str = "pass_rate";
+    pub const PASS_RATE_CI95_LOW: &str = "pass_rate_ci95_low";
+    pub const PASS_RATE_CI95_HIGH: &str = "pass_rate_ci95_high";
+}
+
 /// Column types used in campaign tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ColType {
@@ -72,9 +94,9 @@ pub const DETUMBLE_GAIN_COLUMN: &str = "detumble_gain_Nms";
 /// moves no earlier column).
 pub fn run_columns(inputs: &[ColumnDef]) -> Vec<ColumnDef> {
     let mut cols = inputs.to_vec();
-    cols.push(ColumnDef::new("status", ColType::Str));
-    cols.push(ColumnDef::new("reason", ColType::Str));
-    cols.push(ColumnDef::new("passed", ColType::Bool));
+    cols.push(ColumnDef::new(col::STATUS, ColType::Str));
+    cols.push(ColumnDef::new(col::REASON, ColType::Str));
+    cols.push(ColumnDef::new(col::PASSED, ColType::Bool));
     cols.extend(OUTCOME_F64.iter().map(|n| ColumnDef::new(n, ColType::F64)));
     cols.push(ColumnDef::new(DETUMBLE_GAIN_COLUMN, ColType::F64));
     cols

@@ -167,9 +167,10 @@ pub fn with_overrides(s: &Scenario, sets: &[String]) -> Result<Scenario, Scenari
     if sets.is_empty() {
         return Ok(s.clone());
     }
-    let mut v = serde_json::to_value(s).expect("a scenario serialises");
-    scenario::apply_overrides(&mut v, sets)?;
-    let s = scenario::from_value(v)?;
+    let mut s = s.clone();
+    for set in sets {
+        crate::campaign::spec::setters::apply_override(&mut s, set)?;
+    }
     s.validate()?;
     Ok(s)
 }

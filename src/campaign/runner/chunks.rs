@@ -61,7 +61,7 @@ pub(super) fn check_chunk(plan: &Plan, out: &Path, ch: &Range<u64>) -> Result<()
     if names != want {
         return Err("its columns are not this campaign's".into());
     }
-    let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
+    let ids = tables::u64_column(&df, tables::col::RUN_ID).map_err(|e| e.to_string())?;
     if !ids.iter().copied().eq(ch.clone()) {
         return Err("it does not hold exactly the chunk's runs".into());
     }
@@ -241,7 +241,7 @@ pub(super) fn chunk_read_err(path: &Path, e: String) -> RunError {
 /// Passes and runs in the finished chunk `ch`.
 fn chunk_tally(out: &Path, ch: &Range<u64>) -> Result<(u64, u64), RunError> {
     let df = read_chunk(out, ch)?;
-    let passed = tables::bool_column(&df, "passed")
+    let passed = tables::bool_column(&df, tables::col::PASSED)
         .map_err(|e| chunk_read_err(&tables::chunk_path(out, ch), e.to_string()))?;
     Ok((
         passed.iter().filter(|p| **p).count() as u64,

@@ -2,13 +2,11 @@
 //! replicate, dispersions drawn from the run's own stream, Latin hypercube strata).
 
 use crate::campaign::dispersion::{Scalar, random_quaternion, uniform_open01, unit_vector};
-use crate::campaign::spec::{
-    Campaign, Components, DispersionKind, Op, Sampling, Shape, get_at, set_at,
-};
+use crate::campaign::spec::{Campaign, Components, DispersionKind, Sampling, Shape};
 use crate::campaign::streams;
 use crate::campaign::summary::json_cell;
 use crate::campaign::tables::{self, Cell, ColumnDef};
-use crate::sim::scenario::{self, Scenario};
+use crate::sim::scenario::Scenario;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 
@@ -76,14 +74,6 @@ impl UniformSource {
     }
 }
 
-pub(super) fn combine(op: Op, cur: &Value, x: &Value) -> Value {
-    match op {
-        Op::Set => x.clone(),
-        Op::Add => Value::from(cur.as_f64().unwrap_or(f64::NAN) + x.as_f64().unwrap_or(f64::NAN)),
-        Op::Scale => Value::from(cur.as_f64().unwrap_or(f64::NAN) * x.as_f64().unwrap_or(f64::NAN)),
-    }
-}
-
 pub(super) fn num_cells(v: &Value) -> Vec<Cell> {
     v.as_array()
         .map(|a| {
@@ -127,17 +117,22 @@ impl Plan {
         }
     }
 
-    /// Builds run `run`'s scenario and input cells.
+    /// Builds run `run`'s scenario and input cells: the base scenario with the run's
+    /// grid values and draws written by their fields' typed setters.
     pub fn build_run(&self, run: u64) -> BuiltRun {
         let c = &self.campaign;
         let n = c.runs_per_point;
         let (g, r) = c.point_of(run);
-        let mut v = c.base.clone();
+        let mut s = c.base_scenario.clone();
+        // The first value a field refused (reported after a draw's own error).
+        let mut refused: Option<String> = None;
         let mut cells = self.id_cells(run);
         let idx = c.grid_indices(g);
         for (k, a) in c.grid.iter().enumerate() {
             cells.extend(a.cells(idx[k]));
-            a.apply(&mut v, idx[k]);
+            if let Err(e) = a.apply(&mut s, idx[k]) {
+                refused.get_or_insert_with(|| e.to_string());
+            }
         }
         // Without pairing the case is the run itself; with it, shared by the designs.
         let case = c.case_of(run);
@@ -149,7 +144,7 @@ impl Plan {
         };
         let mut error: Option<String> = None;
         for d in &c.dispersions {
-            let cur = get_at(&v, &d.field.parts).cloned().unwrap_or(Value::Null);
+            let cur = d.field.get(&s);
             let (new, dc): (Option<Value>, Vec<Cell>) = match &d.kind {
                 DispersionKind::Scalar {
                     dist,
@@ -163,7 +158,7 @@ impl Plan {
                         let out: Vec<Value> = (0..len)
                             .map(|i| {
                                 let x = same.clone().unwrap_or_else(|| src.draw(dist, &mut rng));
-                                combine(*op, curv.get(i).unwrap_or(&Value::Null), &x)
+                                op.apply(curv.get(i).unwrap_or(&Value::Null), &x)
                             })
                             .collect();
                         let out = Value::Array(out);
@@ -172,7 +167,7 @@ impl Plan {
                     }
                     _ => {
                         let x = src.draw(dist, &mut rng);
-                        let out = combine(*op, &cur, &x);
+                        let out = op.apply(&cur, &x);
                         let cell = json_cell(&out);
                         (Some(out), vec![cell])
                     }
@@ -186,7 +181,7 @@ impl Plan {
                             .unwrap_or_default()
                             .iter()
                             .enumerate()
-                            .map(|(i, xi)| combine(*op, curv.get(i).unwrap_or(&Value::Null), xi))
+                            .map(|(i, xi)| op.apply(curv.get(i).unwrap_or(&Value::Null), xi))
                             .collect(),
                     );
                     let cells = num_cells(&out);
@@ -202,8 +197,7 @@ impl Plan {
                     let out = Value::Array(
                         (0..3)
                             .map(|i| {
-                                combine(
-                                    *op,
+                                op.apply(
                                     curv.get(i).unwrap_or(&Value::Null),
                                     &Value::from(u[i] * m),
                                 )
@@ -265,20 +259,18 @@ impl Plan {
             };
             debug_assert_eq!(dc.len(), d.columns.len(), "{}", d.field.field);
             cells.extend(dc);
-            if let Some(new) = new {
-                set_at(&mut v, &d.field.parts, new);
+            if let Some(new) = new
+                && let Err(e) = d.field.set(&mut s, &new)
+            {
+                refused.get_or_insert_with(|| e.to_string());
             }
         }
         let noise_seed = streams::noise_seed(c.seed, case);
         cells.push(Cell::U64(noise_seed));
-        set_at(
-            &mut v,
-            &["simulation".to_string(), "seed".to_string()],
-            Value::from(noise_seed),
-        );
-        let scenario = match error {
+        s.simulation.seed = noise_seed;
+        let scenario = match error.or(refused) {
             Some(e) => Err(e),
-            None => scenario::from_value(v).map_err(|e| e.to_string()),
+            None => Ok(s),
         };
         BuiltRun {
             inputs: cells,

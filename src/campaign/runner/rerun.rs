@@ -78,7 +78,7 @@ pub(super) fn stored_row(
         }
         read_frame(&rp).map_err(|e| e.to_string())?
     };
-    let ids = tables::u64_column(&df, "run_id").map_err(|e| e.to_string())?;
+    let ids = tables::u64_column(&df, tables::col::RUN_ID).map_err(|e| e.to_string())?;
     Ok(ids
         .iter()
         .position(|i| *i == run_id)

@@ -44,7 +44,7 @@ fn chunk_outcomes(plan: &Plan, out: &Path, ch: &Range<u64>) -> Result<Vec<bool>,
             )));
         }
     }
-    tables::bool_column(&df, "passed").map_err(|e| err(e.to_string()))
+    tables::bool_column(&df, tables::col::PASSED).map_err(|e| err(e.to_string()))
 }
 
 /// Runs the search, batch by batch, reusing the finished chunks in `done` (a resume).

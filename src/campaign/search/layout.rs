@@ -10,8 +10,7 @@
 
 use super::design::{Lattice, Settings};
 use crate::campaign::spec::{
-    Campaign, FitSpec, GridAxis, PairingMode, Requirement, Sampling, Shape, column_name,
-    resolve_field,
+    Campaign, FitSpec, GridAxis, PairingMode, Requirement, Sampling, Shape, resolve_field,
 };
 use crate::stats::glm::Link;
 use serde_json::Value;
@@ -20,7 +19,7 @@ use serde_json::Value;
 pub const CHUNK_RUNS: u64 = 8;
 pub const CHUNKS_PER_BATCH: u64 = 2;
 /// The field searched unless `--field` names another.
-pub const DEFAULT_FIELD: &str = "initial.rate_deg_s";
+pub const DEFAULT_FIELD: &str = crate::campaign::spec::RATE_FIELD;
 /// Defaults of `--tolerance` and `--budget`.
 pub const DEFAULT_TOLERANCE: f64 = 0.5;
 pub const DEFAULT_BUDGET: u64 = 4000;
@@ -180,7 +179,7 @@ pub fn prepare(mut c: Campaign, req: &Request) -> Result<(Campaign, Settings), S
     let link = c.fit.as_ref().map(|f| f.link);
     let lattice = Lattice::new(from, to, tolerance);
     let reference_grid = reference_grid(c.grid.first(), from, to);
-    let column = column_name(&field, None);
+    let column = fref.column(None);
     c.grid = vec![GridAxis::plain(
         fref,
         lattice.levels().iter().map(|x| Value::from(*x)).collect(),

@@ -6,9 +6,7 @@ use super::distribution::{parse_nested_scalar, parse_scalar};
 use super::error::{
     SpecError, as_object, check_keys, get_enum, get_f64, get_str, get_u64, invalid, join, quoted,
 };
-use super::fields::{
-    FieldRef, Shape, column_name, component_labels, get_at, resolve_field, vector_columns,
-};
+use super::fields::{FieldRef, Shape, component_labels, get_at, resolve_field, vector_columns};
 use super::model::{Components, Dispersion, DispersionKind, GridAxis, Op};
 use super::schema;
 use crate::campaign::dispersion::{InertiaDispersion, PrincipalFrame, Scalar};
@@ -74,11 +72,7 @@ pub(super) fn parse_dispersions(
                 format!("a field not already dispersed (dispersions[{j}] disperses it)"),
             ));
         }
-        let op = match get_enum(m, &path, "op", schema::OPS)? {
-            None | Some("set") => Op::Set,
-            Some("add") => Op::Add,
-            Some(_) => Op::Scale,
-        };
+        let op = get_enum(m, &path, "op", schema::OPS)?.map_or(Op::Set, Op::of_name);
         if !def.takes_op && m.contains_key("op") {
             return Err(invalid(
                 &join(&path, "op"),
@@ -105,7 +99,6 @@ pub(super) fn parse_dispersions(
                 format!("{what} (this field is {})", f.shape.describe()),
             )
         };
-        let base_name = f.field.clone();
         let is_epoch = f.field == "epoch_utc";
         let (kind_v, columns) = match kind {
             "unit_vector" => {
@@ -126,7 +119,7 @@ pub(super) fn parse_dispersions(
                     .transpose()?;
                 (
                     DispersionKind::UnitVector { magnitude, op },
-                    vector_columns(&base_name, 3),
+                    vector_columns(&f, 3),
                 )
             }
             "random_rotation" => {
@@ -136,7 +129,7 @@ pub(super) fn parse_dispersions(
                         "a quaternion field (4 numbers, scalar last) for \"random_rotation\"",
                     ));
                 }
-                (DispersionKind::Rotation, vector_columns(&base_name, 4))
+                (DispersionKind::Rotation, vector_columns(&f, 4))
             }
             "inertia" => {
                 check_keys(m, &path, &def.dispersion_keys())?;
@@ -175,10 +168,7 @@ pub(super) fn parse_dispersions(
                 };
                 let mut cols = Vec::new();
                 for c in ["xx", "yy", "zz", "xy", "xz", "yz"] {
-                    cols.push(ColumnDef::new(
-                        &column_name(&base_name, Some(c)),
-                        ColType::F64,
-                    ));
+                    cols.push(ColumnDef::new(&f.column(Some(c)), ColType::F64));
                 }
                 for l in &labels {
                     cols.push(ColumnDef::new(
@@ -212,7 +202,7 @@ pub(super) fn parse_dispersions(
                 if op != Op::Set && !dist.is_numeric() {
                     return Err(invalid(
                         &join(&path, "op"),
-                        format!("\"{}\"", if op == Op::Add { "add" } else { "scale" }),
+                        format!("\"{}\"", op.name()),
                         "\"set\" for non-numeric values",
                     ));
                 }
@@ -271,7 +261,7 @@ pub(super) fn parse_dispersions(
                     }
                     (
                         DispersionKind::VectorValue { dist, op },
-                        vector_columns(&base_name, n),
+                        vector_columns(&f, n),
                     )
                 } else {
                     match f.shape {
@@ -290,11 +280,7 @@ pub(super) fn parse_dispersions(
                             if f.shape == Shape::OptionalNumber && op != Op::Set {
                                 return Err(invalid(
                                     &join(&path, "op"),
-                                    if op == Op::Add {
-                                        "\"add\""
-                                    } else {
-                                        "\"scale\""
-                                    },
+                                    format!("\"{}\"", op.name()),
                                     format!(
                                         "\"set\": {} is null in the base, so there is nothing to add to or scale",
                                         f.field
@@ -329,8 +315,8 @@ pub(super) fn parse_dispersions(
                         check_dist_values_on_base(base, &f, &dist, &path)?;
                     }
                     let cols = match f.shape {
-                        Shape::Vector(n) => vector_columns(&base_name, n),
-                        s => vec![ColumnDef::new(&column_name(&base_name, None), s.col_type())],
+                        Shape::Vector(n) => vector_columns(&f, n),
+                        s => vec![ColumnDef::new(&f.column(None), s.col_type())],
                     };
                     (
                         DispersionKind::Scalar {

@@ -2,7 +2,9 @@
 //! (shape, managed fields, "did you mean" hints) and the column names they give.
 
 use super::error::{SpecError, invalid, join};
+use super::setters::{self, Setter};
 use crate::campaign::tables::{ColType, ColumnDef};
+use crate::sim::scenario::{Scenario, ScenarioError};
 use crate::suggest::suggest;
 use serde_json::Value;
 
@@ -68,6 +70,26 @@ pub struct FieldRef {
     pub field: String,
     pub parts: Vec<String>,
     pub shape: Shape,
+    /// The field's typed access ([`setters::FIELDS`]), resolved once from the path.
+    pub setter: &'static Setter,
+}
+
+impl FieldRef {
+    /// The field's value in `s`, as JSON.
+    pub fn get(&self, s: &Scenario) -> Value {
+        self.setter.get(s)
+    }
+
+    /// The field's column in runs.parquet and summary.parquet ([`column_name`]), with
+    /// `component` for one component of a vector field.
+    pub fn column(&self, component: Option<&str>) -> String {
+        column_name(&self.field, component)
+    }
+
+    /// Sets the field in `s` (refused when `v` is not of the field's type).
+    pub fn set(&self, s: &mut Scenario, v: &Value) -> Result<(), ScenarioError> {
+        self.setter.set(s, v)
+    }
 }
 
 /// Fields the campaign itself manages.
@@ -145,6 +167,7 @@ pub(crate) fn resolve_field(base: &Value, field: &str, at: &str) -> Result<Field
         }
     };
     Ok(FieldRef {
+        setter: setters::of(field),
         field: field.into(),
         parts,
         shape,
@@ -169,25 +192,51 @@ pub fn set_at(v: &mut Value, parts: &[String], value: Value) {
         .insert(parts[parts.len() - 1].clone(), value);
 }
 
+/// The initial tumble rate: the field fitted and taken for the case axis by default, and
+/// the one a search varies by default.
+pub const RATE_FIELD: &str = "initial.rate_deg_s";
+/// Its column ([`column_name`] of [`RATE_FIELD`]).
+pub const RATE_COLUMN: &str = "initial_rate_deg_s";
+
+/// The unit suffixes of scenario field names (`_deg_s`, `_kg_m2`, ...), the one list:
+/// each with the unit as the report writes it (None: the suffix stays in the readable
+/// name). A suffix that ends another comes after it (`_s` after `_deg_s` and `_rad_s`),
+/// since the first suffix that matches wins.
+pub const UNITS: [(&str, Option<&str>); 13] = [
+    ("deg_s", Some("deg/s")),
+    ("rad_s", Some("rad/s")),
+    ("kg_m2", Some("kg m²")),
+    ("rtHz", None),
+    ("Am2", Some("A m²")),
+    ("Nms", Some("N m s")),
+    ("Nm", Some("N m")),
+    ("deg", Some("deg")),
+    ("kg", Some("kg")),
+    ("Hz", None),
+    ("T", Some("T")),
+    ("m", Some("m")),
+    ("s", Some("s")),
+];
+
+/// The unit suffix `name` ends with (`_deg_s`) and the name before it.
+pub fn unit_suffix(name: &str) -> Option<(&str, (&'static str, Option<&'static str>))> {
+    UNITS.iter().find_map(|u| {
+        name.strip_suffix(u.0)
+            .and_then(|r| r.strip_suffix('_'))
+            .map(|stem| (stem, *u))
+    })
+}
+
 /// A scenario path as a column stem: dots become underscores, and a component label is
-/// inserted before a trailing SI unit (`spacecraft.com_offset_m`, "x" ->
+/// inserted before a trailing unit of [`UNITS`] (`spacecraft.com_offset_m`, "x" ->
 /// `spacecraft_com_offset_x_m`).
 pub fn column_name(field: &str, component: Option<&str>) -> String {
     let base = field.replace('.', "_");
     let Some(c) = component else { return base };
-    const UNITS: [&str; 12] = [
-        "deg_s", "rad_s", "kg_m2", "rtHz", "Am2", "Nms", "Nm", "deg", "kg", "Hz", "T", "m",
-    ];
-    for u in UNITS {
-        if let Some(stem) = base.strip_suffix(&format!("_{u}")) {
-            return format!("{stem}_{c}_{u}");
-        }
+    match unit_suffix(&base) {
+        Some((stem, (u, _))) => format!("{stem}_{c}_{u}"),
+        None => format!("{base}_{c}"),
     }
-    // A trailing `_s` (seconds) is checked last so that `_deg_s` and `_rad_s` win.
-    if let Some(stem) = base.strip_suffix("_s") {
-        return format!("{stem}_{c}_s");
-    }
-    format!("{base}_{c}")
 }
 
 pub(super) fn component_labels(n: usize) -> Vec<String> {
@@ -198,9 +247,9 @@ pub(super) fn component_labels(n: usize) -> Vec<String> {
     }
 }
 
-pub(super) fn vector_columns(field: &str, n: usize) -> Vec<ColumnDef> {
+pub(super) fn vector_columns(field: &FieldRef, n: usize) -> Vec<ColumnDef> {
     component_labels(n)
         .iter()
-        .map(|c| ColumnDef::new(&column_name(field, Some(c)), ColType::F64))
+        .map(|c| ColumnDef::new(&field.column(Some(c)), ColType::F64))
         .collect()
 }

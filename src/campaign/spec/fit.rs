@@ -15,7 +15,7 @@ pub(super) fn parse_fit(
     dispersions: &[Dispersion],
 ) -> Result<Option<FitSpec>, SpecError> {
     use crate::stats::glm::Link;
-    const DEFAULT_FIELD: &str = "initial.rate_deg_s";
+    const DEFAULT_FIELD: &str = super::fields::RATE_FIELD;
     // The column of `field` in runs.parquet and its grid axis, if it is swept.
     let swept = |field: &str| -> Option<(String, Option<usize>)> {
         if let Some(k) = grid.iter().position(|a| a.field.field == field) {

@@ -3,7 +3,7 @@
 
 use super::base::check_value_on_base;
 use super::error::{SpecError, as_object, check_keys, get_enum, get_str, invalid, join, req_f64};
-use super::fields::{FieldRef, Shape, column_name, get_at, resolve_field, set_at};
+use super::fields::{FieldRef, Shape, get_at, resolve_field, set_at};
 use super::model::{GridAxis, MAX_GRID_POINTS, Op, WithField};
 use super::schema;
 use crate::sim::scenario;
@@ -146,11 +146,7 @@ pub(super) fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis
             ));
         }
         let given = values;
-        let op = match get_enum(m, &path, "op", schema::OPS)? {
-            None | Some("set") => Op::Set,
-            Some("add") => Op::Add,
-            Some(_) => Op::Scale,
-        };
+        let op = get_enum(m, &path, "op", schema::OPS)?.map_or(Op::Set, Op::of_name);
         let base_value = get_at(base, &f.parts).cloned().unwrap_or(Value::Null);
         if op != Op::Set {
             let opath = join(&path, "op");
@@ -242,7 +238,7 @@ pub(super) fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis
             }
             values.push(applied);
         }
-        let column = column_name(&f.field, None);
+        let column = f.column(None);
         axes.push(GridAxis {
             field: f,
             values,
@@ -376,7 +372,7 @@ pub(super) fn parse_with(
                 return Err(invalid(&format!("{kp}[{i}]"), v, f.shape.describe()));
             }
         }
-        let column = column_name(&f.field, None);
+        let column = f.column(None);
         out.push(WithField {
             field: f,
             values: a.clone(),

@@ -16,11 +16,13 @@ mod error;
 mod fields;
 mod fit;
 mod grid;
+pub mod layout;
 mod model;
 mod pairing;
 mod read;
 mod requirement;
 pub mod schema;
+pub mod setters;
 #[cfg(test)]
 mod tests;
 
@@ -28,7 +30,9 @@ pub use crate::suggest::suggest;
 pub use dispersions::MAX_EPOCH_OFFSET_S;
 pub use error::SpecError;
 pub(crate) use fields::resolve_field;
-pub use fields::{FieldRef, Shape, column_name, get_at, set_at};
+pub use fields::{
+    FieldRef, RATE_COLUMN, RATE_FIELD, Shape, UNITS, column_name, get_at, set_at, unit_suffix,
+};
 pub use grid::MAX_LABEL_CHARS;
 pub use model::{
     Campaign, Components, Dispersion, DispersionKind, FitSpec, GridAxis, MAX_GRID_POINTS,

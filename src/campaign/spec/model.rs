@@ -2,10 +2,10 @@
 //! the numbering of its runs (`run_id = grid_point * runs_per_point + replicate`; grid
 //! points enumerate the Cartesian product of the axes with the last axis fastest).
 
-use super::fields::{FieldRef, Shape, set_at};
+use super::fields::{FieldRef, Shape};
 use crate::campaign::dispersion::{InertiaDispersion, PrincipalFrame, Scalar};
-use crate::campaign::tables::{ColType, ColumnDef};
-use crate::sim::scenario::Scenario;
+use crate::campaign::tables::{ColType, ColumnDef, col};
+use crate::sim::scenario::{Scenario, ScenarioError};
 use serde_json::Value;
 
 /// One axis of the grid.
@@ -129,12 +129,14 @@ impl GridAxis {
         cols
     }
 
-    /// Sets value `i` (and its `with` values) in a scenario document.
-    pub fn apply(&self, doc: &mut Value, i: usize) {
-        set_at(doc, &self.field.parts, self.values[i].clone());
+    /// Sets value `i` (and its `with` values) in a scenario, through the fields' typed
+    /// setters.
+    pub fn apply(&self, s: &mut Scenario, i: usize) -> Result<(), ScenarioError> {
+        self.field.set(s, &self.values[i])?;
         for w in &self.with {
-            set_at(doc, &w.field.parts, w.values[i].clone());
+            w.field.set(s, &w.values[i])?;
         }
+        Ok(())
     }
 }
 
@@ -167,6 +169,17 @@ impl Op {
                 Value::from(cur.as_f64().unwrap_or(f64::NAN) * x.as_f64().unwrap_or(f64::NAN))
             }
         }
+    }
+
+    /// Every op, in the order of [`super::schema::OPS`].
+    pub const ALL: [Op; 3] = [Op::Set, Op::Add, Op::Scale];
+
+    /// The op of a word of [`super::schema::OPS`] (the parser has checked it).
+    pub fn of_name(word: &str) -> Op {
+        Op::ALL
+            .into_iter()
+            .find(|o| o.name() == word)
+            .expect("schema::OPS are Op names")
     }
 
     /// The word of `op` in the campaign file.
@@ -418,6 +431,18 @@ pub struct Pairing {
 }
 
 impl PairingMode {
+    /// Every mode, in the order of [`super::schema::PAIRINGS`].
+    pub const ALL: [PairingMode; 2] = [PairingMode::Independent, PairingMode::Common];
+
+    /// The mode of a word of [`super::schema::PAIRINGS`] (the parser has checked it).
+    pub fn of_name(word: &str) -> PairingMode {
+        PairingMode::ALL
+            .into_iter()
+            .find(|m| m.name() == word)
+            .expect("schema::PAIRINGS are PairingMode names")
+    }
+
+    /// The word of the mode in the campaign file.
     pub fn name(self) -> &'static str {
         match self {
             PairingMode::Independent => "independent",
@@ -617,12 +642,12 @@ impl Campaign {
     /// dispersed values, the run's noise seed.
     pub fn input_columns(&self) -> Vec<ColumnDef> {
         let mut cols = vec![
-            ColumnDef::new("run_id", ColType::U64),
-            ColumnDef::new("grid_point", ColType::U32),
-            ColumnDef::new("replicate", ColType::U32),
+            ColumnDef::new(col::RUN_ID, ColType::U64),
+            ColumnDef::new(col::GRID_POINT, ColType::U32),
+            ColumnDef::new(col::REPLICATE, ColType::U32),
         ];
         if self.search.is_some() {
-            cols.push(ColumnDef::new("batch", ColType::U32));
+            cols.push(ColumnDef::new(col::BATCH, ColType::U32));
         }
         for a in &self.grid {
             cols.extend(a.columns(a.field.shape.col_type()));
@@ -630,7 +655,7 @@ impl Campaign {
         for d in &self.dispersions {
             cols.extend(d.columns.iter().cloned());
         }
-        cols.push(ColumnDef::new("simulation_seed", ColType::U64));
+        cols.push(ColumnDef::new(col::SIMULATION_SEED, ColType::U64));
         cols
     }
 }

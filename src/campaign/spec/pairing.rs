@@ -14,11 +14,9 @@ pub(super) fn parse_pairing(
     grid: &[GridAxis],
     fit: Option<&FitSpec>,
 ) -> Result<Pairing, SpecError> {
-    let mode = match get_enum(top, "", "pairing", schema::PAIRINGS)? {
-        None | Some("independent") => PairingMode::Independent,
-        Some(_) => PairingMode::Common,
-    };
-    let case_field = fit.map_or("initial.rate_deg_s", |f| f.field.as_str());
+    let mode = get_enum(top, "", "pairing", schema::PAIRINGS)?
+        .map_or(PairingMode::Independent, PairingMode::of_name);
+    let case_field = fit.map_or(super::fields::RATE_FIELD, |f| f.field.as_str());
     let case_axis = grid.iter().position(|a| a.field.field == case_field);
     let design_axes: Vec<usize> = (0..grid.len()).filter(|k| Some(*k) != case_axis).collect();
     let mut baseline = vec![0; design_axes.len()];

@@ -41,6 +41,19 @@ fn column_names_insert_components_before_units() {
 }
 
 #[test]
+fn op_and_pairing_words_are_the_schema_lists() {
+    let ops: Vec<&str> = Op::ALL.iter().map(|o| o.name()).collect();
+    assert_eq!(ops, schema::OPS);
+    let modes: Vec<&str> = PairingMode::ALL.iter().map(|m| m.name()).collect();
+    assert_eq!(modes, schema::PAIRINGS);
+}
+
+#[test]
+fn the_rate_column_is_the_rate_field_s() {
+    assert_eq!(column_name(RATE_FIELD, None), RATE_COLUMN);
+}
+
+#[test]
 fn minimal_campaign() {
     let c = Campaign::from_json_str(
         r#"{"seed": 1, "runs_per_point": 3}"#,
@@ -176,8 +189,9 @@ fn with_fields_are_set_together_and_make_columns() {
         ["fsw_determination", "actuators_wheels_max_torque_Nm"]
     );
     assert_eq!(a.label(1), "triad (max_torque_Nm 0.002)");
-    let mut doc = c.base.clone();
-    a.apply(&mut doc, 2);
+    let mut s = c.base_scenario.clone();
+    a.apply(&mut s, 2).unwrap();
+    let doc = serde_json::to_value(&s).unwrap();
     assert_eq!(doc["fsw"]["determination"], json!("q_method"));
     assert_eq!(doc["actuators"]["wheels"]["max_torque_Nm"], json!(0.001));
     assert!(

@@ -214,9 +214,9 @@ pub(super) fn comparison_figure(cx: &FigureContext) -> Option<Figure> {
     let mut a = panel("Pass rate (%)", "(a) Pass rate of each design");
     a.y_range = Some((-2.0, 102.0));
     let (lo, hi, rate) = (
-        f64s(s, "pass_rate_ci95_low"),
-        f64s(s, "pass_rate_ci95_high"),
-        f64s(s, "pass_rate"),
+        f64s(s, crate::campaign::tables::col::PASS_RATE_CI95_LOW),
+        f64s(s, crate::campaign::tables::col::PASS_RATE_CI95_HIGH),
+        f64s(s, crate::campaign::tables::col::PASS_RATE),
     );
     let pooled: Vec<&Row> = all.iter().filter(|r| !r.rate.is_finite()).collect();
     for i in 0..ds.len() {

@@ -92,7 +92,7 @@ impl<'a> FigureContext<'a> {
             runs_n,
             xcol: d.x_column(),
             thr: d.base.criteria.final_rate_deg_s,
-            passed: bools(&d.runs, "passed"),
+            passed: bools(&d.runs, crate::campaign::tables::col::PASSED),
             designs: Designs::of(d),
         }
     }
@@ -217,14 +217,14 @@ fn pass_rate(cx: &FigureContext) -> Figure {
         "Pass rate against initial tumble rate, with its 95 % interval",
     );
     let s = &d.summary;
-    let rate = f64s(s, "pass_rate");
-    let lo = f64s(s, "pass_rate_ci95_low");
-    let hi = f64s(s, "pass_rate_ci95_high");
+    let rate = f64s(s, crate::campaign::tables::col::PASS_RATE);
+    let lo = f64s(s, crate::campaign::tables::col::PASS_RATE_CI95_LOW);
+    let hi = f64s(s, crate::campaign::tables::col::PASS_RATE_CI95_HIGH);
     let x = match &cx.xcol {
         Some(c) => f64s(s, c),
         None => (0..s.height()).map(|i| i as f64).collect(),
     };
-    let runs = f64s(s, "runs");
+    let runs = f64s(s, crate::campaign::tables::col::RUNS);
     // A search's rates: many, with few runs each (no line or per-rate band).
     let sparse = d.search.is_some() && cx.xcol.is_some();
     let mut p = Panel {
@@ -657,7 +657,7 @@ fn run_positions(cx: &FigureContext) -> (Vec<f64>, String) {
                 .map(|w| w[1] - w[0])
                 .fold(f64::INFINITY, f64::min);
             let spacing = if spacing.is_finite() { spacing } else { 1.0 };
-            let rep = f64s(&d.runs, "replicate");
+            let rep = f64s(&d.runs, crate::campaign::tables::col::REPLICATE);
             let j: Vec<f64> = v
                 .iter()
                 .zip(&rep)
@@ -950,7 +950,7 @@ struct Ranked {
 fn rank(cx: &FigureContext, member: &[bool]) -> Ranked {
     let d = cx.d;
     let mut ranking = Vec::new();
-    let g = f64s(&d.runs, "grid_point");
+    let g = f64s(&d.runs, crate::campaign::tables::col::GRID_POINT);
     // Grid points with both outcomes.
     let mut mixed: Vec<f64> = Vec::new();
     let mut seen: Vec<(f64, bool, bool)> = Vec::new();

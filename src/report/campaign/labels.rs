@@ -4,22 +4,9 @@
 /// spaces and the unit suffix in parentheses ("spacecraft_com_offset_x_m" -> "com offset
 /// x (m)").
 pub fn pretty(column: &str) -> String {
-    if column == "initial_rate_deg_s" {
+    if column == crate::campaign::spec::RATE_COLUMN {
         return "Initial tumble rate (deg/s)".into();
     }
-    const UNITS: [(&str, &str); 11] = [
-        ("_deg_s", "deg/s"),
-        ("_rad_s", "rad/s"),
-        ("_kg_m2", "kg m²"),
-        ("_Am2", "A m²"),
-        ("_Nms", "N m s"),
-        ("_Nm", "N m"),
-        ("_deg", "deg"),
-        ("_kg", "kg"),
-        ("_T", "T"),
-        ("_m", "m"),
-        ("_s", "s"),
-    ];
     let mut stem = column;
     for p in [
         "initial_",
@@ -38,11 +25,11 @@ pub fn pretty(column: &str) -> String {
         }
     }
     let mut unit = None;
-    for (suffix, u) in UNITS {
-        if let Some(r) = stem.strip_suffix(suffix) {
+    if let Some((r, (_, u))) = crate::campaign::spec::unit_suffix(stem) {
+        // A unit people do not read as one (`rtHz`) stays in the name.
+        if u.is_some() {
             stem = r;
-            unit = Some(u);
-            break;
+            unit = u;
         }
     }
     let name = stem.replace('_', " ");

@@ -84,7 +84,7 @@ fn run_batches(cx: &FigureContext, h: &[Step]) -> Vec<f64> {
     if runs.column("batch").is_ok() {
         return f64s(runs, "batch");
     }
-    let id = f64s(runs, "run_id");
+    let id = f64s(runs, crate::campaign::tables::col::RUN_ID);
     id.iter()
         .map(|r| {
             h.iter()
@@ -96,7 +96,7 @@ fn run_batches(cx: &FigureContext, h: &[Step]) -> Vec<f64> {
 
 /// Runs of one batch spread over ±0.35 around its index, in run order.
 fn spread(cx: &FigureContext, batch: &[f64]) -> Vec<f64> {
-    let id = f64s(&cx.d.runs, "run_id");
+    let id = f64s(&cx.d.runs, crate::campaign::tables::col::RUN_ID);
     let key = |i: usize| if id[i].is_finite() { id[i] } else { i as f64 };
     let mut order: Vec<usize> = (0..batch.len()).collect();
     order.sort_by(|a, b| {
