@@ -7,6 +7,7 @@ use super::manifest::{
 };
 use super::outdir::write_atomic;
 use crate::campaign::spec::Campaign;
+use crate::campaign::spec::layout::{self, Layout};
 use crate::campaign::summary::{self, PointSummary, RequirementResult, RunFacts};
 use crate::campaign::tables;
 use crate::campaign::{compare, fit};
@@ -116,6 +117,9 @@ pub(super) fn finalize(
         (!extra.is_empty()).then(|| extra.join("\n")).as_deref(),
     );
     write_atomic(&out.join("robustness.md"), md.as_bytes())?;
+    // The tables' structure for the report (axes, design columns, baseline).
+    let layout = serde_json::to_string_pretty(&Layout::of(c)).expect("json");
+    write_atomic(&out.join(layout::FILE), layout.as_bytes())?;
     let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
     for p in &points {
         passes += p.passes;

@@ -14,6 +14,7 @@ pub(super) const OWN_FILES: &[&str] = &[
     "robustness.md",
     "campaign.json",
     "base_scenario.json",
+    "layout.json",
     "manifest.json",
     "search.json",
 ];
@@ -25,6 +26,7 @@ pub(super) const FINAL_FILES: &[&str] = &[
     "robustness.md",
     "fit.json",
     "comparison.parquet",
+    "layout.json",
 ];
 
 /// What an existing `--out` holds.

@@ -3,6 +3,9 @@
 //! (the output of `adcs-mc search`) `search.json`, and the column readers the figures use.
 
 use crate::campaign::runner::Manifest;
+use crate::campaign::spec::Campaign;
+use crate::campaign::spec::layout::{self, Layout};
+use crate::campaign::tables::col;
 use crate::report::{PlotError, check_parquet};
 use crate::sim::scenario::{self, MissionMode, Scenario};
 use polars::prelude::*;
@@ -11,15 +14,15 @@ use std::path::{Path, PathBuf};
 
 /// Columns of `runs.parquet` that are not dispersed inputs.
 const NOT_INPUTS: [&str; 8] = [
-    "run_id",
-    "grid_point",
-    "replicate",
+    col::RUN_ID,
+    col::GRID_POINT,
+    col::REPLICATE,
     // The batch index of a run of `adcs-mc search`.
-    "batch",
-    "simulation_seed",
-    "status",
-    "reason",
-    "passed",
+    col::BATCH,
+    col::SIMULATION_SEED,
+    col::STATUS,
+    col::REASON,
+    col::PASSED,
 ];
 
 /// What the report reads from a campaign output directory.
@@ -29,6 +32,10 @@ pub struct CampaignData {
     /// The manifest, through the one type the campaign engine writes it with.
     pub manifest: Manifest,
     pub campaign: Value,
+    /// The tables' structure (axes, design columns, baseline): `layout.json`, or for a
+    /// directory of an earlier build the same description worked out from its
+    /// campaign.json and base scenario.
+    pub layout: Layout,
     /// The base scenario (criteria and limits); the reference scenario if unreadable.
     pub base: Scenario,
     pub runs: DataFrame,
@@ -80,10 +87,26 @@ impl CampaignData {
             }
         }
         let campaign = read_json(&dir.join("campaign.json")).unwrap_or(Value::Null);
-        let base = read_json(&dir.join("base_scenario.json"))
-            .ok()
+        let base_doc = read_json(&dir.join("base_scenario.json")).ok();
+        let base = base_doc
+            .clone()
             .and_then(|v| scenario::from_value(v).ok())
             .unwrap_or_default();
+        let layout = match read_json(&dir.join(layout::FILE)) {
+            Ok(v) => serde_json::from_value(v).map_err(|e| {
+                PlotError::Input(format!(
+                    "{}: not the layout.json of `adcs-mc run`: {e}",
+                    dir.join(layout::FILE).display()
+                ))
+            })?,
+            Err(_) => std::fs::read_to_string(dir.join("campaign.json"))
+                .ok()
+                .and_then(|text| {
+                    Campaign::from_json_str(&text, dir, "campaign", base_doc.as_ref()).ok()
+                })
+                .map(|c| Layout::of(&c))
+                .unwrap_or_default(),
+        };
         let table = |f: &str| {
             let p = dir.join(f);
             check_parquet(&p, &format!("the {f} table a campaign writes"))?;
@@ -121,7 +144,7 @@ impl CampaignData {
         } else {
             None
         };
-        for c in ["passed", "final_rate_deg_s"] {
+        for c in [col::PASSED, "final_rate_deg_s"] {
             if runs.column(c).is_err() {
                 return Err(PlotError::MissingColumn {
                     what: "runs.parquet".into(),
@@ -130,10 +153,10 @@ impl CampaignData {
             }
         }
         for c in [
-            "pass_rate",
-            "pass_rate_ci95_low",
-            "pass_rate_ci95_high",
-            "runs",
+            col::PASS_RATE,
+            col::PASS_RATE_CI95_LOW,
+            col::PASS_RATE_CI95_HIGH,
+            col::RUNS,
         ] {
             if summary.column(c).is_err() {
                 return Err(PlotError::MissingColumn {
@@ -146,6 +169,7 @@ impl CampaignData {
             dir: dir.to_path_buf(),
             manifest,
             campaign,
+            layout,
             base,
             runs,
             summary,
@@ -181,11 +205,11 @@ impl CampaignData {
             .collect();
         let start = names
             .iter()
-            .position(|n| n == "grid_point")
+            .position(|n| n == col::GRID_POINT)
             .map_or(0, |i| i + 1);
         let end = names
             .iter()
-            .position(|n| n == "runs")
+            .position(|n| n == col::RUNS)
             .unwrap_or(names.len());
         names
             .get(start..end)
@@ -195,18 +219,11 @@ impl CampaignData {
 
     /// The grid column drawn along x: the requirement's `up_to` axis, else the first
     /// numeric grid column.
-    /// Only the axes' own columns are candidates when campaign.json lists the grid (not
+    /// Only the axes' own columns are candidates when the layout lists the axes (not
     /// their label or `with` columns).
     pub(super) fn x_column(&self) -> Option<String> {
         let mut grid = self.grid_columns();
-        let axes: Vec<String> = match &self.campaign["grid"] {
-            Value::Array(a) => a.iter().collect(),
-            v @ Value::Object(_) => vec![v],
-            _ => Vec::new(),
-        }
-        .iter()
-        .filter_map(|a| a["field"].as_str().map(|f| f.replace('.', "_")))
-        .collect();
+        let axes: Vec<String> = self.layout.axes.iter().map(|a| a.column.clone()).collect();
         if !axes.is_empty() {
             grid.retain(|c| axes.contains(c));
         }
@@ -216,14 +233,11 @@ impl CampaignData {
                 .map(|s| s.dtype().is_primitive_numeric())
                 .unwrap_or(false)
         };
-        if let Some(Some(r)) = &self.manifest.requirement
-            && let Some(up) = &r.up_to
+        if let Some(c) = &self.layout.up_to_column
+            && grid.contains(c)
+            && numeric(c)
         {
-            let f = up.field.as_str();
-            let c = f.replace('.', "_");
-            if grid.contains(&c) && numeric(&c) {
-                return Some(c);
-            }
+            return Some(c.clone());
         }
         grid.into_iter().find(numeric)
     }
@@ -235,7 +249,7 @@ impl CampaignData {
         let mut out = Vec::new();
         for c in self.runs.columns() {
             let n = c.name().to_string();
-            if n == "simulation_seed" || n == "status" {
+            if n == col::SIMULATION_SEED || n == col::STATUS {
                 break;
             }
             if NOT_INPUTS.contains(&n.as_str())

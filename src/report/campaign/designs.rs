@@ -11,9 +11,9 @@
 //! ", " ("B-dot, wheel torque (N m) = 2e-3"). Numbers are written with at most three
 //! significant digits: plainly from 0.01 to 9999 ("0.05", "12.5", "2500"), else in
 //! engineering notation, a mantissa from 1 to 999 and an exponent that is a multiple of
-//! three ("200e-6" for 2e-4, "15e6"). Which columns are axes comes from `campaign.json`'s
-//! grid (`field`, dots as underscores); without it a column after a labelled axis is
-//! taken for one of its `with` fields. Labels are made distinct: when two designs would
+//! three ("200e-6" for 2e-4, "15e6"). Which columns are axes, labels and `with` fields,
+//! and which design is the baseline, comes from the campaign's layout (`layout.json`,
+//! [`crate::campaign::spec::layout`]). Labels are made distinct: when two designs would
 //! read the same, every design is named by all its columns.
 
 use super::data::{CampaignData, f64s, strings};
@@ -154,12 +154,10 @@ impl Designs {
             vec![None; d.runs.height()]
         };
         let labels = design_labels(d, &columns, &first);
-        let paired = d.campaign["pairing"].as_str() == Some("common")
-            || std::fs::read_to_string(d.dir.join("manifest.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .is_some_and(|m| m["pairing"].as_str() == Some("common"));
-        let baseline = paired.then(|| baseline_design(d, &columns, &keys, &labels));
+        let baseline = d
+            .layout
+            .paired
+            .then(|| baseline_design(d, &of_summary, &labels));
         Some(Designs {
             columns,
             labels,
@@ -214,40 +212,16 @@ pub(super) fn multiples_layout(n: usize, title_px: u32, legend_px: u32) -> (usiz
     (cols, cell * cols as u32, 400 * rows + 90)
 }
 
-/// The axes of the design columns: for each column, whether it starts an axis (else it
-/// is a `with` field of the axis before it), and whether it is a label column.
+/// The axes of the design columns: for each column, whether it starts an axis (its
+/// value column, in the campaign's layout; else it is a label or `with` column of the
+/// axis before it). Without a layout every column is an axis of its own.
 fn axis_starts(d: &CampaignData, columns: &[String]) -> Vec<bool> {
-    let grid = match &d.campaign["grid"] {
-        serde_json::Value::Array(a) => a.clone(),
-        v @ serde_json::Value::Object(_) => vec![v.clone()],
-        _ => Vec::new(),
-    };
-    let axes: Vec<String> = grid
+    let known = !d.layout.axes.is_empty();
+    columns
         .iter()
-        .filter_map(|a| a["field"].as_str().map(|f| f.replace('.', "_")))
-        .collect();
-    let mut starts = Vec::new();
-    let mut labelled = false;
-    for c in columns {
-        let is_label =
-            c.ends_with("_label") && columns.iter().any(|v| format!("{v}_label") == *c && v != c);
-        if is_label {
-            labelled = true;
-            starts.push(false);
-            continue;
-        }
-        let start = if axes.is_empty() {
-            // No grid in campaign.json: a column after a labelled axis is its `with`.
-            !labelled
-        } else {
-            axes.contains(c)
-        };
-        if start {
-            labelled = false;
-        }
-        starts.push(start || starts.is_empty());
-    }
-    starts
+        .enumerate()
+        .map(|(k, c)| k == 0 || !known || d.layout.axis_of_column(c).is_some())
+        .collect()
 }
 
 /// The label of every design (`first`: each design's first summary row).
@@ -272,9 +246,7 @@ fn design_labels(d: &CampaignData, columns: &[String], first: &[usize]) -> Vec<S
     };
     let is_label: Vec<bool> = columns
         .iter()
-        .map(|c| {
-            c.ends_with("_label") && columns.iter().any(|v| format!("{v}_label") == *c && v != c)
-        })
+        .map(|c| d.layout.is_label_column(c))
         .collect();
     let starts = axis_starts(d, columns);
     // Axes: ranges of columns.
@@ -322,38 +294,16 @@ fn design_labels(d: &CampaignData, columns: &[String], first: &[usize]) -> Vec<S
     labels
 }
 
-/// The baseline of a paired campaign: the design that campaign.json's `baseline` names
-/// by a value or a label on each axis, else the first.
-fn baseline_design(
-    d: &CampaignData,
-    columns: &[String],
-    keys: &[Vec<String>],
-    labels: &[String],
-) -> usize {
-    let Some(b) = d.campaign["baseline"].as_object() else {
-        return 0;
-    };
-    let want: Vec<(String, String)> = b
+/// The baseline of a paired campaign: the design of the summary rows whose grid point
+/// has the layout's baseline values on every design axis (the first design if none).
+fn baseline_design(d: &CampaignData, of_summary: &[usize], labels: &[String]) -> usize {
+    let points = f64s(&d.summary, crate::campaign::tables::col::GRID_POINT);
+    points
         .iter()
-        .map(|(f, v)| {
-            let v = match v {
-                serde_json::Value::String(s) => s.clone(),
-                v => v.to_string(),
-            };
-            (f.replace('.', "_"), v)
-        })
-        .collect();
-    let matches = |key: &[String]| {
-        want.iter().all(|(c, v)| {
-            let at = |col: &str| columns.iter().position(|x| x == col).map(|k| &key[k]);
-            let num = |s: &str| s.parse::<f64>().ok();
-            at(c).is_some_and(|x| x == v || (num(x).is_some() && num(x) == num(v)))
-                || at(&format!("{c}_label")).is_some_and(|x| x == v)
-        })
-    };
-    keys.iter()
-        .position(|k| matches(k))
-        .filter(|i| *i < labels.len())
+        .zip(of_summary)
+        .find(|(g, _)| g.is_finite() && d.layout.is_baseline(**g as u64))
+        .map(|(_, k)| *k)
+        .filter(|k| *k < labels.len())
         .unwrap_or(0)
 }
 
