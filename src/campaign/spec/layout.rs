@@ -3,7 +3,10 @@
 //! design axes, the baseline design and the requirement's `up_to` column. The report
 //! reads the tables' structure from it, never from column-name patterns.
 
-use super::model::{Campaign, PairingMode};
+use super::fit::parse_fit;
+use super::grid::parse_grid;
+use super::model::{Campaign, GridAxis, Pairing, PairingMode};
+use super::pairing::parse_pairing;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
@@ -45,9 +48,31 @@ pub struct Layout {
 impl Layout {
     /// The layout of campaign `c`.
     pub fn of(c: &Campaign) -> Layout {
+        let up_to = c
+            .requirement
+            .as_ref()
+            .and_then(|r| r.up_to.as_ref())
+            .map(|u| u.axis);
+        Layout::build(&c.grid, &c.pairing, up_to)
+    }
+
+    /// The layout of a campaign file's text, its `grid`, `fit` and `pairing` sections
+    /// read by the campaign reader's own parsers against the resolved base scenario
+    /// document `base` (for a results directory of a build before layout.json; the
+    /// requirement's `up_to` column is left to the manifest). None when those sections
+    /// do not read.
+    pub fn of_campaign_text(text: &str, base: &Value) -> Option<Layout> {
+        let v: Value = serde_json::from_str(text).ok()?;
+        let top = v.as_object()?;
+        let grid = parse_grid(top.get("grid"), base).ok()?;
+        let fit = parse_fit(top.get("fit"), &grid, &[]).ok()?;
+        let pairing = parse_pairing(top, &grid, fit.as_ref()).ok()?;
+        Some(Layout::build(&grid, &pairing, None))
+    }
+
+    fn build(grid: &[GridAxis], pairing: &Pairing, up_to: Option<usize>) -> Layout {
         Layout {
-            axes: c
-                .grid
+            axes: grid
                 .iter()
                 .map(|a| AxisLayout {
                     field: a.field.field.clone(),
@@ -57,17 +82,20 @@ impl Layout {
                     values: a.values.clone(),
                 })
                 .collect(),
-            case_axis: c.pairing.case_axis,
-            design_axes: c.pairing.design_axes.clone(),
-            paired: c.pairing.mode == PairingMode::Common,
-            baseline: c.pairing.baseline.clone(),
-            up_to_column: c
-                .requirement
-                .as_ref()
-                .and_then(|r| r.up_to.as_ref())
-                .and_then(|u| c.grid.get(u.axis))
-                .map(|a| a.column.clone()),
+            case_axis: pairing.case_axis,
+            design_axes: pairing.design_axes.clone(),
+            paired: pairing.mode == PairingMode::Common,
+            baseline: pairing.baseline.clone(),
+            up_to_column: up_to.and_then(|k| grid.get(k)).map(|a| a.column.clone()),
         }
+    }
+
+    /// The column of the axis of scenario field `field`.
+    pub fn column_of_field(&self, field: &str) -> Option<String> {
+        self.axes
+            .iter()
+            .find(|a| a.field == field)
+            .map(|a| a.column.clone())
     }
 
     /// The value index on each axis of grid point `g` (last axis fastest).

@@ -3,7 +3,6 @@
 //! (the output of `adcs-mc search`) `search.json`, and the column readers the figures use.
 
 use crate::campaign::runner::Manifest;
-use crate::campaign::spec::Campaign;
 use crate::campaign::spec::layout::{self, Layout};
 use crate::campaign::tables::col;
 use crate::report::{PlotError, check_parquet};
@@ -93,19 +92,13 @@ impl CampaignData {
             .and_then(|v| scenario::from_value(v).ok())
             .unwrap_or_default();
         let layout = match read_json(&dir.join(layout::FILE)) {
-            Ok(v) => serde_json::from_value(v).map_err(|e| {
+            Ok(v) => Some(serde_json::from_value(v).map_err(|e| {
                 PlotError::Input(format!(
                     "{}: not the layout.json of `adcs-mc run`: {e}",
                     dir.join(layout::FILE).display()
                 ))
-            })?,
-            Err(_) => std::fs::read_to_string(dir.join("campaign.json"))
-                .ok()
-                .and_then(|text| {
-                    Campaign::from_json_str(&text, dir, "campaign", base_doc.as_ref()).ok()
-                })
-                .map(|c| Layout::of(&c))
-                .unwrap_or_default(),
+            })?),
+            Err(_) => None,
         };
         let table = |f: &str| {
             let p = dir.join(f);
@@ -117,6 +110,21 @@ impl CampaignData {
         // After the tables, so that a directory of files that are not a campaign's is
         // named by its first table.
         let manifest = Manifest::read(dir).map_err(|e| PlotError::Input(e.to_string()))?;
+        // A directory of a build before layout.json: the same description from its
+        // campaign.json, and the `up_to` axis from its manifest.
+        let layout = layout.unwrap_or_else(|| {
+            let mut l = std::fs::read_to_string(dir.join("campaign.json"))
+                .ok()
+                .zip(base_doc.as_ref())
+                .and_then(|(text, base)| Layout::of_campaign_text(&text, base))
+                .unwrap_or_default();
+            if let Some(Some(r)) = &manifest.requirement
+                && let Some(up) = &r.up_to
+            {
+                l.up_to_column = l.column_of_field(&up.field);
+            }
+            l
+        });
         let robustness_md = std::fs::read_to_string(dir.join("robustness.md")).ok();
         let fp = dir.join("fit.json");
         let fit = if fp.is_file() {
