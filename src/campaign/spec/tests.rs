@@ -302,6 +302,47 @@ fn pairing_cases_and_designs() {
 }
 
 #[test]
+fn the_layout_names_the_columns_designs_and_baseline() {
+    let c = parse(&PAIRED.replace(
+        "\"pairing\": \"common\",",
+        r#""pairing": "common", "baseline": {"fsw.determination": "Q"},"#,
+    ))
+    .unwrap();
+    let l = layout::Layout::of(&c);
+    let cols: Vec<&str> = l.axes.iter().map(|a| a.column.as_str()).collect();
+    assert_eq!(
+        cols,
+        [
+            "fsw_determination",
+            "initial_rate_deg_s",
+            "actuators_wheels_max_torque_Nm"
+        ]
+    );
+    assert_eq!(
+        l.axes[0].label_column.as_deref(),
+        Some("fsw_determination_label")
+    );
+    assert!(l.is_label_column("fsw_determination_label"));
+    assert_eq!((l.case_axis, l.design_axes.clone()), (Some(1), vec![0, 2]));
+    assert!(l.paired);
+    // The baseline's grid points are those of the campaign's baseline design.
+    for g in 0..c.grid_points() {
+        assert_eq!(l.grid_indices(g), c.grid_indices(g));
+        assert_eq!(
+            l.is_baseline(g),
+            c.design_of(g) == c.baseline_design(),
+            "{g}"
+        );
+    }
+    // Read back from the campaign's text against its base, the same layout.
+    let text = PAIRED.replace(
+        "\"pairing\": \"common\",",
+        r#""pairing": "common", "baseline": {"fsw.determination": "Q"},"#,
+    );
+    assert_eq!(layout::Layout::of_campaign_text(&text, &c.base), Some(l));
+}
+
+#[test]
 fn a_fit_on_an_axis_with_with_fields_is_the_case_axis() {
     let c = parse(
         r#"{"seed": 1, "runs_per_point": 2, "pairing": "common", "grid": [
