@@ -94,15 +94,14 @@ pub(super) fn apply_set(
 /// Applies one value to the base and validates the result (for grid values and fixed or
 /// choice values), so that a bad value is reported before anything runs.
 pub(super) fn check_value_on_base(
-    base: &Value,
+    base: &Scenario,
     f: &FieldRef,
     value: &Value,
     at: &str,
 ) -> Result<(), SpecError> {
     let mut trial = base.clone();
-    set_at(&mut trial, &f.parts, value.clone());
-    scenario::from_value(trial)
-        .and_then(|s| s.validate())
+    f.set(&mut trial, value)
+        .and_then(|()| trial.validate())
         .map_err(|source| SpecError::Scenario {
             path: at.into(),
             source,

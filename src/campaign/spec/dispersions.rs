@@ -11,12 +11,13 @@ use super::model::{Components, Dispersion, DispersionKind, GridAxis, Op};
 use super::schema;
 use crate::campaign::dispersion::{InertiaDispersion, PrincipalFrame, Scalar};
 use crate::campaign::tables::{ColType, ColumnDef};
-use crate::sim::scenario;
+use crate::sim::scenario::Scenario;
 use serde_json::Value;
 
 pub(super) fn parse_dispersions(
     d: Option<&Value>,
     base: &Value,
+    base_scenario: &Scenario,
     grid: &[GridAxis],
 ) -> Result<Vec<Dispersion>, SpecError> {
     let list = match d {
@@ -227,7 +228,7 @@ pub(super) fn parse_dispersions(
                             ),
                         ));
                     }
-                    check_epoch_offsets_on_base(base, &dist, &path)?;
+                    check_epoch_offsets_on_base(base, base_scenario, &dist, &path)?;
                     let cols = vec![
                         ColumnDef::new("epoch_utc", ColType::Str),
                         ColumnDef::new("epoch_offset_s", ColType::F64),
@@ -257,7 +258,7 @@ pub(super) fn parse_dispersions(
                         ));
                     }
                     if op == Op::Set {
-                        check_dist_values_on_base(base, &f, &dist, &path)?;
+                        check_dist_values_on_base(base_scenario, &f, &dist, &path)?;
                     }
                     (
                         DispersionKind::VectorValue { dist, op },
@@ -312,7 +313,7 @@ pub(super) fn parse_dispersions(
                         }
                     }
                     if op == Op::Set && f.shape.is_scalar() {
-                        check_dist_values_on_base(base, &f, &dist, &path)?;
+                        check_dist_values_on_base(base_scenario, &f, &dist, &path)?;
                     }
                     let cols = match f.shape {
                         Shape::Vector(n) => vector_columns(&f, n),
@@ -394,6 +395,7 @@ pub(super) fn reachable_range(d: &Scalar) -> Option<(f64, f64)> {
 /// errors).
 pub(super) fn check_epoch_offsets_on_base(
     base: &Value,
+    base_scenario: &Scenario,
     dist: &Scalar,
     path: &str,
 ) -> Result<(), SpecError> {
@@ -417,17 +419,15 @@ pub(super) fn check_epoch_offsets_on_base(
             ));
         }
         let date = epoch.plus_seconds(x).to_iso8601();
-        let mut trial = base.clone();
-        trial["epoch_utc"] = Value::String(date.clone());
-        scenario::from_value(trial)
-            .and_then(|s| s.validate())
-            .map_err(|source| SpecError::Scenario {
-                path: format!(
-                    "{path} (an offset of {x} s it can draw, from the base epoch {})",
-                    base["epoch_utc"]
-                ),
-                source,
-            })?;
+        let mut trial = base_scenario.clone();
+        trial.epoch_utc = date;
+        trial.validate().map_err(|source| SpecError::Scenario {
+            path: format!(
+                "{path} (an offset of {x} s it can draw, from the base epoch {})",
+                base["epoch_utc"]
+            ),
+            source,
+        })?;
     }
     Ok(())
 }
@@ -462,7 +462,7 @@ pub(super) fn check_values(
 
 /// Each fixed or choice value must make a valid scenario on its own.
 pub(super) fn check_dist_values_on_base(
-    base: &Value,
+    base: &Scenario,
     f: &FieldRef,
     dist: &Scalar,
     path: &str,

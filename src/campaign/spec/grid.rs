@@ -3,13 +3,17 @@
 
 use super::base::check_value_on_base;
 use super::error::{SpecError, as_object, check_keys, get_enum, get_str, invalid, join, req_f64};
-use super::fields::{FieldRef, Shape, get_at, resolve_field, set_at};
+use super::fields::{FieldRef, Shape, get_at, resolve_field};
 use super::model::{GridAxis, MAX_GRID_POINTS, Op, WithField};
 use super::schema;
-use crate::sim::scenario;
+use crate::sim::scenario::Scenario;
 use serde_json::{Map, Value};
 
-pub(super) fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis>, SpecError> {
+pub(super) fn parse_grid(
+    g: Option<&Value>,
+    base: &Value,
+    base_scenario: &Scenario,
+) -> Result<Vec<GridAxis>, SpecError> {
     let items: Vec<(String, &Value)> = match g {
         None => return Ok(vec![]),
         Some(Value::Array(a)) => a
@@ -222,15 +226,15 @@ pub(super) fn parse_grid(g: Option<&Value>, base: &Value) -> Result<Vec<GridAxis
                 return Err(invalid(&vp, v, what));
             }
             if with.is_empty() {
-                check_value_on_base(base, &f, &applied, &vp)?;
+                check_value_on_base(base_scenario, &f, &applied, &vp)?;
             } else {
-                let mut trial = base.clone();
-                set_at(&mut trial, &f.parts, applied.clone());
-                for w in &with {
-                    set_at(&mut trial, &w.field.parts, w.values[i].clone());
-                }
-                scenario::from_value(trial)
-                    .and_then(|s| s.validate())
+                let mut trial = base_scenario.clone();
+                f.set(&mut trial, &applied)
+                    .and_then(|()| {
+                        with.iter()
+                            .try_for_each(|w| w.field.set(&mut trial, &w.values[i]))
+                    })
+                    .and_then(|()| trial.validate())
                     .map_err(|source| SpecError::Scenario {
                         path: format!("{vp} with its `with` values"),
                         source,

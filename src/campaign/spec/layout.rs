@@ -64,7 +64,8 @@ impl Layout {
     pub fn of_campaign_text(text: &str, base: &Value) -> Option<Layout> {
         let v: Value = serde_json::from_str(text).ok()?;
         let top = v.as_object()?;
-        let grid = parse_grid(top.get("grid"), base).ok()?;
+        let base_scenario = crate::sim::scenario::from_value(base.clone()).ok()?;
+        let grid = parse_grid(top.get("grid"), base, &base_scenario).ok()?;
         let fit = parse_fit(top.get("fit"), &grid, &[]).ok()?;
         let pairing = parse_pairing(top, &grid, fit.as_ref()).ok()?;
         Some(Layout::build(&grid, &pairing, None))

@@ -83,7 +83,7 @@ impl Campaign {
             })?;
         let base = serde_json::to_value(&base_scenario).expect("scenario serialises");
 
-        let grid = parse_grid(top.get("grid"), &base)?;
+        let grid = parse_grid(top.get("grid"), &base, &base_scenario)?;
         let points: u64 = grid.iter().map(|a| a.values.len() as u64).product();
         if points > MAX_GRID_POINTS {
             return Err(invalid(
@@ -116,7 +116,7 @@ impl Campaign {
             None | Some("random") => Sampling::Random,
             Some(_) => Sampling::LatinHypercube,
         };
-        let dispersions = parse_dispersions(top.get("dispersions"), &base, &grid)?;
+        let dispersions = parse_dispersions(top.get("dispersions"), &base, &base_scenario, &grid)?;
         if sampling == Sampling::LatinHypercube {
             let dims: u64 = dispersions.iter().map(|d| d.lhs_dims() as u64).sum();
             if total.saturating_mul(dims) > MAX_LHS_STRATA {
