@@ -234,7 +234,7 @@ fn finite_or_nan(x: f64) -> f64 {
 
 /// The summary as a frame (one row per grid point with runs).
 pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<DataFrame> {
-    let mut cols = vec![ColumnDef::new("grid_point", ColType::U32)];
+    let mut cols = vec![ColumnDef::new(tables::col::GRID_POINT, ColType::U32)];
     for a in &c.grid {
         cols.extend(a.columns(match a.values[0] {
             serde_json::Value::String(_) => ColType::Str,
@@ -242,13 +242,20 @@ pub fn summary_frame(c: &Campaign, points: &[PointSummary]) -> PolarsResult<Data
             _ => ColType::F64,
         }));
     }
-    for n in ["runs", "passes", "failures", "ok", "diverged", "errors"] {
+    for n in [
+        tables::col::RUNS,
+        "passes",
+        "failures",
+        "ok",
+        "diverged",
+        "errors",
+    ] {
         cols.push(ColumnDef::new(n, ColType::U64));
     }
     for n in [
-        "pass_rate",
-        "pass_rate_ci95_low",
-        "pass_rate_ci95_high",
+        tables::col::PASS_RATE,
+        tables::col::PASS_RATE_CI95_LOW,
+        tables::col::PASS_RATE_CI95_HIGH,
         "pass_rate_exact_low",
         "pass_rate_exact_high",
         "pass_rate_lower_bound",

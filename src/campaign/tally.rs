@@ -43,14 +43,14 @@ pub fn accumulate(
     fit_column: Option<&str>,
     keep_cases: bool,
 ) -> PolarsResult<()> {
-    let g = tables::u64_column(df, "grid_point")?;
+    let g = tables::u64_column(df, tables::col::GRID_POINT)?;
     let status = tables::str_column(df, "status")?;
-    let passed = tables::bool_column(df, "passed")?;
+    let passed = tables::bool_column(df, tables::col::PASSED)?;
     let rate = tables::f64_column(df, "final_rate_deg_s")?;
     let det = tables::f64_column(df, "detumble_time_s")?;
     let fit_x = fit_column.map(|c| tables::f64_column(df, c)).transpose()?;
     let replicate = keep_cases
-        .then(|| tables::u64_column(df, "replicate"))
+        .then(|| tables::u64_column(df, tables::col::REPLICATE))
         .transpose()?;
     for i in 0..df.height() {
         let Some(a) = accs.get_mut(g[i] as usize) else {

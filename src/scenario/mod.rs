@@ -5,12 +5,10 @@
 
 mod json;
 mod options;
+pub mod setters;
 mod validate;
 
-pub use json::{
-    apply_overrides, closest, duplicate_key, from_json_str, from_value, json_syntax_error,
-    parse_json,
-};
+pub use json::{closest, duplicate_key, from_json_str, from_value, json_syntax_error, parse_json};
 pub use options::*;
 use serde::{Deserialize, Serialize};
 pub use validate::{INERTIA_LOWER_FRACTION, INERTIA_UPPER_FACTOR, period_in_steps};
@@ -694,27 +692,24 @@ mod tests {
 
     #[test]
     fn overrides_set_nested_fields_and_reject_unknown() {
-        let mut v = serde_json::to_value(Scenario::default()).unwrap();
-        apply_overrides(
-            &mut v,
-            &[
-                "initial.rate_deg_s=20".into(),
-                "mission.mode=track".into(),
-                "initial.axis=[1,0,0]".into(),
-            ],
-        )
-        .unwrap();
-        let s = from_value(v.clone()).unwrap();
+        let mut s = Scenario::default();
+        for set in [
+            "initial.rate_deg_s=20",
+            "mission.mode=track",
+            "initial.axis=[1,0,0]",
+        ] {
+            setters::apply_override(&mut s, set).unwrap();
+        }
         assert_eq!(s.initial.rate_deg_s, 20.0);
         assert_eq!(s.mission.mode, MissionMode::Track);
         assert_eq!(s.initial.axis, [1.0, 0.0, 0.0]);
-        let e = apply_overrides(&mut v, &["initial.rate_deg=3".into()]).unwrap_err();
+        let e = setters::apply_override(&mut s, "initial.rate_deg=3").unwrap_err();
         assert_eq!(
             e.to_string(),
             "initial.rate_deg: unknown field (did you mean `rate_deg_s`?)"
         );
-        apply_overrides(&mut v, &["control.detumble.gain_Nms=2e-4".into()]).unwrap();
-        assert_eq!(from_value(v).unwrap().control.detumble.gain_nms, Some(2e-4));
+        setters::apply_override(&mut s, "control.detumble.gain_Nms=2e-4").unwrap();
+        assert_eq!(s.control.detumble.gain_nms, Some(2e-4));
     }
 
     #[test]

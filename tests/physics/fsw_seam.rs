@@ -9,7 +9,7 @@ use adcs_mc::fsw::mekf::Mekf;
 use adcs_mc::fsw::seam::{
     Commands, FlightSoftware, FswInput, MagSample, Nav, Output, VectorSample,
 };
-use adcs_mc::scenario::{self, Scenario};
+use adcs_mc::scenario::{Scenario, setters};
 use adcs_mc::sim::simulator::Simulator;
 use nalgebra::{Vector3, Vector4};
 use std::cell::RefCell;
@@ -49,10 +49,10 @@ fn bits4(v: &Vector4<f64>) -> [u64; 4] {
 }
 
 fn scenario(sets: &[&str]) -> Scenario {
-    let mut v = serde_json::to_value(Scenario::default()).unwrap();
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    scenario::apply_overrides(&mut v, &sets).unwrap();
-    let s = scenario::from_value(v).unwrap();
+    let mut s = Scenario::default();
+    for set in sets {
+        setters::apply_override(&mut s, set).unwrap();
+    }
     s.validate().unwrap();
     s
 }

@@ -239,22 +239,19 @@ fn divergence_is_detected_and_reported() {
 #[test]
 fn options_run() {
     for method in ["q_method", "quest", "svd"] {
-        let mut v = serde_json::to_value(Scenario::default()).unwrap();
-        adcs_mc::scenario::apply_overrides(
-            &mut v,
-            &[
-                format!("fsw.determination={method}"),
-                "fsw.use_magnetometer=true".into(),
-                "mission.mode=track".into(),
-                "initial.rate_deg_s=1".into(),
-                "sensors.noise=false".into(),
-                "simulation.duration_s=1200".into(),
-                "actuators.wheels.skewed_fourth=true".into(),
-                "criteria.tracking_settle_s=600".into(),
-            ],
-        )
-        .unwrap();
-        let s = adcs_mc::scenario::from_value(v).unwrap();
+        let mut s = Scenario::default();
+        for set in [
+            format!("fsw.determination={method}"),
+            "fsw.use_magnetometer=true".to_string(),
+            "mission.mode=track".to_string(),
+            "initial.rate_deg_s=1".to_string(),
+            "sensors.noise=false".to_string(),
+            "simulation.duration_s=1200".to_string(),
+            "actuators.wheels.skewed_fourth=true".to_string(),
+            "criteria.tracking_settle_s=600".to_string(),
+        ] {
+            adcs_mc::scenario::setters::apply_override(&mut s, &set).unwrap();
+        }
         let (o, tr) = run(&s);
         assert!(
             o.pointing_err_max_deg < 0.01,

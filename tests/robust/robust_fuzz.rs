@@ -427,10 +427,10 @@ proptest! {
 
     #[test]
     fn command_line_overrides_never_panic(key in word(), value in prop_oneof![json_value().prop_map(|v| v.to_string()), any::<String>()]) {
-        let mut v = serde_json::to_value(Scenario::default()).unwrap();
+        let mut s = Scenario::default();
         let set = format!("{key}={value}");
-        if scenario::apply_overrides(&mut v, &[set]).is_ok() {
-            let _ = scenario::from_value(v).map(|s| s.validate());
+        if scenario::setters::apply_override(&mut s, &set).is_ok() {
+            let _ = s.validate();
         }
     }
 }

@@ -63,7 +63,7 @@ impl<'a> FigureContext<'a> {
             runs_n,
             xcol: d.x_column(),
             thr: d.base.criteria.final_rate_deg_s,
-            passed: bools(&d.runs, "passed"),
+            passed: bools(&d.runs, crate::campaign::tables::col::PASSED),
             designs: Designs::of(d),
         }
     }
