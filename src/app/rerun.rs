@@ -52,7 +52,7 @@ impl Rerun {
             });
         };
         let mut j = outcome_json(o);
-        j["run_id"] = json!(self.run_id);
+        j[crate::campaign::tables::col::RUN_ID] = json!(self.run_id);
         Ok(j)
     }
 
