@@ -35,6 +35,15 @@ pub struct MagSample {
     pub fresh: bool,
 }
 
+impl MagSample {
+    /// No sample yet.
+    pub const NONE: MagSample = MagSample {
+        b_t: Vector3::new(0.0, 0.0, 0.0),
+        t_s: f64::NEG_INFINITY,
+        fresh: false,
+    };
+}
+
 /// The latest sample of a unit-vector sensor (Sun sensor, horizon sensor).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VectorSample {

@@ -753,11 +753,7 @@ impl<'a> Run<'a> {
                 t_s: 0.0,
                 utc_s_since_j2000: sim.epoch_utc_s_since_j2000,
                 gyro_rad_s: Vector3::zeros(),
-                mag: MagSample {
-                    b_t: Vector3::zeros(),
-                    t_s: f64::NEG_INFINITY,
-                    fresh: false,
-                },
+                mag: MagSample::NONE,
                 sun: VectorSample::NONE,
                 nadir: VectorSample::NONE,
                 wheel_h_nms: Vector4::zeros(),
