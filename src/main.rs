@@ -208,6 +208,10 @@ struct RunArgs {
     /// Run only the K-th of N disjoint slices of the runs, "K/N" (1 <= K <= N).
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
+    /// Wall-clock seconds a run may take; a run past it is recorded as error (timed out)
+    /// and the campaign goes on (overrides the campaign's run_timeout_s).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    run_timeout: Option<f64>,
 }
 
 // The arguments of `adcs-mc search`.
@@ -348,8 +352,9 @@ fn plot_error(e: PlotError) -> ExitCode {
 }
 
 /// SIGINT and SIGTERM: the first sets `flag` to the signal number (the runner then
-/// takes no new run, finishes the runs in flight and writes every chunk they complete);
-/// a second one exits at once (finished chunks are on disk either way).
+/// takes no new run and cuts the runs in flight short within a few milliseconds: their
+/// chunks stay unfinished, for --resume); a second one exits at once (finished chunks
+/// are on disk either way).
 fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     use std::io::Write;
@@ -362,14 +367,14 @@ fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
                     let mut err = std::io::stderr();
                     if f.load(Ordering::SeqCst) == 0 {
                         f.store(sig as usize, Ordering::SeqCst);
+                        let (what, again) = if sig == SIGINT {
+                            ("interrupted", " (press Ctrl-C again to stop at once)")
+                        } else {
+                            ("terminated", "")
+                        };
                         let _ = writeln!(
                             err,
-                            "\n{}: stopping after the runs in flight; finished chunks are kept (press Ctrl-C again to stop at once)",
-                            if sig == SIGINT {
-                                "interrupted"
-                            } else {
-                                "terminated"
-                            }
+                            "\n{what}: stopping; the runs in flight are not kept, finished chunks are{again}"
                         );
                     } else {
                         let _ = writeln!(
@@ -620,6 +625,7 @@ fn run_command(
         resume,
         force,
         shard,
+        run_timeout,
     }: RunArgs,
 ) -> ExitCode {
     let p = match app::run::prepare(&campaign, &out, shard.as_deref()) {
@@ -636,6 +642,7 @@ fn run_command(
         shard: p.shard,
         progress: std::io::stderr().is_terminal(),
         interrupt: Some(install_interrupt_handler(p.resume_command.clone())),
+        run_timeout_s: run_timeout,
         // The test hook ADCS_MC_TEST_PANIC_RUN is read by the runner (feature
         // `test-hooks`).
         ..Default::default()

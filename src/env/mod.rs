@@ -154,13 +154,17 @@ fn build_nodes_together(
     envs: &[&Environment],
     h: f64,
     duration_s: f64,
-) -> Vec<Nodes<f64>> {
+    stop: &dyn Fn() -> bool,
+) -> Option<Vec<Nodes<f64>>> {
     let k = envs.len();
     debug_assert!((2..=LANES).contains(&k));
     let n = (duration_s / h).ceil() as i64;
     let mut slows: Vec<Vec<Slow<f64>>> = vec![Vec::with_capacity((n + 4) as usize); k];
     let one_generation = envs.iter().all(|e| e.generation() == envs[0].generation());
     for j in -1..=n + 2 {
+        if j % NODES_BETWEEN_LOOKS == 0 && stop() {
+            return None;
+        }
         let t = j as f64 * h;
         let bases: Vec<NodeBase> = envs.iter().map(|e| e.slow_but_field(t)).collect();
         let shared = one_generation
@@ -183,13 +187,15 @@ fn build_nodes_together(
             s.push(b.with_field(&f));
         }
     }
-    slows
-        .into_iter()
-        .map(|s| Nodes {
-            h,
-            slow: unwrap_gmst(s),
-        })
-        .collect()
+    Some(
+        slows
+            .into_iter()
+            .map(|s| Nodes {
+                h,
+                slow: unwrap_gmst(s),
+            })
+            .collect(),
+    )
 }
 
 /// [`EnvSample`] over a number type: one run's, or a batch's lane by lane.
@@ -395,7 +401,14 @@ pub enum EnvError {
     Epoch(#[from] time::TimeError),
     #[error("environment.magnetic_field: {0}")]
     Field(#[from] igrf::IgrfError),
+    /// The caller's stop condition held while the nodes were being built (a signal or a
+    /// run's wall-clock limit: [`Environment::from_scenarios_until`]).
+    #[error("stopped while the environment's nodes were being built")]
+    Stopped,
 }
+
+/// Nodes built between two looks at a caller's stop condition (a few milliseconds).
+const NODES_BETWEEN_LOOKS: i64 = 4096;
 
 impl Environment {
     /// Builds the models and checks that the field model covers the whole run
@@ -413,6 +426,17 @@ impl Environment {
     /// time where the runs share the nodes' times and field coefficients (the field's
     /// synthesis, the largest part of a node, then runs in SIMD lanes).
     pub fn from_scenarios(isa: Isa, scenarios: &[(&Scenario, f64)]) -> Vec<Result<Self, EnvError>> {
+        Self::from_scenarios_until(isa, scenarios, &|| false)
+    }
+
+    /// [`Environment::from_scenarios`], looking at `stop` every few thousand nodes (a
+    /// long run's nodes take seconds): once it holds, the environments not yet built are
+    /// [`EnvError::Stopped`].
+    pub fn from_scenarios_until(
+        isa: Isa,
+        scenarios: &[(&Scenario, f64)],
+        stop: &dyn Fn() -> bool,
+    ) -> Vec<Result<Self, EnvError>> {
         // Each environment with its node plan (interpolation step, duration), if any.
         type Planned = (Environment, Option<(f64, f64)>);
         let mut built: Vec<Result<Planned, EnvError>> = scenarios
@@ -442,18 +466,28 @@ impl Environment {
             let (h, d) = plan.expect("waiting");
             if end - start >= 2 {
                 let group: Vec<&Environment> = waiting[start..end].iter().map(|w| &w.0).collect();
-                let nodes = build_nodes_together(isa, &group, h, d);
-                for (w, n) in waiting[start..end].iter_mut().zip(nodes) {
+                let nodes = build_nodes_together(isa, &group, h, d, stop);
+                for (w, n) in waiting[start..end]
+                    .iter_mut()
+                    .zip(nodes.into_iter().flatten())
+                {
                     w.0.nodes = Some(n);
                 }
             } else {
                 for w in &mut waiting[start..end] {
-                    w.0.nodes = Some(w.0.build_nodes(h, d));
+                    w.0.nodes = w.0.build_nodes_until(h, d, stop);
                 }
             }
             start = end;
         }
-        built.into_iter().map(|b| b.map(|(e, _)| e)).collect()
+        // An environment whose nodes were planned but not built was stopped.
+        built
+            .into_iter()
+            .map(|b| match b {
+                Ok((e, Some(_))) if e.nodes.is_none() => Err(EnvError::Stopped),
+                b => b.map(|(e, _)| e),
+            })
+            .collect()
     }
 
     /// The models without their nodes, and the nodes' step and span if they are to be
@@ -534,15 +568,30 @@ impl Environment {
     }
 
     fn build_nodes(&self, h: f64, duration_s: f64) -> Nodes<f64> {
+        self.build_nodes_until(h, duration_s, &|| false)
+            .expect("never stopped")
+    }
+
+    /// [`Environment::build_nodes`], None once `stop` holds (looked at every
+    /// [`NODES_BETWEEN_LOOKS`] nodes).
+    fn build_nodes_until(
+        &self,
+        h: f64,
+        duration_s: f64,
+        stop: &dyn Fn() -> bool,
+    ) -> Option<Nodes<f64>> {
         let n = (duration_s / h).ceil() as i64;
-        Nodes {
-            h,
-            slow: unwrap_gmst(
-                (-1..=n + 2)
-                    .map(|j| self.slow_exact(j as f64 * h))
-                    .collect(),
-            ),
+        let mut slow = Vec::with_capacity((n + 4).max(0) as usize);
+        for j in -1..=n + 2 {
+            if j % NODES_BETWEEN_LOOKS == 0 && stop() {
+                return None;
+            }
+            slow.push(self.slow_exact(j as f64 * h));
         }
+        Some(Nodes {
+            h,
+            slow: unwrap_gmst(slow),
+        })
     }
 
     /// The coefficients' date at `t_s`, clamped into the model's validity (the run's

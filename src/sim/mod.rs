@@ -3,3 +3,4 @@ pub mod parquet;
 pub mod record;
 pub mod simulator;
 mod validate;
+pub mod watch;

@@ -33,6 +33,7 @@ use crate::fsw::seam::{Commands, FlightSoftware, FswInput, MagSample, Nav, Vecto
 use crate::fsw::sensors::{self, Gyro, Magnetometer, VectorSensor};
 use crate::scenario::{Scenario, ScenarioError, period_in_steps};
 use crate::sim::record::{HistoryRow, RunOutcome, StatsAcc, Status, Trajectory};
+use crate::sim::watch::{CHECK_EVERY, Stop, Watch};
 use crate::simd::{Batch, Isa, LANES, Lane, Lanes, Real, V3, dispatch, lane_struct};
 use crate::spacecraft::Spacecraft;
 use nalgebra::{Matrix3, Vector3, Vector4};
@@ -172,6 +173,16 @@ impl Simulator {
     /// the environments' interpolation nodes built several runs at a time
     /// ([`Environment::from_scenarios`]). A campaign builds its batches so.
     pub fn new_batch(scenarios: &[&Scenario]) -> Vec<Result<Self, SimError>> {
+        Self::new_batch_until(scenarios, &|| false)
+    }
+
+    /// [`Simulator::new_batch`], looking at `stop` while the environments' nodes are
+    /// built (seconds for a long run): the simulators not built once it holds are
+    /// [`EnvError::Stopped`].
+    pub fn new_batch_until(
+        scenarios: &[&Scenario],
+        stop: &dyn Fn() -> bool,
+    ) -> Vec<Result<Self, SimError>> {
         let valid: Vec<Result<(), SimError>> = scenarios
             .iter()
             .map(|s| s.validate().map_err(SimError::from))
@@ -182,7 +193,7 @@ impl Simulator {
             .filter(|(_, v)| v.is_ok())
             .map(|(s, _)| (*s, s.step_count() as f64 * s.simulation.step_s))
             .collect();
-        let mut envs = Environment::from_scenarios(Isa::detect(), &spans).into_iter();
+        let mut envs = Environment::from_scenarios_until(Isa::detect(), &spans, stop).into_iter();
         scenarios
             .iter()
             .zip(valid)
@@ -289,12 +300,24 @@ impl Simulator {
     /// [`Simulator::run`] compiled for `isa` (one of [`Isa::available`]), as a batch's
     /// group is (`run_group`): the same operations, so the same results, on each.
     pub fn run_with(&self, isa: Isa, traj: Option<&mut Trajectory>) -> RunOutcome {
+        self.run_watched(isa, traj, &Watch::NONE)
+    }
+
+    /// [`Simulator::run_with`] under `watch`: a signal or the run's wall-clock limit ends
+    /// it early with status `error` ([`crate::sim::watch`]).
+    pub fn run_watched(
+        &self,
+        isa: Isa,
+        traj: Option<&mut Trajectory>,
+        watch: &Watch,
+    ) -> RunOutcome {
         let sim = self;
         dispatch!(isa, |_,
                         sim: &Simulator,
-                        traj: Option<&mut Trajectory>|
+                        traj: Option<&mut Trajectory>,
+                        watch: &Watch|
          -> RunOutcome {
-            sim.run_for(Box::new(sim.fsw.start()), traj)
+            sim.run_for(Box::new(sim.fsw.start()), traj, watch)
         })
     }
 
@@ -305,7 +328,7 @@ impl Simulator {
         fsw: Box<dyn FlightSoftware + '_>,
         traj: Option<&mut Trajectory>,
     ) -> RunOutcome {
-        self.run_for(fsw, traj)
+        self.run_for(fsw, traj, &Watch::NONE)
     }
 
     #[inline(always)]
@@ -313,11 +336,20 @@ impl Simulator {
         &'a self,
         fsw: Box<dyn FlightSoftware + 'a>,
         traj: Option<&'a mut Trajectory>,
+        watch: &Watch,
     ) -> RunOutcome {
         let mut run = Run::new(self, fsw, traj);
         let body = self.body();
         let switches = self.switches();
+        let watched = watch.is_active();
         while let Some(t) = run.next_time() {
+            if watched
+                && run.k.is_multiple_of(CHECK_EVERY)
+                && let Some(why) = watch.check()
+            {
+                run.stop(why);
+                break;
+            }
             let env = self.env.sample_k(t);
             let Some(part) = run.begin_step(&EnvSample::from(&env)) else {
                 break;
@@ -508,13 +540,19 @@ pub fn run_batch(sims: &[&Simulator]) -> Vec<RunOutcome> {
 
 /// [`run_batch`] with the batch step compiled for `isa` (one of [`Isa::available`]).
 pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
+    run_batch_watched(isa, sims, &Watch::NONE)
+}
+
+/// [`run_batch_with`] under `watch`: a signal or the wall-clock limit ends the runs in
+/// flight early with status `error` ([`crate::sim::watch`]); the others are unchanged.
+pub fn run_batch_watched(isa: Isa, sims: &[&Simulator], watch: &Watch) -> Vec<RunOutcome> {
     let mut outcomes = Vec::with_capacity(sims.len());
     for group in sims.chunks(LANES) {
         if group.len() == 1 {
-            outcomes.push(group[0].run_with(isa, None));
+            outcomes.push(group[0].run_watched(isa, None, watch));
             continue;
         }
-        outcomes.extend(run_group(isa, group));
+        outcomes.extend(run_group(isa, group, watch));
     }
     outcomes
 }
@@ -525,14 +563,17 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
 /// need none of the register copies that SSE2's two-operand forms do. The flight-software
 /// cycle stays out of line for the baseline target (`BuiltinFsw::cycle` in `crate::fsw::builtin`). The same
 /// operations either way.
-fn run_group(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
-    dispatch!(isa, |isa, group: &[&Simulator]| -> Vec<RunOutcome> {
-        run_group_for(isa, group)
+fn run_group(isa: Isa, group: &[&Simulator], watch: &Watch) -> Vec<RunOutcome> {
+    dispatch!(isa, |isa,
+                    group: &[&Simulator],
+                    watch: &Watch|
+     -> Vec<RunOutcome> {
+        run_group_for(isa, group, watch)
     })
 }
 
 #[inline(always)]
-fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
+fn run_group_for(isa: Isa, group: &[&Simulator], watch: &Watch) -> Vec<RunOutcome> {
     let mut runs: Vec<Run> = group
         .iter()
         .map(|s| Run {
@@ -566,7 +607,21 @@ fn run_group_for(isa: Isa, group: &[&Simulator]) -> Vec<RunOutcome> {
     );
     let mut active = [false; LANES];
     active[..group.len()].fill(true);
+    let watched = watch.is_active();
+    let mut steps = 0u64;
     loop {
+        if watched
+            && steps.is_multiple_of(CHECK_EVERY)
+            && let Some(why) = watch.check()
+        {
+            for (i, run) in runs.iter_mut().enumerate() {
+                if active[i] {
+                    run.stop(why);
+                }
+            }
+            break;
+        }
+        steps += 1;
         let times: [Option<f64>; LANES] =
             std::array::from_fn(|i| if active[i] { runs[i].next_time() } else { None });
         let Some(t0) = times.iter().flatten().next().copied() else {
@@ -1037,6 +1092,21 @@ impl<'a> Run<'a> {
         self.x = next;
         self.rate = out.w_norm;
         self.k += 1;
+    }
+
+    /// Ends the run now for `why` (a signal or its wall-clock limit): status `error`,
+    /// the state and statistics of the steps taken kept.
+    #[cold]
+    fn stop(&mut self, why: Stop) {
+        if self.over {
+            return;
+        }
+        let t = self.k as f64 * self.sim.dt;
+        self.status = Status::Error;
+        self.reason = why.reason(t);
+        self.t_end = t;
+        self.pending_knowledge = None;
+        self.over = true;
     }
 
     /// The run's outcome once it has ended.

@@ -416,3 +416,53 @@ fn lost_sun_is_reacquired_after_the_eclipse() {
     assert!(recovered < 1.0, "{recovered}");
     assert!(lost > 30.0, "{lost}");
 }
+
+/// A watch that never fires leaves a run bit for bit as it was, alone and in a batch;
+/// a set cancel flag stops every run at its first look (t = 0, status error, a reason
+/// that says so), and a passed wall-clock limit likewise, naming the limit.
+#[test]
+fn a_watch_stops_runs_only_when_it_fires() {
+    use adcs_mc::sim::simulator::{run_batch, run_batch_watched};
+    use adcs_mc::sim::watch::Watch;
+    use adcs_mc::simd::Isa;
+    use std::sync::atomic::AtomicUsize;
+    let mut s = Scenario::default();
+    s.simulation.duration_s = Some(300.0);
+    let sims: Vec<Simulator> = [5.0, 10.0, 15.0, 20.0, 25.0]
+        .iter()
+        .map(|r| {
+            let mut s = s.clone();
+            s.initial.rate_deg_s = *r;
+            Simulator::new(&s).unwrap()
+        })
+        .collect();
+    let refs: Vec<&Simulator> = sims.iter().collect();
+    let plain = run_batch(&refs);
+    let idle = AtomicUsize::new(0);
+    let far = Watch::new(Some(&idle), Some(86_400.0));
+    let watched = run_batch_watched(Isa::detect(), &refs, &far);
+    for (a, b) in plain.iter().zip(&watched) {
+        assert_eq!(a.status, Status::Ok);
+        assert_eq!(
+            format!("{a:?}"),
+            format!("{b:?}"),
+            "a quiet watch changed a run"
+        );
+    }
+    let set = AtomicUsize::new(2);
+    for o in run_batch_watched(Isa::detect(), &refs, &Watch::new(Some(&set), None)) {
+        assert_eq!(o.status, Status::Error);
+        assert!(o.reason.starts_with("cancelled (signal 2)"), "{}", o.reason);
+        assert_eq!(o.duration_s, 0.0);
+    }
+    let passed = Watch::new(None, Some(1e-9));
+    std::thread::sleep(std::time::Duration::from_millis(1));
+    for o in run_batch_watched(Isa::detect(), &refs, &passed) {
+        assert_eq!(o.status, Status::Error);
+        assert!(
+            o.reason.starts_with("timed out: more than 0.000000001 s"),
+            "{}",
+            o.reason
+        );
+    }
+}

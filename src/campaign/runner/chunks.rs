@@ -9,6 +9,7 @@ use crate::campaign::tables::{self, RunRecord};
 use crate::dynamics::step::LANES;
 use crate::sim::parquet::read_frame;
 use crate::sim::record::Status;
+use crate::sim::watch::Watch;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -163,7 +164,14 @@ pub(super) fn execute_chunks(
                                     ms * runs.len() as u64,
                                 ));
                             }
-                            let recs = plan.execute_batch(&runs);
+                            // Each batch's runs are timed from their start.
+                            let watch = Watch::new(interrupt, plan.run_timeout_s);
+                            let recs = plan.execute_batch(&runs, &watch);
+                            // A signal may have cut these runs short: they are not kept
+                            // (their chunks stay unfinished, for --resume).
+                            if signalled() != 0 {
+                                break;
+                            }
                             if runs.into_iter().zip(recs).any(|r| tx.send(r).is_err()) {
                                 break;
                             }

@@ -3,9 +3,12 @@
 
 use super::plan::Plan;
 use crate::campaign::tables::{Cell, RunRecord};
+use crate::env::EnvError;
 use crate::scenario::Scenario;
 use crate::sim::record::{RunOutcome, Status, Trajectory};
-use crate::sim::simulator::{SimError, Simulator, run_batch};
+use crate::sim::simulator::{SimError, Simulator, run_batch_watched};
+use crate::sim::watch::Watch;
+use crate::simd::Isa;
 
 impl Plan {
     /// `Some(run)` if the test hook [`Plan::inject_panic`] names `run`.
@@ -58,14 +61,20 @@ impl Plan {
     /// ([`Simulator::new_batch`]: the same simulators, their environments' nodes built
     /// several runs at a time). A panic while building them falls back to building run by
     /// run, so that only the run that panics is an error.
-    fn prepare_batch(&self, runs: &[u64]) -> Vec<Result<(Vec<Cell>, Simulator), RunRecord>> {
+    fn prepare_batch(
+        &self,
+        runs: &[u64],
+        watch: &Watch,
+    ) -> Vec<Result<(Vec<Cell>, Simulator), RunRecord>> {
         let staged: Vec<Result<(Vec<Cell>, Scenario), RunRecord>> =
             runs.iter().map(|r| self.scenario_of(*r)).collect();
         let scenarios: Vec<&Scenario> = staged
             .iter()
             .filter_map(|s| s.as_ref().ok().map(|(_, sc)| sc))
             .collect();
-        let Ok(sims) = std::panic::catch_unwind(|| Simulator::new_batch(&scenarios)) else {
+        let stop = || watch.is_active() && watch.check().is_some();
+        let Ok(sims) = std::panic::catch_unwind(|| Simulator::new_batch_until(&scenarios, &stop))
+        else {
             return runs.iter().map(|r| self.prepare(*r)).collect();
         };
         let mut sims = sims.into_iter();
@@ -73,7 +82,16 @@ impl Plan {
             .into_iter()
             .map(|st| {
                 let (inputs, _) = st?;
-                simulator_or_record(inputs, sims.next().expect("one simulator per scenario"))
+                match sims.next().expect("one simulator per scenario") {
+                    // Stopped while its environment was built: the watch says why.
+                    Err(SimError::Environment(EnvError::Stopped)) => Err(error_record(
+                        inputs,
+                        watch
+                            .check()
+                            .map_or("stopped".into(), |why| why.reason(0.0)),
+                    )),
+                    built => simulator_or_record(inputs, built),
+                }
             })
             .collect()
     }
@@ -82,7 +100,9 @@ impl Plan {
     /// dispersed parameters and panics become records with status `error` and a reason.
     pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
         match self.prepare(run) {
-            Ok((inputs, sim)) => run_alone(inputs, &sim, traj, self.injected_panic(run)),
+            Ok((inputs, sim)) => {
+                run_alone(inputs, &sim, traj, self.injected_panic(run), &Watch::NONE)
+            }
             Err(rec) => rec,
         }
     }
@@ -90,10 +110,12 @@ impl Plan {
     /// Builds and runs `runs` side by side ([`run_batch`]): the same records, bit for bit,
     /// as [`Plan::execute`] of each (tested). A panic inside the batch is isolated by
     /// running its runs again one by one, so that only the run that panics is an error.
-    pub fn execute_batch(&self, runs: &[u64]) -> Vec<RunRecord> {
+    /// `watch` stops the runs in flight on a signal or at their wall-clock limit
+    /// ([`crate::sim::watch`]).
+    pub fn execute_batch(&self, runs: &[u64], watch: &Watch) -> Vec<RunRecord> {
         let mut recs: Vec<Option<RunRecord>> = vec![None; runs.len()];
         let mut ready = Vec::with_capacity(runs.len());
-        for (j, prepared) in self.prepare_batch(runs).into_iter().enumerate() {
+        for (j, prepared) in self.prepare_batch(runs, watch).into_iter().enumerate() {
             match prepared {
                 Ok((inputs, sim)) => ready.push((j, inputs, sim)),
                 Err(rec) => recs[j] = Some(rec),
@@ -106,7 +128,7 @@ impl Plan {
             if in_batch {
                 panic!("injected test panic in a batch");
             }
-            run_batch(&sims)
+            run_batch_watched(Isa::detect(), &sims, watch)
         });
         match batch {
             Ok(outcomes) => {
@@ -116,7 +138,7 @@ impl Plan {
             }
             Err(_) => {
                 for (j, inputs, sim) in ready {
-                    recs[j] = Some(run_alone(inputs, &sim, None, injected(j)));
+                    recs[j] = Some(run_alone(inputs, &sim, None, injected(j), watch));
                 }
             }
         }
@@ -147,12 +169,13 @@ pub(super) fn run_alone(
     sim: &Simulator,
     traj: Option<&mut Trajectory>,
     inject: Option<u64>,
+    watch: &Watch,
 ) -> RunRecord {
     let run = || {
         if let Some(id) = inject {
             panic!("injected test panic in run {id}");
         }
-        sim.run(traj)
+        sim.run_watched(Isa::detect(), traj, watch)
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
         Ok(o) => record(inputs, o, sim.fsw.detumble_gain),

@@ -97,6 +97,9 @@ pub struct Plan {
     pub campaign: Campaign,
     pub columns: Vec<ColumnDef>,
     lhs: Option<LhsTable>,
+    /// Wall-clock seconds a run may take (the campaign's `run_timeout_s`, or
+    /// `--run-timeout`); None: no limit.
+    pub run_timeout_s: Option<f64>,
     /// Test hook: this run panics while it runs (inside its batch, then again when the
     /// batch's runs are re-run alone), to test panic isolation.
     #[cfg(feature = "test-hooks")]
@@ -108,10 +111,12 @@ impl Plan {
         let lhs = (campaign.sampling == Sampling::LatinHypercube && campaign.lhs_dims() > 0)
             .then(|| LhsTable::new(&campaign));
         let columns = tables::run_columns(&campaign.input_columns());
+        let run_timeout_s = campaign.run_timeout_s;
         Self {
             campaign,
             columns,
             lhs,
+            run_timeout_s,
             #[cfg(feature = "test-hooks")]
             inject_panic: None,
         }

@@ -37,8 +37,12 @@ pub struct RunOptions {
     /// `ADCS_MC_TEST_PANIC_RUN` names the run.
     #[cfg(feature = "test-hooks")]
     pub inject_panic: Option<u64>,
-    /// Set to a signal number (by a signal handler) to stop after the runs in flight.
+    /// Set to a signal number (by a signal handler) to stop: the runs in flight are cut
+    /// short within [`crate::sim::watch::CHECK_EVERY`] steps and not kept.
     pub interrupt: Option<Arc<AtomicUsize>>,
+    /// Wall-clock seconds a run may take (`--run-timeout`; overrides the campaign's
+    /// `run_timeout_s`).
+    pub run_timeout_s: Option<f64>,
 }
 
 /// Runs a campaign into `out`.
@@ -126,6 +130,14 @@ fn execute(
         None => std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
+    };
+    let run_timeout_s = match crate::campaign::spec::parse_run_timeout(opts.run_timeout_s) {
+        Ok(t) => t.or(c.run_timeout_s),
+        Err((v, want)) => {
+            return Err(RunError::Input(format!(
+                "--run-timeout {v}: expected {want}"
+            )));
+        }
     };
     let sprt = c
         .requirement
@@ -242,9 +254,8 @@ fn execute(
                 .as_bytes(),
         )?;
 
-        // Mutable only for the test hook below.
-        #[cfg_attr(not(feature = "test-hooks"), allow(unused_mut))]
         let mut plan = Plan::new(c);
+        plan.run_timeout_s = run_timeout_s;
         #[cfg(feature = "test-hooks")]
         {
             plan.inject_panic = opts.inject_panic.or_else(|| {

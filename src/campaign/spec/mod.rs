@@ -20,6 +20,7 @@ pub mod layout;
 mod model;
 mod pairing;
 mod read;
+pub use read::parse_run_timeout;
 mod requirement;
 pub mod schema;
 #[cfg(test)]

@@ -466,6 +466,9 @@ pub struct Campaign {
     pub dispersions: Vec<Dispersion>,
     pub requirement: Option<Requirement>,
     pub chunk_size: u64,
+    /// Wall-clock seconds a run may take; past it the run is recorded as `error` (timed
+    /// out). `--run-timeout` overrides it. None: no limit.
+    pub run_timeout_s: Option<f64>,
     /// Confidence of the exact bounds of summary.parquet and of the fit (default 0.95).
     pub confidence: f64,
     /// The pass-probability curve (None: off, or no swept numeric field).

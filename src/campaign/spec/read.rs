@@ -154,6 +154,8 @@ impl Campaign {
             Some(c) => c,
             None => default_chunk_size(total),
         };
+        let run_timeout_s = parse_run_timeout(get_f64(top, "", "run_timeout_s")?)
+            .map_err(|(v, want)| invalid("run_timeout_s", v, want))?;
         let pairing = parse_pairing(top, &grid, fit.as_ref())?;
         let mut columns: Vec<String> = Vec::new();
         let c = Campaign {
@@ -172,6 +174,7 @@ impl Campaign {
             fit,
             search: None,
             pairing,
+            run_timeout_s,
         };
         for col in c.input_columns() {
             if columns.contains(&col.name) {
@@ -184,5 +187,19 @@ impl Campaign {
             columns.push(col.name);
         }
         Ok(c)
+    }
+}
+
+/// The longest a run may take in wall-clock seconds: positive and finite (a day at most
+/// would be arbitrary; a finite bound is what the watch needs). The same rule for the
+/// campaign key `run_timeout_s` and `--run-timeout`; `Err` holds the value and what was
+/// expected.
+pub fn parse_run_timeout(v: Option<f64>) -> Result<Option<f64>, (f64, &'static str)> {
+    match v {
+        Some(s) if !(s.is_finite() && s > 0.0 && s <= 1e9) => Err((
+            s,
+            "a wall-clock limit per run in seconds, above 0 and at most 1e9",
+        )),
+        v => Ok(v),
     }
 }

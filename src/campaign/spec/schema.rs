@@ -46,6 +46,10 @@ pub const TOP: &[Key] = &[
         "runs per output chunk (default: about 64 chunks)",
     ),
     key(
+        "run_timeout_s",
+        "wall-clock seconds a run may take before it is recorded as error (timed out); default none",
+    ),
+    key(
         "pairing",
         "\"independent\" (default) or \"common\": every design sees the same random cases",
     ),
