@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The example FMUs checked by an FMI host that is not adcs-mc: FMPy (issue 31 item 8).
 
-    tests/fmu/check_fmpy.py VENV_DIR [--fmus DIR] [--input-csv FILE]
+    tests/fmu/check_fmpy.py VENV_DIR [--fmus DIR] [--input-csv FILE] [--pythonfmu]
 
 1. creates a virtual environment in VENV_DIR (kept for the next run) and pip installs
    fmpy into it; exit 77 (skipped) only when pip cannot reach the package index;
@@ -10,7 +10,13 @@
 4. simulates rate_feedback.fmu and bdot.fmu in FMPy on an input table (a hand-made 1 Hz,
    200 s table of gyro and magnetometer samples written to VENV_DIR/inputs.csv, or the
    table given by --input-csv with columns time, gyro_*_rad_s, mag_*_T) and compares every
-   output sample with the law computed here in Python in the FMU's order of operations.
+   output sample with the law computed here in Python in the FMU's order of operations;
+5. times a doStep of rate_feedback.fmu through FMPy's FMU2Slave (the cost of the call
+   from Python included, then of the doStep alone);
+6. with --pythonfmu (issue 31 item 9): pip installs pythonfmu too, builds
+   examples/fsw-fmu/python_rate_feedback/rate_feedback_py.py with `pythonfmu build` into
+   VENV_DIR/pythonfmu/RateFeedbackPy.fmu, validates and simulates it like rate_feedback
+   (bit-identical again) and times its doStep the same way.
 
 Tolerance: none, the outputs must be bit-identical. Python floats are IEEE doubles
 rounded after every operation like the FMU's C (built with -ffp-contract=off), the same
@@ -46,30 +52,47 @@ OUT = ["m_cmd_x_Am2", "m_cmd_y_Am2", "m_cmd_z_Am2"]
 GAIN, WAIT, TAU = 2.3456789e-4, 30.0, 0.5
 
 
+def pip_install(py, module, package):
+    """None when `module` imports in the venv (installed now or before), else the exit code."""
+    if subprocess.run([str(py), "-c", f"import {module}"], capture_output=True).returncode == 0:
+        return None
+    print(f"pip install {package}")
+    p = subprocess.run(
+        [str(py), "-m", "pip", "install", "--disable-pip-version-check", "--timeout", "20",
+         "--retries", "1", package], capture_output=True, text=True)
+    if p.returncode == 0:
+        return None
+    text = p.stdout + p.stderr
+    if any(s in text for s in NETWORK_SIGNS):
+        print(f"SKIPPED: pip cannot reach the package index to install {package}:")
+        print("\n".join(line for line in text.splitlines() if line.strip())[-1500:])
+        return SKIP
+    print(text)
+    print(f"FAILED: pip install {package} failed (not a network problem)")
+    return 1
+
+
 def outer(args):
     venv_dir = Path(args.venv_dir).resolve()
     py = venv_dir / "bin" / "python"
     if not py.exists():
         print(f"creating the virtual environment {venv_dir}")
         subprocess.run([sys.executable, "-m", "venv", str(venv_dir)], check=True)
-    if subprocess.run([str(py), "-c", "import fmpy"], capture_output=True).returncode != 0:
-        print("pip install fmpy")
-        p = subprocess.run(
-            [str(py), "-m", "pip", "install", "--disable-pip-version-check", "--timeout", "20",
-             "--retries", "1", "fmpy"], capture_output=True, text=True)
-        if p.returncode != 0:
-            text = p.stdout + p.stderr
-            if any(s in text for s in NETWORK_SIGNS):
-                print("SKIPPED: pip cannot reach the package index to install fmpy:")
-                print("\n".join(line for line in text.splitlines() if line.strip())[-1500:])
-                return SKIP
-            print(text)
-            print("FAILED: pip install fmpy failed (not a network problem)")
-            return 1
+    for module, package in [("fmpy", "fmpy")] + ([("pythonfmu", "pythonfmu")] if args.pythonfmu else []):
+        code = pip_install(py, module, package)
+        if code is not None:
+            return code
     fmus = Path(args.fmus).resolve() if args.fmus else venv_dir / "fmus"
     if not args.fmus:
         subprocess.run([str(ROOT / "scripts" / "build-fmus"), str(fmus)], check=True)
     cmd = [str(py), str(Path(__file__).resolve()), str(venv_dir), "--inside", "--fmus", str(fmus)]
+    if args.pythonfmu:
+        src = ROOT / "examples" / "fsw-fmu" / "python_rate_feedback" / "rate_feedback_py.py"
+        out = venv_dir / "pythonfmu"
+        out.mkdir(exist_ok=True)
+        subprocess.run([str(venv_dir / "bin" / "pythonfmu"), "build", "-f", str(src), "-d", str(out)],
+                       check=True)
+        cmd += ["--pythonfmu-fmu", str(out / "RateFeedbackPy.fmu")]
     if args.input_csv:
         cmd += ["--input-csv", str(Path(args.input_csv).resolve())]
     return subprocess.run(cmd).returncode
@@ -155,6 +178,39 @@ def compare(name, result, expect):
     return bad == 0
 
 
+def time_do_step(path, n=5000):
+    """Mean wall time per step through FMPy's FMU2Slave: (setReal + doStep + getReal, doStep
+    alone), s."""
+    import shutil
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    unzipped = extract(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="timing")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    ins, outs = [vr[v] for v in GYRO + MAG], [vr[v] for v in OUT]
+    x = [0.1, -0.05, 0.02, 2e-5, -1e-5, 3e-5]
+    in_step = 0.0
+    start = time.perf_counter()
+    for k in range(n):
+        fmu.setReal(ins, x)
+        a = time.perf_counter()
+        fmu.doStep(currentCommunicationPoint=k * 0.1, communicationStepSize=0.1)
+        in_step += time.perf_counter() - a
+        fmu.getReal(outs)
+    total = time.perf_counter() - start
+    fmu.terminate()
+    fmu.freeInstance()
+    shutil.rmtree(unzipped, ignore_errors=True)
+    return total / n, in_step / n
+
+
 def inside(args):
     import numpy as np
     import fmpy
@@ -200,8 +256,24 @@ def inside(args):
     wall = time.perf_counter() - t0
     expect = [rate_feedback(GAIN, WAIT, r[0], h, r[1:4], r[4:7]) for r in rows[:n_steps]]
     ok &= compare("rate_feedback", res, expect)
-    print(f"  (FMPy wall time {wall * 1e3:.1f} ms for {n_steps} doSteps, "
-          f"{wall / n_steps * 1e6:.0f} us per step with FMPy's Python loop)")
+    print(f"  (simulate_fmu wall time {wall * 1e3:.1f} ms for {n_steps} steps)")
+    if args.pythonfmu_fmu:
+        py_fmu = Path(args.pythonfmu_fmu)
+        problems = validate_fmu(str(py_fmu))
+        print(f"validate {py_fmu.name}: " + ("No problems found." if not problems else
+                                            f"{len(problems)} problems"))
+        for p in problems:
+            print(f"  {p}")
+        ok &= not problems
+        res = simulate_fmu(str(py_fmu), start_time=float(t[0]), stop_time=stop,
+                           output_interval=h, input=signals[["time"] + GYRO + MAG],
+                           start_values=params, output=OUT)
+        ok &= compare(py_fmu.stem, res, expect)
+    for label, path in [("rate_feedback (C)", fmus / "rate_feedback.fmu")] + (
+            [("RateFeedbackPy (pythonfmu)", Path(args.pythonfmu_fmu))] if args.pythonfmu_fmu else []):
+        total, step = time_do_step(path)
+        print(f"time {label}: {total * 1e6:.1f} us per step through FMPy "
+              f"(setReal + doStep + getReal), {step * 1e6:.1f} us per doStep alone")
 
     # B-dot on the magnetometer columns, each sample taken at its cycle (mag_age_s = 0).
     bsig = np.zeros(len(t), dtype=[("time", float)] + [(m, float) for m in MAG] + [("mag_age_s", float)])
@@ -223,7 +295,10 @@ def main():
     ap.add_argument("venv_dir")
     ap.add_argument("--fmus", help="a folder of built .fmu files (default: build them)")
     ap.add_argument("--input-csv", help="input table: time, gyro_*_rad_s, mag_*_T")
+    ap.add_argument("--pythonfmu", action="store_true",
+                    help="also build and check the pythonfmu example (pip installs pythonfmu)")
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--pythonfmu-fmu", help=argparse.SUPPRESS)
     args = ap.parse_args()
     return inside(args) if args.inside else outer(args)
 
