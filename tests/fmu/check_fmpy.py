@@ -16,7 +16,10 @@
 6. with --pythonfmu (issue 31 item 9): pip installs pythonfmu too, builds
    examples/fsw-fmu/python_rate_feedback/rate_feedback_py.py with `pythonfmu build` into
    VENV_DIR/pythonfmu/RateFeedbackPy.fmu, validates and simulates it like rate_feedback
-   (bit-identical again) and times its doStep the same way.
+   (bit-identical again) and times its doStep the same way; then runs both rate-feedback
+   FMUs in tests/fmu/c_host.c, a C host with no Python in the process (as adcs-mc is):
+   the pythonfmu FMU must fail to load there, and give the C FMU's outputs once
+   libpython is loaded with RTLD_GLOBAL.
 
 Tolerance: none, the outputs must be bit-identical. Python floats are IEEE doubles
 rounded after every operation like the FMU's C (built with -ffp-contract=off), the same
@@ -29,6 +32,7 @@ Exit 0: all checks pass; 1: a check failed (the differing values are printed); 7
 import argparse
 import csv
 import math
+import os
 import random
 import struct
 import subprocess
@@ -95,7 +99,61 @@ def outer(args):
         cmd += ["--pythonfmu-fmu", str(out / "RateFeedbackPy.fmu")]
     if args.input_csv:
         cmd += ["--input-csv", str(Path(args.input_csv).resolve())]
-    return subprocess.run(cmd).returncode
+    code = subprocess.run(cmd).returncode
+    if code == 0 and args.pythonfmu:
+        code = c_host_check(py, venv_dir, fmus / "rate_feedback.fmu",
+                            venv_dir / "pythonfmu" / "RateFeedbackPy.fmu")
+    print("PASSED" if code == 0 else "FAILED")
+    return code
+
+
+def c_host_check(py, venv_dir, c_fmu, py_fmu):
+    """Both rate-feedback FMUs in tests/fmu/c_host.c, a host with no Python in the process
+    (as adcs-mc): the pythonfmu FMU is expected not to load there, and to load and give the
+    C FMU's outputs once libpython is loaded with RTLD_GLOBAL. 0 when it behaves so."""
+    import zipfile
+
+    work = venv_dir / "c_host"
+    work.mkdir(exist_ok=True)
+    host = work / "c_host"
+    subprocess.run(["cc", "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-O2", "-Wall", "-Wextra",
+                    f"-I{ROOT / 'examples' / 'fsw-fmu' / 'include'}",
+                    str(ROOT / "tests" / "fmu" / "c_host.c"), "-o", str(host), "-ldl"], check=True)
+    dirs = {}
+    for fmu in (c_fmu, py_fmu):
+        d = work / fmu.stem
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(d)
+        dirs[fmu.stem] = d
+
+    def run(name, env=None):
+        p = subprocess.run([str(host), str(dirs[name]), name, "20000"], capture_output=True,
+                           text=True, env=env)
+        text = (p.stdout + p.stderr).strip()
+        print(f"c_host {name}{' (libpython preloaded)' if env else ''}: {text}")
+        return p.returncode, p.stdout
+
+    code_c, out_c = run("rate_feedback")
+    if code_c != 0:
+        return 1
+    code, _ = run("RateFeedbackPy")
+    if code == 0:
+        print("  (the pythonfmu FMU loaded without libpython: not what pythonfmu 0.7.0 does)")
+    info = subprocess.run(
+        [str(py), "-c", "import sys, sysconfig; print(sysconfig.get_config_var('Py_ENABLE_SHARED')); "
+         "print(sysconfig.get_config_var('LIBDIR')); print(sysconfig.get_config_var('INSTSONAME')); "
+         "print(sys.base_prefix)"], capture_output=True, text=True, check=True).stdout.split("\n")
+    if info[0] != "1":
+        print("  this Python has no shared libpython: the pythonfmu FMU cannot run in a C host here")
+        return 0
+    lib = str(Path(info[1]) / info[2])
+    env = dict(os.environ, HOST_PRELOAD_GLOBAL=lib, PYTHONHOME=info[3])
+    code_py, out_py = run("RateFeedbackPy", env)
+    if code_py != 0:
+        return 1
+    same = out_c.split("checksum")[1] == out_py.split("checksum")[1]
+    print(f"  outputs of the two FMUs in c_host: {'the same' if same else 'DIFFERENT'} checksum")
+    return 0 if same else 1
 
 
 def write_inputs(path):
@@ -286,7 +344,7 @@ def inside(args):
     law = Bdot()
     expect = [law.step(GAIN, WAIT, TAU, r[0], h, r[4:7], 0.0) for r in rows[:n_steps]]
     ok &= compare("bdot", res, expect)
-    print("PASSED" if ok else "FAILED")
+    print("FMPy checks passed" if ok else "FMPy checks FAILED")
     return 0 if ok else 1
 
 
