@@ -18,52 +18,42 @@
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="200.0" stepSize="0.1"/>
   <ModelVariables>
-    <!-- index 1 -->
     <ScalarVariable name="mag_x_T" valueReference="0" causality="input" variability="continuous"
       description="latest magnetometer sample, body x">
       <Real unit="T" start="0.0"/>
     </ScalarVariable>
-    <!-- index 2 -->
     <ScalarVariable name="mag_y_T" valueReference="1" causality="input" variability="continuous"
       description="latest magnetometer sample, body y">
       <Real unit="T" start="0.0"/>
     </ScalarVariable>
-    <!-- index 3 -->
     <ScalarVariable name="mag_z_T" valueReference="2" causality="input" variability="continuous"
       description="latest magnetometer sample, body z">
       <Real unit="T" start="0.0"/>
     </ScalarVariable>
-    <!-- index 4 -->
     <ScalarVariable name="mag_age_s" valueReference="3" causality="input" variability="continuous"
       description="t_k minus the time the magnetometer sample was taken">
       <Real unit="s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 5 -->
     <ScalarVariable name="m_cmd_x_Am2" valueReference="4" causality="output" variability="discrete" initial="calculated"
       description="commanded magnetic dipole, body x">
       <Real unit="A.m2"/>
     </ScalarVariable>
-    <!-- index 6 -->
     <ScalarVariable name="m_cmd_y_Am2" valueReference="5" causality="output" variability="discrete" initial="calculated"
       description="commanded magnetic dipole, body y">
       <Real unit="A.m2"/>
     </ScalarVariable>
-    <!-- index 7 -->
     <ScalarVariable name="m_cmd_z_Am2" valueReference="6" causality="output" variability="discrete" initial="calculated"
       description="commanded magnetic dipole, body z">
       <Real unit="A.m2"/>
     </ScalarVariable>
-    <!-- index 8 -->
     <ScalarVariable name="gain_Nms" valueReference="7" causality="parameter" variability="fixed" initial="exact"
       description="detumbling gain k">
       <Real unit="N.m.s" start="1.6246e-4"/>
     </ScalarVariable>
-    <!-- index 9 -->
     <ScalarVariable name="wait_s" valueReference="8" causality="parameter" variability="fixed" initial="exact"
       description="control is on for t_k >= wait_s">
       <Real unit="s" start="30.0"/>
     </ScalarVariable>
-    <!-- index 10 -->
     <ScalarVariable name="filter_tau_s" valueReference="9" causality="parameter" variability="fixed" initial="exact"
       description="time constant of the d(b_hat)/dt low-pass">
       <Real unit="s" start="0.5"/>

@@ -19,62 +19,50 @@
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="200.0" stepSize="0.1"/>
   <ModelVariables>
-    <!-- index 1 -->
     <ScalarVariable name="gyro_x_rad_s" valueReference="0" causality="input" variability="continuous"
       description="latest gyro sample, body x">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 2 -->
     <ScalarVariable name="gyro_y_rad_s" valueReference="1" causality="input" variability="continuous"
       description="latest gyro sample, body y">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 3 -->
     <ScalarVariable name="gyro_z_rad_s" valueReference="2" causality="input" variability="continuous"
       description="latest gyro sample, body z">
       <Real unit="rad/s" start="0.0"/>
     </ScalarVariable>
-    <!-- index 4 -->
     <ScalarVariable name="mag_x_T" valueReference="3" causality="input" variability="continuous"
       description="latest magnetometer sample, body x">
       <Real unit="T" start="0.0"/>
     </ScalarVariable>
-    <!-- index 5 -->
     <ScalarVariable name="mag_y_T" valueReference="4" causality="input" variability="continuous"
       description="latest magnetometer sample, body y">
       <Real unit="T" start="0.0"/>
     </ScalarVariable>
-    <!-- index 6 -->
     <ScalarVariable name="mag_z_T" valueReference="5" causality="input" variability="continuous"
       description="latest magnetometer sample, body z">
       <Real unit="T" start="0.0"/>
     </ScalarVariable>
-    <!-- index 7 -->
     <ScalarVariable name="m_cmd_x_Am2" valueReference="6" causality="output" variability="discrete" initial="calculated"
       description="commanded magnetic dipole, body x">
       <Real unit="A.m2"/>
     </ScalarVariable>
-    <!-- index 8 -->
     <ScalarVariable name="m_cmd_y_Am2" valueReference="7" causality="output" variability="discrete" initial="calculated"
       description="commanded magnetic dipole, body y">
       <Real unit="A.m2"/>
     </ScalarVariable>
-    <!-- index 9 -->
     <ScalarVariable name="m_cmd_z_Am2" valueReference="8" causality="output" variability="discrete" initial="calculated"
       description="commanded magnetic dipole, body z">
       <Real unit="A.m2"/>
     </ScalarVariable>
-    <!-- index 10 -->
     <ScalarVariable name="gain_Nms" valueReference="9" causality="parameter" variability="fixed" initial="exact"
       description="detumbling gain k">
       <Real unit="N.m.s" start="1.6246e-4"/>
     </ScalarVariable>
-    <!-- index 11 -->
     <ScalarVariable name="wait_s" valueReference="10" causality="parameter" variability="fixed" initial="exact"
       description="control is on for t_k >= wait_s">
       <Real unit="s" start="30.0"/>
     </ScalarVariable>
-    <!-- index 12 -->
     <ScalarVariable name="fault_at_s" valueReference="11" causality="parameter" variability="fixed" initial="exact"
       description="the fault happens at the first doStep with t >= fault_at_s">
       <Real unit="s" start="100.0"/>
