@@ -429,37 +429,48 @@ pub fn rk4<T: Real>(body: &Body<T>, s: &StepInput<T>, idle: bool) -> StepOutput<
     let dt = s.dt;
     let half = T::splat(0.5) * dt;
     let hd = s.h_dot;
-    let k1 = deriv(body, s, &on, idle, &s.q, &s.w, &s.h);
-    let (q2, w2, h2) = (
-        axpy4(&s.q, &k1.q, half),
-        s.w.add(k1.w.scale(half)),
-        axpy4(&s.h, &hd, half),
-    );
-    let k2 = deriv(body, s, &on, idle, &q2, &w2, &h2);
-    let (q3, w3, h3) = (
-        axpy4(&s.q, &k2.q, half),
-        s.w.add(k2.w.scale(half)),
-        axpy4(&s.h, &hd, half),
-    );
-    let k3 = deriv(body, s, &on, idle, &q3, &w3, &h3);
-    let (q4, w4, h4) = (
-        axpy4(&s.q, &k3.q, dt),
-        s.w.add(k3.w.scale(dt)),
-        axpy4(&s.h, &hd, dt),
-    );
-    let k4 = deriv(body, s, &on, idle, &q4, &w4, &h4);
-    let c = dt / T::splat(6.0);
     let two = T::splat(2.0);
+    // The four stages in one loop, so one copy of the derivative's code: written out, the
+    // four copies made the step larger than the instruction cache (32 KiB), and the rest
+    // of the run loop evicted it at every step (docs/performance.md).
+    let (mut q, mut w, mut h) = (s.q, s.w, s.h);
+    // k1 + 2 k2 + 2 k3 + k4, added left to right as the scalar step adds them.
+    let (mut sum_q, mut sum_w) = (s.q, s.w);
+    for stage in 0..4 {
+        let k = deriv(body, s, &on, idle, &q, &w, &h);
+        if stage == 0 {
+            (sum_q, sum_w) = (k.q, k.w);
+        } else {
+            let f = if stage == 3 { T::splat(1.0) } else { two };
+            sum_q = [
+                sum_q[0] + k.q[0] * f,
+                sum_q[1] + k.q[1] * f,
+                sum_q[2] + k.q[2] * f,
+                sum_q[3] + k.q[3] * f,
+            ];
+            sum_w = sum_w.add(k.w.scale(f));
+        }
+        if stage < 3 {
+            // The next stage's state: half a step from the start, the last a whole step.
+            let to = if stage == 2 { dt } else { half };
+            (q, w, h) = (
+                axpy4(&s.q, &k.q, to),
+                s.w.add(k.w.scale(to)),
+                axpy4(&s.h, &hd, to),
+            );
+        }
+    }
+    let c = dt / T::splat(6.0);
     let q = [
-        s.q[0] + (k1.q[0] + k2.q[0] * two + k3.q[0] * two + k4.q[0]) * c,
-        s.q[1] + (k1.q[1] + k2.q[1] * two + k3.q[1] * two + k4.q[1]) * c,
-        s.q[2] + (k1.q[2] + k2.q[2] * two + k3.q[2] * two + k4.q[2]) * c,
-        s.q[3] + (k1.q[3] + k2.q[3] * two + k3.q[3] * two + k4.q[3]) * c,
+        s.q[0] + sum_q[0] * c,
+        s.q[1] + sum_q[1] * c,
+        s.q[2] + sum_q[2] * c,
+        s.q[3] + sum_q[3] * c,
     ];
     let w = V3 {
-        x: s.w.x + (k1.w.x + k2.w.x * two + k3.w.x * two + k4.w.x) * c,
-        y: s.w.y + (k1.w.y + k2.w.y * two + k3.w.y * two + k4.w.y) * c,
-        z: s.w.z + (k1.w.z + k2.w.z * two + k3.w.z * two + k4.w.z) * c,
+        x: s.w.x + sum_w.x * c,
+        y: s.w.y + sum_w.y * c,
+        z: s.w.z + sum_w.z * c,
     };
     // dh/dt is the same at every stage; the sum is formed as the scalar step forms it.
     let h = [
