@@ -10,7 +10,7 @@ pub enum InputError {
     #[error("{path}: {source}")]
     Read {
         path: String,
-        source: std::io::Error,
+        source: crate::fsio::InputFileError,
     },
     #[error("{file}: {source}")]
     Scenario { file: String, source: ScenarioError },
@@ -91,7 +91,7 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
     };
     let mut s = match file {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|source| InputError::Read {
+            let text = crate::fsio::read_input_file(p).map_err(|source| InputError::Read {
                 path: p.display().to_string(),
                 source,
             })?;

@@ -201,3 +201,175 @@ pub fn mid_write(path: &Path, f: &std::fs::File) -> std::io::Result<()> {
     }
     Ok(())
 }
+
+/// The largest campaign or scenario file read (16 MiB): the shipped ones are a few kB,
+/// and a bound checked before reading keeps a wrong path (a disk image, a log) from
+/// being read into memory whole.
+pub const MAX_INPUT_FILE_BYTES: u64 = 16 * 1024 * 1024;
+
+/// Why an input file (a campaign or a scenario) is not read.
+#[derive(Debug, thiserror::Error)]
+pub enum InputFileError {
+    /// Not a regular file: a FIFO would block the reader forever and a device such as
+    /// /dev/zero never ends, so neither is opened.
+    #[error(
+        "not a regular file (it is {kind}); only regular files are read as campaigns and scenarios"
+    )]
+    NotRegular { kind: &'static str },
+    #[error(
+        "the file has {size} bytes, more than the {} MiB a campaign or scenario file may have; is this the right file?",
+        MAX_INPUT_FILE_BYTES / (1024 * 1024)
+    )]
+    TooLarge { size: u64 },
+    #[error("a symbolic link to {target}, which does not exist (a dangling link)")]
+    DanglingLink { target: String },
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// What kind of file `t` is, for [`InputFileError::NotRegular`].
+fn file_kind(t: std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Reads a campaign or scenario file as text: only a regular file (after following
+/// symbolic links) of at most [`MAX_INPUT_FILE_BYTES`], both checked on its metadata
+/// before it is opened, and the read itself bounded in case the file grows meanwhile.
+pub fn read_input_file(path: &Path) -> Result<String, InputFileError> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| match std::fs::read_link(path) {
+        Ok(target) if e.kind() == std::io::ErrorKind::NotFound => InputFileError::DanglingLink {
+            target: target.display().to_string(),
+        },
+        _ => InputFileError::Io(e),
+    })?;
+    if !meta.is_file() {
+        return Err(InputFileError::NotRegular {
+            kind: file_kind(meta.file_type()),
+        });
+    }
+    if meta.len() > MAX_INPUT_FILE_BYTES {
+        return Err(InputFileError::TooLarge { size: meta.len() });
+    }
+    let f = std::fs::File::open(path)?;
+    let mut text = String::new();
+    f.take(MAX_INPUT_FILE_BYTES + 1).read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_INPUT_FILE_BYTES {
+        return Err(InputFileError::TooLarge {
+            size: text.len() as u64,
+        });
+    }
+    Ok(text)
+}
+
+#[cfg(test)]
+mod read_tests {
+    use super::*;
+
+    #[test]
+    fn a_directory_and_a_device_are_refused_before_reading() {
+        let e = read_input_file(Path::new("/")).unwrap_err();
+        assert!(e.to_string().contains("a directory"), "{e}");
+        let e = read_input_file(Path::new("/dev/zero")).unwrap_err();
+        assert!(e.to_string().contains("a character device"), "{e}");
+    }
+
+    #[test]
+    fn a_regular_file_is_read_whole() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("campaigns/ci_gate.json");
+        assert_eq!(
+            read_input_file(&p).unwrap(),
+            std::fs::read_to_string(&p).unwrap()
+        );
+    }
+}
+
+/// Why a path given on the command line for an output cannot be written (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum OutPathError {
+    #[error("{path}: {ancestor} is not a directory, so nothing can be created inside it")]
+    NotADirectory { path: String, ancestor: String },
+    #[error("{path}: {link} is a symbolic link to {target}, which does not exist")]
+    DanglingLink {
+        path: String,
+        link: String,
+        target: String,
+    },
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+}
+
+/// Checks, before any work, that an output path can be created: the nearest existing
+/// ancestor is a directory (`--out afile/sub` is refused) and neither the path nor an
+/// ancestor is a dangling symbolic link. Reads metadata only.
+pub fn check_output_path(path: &Path) -> Result<(), OutPathError> {
+    let p = path.display().to_string();
+    for a in path.ancestors() {
+        let a = if a.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            a
+        };
+        match std::fs::metadata(a) {
+            Ok(m) if m.is_dir() => return Ok(()),
+            Ok(_) if a == path => {} // the output file itself; its owner checks it
+            Ok(_) => {
+                return Err(OutPathError::NotADirectory {
+                    path: p,
+                    ancestor: a.display().to_string(),
+                });
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                if let Ok(target) = std::fs::read_link(a) {
+                    return Err(OutPathError::DanglingLink {
+                        path: p,
+                        link: a.display().to_string(),
+                        target: target.display().to_string(),
+                    });
+                }
+            }
+            Err(e) if e.raw_os_error() == Some(20) => {} // ENOTDIR: an ancestor says it
+            Err(source) => return Err(OutPathError::Io { path: p, source }),
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod out_path_tests {
+    use super::*;
+
+    #[test]
+    fn a_path_below_a_file_and_a_dangling_link_are_refused() {
+        let dir = std::env::temp_dir().join(format!("adcs-mc-outpath-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("afile");
+        std::fs::write(&file, "x").unwrap();
+        let e = check_output_path(&file.join("sub/h.parquet")).unwrap_err();
+        assert!(matches!(e, OutPathError::NotADirectory { .. }), "{e}");
+        let link = dir.join("dangling");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(dir.join("nowhere"), &link).unwrap();
+        let e = check_output_path(&link).unwrap_err();
+        assert!(matches!(e, OutPathError::DanglingLink { .. }), "{e}");
+        check_output_path(&dir.join("new/h.parquet")).unwrap();
+        check_output_path(&file).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

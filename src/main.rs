@@ -123,6 +123,9 @@ struct SimArgs {
     /// Write the time history here (Parquet).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace --out even if it is not a time history or is inside a campaign folder.
+    #[arg(long, requires = "out")]
+    force: bool,
 }
 
 // The arguments of `adcs-mc plot`.
@@ -267,6 +270,9 @@ struct RerunArgs {
     /// Where to write the time history (Parquet).
     #[arg(long)]
     out: PathBuf,
+    /// Replace --out even if it is not a time history or is inside a campaign folder.
+    #[arg(long)]
+    force: bool,
 }
 
 // The arguments of `adcs-mc slurm`.
@@ -364,11 +370,16 @@ fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
                         f.store(sig as usize, Ordering::SeqCst);
                         let _ = writeln!(
                             err,
-                            "\n{}: stopping after the runs in flight; finished chunks are kept (press Ctrl-C again to stop at once)",
+                            "\n{}: stopping after the runs in flight; finished chunks are kept ({} again to stop at once)",
                             if sig == SIGINT {
                                 "interrupted"
                             } else {
                                 "terminated"
+                            },
+                            if sig == SIGINT {
+                                "press Ctrl-C"
+                            } else {
+                                "send the signal"
                             }
                         );
                     } else {
@@ -465,6 +476,7 @@ fn sim_command(
         seed,
         sets,
         out,
+        force,
     }: SimArgs,
 ) -> ExitCode {
     let o = SimOverrides {
@@ -492,6 +504,11 @@ fn sim_command(
         Ok(sim) => sim,
         Err(e) => return input_error(e),
     };
+    if let Some(out) = &out
+        && let Err(e) = sim.check_history(out, force)
+    {
+        return input_error(e);
+    }
     match sim.run(out.as_deref()) {
         Ok(j) => {
             print_json(&j);
@@ -776,7 +793,17 @@ fn merge_command(MergeArgs { shards, out, force }: MergeArgs) -> ExitCode {
 }
 
 /// `adcs-mc rerun`.
-fn rerun_command(RerunArgs { dir, run_id, out }: RerunArgs) -> ExitCode {
+fn rerun_command(
+    RerunArgs {
+        dir,
+        run_id,
+        out,
+        force,
+    }: RerunArgs,
+) -> ExitCode {
+    if let Err(e) = app::sim::check_history_target(&out, force) {
+        return input_error(e);
+    }
     let r = match app::rerun::Rerun::new(&dir, run_id) {
         Ok(r) => r,
         Err(e) => return run_error(e),

@@ -1,8 +1,11 @@
 //! `adcs-mc sim`: one run of a resolved scenario, its outcome as JSON and optionally its
 //! time history.
 
-use crate::scenario::Scenario;
-use crate::sim::parquet::{TableError, write_trajectory};
+use crate::fsio::{OutPathError, check_output_path};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::sim::parquet::{
+    HISTORY_FORMAT, HISTORY_FORMAT_KEY, TableError, read_kv_metadata, write_trajectory,
+};
 use crate::sim::record::{Trajectory, outcome_json};
 use crate::sim::simulator::{SimError, Simulator};
 use serde_json::{Value, json};
@@ -13,6 +16,107 @@ use std::path::Path;
 pub enum SimCommandError {
     #[error("writing the time history: {0}")]
     History(#[source] TableError),
+}
+
+/// Why a time history (`sim --out`, `rerun --out`) is not written where asked, said
+/// before the run (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum HistoryTargetError {
+    #[error("--out {0}")]
+    Path(#[from] OutPathError),
+    #[error(
+        "--out {path}: {what}; only a file that is not there or a time history written by adcs-mc is replaced (give --force to replace it anyway)"
+    )]
+    NotAHistory { path: String, what: String },
+    #[error(
+        "--out {path}: inside the campaign folder {dir} (it holds {marker}), whose files a time history must not replace; write it elsewhere (or give --force)"
+    )]
+    InCampaign {
+        path: String,
+        dir: String,
+        marker: &'static str,
+    },
+    #[error("{0}")]
+    TooLarge(ScenarioError),
+}
+
+/// What marks `dir` as a campaign's folder, if anything: its manifest (one this tool
+/// wrote: `"tool": "adcs-mc"`), or the list of finished chunks of a campaign running
+/// or interrupted before its manifest.
+fn campaign_marker(dir: &Path) -> Option<&'static str> {
+    let finished = crate::campaign::tables::chunks_dir(dir).join("finished.json");
+    if finished.is_file() {
+        return Some("chunks/finished.json");
+    }
+    let manifest = crate::fsio::read_input_file(&dir.join("manifest.json")).ok()?;
+    let v: Value = serde_json::from_str(&manifest).ok()?;
+    (v.get("tool").and_then(Value::as_str) == Some("adcs-mc")).then_some("manifest.json")
+}
+
+/// Whether the existing regular file `path` is a time history adcs-mc wrote (its
+/// Parquet metadata carries the history format): `Err` says what it is instead.
+fn is_history(path: &Path) -> Result<(), String> {
+    let kv = read_kv_metadata(path).map_err(|_| "exists and is not a Parquet file".to_string())?;
+    let format = kv
+        .iter()
+        .find(|(k, _)| k == HISTORY_FORMAT_KEY)
+        .and_then(|(_, v)| v.as_deref());
+    match format {
+        Some(f) if f.starts_with(HISTORY_FORMAT.trim_end_matches(char::is_numeric)) => Ok(()),
+        _ => Err("exists and is a Parquet file but not a time history written by adcs-mc".into()),
+    }
+}
+
+/// Checks, before the run, that a time history may be written to `out`: a path that can
+/// be created, not a directory or other non-file, not an existing file other than a
+/// history this tool wrote, and not inside a campaign folder (`rerun DIR 3 --out
+/// DIR/runs.parquet` would replace the campaign's table). `force` allows the last two.
+pub fn check_history_target(out: &Path, force: bool) -> Result<(), HistoryTargetError> {
+    check_output_path(out)?;
+    let p = out.display().to_string();
+    if let Ok(m) = std::fs::metadata(out) {
+        if m.is_dir() {
+            return Err(HistoryTargetError::NotAHistory {
+                path: p,
+                what: "is a directory (--out takes the history's file name)".into(),
+            });
+        }
+        if !m.is_file() {
+            return Err(HistoryTargetError::NotAHistory {
+                path: p,
+                what: "exists and is not a regular file".into(),
+            });
+        }
+        if !force && let Err(what) = is_history(out) {
+            return Err(HistoryTargetError::NotAHistory { path: p, what });
+        }
+    }
+    if force {
+        return Ok(());
+    }
+    let existing = out
+        .ancestors()
+        .skip(1)
+        .map(|a| {
+            if a.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                a
+            }
+        })
+        .find(|a| a.is_dir());
+    if let Some(dir) = existing.and_then(|d| d.canonicalize().ok()) {
+        for a in dir.ancestors() {
+            if let Some(marker) = campaign_marker(a) {
+                return Err(HistoryTargetError::InCampaign {
+                    path: p,
+                    dir: a.display().to_string(),
+                    marker,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// One run of a scenario, built and ready.
@@ -26,6 +130,15 @@ impl SimRun {
     pub fn new(scenario: Scenario) -> Result<Self, SimError> {
         let sim = Simulator::new(&scenario)?;
         Ok(Self { scenario, sim })
+    }
+
+    /// Checks, before the run, that its time history may be written to `out` and fits
+    /// in memory ([`check_history_target`], [`Scenario::check_history_size`]).
+    pub fn check_history(&self, out: &Path, force: bool) -> Result<(), HistoryTargetError> {
+        self.scenario
+            .check_history_size()
+            .map_err(HistoryTargetError::TooLarge)?;
+        check_history_target(out, force)
     }
 
     /// Runs it (the time history written to `history` when given) and returns what

@@ -248,13 +248,22 @@ pub fn assemble(
         path: p.clone(),
         source,
     };
-    let pol = |source| TableError::Polars {
-        path: p.clone(),
-        source,
-    };
     let tmp = fsio::temp_path(path);
     let file = std::fs::File::create(&tmp).map_err(io)?;
-    let mut writer: Option<polars::io::parquet::write::BatchedWriter<&std::fs::File>> = None;
+    let sink = KeepError::new(&file);
+    // The writer's own error for a failed write is "Invalid thrift: transport error";
+    // the I/O error kept by the sink (a full disk) is the one worth saying.
+    let pol = |source| match sink.take() {
+        Some(source) => TableError::Io {
+            path: p.clone(),
+            source,
+        },
+        None => TableError::Polars {
+            path: p.clone(),
+            source,
+        },
+    };
+    let mut writer: Option<polars::io::parquet::write::BatchedWriter<&KeepError>> = None;
     let mut written = 0u64;
     let mut pending: Option<DataFrame> = None;
     let result = (|| {
@@ -263,7 +272,7 @@ pub fn assemble(
             group.rechunk_mut();
             if writer.is_none() {
                 writer = Some(
-                    ParquetWriter::new(&file)
+                    ParquetWriter::new(&sink)
                         .with_compression(ParquetCompression::Zstd(None))
                         .batched(group.schema())
                         .map_err(pol)?,
@@ -318,6 +327,7 @@ pub fn assemble(
         file.sync_all().map_err(io)
     })();
     drop(writer);
+    drop(sink);
     drop(file);
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
@@ -325,6 +335,51 @@ pub fn assemble(
     }
     fsio::commit(&tmp, path).map_err(io)?;
     Ok(written)
+}
+
+/// A file written through by the Parquet writer that keeps the last I/O error, which
+/// the writer itself reports only as a transport error (so that a full disk reads as
+/// "No space left on device", naming the file).
+struct KeepError<'a> {
+    file: &'a std::fs::File,
+    last: std::sync::Mutex<Option<std::io::Error>>,
+}
+
+impl<'a> KeepError<'a> {
+    fn new(file: &'a std::fs::File) -> Self {
+        Self {
+            file,
+            last: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// The last I/O error, if a write or flush failed.
+    fn take(&self) -> Option<std::io::Error> {
+        self.last.lock().unwrap_or_else(|e| e.into_inner()).take()
+    }
+
+    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r {
+            let kept = e.raw_os_error().map_or_else(
+                || std::io::Error::new(e.kind(), e.to_string()),
+                std::io::Error::from_raw_os_error,
+            );
+            *self.last.lock().unwrap_or_else(|e| e.into_inner()) = Some(kept);
+        }
+        r
+    }
+}
+
+impl std::io::Write for &KeepError<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let mut f = self.file;
+        self.keep(f.write(buf))
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let mut f = self.file;
+        self.keep(f.flush())
+    }
 }
 
 /// A column of a frame as f64 values (null -> NaN).
@@ -407,6 +462,20 @@ pub fn frames_identical(a: &DataFrame, b: &DataFrame) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_full_disk_under_the_parquet_writer_is_kept_as_enospc() {
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let sink = KeepError::new(&file);
+        let mut df = df!("x" => (0..100_000).map(f64::from).collect::<Vec<_>>()).unwrap();
+        let r = ParquetWriter::new(&sink).finish(&mut df);
+        assert!(r.is_err());
+        let e = sink.take().expect("the write error is kept");
+        assert_eq!(e.raw_os_error(), Some(28), "{e}");
+    }
 
     /// The outcome columns of `runs.parquet` as every earlier table has them (names and
     /// order): the one list in `RunOutcome` must keep them.

@@ -6,7 +6,7 @@
 mod json;
 mod options;
 pub mod setters;
-mod validate;
+pub(crate) mod validate;
 
 pub use json::{closest, duplicate_key, from_json_str, from_value, json_syntax_error, parse_json};
 pub use options::*;
@@ -39,9 +39,30 @@ pub const DUPLICATE_KEY: &str = "duplicated key (it appears more than once in it
 pub(crate) fn invalid(path: &str, value: impl std::fmt::Display, expected: &str) -> ScenarioError {
     ScenarioError::Invalid {
         path: path.to_string(),
-        value: value.to_string(),
+        value: shown(value.to_string()),
         expected: expected.to_string(),
     }
+}
+
+/// Longest value an error message echoes whole; a longer one is cut with an ellipsis.
+pub const MAX_SHOWN_CHARS: usize = 200;
+
+/// A value as an error message shows it: a number that Rust's `{}` would spell with
+/// hundreds of digits (1e300) in its shortest exponent form, and anything longer than
+/// [`MAX_SHOWN_CHARS`] cut with an ellipsis and its length (a 50 MB label is not echoed).
+pub fn shown(value: String) -> String {
+    if value.len() > 24
+        && let Ok(x) = value.parse::<f64>()
+        && x.is_finite()
+    {
+        return validate::num(x);
+    }
+    let n = value.chars().count();
+    if n <= MAX_SHOWN_CHARS {
+        return value;
+    }
+    let head: String = value.chars().take(MAX_SHOWN_CHARS).collect();
+    format!("{head}... ({n} characters)")
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

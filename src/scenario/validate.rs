@@ -54,13 +54,31 @@ fn finite_arr(path: &str, a: &[f64]) -> Result<(), ScenarioError> {
     Ok(())
 }
 
+/// Checks that the vector `a`, which the simulation normalises (`a / |a|`), has a
+/// squared length that is a normal, finite double: one that overflows to infinity would
+/// normalise to zero (a silent zero spin or attitude), one that is subnormal loses its
+/// direction's digits. An exact zero is left to the caller's own message.
+fn normalisable(path: &str, a: &[f64]) -> Result<(), ScenarioError> {
+    let n2: f64 = a.iter().map(|x| x * x).sum();
+    if n2 == 0.0 || n2.is_normal() {
+        return Ok(());
+    }
+    Err(invalid(
+        path,
+        fmt_arr(a),
+        &format!(
+            "a direction that can be normalised: its squared length is {} (a double holds up to {:e} and down to {:e}); scale the components to near 1",
+            num(n2),
+            f64::MAX,
+            f64::MIN_POSITIVE
+        ),
+    ))
+}
+
 fn fmt_arr(a: &[f64]) -> String {
     format!(
         "[{}]",
-        a.iter()
-            .map(|x| format!("{x}"))
-            .collect::<Vec<_>>()
-            .join(", ")
+        a.iter().map(|x| num(*x)).collect::<Vec<_>>().join(", ")
     )
 }
 
@@ -72,6 +90,10 @@ pub const INERTIA_UPPER_FACTOR: f64 = 2.0;
 /// `m (d_j^2 + d_k^2) / 12` is implausible (the mass within the central tenth of each
 /// edge: (1/10)^2).
 pub const INERTIA_LOWER_FRACTION: f64 = 0.01;
+
+/// The most integration steps a run may have: a campaign's runs are meant to be
+/// minutes to hours of simulated time, and every step costs time whether recorded or not.
+pub const MAX_STEPS: u64 = 100_000_000;
 
 /// Checks that `period` is a whole multiple of `step` (to 1e-9 relative) and returns it
 /// in steps.
@@ -211,6 +233,7 @@ impl Scenario {
         let ini = &self.initial;
         non_negative("initial.rate_deg_s", ini.rate_deg_s)?;
         finite_arr("initial.axis", &ini.axis)?;
+        normalisable("initial.axis", &ini.axis)?;
         if ini.rate_deg_s > 0.0 && nalgebra::Vector3::from(ini.axis).norm() == 0.0 {
             return Err(invalid(
                 "initial.axis",
@@ -219,6 +242,7 @@ impl Scenario {
             ));
         }
         finite_arr("initial.q_BN", &ini.q_bn)?;
+        normalisable("initial.q_BN", &ini.q_bn)?;
         if nalgebra::Vector4::from(ini.q_bn).norm() < 1e-6 {
             return Err(invalid(
                 "initial.q_BN",
@@ -254,11 +278,21 @@ impl Scenario {
             positive("simulation.duration_s", d)?;
         }
         let steps = self.step_count();
-        if steps > 100_000_000 {
+        if steps > MAX_STEPS {
+            // Blame the field that sets the duration: duration_s when given (it wins).
+            let (field, value) = match sim.duration_s {
+                Some(d) => ("simulation.duration_s", d),
+                None => ("simulation.duration_orbits", sim.duration_orbits),
+            };
             return Err(invalid(
-                "simulation.duration_orbits",
-                sim.duration_orbits,
-                "a run of at most 1e8 steps",
+                field,
+                num(value),
+                &format!(
+                    "a run of at most {} steps (this one has {} steps of simulation.step_s = {} s)",
+                    num(MAX_STEPS as f64),
+                    num(steps as f64),
+                    num(sim.step_s)
+                ),
             ));
         }
         if let Some(h) = self.environment.interpolation_step_s {
@@ -328,6 +362,7 @@ impl Scenario {
         ] {
             non_negative(&format!("{p}.sigma_deg"), vs.sigma_deg)?;
             finite_arr(&format!("{p}.boresight"), &vs.boresight)?;
+            normalisable(&format!("{p}.boresight"), &vs.boresight)?;
             if nalgebra::Vector3::from(vs.boresight).norm() == 0.0 {
                 return Err(invalid(
                     &format!("{p}.boresight"),

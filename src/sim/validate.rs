@@ -5,7 +5,9 @@
 
 use crate::env::igrf;
 use crate::env::time::Epoch;
-use crate::scenario::{FieldModelKind, Scenario, ScenarioError, invalid};
+use crate::scenario::validate::num;
+use crate::scenario::{FieldModelKind, Scenario, ScenarioError, invalid, period_in_steps};
+use crate::sim::record::NCOLS;
 
 impl Scenario {
     /// Physical and numerical validity of every field, and a run within the models'
@@ -73,5 +75,70 @@ impl Scenario {
             ));
         }
         Ok(())
+    }
+}
+
+/// The most memory a time history (`sim --out`, `rerun --out`) may take: 4 GiB, so that
+/// a history that cannot fit is refused before the run instead of aborting the process
+/// part-way through allocating it.
+pub const MAX_HISTORY_BYTES: u64 = 4 << 30;
+
+/// Bytes of one history row while it is written: the recorded row (every numeric
+/// column as a double, the mode's text and two flags) and its copy as the Parquet
+/// writer's table, both held at once.
+pub const HISTORY_ROW_BYTES: u64 = 2 * (NCOLS as u64 * 8 + 16 + 2);
+
+impl Scenario {
+    /// Rows of the run's full time history: one every `simulation.sample_s`, plus the
+    /// first and the last (as [`crate::sim::simulator::Simulator::sample_count`]). Call
+    /// on a validated scenario.
+    pub fn history_rows(&self) -> u64 {
+        let every = period_in_steps(
+            "simulation.sample_s",
+            self.simulation.sample_s,
+            self.simulation.step_s,
+        )
+        .unwrap_or(1);
+        self.step_count() / every + 2
+    }
+
+    /// The run's time history fits in [`MAX_HISTORY_BYTES`]: otherwise an error naming
+    /// the estimate, the limit and the two fields that shorten it.
+    pub fn check_history_size(&self) -> Result<(), ScenarioError> {
+        let rows = self.history_rows();
+        let bytes = rows.saturating_mul(HISTORY_ROW_BYTES);
+        if bytes <= MAX_HISTORY_BYTES {
+            return Ok(());
+        }
+        let gib = |b: u64| format!("{:.1} GiB", b as f64 / (1u64 << 30) as f64);
+        Err(invalid(
+            "simulation.sample_s",
+            num(self.simulation.sample_s),
+            &format!(
+                "a time history that fits in memory: {rows} rows x {NCOLS} columns need about {} (limit {}); \
+                 record fewer rows with a coarser simulation.sample_s (--sample-s) or simulate less \
+                 (a shorter simulation.duration_s or --orbits)",
+                gib(bytes),
+                gib(MAX_HISTORY_BYTES)
+            ),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reference_history_fits_and_a_long_finely_sampled_one_does_not() {
+        let mut s = Scenario::default();
+        s.validate().unwrap();
+        s.check_history_size().unwrap();
+        s.simulation.duration_s = Some(1e6);
+        s.simulation.sample_s = s.simulation.step_s;
+        s.validate().unwrap();
+        let e = s.check_history_size().unwrap_err().to_string();
+        assert!(e.starts_with("simulation.sample_s = "), "{e}");
+        assert!(e.contains("limit 4.0 GiB"), "{e}");
     }
 }

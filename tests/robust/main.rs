@@ -10,5 +10,6 @@ mod robust_support;
 mod robust_bad_input;
 mod robust_fuzz;
 mod robust_interrupt;
+mod robust_limits;
 mod robust_numerics;
 mod robust_output;

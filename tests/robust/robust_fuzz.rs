@@ -434,3 +434,51 @@ proptest! {
         }
     }
 }
+
+/// Magnitudes that overflow or underflow a squared length (1e200, 1e-160), and ordinary
+/// ones, for the vectors the simulation normalises.
+fn vector_component() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        2 => proptest::sample::select(vec![
+            0.0, 1.0, -1.0, 1e200, -1e200, 1e154, 1e155, 1e-160, 5e-324, 1e-154, 1e300, 3.0,
+        ]),
+        1 => any::<f64>().prop_filter("finite", |x| x.is_finite()),
+    ]
+}
+
+proptest! {
+    #![proptest_config(config(1000))]
+
+    /// Issue 30: an input is either refused by validation or runs as written. The
+    /// normalised vectors (initial.axis, initial.q_BN, the sensors' boresights) and the
+    /// rate take arbitrary magnitudes; a scenario that validates must start its run
+    /// spinning at the rate it says about a unit axis from a unit quaternion (an axis of
+    /// [1e200, 1e200, 1e200] once normalised to a zero spin), and end with a finite,
+    /// recorded outcome.
+    #[test]
+    fn normalised_vectors_are_refused_or_run_as_written(
+        axis in proptest::array::uniform3(vector_component()),
+        q in proptest::array::uniform4(vector_component()),
+        boresight in proptest::array::uniform3(vector_component()),
+        rate in prop_oneof![Just(0.0), Just(5.0), Just(1e-300), 0.0..200.0f64],
+    ) {
+        let mut s = Scenario::default();
+        s.simulation.duration_s = Some(2.0);
+        s.initial.axis = axis;
+        s.initial.q_bn = q;
+        s.initial.rate_deg_s = rate;
+        s.sensors.sun_sensor.boresight = boresight;
+        if s.validate().is_err() {
+            return Ok(());
+        }
+        let sim = adcs_mc::sim::simulator::Simulator::new(&s);
+        prop_assert!(sim.is_ok(), "validated but not built: {:?}", sim.err());
+        let sim = sim.unwrap();
+        let x = sim.initial_state();
+        let w = x.w.norm().to_degrees();
+        prop_assert!((w - rate).abs() <= 1e-9 * rate.max(1e-300), "axis {axis:?}: starts at {w} deg/s, not {rate}");
+        prop_assert!((x.q.norm() - 1.0).abs() < 1e-12, "q_BN {q:?}: |q| = {}", x.q.norm());
+        let o = sim.run(None);
+        prop_assert!(o.duration_s.is_finite() && o.final_rate_deg_s.is_finite(), "{o:?}");
+    }
+}

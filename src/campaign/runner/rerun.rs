@@ -40,6 +40,8 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     if let Some(s) = &scenario
         && let Ok(sim) = Simulator::new(s)
     {
+        s.check_history_size()
+            .map_err(|e| RunError::Input(format!("run {run_id}'s time history: {e}")))?;
         tr = Trajectory::with_capacity(sim.sample_count());
     }
     let record = plan.execute(run_id, Some(&mut tr));

@@ -94,6 +94,11 @@ pub fn search_campaign(
     })
 }
 
+/// The most worker threads `--threads` takes: far above any machine's cores (a run is
+/// CPU-bound, so more threads than cores gain nothing), far below the thousands that
+/// exhaust a process's memory map or thread limit.
+pub const MAX_THREADS: usize = 1024;
+
 type SearchResult = Option<(crate::campaign::search::Answer, serde_json::Value)>;
 
 fn execute(
@@ -122,6 +127,11 @@ fn execute(
     let manifest_path = out.join("manifest.json");
     let threads = match opts.threads {
         Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),
+        Some(t) if t > MAX_THREADS => {
+            return Err(RunError::Input(format!(
+                "--threads {t}: expected at most {MAX_THREADS} worker threads (each holds a stack and its runs' state; more than the cores gains nothing)"
+            )));
+        }
         Some(t) => t,
         None => std::thread::available_parallelism()
             .map(|n| n.get())

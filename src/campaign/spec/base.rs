@@ -18,10 +18,11 @@ pub(super) fn resolve_base(top: &Map<String, Value>, dir: &Path) -> Result<Scena
                 None => Scenario::default(),
                 Some(Value::String(file)) => {
                     let p = dir.join(file);
-                    let text = std::fs::read_to_string(&p).map_err(|source| SpecError::Read {
-                        path: format!("base.scenario (\"{}\")", p.display()),
-                        source,
-                    })?;
+                    let text =
+                        crate::fsio::read_input_file(&p).map_err(|source| SpecError::Read {
+                            path: format!("base.scenario (\"{}\")", p.display()),
+                            source,
+                        })?;
                     scenario::from_json_str(&text).map_err(|source| SpecError::Scenario {
                         path: format!("base.scenario (\"{file}\")"),
                         source,

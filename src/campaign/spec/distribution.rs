@@ -188,11 +188,20 @@ pub(super) fn parse_scalar(
                             }
                         }
                     }
-                    if out.iter().sum::<f64>() <= 0.0 {
+                    let sum: f64 = out.iter().sum();
+                    if sum <= 0.0 {
                         return Err(invalid(
                             &join(path, "weights"),
                             Value::Array(w.clone()),
                             "weights with a positive sum",
+                        ));
+                    }
+                    // A sum that overflows would make every draw pick the first value.
+                    if !sum.is_finite() {
+                        return Err(invalid(
+                            &join(path, "weights"),
+                            Value::Array(w.clone()),
+                            "weights with a finite sum (these add up to more than the largest double, 1.8e308); scale them down, e.g. to fractions of 1",
                         ));
                     }
                     out

@@ -12,7 +12,7 @@ pub enum SpecError {
     #[error("{path}: {source}")]
     Read {
         path: String,
-        source: std::io::Error,
+        source: crate::fsio::InputFileError,
     },
     #[error("{message}")]
     Json { message: String },
@@ -45,7 +45,7 @@ pub(super) fn invalid(
 ) -> SpecError {
     SpecError::Invalid {
         path: path.to_string(),
-        value: value.to_string(),
+        value: scenario::shown(value.to_string()),
         expected: expected.into(),
     }
 }

@@ -30,6 +30,9 @@ pub(super) fn parse_grid(
             ));
         }
     };
+    // Every axis's size, read before any is parsed, so that a grid too large to run is
+    // reported with its real number of points (10000^3, not the 10000^2 found first).
+    let sizes: Vec<Option<u64>> = items.iter().map(|(_, v)| axis_size(v)).collect();
     let mut axes: Vec<GridAxis> = Vec::new();
     for (path, item) in items {
         let m = as_object(
@@ -100,7 +103,7 @@ pub(super) fn parse_grid(
                         format!("a value >= from ({from})"),
                     ));
                 }
-                let n = ((to - from) / step + 1e-9).floor() + 1.0;
+                let n = range_len(from, to, step);
                 if n > 10_000.0 {
                     return Err(invalid(
                         &join(&path, "step"),
@@ -135,17 +138,22 @@ pub(super) fn parse_grid(
             ));
         }
         // The grid's size is known before its values are checked one by one.
-        let sizes: Vec<String> = axes
-            .iter()
-            .map(|a| a.values.len().to_string())
-            .chain([values.len().to_string()])
-            .collect();
-        let points =
+        let so_far =
             axes.iter().map(|a| a.values.len() as u64).product::<u64>() * values.len() as u64;
-        if points > MAX_GRID_POINTS {
+        if so_far > MAX_GRID_POINTS {
+            let (mut points, mut words) = (1u64, Vec::new());
+            for (k, size) in sizes.iter().enumerate() {
+                let n = match (axes.get(k), k == axes.len()) {
+                    (Some(a), _) => Some(a.values.len() as u64),
+                    (None, true) => Some(values.len() as u64),
+                    (None, false) => *size,
+                };
+                points = points.saturating_mul(n.unwrap_or(1));
+                words.push(n.map_or("?".to_string(), |n| n.to_string()));
+            }
             return Err(invalid(
                 "grid",
-                format!("{points} points ({})", sizes.join(" x ")),
+                format!("{points} points ({})", words.join(" x ")),
                 format!("at most {MAX_GRID_POINTS} grid points (a grid too large to run)"),
             ));
         }
@@ -254,6 +262,24 @@ pub(super) fn parse_grid(
         });
     }
     Ok(axes)
+}
+
+/// The number of values of the range `from`, `to` (inclusive), `step`.
+fn range_len(from: f64, to: f64, step: f64) -> f64 {
+    ((to - from) / step + 1e-9).floor() + 1.0
+}
+
+/// The number of values of a grid axis as written (`values` or `from`/`to`/`step`), if
+/// it can be read without checking the axis; for the size of a grid too large to run.
+fn axis_size(item: &Value) -> Option<u64> {
+    let m = item.as_object()?;
+    if let Some(Value::Array(a)) = m.get("values") {
+        return Some(a.len() as u64);
+    }
+    let num = |k: &str| m.get(k).and_then(Value::as_f64).filter(|x| x.is_finite());
+    let (from, to, step) = (num("from")?, num("to")?, num("step")?);
+    let n = range_len(from, to, step);
+    (step > 0.0 && to >= from && n < 1e15).then_some(n as u64)
 }
 
 /// Longest label of a grid value (`grid[].labels`).

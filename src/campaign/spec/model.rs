@@ -479,6 +479,10 @@ pub struct Campaign {
 /// Largest grid and run counts accepted.
 pub const MAX_GRID_POINTS: u64 = 1_000_000;
 pub const MAX_RUNS: u64 = 1_000_000_000;
+/// Most chunks a campaign is cut into: each is a file in `chunks/` and an entry of the
+/// campaign's bookkeeping (the finished list, the plan of the chunks to run), so their
+/// number, not the runs', sets what a campaign holds before its first run.
+pub const MAX_CHUNKS: u64 = 1_000_000;
 /// Largest Latin hypercube table (runs x stratified dimensions, 4 bytes each).
 pub const MAX_LHS_STRATA: u64 = 100_000_000;
 
@@ -660,7 +664,11 @@ impl Campaign {
     }
 }
 
-/// Default chunk size: about 64 chunks, between 8 and 256 runs each.
+/// Default chunk size: about 64 chunks, between 8 and 256 runs each (more for a
+/// campaign of more than 256 million runs, which would otherwise exceed [`MAX_CHUNKS`]).
 pub fn default_chunk_size(total: u64) -> u64 {
-    total.div_ceil(64).clamp(8, 256)
+    total
+        .div_ceil(64)
+        .clamp(8, 256)
+        .max(total.div_ceil(MAX_CHUNKS))
 }

@@ -9,7 +9,7 @@ use super::error::{
 use super::fit::parse_fit;
 use super::grid::parse_grid;
 use super::model::{
-    Campaign, MAX_GRID_POINTS, MAX_LHS_STRATA, MAX_RUNS, Sampling, default_chunk_size,
+    Campaign, MAX_CHUNKS, MAX_GRID_POINTS, MAX_LHS_STRATA, MAX_RUNS, Sampling, default_chunk_size,
 };
 use super::pairing::parse_pairing;
 use super::requirement::parse_requirement;
@@ -21,7 +21,7 @@ use std::path::Path;
 impl Campaign {
     /// Reads and validates a campaign file (scenario files are relative to it).
     pub fn from_file(path: &Path) -> Result<(Campaign, String), SpecError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+        let text = crate::fsio::read_input_file(path).map_err(|source| SpecError::Read {
             path: path.display().to_string(),
             source,
         })?;
@@ -154,6 +154,19 @@ impl Campaign {
             Some(c) => c,
             None => default_chunk_size(total),
         };
+        let chunks = total.div_ceil(chunk_size);
+        if chunks > MAX_CHUNKS {
+            return Err(invalid(
+                "chunk_size",
+                chunk_size,
+                format!(
+                    "at most {MAX_CHUNKS} chunks in all ({total} runs in chunks of {chunk_size} make {chunks}, \
+                     each a file in chunks/ and an entry of the campaign's bookkeeping); \
+                     use a chunk_size of at least {} (or leave it out)",
+                    total.div_ceil(MAX_CHUNKS)
+                ),
+            ));
+        }
         let pairing = parse_pairing(top, &grid, fit.as_ref())?;
         let mut columns: Vec<String> = Vec::new();
         let c = Campaign {
