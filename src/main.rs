@@ -500,15 +500,15 @@ fn sim_command(
     for w in s.warnings() {
         eprintln!("warning: {w}");
     }
+    if let Some(out) = &out
+        && let Err(e) = app::sim::check_history(&s, out, force)
+    {
+        return input_error(e);
+    }
     let sim = match app::sim::SimRun::new(s) {
         Ok(sim) => sim,
         Err(e) => return input_error(e),
     };
-    if let Some(out) = &out
-        && let Err(e) = sim.check_history(out, force)
-    {
-        return input_error(e);
-    }
     match sim.run(out.as_deref()) {
         Ok(j) => {
             print_json(&j);

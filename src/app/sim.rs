@@ -36,8 +36,8 @@ pub enum HistoryTargetError {
         dir: String,
         marker: &'static str,
     },
-    #[error("{0}")]
-    TooLarge(ScenarioError),
+    #[error("--out {path}: {source}")]
+    TooLarge { path: String, source: ScenarioError },
 }
 
 /// What marks `dir` as a campaign's folder, if anything: its manifest (one this tool
@@ -119,6 +119,24 @@ pub fn check_history_target(out: &Path, force: bool) -> Result<(), HistoryTarget
     Ok(())
 }
 
+/// Checks, before the simulator is built (its environment nodes span the whole run),
+/// that the time history of `scenario` fits in memory
+/// ([`Scenario::check_history_size`]) and may be written to `out`
+/// ([`check_history_target`]).
+pub fn check_history(
+    scenario: &Scenario,
+    out: &Path,
+    force: bool,
+) -> Result<(), HistoryTargetError> {
+    scenario
+        .check_history_size()
+        .map_err(|source| HistoryTargetError::TooLarge {
+            path: out.display().to_string(),
+            source,
+        })?;
+    check_history_target(out, force)
+}
+
 /// One run of a scenario, built and ready.
 pub struct SimRun {
     scenario: Scenario,
@@ -130,15 +148,6 @@ impl SimRun {
     pub fn new(scenario: Scenario) -> Result<Self, SimError> {
         let sim = Simulator::new(&scenario)?;
         Ok(Self { scenario, sim })
-    }
-
-    /// Checks, before the run, that its time history may be written to `out` and fits
-    /// in memory ([`check_history_target`], [`Scenario::check_history_size`]).
-    pub fn check_history(&self, out: &Path, force: bool) -> Result<(), HistoryTargetError> {
-        self.scenario
-            .check_history_size()
-            .map_err(HistoryTargetError::TooLarge)?;
-        check_history_target(out, force)
     }
 
     /// Runs it (the time history written to `history` when given) and returns what

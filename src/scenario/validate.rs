@@ -302,7 +302,8 @@ impl Scenario {
                     "environment.interpolation_step_s",
                     num(h),
                     &format!(
-                        "an interval giving at most 2e6 exact nodes over the {duration} s run (held in memory); use a larger one or null"
+                        "an interval giving at most 2e6 exact nodes over the {} s run (held in memory); use a larger one or null",
+                        num(duration)
                     ),
                 ));
             }

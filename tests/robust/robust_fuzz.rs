@@ -15,7 +15,8 @@
 //! the whole file takes seconds. Case counts: 3000 each for the node mutations of the
 //! campaign and of the scenario and for the awkward-number mutations, 1000 each for the
 //! others (`PROPTEST_CASES` overrides them all). A scenario that validates must also build
-//! its simulator, and a short one run, without panicking.
+//! its simulator, and a short one run to a finite, recorded outcome; one whose normalised
+//! vectors (axis, quaternion, boresight) take any magnitude must start as written.
 
 use adcs_mc::campaign::runner::Plan;
 use adcs_mc::campaign::spec::Campaign;
@@ -395,7 +396,8 @@ proptest! {
             && s.validate().is_ok()
                 && let Ok(sim) = adcs_mc::sim::simulator::Simulator::new(&s)
                     && s.step_count() <= 2000 {
-                        let _ = sim.run(None);
+                        let o = sim.run(None);
+                        prop_assert!(recorded(&o), "{o:?}");
                     }
     }
 
@@ -433,6 +435,17 @@ proptest! {
             let _ = s.validate();
         }
     }
+}
+
+/// A finite, recorded outcome: the time reached is finite, and a run that ran to the
+/// end has a finite final rate, one that stopped early says why.
+fn recorded(o: &adcs_mc::sim::record::RunOutcome) -> bool {
+    use adcs_mc::sim::record::Status;
+    o.duration_s.is_finite()
+        && match o.status {
+            Status::Ok => o.final_rate_deg_s.is_finite() && o.reason.is_empty(),
+            Status::Diverged | Status::Error => !o.reason.is_empty(),
+        }
 }
 
 /// Magnitudes that overflow or underflow a squared length (1e200, 1e-160), and ordinary
@@ -475,10 +488,13 @@ proptest! {
         prop_assert!(sim.is_ok(), "validated but not built: {:?}", sim.err());
         let sim = sim.unwrap();
         let x = sim.initial_state();
-        let w = x.w.norm().to_degrees();
+        // |w| scaled by its largest component, so that a tiny rate's square does not
+        // underflow in the check itself.
+        let m = x.w.amax();
+        let w = if m > 0.0 { m * (x.w / m).norm() } else { 0.0 }.to_degrees();
         prop_assert!((w - rate).abs() <= 1e-9 * rate.max(1e-300), "axis {axis:?}: starts at {w} deg/s, not {rate}");
         prop_assert!((x.q.norm() - 1.0).abs() < 1e-12, "q_BN {q:?}: |q| = {}", x.q.norm());
         let o = sim.run(None);
-        prop_assert!(o.duration_s.is_finite() && o.final_rate_deg_s.is_finite(), "{o:?}");
+        prop_assert!(recorded(&o), "{o:?}");
     }
 }

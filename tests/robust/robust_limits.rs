@@ -48,7 +48,7 @@ fn inputs_that_overflowed_silently_are_refused() {
         ),
         (
             r#"{"seed": 1, "runs_per_point": 4, "dispersions": [{"field": "mission.mode", "dist": "choice", "values": ["detumble", "mission"], "weights": [1e308, 1e308]}]}"#,
-            "dispersions[0].weights = [1e308,1e308]: expected weights with a finite sum",
+            "dispersions[0].weights = [1e+308,1e+308]: expected weights with a finite sum",
         ),
         (
             r#"{"seed": 1, "runs_per_point": 4, "base": {"set": {"sensors.sun_sensor.boresight": [1e-160, 0, 0]}}}"#,

@@ -37,11 +37,13 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     let plan = Plan::new(c);
     let mut tr = Trajectory::default();
     let scenario = plan.build_run(run_id).scenario.ok();
+    if let Some(s) = &scenario {
+        s.check_history_size()
+            .map_err(|e| RunError::Input(format!("run {run_id}'s time history: {e}")))?;
+    }
     if let Some(s) = &scenario
         && let Ok(sim) = Simulator::new(s)
     {
-        s.check_history_size()
-            .map_err(|e| RunError::Input(format!("run {run_id}'s time history: {e}")))?;
         tr = Trajectory::with_capacity(sim.sample_count());
     }
     let record = plan.execute(run_id, Some(&mut tr));

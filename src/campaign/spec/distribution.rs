@@ -4,6 +4,7 @@
 use super::error::{SpecError, as_object, get_enum, get_f64, invalid, join, req_f64};
 use super::schema;
 use crate::campaign::dispersion::Scalar;
+use crate::scenario::validate::num;
 use crate::suggest::closest;
 use serde_json::{Map, Value};
 
@@ -51,7 +52,10 @@ pub(super) fn parse_scalar(
             return Err(invalid(
                 &join(path, "high"),
                 high,
-                format!("a value above low ({low}); use \"fixed\" for a constant"),
+                format!(
+                    "a value above low ({}); use \"fixed\" for a constant",
+                    num(low)
+                ),
             ));
         }
         Ok((low, high))
@@ -127,7 +131,7 @@ pub(super) fn parse_scalar(
                 return Err(invalid(
                     &join(path, "high"),
                     high,
-                    format!("a value above low ({low})"),
+                    format!("a value above low ({})", num(low)),
                 ));
             }
             let mass = crate::campaign::dispersion::norm_cdf((high - mean) / sigma)
@@ -135,7 +139,7 @@ pub(super) fn parse_scalar(
             if mass < 1e-9 {
                 return Err(invalid(
                     path,
-                    format!("[{low}, {high}]"),
+                    format!("[{}, {}]", num(low), num(high)),
                     format!(
                         "bounds holding a real part of the normal's probability (this interval holds {mass:.1e})"
                     ),

@@ -7,6 +7,7 @@ use super::fields::{FieldRef, Shape, get_at, resolve_field};
 use super::model::{GridAxis, MAX_GRID_POINTS, Op, WithField};
 use super::schema;
 use crate::scenario::Scenario;
+use crate::scenario::validate::num;
 use serde_json::{Map, Value};
 
 pub(super) fn parse_grid(
@@ -100,7 +101,7 @@ pub(super) fn parse_grid(
                     return Err(invalid(
                         &join(&path, "to"),
                         to,
-                        format!("a value >= from ({from})"),
+                        format!("a value >= from ({})", num(from)),
                     ));
                 }
                 let n = range_len(from, to, step);
