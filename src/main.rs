@@ -446,8 +446,35 @@ fn print_json(j: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(j).expect("json"));
 }
 
+impl Command {
+    /// The `--out` path of the command, if it has one.
+    fn out_path(&self) -> Option<&Path> {
+        match self {
+            Command::Sim(a) => a.out.as_deref(),
+            Command::Plot(a) => Some(&a.out),
+            Command::Report(a) => a.out.as_deref(),
+            Command::Run(a) => Some(&a.out),
+            Command::Search(a) => Some(&a.out),
+            Command::Slurm(a) => Some(&a.out),
+            Command::Merge(a) => Some(&a.out),
+            Command::Rerun(a) => Some(&a.out),
+            Command::Scenario(_) | Command::Field(_) | Command::Validate(_) | Command::Plan(_) => {
+                None
+            }
+        }
+    }
+}
+
 fn main() -> ExitCode {
-    match Cli::parse().command {
+    let command = Cli::parse().command;
+    // An --out that cannot be created (below a file, through a dangling link) is bad
+    // input, said before any work.
+    if let Some(out) = command.out_path()
+        && let Err(e) = adcs_mc::fsio::check_output_path(out)
+    {
+        return input_error(format!("--out {e}"));
+    }
+    match command {
         Command::Sim(a) => sim_command(a),
         Command::Plot(a) => plot_command(a),
         Command::Report(a) => report_command(a),

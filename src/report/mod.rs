@@ -53,6 +53,13 @@ pub enum PlotError {
     /// The input file is not a Parquet file at all (no `PAR1` magic at its start and end).
     #[error("{path}: not a Parquet file; expected {expected}")]
     NotParquet { path: String, expected: String },
+    /// The input has Parquet's magic but cannot be decoded (a damaged or fake file).
+    #[error("{path}: a damaged Parquet file that cannot be read ({reason}); expected {expected}")]
+    Damaged {
+        path: String,
+        expected: String,
+        reason: String,
+    },
     /// The input is a Parquet file but not a time history.
     #[error(
         "{path}: not a time history ({reason}); expected a file written by `adcs-mc sim --out` or `adcs-mc rerun --out`"
@@ -74,10 +81,28 @@ impl PlotError {
                 | PlotError::Option(_)
                 | PlotError::Input(_)
                 | PlotError::NotParquet { .. }
+                | PlotError::Damaged { .. }
                 | PlotError::NotHistory { .. }
                 | PlotError::NotCampaign { .. }
         )
     }
+}
+
+/// Reads the input table `path` ([`check_parquet`] first): a file that polars cannot
+/// decode is the input's fault ([`PlotError::Damaged`], exit 2); an I/O error is not.
+pub(crate) fn read_input_frame(
+    path: &Path,
+    expected: &str,
+) -> Result<polars::prelude::DataFrame, PlotError> {
+    check_parquet(path, expected)?;
+    crate::sim::parquet::read_frame(path).map_err(|e| match e {
+        crate::sim::parquet::TableError::Polars { path, source } => PlotError::Damaged {
+            path,
+            expected: expected.to_string(),
+            reason: source.to_string(),
+        },
+        e => PlotError::from(e),
+    })
 }
 
 /// Refuses a file that is not Parquet before polars reads it, so that the user learns

@@ -21,7 +21,7 @@ use super::style::{
     lighten, palette, render,
 };
 use crate::scenario::{self, Scenario, ScenarioError};
-use crate::sim::parquet::{HISTORY_SCENARIO_KEY, read_frame, read_history_metadata};
+use crate::sim::parquet::{HISTORY_SCENARIO_KEY, read_history_metadata};
 use crate::sim::record::{ECLIPSE_COLUMN, MODE_COLUMN, SUN_VISIBLE_COLUMN, group, name};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
@@ -140,8 +140,7 @@ const HISTORY_EXPECTED: &str =
 /// Reads a time history and the scenario in its metadata. A file that is not Parquet,
 /// has no `t_s` column, or carries an unreadable scenario is refused as bad input.
 pub fn read_history(path: &Path) -> Result<History, PlotError> {
-    super::check_parquet(path, HISTORY_EXPECTED)?;
-    let frame = read_frame(path)?;
+    let frame = super::read_input_frame(path, HISTORY_EXPECTED)?;
     if frame.column(name::t_s).is_err() {
         return Err(PlotError::NotHistory {
             path: path.display().to_string(),

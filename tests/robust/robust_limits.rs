@@ -298,5 +298,40 @@ fn bad_output_paths_on_the_command_line_exit_2() {
     );
     // A campaign file that is a dangling link.
     refused(&["validate", link.to_str().unwrap()], "dangling");
+    // Every command's --out.
+    let ok = campaign(
+        &dir,
+        "ok.json",
+        r#"{"seed": 1, "runs_per_point": 2, "base": {"set": {"simulation.duration_s": 1}}}"#,
+    );
+    let l = link.to_str().unwrap();
+    refused(&["run", &ok, "--out", b], "afile is not a directory");
+    refused(&["run", &ok, "--out", l], "which does not exist");
+    refused(&["merge", &ok, "--out", b], "afile is not a directory");
+    refused(&["plot", &ok, "--out", b], "afile is not a directory");
     assert_eq!(std::fs::read_to_string(&afile).unwrap(), "x");
+    // A file with Parquet's magic at both ends and nothing readable between: a history
+    // for `plot`, a campaign's table for `report`.
+    let fake = dir.join("fake.parquet");
+    std::fs::write(&fake, b"PAR1 not a parquet file at all PAR1").unwrap();
+    let plots = dir.join("plots");
+    refused(
+        &[
+            "plot",
+            fake.to_str().unwrap(),
+            "--out",
+            plots.to_str().unwrap(),
+        ],
+        "fake.parquet: a damaged Parquet file that cannot be read",
+    );
+    assert!(!plots.exists());
+    let camp = dir.join("camp");
+    std::fs::create_dir(&camp).unwrap();
+    std::fs::copy(&fake, camp.join("runs.parquet")).unwrap();
+    std::fs::copy(&fake, camp.join("summary.parquet")).unwrap();
+    refused(
+        &["report", camp.to_str().unwrap()],
+        "runs.parquet: a damaged Parquet file that cannot be read",
+    );
+    assert!(!camp.join("report").exists());
 }

@@ -5,7 +5,7 @@
 use crate::campaign::runner::Manifest;
 use crate::campaign::spec::layout::{self, Layout};
 use crate::campaign::tables::col;
-use crate::report::{PlotError, check_parquet};
+use crate::report::PlotError;
 use crate::scenario::{self, MissionMode, Scenario};
 use polars::prelude::*;
 use serde_json::Value;
@@ -102,8 +102,7 @@ impl CampaignData {
         };
         let table = |f: &str| {
             let p = dir.join(f);
-            check_parquet(&p, &format!("the {f} table a campaign writes"))?;
-            crate::sim::parquet::read_frame(&p).map_err(PlotError::from)
+            crate::report::read_input_frame(&p, &format!("the {f} table a campaign writes"))
         };
         let runs = table("runs.parquet")?;
         let summary = table("summary.parquet")?;
