@@ -325,10 +325,8 @@ fn bad_output_paths_on_the_command_line_exit_2() {
         "fake.parquet: a damaged Parquet file that cannot be read",
     );
     assert!(!plots.exists());
-    let camp = dir.join("camp");
-    std::fs::create_dir(&camp).unwrap();
+    let camp = small_campaign(&dir);
     std::fs::copy(&fake, camp.join("runs.parquet")).unwrap();
-    std::fs::copy(&fake, camp.join("summary.parquet")).unwrap();
     refused(
         &["report", camp.to_str().unwrap()],
         "runs.parquet: a damaged Parquet file that cannot be read",
