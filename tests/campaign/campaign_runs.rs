@@ -210,8 +210,9 @@ fn rerun_reproduces_a_run_to_the_bit_with_its_time_history() {
             r.trajectory.len()
         );
     }
-    // Through the CLI, from the stored copy only.
-    let traj = out.join("traj13.parquet");
+    // Through the CLI, from the stored copy only (beside the campaign folder: rerun
+    // writes nothing inside one).
+    let traj = out.with_file_name("rerun_traj13.parquet");
     let o = Command::new(env!("CARGO_BIN_EXE_adcs-mc"))
         .args([
             "rerun",
