@@ -218,16 +218,16 @@ fn a_read_only_output_gives_a_clear_error_and_changes_nothing() {
         "a failed first write changed the directory"
     );
 
-    // An output directory that cannot be created (below a regular file).
+    // An output directory that cannot be created (below a regular file): a bad path on
+    // the command line, refused before any work (issue 30: exit 2).
     let file = dir.join("a_file");
     std::fs::write(&file, "mine").unwrap();
     let below = file.join("out");
     let o = adcs(&["run", &f, "--out", below.to_str().unwrap()], &[]);
     let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("cannot write")
-            && err.contains("a part of the path is a file, not a directory"),
+        err.contains("a_file is not a directory, so nothing can be created inside it"),
         "{err}"
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
