@@ -123,6 +123,9 @@ struct SimArgs {
     /// Write the time history here (Parquet).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace --out even if it is not a time history or is inside a campaign folder.
+    #[arg(long, requires = "out")]
+    force: bool,
 }
 
 // The arguments of `adcs-mc plot`.
@@ -271,6 +274,9 @@ struct RerunArgs {
     /// Where to write the time history (Parquet).
     #[arg(long)]
     out: PathBuf,
+    /// Replace --out even if it is not a time history or is inside a campaign folder.
+    #[arg(long)]
+    force: bool,
 }
 
 // The arguments of `adcs-mc slurm`.
@@ -368,13 +374,13 @@ fn install_interrupt_handler(resume: String) -> Arc<AtomicUsize> {
                     if f.load(Ordering::SeqCst) == 0 {
                         f.store(sig as usize, Ordering::SeqCst);
                         let (what, again) = if sig == SIGINT {
-                            ("interrupted", " (press Ctrl-C again to stop at once)")
+                            ("interrupted", "press Ctrl-C")
                         } else {
-                            ("terminated", "")
+                            ("terminated", "send the signal")
                         };
                         let _ = writeln!(
                             err,
-                            "\n{what}: stopping; the runs in flight are not kept, finished chunks are{again}"
+                            "\n{what}: stopping; the runs in flight are not kept, finished chunks are kept ({again} again to stop at once)"
                         );
                     } else {
                         let _ = writeln!(
@@ -440,8 +446,35 @@ fn print_json(j: &serde_json::Value) {
     println!("{}", serde_json::to_string_pretty(j).expect("json"));
 }
 
+impl Command {
+    /// The `--out` path of the command, if it has one.
+    fn out_path(&self) -> Option<&Path> {
+        match self {
+            Command::Sim(a) => a.out.as_deref(),
+            Command::Plot(a) => Some(&a.out),
+            Command::Report(a) => a.out.as_deref(),
+            Command::Run(a) => Some(&a.out),
+            Command::Search(a) => Some(&a.out),
+            Command::Slurm(a) => Some(&a.out),
+            Command::Merge(a) => Some(&a.out),
+            Command::Rerun(a) => Some(&a.out),
+            Command::Scenario(_) | Command::Field(_) | Command::Validate(_) | Command::Plan(_) => {
+                None
+            }
+        }
+    }
+}
+
 fn main() -> ExitCode {
-    match Cli::parse().command {
+    let command = Cli::parse().command;
+    // An --out that cannot be created (below a file, through a dangling link) is bad
+    // input, said before any work.
+    if let Some(out) = command.out_path()
+        && let Err(e) = adcs_mc::fsio::check_output_path(out)
+    {
+        return input_error(format!("--out {e}"));
+    }
+    match command {
         Command::Sim(a) => sim_command(a),
         Command::Plot(a) => plot_command(a),
         Command::Report(a) => report_command(a),
@@ -470,6 +503,7 @@ fn sim_command(
         seed,
         sets,
         out,
+        force,
     }: SimArgs,
 ) -> ExitCode {
     let o = SimOverrides {
@@ -492,6 +526,11 @@ fn sim_command(
     };
     for w in s.warnings() {
         eprintln!("warning: {w}");
+    }
+    if let Some(out) = &out
+        && let Err(e) = app::sim::check_history(&s, out, force)
+    {
+        return input_error(e);
     }
     let sim = match app::sim::SimRun::new(s) {
         Ok(sim) => sim,
@@ -783,7 +822,17 @@ fn merge_command(MergeArgs { shards, out, force }: MergeArgs) -> ExitCode {
 }
 
 /// `adcs-mc rerun`.
-fn rerun_command(RerunArgs { dir, run_id, out }: RerunArgs) -> ExitCode {
+fn rerun_command(
+    RerunArgs {
+        dir,
+        run_id,
+        out,
+        force,
+    }: RerunArgs,
+) -> ExitCode {
+    if let Err(e) = app::sim::check_history_target(&out, force) {
+        return input_error(e);
+    }
     let r = match app::rerun::Rerun::new(&dir, run_id) {
         Ok(r) => r,
         Err(e) => return run_error(e),
