@@ -85,6 +85,10 @@ enum Command {
     Slurm(SlurmArgs),
     /// Merge the output directories of the shards of one campaign.
     Merge(MergeArgs),
+    /// Check a finished campaign folder: every chunk and final table against its recorded
+    /// SHA-256 and the campaign identity in its metadata, and that the tables agree; exit
+    /// 2 naming each mismatch, 0 and a one-line summary otherwise.
+    Verify(VerifyArgs),
     /// The runs a grid point needs to demonstrate a pass rate of R at confidence C with at
     /// most K failures (exact binomial); prints JSON.
     Plan(PlanArgs),
@@ -310,6 +314,13 @@ struct MergeArgs {
     force: bool,
 }
 
+// The arguments of `adcs-mc verify`.
+#[derive(Args)]
+struct VerifyArgs {
+    /// A campaign output directory (of `run`, `search` or `merge`).
+    dir: PathBuf,
+}
+
 // The arguments of `adcs-mc plan`.
 #[derive(Args)]
 struct PlanArgs {
@@ -447,6 +458,7 @@ fn main() -> ExitCode {
         Command::Search(a) => search_command(a),
         Command::Slurm(a) => slurm_command(a),
         Command::Merge(a) => merge_command(a),
+        Command::Verify(a) => verify_command(a),
         Command::Rerun(a) => rerun_command(a),
         Command::Plan(a) => plan_command(a),
     }
@@ -771,6 +783,17 @@ fn slurm_command(
 fn merge_command(MergeArgs { shards, out, force }: MergeArgs) -> ExitCode {
     match runner::merge(&shards, &out, force) {
         Ok(f) => report(&f, &out),
+        Err(e) => run_error(e),
+    }
+}
+
+/// `adcs-mc verify`.
+fn verify_command(VerifyArgs { dir }: VerifyArgs) -> ExitCode {
+    match runner::verify(&dir) {
+        Ok(v) => {
+            println!("{}", app::verify::summary(&dir, &v));
+            ExitCode::SUCCESS
+        }
         Err(e) => run_error(e),
     }
 }

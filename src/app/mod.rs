@@ -16,6 +16,7 @@ pub mod search;
 pub mod sim;
 pub mod slurm;
 pub mod validate;
+pub mod verify;
 
 use crate::campaign::spec::{Campaign, SpecError};
 use std::path::Path;

@@ -205,26 +205,88 @@ pub fn chunk_path(out: &Path, runs: &std::ops::Range<u64>) -> PathBuf {
     ))
 }
 
-/// Writes the records of one chunk atomically ([`write_parquet_atomic`]).
+/// Parquet key-value metadata key of a campaign table (chunk, `runs.parquet`,
+/// `summary.parquet`, `comparison.parquet`) holding its campaign's identity hash
+/// ([`crate::campaign::runner::Manifest::identity_sha256`]): a file copied from another
+/// campaign (another seed, campaign file, base scenario, build) is told from one of this
+/// campaign even when its columns and run ids match.
+pub const IDENTITY_KEY: &str = "adcs_mc.campaign_identity";
+/// Metadata key of the build that wrote a campaign table ([`crate::campaign::runner::TOOL_BUILD`]).
+pub const BUILD_KEY: &str = "adcs_mc.tool_build";
+
+/// What a campaign table says about where it comes from (its key-value metadata).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TableIdentity {
+    /// The campaign's identity hash ([`IDENTITY_KEY`]).
+    pub campaign: String,
+    /// The build that wrote it ([`BUILD_KEY`]).
+    pub build: String,
+}
+
+impl TableIdentity {
+    /// The identity `campaign` written by this build.
+    pub fn of(campaign: &str) -> Self {
+        Self {
+            campaign: campaign.to_string(),
+            build: crate::campaign::runner::TOOL_BUILD.to_string(),
+        }
+    }
+
+    fn metadata(&self) -> KeyValueMetadata {
+        KeyValueMetadata::from_static(vec![
+            (IDENTITY_KEY.to_string(), self.campaign.clone()),
+            (BUILD_KEY.to_string(), self.build.clone()),
+        ])
+    }
+
+    /// The identity recorded in the table at `path`; None for a table without one.
+    pub fn read(path: &Path) -> Result<Option<Self>, TableError> {
+        let kv = crate::sim::parquet::read_kv_metadata(path)?;
+        let get = |k: &str| {
+            kv.iter()
+                .find(|(key, _)| key == k)
+                .and_then(|(_, v)| v.clone())
+        };
+        Ok(get(IDENTITY_KEY).map(|campaign| Self {
+            campaign,
+            build: get(BUILD_KEY).unwrap_or_default(),
+        }))
+    }
+}
+
+/// Writes the records of one chunk atomically ([`write_parquet_atomic`]); returns the
+/// file's SHA-256.
 pub fn write_chunk(
     out: &Path,
     c: &std::ops::Range<u64>,
     cols: &[ColumnDef],
     recs: &[RunRecord],
-) -> Result<(), TableError> {
+    id: &TableIdentity,
+) -> Result<String, TableError> {
     let rows: Vec<Vec<Cell>> = recs.iter().map(RunRecord::cells).collect();
     let path = chunk_path(out, c);
     let mut df = frame(cols, &rows).map_err(|source| TableError::Polars {
         path: path.display().to_string(),
         source,
     })?;
-    write_parquet_atomic(&mut df, &path)
+    write_parquet_atomic(&mut df, &path, id)
 }
 
-/// Writes `df` as Parquet to `path` through [`fsio::write_atomic`] (encoded in memory,
-/// then temporary name, fsync, rename, directory fsync).
-pub fn write_parquet_atomic(df: &mut DataFrame, path: &Path) -> Result<(), TableError> {
-    crate::sim::parquet::write_frame_atomic(df, path)
+/// Writes `df` as Parquet to `path`, with the identity `id` in its metadata, through
+/// [`fsio::write_atomic`] (encoded in memory, then temporary name, fsync, rename,
+/// directory fsync); returns the file's SHA-256 (of the bytes written).
+pub fn write_parquet_atomic(
+    df: &mut DataFrame,
+    path: &Path,
+    id: &TableIdentity,
+) -> Result<String, TableError> {
+    let bytes = crate::sim::parquet::encode_frame(df, path, Some(id.metadata()))?;
+    let sha = crate::campaign::runner::sha256_hex(&bytes);
+    fsio::write_atomic(path, &bytes).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    Ok(sha)
 }
 
 /// Rows per row group of `runs.parquet`. Parquet writers keep every row group's metadata
@@ -237,12 +299,14 @@ pub const ROW_GROUP_ROWS: usize = 16_384;
 
 /// Streams the chunk files `chunks` (in order) into one Parquet file at `path` (written
 /// to a temporary name, synced, renamed), calling `each` on every chunk's frame. Rows are
-/// regrouped into row groups of [`ROW_GROUP_ROWS`].
+/// regrouped into row groups of [`ROW_GROUP_ROWS`], and the file carries the identity
+/// `id`. Returns the rows written and the file's SHA-256.
 pub fn assemble(
     chunk_files: &[PathBuf],
     path: &Path,
+    id: &TableIdentity,
     mut each: impl FnMut(&DataFrame) -> Result<(), TableError>,
-) -> Result<u64, TableError> {
+) -> Result<(u64, String), TableError> {
     let p = path.display().to_string();
     let io = |source| TableError::Io {
         path: p.clone(),
@@ -265,6 +329,7 @@ pub fn assemble(
                 writer = Some(
                     ParquetWriter::new(&file)
                         .with_compression(ParquetCompression::Zstd(None))
+                        .with_key_value_metadata(Some(id.metadata()))
                         .batched(group.schema())
                         .map_err(pol)?,
                 );
@@ -315,16 +380,21 @@ pub fn assemble(
                 });
             }
         }
-        file.sync_all().map_err(io)
+        file.sync_all().map_err(io)?;
+        // The file as the disk holds it (read back: the batched writer streams it).
+        crate::campaign::runner::sha256_file(&tmp).map_err(io)
     })();
     drop(writer);
     drop(file);
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
+    let sha = match result {
+        Ok(sha) => sha,
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
+        }
+    };
     fsio::commit(&tmp, path).map_err(io)?;
-    Ok(written)
+    Ok((written, sha))
 }
 
 /// A column of a frame as f64 values (null -> NaN).
@@ -465,20 +535,23 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let mut files = vec![];
         let mut start = 0;
+        let id = TableIdentity::of("test");
         for (i, len) in [10_000u64, 10_000, 20_000, 7].into_iter().enumerate() {
             let f = dir.join(format!("c{i}.parquet"));
-            write_parquet_atomic(&mut chunk(start, len), &f).unwrap();
+            write_parquet_atomic(&mut chunk(start, len), &f, &id).unwrap();
             files.push(f);
             start += len;
         }
         let mut seen = vec![];
         let out = dir.join("runs.parquet");
-        let rows = assemble(&files, &out, |df| {
+        let (rows, sha) = assemble(&files, &out, &id, |df| {
             seen.push(df.height());
             Ok(())
         })
         .unwrap();
         assert_eq!(rows, 40_007);
+        assert_eq!(sha, crate::campaign::runner::sha256_file(&out).unwrap());
+        assert_eq!(TableIdentity::read(&out).unwrap(), Some(id.clone()));
         assert_eq!(
             seen,
             [10_000, 10_000, 20_000, 7],

@@ -69,16 +69,27 @@ fn write_frame_atomic_with(
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(io)?;
     }
+    let bytes = encode_frame(df, path, metadata)?;
+    crate::fsio::write_atomic(path, &bytes).map_err(io)
+}
+
+/// `df` as the bytes of a Parquet file (Zstd) with file-level key-value `metadata`;
+/// `path` only names the file in an error.
+pub fn encode_frame(
+    df: &mut DataFrame,
+    path: &Path,
+    metadata: Option<KeyValueMetadata>,
+) -> Result<Vec<u8>, TableError> {
     let mut bytes: Vec<u8> = Vec::new();
     ParquetWriter::new(&mut bytes)
         .with_compression(ParquetCompression::Zstd(None))
         .with_key_value_metadata(metadata)
         .finish(df)
         .map_err(|source| TableError::Polars {
-            path: p.clone(),
+            path: path.display().to_string(),
             source,
         })?;
-    crate::fsio::write_atomic(path, &bytes).map_err(io)
+    Ok(bytes)
 }
 
 /// Writes the time history of a run of `scenario` to `path` atomically, with the

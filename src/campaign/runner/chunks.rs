@@ -2,10 +2,9 @@
 //! written and listed in `chunks/finished.json`.
 
 use super::error::{RunError, table_write_err};
-use super::manifest::read_json;
 use super::outdir::write_atomic;
 use super::plan::Plan;
-use crate::campaign::tables::{self, RunRecord};
+use crate::campaign::tables::{self, ColumnDef, RunRecord};
 use crate::dynamics::step::LANES;
 use crate::sim::parquet::read_frame;
 use crate::sim::record::Status;
@@ -19,51 +18,177 @@ pub(super) fn finished_path(out: &Path) -> PathBuf {
     tables::chunks_dir(out).join("finished.json")
 }
 
-/// Finished chunks: first run -> end (exclusive).
-pub(super) type Done = BTreeMap<u64, u64>;
+/// Finished chunks as `chunks/finished.json` lists them: first run -> (end, exclusive;
+/// the SHA-256 of the chunk file as written). Grows with the chunks finished, never with
+/// the campaign's size.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Done(BTreeMap<u64, (u64, String)>);
 
-/// Chunks listed as finished (`{"chunks": [[start, end], ...]}`, half-open run ranges)
-/// whose files exist.
-pub(super) fn read_finished(out: &Path) -> Done {
-    let Ok(v) = read_json(&finished_path(out)) else {
-        return Done::new();
+impl Done {
+    pub(super) fn new() -> Self {
+        Self::default()
+    }
+
+    /// Whether the chunk `ch` is listed as finished.
+    pub(super) fn has(&self, ch: &Range<u64>) -> bool {
+        self.0.get(&ch.start).is_some_and(|(e, _)| *e == ch.end)
+    }
+
+    pub(super) fn insert(&mut self, ch: Range<u64>, sha256: String) {
+        self.0.insert(ch.start, (ch.end, sha256));
+    }
+
+    pub(super) fn remove(&mut self, ch: &Range<u64>) {
+        self.0.remove(&ch.start);
+    }
+
+    pub(super) fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// The listed chunks in run order, with their checksums.
+    pub(super) fn iter(&self) -> impl Iterator<Item = (Range<u64>, &str)> {
+        self.0.iter().map(|(s, (e, h))| (*s..*e, h.as_str()))
+    }
+
+    /// The listed chunk holding run `run`.
+    pub(super) fn containing(&self, run: u64) -> Option<Range<u64>> {
+        self.0
+            .range(..=run)
+            .next_back()
+            .filter(|(_, (e, _))| run < *e)
+            .map(|(s, (e, _))| *s..*e)
+    }
+}
+
+/// Why `chunks/finished.json` cannot be read as a list of chunks.
+#[derive(Debug, thiserror::Error)]
+#[error("{path} is damaged ({why})")]
+pub(super) struct DamagedList {
+    pub path: String,
+    pub why: String,
+}
+
+/// The chunks listed as finished (`{"chunks": [[start, end, "sha256"], ...]}`, half-open
+/// run ranges); empty when there is no list yet. A list that is there but is not one
+/// (not JSON, another shape) is an error: the caller says what it does about it, never
+/// silently starting over.
+pub(super) fn read_finished(out: &Path) -> Result<Done, DamagedList> {
+    let path = finished_path(out);
+    let damaged = |why: String| DamagedList {
+        path: path.display().to_string(),
+        why,
     };
-    let pair = |x: &Value| Some((x.get(0)?.as_u64()?, x.get(1)?.as_u64()?));
-    v["chunks"]
+    let text = match std::fs::read(&path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Done::new()),
+        Err(e) => return Err(damaged(e.to_string())),
+        Ok(b) => b,
+    };
+    let v: Value = serde_json::from_slice(&text).map_err(|e| damaged(format!("not JSON: {e}")))?;
+    let list = v["chunks"]
         .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(pair)
-                .filter(|(s, e)| s < e && tables::chunk_path(out, &(*s..*e)).exists())
-                .collect()
-        })
-        .unwrap_or_default()
+        .ok_or_else(|| damaged("no \"chunks\" list".into()))?;
+    let mut done = Done::new();
+    for (k, x) in list.iter().enumerate() {
+        let entry = (|| {
+            Some((
+                x.get(0)?.as_u64()?,
+                x.get(1)?.as_u64()?,
+                x.get(2)?.as_str()?,
+            ))
+        })();
+        match entry {
+            Some((s, e, h)) if s < e => done.insert(s..e, h.to_string()),
+            _ => {
+                return Err(damaged(format!(
+                    "entry {k} is {}, not [first run, end run, \"sha256\"]",
+                    super::manifest::brief(Some(x), 60)
+                )));
+            }
+        }
+    }
+    Ok(done)
 }
 
 pub(super) fn write_finished(out: &Path, done: &Done) -> Result<(), RunError> {
-    let v = json!({ "chunks": done.iter().map(|(s, e)| [*s, *e]).collect::<Vec<_>>() });
+    let v = json!({ "chunks": done.iter().map(|(ch, h)| json!([ch.start, ch.end, h])).collect::<Vec<_>>() });
     write_atomic(
         &finished_path(out),
         serde_json::to_string(&v).expect("json").as_bytes(),
     )
 }
 
-/// Whether the chunk of runs `ch` in `out` is a readable table of exactly its runs with
-/// this campaign's columns.
-pub(super) fn check_chunk(plan: &Plan, out: &Path, ch: &Range<u64>) -> Result<(), String> {
-    let df = read_frame(&tables::chunk_path(out, ch)).map_err(|e| e.to_string())?;
+/// Why a chunk listed as finished is not to be trusted.
+#[derive(Debug, thiserror::Error)]
+pub(super) enum ChunkProblem {
+    #[error("it is missing")]
+    Missing,
+    #[error("it cannot be read: {0}")]
+    Unreadable(String),
+    #[error(
+        "its SHA-256 is {actual}, not the {listed} recorded in chunks/finished.json when it was written (the file changed since)"
+    )]
+    Checksum { listed: String, actual: String },
+    #[error(
+        "it was written for another campaign or build (identity {found} in its metadata, {want} here)"
+    )]
+    Identity { found: String, want: String },
+    #[error("its columns are not this campaign's")]
+    Columns,
+    #[error("it does not hold exactly the chunk's runs")]
+    Runs,
+}
+
+/// Checks the chunk `ch` of directory `dir` before it is trusted: its bytes against the
+/// checksum `listed` in `chunks/finished.json`, its identity metadata against the
+/// campaign's identity hash `identity`, its columns against `columns` and its run ids
+/// against the chunk's runs.
+pub(super) fn verify_chunk(
+    dir: &Path,
+    ch: &Range<u64>,
+    listed: &str,
+    identity: &str,
+    columns: &[ColumnDef],
+) -> Result<(), ChunkProblem> {
+    let path = tables::chunk_path(dir, ch);
+    let actual = match crate::campaign::runner::sha256_file(&path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(ChunkProblem::Missing),
+        Err(e) => return Err(ChunkProblem::Unreadable(e.to_string())),
+        Ok(h) => h,
+    };
+    if actual != listed {
+        return Err(ChunkProblem::Checksum {
+            listed: if listed.is_empty() {
+                "(none)".into()
+            } else {
+                listed.to_string()
+            },
+            actual,
+        });
+    }
+    let found = tables::TableIdentity::read(&path)
+        .map_err(|e| ChunkProblem::Unreadable(e.to_string()))?
+        .map(|i| i.campaign)
+        .unwrap_or_else(|| "(none)".into());
+    if found != identity {
+        return Err(ChunkProblem::Identity {
+            found,
+            want: identity.to_string(),
+        });
+    }
+    let df = read_frame(&path).map_err(|e| ChunkProblem::Unreadable(e.to_string()))?;
     let names: Vec<String> = df
         .get_column_names()
         .iter()
         .map(|n| n.to_string())
         .collect();
-    let want: Vec<String> = plan.columns.iter().map(|c| c.name.clone()).collect();
-    if names != want {
-        return Err("its columns are not this campaign's".into());
+    if !names.iter().eq(columns.iter().map(|c| &c.name)) {
+        return Err(ChunkProblem::Columns);
     }
-    let ids = tables::u64_column(&df, tables::col::RUN_ID).map_err(|e| e.to_string())?;
+    let ids = tables::u64_column(&df, tables::col::RUN_ID)
+        .map_err(|e| ChunkProblem::Unreadable(e.to_string()))?;
     if !ids.iter().copied().eq(ch.clone()) {
-        return Err("it does not hold exactly the chunk's runs".into());
+        return Err(ChunkProblem::Runs);
     }
     Ok(())
 }
@@ -195,12 +320,13 @@ pub(super) fn execute_chunks(
                     .map(|r| r.expect("complete"))
                     .collect();
                 let cp = tables::chunk_path(out, range);
-                let written = tables::write_chunk(out, range, &plan.columns, &recs)
-                    .map_err(table_write_err(&cp))
-                    .and_then(|_| {
-                        done.insert(range.start, range.end);
-                        write_finished(out, &done)
-                    });
+                let written =
+                    tables::write_chunk(out, range, &plan.columns, &recs, &plan.table_identity())
+                        .map_err(table_write_err(&cp))
+                        .and_then(|sha| {
+                            done.insert(range.clone(), sha);
+                            write_finished(out, &done)
+                        });
                 if let Err(e) = written {
                     result = Err(e);
                     stop.store(true, Ordering::Relaxed);
@@ -282,7 +408,7 @@ pub(super) fn execute_sequential(
         let mut missing = None;
         let mut decided = None;
         for (k, ch) in mine.iter().enumerate() {
-            if done.get(&ch.start) != Some(&ch.end) {
+            if !done.has(ch) {
                 missing = Some(k);
                 break;
             }
@@ -300,15 +426,12 @@ pub(super) fn execute_sequential(
         let next = if decided.is_some() { None } else { missing };
         let Some(first_missing) = next else {
             let kept = decided.map_or(mine.len(), |k| k + 1);
-            let later: Vec<&Range<u64>> = mine[kept..]
-                .iter()
-                .filter(|ch| done.get(&ch.start) == Some(&ch.end))
-                .collect();
+            let later: Vec<&Range<u64>> = mine[kept..].iter().filter(|ch| done.has(ch)).collect();
             if !later.is_empty() {
                 // Unlist first: a process killed in between leaves only unlisted files,
                 // which a resumed campaign writes over.
                 for ch in &later {
-                    done.remove(&ch.start);
+                    done.remove(ch);
                 }
                 write_finished(out, &done)?;
                 for ch in later {
@@ -320,7 +443,7 @@ pub(super) fn execute_sequential(
         };
         let batch: Vec<Range<u64>> = mine[first_missing..]
             .iter()
-            .filter(|ch| done.get(&ch.start) != Some(&ch.end))
+            .filter(|ch| !done.has(ch))
             .take(wave)
             .cloned()
             .collect();

@@ -15,6 +15,10 @@ pub enum RunError {
     /// The user's input (exit code 2).
     #[error("{0}")]
     Input(String),
+    /// Result files that do not match what was recorded for them (exit code 2): a
+    /// checksum, the campaign identity in a table's metadata, or tables that disagree.
+    #[error("{head}:\n  - {}", problems.join("\n  - "))]
+    Mismatch { head: String, problems: Vec<String> },
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -61,7 +65,10 @@ pub enum RunError {
 impl RunError {
     /// Whether the error is the user's input (exit code 2) rather than a runtime failure.
     pub fn is_input(&self) -> bool {
-        matches!(self, RunError::Input(_) | RunError::Spec { .. })
+        matches!(
+            self,
+            RunError::Input(_) | RunError::Spec { .. } | RunError::Mismatch { .. }
+        )
     }
 
     /// The exit code of the process that ends with this error (see [`RunError`]).

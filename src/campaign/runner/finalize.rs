@@ -13,6 +13,8 @@ use crate::campaign::{compare, fit};
 use crate::campaign::{tables, tally};
 use crate::sim::parquet::TableError;
 
+use super::sha256_hex;
+use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -52,16 +54,21 @@ pub(super) fn finalize(
         .map(|ch| tables::chunk_path(out, ch))
         .collect();
     let mut accs = tally::new_accs(c);
+    let id = tables::TableIdentity::of(&manifest.identity_sha256());
+    // SHA-256 of every file written here, for the manifest.
+    let mut sums: BTreeMap<String, String> = BTreeMap::new();
+    let mut sum = |name: &str, sha: String| sums.insert(name.to_string(), sha);
     let runs_path = out.join("runs.parquet");
-    let rows = if files.is_empty() {
+    let (rows, runs_sha) = if files.is_empty() {
         // A shard with no run (more shards than runs): its table has the columns and
         // no rows, so that every task of a job array ends the same way.
         let mut df = tables::frame(&tables::run_columns(&c.input_columns()), &[])
             .map_err(summary::table_err(&runs_path))?;
-        tables::write_parquet_atomic(&mut df, &runs_path).map_err(table_write_err(&runs_path))?;
-        0
+        let sha = tables::write_parquet_atomic(&mut df, &runs_path, &id)
+            .map_err(table_write_err(&runs_path))?;
+        (0, sha)
     } else {
-        tables::assemble(&files, &runs_path, |df| {
+        tables::assemble(&files, &runs_path, &id, |df| {
             let fit_column = c.fit.as_ref().map(|f| f.column.as_str());
             tally::accumulate(
                 df,
@@ -76,10 +83,12 @@ pub(super) fn finalize(
         })
         .map_err(table_write_err(&runs_path))?
     };
+    sum("runs.parquet", runs_sha);
     let (points, verdict) = summary::summarize(c, &mut accs, evaluate);
     let sp = out.join("summary.parquet");
     let mut sdf = summary::summary_frame(c, &points).map_err(summary::table_err(&sp))?;
-    tables::write_parquet_atomic(&mut sdf, &sp).map_err(table_write_err(&sp))?;
+    let sha = tables::write_parquet_atomic(&mut sdf, &sp, &id).map_err(table_write_err(&sp))?;
+    sum("summary.parquet", sha);
     // A shard's runs are a part of each curve: fitted after the merge only.
     let fit = if evaluate {
         fit::fit_campaign(c, &accs, &points)
@@ -90,6 +99,7 @@ pub(super) fn finalize(
     if let Some(f) = &fit {
         let text = serde_json::to_string_pretty(&f.to_json()).expect("json");
         write_atomic(&fit_path, text.as_bytes())?;
+        sum("fit.json", sha256_hex(text.as_bytes()));
     }
     // Like the fit, the comparison needs every case: after the merge only.
     let comparison = if evaluate {
@@ -100,7 +110,8 @@ pub(super) fn finalize(
     let cp = out.join("comparison.parquet");
     if let Some(cmp) = &comparison {
         let mut df = cmp.frame().map_err(summary::table_err(&cp))?;
-        tables::write_parquet_atomic(&mut df, &cp).map_err(table_write_err(&cp))?;
+        let sha = tables::write_parquet_atomic(&mut df, &cp, &id).map_err(table_write_err(&cp))?;
+        sum("comparison.parquet", sha);
     }
     let extra: Vec<String> = [
         fit.as_ref().map(|f| f.markdown()),
@@ -117,9 +128,11 @@ pub(super) fn finalize(
         (!extra.is_empty()).then(|| extra.join("\n")).as_deref(),
     );
     write_atomic(&out.join("robustness.md"), md.as_bytes())?;
+    sum("robustness.md", sha256_hex(md.as_bytes()));
     // The tables' structure for the report (axes, design columns, baseline).
     let layout = serde_json::to_string_pretty(&Layout::of(c)).expect("json");
     write_atomic(&out.join(layout::FILE), layout.as_bytes())?;
+    sum(layout::FILE, sha256_hex(layout.as_bytes()));
     let (mut passes, mut ok, mut div, mut err) = (0, 0, 0, 0);
     for p in &points {
         passes += p.passes;
@@ -175,6 +188,7 @@ pub(super) fn finalize(
         }
     }));
     manifest.files = Some(Files::standard());
+    manifest.checksums = Some(sums);
     write_atomic(&out.join("manifest.json"), manifest.to_json().as_bytes())?;
     Ok(Finished {
         points,

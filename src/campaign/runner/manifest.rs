@@ -7,7 +7,7 @@ use super::{TOOL_BUILD, TOOL_VERSION, sha256_hex};
 use crate::campaign::spec::Campaign;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 /// `manifest.json`, written by `run` (first with `complete: false`, then complete),
@@ -28,6 +28,11 @@ pub struct Manifest {
     pub campaign_file: String,
     /// SHA-256 of the campaign file's bytes.
     pub campaign_sha256: String,
+    /// SHA-256 of every file the complete directory's end wrote (`runs.parquet`,
+    /// `summary.parquet`, ...), by name: what `merge` and `verify` check the files
+    /// against. Absent until the directory is complete.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checksums: Option<BTreeMap<String, String>>,
     pub chunk_size: u64,
     /// Whether the final tables are written (false while a campaign runs).
     pub complete: bool,
@@ -244,6 +249,7 @@ impl Manifest {
             ),
             campaign_file: campaign_file.to_string(),
             campaign_sha256: sha256_hex(text.as_bytes()),
+            checksums: None,
             chunk_size: c.chunk_size,
             complete: false,
             files: None,
@@ -304,6 +310,23 @@ impl Manifest {
             && self.total_runs == other.total_runs
             && self.chunk_size == other.chunk_size
             && self.search == other.search
+    }
+
+    /// One hash of the fields [`Manifest::same_identity`] compares (so of the build
+    /// too): the identity every table of the directory carries in its Parquet metadata
+    /// ([`crate::campaign::tables::IDENTITY_KEY`]). Shards of one campaign share it.
+    pub fn identity_sha256(&self) -> String {
+        let v = json!({
+            "base_scenario_sha256": self.base_scenario_sha256,
+            "campaign_sha256": self.campaign_sha256,
+            "chunk_size": self.chunk_size,
+            "search": self.search,
+            "seed": self.seed,
+            "tool_build": self.tool_build,
+            "tool_version": self.tool_version,
+            "total_runs": self.total_runs,
+        });
+        sha256_hex(v.to_string().as_bytes())
     }
 }
 

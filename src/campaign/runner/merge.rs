@@ -1,12 +1,13 @@
 //! `adcs-mc merge`: the finished chunks of every shard into one directory.
 
-use super::chunks::{Done, read_finished, write_finished};
+use super::chunks::{Done, read_finished, verify_chunk, write_finished};
 use super::error::{RunError, io_err, write_err};
 use super::finalize::{Finished, finalize};
 use super::manifest::{Manifest, MergedShard, identity_differences, load_from_dir};
 use super::outdir::{DirState, check_out, lock_dir, remove_results, write_atomic};
 use super::shard::{Shard, show_runs, show_runs_verb};
-use super::{TOOL_BUILD, TOOL_VERSION};
+use super::verify::final_file_problems;
+use super::{TOOL_BUILD, TOOL_VERSION, sha256_hex};
 use crate::campaign::summary::RunFacts;
 use crate::campaign::tables;
 
@@ -20,8 +21,11 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         return Err(RunError::Input("merge: no shard directories given".into()));
     }
     let (c, text, first) = load_from_dir(&shards[0])?;
-    // First run of each finished chunk -> (end, directory holding it).
-    let mut owner: BTreeMap<u64, (u64, PathBuf)> = Default::default();
+    // Every table of every shard carries this identity (shards share it).
+    let identity = first.identity_sha256();
+    let columns = tables::run_columns(&c.input_columns());
+    // First run of each finished chunk -> (end, directory holding it, its SHA-256).
+    let mut owner: BTreeMap<u64, (u64, PathBuf, String)> = Default::default();
     let mut wall_sum = 0.0;
     let mut wall_max: f64 = 0.0;
     let mut threads_max = 0u64;
@@ -49,15 +53,41 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
                 diffs.join("\n  - ")
             )));
         }
-        let finished = read_finished(s);
-        for (start, end) in &finished {
-            if let Some((e, prev)) = owner.insert(*start, (*end, s.clone())) {
+        // Nothing a shard holds is trusted before it is checked: a damaged list, a chunk
+        // or a final table that does not match its checksum or identity is refused.
+        let redo = redo_hint(s, &m);
+        let finished = read_finished(s).map_err(|e| {
+            RunError::Input(format!(
+                "{e}: merge cannot tell which of its chunks are sound; {redo}"
+            ))
+        })?;
+        for (ch, sha) in finished.iter() {
+            if let Err(e) = verify_chunk(s, &ch, sha, &identity, &columns) {
+                return Err(RunError::Mismatch {
+                    head: format!("merge: refused: {} is not sound", s.display()),
+                    problems: vec![
+                        format!("{}: {e}", tables::chunk_path(s, &ch).display()),
+                        redo.clone(),
+                    ],
+                });
+            }
+            if let Some((e, prev, _)) = owner.insert(ch.start, (ch.end, s.clone(), sha.into())) {
                 return Err(RunError::Input(format!(
                     "{} in both {} and {}; give each shard once",
-                    show_runs_verb(&(*start..e.min(*end))),
+                    show_runs_verb(&(ch.start..e.min(ch.end))),
                     prev.display(),
                     s.display()
                 )));
+            }
+        }
+        if m.complete {
+            let mut problems = final_file_problems(s, &m);
+            if !problems.is_empty() {
+                problems.push(redo);
+                return Err(RunError::Mismatch {
+                    head: format!("merge: refused: {} is not sound", s.display()),
+                    problems,
+                });
             }
         }
         given.push(GivenShard {
@@ -83,7 +113,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     let mut missing: Vec<Range<u64>> = Vec::new();
     let mut at = 0u64;
     let mut last_dir: Option<&PathBuf> = None;
-    for (start, (end, dir)) in &owner {
+    for (start, (end, dir, _)) in &owner {
         if *start < at {
             return Err(RunError::Input(format!(
                 "{} in both {} and {}; the directories are not shards of one split (give the K/N shards of one N, each once)",
@@ -115,16 +145,28 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         }
     }
     let early_lock = lock_dir(out)?;
-    if check_out(out, force, "use ")? == DirState::Campaign {
+    // A merge that was stopped before its end is this command's own work: the same
+    // merge redoes it, with or without --force (as the Slurm merge job, requeued, does).
+    let unfinished_merge =
+        Manifest::read(out).is_ok_and(|m| !m.complete && m.merged_from.is_some());
+    if check_out(out, force || unfinished_merge, "use ")? == DirState::Campaign {
         remove_results(out)?;
     }
-    let cd = tables::chunks_dir(out);
-    std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
+    std::fs::create_dir_all(out).map_err(write_err(out))?;
     let _late_lock = if early_lock.is_none() {
         lock_dir(out)?
     } else {
         None
     };
+    // The manifest first (`complete: false`), as `run` writes it: a merge stopped at
+    // any later write leaves a directory that the same merge redoes.
+    let started = Manifest {
+        merged_from: Some(parts.clone()),
+        ..Manifest::new(&c, &first.campaign_file, &text, None)
+    };
+    write_atomic(&out.join("manifest.json"), started.to_json().as_bytes())?;
+    let cd = tables::chunks_dir(out);
+    std::fs::create_dir_all(&cd).map_err(write_err(&cd))?;
     write_atomic(&out.join("campaign.json"), text.as_bytes())?;
     write_atomic(
         &out.join("base_scenario.json"),
@@ -138,13 +180,24 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         let bytes = std::fs::read(&src).map_err(io_err(&src))?;
         write_atomic(&out.join("search.json"), &bytes)?;
     }
-    for (start, (end, dir)) in &owner {
-        let src = tables::chunk_path(dir, &(*start..*end));
-        let dst = tables::chunk_path(out, &(*start..*end));
+    let mut all = Done::new();
+    for (start, (end, dir, sha)) in &owner {
+        let ch = *start..*end;
+        let src = tables::chunk_path(dir, &ch);
+        let dst = tables::chunk_path(out, &ch);
         let bytes = std::fs::read(&src).map_err(io_err(&src))?;
+        if sha256_hex(&bytes) != *sha {
+            return Err(RunError::Mismatch {
+                head: "merge: refused".into(),
+                problems: vec![format!(
+                    "{}: changed while it was being merged (its SHA-256 is no longer the one in chunks/finished.json)",
+                    src.display()
+                )],
+            });
+        }
         write_atomic(&dst, &bytes)?;
+        all.insert(ch, sha.clone());
     }
-    let all: Done = owner.iter().map(|(s, (e, _))| (*s, *e)).collect();
     write_finished(out, &all)?;
     let manifest = Manifest {
         merged_from: Some(parts),
@@ -175,8 +228,22 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
         partial: None,
         machine: format!("merged from {} shard directories", shards.len()),
     };
-    let chunks: Vec<Range<u64>> = all.iter().map(|(s, e)| *s..*e).collect();
+    let chunks: Vec<Range<u64>> = all.iter().map(|(ch, _)| ch).collect();
     finalize(&c, out, &chunks, manifest, &facts, true)
+}
+
+/// How a shard directory whose results do not verify is redone: its own `run --resume`
+/// verifies every chunk and redoes those that do not match.
+fn redo_hint(dir: &Path, m: &Manifest) -> String {
+    let shard = m
+        .shard
+        .map(|s| format!(" --shard {}/{}", s.index, s.count))
+        .unwrap_or_default();
+    format!(
+        "redo what does not match with: adcs-mc run {}{shard} --out {} --resume (it verifies every chunk and redoes those that do not match), then merge again",
+        m.campaign_file,
+        dir.display()
+    )
 }
 
 /// What `merge` knows of one shard directory it was given.

@@ -34,7 +34,7 @@
 //! - [`chunks`]: the rayon workers and the chunk writer (`chunks/finished.json`);
 //! - [`run`]: `adcs-mc run` from its checks to its finished directory;
 //! - [`finalize`]: `runs.parquet`, `summary.parquet`, `robustness.md`, the final manifest;
-//! - [`merge`] and [`rerun`]: the commands of those names;
+//! - [`merge`], [`rerun`] and [`verify`]: the commands of those names;
 //! - [`error`]: [`RunError`] and the helpers that build it.
 
 mod chunks;
@@ -49,6 +49,7 @@ mod rerun;
 mod run;
 mod search;
 mod shard;
+mod verify;
 
 pub use error::{EXIT_EVERY_RUN_ERRORED, RunError};
 pub use finalize::Finished;
@@ -61,6 +62,7 @@ pub use plan::{BuiltRun, LhsTable, Plan};
 pub use rerun::{Rerun, rerun};
 pub use run::{RunOptions, Searched, run_campaign, search_campaign};
 pub use shard::Shard;
+pub use verify::{Verified, verify};
 
 use sha2::{Digest, Sha256};
 
@@ -70,6 +72,22 @@ pub const TOOL_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// embedded coefficients, the locked dependencies and the compiler). Two builds with one
 /// version number can differ in their results; resuming and merging need the same build.
 pub const TOOL_BUILD: &str = env!("ADCS_MC_BUILD_ID");
+
+/// SHA-256 of a file's bytes, hex, read in pieces (a table can be large).
+pub fn sha256_file(path: &std::path::Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut h = Sha256::new();
+    let mut f = std::fs::File::open(path)?;
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
 
 /// SHA-256 of bytes, hex.
 pub fn sha256_hex(bytes: &[u8]) -> String {

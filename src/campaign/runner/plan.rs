@@ -96,6 +96,9 @@ pub struct BuiltRun {
 pub struct Plan {
     pub campaign: Campaign,
     pub columns: Vec<ColumnDef>,
+    /// The campaign's identity hash ([`super::Manifest::identity_sha256`]) that every
+    /// table written carries; `run` sets it before the first chunk is written.
+    pub identity: String,
     lhs: Option<LhsTable>,
     /// Test hook: this run panics while it runs (inside its batch, then again when the
     /// batch's runs are re-run alone), to test panic isolation.
@@ -111,10 +114,16 @@ impl Plan {
         Self {
             campaign,
             columns,
+            identity: String::new(),
             lhs,
             #[cfg(feature = "test-hooks")]
             inject_panic: None,
         }
+    }
+
+    /// The identity the tables of this campaign carry.
+    pub(super) fn table_identity(&self) -> tables::TableIdentity {
+        tables::TableIdentity::of(&self.identity)
     }
 
     /// Builds run `run`'s scenario and input cells: the base scenario with the run's

@@ -63,11 +63,8 @@ pub(super) fn stored_row(
     dir: &Path,
     run_id: u64,
 ) -> Result<Option<polars::prelude::DataFrame>, String> {
-    let chunk = read_finished(dir)
-        .range(..=run_id)
-        .next_back()
-        .filter(|(_, e)| run_id < **e)
-        .map(|(s, e)| *s..*e);
+    // A damaged list: the row is looked up in runs.parquet.
+    let chunk = read_finished(dir).ok().and_then(|d| d.containing(run_id));
     let df = if let Some(ch) = chunk {
         let p = tables::chunk_path(dir, &ch);
         read_frame(&p).map_err(|e| e.to_string())?

@@ -1,6 +1,6 @@
 //! `adcs-mc run`: a campaign from its checks to its finished directory.
 
-use super::chunks::{Done, check_chunk, execute_chunks, execute_sequential, read_finished};
+use super::chunks::{Done, execute_chunks, execute_sequential, read_finished, verify_chunk};
 use super::error::{RunError, write_err};
 use super::finalize::{Finished, finalize};
 use super::manifest::{Manifest, SearchFacts, ShardId, identity_differences, machine};
@@ -199,10 +199,8 @@ fn execute(
         if cause.is_input() {
             return cause;
         }
-        let kept = read_finished(out);
-        let saved: Vec<usize> = (0..mine.len())
-            .filter(|k| kept.get(&mine[*k].start) == Some(&mine[*k].end))
-            .collect();
+        let kept = read_finished(out).unwrap_or_default();
+        let saved: Vec<usize> = (0..mine.len()).filter(|k| kept.has(&mine[*k])).collect();
         RunError::Incomplete {
             cause: Box::new(cause),
             saved_runs: saved.iter().map(|k| sizes[*k]).sum(),
@@ -253,34 +251,36 @@ fn execute(
                     .and_then(|v| v.parse().ok())
             });
         }
+        plan.identity = ident.identity_sha256();
         let mut done = Done::new();
         if resuming {
-            for (start, end) in read_finished(out) {
-                let ch = start..end;
-                if !mine.contains(&ch) {
-                    // Only a directory edited by hand can list a chunk of another layout.
-                    eprintln!(
-                        "warning: {} is not a chunk of this directory's runs; ignored",
-                        tables::chunk_path(out, &ch).display()
-                    );
-                    continue;
-                }
-                match check_chunk(&plan, out, &ch) {
-                    Ok(()) => {
-                        done.insert(start, end);
+            match read_finished(out) {
+                Err(e) => eprintln!(
+                    "warning: {e}: which chunks are finished, and their checksums, are unknown, so every chunk is done again"
+                ),
+                Ok(listed) => {
+                    for (ch, sha) in listed.iter() {
+                        let path = tables::chunk_path(out, &ch);
+                        if !mine.contains(&ch) {
+                            // Only a directory edited by hand can list a chunk of another layout.
+                            eprintln!(
+                                "warning: {} is not a chunk of this directory's runs; ignored",
+                                path.display()
+                            );
+                            continue;
+                        }
+                        match verify_chunk(out, &ch, sha, &plan.identity, &plan.columns) {
+                            Ok(()) => done.insert(ch, sha.to_string()),
+                            Err(e) => eprintln!(
+                                "warning: {} is listed as finished but {e}; its runs are done again",
+                                path.display()
+                            ),
+                        }
                     }
-                    Err(e) => eprintln!(
-                        "warning: {} is listed as finished but {e}; its runs are done again",
-                        tables::chunk_path(out, &ch).display()
-                    ),
                 }
             }
         }
-        let pending: Vec<Range<u64>> = mine
-            .iter()
-            .filter(|ch| done.get(&ch.start) != Some(&ch.end))
-            .cloned()
-            .collect();
+        let pending: Vec<Range<u64>> = mine.iter().filter(|ch| !done.has(ch)).cloned().collect();
         let total_mine: u64 = sizes.iter().sum();
         let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
         let pb = if opts.progress {

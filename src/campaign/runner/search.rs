@@ -77,12 +77,12 @@ pub(super) fn execute_search(
             let mut pending = Vec::new();
             let mut outcomes: Vec<Option<Vec<bool>>> = vec![None; chunks.len()];
             for (k, ch) in chunks.iter().enumerate() {
-                if done.get(&ch.start) == Some(&ch.end) {
+                if done.has(ch) {
                     match chunk_outcomes(plan, out, ch) {
                         Ok(v) => outcomes[k] = Some(v),
                         Err(e) => {
                             eprintln!("warning: {e}; its runs are done again");
-                            done.remove(&ch.start);
+                            done.remove(ch);
                             write_finished(out, &done)?;
                             pending.push(ch.clone());
                         }
