@@ -190,6 +190,10 @@ pub fn frame(cols: &[ColumnDef], rows: &[Vec<Cell>]) -> PolarsResult<DataFrame> 
     DataFrame::new(rows.len(), out)
 }
 
+/// The directory of a campaign output directory that `adcs-mc report` draws into by
+/// default (`--force` removes it with the results it was drawn from).
+pub const REPORT_DIR: &str = "report";
+
 /// Directory of chunk files in an output directory.
 pub fn chunks_dir(out: &Path) -> PathBuf {
     out.join("chunks")

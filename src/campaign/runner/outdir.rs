@@ -6,18 +6,9 @@ use crate::campaign::tables;
 use crate::fsio;
 use std::path::Path;
 
-/// Files the tool writes in an output directory (and `--force` removes), the manifest
-/// last so that a `--force` killed half-way still leaves a campaign directory.
-pub(super) const OWN_FILES: &[&str] = &[
-    "runs.parquet",
-    "summary.parquet",
-    "robustness.md",
-    "campaign.json",
-    "base_scenario.json",
-    "layout.json",
-    "manifest.json",
-    "search.json",
-];
+/// Files a campaign or merge writes when it starts (besides the manifest); `--force`
+/// removes them with [`FINAL_FILES`] and [`OWN_DIRS`], the manifest last.
+pub(super) const START_FILES: &[&str] = &["campaign.json", "base_scenario.json", "search.json"];
 
 /// The files a finished campaign writes at its end (stale while a campaign runs).
 pub(super) const FINAL_FILES: &[&str] = &[
@@ -28,6 +19,25 @@ pub(super) const FINAL_FILES: &[&str] = &[
     "comparison.parquet",
     "layout.json",
 ];
+
+/// The directories of an output directory that adcs-mc writes: the chunks and the
+/// report of `adcs-mc report DIR`.
+pub(super) const OWN_DIRS: &[&str] = &["chunks", tables::REPORT_DIR];
+
+/// The manifest: written first and removed last, so that a directory whose results are
+/// half written or half removed is still a campaign directory that `--force` (and, for a
+/// campaign, `--resume`) takes.
+pub(super) const MANIFEST: &str = "manifest.json";
+
+/// Every file the tool writes in an output directory (and `--force` removes), in the
+/// order `--force` removes them: the manifest last.
+pub(super) fn own_files() -> impl Iterator<Item = &'static str> {
+    FINAL_FILES
+        .iter()
+        .chain(START_FILES)
+        .copied()
+        .chain([MANIFEST])
+}
 
 /// What an existing `--out` holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,7 +79,7 @@ pub(super) fn dir_state(out: &Path) -> Result<DirState, RunError> {
         Ok(m) if !m.is_dir() => return Ok(DirState::NotADirectory),
         Ok(_) => {}
     }
-    if out.join("manifest.json").is_file() {
+    if out.join(MANIFEST).is_file() {
         return Ok(DirState::Campaign);
     }
     if is_slurm_dir(out)? {
@@ -101,14 +111,16 @@ pub(super) fn is_slurm_dir(out: &Path) -> Result<bool, RunError> {
     Ok(saw_slurm)
 }
 
-/// Removes the results of a campaign from `out` (for `--force`): chunks first, the
-/// manifest last.
+/// Removes the results of a campaign from `out` (for `--force`): the chunks and the
+/// report first, then every file of [`own_files`], the manifest last.
 pub(super) fn remove_results(out: &Path) -> Result<(), RunError> {
-    let cd = tables::chunks_dir(out);
-    if cd.exists() {
-        std::fs::remove_dir_all(&cd).map_err(write_err(&cd))?;
+    for d in OWN_DIRS {
+        let p = out.join(d);
+        if p.is_dir() {
+            std::fs::remove_dir_all(&p).map_err(write_err(&p))?;
+        }
     }
-    for f in OWN_FILES {
+    for f in own_files() {
         let p = out.join(f);
         if p.exists() {
             std::fs::remove_file(&p).map_err(write_err(&p))?;

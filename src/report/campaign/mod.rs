@@ -77,7 +77,7 @@ pub fn write_report(
     let d = CampaignData::load(dir)?;
     let out = out
         .map(Path::to_path_buf)
-        .unwrap_or_else(|| dir.join("report"));
+        .unwrap_or_else(|| dir.join(crate::campaign::tables::REPORT_DIR));
     std::fs::create_dir_all(&out).map_err(io_err(&out))?;
     let (figs, ranking) = campaign_figures(&d, opts)?;
     // PNGs always (the HTML embeds them); SVGs too when asked.
