@@ -12,3 +12,5 @@ mod robust_fuzz;
 mod robust_interrupt;
 mod robust_numerics;
 mod robust_output;
+mod robust_recover;
+mod robust_verify;
