@@ -354,7 +354,8 @@ fn merge_refuses_a_damaged_shard_naming_the_file() {
     let chunk2 = "chunks/chunk-000000008-000000011.parquet";
     // A chunk, the shard's runs.parquet and its summary, each with one changed value,
     // and a garbled chunk list.
-    let damages: [(&str, &dyn Fn(&Path)); 4] = [
+    type Damage<'a> = (&'a str, &'a dyn Fn(&Path));
+    let damages: [Damage; 4] = [
         (chunk2, &|s: &Path| {
             change_value(&s.join(chunk2), "final_rate_deg_s")
         }),
