@@ -4,6 +4,7 @@
 use super::error::{RunError, table_write_err};
 use super::outdir::write_atomic;
 use super::plan::Plan;
+use super::shard::Chunks;
 use crate::campaign::tables::{self, ColumnDef, RunRecord};
 use crate::dynamics::step::LANES;
 use crate::sim::parquet::read_frame;
@@ -237,7 +238,7 @@ pub(super) fn signal_name(n: usize) -> String {
 #[allow(clippy::too_many_arguments)]
 pub(super) fn execute_chunks(
     plan: &Plan,
-    pending: &[Range<u64>],
+    pending: &[Chunks],
     out: &Path,
     mut done: Done,
     pool: &rayon::ThreadPool,
@@ -245,24 +246,29 @@ pub(super) fn execute_chunks(
     pb: Option<&indicatif::ProgressBar>,
     interrupt: Option<&AtomicUsize>,
 ) -> Result<Done, RunError> {
-    // The k-th pending run is in the pending chunk `j` with `first[j] <= k < first[j + 1]`
-    // (`first`: pending runs before each chunk).
+    // The k-th pending run is in the pending stretch `j` with `first[j] <= k < first[j + 1]`
+    // (`first`: pending runs before each stretch; one entry a stretch, not a chunk).
     let first: Vec<u64> = pending
         .iter()
-        .scan(0, |n, ch| {
-            Some(std::mem::replace(n, *n + ch.end - ch.start))
+        .scan(0, |n, st| {
+            let r = st.runs();
+            Some(std::mem::replace(n, *n + r.end - r.start))
         })
         .collect();
-    let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
+    let to_run: u64 = pending
+        .iter()
+        .map(|st| st.runs().end - st.runs().start)
+        .sum();
     let run_at = |k: u64| {
         let j = first.partition_point(|f| *f <= k) - 1;
-        pending[j].start + (k - first[j])
+        pending[j].runs().start + (k - first[j])
     };
     let next = AtomicU64::new(0);
     let stop = std::sync::atomic::AtomicBool::new(false);
     let signalled = || interrupt.map(|i| i.load(Ordering::Relaxed)).unwrap_or(0);
     let (tx, rx) = std::sync::mpsc::sync_channel::<(u64, RunRecord)>(4 * threads);
-    let mut open: std::collections::HashMap<usize, Vec<Option<RunRecord>>> = Default::default();
+    // The chunks being filled, by first run.
+    let mut open: std::collections::HashMap<u64, Vec<Option<RunRecord>>> = Default::default();
     let (mut failed, mut errors, mut received) = (0u64, 0u64, 0u64);
     let mut result = Ok(());
     std::thread::scope(|ts| {
@@ -306,15 +312,15 @@ pub(super) fn execute_chunks(
                 pb.inc(1);
                 pb.set_message(format!("{failed} failed ({errors} errors)"));
             }
-            let j = pending.partition_point(|ch| ch.end <= run);
-            let range = &pending[j];
+            let j = pending.partition_point(|st| st.runs().end <= run);
+            let range = &pending[j].of_run(run);
             let slot = open
-                .entry(j)
+                .entry(range.start)
                 .or_insert_with(|| vec![None; (range.end - range.start) as usize]);
             slot[(run - range.start) as usize] = Some(rec);
             if slot.iter().all(Option::is_some) {
                 let recs: Vec<RunRecord> = open
-                    .remove(&j)
+                    .remove(&range.start)
                     .expect("open chunk")
                     .into_iter()
                     .map(|r| r.expect("complete"))
@@ -389,7 +395,7 @@ fn chunk_tally(out: &Path, ch: &Range<u64>) -> Result<(u64, u64), RunError> {
 #[allow(clippy::too_many_arguments)]
 pub(super) fn execute_sequential(
     plan: &Plan,
-    mine: &[Range<u64>],
+    mine: &Chunks,
     out: &Path,
     mut done: Done,
     pool: &rayon::ThreadPool,
@@ -397,36 +403,42 @@ pub(super) fn execute_sequential(
     pb: Option<&indicatif::ProgressBar>,
     interrupt: Option<&AtomicUsize>,
     sprt: &crate::stats::sprt::Sprt,
-) -> Result<(usize, u64), RunError> {
+) -> Result<(u64, u64), RunError> {
     use crate::stats::sprt::Decision;
     let chunk = plan.campaign.chunk_size.max(1);
     let wave = ((threads * LANES) as u64).div_ceil(chunk).max(1) as usize;
-    let mut tally: Vec<Option<(u64, u64)>> = vec![None; mine.len()];
+    // The passes and runs of the leading finished chunks, in order (grows with them).
+    let mut tally: Vec<(u64, u64)> = Vec::new();
     let mut executed = 0;
     loop {
         let (mut passes, mut failures) = (0, 0);
         let mut missing = None;
         let mut decided = None;
         for (k, ch) in mine.iter().enumerate() {
-            if !done.has(ch) {
-                missing = Some(k);
+            if !done.has(&ch) {
+                missing = Some(k as u64);
                 break;
             }
-            let (p, n) = match tally[k] {
-                Some(t) => t,
-                None => *tally[k].insert(chunk_tally(out, ch)?),
-            };
+            if k == tally.len() {
+                tally.push(chunk_tally(out, &ch)?);
+            }
+            let (p, n) = tally[k];
             passes += p;
             failures += n - p;
             if sprt.decide(passes, failures) != Decision::Continue {
-                decided = Some(k);
+                decided = Some(k as u64);
                 break;
             }
         }
         let next = if decided.is_some() { None } else { missing };
         let Some(first_missing) = next else {
             let kept = decided.map_or(mine.len(), |k| k + 1);
-            let later: Vec<&Range<u64>> = mine[kept..].iter().filter(|ch| done.has(ch)).collect();
+            let kept_end = mine.first(kept).runs().end;
+            let later: Vec<Range<u64>> = done
+                .iter()
+                .map(|(ch, _)| ch)
+                .filter(|ch| ch.start >= kept_end && mine.contains(ch))
+                .collect();
             if !later.is_empty() {
                 // Unlist first: a process killed in between leaves only unlisted files,
                 // which a resumed campaign writes over.
@@ -434,20 +446,23 @@ pub(super) fn execute_sequential(
                     done.remove(ch);
                 }
                 write_finished(out, &done)?;
-                for ch in later {
+                for ch in &later {
                     let p = tables::chunk_path(out, ch);
                     std::fs::remove_file(&p).map_err(super::error::write_err(&p))?;
                 }
             }
             return Ok((kept, executed));
         };
-        let batch: Vec<Range<u64>> = mine[first_missing..]
-            .iter()
+        let batch: Vec<Chunks> = (first_missing..mine.len())
+            .map(|k| mine.get(k))
             .filter(|ch| !done.has(ch))
             .take(wave)
-            .cloned()
+            .map(|ch| Chunks::new(ch, chunk))
             .collect();
-        executed += batch.iter().map(|ch| ch.end - ch.start).sum::<u64>();
+        executed += batch
+            .iter()
+            .map(|st| st.runs().end - st.runs().start)
+            .sum::<u64>();
         done = execute_chunks(plan, &batch, out, done, pool, threads, pb, interrupt)?;
     }
 }

@@ -9,7 +9,7 @@ use super::outdir::{
 };
 use super::plan::Plan;
 use super::search::{execute_search, write_search_json};
-use super::shard::{Shard, layout};
+use super::shard::{Chunks, Shard, layout};
 use super::{TOOL_BUILD, TOOL_VERSION};
 use crate::campaign::search::design::Settings;
 use crate::campaign::spec::Campaign;
@@ -190,23 +190,28 @@ fn execute(
     }
 
     // Everything from here on writes; a failure keeps what is finished (Incomplete).
+    // The directory's chunks, computed rather than listed (no per-chunk state up front).
     let mine = match search {
-        Some(s) => c.chunks_of(0..s.budget),
+        Some(s) => Chunks::new(0..s.budget, c.chunk_size),
         None => layout(&c, opts.shard),
     };
-    let sizes: Vec<u64> = mine.iter().map(|ch| ch.end - ch.start).collect();
+    let total_mine = mine.runs().end - mine.runs().start;
     let incomplete = |cause: RunError| {
         if cause.is_input() {
             return cause;
         }
         let kept = read_finished(out).unwrap_or_default();
-        let saved: Vec<usize> = (0..mine.len()).filter(|k| kept.has(&mine[*k])).collect();
+        let saved: Vec<Range<u64>> = kept
+            .iter()
+            .map(|(ch, _)| ch)
+            .filter(|ch| mine.contains(ch))
+            .collect();
         RunError::Incomplete {
             cause: Box::new(cause),
-            saved_runs: saved.iter().map(|k| sizes[*k]).sum(),
-            total_runs: sizes.iter().sum(),
+            saved_runs: saved.iter().map(|ch| ch.end - ch.start).sum(),
+            total_runs: total_mine,
             saved_chunks: saved.len() as u64,
-            total_chunks: mine.len() as u64,
+            total_chunks: mine.len(),
         }
     };
     let body = || -> Result<(Finished, SearchResult), RunError> {
@@ -280,9 +285,12 @@ fn execute(
                 }
             }
         }
-        let pending: Vec<Range<u64>> = mine.iter().filter(|ch| !done.has(ch)).cloned().collect();
-        let total_mine: u64 = sizes.iter().sum();
-        let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
+        let done_before = done.len();
+        let pending: Vec<Chunks> = mine.without(done.iter().map(|(ch, _)| ch));
+        let to_run: u64 = pending
+            .iter()
+            .map(|st| st.runs().end - st.runs().start)
+            .sum();
         let pb = if opts.progress {
             let pb = indicatif::ProgressBar::new(total_mine);
             pb.set_style(
@@ -320,7 +328,7 @@ fn execute(
                 s,
             )
             .map(|(t, executed)| {
-                let kept = plan.campaign.chunks_of(0..t.runs.len() as u64).len();
+                let kept = Chunks::new(0..t.runs.len() as u64, plan.campaign.chunk_size).len();
                 trace = Some(t);
                 (kept, executed)
             }),
@@ -351,8 +359,8 @@ fn execute(
             pb.finish_and_clear();
         }
         let (kept, to_run) = result?;
-        let kept = &mine[..kept];
-        let kept_runs: u64 = kept.iter().map(|ch| ch.end - ch.start).sum();
+        let kept = mine.first(kept);
+        let kept_runs: u64 = kept.runs().end - kept.runs().start;
         let wall = started.elapsed().as_secs_f64();
         manifest.threads = Some(threads as u64);
         manifest.runs_executed = Some(to_run);
@@ -363,7 +371,7 @@ fn execute(
             0.0
         });
         manifest.total_wall_time_s = previous_wall + wall;
-        manifest.resumed = Some(resuming && pending.len() < mine.len());
+        manifest.resumed = Some(resuming && done_before > 0);
         let partial = opts
             .shard
             .filter(|s| s.count > 1)
@@ -378,10 +386,12 @@ fn execute(
             partial: partial.clone(),
             machine: machine().cpu,
         };
+        // Listed only now, every run done.
+        let kept: Vec<Range<u64>> = kept.iter().collect();
         let mut f = finalize(
             &plan.campaign,
             out,
-            kept,
+            &kept,
             manifest,
             &facts,
             partial.is_none(),

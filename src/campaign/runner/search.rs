@@ -11,6 +11,7 @@ use super::chunks::{Done, chunk_read_err, execute_chunks, read_chunk, write_fini
 use super::error::RunError;
 use super::outdir::write_atomic;
 use super::plan::Plan;
+use super::shard::Chunks;
 use crate::campaign::search::design::Settings;
 use crate::campaign::search::{Answer, Trace, drive};
 use crate::campaign::tables;
@@ -101,9 +102,14 @@ pub(super) fn execute_search(
                 pb.set_position(b.first_run + reused);
             }
             executed += pending.iter().map(|ch| ch.end - ch.start).sum::<u64>();
+            let size = plan.campaign.chunk_size;
+            let stretches: Vec<Chunks> = pending
+                .into_iter()
+                .map(|ch| Chunks::new(ch, size))
+                .collect();
             done = execute_chunks(
                 plan,
-                &pending,
+                &stretches,
                 out,
                 std::mem::take(&mut done),
                 pool,

@@ -40,9 +40,88 @@ impl Shard {
 }
 
 /// The chunks a directory of campaign `c` runs: those of its shard's runs, or of all.
-pub(super) fn layout(c: &Campaign, shard: Option<Shard>) -> Vec<Range<u64>> {
+pub(super) fn layout(c: &Campaign, shard: Option<Shard>) -> Chunks {
     let all = 0..c.total_runs();
-    c.chunks_of(shard.map_or(all, |s| s.runs(c.total_runs())))
+    Chunks::new(shard.map_or(all, |s| s.runs(c.total_runs())), c.chunk_size)
+}
+
+/// The chunks of the runs `runs`: consecutive ranges of `size` runs from its start, the
+/// last one shorter. Computed, never listed: a campaign of 10^9 runs in small chunks
+/// holds no per-chunk state before its first run (the bookkeeping grows with the chunks
+/// finished, [`super::chunks::Done`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) struct Chunks {
+    runs: Range<u64>,
+    size: u64,
+}
+
+impl Chunks {
+    pub(super) fn new(runs: Range<u64>, size: u64) -> Self {
+        Self {
+            runs,
+            size: size.max(1),
+        }
+    }
+
+    /// The number of chunks.
+    pub(super) fn len(&self) -> u64 {
+        (self.runs.end.saturating_sub(self.runs.start)).div_ceil(self.size)
+    }
+
+    /// The runs of all the chunks.
+    pub(super) fn runs(&self) -> Range<u64> {
+        self.runs.clone()
+    }
+
+    /// The `k`-th chunk (`k < len()`).
+    pub(super) fn get(&self, k: u64) -> Range<u64> {
+        let s = self.runs.start + k * self.size;
+        s..(s + self.size).min(self.runs.end)
+    }
+
+    /// The chunk holding run `run` (a run of [`Chunks::runs`]).
+    pub(super) fn of_run(&self, run: u64) -> Range<u64> {
+        self.get((run - self.runs.start) / self.size)
+    }
+
+    pub(super) fn iter(&self) -> impl Iterator<Item = Range<u64>> + '_ {
+        (0..self.len()).map(|k| self.get(k))
+    }
+
+    /// Whether `ch` is one of the chunks.
+    pub(super) fn contains(&self, ch: &Range<u64>) -> bool {
+        ch.start >= self.runs.start
+            && ch.start < self.runs.end
+            && (ch.start - self.runs.start).is_multiple_of(self.size)
+            && *ch == self.of_run(ch.start)
+    }
+
+    /// The first `k` chunks.
+    pub(super) fn first(&self, k: u64) -> Chunks {
+        let end = if k >= self.len() {
+            self.runs.end
+        } else {
+            self.get(k).start
+        };
+        Chunks::new(self.runs.start..end, self.size)
+    }
+
+    /// The chunks not in `done` (a list of chunks of these, in run order), as the
+    /// stretches between them: one stretch more than `done` holds at most.
+    pub(super) fn without<'a>(&self, done: impl Iterator<Item = Range<u64>> + 'a) -> Vec<Chunks> {
+        let mut out = Vec::new();
+        let mut at = self.runs.start;
+        for ch in done.filter(|ch| self.contains(ch)) {
+            if ch.start > at {
+                out.push(Chunks::new(at..ch.start, self.size));
+            }
+            at = at.max(ch.end);
+        }
+        if at < self.runs.end {
+            out.push(Chunks::new(at..self.runs.end, self.size));
+        }
+        out
+    }
 }
 
 /// "runs 16-23 are" / "run 7 is".
@@ -135,19 +214,23 @@ mod tests {
         // Unsharded: 17 chunks of 4 and a last one of 1.
         let all = layout(&c, None);
         assert_eq!(all.len(), 18);
-        assert_eq!((all[0].clone(), all[17].clone()), (0..4, 68..69));
+        assert_eq!((all.get(0), all.get(17)), (0..4, 68..69));
+        assert!(all.contains(&(64..68)) && all.contains(&(68..69)));
+        assert!(!all.contains(&(65..69)) && !all.contains(&(68..70)) && !all.contains(&(0..3)));
+        assert_eq!(all.of_run(66), 64..68);
+        assert_eq!(all.first(2).iter().collect::<Vec<_>>(), vec![0..4, 4..8]);
+        // Without chunks 1 and 2 and the last: the stretches 0..4 and 12..68.
+        let rest = all.without([4..8, 8..12, 68..69].into_iter());
+        assert_eq!(rest, vec![Chunks::new(0..4, 4), Chunks::new(12..68, 4)]);
+        assert_eq!(all.iter().collect::<Vec<_>>(), c.chunks_of(0..69));
         for n in [1, 2, 5, 69, 70, 100] {
             let mut at = 0;
             for k in 1..=n {
                 let s = Shard { index: k, count: n };
                 let r = s.runs(69);
                 let chunks = layout(&c, Some(s));
-                assert_eq!(
-                    chunks.len() as u64,
-                    (r.end - r.start).div_ceil(4),
-                    "N {n} K {k}"
-                );
-                for ch in &chunks {
+                assert_eq!(chunks.len(), (r.end - r.start).div_ceil(4), "N {n} K {k}");
+                for ch in chunks.iter() {
                     assert_eq!(ch.start, at, "N {n} K {k}: {chunks:?}");
                     assert!(ch.end > ch.start && ch.end - ch.start <= 4);
                     at = ch.end;
