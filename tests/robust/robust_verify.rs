@@ -334,6 +334,42 @@ fn a_garbled_chunk_list_is_reported_with_what_is_done() {
 }
 
 #[test]
+fn a_damaged_manifest_is_reported_with_what_is_done() {
+    let c = clean();
+    let dir = scratch("verify_manifest");
+    let out = dir.join("out");
+    copy_dir(&c.out, &out);
+    std::fs::write(out.join("manifest.json"), "{\"seed\": ").unwrap();
+    let before = snapshot(&out);
+    let o = run(&c.file, &out, &["--resume"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("manifest.json: not a manifest adcs-mc reads")
+            && err.contains("--resume cannot tell which campaign")
+            && err.contains("--force"),
+        "{err}"
+    );
+    let m = dir.join("merged");
+    let o = adcs(
+        &["merge", out.to_str().unwrap(), "--out", m.to_str().unwrap()],
+        &[],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("merge refuses this shard"), "{err}");
+    assert!(!m.exists());
+    let (code, text) = verify(&out);
+    assert_eq!(code, Some(2), "{text}");
+    assert_eq!(snapshot(&out), before, "nothing changed");
+    let o = run(&c.file, &out, &["--force"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for t in ["runs.parquet", "summary.parquet"] {
+        same_table(&out.join(t), &c.out.join(t));
+    }
+}
+
+#[test]
 fn merge_refuses_a_damaged_shard_naming_the_file() {
     let c = clean();
     let dir = scratch("verify_merge");

@@ -20,7 +20,12 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     if shards.is_empty() {
         return Err(RunError::Input("merge: no shard directories given".into()));
     }
-    let (c, text, first) = load_from_dir(&shards[0])?;
+    let (c, text, first) = load_from_dir(&shards[0]).map_err(|e| match e {
+        RunError::Input(e) if shards[0].join("manifest.json").is_file() => {
+            damaged_manifest(&shards[0], e)
+        }
+        e => e,
+    })?;
     // Every table of every shard carries this identity (shards share it).
     let identity = first.identity_sha256();
     let columns = tables::run_columns(&c.input_columns());
@@ -34,7 +39,7 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     for s in shards {
         // A manifest that is there but not one names its field (Input).
         let m = Manifest::read(s).map_err(|e| match e {
-            RunError::Input(_) => e,
+            RunError::Input(e) => damaged_manifest(s, e),
             _ => RunError::Input(format!(
                 "{}: no readable manifest.json; not a campaign output directory",
                 s.display()
@@ -230,6 +235,14 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<Finished, Ru
     };
     let chunks: Vec<Range<u64>> = all.iter().map(|(ch, _)| ch).collect();
     finalize(&c, out, &chunks, manifest, &facts, true)
+}
+
+/// A shard whose manifest is damaged (`why`): what merge does about it.
+fn damaged_manifest(dir: &Path, why: String) -> RunError {
+    RunError::Input(format!(
+        "{why}\nmerge refuses this shard (which campaign its chunks are of is unknown) and writes nothing; run the shard again with adcs-mc run ... --out {} --force",
+        dir.display()
+    ))
 }
 
 /// How a shard directory whose results do not verify is redone: its own `run --resume`

@@ -161,7 +161,13 @@ fn execute(
     };
     let resuming = opts.resume && state == DirState::Campaign;
     if resuming {
-        let m = Manifest::read(out)?;
+        // A damaged manifest: which campaign the chunks are of is unknown.
+        let m = Manifest::read(out).map_err(|e| {
+            RunError::Input(format!(
+                "{e}\n--resume cannot tell which campaign {} holds, so it changes nothing there; start afresh with --force (which replaces its results) or with a new --out",
+                out.display()
+            ))
+        })?;
         if !m.same_identity(&ident) {
             let diffs = identity_differences(out, &m, &ident, text, &c.base, ("there", "now"));
             return Err(RunError::Input(format!(
