@@ -235,3 +235,47 @@ fn merge_killed_at_every_write_is_finished_by_the_same_merge() {
     }
     assert_eq!(killed, writes.len(), "every write was interrupted");
 }
+
+/// The bookkeeping of a campaign grows with its finished chunks, not with its size: a
+/// campaign of 10^9 runs in chunks of one run (10^9 chunks; at the 48 bytes a chunk it
+/// once held up front, 48 GB before the first run) holds well under 500 MB once its
+/// first chunks are written. Killed then; the bound is generous against the allocator.
+#[test]
+fn a_campaign_of_a_billion_chunks_starts_without_per_chunk_state() {
+    let dir = scratch("recover_billion");
+    let f = dir.join("billion.json");
+    std::fs::write(
+        &f,
+        r#"{ "name": "billion", "seed": 1, "runs_per_point": 1000000000, "chunk_size": 1,
+             "base": { "set": { "simulation.duration_s": 20 } },
+             "grid": [ { "field": "initial.rate_deg_s", "values": [5] } ] }"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let mut child = Guard::spawn(
+        &[
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "1",
+        ],
+        &[],
+    );
+    wait_until(&mut child, LIMIT, "three chunks were listed", || {
+        listed_chunks(&out, 1).len() >= 3
+    });
+    let status = std::fs::read_to_string(format!("/proc/{}/status", child.pid())).unwrap();
+    let rss_kb: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .expect("VmRSS in /proc/PID/status");
+    child.kill();
+    assert!(
+        rss_kb < 500 * 1024,
+        "{} MB resident after the first chunks of 10^9",
+        rss_kb / 1024
+    );
+}
