@@ -4,7 +4,7 @@
 //! `ADCS_MC_TEST_PAUSE_WRITE`, src/fsio.rs), and the same command run again (and, after
 //! `run --force`, `run --resume` too) must finish with the tables of an uninterrupted
 //! run, a folder that `verify` passes, and nothing of the previous campaign left (its
-//! `report/` included).
+//! `report/` included). And a campaign of 10^9 chunks starts without per-chunk state.
 
 use crate::robust_support;
 
