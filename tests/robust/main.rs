@@ -13,4 +13,6 @@ mod robust_interrupt;
 mod robust_limits;
 mod robust_numerics;
 mod robust_output;
+mod robust_recover;
 mod robust_stop;
+mod robust_verify;

@@ -96,6 +96,9 @@ pub struct BuiltRun {
 pub struct Plan {
     pub campaign: Campaign,
     pub columns: Vec<ColumnDef>,
+    /// The campaign's identity hash ([`super::Manifest::identity_sha256`]) that every
+    /// table written carries; `run` sets it before the first chunk is written.
+    pub identity: String,
     lhs: Option<LhsTable>,
     /// Wall-clock seconds a run may take (the campaign's `run_timeout_s`, or
     /// `--run-timeout`); None: no limit.
@@ -115,11 +118,17 @@ impl Plan {
         Self {
             campaign,
             columns,
+            identity: String::new(),
             lhs,
             run_timeout_s,
             #[cfg(feature = "test-hooks")]
             inject_panic: None,
         }
+    }
+
+    /// The identity the tables of this campaign carry.
+    pub(super) fn table_identity(&self) -> tables::TableIdentity {
+        tables::TableIdentity::of(&self.identity)
     }
 
     /// Builds run `run`'s scenario and input cells: the base scenario with the run's

@@ -1,6 +1,6 @@
 //! `adcs-mc run`: a campaign from its checks to its finished directory.
 
-use super::chunks::{Done, check_chunk, execute_chunks, execute_sequential, read_finished};
+use super::chunks::{Done, execute_chunks, execute_sequential, read_finished, verify_chunk};
 use super::error::{RunError, write_err};
 use super::finalize::{Finished, finalize};
 use super::manifest::{Manifest, SearchFacts, ShardId, identity_differences, machine};
@@ -9,7 +9,7 @@ use super::outdir::{
 };
 use super::plan::Plan;
 use super::search::{execute_search, write_search_json};
-use super::shard::{Shard, layout};
+use super::shard::{Chunks, Shard, layout};
 use super::{TOOL_BUILD, TOOL_VERSION};
 use crate::campaign::search::design::Settings;
 use crate::campaign::spec::Campaign;
@@ -183,7 +183,13 @@ fn execute(
     };
     let resuming = opts.resume && state == DirState::Campaign;
     if resuming {
-        let m = Manifest::read(out)?;
+        // A damaged manifest: which campaign the chunks are of is unknown.
+        let m = Manifest::read(out).map_err(|e| {
+            RunError::Input(format!(
+                "{e}\n--resume cannot tell which campaign {} holds, so it changes nothing there; start afresh with --force (which replaces its results) or with a new --out",
+                out.display()
+            ))
+        })?;
         if !m.same_identity(&ident) {
             let diffs = identity_differences(out, &m, &ident, text, &c.base, ("there", "now"));
             return Err(RunError::Input(format!(
@@ -212,25 +218,28 @@ fn execute(
     }
 
     // Everything from here on writes; a failure keeps what is finished (Incomplete).
+    // The directory's chunks, computed rather than listed (no per-chunk state up front).
     let mine = match search {
-        Some(s) => c.chunks_of(0..s.budget),
+        Some(s) => Chunks::new(0..s.budget, c.chunk_size),
         None => layout(&c, opts.shard),
     };
-    let sizes: Vec<u64> = mine.iter().map(|ch| ch.end - ch.start).collect();
+    let total_mine = mine.runs().end - mine.runs().start;
     let incomplete = |cause: RunError| {
         if cause.is_input() {
             return cause;
         }
-        let kept = read_finished(out);
-        let saved: Vec<usize> = (0..mine.len())
-            .filter(|k| kept.get(&mine[*k].start) == Some(&mine[*k].end))
+        let kept = read_finished(out).unwrap_or_default();
+        let saved: Vec<Range<u64>> = kept
+            .iter()
+            .map(|(ch, _)| ch)
+            .filter(|ch| mine.contains(ch))
             .collect();
         RunError::Incomplete {
             cause: Box::new(cause),
-            saved_runs: saved.iter().map(|k| sizes[*k]).sum(),
-            total_runs: sizes.iter().sum(),
+            saved_runs: saved.iter().map(|ch| ch.end - ch.start).sum(),
+            total_runs: total_mine,
             saved_chunks: saved.len() as u64,
-            total_chunks: mine.len() as u64,
+            total_chunks: mine.len(),
         }
     };
     let body = || -> Result<(Finished, SearchResult), RunError> {
@@ -274,36 +283,41 @@ fn execute(
                     .and_then(|v| v.parse().ok())
             });
         }
+        plan.identity = ident.identity_sha256();
         let mut done = Done::new();
         if resuming {
-            for (start, end) in read_finished(out) {
-                let ch = start..end;
-                if !mine.contains(&ch) {
-                    // Only a directory edited by hand can list a chunk of another layout.
-                    eprintln!(
-                        "warning: {} is not a chunk of this directory's runs; ignored",
-                        tables::chunk_path(out, &ch).display()
-                    );
-                    continue;
-                }
-                match check_chunk(&plan, out, &ch) {
-                    Ok(()) => {
-                        done.insert(start, end);
+            match read_finished(out) {
+                Err(e) => eprintln!(
+                    "warning: {e}: which chunks are finished, and their checksums, are unknown, so every chunk is done again"
+                ),
+                Ok(listed) => {
+                    for (ch, sha) in listed.iter() {
+                        let path = tables::chunk_path(out, &ch);
+                        if !mine.contains(&ch) {
+                            // Only a directory edited by hand can list a chunk of another layout.
+                            eprintln!(
+                                "warning: {} is not a chunk of this directory's runs; ignored",
+                                path.display()
+                            );
+                            continue;
+                        }
+                        match verify_chunk(out, &ch, sha, &plan.identity, &plan.columns) {
+                            Ok(()) => done.insert(ch, sha.to_string()),
+                            Err(e) => eprintln!(
+                                "warning: {} is listed as finished but {e}; its runs are done again",
+                                path.display()
+                            ),
+                        }
                     }
-                    Err(e) => eprintln!(
-                        "warning: {} is listed as finished but {e}; its runs are done again",
-                        tables::chunk_path(out, &ch).display()
-                    ),
                 }
             }
         }
-        let pending: Vec<Range<u64>> = mine
+        let done_before = done.len();
+        let pending: Vec<Chunks> = mine.without(done.iter().map(|(ch, _)| ch));
+        let to_run: u64 = pending
             .iter()
-            .filter(|ch| done.get(&ch.start) != Some(&ch.end))
-            .cloned()
-            .collect();
-        let total_mine: u64 = sizes.iter().sum();
-        let to_run: u64 = pending.iter().map(|ch| ch.end - ch.start).sum();
+            .map(|st| st.runs().end - st.runs().start)
+            .sum();
         let pb = if opts.progress {
             let pb = indicatif::ProgressBar::new(total_mine);
             pb.set_style(
@@ -341,7 +355,7 @@ fn execute(
                 s,
             )
             .map(|(t, executed)| {
-                let kept = plan.campaign.chunks_of(0..t.runs.len() as u64).len();
+                let kept = Chunks::new(0..t.runs.len() as u64, plan.campaign.chunk_size).len();
                 trace = Some(t);
                 (kept, executed)
             }),
@@ -372,8 +386,8 @@ fn execute(
             pb.finish_and_clear();
         }
         let (kept, to_run) = result?;
-        let kept = &mine[..kept];
-        let kept_runs: u64 = kept.iter().map(|ch| ch.end - ch.start).sum();
+        let kept = mine.first(kept);
+        let kept_runs: u64 = kept.runs().end - kept.runs().start;
         let wall = started.elapsed().as_secs_f64();
         manifest.threads = Some(threads as u64);
         manifest.runs_executed = Some(to_run);
@@ -384,7 +398,7 @@ fn execute(
             0.0
         });
         manifest.total_wall_time_s = previous_wall + wall;
-        manifest.resumed = Some(resuming && pending.len() < mine.len());
+        manifest.resumed = Some(resuming && done_before > 0);
         let partial = opts
             .shard
             .filter(|s| s.count > 1)
@@ -399,10 +413,12 @@ fn execute(
             partial: partial.clone(),
             machine: machine().cpu,
         };
+        // Listed only now, every run done.
+        let kept: Vec<Range<u64>> = kept.iter().collect();
         let mut f = finalize(
             &plan.campaign,
             out,
-            kept,
+            &kept,
             manifest,
             &facts,
             partial.is_none(),

@@ -11,6 +11,7 @@ use super::chunks::{Done, chunk_read_err, execute_chunks, read_chunk, write_fini
 use super::error::RunError;
 use super::outdir::write_atomic;
 use super::plan::Plan;
+use super::shard::Chunks;
 use crate::campaign::search::design::Settings;
 use crate::campaign::search::{Answer, Trace, drive};
 use crate::campaign::tables;
@@ -77,12 +78,12 @@ pub(super) fn execute_search(
             let mut pending = Vec::new();
             let mut outcomes: Vec<Option<Vec<bool>>> = vec![None; chunks.len()];
             for (k, ch) in chunks.iter().enumerate() {
-                if done.get(&ch.start) == Some(&ch.end) {
+                if done.has(ch) {
                     match chunk_outcomes(plan, out, ch) {
                         Ok(v) => outcomes[k] = Some(v),
                         Err(e) => {
                             eprintln!("warning: {e}; its runs are done again");
-                            done.remove(&ch.start);
+                            done.remove(ch);
                             write_finished(out, &done)?;
                             pending.push(ch.clone());
                         }
@@ -101,9 +102,14 @@ pub(super) fn execute_search(
                 pb.set_position(b.first_run + reused);
             }
             executed += pending.iter().map(|ch| ch.end - ch.start).sum::<u64>();
+            let size = plan.campaign.chunk_size;
+            let stretches: Vec<Chunks> = pending
+                .into_iter()
+                .map(|ch| Chunks::new(ch, size))
+                .collect();
             done = execute_chunks(
                 plan,
-                &pending,
+                &stretches,
                 out,
                 std::mem::take(&mut done),
                 pool,
