@@ -4,7 +4,7 @@
 //! input, 3 a campaign whose requirement fails (so that CI can gate on it).
 
 use adcs_mc::app::{self, field::FieldModel, rerun::Reproduced, run::Ending};
-use adcs_mc::campaign::runner::{self, RunError, RunOptions};
+use adcs_mc::campaign::runner::{self, RunError, RunOptions, progress};
 use adcs_mc::campaign::slurm;
 use adcs_mc::cli::{SimOverrides, build_scenario, parse_axis};
 use adcs_mc::env::igrf::IgrfGeneration;
@@ -219,6 +219,30 @@ struct RunArgs {
     /// and the campaign goes on (overrides the campaign's run_timeout_s).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     run_timeout: Option<f64>,
+    #[command(flatten)]
+    progress: ProgressArgs,
+}
+
+// What `run` and `search` show on stderr while their runs go.
+#[derive(Args)]
+struct ProgressArgs {
+    /// Show no progress (no bar, no lines); warnings and errors are still printed.
+    #[arg(long)]
+    quiet: bool,
+    /// When stderr is not a terminal (a log): a progress line at most every SECONDS
+    /// (runs done, failures, runs/s, ETA), and a final line.
+    #[arg(long, value_name = "SECONDS", default_value_t = progress::DEFAULT_EVERY_S, value_parser = progress::parse_every, allow_negative_numbers = true)]
+    progress_every: f64,
+}
+
+impl ProgressArgs {
+    fn mode(&self) -> progress::ProgressMode {
+        progress::ProgressMode::choose(
+            self.quiet,
+            self.progress_every,
+            std::io::stderr().is_terminal(),
+        )
+    }
 }
 
 // The arguments of `adcs-mc search`.
@@ -259,6 +283,8 @@ struct SearchArgs {
     /// Replace the results of a previous campaign or search in --out.
     #[arg(long)]
     force: bool,
+    #[command(flatten)]
+    progress: ProgressArgs,
 }
 
 // The arguments of `adcs-mc validate`.
@@ -679,6 +705,7 @@ fn run_command(
         force,
         shard,
         run_timeout,
+        progress,
     }: RunArgs,
 ) -> ExitCode {
     let p = match app::run::prepare(&campaign, &out, shard.as_deref()) {
@@ -693,7 +720,7 @@ fn run_command(
         resume,
         force,
         shard: p.shard,
-        progress: std::io::stderr().is_terminal(),
+        progress: progress.mode(),
         interrupt: Some(install_interrupt_handler(p.resume_command.clone())),
         run_timeout_s: run_timeout,
         // The test hook ADCS_MC_TEST_PANIC_RUN is read by the runner (feature
@@ -731,7 +758,7 @@ fn search_command(a: SearchArgs) -> ExitCode {
         resume: a.resume,
         force: a.force,
         shard: None,
-        progress: std::io::stderr().is_terminal(),
+        progress: a.progress.mode(),
         interrupt: Some(install_interrupt_handler(p.resume_command.clone())),
         ..Default::default()
     };

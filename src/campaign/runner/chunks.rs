@@ -4,6 +4,7 @@
 use super::error::{RunError, table_write_err};
 use super::outdir::write_atomic;
 use super::plan::Plan;
+use super::progress::Progress;
 use super::shard::Chunks;
 use crate::campaign::tables::{self, ColumnDef, RunRecord};
 use crate::dynamics::step::LANES;
@@ -244,7 +245,7 @@ pub(super) fn execute_chunks(
     mut done: Done,
     pool: &rayon::ThreadPool,
     threads: usize,
-    pb: Option<&indicatif::ProgressBar>,
+    progress: &Progress,
     interrupt: Option<&AtomicUsize>,
 ) -> Result<Done, RunError> {
     // The k-th pending run is in the pending stretch `j` with `first[j] <= k < first[j + 1]`
@@ -270,7 +271,7 @@ pub(super) fn execute_chunks(
     let (tx, rx) = std::sync::mpsc::sync_channel::<(u64, RunRecord)>(4 * threads);
     // The chunks being filled, by first run.
     let mut open: std::collections::HashMap<u64, Vec<Option<RunRecord>>> = Default::default();
-    let (mut failed, mut errors, mut received) = (0u64, 0u64, 0u64);
+    let mut received = 0u64;
     let mut result = Ok(());
     std::thread::scope(|ts| {
         let (next, stop, run_at, signalled) = (&next, &stop, &run_at, &signalled);
@@ -314,12 +315,7 @@ pub(super) fn execute_chunks(
         });
         for (run, rec) in rx.iter() {
             received += 1;
-            failed += !rec.passed as u64;
-            errors += (rec.status == Status::Error) as u64;
-            if let Some(pb) = pb {
-                pb.inc(1);
-                pb.set_message(format!("{failed} failed ({errors} errors)"));
-            }
+            progress.run_finished(rec.passed, rec.status == Status::Error);
             let j = pending.partition_point(|st| st.runs().end <= run);
             let range = &pending[j].of_run(run);
             let slot = open
@@ -408,7 +404,7 @@ pub(super) fn execute_sequential(
     mut done: Done,
     pool: &rayon::ThreadPool,
     threads: usize,
-    pb: Option<&indicatif::ProgressBar>,
+    progress: &Progress,
     interrupt: Option<&AtomicUsize>,
     sprt: &crate::stats::sprt::Sprt,
 ) -> Result<(u64, u64), RunError> {
@@ -471,6 +467,6 @@ pub(super) fn execute_sequential(
             .iter()
             .map(|st| st.runs().end - st.runs().start)
             .sum::<u64>();
-        done = execute_chunks(plan, &batch, out, done, pool, threads, pb, interrupt)?;
+        done = execute_chunks(plan, &batch, out, done, pool, threads, progress, interrupt)?;
     }
 }

@@ -32,6 +32,7 @@
 //! - [`outdir`]: what an existing `--out` holds, `--force`, the directory lock;
 //! - [`manifest`]: `manifest.json`, the identity that resume and merge compare;
 //! - [`chunks`]: the rayon workers and the chunk writer (`chunks/finished.json`);
+//! - [`progress`]: what stderr shows while the runs go (bar, lines or nothing);
 //! - [`run`]: `adcs-mc run` from its checks to its finished directory;
 //! - [`finalize`]: `runs.parquet`, `summary.parquet`, `robustness.md`, the final manifest;
 //! - [`merge`], [`rerun`] and [`verify`]: the commands of those names;
@@ -45,6 +46,7 @@ mod manifest;
 mod merge;
 mod outdir;
 mod plan;
+pub mod progress;
 mod rerun;
 mod run;
 mod search;

@@ -8,6 +8,7 @@ use super::outdir::{
     DirState, FINAL_FILES, check_out, dir_state, lock_dir, remove_results, write_atomic,
 };
 use super::plan::Plan;
+use super::progress::{Progress, ProgressMode};
 use super::search::{execute_search, write_search_json};
 use super::shard::{Chunks, Shard, layout};
 use super::{TOOL_BUILD, TOOL_VERSION};
@@ -31,8 +32,8 @@ pub struct RunOptions {
     pub resume: bool,
     pub force: bool,
     pub shard: Option<Shard>,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
+    /// What to show on stderr while the runs go (bar, lines or nothing).
+    pub progress: ProgressMode,
     /// Test hook (see [`Plan::inject_panic`]); without it the environment variable
     /// `ADCS_MC_TEST_PANIC_RUN` names the run.
     #[cfg(feature = "test-hooks")]
@@ -318,21 +319,7 @@ fn execute(
             .iter()
             .map(|st| st.runs().end - st.runs().start)
             .sum();
-        let pb = if opts.progress {
-            let pb = indicatif::ProgressBar::new(total_mine);
-            pb.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{elapsed_precise} [{bar:30}] {pos}/{len} runs, {per_sec}, ETA {eta}, {msg}",
-                )
-                .expect("template")
-                .progress_chars("=> "),
-            );
-            pb.set_position(total_mine - to_run);
-            pb.set_message("0 failed");
-            Some(pb)
-        } else {
-            None
-        };
+        let progress = Progress::new(opts.progress, total_mine, total_mine - to_run);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -350,7 +337,7 @@ fn execute(
                 done,
                 &pool,
                 threads,
-                pb.as_ref(),
+                &progress,
                 opts.interrupt.as_deref(),
                 s,
             )
@@ -366,7 +353,7 @@ fn execute(
                 done,
                 &pool,
                 threads,
-                pb.as_ref(),
+                &progress,
                 opts.interrupt.as_deref(),
             )
             .map(|_| (mine.len(), to_run)),
@@ -377,14 +364,12 @@ fn execute(
                 done,
                 &pool,
                 threads,
-                pb.as_ref(),
+                &progress,
                 opts.interrupt.as_deref(),
                 t,
             ),
         };
-        if let Some(pb) = &pb {
-            pb.finish_and_clear();
-        }
+        progress.finish(result.is_ok());
         let (kept, to_run) = result?;
         let kept = mine.first(kept);
         let kept_runs: u64 = kept.runs().end - kept.runs().start;

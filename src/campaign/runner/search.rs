@@ -11,6 +11,7 @@ use super::chunks::{Done, chunk_read_err, execute_chunks, read_chunk, write_fini
 use super::error::RunError;
 use super::outdir::write_atomic;
 use super::plan::Plan;
+use super::progress::Progress;
 use super::shard::Chunks;
 use crate::campaign::search::design::Settings;
 use crate::campaign::search::{Answer, Trace, drive};
@@ -57,7 +58,7 @@ pub(super) fn execute_search(
     mut done: Done,
     pool: &rayon::ThreadPool,
     threads: usize,
-    pb: Option<&indicatif::ProgressBar>,
+    progress: &Progress,
     interrupt: Option<&AtomicUsize>,
     s: &Settings,
 ) -> Result<(Trace, u64), RunError> {
@@ -92,15 +93,13 @@ pub(super) fn execute_search(
                     pending.push(ch.clone());
                 }
             }
-            if let Some(pb) = pb {
-                let reused: u64 = chunks
-                    .iter()
-                    .zip(&outcomes)
-                    .filter(|(_, o)| o.is_some())
-                    .map(|(ch, _)| ch.end - ch.start)
-                    .sum();
-                pb.set_position(b.first_run + reused);
-            }
+            let reused: u64 = chunks
+                .iter()
+                .zip(&outcomes)
+                .filter(|(_, o)| o.is_some())
+                .map(|(ch, _)| ch.end - ch.start)
+                .sum();
+            progress.set_done(b.first_run + reused);
             executed += pending.iter().map(|ch| ch.end - ch.start).sum::<u64>();
             let size = plan.campaign.chunk_size;
             let stretches: Vec<Chunks> = pending
@@ -114,7 +113,7 @@ pub(super) fn execute_search(
                 std::mem::take(&mut done),
                 pool,
                 threads,
-                pb,
+                progress,
                 interrupt,
             )?;
             let mut all = Vec::with_capacity(b.levels.len());
@@ -127,10 +126,8 @@ pub(super) fn execute_search(
             Ok(all)
         },
         |t| {
-            if let Some(pb) = pb
-                && let Some((x, lo)) = t.progress.last()
-            {
-                pb.set_message(format!(
+            if let Some((x, lo)) = t.progress.last() {
+                progress.set_message(format!(
                     "batch {}: x_{} = {} (lower bound {})",
                     t.batches.len(),
                     crate::stats::short(s.reliability),
