@@ -15,6 +15,7 @@ pub mod run;
 pub mod search;
 pub mod sim;
 pub mod slurm;
+pub mod status;
 pub mod validate;
 pub mod verify;
 

@@ -80,18 +80,46 @@ fn resume_command(
     settings: &Settings,
     c: &Campaign,
 ) -> String {
+    continue_search(
+        campaign,
+        out,
+        &Continue {
+            reliability: settings.reliability,
+            field: &o.field,
+            budget: settings.budget,
+            tolerance: settings.tolerance,
+            from: end(c.grid[0].values.first()),
+            to: end(c.grid[0].values.last()),
+            confidence: o.confidence,
+        },
+    )
+}
+
+/// The settings a continued search must repeat.
+pub(super) struct Continue<'a> {
+    pub reliability: f64,
+    pub field: &'a str,
+    pub budget: u64,
+    pub tolerance: f64,
+    pub from: String,
+    pub to: String,
+    pub confidence: Option<f64>,
+}
+
+/// The command that continues a search (here and in `adcs-mc status`).
+pub(super) fn continue_search(campaign: &Path, out: &Path, k: &Continue) -> String {
     let mut cmd = format!(
         "adcs-mc search {} --out {} --reliability {} --field {} --budget {} --tolerance {} --from {} --to {}",
         path_word(campaign),
         path_word(out),
-        settings.reliability,
-        crate::campaign::slurm::shell_quote(&o.field),
-        settings.budget,
-        settings.tolerance,
-        end(c.grid[0].values.first()),
-        end(c.grid[0].values.last()),
+        k.reliability,
+        crate::campaign::slurm::shell_quote(k.field),
+        k.budget,
+        k.tolerance,
+        k.from,
+        k.to,
     );
-    if let Some(conf) = o.confidence {
+    if let Some(conf) = k.confidence {
         cmd.push_str(&format!(" --confidence {conf}"));
     }
     cmd.push_str(" --resume");

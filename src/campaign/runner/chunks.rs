@@ -375,7 +375,7 @@ pub(super) fn chunk_read_err(path: &Path, e: String) -> RunError {
 }
 
 /// Passes and runs in the finished chunk `ch`.
-fn chunk_tally(out: &Path, ch: &Range<u64>) -> Result<(u64, u64), RunError> {
+pub(super) fn chunk_tally(out: &Path, ch: &Range<u64>) -> Result<(u64, u64), RunError> {
     let df = read_chunk(out, ch)?;
     let passed = tables::bool_column(&df, tables::col::PASSED)
         .map_err(|e| chunk_read_err(&tables::chunk_path(out, ch), e.to_string()))?;

@@ -35,7 +35,7 @@
 //! - [`progress`]: what stderr shows while the runs go (bar, lines or nothing);
 //! - [`run`]: `adcs-mc run` from its checks to its finished directory;
 //! - [`finalize`]: `runs.parquet`, `summary.parquet`, `robustness.md`, the final manifest;
-//! - [`merge`], [`rerun`] and [`verify`]: the commands of those names;
+//! - [`merge`], [`rerun`], [`status`] and [`verify`]: the commands of those names;
 //! - [`error`]: [`RunError`] and the helpers that build it.
 
 mod chunks;
@@ -51,6 +51,7 @@ mod rerun;
 mod run;
 mod search;
 mod shard;
+mod status;
 mod verify;
 
 pub use error::{EXIT_EVERY_RUN_ERRORED, RunError};
@@ -64,6 +65,7 @@ pub use plan::{BuiltRun, LhsTable, Plan};
 pub use rerun::{Rerun, rerun};
 pub use run::{RunOptions, Searched, run_campaign, search_campaign};
 pub use shard::Shard;
+pub use status::{DirStatus, State, status};
 pub use verify::{Verified, verify};
 
 use sha2::{Digest, Sha256};

@@ -171,6 +171,13 @@ pub(super) fn lock_dir(dir: &Path) -> Result<Option<std::fs::File>, RunError> {
     }
 }
 
+/// Whether another process holds `dir`'s lock ([`lock_dir`]): a campaign or merge is
+/// writing it. The lock is taken and let go at once when free, so a campaign that starts
+/// in that instant is refused as busy (and can simply be started again).
+pub(super) fn held_by_another(dir: &Path) -> bool {
+    matches!(lock_dir(dir), Err(RunError::Busy { .. }))
+}
+
 pub(super) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
     fsio::write_atomic(path, bytes).map_err(write_err(path))
 }
