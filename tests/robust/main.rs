@@ -13,6 +13,7 @@ mod robust_interrupt;
 mod robust_limits;
 mod robust_numerics;
 mod robust_output;
+mod robust_progress;
 mod robust_recover;
 mod robust_stop;
 mod robust_verify;

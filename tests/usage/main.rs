@@ -3,5 +3,6 @@
 //! folder is a module (`cargo test --test usage cli::` runs one).
 
 mod cli;
+mod commands;
 mod docs_campaigns;
 mod docs_usage;
