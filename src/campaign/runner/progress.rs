@@ -59,8 +59,10 @@ pub(super) struct Progress {
     total: u64,
     /// Runs done, those found finished on a resume included.
     done: Cell<u64>,
-    /// Runs this process executed (the rate and ETA are of these).
+    /// Runs this process executed (the failures, rate and ETA are of these).
     executed: Cell<u64>,
+    /// Runs found finished when it started (a resume).
+    before: u64,
     failed: Cell<u64>,
     errors: Cell<u64>,
     started: Instant,
@@ -105,6 +107,7 @@ impl Progress {
             total,
             done: Cell::new(done),
             executed: Cell::new(0),
+            before: done,
             failed: Cell::new(0),
             errors: Cell::new(0),
             started,
@@ -187,11 +190,12 @@ impl Progress {
         } else {
             0.0
         };
-        let mut l = format!(
-            "{what}: {done}/{} runs, {}, {rate:.1} runs/s",
-            self.total,
-            self.counts(),
-        );
+        let mut l = format!("{what}: {done}/{} runs", self.total);
+        if self.before > 0 {
+            // The failures and the rate are of this process's runs, so say where they start.
+            l.push_str(&format!(" ({} done before this start)", self.before));
+        }
+        l.push_str(&format!(", {}, {rate:.1} runs/s", self.counts()));
         if what == "progress" {
             let left = self.total.saturating_sub(done);
             if rate > 0.0 {
