@@ -236,19 +236,18 @@ fn merge_killed_at_every_write_is_finished_by_the_same_merge() {
     assert_eq!(killed, writes.len(), "every write was interrupted");
 }
 
-/// The bookkeeping of a campaign grows with its finished chunks, not with its size: a
-/// campaign of 10^9 runs in chunks of one run (10^9 chunks; at the 48 bytes a chunk it
-/// once held up front, 48 GB before the first run) holds well under 500 MB once its
-/// first chunks are written. Killed then; the bound is generous against the allocator.
-#[test]
-fn a_campaign_of_a_billion_chunks_starts_without_per_chunk_state() {
-    let dir = scratch("recover_billion");
-    let f = dir.join("billion.json");
+/// Resident memory (kB) of a campaign of `runs` runs in chunks of 1 000 once its first
+/// three chunks are listed (it is killed then).
+fn resident_after_three_chunks(name: &str, runs: u64) -> u64 {
+    let dir = scratch(name);
+    let f = dir.join("big.json");
     std::fs::write(
         &f,
-        r#"{ "name": "billion", "seed": 1, "runs_per_point": 1000000000, "chunk_size": 1,
-             "base": { "set": { "simulation.duration_s": 20 } },
-             "grid": [ { "field": "initial.rate_deg_s", "values": [5] } ] }"#,
+        format!(
+            r#"{{ "name": "big", "seed": 1, "runs_per_point": {runs}, "chunk_size": 1000,
+             "base": {{ "set": {{ "simulation.duration_s": 20 }} }},
+             "grid": [ {{ "field": "initial.rate_deg_s", "values": [5] }} ] }}"#
+        ),
     )
     .unwrap();
     let out = dir.join("out");
@@ -264,7 +263,7 @@ fn a_campaign_of_a_billion_chunks_starts_without_per_chunk_state() {
         &[],
     );
     wait_until(&mut child, LIMIT, "three chunks were listed", || {
-        listed_chunks(&out, 1).len() >= 3
+        listed_chunks(&out, 1000).len() >= 3
     });
     let status = std::fs::read_to_string(format!("/proc/{}/status", child.pid())).unwrap();
     let rss_kb: u64 = status
@@ -273,9 +272,23 @@ fn a_campaign_of_a_billion_chunks_starts_without_per_chunk_state() {
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         .expect("VmRSS in /proc/PID/status");
     child.kill();
+    rss_kb
+}
+
+/// The bookkeeping of a campaign grows with its finished chunks, not with its size: the
+/// largest campaign allowed, 10^9 runs in 10^6 chunks (the limit on chunks), holds no
+/// more once its first chunks are written than one of 10^6 runs in 10^3 chunks. At the
+/// 48 bytes a chunk it once held up front it would hold 48 MB more; the bound (16 MB) is
+/// a third of that, generous against the allocator. (The same binary and allocator run
+/// both, so the difference is the chunks' state alone.)
+#[test]
+fn a_campaign_of_a_million_chunks_starts_without_per_chunk_state() {
+    let small = resident_after_three_chunks("recover_thousand", 1_000_000);
+    let big = resident_after_three_chunks("recover_million", 1_000_000_000);
     assert!(
-        rss_kb < 500 * 1024,
-        "{} MB resident after the first chunks of 10^9",
-        rss_kb / 1024
+        big < small + 16 * 1024,
+        "{} MB resident after the first chunks of 10^6, {} MB of 10^3",
+        big / 1024,
+        small / 1024
     );
 }
