@@ -89,6 +89,11 @@ enum Command {
     /// SHA-256 and the campaign identity in its metadata, and that the tables agree; exit
     /// 2 naming each mismatch, 0 and a one-line summary otherwise.
     Verify(VerifyArgs),
+    /// Compare two finished campaign folders run by run (paired: the same seed, grid, runs
+    /// per point, sampling and dispersions): per grid point and pooled, pass->fail and
+    /// fail->pass, one-sided exact McNemar p (Holm-adjusted), pass-rate and median
+    /// differences; exit 3 on a regression, 0 otherwise, 2 if the runs are not paired.
+    Compare(CompareArgs),
     /// The runs a grid point needs to demonstrate a pass rate of R at confidence C with at
     /// most K failures (exact binomial); prints JSON.
     Plan(PlanArgs),
@@ -331,6 +336,25 @@ struct VerifyArgs {
     dir: PathBuf,
 }
 
+// The arguments of `adcs-mc compare`.
+#[derive(Args)]
+struct CompareArgs {
+    /// The reference folder (e.g. the last green main's results).
+    base: PathBuf,
+    /// The folder to check against it.
+    new: PathBuf,
+    /// The family-wise false-alarm rate: a regression when a Holm-adjusted one-sided
+    /// McNemar p is below it.
+    #[arg(long, default_value_t = adcs_mc::campaign::regress::DEFAULT_ALPHA, allow_negative_numbers = true)]
+    alpha: f64,
+    /// Print the verdict as JSON instead of Markdown.
+    #[arg(long)]
+    json: bool,
+    /// Write the Markdown report to FILE instead of stdout.
+    #[arg(long, value_name = "FILE")]
+    out_md: Option<PathBuf>,
+}
+
 // The arguments of `adcs-mc plan`.
 #[derive(Args)]
 struct PlanArgs {
@@ -469,6 +493,7 @@ impl Command {
             Command::Slurm(a) => Some(&a.out),
             Command::Merge(a) => Some(&a.out),
             Command::Rerun(a) => Some(&a.out),
+            Command::Compare(a) => a.out_md.as_deref(),
             Command::Scenario(_)
             | Command::Field(_)
             | Command::Validate(_)
@@ -499,6 +524,7 @@ fn main() -> ExitCode {
         Command::Slurm(a) => slurm_command(a),
         Command::Merge(a) => merge_command(a),
         Command::Verify(a) => verify_command(a),
+        Command::Compare(a) => compare_command(a),
         Command::Rerun(a) => rerun_command(a),
         Command::Plan(a) => plan_command(a),
     }
@@ -844,6 +870,44 @@ fn verify_command(VerifyArgs { dir }: VerifyArgs) -> ExitCode {
         }
         Err(e) => run_error(e),
     }
+}
+
+/// `adcs-mc compare`: 3 on a regression, 0 otherwise.
+fn compare_command(
+    CompareArgs {
+        base,
+        new,
+        alpha,
+        json,
+        out_md,
+    }: CompareArgs,
+) -> ExitCode {
+    let r = match adcs_mc::campaign::regress::compare_dirs(&base, &new, alpha) {
+        Ok(r) => r,
+        Err(e) => {
+            let input = e.is_input();
+            return error(e, input);
+        }
+    };
+    let md = app::compare::markdown(&r);
+    match &out_md {
+        Some(f) => {
+            if let Err(e) = adcs_mc::fsio::write_atomic(f, md.as_bytes()) {
+                return error(format!("cannot write {}: {e}", f.display()), false);
+            }
+        }
+        None if !json => print!("{md}"),
+        None => {}
+    }
+    if json {
+        print_json(&app::compare::json(&r));
+    }
+    eprintln!(
+        "{}: {}",
+        app::compare::verdict(&r).replace('_', " "),
+        app::compare::identical_line(&r)
+    );
+    ExitCode::from(r.exit_code())
 }
 
 /// `adcs-mc rerun`.

@@ -52,8 +52,10 @@ pub struct Comparison {
 /// The cases of one (design, rate) cell, by replicate.
 type ByReplicate = BTreeMap<u64, CaseOutcome>;
 
-/// The row of `design` against the baseline over the matched cases `cases`.
-fn row(
+/// The row of `design` against the baseline over the matched cases `cases` (also the
+/// statistics of `adcs-mc compare`, [`crate::campaign::regress`], with a grid point as
+/// the "design").
+pub(crate) fn row(
     design: u64,
     label: String,
     rate: Option<f64>,
@@ -306,7 +308,7 @@ impl Comparison {
 }
 
 /// A p-value for a table: three significant digits, "< 1e-6" below.
-fn p_value(p: f64) -> String {
+pub(crate) fn p_value(p: f64) -> String {
     if p < 1e-6 {
         "< 1e-6".into()
     } else if p >= 0.001 {

@@ -15,6 +15,7 @@
 pub mod compare;
 pub mod dispersion;
 pub mod fit;
+pub mod regress;
 pub mod runner;
 pub mod search;
 pub mod slurm;
