@@ -10,4 +10,5 @@ mod campaign_runs;
 mod campaign_samplers;
 mod campaign_spec;
 mod campaign_statistics;
+mod compare_regress;
 mod search;
