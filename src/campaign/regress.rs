@@ -243,7 +243,7 @@ fn pairing_differences(b: &Folder, n: &Folder, labels: (&str, &str)) -> Vec<Stri
         "grid",
         cb.grid == cn.grid,
         format!(
-            "grid: {} points {l0}, {} {l1} (or other values)",
+            "grid: the resolved values differ ({} points {l0}, {} {l1}; an axis with op \"add\" or \"scale\" combines with the base scenario's value)",
             cb.grid_points(),
             cn.grid_points()
         ),
