@@ -52,17 +52,7 @@ fn clean() -> &'static Path {
         let dir = scratch("interrupt_clean");
         let f = campaign_file(&dir);
         let out = dir.join("out");
-        let o = adcs(
-            &[
-                "run",
-                f.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--threads",
-                "2",
-            ],
-            &[],
-        );
+        let o = adcs(&campaign_args(&f, &out, &[]), &[]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         out
     })

@@ -76,14 +76,7 @@ fn divergence_and_panics_are_recorded_and_counted_apart_from_failures() {
     std::fs::write(&f, CAMPAIGN).unwrap();
     let out = dir.join("out");
     let o = adcs(
-        &[
-            "run",
-            f.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--threads",
-            "2",
-        ],
+        &campaign_args(&f, &out, &[]),
         &[("ADCS_MC_TEST_PANIC_RUN", &PANIC_RUN.to_string())],
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

@@ -60,19 +60,6 @@ struct Clean {
     shards: [PathBuf; 2],
 }
 
-fn run_args<'a>(f: &'a Path, out: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut a = vec![
-        "run",
-        f.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--threads",
-        "2",
-    ];
-    a.extend(extra);
-    a
-}
-
 fn ok(args: &[&str]) {
     let o = adcs(args, &[]);
     assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
@@ -91,11 +78,11 @@ fn clean() -> &'static Clean {
         )
         .unwrap();
         let (out, other) = (dir.join("out"), dir.join("other"));
-        ok(&run_args(&file, &out, &[]));
-        ok(&run_args(&other_file, &other, &[]));
+        ok(&campaign_args(&file, &out, &[]));
+        ok(&campaign_args(&other_file, &other, &[]));
         let shards = [1, 2].map(|k| {
             let s = dir.join(format!("shard{k}"));
-            ok(&run_args(&file, &s, &["--shard", &format!("{k}/2")]));
+            ok(&campaign_args(&file, &s, &["--shard", &format!("{k}/2")]));
             s
         });
         Clean {
@@ -170,21 +157,21 @@ fn run_force_killed_at_every_write_is_taken_by_force_and_by_resume() {
         copy_dir(&c.other, &out);
         std::fs::create_dir_all(out.join("report")).unwrap();
         std::fs::write(out.join("report/index.md"), "the previous campaign").unwrap();
-        if !kill_while_writing(&run_args(&c.file, &out, &["--force"]), name, &marker) {
+        if !kill_while_writing(&campaign_args(&c.file, &out, &["--force"]), name, &marker) {
             continue;
         }
         killed += 1;
         let again = dir.join(format!("again{k}"));
         copy_dir(&out, &again);
         // The documented commands: --force again, or --resume.
-        let o = adcs(&run_args(&c.file, &again, &["--force"]), &[]);
+        let o = adcs(&campaign_args(&c.file, &again, &["--force"]), &[]);
         assert_eq!(o.status.code(), Some(0), "{name}: --force: {}", stderr(&o));
         finished_like_clean(&again, &format!("killed in {name}, then --force"));
         assert!(
             !again.join("report").exists(),
             "{name}: the old report is left"
         );
-        let o = adcs(&run_args(&c.file, &out, &["--resume"]), &[]);
+        let o = adcs(&campaign_args(&c.file, &out, &["--resume"]), &[]);
         assert_eq!(o.status.code(), Some(0), "{name}: --resume: {}", stderr(&o));
         finished_like_clean(&out, &format!("killed in {name}, then --resume"));
         assert!(

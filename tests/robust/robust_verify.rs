@@ -34,16 +34,7 @@ fn campaign_file(dir: &Path, seed: u64) -> PathBuf {
 }
 
 fn run(f: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let mut a = vec![
-        "run",
-        f.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--threads",
-        "2",
-    ];
-    a.extend(extra);
-    adcs(&a, &[])
+    adcs(&campaign_args(f, out, extra), &[])
 }
 
 /// The uninterrupted campaign, its file, and the shards 1/2 and 2/2 of it.
