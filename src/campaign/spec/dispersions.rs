@@ -7,6 +7,7 @@ use super::error::{
     SpecError, as_object, check_keys, get_enum, get_f64, get_str, get_u64, invalid, join, quoted,
 };
 use super::fields::{FieldRef, Shape, component_labels, get_at, resolve_field, vector_columns};
+use super::grid::{GridUse, grid_use};
 use super::model::{Components, Dispersion, DispersionKind, GridAxis, Op};
 use super::schema;
 use crate::campaign::dispersion::{InertiaDispersion, PrincipalFrame, Scalar};
@@ -47,24 +48,16 @@ pub(super) fn parse_dispersions(
         })?;
         let def = schema::dist(kind).expect("a name from the table");
         let f = resolve_field(base, field, &fpath)?;
-        if let Some(k) = grid.iter().position(|a| a.field.field == f.field) {
-            return Err(invalid(
-                &fpath,
-                format!("\"{field}\""),
-                format!("a field that is not swept by the grid (grid[{k}] sweeps it)"),
-            ));
-        }
-        if let Some(k) = grid
-            .iter()
-            .position(|a| a.with.iter().any(|w| w.field.field == f.field))
-        {
-            return Err(invalid(
-                &fpath,
-                format!("\"{field}\""),
-                format!(
+        if let Some((k, by)) = grid_use(grid, &f.field) {
+            let what = match by {
+                GridUse::Swept => {
+                    format!("a field that is not swept by the grid (grid[{k}] sweeps it)")
+                }
+                GridUse::With => format!(
                     "a field that is not set by the grid (grid[{k}] sets it per grid point, in `with`)"
                 ),
-            ));
+            };
+            return Err(invalid(&fpath, format!("\"{field}\""), what));
         }
         if let Some(j) = out.iter().position(|o| o.field.field == f.field) {
             return Err(invalid(

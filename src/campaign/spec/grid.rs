@@ -55,23 +55,15 @@ pub(super) fn parse_grid(
                 format!("a scalar field (this one is {})", f.shape.describe()),
             ));
         }
-        if let Some(prev) = axes.iter().position(|a| a.field.field == f.field) {
+        if let Some((prev, by)) = grid_use(&axes, &f.field) {
+            let how = match by {
+                GridUse::Swept => "sweeps it",
+                GridUse::With => "sets it with its values, in `with`",
+            };
             return Err(invalid(
                 &fpath,
                 format!("\"{field}\""),
-                format!("a field not already swept (grid[{prev}] sweeps it)"),
-            ));
-        }
-        if let Some(prev) = axes
-            .iter()
-            .position(|a| a.with.iter().any(|w| w.field.field == f.field))
-        {
-            return Err(invalid(
-                &fpath,
-                format!("\"{field}\""),
-                format!(
-                    "a field not already swept (grid[{prev}] sets it with its values, in `with`)"
-                ),
+                format!("a field not already swept (grid[{prev}] {how})"),
             ));
         }
         let has_range = m.contains_key("from") || m.contains_key("to") || m.contains_key("step");
@@ -411,4 +403,24 @@ pub(super) fn parse_with(
         });
     }
     Ok(out)
+}
+
+/// How a grid axis uses a field: sweeps it, or sets it per point in its `with`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum GridUse {
+    Swept,
+    With,
+}
+
+/// The first axis of `axes` that sweeps `field` or sets it in `with` (a sweep is looked
+/// for across every axis first), and how: one rule for the grid and the dispersions.
+pub(super) fn grid_use(axes: &[GridAxis], field: &str) -> Option<(usize, GridUse)> {
+    axes.iter()
+        .position(|a| a.field.field == field)
+        .map(|k| (k, GridUse::Swept))
+        .or_else(|| {
+            axes.iter()
+                .position(|a| a.with.iter().any(|w| w.field.field == field))
+                .map(|k| (k, GridUse::With))
+        })
 }
