@@ -95,7 +95,9 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
                 path: p.display().to_string(),
                 source,
             })?;
-            scenario::from_json_str(&text).map_err(err)?
+            let mut s = scenario::from_json_str(&text).map_err(err)?;
+            s.resolve_paths(p.parent().unwrap_or(Path::new(".")));
+            s
         }
         None => Scenario::default(),
     };
@@ -103,6 +105,8 @@ pub fn build_scenario(file: Option<&Path>, o: &SimOverrides) -> Result<Scenario,
     for set in &o.sets {
         setters::apply_override(&mut s, set).map_err(err)?;
     }
+    // A path given with --set is relative to the working directory.
+    s.resolve_paths(Path::new("."));
     s.validate().map_err(err)?;
     Ok(s)
 }

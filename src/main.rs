@@ -564,6 +564,12 @@ impl Command {
 }
 
 fn main() -> ExitCode {
+    // A campaign's FMU worker process (not a user command: campaign::runner::workers).
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some(adcs_mc::campaign::runner::workers::WORKER_COMMAND) {
+        let code = adcs_mc::campaign::runner::workers::worker_main(&args[2..]);
+        return ExitCode::from(code as u8);
+    }
     let command = Cli::parse().command;
     // An --out that cannot be created (below a file, through a dangling link) is bad
     // input, said before any work.
@@ -753,6 +759,10 @@ fn validate_command(ValidateArgs { campaign }: ValidateArgs) -> ExitCode {
         Err(code) => return code,
     };
     print!("{}", c.describe());
+    match app::validate::fmu_check(&c) {
+        Ok(lines) => lines.iter().for_each(|l| println!("{l}")),
+        Err(e) => return input_error(e),
+    }
     println!("{}", app::validate::dry_draw(c));
     println!("{}: ok", campaign.display());
     ExitCode::SUCCESS

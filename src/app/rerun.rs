@@ -2,7 +2,7 @@
 //! whether it reproduces its stored row.
 
 use crate::campaign::runner::{self, RunError};
-use crate::sim::parquet::{TableError, write_trajectory};
+use crate::sim::parquet::TableError;
 use crate::sim::record::outcome_json;
 use serde_json::{Value, json};
 use std::path::Path;
@@ -63,7 +63,14 @@ impl Rerun {
             .scenario
             .as_ref()
             .expect("a run with an outcome has its scenario");
-        write_trajectory(&self.run.trajectory, scenario, out).map_err(RerunError::History)
+        let extra = self.run.fmu.as_ref().map(|p| p.pairs()).unwrap_or_default();
+        crate::sim::parquet::write_trajectory_with(&self.run.trajectory, scenario, out, &extra)
+            .map_err(RerunError::History)?;
+        if let Some(c) = &self.run.cycles {
+            crate::sim::parquet::write_cycles(c, &crate::sim::parquet::cycles_path(out))
+                .map_err(RerunError::History)?;
+        }
+        Ok(())
     }
 
     /// Whether the outcome is the stored row's.

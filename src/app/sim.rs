@@ -137,17 +137,49 @@ pub fn check_history(
     check_history_target(out, force)
 }
 
+/// Why a scenario cannot be run (exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum SimBuildError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Fmu(#[from] crate::fsw::fmu::FmuError),
+}
+
 /// One run of a scenario, built and ready.
 pub struct SimRun {
     scenario: Scenario,
     sim: Simulator,
+    /// The scenario's FMU (`fsw.implementation = "fmu"`), read and checked.
+    fmu: Option<std::sync::Arc<crate::fsw::fmu::Fmu>>,
 }
 
 impl SimRun {
-    /// Builds the simulator of `scenario` (an error is the scenario's: exit code 2).
-    pub fn new(scenario: Scenario) -> Result<Self, SimError> {
+    /// Builds the simulator of `scenario` and reads its FMU (an error is the
+    /// scenario's: exit code 2).
+    pub fn new(scenario: Scenario) -> Result<Self, SimBuildError> {
         let sim = Simulator::new(&scenario)?;
-        Ok(Self { scenario, sim })
+        let fmu = match (&scenario.fsw.implementation, &scenario.fsw.fmu.path) {
+            (crate::scenario::FswImplementation::Fmu, Some(p)) => {
+                let f = crate::fsw::fmu::Fmu::open(Path::new(p))?;
+                f.check_parameters(
+                    scenario
+                        .fsw
+                        .fmu
+                        .parameters
+                        .iter()
+                        .map(|(k, v)| (k.as_str(), Some(*v))),
+                )?;
+                Some(std::sync::Arc::new(f))
+            }
+            _ => None,
+        };
+        Ok(Self { scenario, sim, fmu })
+    }
+
+    /// What `validate` and `sim` say about the FMU (matched and ignored variables).
+    pub fn fmu_description(&self) -> Vec<String> {
+        self.fmu.as_ref().map(|f| f.describe()).unwrap_or_default()
     }
 
     /// Runs it (the time history written to `history` when given) and returns what
@@ -155,14 +187,34 @@ impl SimRun {
     /// time.
     pub fn run(&self, history: Option<&Path>) -> Result<Value, SimCommandError> {
         let start = std::time::Instant::now();
-        let outcome = match history {
-            Some(path) => {
+        let outcome = match (history, &self.fmu) {
+            (Some(path), Some(fmu)) => {
+                let mut tr = Trajectory::with_capacity(self.sim.sample_count());
+                let (outcome, cycles) =
+                    crate::campaign::runner::workers::run_fmu_alone(fmu, &self.sim, Some(&mut tr));
+                crate::sim::parquet::write_trajectory_with(
+                    &tr,
+                    &self.scenario,
+                    path,
+                    &fmu.provenance.pairs(),
+                )
+                .map_err(SimCommandError::History)?;
+                if let Some(c) = cycles {
+                    crate::sim::parquet::write_cycles(&c, &crate::sim::parquet::cycles_path(path))
+                        .map_err(SimCommandError::History)?;
+                }
+                outcome
+            }
+            (None, Some(fmu)) => {
+                crate::campaign::runner::workers::run_fmu_alone(fmu, &self.sim, None).0
+            }
+            (Some(path), None) => {
                 let mut tr = Trajectory::with_capacity(self.sim.sample_count());
                 let outcome = self.sim.run(Some(&mut tr));
                 write_trajectory(&tr, &self.scenario, path).map_err(SimCommandError::History)?;
                 outcome
             }
-            None => self.sim.run(None),
+            (None, None) => self.sim.run(None),
         };
         let mut j = outcome_json(&outcome);
         j["scenario"] = Value::String(self.scenario.name.clone());

@@ -59,6 +59,57 @@ impl fmt::Display for DryDraw {
     }
 }
 
+/// What `validate` says of a campaign's FMU: the variables matched and ignored, and
+/// whether the FMU is deterministic: the first FMU run is run twice in this process and
+/// every output of every cycle compared bit for bit. An FMU that cannot be used, or that
+/// answers the same inputs differently, is an error (exit code 2) naming the problem.
+pub fn fmu_check(c: &Campaign) -> Result<Vec<String>, String> {
+    let Some(fmu) = crate::campaign::fmu::open(c).map_err(|e| e.to_string())? else {
+        return Ok(Vec::new());
+    };
+    let fmu = std::sync::Arc::new(fmu);
+    let mut lines = fmu.describe();
+    let plan = Plan::new(c.clone());
+    let first = (0..plan.campaign.total_runs()).find_map(|r| {
+        let s = plan.build_run(r).scenario.ok()?;
+        (s.fsw.implementation == crate::scenario::FswImplementation::Fmu).then_some((r, s))
+    });
+    let Some((run, scenario)) = first else {
+        return Ok(lines);
+    };
+    let sim = crate::sim::simulator::Simulator::new(&scenario)
+        .map_err(|e| format!("run {run}: {e}"))?;
+    let once = || crate::campaign::runner::workers::run_fmu_alone(&fmu, &sim, None);
+    let (o1, t1) = once();
+    let (o2, t2) = once();
+    let (t1, t2) = (t1.unwrap_or_default(), t2.unwrap_or_default());
+    let n_in = 1 + fmu.inputs.len();
+    for (k, (a, b)) in t1.rows.iter().zip(&t2.rows).enumerate() {
+        if let Some(j) = (n_in..a.len()).find(|j| a[*j].to_bits() != b[*j].to_bits()) {
+            return Err(format!(
+                "fsw.fmu.path: the FMU is not deterministic: run {run} run twice differs first at cycle {k} (t = {} s) in output {}: {:?}, then {:?}; adcs-mc needs the same outputs for the same inputs (hidden state shared by instances, a clock or a random seed?)",
+                a[0], t1.columns[j], a[j], b[j]
+            ));
+        }
+    }
+    if t1.rows.len() != t2.rows.len() || o1 != o2 {
+        return Err(format!(
+            "fsw.fmu.path: the FMU is not deterministic: run {run} run twice ended differently ({} cycles, {}; then {} cycles, {})",
+            t1.rows.len(),
+            o1.reason,
+            t2.rows.len(),
+            o2.reason
+        ));
+    }
+    lines.push(format!(
+        "  deterministic: run {run} run twice gives the same {} cycles of outputs bit for bit (status {}{})",
+        t1.rows.len(),
+        o1.status.name(),
+        if o1.reason.is_empty() { String::new() } else { format!(": {}", o1.reason) }
+    ));
+    Ok(lines)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,11 +10,13 @@
 //! [`compare`] (each design against the baseline on the same cases, `comparison.parquet`).
 //! [`tally`] holds the per-point tallies these three start from, [`dispersion`] the
 //! distributions and samplers, [`streams`] the per-run random streams, [`slurm`] the
-//! job-array scripts that run the shards of a campaign on Slurm.
+//! job-array scripts that run the shards of a campaign on Slurm, [`fmu`] the team's
+//! flight-software FMU a campaign runs (read and checked before anything is written).
 
 pub mod compare;
 pub mod dispersion;
 pub mod fit;
+pub mod fmu;
 pub mod regress;
 pub mod runner;
 pub mod search;

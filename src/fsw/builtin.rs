@@ -182,6 +182,7 @@ impl Builtin {
                     mode: modes.mode,
                     tracking_since: modes.tracking_since,
                     filter: false,
+                    fault: false,
                 },
             },
             modes,
@@ -234,6 +235,7 @@ impl FlightSoftware for BuiltinFsw<'_> {
             mode: self.modes.mode,
             tracking_since: self.modes.tracking_since,
             filter: self.mekf.is_some(),
+            fault: false,
         };
         &self.out
     }

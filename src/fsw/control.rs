@@ -120,7 +120,7 @@ pub fn bang_bang_dipole(
 /// Brings a dipole command within the rods' limits: unchanged when it is within them,
 /// else clamped per axis or scaled as a whole.
 #[inline(always)]
-fn saturate(
+pub fn saturate(
     mut m: Vector3<f64>,
     max_dipole: &Vector3<f64>,
     saturation: DipoleSaturation,

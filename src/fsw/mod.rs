@@ -7,6 +7,7 @@ pub mod actuators;
 pub mod builtin;
 pub mod control;
 pub mod determination;
+pub mod fmu;
 pub mod mekf;
 pub mod modes;
 pub mod seam;

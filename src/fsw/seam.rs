@@ -134,6 +134,9 @@ pub struct Telemetry {
     /// The flight software runs an attitude filter whose state
     /// [`FlightSoftware::filter`] gives, for its diagnostics.
     pub filter: bool,
+    /// The cycle failed (an FMU's error status or non-finite output): the run ends here
+    /// with status `error` and [`FlightSoftware::fault`] as its reason.
+    pub fault: bool,
 }
 
 /// What one cycle gives: the commands and the telemetry.
@@ -156,6 +159,11 @@ pub trait FlightSoftware {
 
     /// The attitude filter's state when [`Telemetry::filter`] says there is one.
     fn filter(&self) -> Option<&Mekf> {
+        None
+    }
+
+    /// Why the last cycle failed, when [`Telemetry::fault`] says it did.
+    fn fault(&self) -> Option<String> {
         None
     }
 }

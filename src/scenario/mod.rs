@@ -243,6 +243,10 @@ pub struct ActuatorsSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FswSpec {
+    /// Which flight software runs: the built-in one, or a team's own FMU (`fmu`).
+    pub implementation: FswImplementation,
+    /// The team's FMU and its settings (`implementation = "fmu"`; docs/fsw-fmu.md).
+    pub fmu: FmuSpec,
     /// Flight-software (determination + control + actuator command) rate.
     pub rate_hz: f64,
     pub determination: Method,
@@ -261,6 +265,57 @@ pub struct FswSpec {
     pub reacquire_after_s: f64,
     /// The multiplicative EKF's settings (used when `determination = "mekf"`).
     pub mekf: MekfSpec,
+}
+
+/// The flight software in the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FswImplementation {
+    /// The built-in cycle (determination, modes, control laws; `src/fsw/builtin.rs`).
+    #[default]
+    Builtin,
+    /// A co-simulation FMU named by `fsw.fmu.path`, stepped at `fsw.rate_hz`.
+    Fmu,
+}
+
+/// A team's flight software as an FMI co-simulation FMU (docs/fsw-fmu.md is the contract).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FmuSpec {
+    /// The .fmu file, relative to the file that names it (made absolute when read).
+    pub path: Option<String>,
+    /// Values of the FMU's parameters (causality "parameter", Real or Integer), set
+    /// before its initialisation; a name the FMU does not declare is an error.
+    pub parameters: std::collections::BTreeMap<String, f64>,
+    /// Wall-clock limit of one FMU run, s: past it the run's worker process is killed
+    /// and the run recorded as an error (a hang inside the FMU costs only that run).
+    pub timeout_s: f64,
+}
+
+impl Scenario {
+    /// Makes a relative `fsw.fmu.path` absolute against `dir` (the folder of the file
+    /// that names it), so that the scenario means the same FMU wherever it is copied to
+    /// (an output folder's base_scenario.json, a worker process).
+    pub fn resolve_paths(&mut self, dir: &std::path::Path) {
+        if let Some(p) = &self.fsw.fmu.path {
+            let path = std::path::Path::new(p);
+            if path.is_relative() {
+                let joined = dir.join(path);
+                let abs = std::path::absolute(&joined).unwrap_or(joined);
+                self.fsw.fmu.path = Some(abs.to_string_lossy().into_owned());
+            }
+        }
+    }
+}
+
+impl Default for FmuSpec {
+    fn default() -> Self {
+        Self {
+            path: None,
+            parameters: Default::default(),
+            timeout_s: 600.0,
+        }
+    }
 }
 
 /// Settings of the MEKF (`fsw.determination = "mekf"`; docs/models.md sec. 11a).
@@ -549,6 +604,8 @@ impl Default for WheelSpec {
 impl Default for FswSpec {
     fn default() -> Self {
         Self {
+            implementation: FswImplementation::Builtin,
+            fmu: FmuSpec::default(),
             rate_hz: 10.0,
             determination: Method::Triad,
             use_magnetometer: false,

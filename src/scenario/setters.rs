@@ -21,18 +21,32 @@ pub struct Setter {
     pub path: &'static str,
     get: fn(&Scenario) -> Value,
     set: fn(&mut Scenario, &Value) -> Result<(), ScenarioError>,
+    /// For `fsw.fmu.parameters.<name>`: the parameter's name (the FMU declares its
+    /// parameters, so these paths are not in the table: [`find`] makes them).
+    fmu_parameter: Option<&'static str>,
 }
 
 impl Setter {
     /// The field's value in `s`, as JSON.
     pub fn get(&self, s: &Scenario) -> Value {
-        (self.get)(s)
+        match self.fmu_parameter {
+            Some(n) => read(&s.fsw.fmu.parameters.get(n)),
+            None => (self.get)(s),
+        }
     }
 
     /// Sets the field in `s` to `v` (refused, `s` unchanged, when `v` is not a value of
     /// the field's type).
     pub fn set(&self, s: &mut Scenario, v: &Value) -> Result<(), ScenarioError> {
-        (self.set)(s, v)
+        match self.fmu_parameter {
+            Some(n) => {
+                let mut x = 0.0;
+                write(&mut x, v, self.path)?;
+                s.fsw.fmu.parameters.insert(n.to_string(), x);
+                Ok(())
+            }
+            None => (self.set)(s, v),
+        }
     }
 }
 
@@ -83,6 +97,7 @@ macro_rules! fields {
             path: $path,
             get: |s| read(&s.$($f).+),
             set: |s, v| write(&mut s.$($f).+, v, $path),
+            fmu_parameter: None,
         }),*];
     };
 }
@@ -161,6 +176,11 @@ fields! {
     "actuators.wheels.max_momentum_Nms": actuators.wheels.max_momentum_nms;
     "actuators.wheels.skewed_fourth": actuators.wheels.skewed_fourth;
     "fsw": fsw;
+    "fsw.implementation": fsw.implementation;
+    "fsw.fmu": fsw.fmu;
+    "fsw.fmu.path": fsw.fmu.path;
+    "fsw.fmu.parameters": fsw.fmu.parameters;
+    "fsw.fmu.timeout_s": fsw.fmu.timeout_s;
     "fsw.rate_hz": fsw.rate_hz;
     "fsw.determination": fsw.determination;
     "fsw.use_magnetometer": fsw.use_magnetometer;
@@ -206,9 +226,40 @@ fields! {
     "criteria.forbid_wheel_saturation": criteria.forbid_wheel_saturation;
 }
 
+/// The prefix of an FMU parameter's path (`fsw.fmu.parameters.gain_Nms`).
+pub const FMU_PARAMETER_PREFIX: &str = "fsw.fmu.parameters.";
+
 /// The entry of a dotted path (None: no such field or section).
 pub fn find(path: &str) -> Option<&'static Setter> {
+    if let Some(name) = path.strip_prefix(FMU_PARAMETER_PREFIX) {
+        return fmu_parameter(name);
+    }
     FIELDS.iter().find(|f| f.path == path)
+}
+
+/// The entry of FMU parameter `name`, made once per name and kept for the process (a
+/// campaign names a handful).
+fn fmu_parameter(name: &str) -> Option<&'static Setter> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static MADE: OnceLock<Mutex<HashMap<String, &'static Setter>>> = OnceLock::new();
+    if name.is_empty() {
+        return None;
+    }
+    let mut made = MADE
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    let setter = made.entry(name.to_string()).or_insert_with(|| {
+        let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
+        Box::leak(Box::new(Setter {
+            path: leak(format!("{FMU_PARAMETER_PREFIX}{name}")),
+            get: |_| Value::Null,
+            set: |_, _| Ok(()),
+            fmu_parameter: Some(leak(name.to_string())),
+        }))
+    });
+    Some(*setter)
 }
 
 /// The entry of a path the scenario document is known to hold.

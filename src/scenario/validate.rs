@@ -406,6 +406,27 @@ impl Scenario {
         )?;
         non_negative("fsw.min_separation_deg", self.fsw.min_separation_deg)?;
         positive("fsw.reacquire_after_s", self.fsw.reacquire_after_s)?;
+        let fmu = &self.fsw.fmu;
+        positive("fsw.fmu.timeout_s", fmu.timeout_s)?;
+        for (name, v) in &fmu.parameters {
+            finite(&format!("fsw.fmu.parameters.{name}"), *v)?;
+        }
+        if self.fsw.implementation == crate::scenario::FswImplementation::Fmu {
+            if fmu.path.is_none() {
+                return Err(invalid(
+                    "fsw.fmu.path",
+                    "null",
+                    "the .fmu file to run (fsw.implementation is \"fmu\")",
+                ));
+            }
+            if self.criteria.max_pointing_error_deg.is_some() {
+                return Err(invalid(
+                    "criteria.max_pointing_error_deg",
+                    self.criteria.max_pointing_error_deg.unwrap_or_default(),
+                    "null with an FMU (the contract does not say when the FMU tracks the Sun, so the tracking window the criterion is judged in is unknown)",
+                ));
+            }
+        }
         let mk = &self.fsw.mekf;
         non_negative("fsw.mekf.field_model_sigma_T", mk.field_model_sigma_t)?;
         positive(

@@ -100,6 +100,54 @@ pub fn write_trajectory(
     scenario: &Scenario,
     path: &Path,
 ) -> Result<(), TableError> {
+    write_trajectory_with(tr, scenario, path, &[])
+}
+
+/// The file beside a history that holds an FMU run's every cycle: `run.parquet` ->
+/// `run.fmu.csv`.
+pub fn cycles_path(history: &Path) -> std::path::PathBuf {
+    history.with_extension("fmu.csv")
+}
+
+/// Writes an FMU run's cycles (docs/fsw-fmu.md, "What the FMU saw and did"): a CSV with
+/// `time` (t_k, s) and the FMU's inputs and outputs under the contract's names, one row a
+/// cycle, every number in its shortest round-trip decimal (so a reader gets the doubles
+/// back bit for bit), the form FMPy's `read_csv` takes as an input table.
+pub fn write_cycles(
+    trace: &crate::fsw::fmu::instance::CycleTrace,
+    path: &Path,
+) -> Result<(), TableError> {
+    use std::fmt::Write;
+    let mut text = String::new();
+    let header: Vec<&str> = trace
+        .columns
+        .iter()
+        .map(|c| if c == "time_s" { "time" } else { c.as_str() })
+        .collect();
+    text.push_str(&header.join(","));
+    text.push('\n');
+    for row in &trace.rows {
+        for (i, v) in row.iter().enumerate() {
+            if i > 0 {
+                text.push(',');
+            }
+            let _ = write!(text, "{v:?}");
+        }
+        text.push('\n');
+    }
+    crate::fsio::write_atomic(path, text.as_bytes()).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// [`write_trajectory`] with more key-value metadata (an FMU run's provenance).
+pub fn write_trajectory_with(
+    tr: &Trajectory,
+    scenario: &Scenario,
+    path: &Path,
+    extra: &[(String, String)],
+) -> Result<(), TableError> {
     let mut df = trajectory_frame(tr).map_err(|source| TableError::Polars {
         path: path.display().to_string(),
         source,
@@ -112,7 +160,10 @@ pub fn write_trajectory(
             env!("CARGO_PKG_VERSION").to_string(),
         ),
         (HISTORY_SCENARIO_KEY.to_string(), scenario_json),
-    ]);
+    ]
+    .into_iter()
+    .chain(extra.iter().cloned())
+    .collect());
     write_frame_atomic_with(&mut df, path, Some(metadata))
 }
 

@@ -233,6 +233,13 @@ pub enum Status {
 }
 
 impl Status {
+    pub const ALL: [Status; 3] = [Status::Ok, Status::Diverged, Status::Error];
+
+    /// The status of [`Status::name`] `name`.
+    pub fn from_name(name: &str) -> Option<Status> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Status::Ok => "ok",
@@ -323,6 +330,22 @@ macro_rules! run_outcome {
             /// The numeric fields' values, in [`RunOutcome::NUMERIC`] order.
             pub fn numeric_values(&self) -> [f64; OUTCOME_NUMERIC_COUNT] {
                 [$(self.$name),*]
+            }
+
+            /// The outcome of [`RunOutcome::numeric_values`] `values` (the inverse).
+            pub fn from_numeric(
+                status: Status,
+                reason: String,
+                passed: bool,
+                values: [f64; OUTCOME_NUMERIC_COUNT],
+            ) -> RunOutcome {
+                let mut it = values.into_iter();
+                RunOutcome {
+                    status,
+                    reason,
+                    passed,
+                    $($name: it.next().expect("one value per field"),)*
+                }
             }
         }
 

@@ -256,6 +256,21 @@ impl Simulator {
         })
     }
 
+    /// What an FMU instance of this run needs (docs/fsw-fmu.md, "Timing"): its
+    /// parameters, the flight-software period and the run's end, and the built-in laws'
+    /// dipole limits and saturation applied to the FMU's command.
+    pub fn fmu_settings(&self, record: bool) -> crate::fsw::fmu::instance::RunSettings {
+        let s = &self.scenario;
+        crate::fsw::fmu::instance::RunSettings {
+            parameters: s.fsw.fmu.parameters.clone(),
+            period_s: self.schedule.fsw as f64 * self.dt,
+            stop_s: self.steps as f64 * self.dt,
+            max_dipole_am2: Vector3::from(s.actuators.magnetorquer.max_dipole_am2),
+            saturation: s.control.detumble.saturation,
+            record,
+        }
+    }
+
     /// Initial state of the scenario.
     pub fn initial_state(&self) -> State {
         let ini = &self.scenario.initial;
@@ -329,6 +344,23 @@ impl Simulator {
         traj: Option<&mut Trajectory>,
     ) -> RunOutcome {
         self.run_for(fsw, traj, &Watch::NONE)
+    }
+
+    /// [`Simulator::run_with_flight_software`] compiled for `isa`, under `watch`.
+    pub fn run_watched_with_flight_software(
+        &self,
+        isa: Isa,
+        fsw: Box<dyn FlightSoftware + '_>,
+        traj: Option<&mut Trajectory>,
+        watch: &Watch,
+    ) -> RunOutcome {
+        let sim = self;
+        dispatch!(isa, |_,
+                        sim: &Simulator,
+                        fsw: Box<dyn FlightSoftware + '_>,
+                        traj: Option<&mut Trajectory>,
+                        watch: &Watch|
+         -> RunOutcome { sim.run_for(fsw, traj, watch) })
     }
 
     #[inline(always)]
@@ -546,13 +578,31 @@ pub fn run_batch_with(isa: Isa, sims: &[&Simulator]) -> Vec<RunOutcome> {
 /// [`run_batch_with`] under `watch`: a signal or the wall-clock limit ends the runs in
 /// flight early with status `error` ([`crate::sim::watch`]); the others are unchanged.
 pub fn run_batch_watched(isa: Isa, sims: &[&Simulator], watch: &Watch) -> Vec<RunOutcome> {
+    run_batch_with_flight_software(isa, sims, watch, &|s: &Simulator| {
+        Box::new(s.fsw.start()) as Box<dyn FlightSoftware + '_>
+    })
+}
+
+/// Makes a run's flight software from its simulator (the built-in one, or an FMU instance).
+pub type MakeFsw<'m> = dyn for<'s> Fn(&'s Simulator) -> Box<dyn FlightSoftware + 's> + 'm;
+
+/// [`run_batch_watched`] with each run's flight software made by `make` (an FMU's
+/// instance per run): the runs' integration steps are shared in lanes as for the built-in
+/// flight software.
+pub fn run_batch_with_flight_software(
+    isa: Isa,
+    sims: &[&Simulator],
+    watch: &Watch,
+    make: &MakeFsw,
+) -> Vec<RunOutcome> {
     let mut outcomes = Vec::with_capacity(sims.len());
     for group in sims.chunks(LANES) {
         if group.len() == 1 {
-            outcomes.push(group[0].run_watched(isa, None, watch));
+            let s = group[0];
+            outcomes.push(s.run_watched_with_flight_software(isa, make(s), None, watch));
             continue;
         }
-        outcomes.extend(run_group(isa, group, watch));
+        outcomes.extend(run_group(isa, group, watch, make));
     }
     outcomes
 }
@@ -563,22 +613,28 @@ pub fn run_batch_watched(isa: Isa, sims: &[&Simulator], watch: &Watch) -> Vec<Ru
 /// need none of the register copies that SSE2's two-operand forms do. The flight-software
 /// cycle stays out of line for the baseline target (`BuiltinFsw::cycle` in `crate::fsw::builtin`). The same
 /// operations either way.
-fn run_group(isa: Isa, group: &[&Simulator], watch: &Watch) -> Vec<RunOutcome> {
+fn run_group(isa: Isa, group: &[&Simulator], watch: &Watch, make: &MakeFsw) -> Vec<RunOutcome> {
     dispatch!(isa, |isa,
                     group: &[&Simulator],
-                    watch: &Watch|
+                    watch: &Watch,
+                    make: &MakeFsw|
      -> Vec<RunOutcome> {
-        run_group_for(isa, group, watch)
+        run_group_for(isa, group, watch, make)
     })
 }
 
 #[inline(always)]
-fn run_group_for(isa: Isa, group: &[&Simulator], watch: &Watch) -> Vec<RunOutcome> {
+fn run_group_for(
+    isa: Isa,
+    group: &[&Simulator],
+    watch: &Watch,
+    make: &MakeFsw,
+) -> Vec<RunOutcome> {
     let mut runs: Vec<Run> = group
         .iter()
         .map(|s| Run {
             defer_knowledge: true,
-            ..Run::new(s, Box::new(s.fsw.start()), None)
+            ..Run::new(s, make(s), None)
         })
         .collect();
     // Lanes without a run (a short last group) repeat the first run and are ignored; a
@@ -924,6 +980,10 @@ impl<'a> Run<'a> {
                 sun_up: !env.eclipse,
             };
             let out = self.fsw.cycle(input);
+            if out.telemetry.fault {
+                self.fsw_fault(t);
+                return None;
+            }
             self.cmd = out.commands;
             let tel = out.telemetry;
             self.cycles += 1;
@@ -1092,6 +1152,22 @@ impl<'a> Run<'a> {
         self.x = next;
         self.rate = out.w_norm;
         self.k += 1;
+    }
+
+    /// Ends the run at t_k because its flight-software cycle failed (an FMU's error):
+    /// status `error`, the flight software's reason, the state and statistics of the
+    /// steps taken before kept.
+    #[cold]
+    #[inline(never)]
+    fn fsw_fault(&mut self, t: f64) {
+        self.status = Status::Error;
+        self.reason = self
+            .fsw
+            .fault()
+            .unwrap_or_else(|| format!("the flight software failed at t = {t:.1} s"));
+        self.t_end = t;
+        self.pending_knowledge = None;
+        self.over = true;
     }
 
     /// Ends the run now for `why` (a signal or its wall-clock limit): status `error`,

@@ -21,6 +21,8 @@ pub struct Watch<'a> {
     cancel: Option<&'a AtomicUsize>,
     /// The wall-clock limit of a run and when the run started.
     deadline: Option<(Instant, Duration)>,
+    /// The setting the limit comes from, for the reason (`run_timeout_s`).
+    key: &'static str,
 }
 
 /// Why a watched run stopped before its end.
@@ -28,8 +30,8 @@ pub struct Watch<'a> {
 pub enum Stop {
     /// The campaign was cancelled (the flag's value, a signal number).
     Cancelled(usize),
-    /// The run passed its wall-clock limit (s).
-    TimedOut { limit_s: f64 },
+    /// The run passed its wall-clock limit (s), set by `key`.
+    TimedOut { limit_s: f64, key: &'static str },
 }
 
 impl Stop {
@@ -39,8 +41,8 @@ impl Stop {
             Stop::Cancelled(sig) => {
                 format!("cancelled (signal {sig}) at t = {t_s:.1} s; the run is not kept")
             }
-            Stop::TimedOut { limit_s } => format!(
-                "timed out: more than {limit_s} s of wall-clock time (run_timeout_s); stopped at t = {t_s:.1} s"
+            Stop::TimedOut { limit_s, key } => format!(
+                "timed out: more than {limit_s} s of wall-clock time ({key}); stopped at t = {t_s:.1} s"
             ),
         }
     }
@@ -51,6 +53,7 @@ impl<'a> Watch<'a> {
     pub const NONE: Watch<'static> = Watch {
         cancel: None,
         deadline: None,
+        key: "run_timeout_s",
     };
 
     /// A watch started now: `cancel` is looked at, and runs stop `limit_s` seconds from
@@ -59,7 +62,13 @@ impl<'a> Watch<'a> {
         Watch {
             cancel,
             deadline: limit_s.map(|s| (Instant::now(), Duration::from_secs_f64(s))),
+            key: "run_timeout_s",
         }
+    }
+
+    /// The same watch, its limit named `key` in reasons (`fsw.fmu.timeout_s`).
+    pub fn named(self, key: &'static str) -> Self {
+        Watch { key, ..self }
     }
 
     /// Whether the runs should stop now.
@@ -74,6 +83,7 @@ impl<'a> Watch<'a> {
         match self.deadline {
             Some((start, limit)) if start.elapsed() > limit => Some(Stop::TimedOut {
                 limit_s: limit.as_secs_f64(),
+                key: self.key,
             }),
             _ => None,
         }
@@ -107,7 +117,13 @@ mod tests {
         let w = Watch::new(None, Some(0.0));
         std::thread::sleep(Duration::from_millis(2));
         let stop = w.check().expect("timed out");
-        assert_eq!(stop, Stop::TimedOut { limit_s: 0.0 });
+        assert_eq!(
+            stop,
+            Stop::TimedOut {
+                limit_s: 0.0,
+                key: "run_timeout_s"
+            }
+        );
         assert!(
             stop.reason(12.34).contains("t = 12.3 s"),
             "{}",

@@ -8,6 +8,7 @@
 mod robust_support;
 
 mod robust_bad_input;
+mod robust_fmu;
 mod robust_fuzz;
 mod robust_interrupt;
 mod robust_limits;

@@ -4,7 +4,9 @@
 use super::plan::Plan;
 use crate::campaign::tables::{Cell, RunRecord};
 use crate::env::EnvError;
-use crate::scenario::Scenario;
+use super::workers::WorkerPool;
+use crate::fsw::fmu::instance::CycleTrace;
+use crate::scenario::{FswImplementation, Scenario};
 use crate::sim::record::{RunOutcome, Status, Trajectory};
 use crate::sim::simulator::{SimError, Simulator, run_batch_watched};
 use crate::sim::watch::Watch;
@@ -99,12 +101,38 @@ impl Plan {
     /// Builds and runs `run` (with its time history when `traj` is given). Invalid
     /// dispersed parameters and panics become records with status `error` and a reason.
     pub fn execute(&self, run: u64, traj: Option<&mut Trajectory>) -> RunRecord {
-        match self.prepare(run) {
+        self.execute_recorded(run, traj).0
+    }
+
+    /// [`Plan::execute`], and for an FMU run its every cycle's inputs and outputs (the
+    /// FMU runs in this process: `rerun` and `sim` are one run each).
+    pub fn execute_recorded(
+        &self,
+        run: u64,
+        traj: Option<&mut Trajectory>,
+    ) -> (RunRecord, Option<CycleTrace>) {
+        if let Some(pool) = &self.workers {
+            let (inputs, scenario) = match self.scenario_of(run) {
+                Ok(x) => x,
+                Err(rec) => return (rec, None),
+            };
+            if scenario.fsw.implementation == FswImplementation::Fmu {
+                return match Simulator::new(&scenario) {
+                    Ok(sim) => {
+                        let (o, trace) = super::workers::run_fmu_alone(&pool.fmu, &sim, traj);
+                        (record(inputs, o, sim.fsw.detumble_gain), trace)
+                    }
+                    Err(e) => (simulator_or_record(inputs, Err(e)).unwrap_err(), None),
+                };
+            }
+        }
+        let rec = match self.prepare(run) {
             Ok((inputs, sim)) => {
                 run_alone(inputs, &sim, traj, self.injected_panic(run), &Watch::NONE)
             }
             Err(rec) => rec,
-        }
+        };
+        (rec, None)
     }
 
     /// Builds and runs `runs` side by side ([`run_batch`]): the same records, bit for bit,
@@ -113,6 +141,58 @@ impl Plan {
     /// `watch` stops the runs in flight on a signal or at their wall-clock limit
     /// ([`crate::sim::watch`]).
     pub fn execute_batch(&self, runs: &[u64], watch: &Watch) -> Vec<RunRecord> {
+        match &self.workers {
+            Some(pool) => self.execute_with_fmu(pool, runs, watch),
+            None => self.execute_builtin(runs, watch),
+        }
+    }
+
+    /// [`Plan::execute_batch`] when some runs may run the FMU: those go to a worker
+    /// process ([`super::workers`]), the others run here.
+    fn execute_with_fmu(&self, pool: &WorkerPool, runs: &[u64], watch: &Watch) -> Vec<RunRecord> {
+        let mut recs: Vec<Option<RunRecord>> = vec![None; runs.len()];
+        let mut fmu_runs = Vec::new();
+        let mut builtin = Vec::new();
+        for (j, r) in runs.iter().enumerate() {
+            match self.scenario_of(*r) {
+                Err(rec) => recs[j] = Some(rec),
+                Ok((inputs, s)) if s.fsw.implementation == FswImplementation::Fmu => {
+                    fmu_runs.push((j, inputs, s))
+                }
+                Ok(_) => builtin.push(j),
+            }
+        }
+        if !fmu_runs.is_empty() {
+            let scenarios: Vec<&Scenario> = fmu_runs.iter().map(|f| &f.2).collect();
+            let timeout = scenarios
+                .iter()
+                .map(|s| s.fsw.fmu.timeout_s)
+                .fold(0.0, f64::max);
+            let wires = pool.run(&scenarios, timeout, watch);
+            for ((j, inputs, _), w) in fmu_runs.into_iter().zip(wires) {
+                let (outcome, reason, gain) = w.outcome();
+                recs[j] = Some(match outcome {
+                    Some(o) => record(inputs, o, gain),
+                    None => RunRecord {
+                        detumble_gain_nms: gain,
+                        ..error_record(inputs, reason)
+                    },
+                });
+            }
+        }
+        if !builtin.is_empty() {
+            let ids: Vec<u64> = builtin.iter().map(|j| runs[*j]).collect();
+            for (j, rec) in builtin.into_iter().zip(self.execute_builtin(&ids, watch)) {
+                recs[j] = Some(rec);
+            }
+        }
+        recs.into_iter()
+            .map(|r| r.expect("every run recorded"))
+            .collect()
+    }
+
+    /// [`Plan::execute_batch`] with the built-in flight software.
+    fn execute_builtin(&self, runs: &[u64], watch: &Watch) -> Vec<RunRecord> {
         let mut recs: Vec<Option<RunRecord>> = vec![None; runs.len()];
         let mut ready = Vec::with_capacity(runs.len());
         for (j, prepared) in self.prepare_batch(runs, watch).into_iter().enumerate() {

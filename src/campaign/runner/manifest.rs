@@ -10,6 +10,28 @@ use serde_json::{Value, json};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
+/// The FMU of a campaign whose runs ran one (manifest.json's `fmu`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FmuFacts {
+    pub fmi_version: String,
+    pub generation_tool: String,
+    pub guid: String,
+    pub model_name: String,
+    pub sha256: String,
+}
+
+impl FmuFacts {
+    pub fn of(p: &crate::fsw::fmu::Provenance) -> Self {
+        FmuFacts {
+            fmi_version: p.fmi_version.clone(),
+            generation_tool: p.generation_tool.clone(),
+            guid: p.guid.clone(),
+            model_name: p.model_name.clone(),
+            sha256: p.sha256.clone(),
+        }
+    }
+}
+
 /// `manifest.json`, written by `run` (first with `complete: false`, then complete),
 /// `merge` and read by resume, merge, rerun and the report.
 ///
@@ -40,6 +62,10 @@ pub struct Manifest {
     pub files: Option<Files>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub finished_unix_s: Option<f64>,
+    /// The flight-software FMU the runs ran, when some did (docs/fsw-fmu.md): its
+    /// SHA-256 is part of the identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fmu: Option<FmuFacts>,
     /// The confidence interval of the pass rates, in words.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interval: Option<String>,
@@ -254,6 +280,7 @@ impl Manifest {
             complete: false,
             files: None,
             finished_unix_s: None,
+            fmu: None,
             interval: None,
             machine: None,
             merged_from: None,
@@ -316,7 +343,7 @@ impl Manifest {
     /// too): the identity every table of the directory carries in its Parquet metadata
     /// ([`crate::campaign::tables::IDENTITY_KEY`]). Shards of one campaign share it.
     pub fn identity_sha256(&self) -> String {
-        let v = json!({
+        let mut v = json!({
             "base_scenario_sha256": self.base_scenario_sha256,
             "campaign_sha256": self.campaign_sha256,
             "chunk_size": self.chunk_size,
@@ -326,6 +353,10 @@ impl Manifest {
             "tool_version": self.tool_version,
             "total_runs": self.total_runs,
         });
+        // Only where an FMU ran, so that the identities of other campaigns stay as they were.
+        if let Some(f) = &self.fmu {
+            v["fmu_sha256"] = json!(f.sha256);
+        }
         sha256_hex(v.to_string().as_bytes())
     }
 }
@@ -449,6 +480,14 @@ pub(super) fn identity_differences(
             "tool build: {} {l0}, {} {l1} (the same version built from other sources, dependencies or compiler may compute other results;              use the build that wrote it)",
             show(json!(m.tool_build), 40),
             show(json!(ident.tool_build), 40)
+        ));
+    }
+    let fmu_sha = |m: &Manifest| m.fmu.as_ref().map_or("none".to_string(), |f| f.sha256.clone());
+    if fmu_sha(m) != fmu_sha(ident) {
+        d.push(format!(
+            "flight-software FMU: SHA-256 {} {l0}, {} {l1} (another FMU, or the same file changed, computes other runs)",
+            fmu_sha(m),
+            fmu_sha(ident)
         ));
     }
     if m.campaign_sha256 != ident.campaign_sha256 {

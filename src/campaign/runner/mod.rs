@@ -36,6 +36,7 @@
 //! - [`run`]: `adcs-mc run` from its checks to its finished directory;
 //! - [`finalize`]: `runs.parquet`, `summary.parquet`, `robustness.md`, the final manifest;
 //! - [`merge`], [`rerun`], [`status`] and [`verify`]: the commands of those names;
+//! - [`workers`]: FMU runs in worker processes (a crash or hang costs only its runs);
 //! - [`error`]: [`RunError`] and the helpers that build it.
 
 mod chunks;
@@ -53,6 +54,7 @@ mod search;
 mod shard;
 mod status;
 mod verify;
+pub mod workers;
 
 pub use error::{EXIT_EVERY_RUN_ERRORED, RunError};
 pub use finalize::Finished;

@@ -103,6 +103,9 @@ pub struct Plan {
     /// Wall-clock seconds a run may take (the campaign's `run_timeout_s`, or
     /// `--run-timeout`); None: no limit.
     pub run_timeout_s: Option<f64>,
+    /// The FMU's worker processes, when some run has `fsw.implementation = "fmu"`
+    /// ([`super::workers`]).
+    pub workers: Option<std::sync::Arc<super::workers::WorkerPool>>,
     /// Test hook: this run panics while it runs (inside its batch, then again when the
     /// batch's runs are re-run alone), to test panic isolation.
     #[cfg(feature = "test-hooks")]
@@ -118,6 +121,7 @@ impl Plan {
         Self {
             campaign,
             columns,
+            workers: None,
             identity: String::new(),
             lhs,
             run_timeout_s,

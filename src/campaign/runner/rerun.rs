@@ -6,6 +6,7 @@ use super::error::RunError;
 use super::manifest::load_from_dir;
 use super::plan::Plan;
 use crate::campaign::summary;
+use crate::fsw::fmu::instance::CycleTrace;
 use crate::campaign::tables::{self, RunRecord};
 use crate::scenario::Scenario;
 use crate::sim::parquet::read_frame;
@@ -17,6 +18,10 @@ use std::path::Path;
 pub struct Rerun {
     pub record: RunRecord,
     pub trajectory: Trajectory,
+    /// An FMU run's every cycle (its inputs set and outputs read), and the FMU's
+    /// provenance.
+    pub cycles: Option<CycleTrace>,
+    pub fmu: Option<crate::fsw::fmu::Provenance>,
     /// The run's resolved scenario (None if it could not be built).
     pub scenario: Option<Scenario>,
     /// None: bit-identical to the stored row; Some(difference) otherwise. Err if no
@@ -34,7 +39,22 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
             c.total_runs() - 1
         )));
     }
-    let plan = Plan::new(c);
+    let fmu = crate::campaign::fmu::open(&c).map_err(|e| RunError::Input(e.to_string()))?;
+    let stored_fmu = super::manifest::Manifest::read(dir)?.fmu.map(|f| f.sha256);
+    let now_fmu = fmu.as_ref().map(|f| f.provenance.sha256.clone());
+    if stored_fmu != now_fmu {
+        return Err(RunError::Input(format!(
+            "{}: rerun refused: the campaign ran the FMU with SHA-256 {}, and {} is {}; rerun with the FMU the campaign ran",
+            dir.display(),
+            stored_fmu.as_deref().unwrap_or("none"),
+            c.base_scenario.fsw.fmu.path.as_deref().unwrap_or("fsw.fmu.path"),
+            now_fmu.as_deref().map_or("not used now".to_string(), |s| format!("SHA-256 {s} now"))
+        )));
+    }
+    let mut plan = Plan::new(c);
+    plan.workers = fmu.map(|f| {
+        std::sync::Arc::new(super::workers::WorkerPool::for_this_binary(std::sync::Arc::new(f)))
+    });
     let mut tr = Trajectory::default();
     let scenario = plan.build_run(run_id).scenario.ok();
     if let Some(s) = &scenario {
@@ -46,7 +66,7 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     {
         tr = Trajectory::with_capacity(sim.sample_count());
     }
-    let record = plan.execute(run_id, Some(&mut tr));
+    let (record, cycles) = plan.execute_recorded(run_id, Some(&mut tr));
     let fresh = tables::frame(&plan.columns, &[record.cells()]).map_err(summary::table_err(dir))?;
     let comparison = stored_row(dir, run_id).and_then(|row| match row {
         Some(row) => Ok(tables::frames_identical(&row, &fresh).err()),
@@ -57,6 +77,11 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     });
     Ok(Rerun {
         record,
+        cycles,
+        fmu: plan
+            .workers
+            .as_ref()
+            .map(|w| w.fmu.provenance.clone()),
         trajectory: tr,
         scenario,
         comparison,

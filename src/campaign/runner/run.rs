@@ -129,6 +129,13 @@ fn execute(
         });
         ident.total_runs = s.budget;
     }
+    // The FMU is read and checked before anything is written (exit 2 on a bad one).
+    let fmu = crate::campaign::fmu::open(&c)
+        .map_err(|e| RunError::Input(e.to_string()))?
+        .map(std::sync::Arc::new);
+    ident.fmu = fmu
+        .as_ref()
+        .map(|f| super::manifest::FmuFacts::of(&f.provenance));
     let manifest_path = out.join("manifest.json");
     let threads = match opts.threads {
         Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),
@@ -276,6 +283,7 @@ fn execute(
 
         let mut plan = Plan::new(c);
         plan.run_timeout_s = run_timeout_s;
+        plan.workers = fmu.clone().map(|f| std::sync::Arc::new(super::workers::WorkerPool::for_this_binary(f)));
         #[cfg(feature = "test-hooks")]
         {
             plan.inject_panic = opts.inject_panic.or_else(|| {

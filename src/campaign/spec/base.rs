@@ -23,10 +23,14 @@ pub(super) fn resolve_base(top: &Map<String, Value>, dir: &Path) -> Result<Scena
                             path: format!("base.scenario (\"{}\")", p.display()),
                             source,
                         })?;
-                    scenario::from_json_str(&text).map_err(|source| SpecError::Scenario {
-                        path: format!("base.scenario (\"{file}\")"),
-                        source,
-                    })?
+                    let mut s = scenario::from_json_str(&text).map_err(|source| {
+                        SpecError::Scenario {
+                            path: format!("base.scenario (\"{file}\")"),
+                            source,
+                        }
+                    })?;
+                    s.resolve_paths(p.parent().unwrap_or(dir));
+                    s
                 }
                 Some(Value::Object(_)) => {
                     scenario::from_value(bm["scenario"].clone()).map_err(|source| {
@@ -64,10 +68,12 @@ pub(super) fn resolve_base(top: &Map<String, Value>, dir: &Path) -> Result<Scena
         check_keys(cm, "criteria", &allowed)?;
         apply_set(&mut doc, cm, "criteria", "criteria.")?;
     }
-    let s = scenario::from_value(doc).map_err(|source| SpecError::Scenario {
+    let mut s = scenario::from_value(doc).map_err(|source| SpecError::Scenario {
         path: "base".into(),
         source,
     })?;
+    // Inline and `base.set` paths are relative to the campaign file.
+    s.resolve_paths(dir);
     Ok(s)
 }
 

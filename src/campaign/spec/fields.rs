@@ -107,6 +107,25 @@ pub(crate) fn resolve_field(base: &Value, field: &str, at: &str) -> Result<Field
             format!("a field the campaign does not manage ({why})"),
         ));
     }
+    if let Some(name) = field.strip_prefix(setters::FMU_PARAMETER_PREFIX) {
+        // The FMU declares its parameters: whether it has this one is checked when the
+        // FMU is read (crate::fsw::fmu), not against the base scenario.
+        if name.is_empty() {
+            return Err(invalid(
+                at,
+                format!("\"{field}\""),
+                "fsw.fmu.parameters.<name> with the name of a parameter the FMU declares",
+            ));
+        }
+        return Ok(FieldRef {
+            setter: setters::find(field).expect("an FMU parameter path"),
+            field: field.into(),
+            parts: ["fsw", "fmu", "parameters", name]
+                .map(String::from)
+                .to_vec(),
+            shape: Shape::Number,
+        });
+    }
     let parts: Vec<String> = field.split('.').map(String::from).collect();
     let mut cur = base;
     for (i, part) in parts.iter().enumerate() {
