@@ -292,6 +292,9 @@ fn check_keys(v: &Value, reference: &Value, path: &str) -> Result<(), ScenarioEr
                 format!("{path}.{k}")
             };
             match r.get(k) {
+                // The FMU declares its own parameters: their names are checked against
+                // it when it is read (crate::fsw::fmu).
+                Some(_) if p == "fsw.fmu.parameters" => {}
                 Some(rsub) => check_keys(sub, rsub, &p)?,
                 None => {
                     return Err(ScenarioError::UnknownField {

@@ -299,7 +299,9 @@ def inside(args):
     signals = read_csv(str(table))
     t = signals["time"]
     h = float(t[1] - t[0])
-    if not np.all(np.diff(t) == h):
+    # A table adcs-mc recorded has t_k = k h rounded once per row, so its steps differ
+    # from h in the last bits.
+    if not np.all(np.abs(np.diff(t) - h) <= 1e-9 * h):
         print(f"FAILED: {table}: the samples must be evenly spaced")
         return 1
     n_steps = len(t) - 1
@@ -315,6 +317,11 @@ def inside(args):
     expect = [rate_feedback(GAIN, WAIT, r[0], h, r[1:4], r[4:7]) for r in rows[:n_steps]]
     ok &= compare("rate_feedback", res, expect)
     print(f"  (simulate_fmu wall time {wall * 1e3:.1f} ms for {n_steps} steps)")
+    if all(o in signals.dtype.names for o in OUT):
+        # A table adcs-mc recorded (NAME.fmu.csv) holds the outputs it read after each
+        # doStep(t_k, h) in row k: FMPy, fed the same inputs, must give them bit for bit.
+        recorded = [[float(signals[o][k]) for o in OUT] for k in range(n_steps)]
+        ok &= compare("rate_feedback against the outputs adcs-mc recorded", res, recorded)
     if args.pythonfmu_fmu:
         py_fmu = Path(args.pythonfmu_fmu)
         problems = validate_fmu(str(py_fmu))

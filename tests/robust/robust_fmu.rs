@@ -78,7 +78,7 @@ fn str_col(df: &DataFrame, name: &str) -> Vec<String> {
         .unwrap()
         .str()
         .unwrap()
-        .into_iter()
+        .iter()
         .map(|s| s.unwrap_or("").to_string())
         .collect()
 }
@@ -168,8 +168,8 @@ fn fault_fmus_cost_only_their_own_runs() {
 
 /// `src` with its modelDescription.xml changed by `edit` (and the member `drop`ped).
 fn edited(src: &Path, dst: &Path, edit: impl Fn(&str) -> String, drop: Option<&str>) {
-    let mut zin = zip::ZipArchive::new(std::fs::File::open(src).unwrap()).unwrap();
-    let mut zout = zip::ZipWriter::new(std::fs::File::create(dst).unwrap());
+    let mut zin = ::zip::ZipArchive::new(std::fs::File::open(src).unwrap()).unwrap();
+    let mut zout = ::zip::ZipWriter::new(std::fs::File::create(dst).unwrap());
     for i in 0..zin.len() {
         let mut m = zin.by_index(i).unwrap();
         let name = m.name().unwrap().to_string();
@@ -181,7 +181,7 @@ fn edited(src: &Path, dst: &Path, edit: impl Fn(&str) -> String, drop: Option<&s
         if name == "modelDescription.xml" {
             bytes = edit(std::str::from_utf8(&bytes).unwrap()).into_bytes();
         }
-        zout.start_file(name, zip::write::SimpleFileOptions::default())
+        zout.start_file(name, ::zip::write::SimpleFileOptions::default())
             .unwrap();
         zout.write_all(&bytes).unwrap();
     }
