@@ -77,8 +77,8 @@ pub fn fmu_check(c: &Campaign) -> Result<Vec<String>, String> {
     let Some((run, scenario)) = first else {
         return Ok(lines);
     };
-    let sim = crate::sim::simulator::Simulator::new(&scenario)
-        .map_err(|e| format!("run {run}: {e}"))?;
+    let sim =
+        crate::sim::simulator::Simulator::new(&scenario).map_err(|e| format!("run {run}: {e}"))?;
     let once = || crate::campaign::runner::workers::run_fmu_alone(&fmu, &sim, None);
     let (o1, t1) = once();
     let (o2, t2) = once();
@@ -92,7 +92,8 @@ pub fn fmu_check(c: &Campaign) -> Result<Vec<String>, String> {
             ));
         }
     }
-    if t1.rows.len() != t2.rows.len() || o1 != o2 {
+    let bits = |o: &crate::sim::record::RunOutcome| o.numeric_values().map(f64::to_bits);
+    if t1.rows.len() != t2.rows.len() || bits(&o1) != bits(&o2) || o1.reason != o2.reason {
         return Err(format!(
             "fsw.fmu.path: the FMU is not deterministic: run {run} run twice ended differently ({} cycles, {}; then {} cycles, {})",
             t1.rows.len(),

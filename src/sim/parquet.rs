@@ -153,17 +153,19 @@ pub fn write_trajectory_with(
         source,
     })?;
     let scenario_json = serde_json::to_string_pretty(scenario).expect("a scenario serialises");
-    let metadata = KeyValueMetadata::from_static(vec![
-        (HISTORY_FORMAT_KEY.to_string(), HISTORY_FORMAT.to_string()),
-        (
-            HISTORY_TOOL_VERSION_KEY.to_string(),
-            env!("CARGO_PKG_VERSION").to_string(),
-        ),
-        (HISTORY_SCENARIO_KEY.to_string(), scenario_json),
-    ]
-    .into_iter()
-    .chain(extra.iter().cloned())
-    .collect());
+    let metadata = KeyValueMetadata::from_static(
+        vec![
+            (HISTORY_FORMAT_KEY.to_string(), HISTORY_FORMAT.to_string()),
+            (
+                HISTORY_TOOL_VERSION_KEY.to_string(),
+                env!("CARGO_PKG_VERSION").to_string(),
+            ),
+            (HISTORY_SCENARIO_KEY.to_string(), scenario_json),
+        ]
+        .into_iter()
+        .chain(extra.iter().cloned())
+        .collect(),
+    );
     write_frame_atomic_with(&mut df, path, Some(metadata))
 }
 

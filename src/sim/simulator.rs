@@ -360,7 +360,9 @@ impl Simulator {
                         fsw: Box<dyn FlightSoftware + '_>,
                         traj: Option<&mut Trajectory>,
                         watch: &Watch|
-         -> RunOutcome { sim.run_for(fsw, traj, watch) })
+         -> RunOutcome {
+            sim.run_for(fsw, traj, watch)
+        })
     }
 
     #[inline(always)]
@@ -624,12 +626,7 @@ fn run_group(isa: Isa, group: &[&Simulator], watch: &Watch, make: &MakeFsw) -> V
 }
 
 #[inline(always)]
-fn run_group_for(
-    isa: Isa,
-    group: &[&Simulator],
-    watch: &Watch,
-    make: &MakeFsw,
-) -> Vec<RunOutcome> {
+fn run_group_for(isa: Isa, group: &[&Simulator], watch: &Watch, make: &MakeFsw) -> Vec<RunOutcome> {
     let mut runs: Vec<Run> = group
         .iter()
         .map(|s| Run {

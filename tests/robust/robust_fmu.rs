@@ -21,7 +21,10 @@ fn fmus() -> &'static Path {
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("robust-fmus");
         let _ = std::fs::remove_dir_all(&dir);
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/build-fmus");
-        let o = std::process::Command::new(script).arg(&dir).output().unwrap();
+        let o = std::process::Command::new(script)
+            .arg(&dir)
+            .output()
+            .unwrap();
         assert!(
             o.status.success(),
             "scripts/build-fmus failed:\n{}",
@@ -83,10 +86,13 @@ fn str_col(df: &DataFrame, name: &str) -> Vec<String> {
         .collect()
 }
 
-/// The outcome columns of run `i` as bits (NaN and null alike as `None`).
+/// The outcome columns of run `i` as bits (NaN and null alike as `None`), but for the
+/// knowledge error of the built-in attitude determination (`det_err_*`): the example FMUs
+/// are detumbling laws without an estimate (`q_est_*`), so theirs is not applicable.
 fn outcome_bits(df: &DataFrame, i: usize) -> Vec<Option<u64>> {
     RunOutcome::NUMERIC
         .iter()
+        .filter(|(name, _)| !name.starts_with("det_err_"))
         .map(|(name, _)| {
             let c = df.column(name).unwrap().f64().unwrap();
             c.get(i).filter(|x| !x.is_nan()).map(f64::to_bits)
@@ -130,7 +136,10 @@ fn fault_fmus_cost_only_their_own_runs() {
     assert!(o.status.success(), "{}", stderr(&o));
     let healthy = runs(&good);
     for (name, reason) in [
-        ("fault_error", "simulated flight-software failure at t = 100 s"),
+        (
+            "fault_error",
+            "simulated flight-software failure at t = 100 s",
+        ),
         ("fault_nan", "output m_cmd_y_Am2 is NaN"),
         ("fault_segv", "signal 11 (SIGSEGV"),
         ("fault_hang", "fsw.fmu.timeout_s"),
@@ -196,14 +205,17 @@ fn bad_fmus_and_settings_are_refused_before_anything_is_written() {
     let not_zip = dir.join("not_zip.fmu");
     std::fs::write(&not_zip, "this is not an FMU").unwrap();
     let v3 = dir.join("v3.fmu");
-    edited(&rf, &v3, |s| s.replace(r#"fmiVersion="2.0""#, r#"fmiVersion="3.0""#), None);
+    edited(
+        &rf,
+        &v3,
+        |s| s.replace(r#"fmiVersion="2.0""#, r#"fmiVersion="3.0""#),
+        None,
+    );
     let no_cs = dir.join("no_cs.fmu");
     edited(
         &rf,
         &no_cs,
-        |s| {
-            s.replace("<CoSimulation ", "<ModelExchange ")
-        },
+        |s| s.replace("<CoSimulation ", "<ModelExchange "),
         None,
     );
     let no_bin = dir.join("no_bin.fmu");
@@ -224,16 +236,34 @@ fn bad_fmus_and_settings_are_refused_before_anything_is_written() {
     edited(
         &rf,
         &unit,
-        |s| s.replacen(r#"<Real unit="rad/s" start="0.0"/>"#, r#"<Real unit="deg/s" start="0.0"/>"#, 1),
+        |s| {
+            s.replacen(
+                r#"<Real unit="rad/s" start="0.0"/>"#,
+                r#"<Real unit="deg/s" start="0.0"/>"#,
+                1,
+            )
+        },
         None,
     );
     let cases: Vec<(PathBuf, &str, &str)> = vec![
         (fmu("missing_output"), "", "no output `m_cmd_z_Am2`"),
         (not_zip, "", "is not an FMU: not a zip archive"),
         (v3, "", "is an FMI 3.0 FMU"),
-        (no_cs, "", "has no co-simulation interface (it is a model-exchange FMU)"),
-        (no_bin, "", "has no binary for this platform: expected binaries/linux64/rate_feedback.so"),
-        (causality, "", "variable `m_cmd_x_Am2` has causality \"local\""),
+        (
+            no_cs,
+            "",
+            "has no co-simulation interface (it is a model-exchange FMU)",
+        ),
+        (
+            no_bin,
+            "",
+            "has no binary for this platform: expected binaries/linux64/rate_feedback.so",
+        ),
+        (
+            causality,
+            "",
+            "variable `m_cmd_x_Am2` has causality \"local\"",
+        ),
         (unit, "", "variable `gyro_x_rad_s` has unit `deg/s`"),
         (
             rf.clone(),
@@ -252,8 +282,17 @@ fn bad_fmus_and_settings_are_refused_before_anything_is_written() {
         assert!(stderr(&o).contains(want), "case {k}: {}", stderr(&o));
         assert!(!out.exists(), "case {k}: {} was written", out.display());
         let v = adcs(&["validate", f.to_str().unwrap()], &[]);
-        assert_eq!(v.status.code(), Some(2), "validate, case {k}: {}", stderr(&v));
-        assert!(stderr(&v).contains(want), "validate, case {k}: {}", stderr(&v));
+        assert_eq!(
+            v.status.code(),
+            Some(2),
+            "validate, case {k}: {}",
+            stderr(&v)
+        );
+        assert!(
+            stderr(&v).contains(want),
+            "validate, case {k}: {}",
+            stderr(&v)
+        );
     }
 }
 
@@ -264,10 +303,22 @@ fn validate_lists_what_it_matched_and_checks_determinism() {
     let o = adcs(&["validate", f.to_str().unwrap()], &[]);
     let text = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(text.contains("inputs set: mag_x_T, mag_y_T, mag_z_T, mag_age_s"), "{text}");
-    assert!(text.contains("outputs read: m_cmd_x_Am2, m_cmd_y_Am2, m_cmd_z_Am2"), "{text}");
-    assert!(text.contains("parameters: filter_tau_s, gain_Nms, wait_s"), "{text}");
-    assert!(text.contains("deterministic: run 2 run twice gives the same"), "{text}");
+    assert!(
+        text.contains("inputs set: mag_x_T, mag_y_T, mag_z_T, mag_age_s"),
+        "{text}"
+    );
+    assert!(
+        text.contains("outputs read: m_cmd_x_Am2, m_cmd_y_Am2, m_cmd_z_Am2"),
+        "{text}"
+    );
+    assert!(
+        text.contains("parameters: filter_tau_s, gain_Nms, wait_s"),
+        "{text}"
+    );
+    assert!(
+        text.contains("deterministic: run 2 run twice gives the same"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -277,10 +328,18 @@ fn killed_fmu_campaign_resumes_to_the_uninterrupted_tables_and_a_changed_fmu_is_
     let mine = dir.join("team.fmu");
     std::fs::copy(fmu("rate_feedback"), &mine).unwrap();
     let f = paired(&dir, &mine, 2, "");
-    let o = adcs(&campaign_args(&f, &whole, &["--threads", "1"]), &[]);
+    let one = |out: &Path, extra: &[&str]| {
+        let mut a = vec!["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        a.extend(["--threads", "1"]);
+        a.extend(extra);
+        a.into_iter().map(String::from).collect::<Vec<String>>()
+    };
+    let args = one(&whole, &[]);
+    let o = adcs(&args.iter().map(String::as_str).collect::<Vec<_>>(), &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let cut = dir.join("cut");
-    let mut child = Guard::spawn(&campaign_args(&f, &cut, &["--threads", "1"]), &[]);
+    let args = one(&cut, &[]);
+    let mut child = Guard::spawn(&args.iter().map(String::as_str).collect::<Vec<_>>(), &[]);
     wait_until(
         &mut child,
         std::time::Duration::from_secs(120),
@@ -295,7 +354,11 @@ fn killed_fmu_campaign_resumes_to_the_uninterrupted_tables_and_a_changed_fmu_is_
     std::fs::copy(fmu("bdot"), &mine).unwrap();
     let o = adcs(&campaign_args(&f, &cut, &["--resume"]), &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("flight-software FMU: SHA-256"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("flight-software FMU: SHA-256"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -334,7 +397,8 @@ fn rerun_of_an_fmu_run_is_bit_identical_and_records_every_cycle() {
     assert!(rows[1].starts_with("0.1,"), "{}", rows[1]);
     let meta = adcs_mc::sim::parquet::read_kv_metadata(&hist).unwrap();
     assert!(
-        meta.iter().any(|(k, v)| k == "fmu_model_name" && v.as_deref() == Some("rate_feedback")),
+        meta.iter()
+            .any(|(k, v)| k == "fmu_model_name" && v.as_deref() == Some("rate_feedback")),
         "{meta:?}"
     );
 }

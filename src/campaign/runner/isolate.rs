@@ -2,9 +2,9 @@
 //! dispersed parameters becomes that run's `error` record, never the campaign's end.
 
 use super::plan::Plan;
+use super::workers::WorkerPool;
 use crate::campaign::tables::{Cell, RunRecord};
 use crate::env::EnvError;
-use super::workers::WorkerPool;
 use crate::fsw::fmu::instance::CycleTrace;
 use crate::scenario::{FswImplementation, Scenario};
 use crate::sim::record::{RunOutcome, Status, Trajectory};

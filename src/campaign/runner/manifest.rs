@@ -337,6 +337,7 @@ impl Manifest {
             && self.total_runs == other.total_runs
             && self.chunk_size == other.chunk_size
             && self.search == other.search
+            && self.fmu.as_ref().map(|f| &f.sha256) == other.fmu.as_ref().map(|f| &f.sha256)
     }
 
     /// One hash of the fields [`Manifest::same_identity`] compares (so of the build
@@ -482,7 +483,11 @@ pub(super) fn identity_differences(
             show(json!(ident.tool_build), 40)
         ));
     }
-    let fmu_sha = |m: &Manifest| m.fmu.as_ref().map_or("none".to_string(), |f| f.sha256.clone());
+    let fmu_sha = |m: &Manifest| {
+        m.fmu
+            .as_ref()
+            .map_or("none".to_string(), |f| f.sha256.clone())
+    };
     if fmu_sha(m) != fmu_sha(ident) {
         d.push(format!(
             "flight-software FMU: SHA-256 {} {l0}, {} {l1} (another FMU, or the same file changed, computes other runs)",

@@ -6,8 +6,8 @@ use super::error::RunError;
 use super::manifest::load_from_dir;
 use super::plan::Plan;
 use crate::campaign::summary;
-use crate::fsw::fmu::instance::CycleTrace;
 use crate::campaign::tables::{self, RunRecord};
+use crate::fsw::fmu::instance::CycleTrace;
 use crate::scenario::Scenario;
 use crate::sim::parquet::read_frame;
 use crate::sim::record::Trajectory;
@@ -47,13 +47,22 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
             "{}: rerun refused: the campaign ran the FMU with SHA-256 {}, and {} is {}; rerun with the FMU the campaign ran",
             dir.display(),
             stored_fmu.as_deref().unwrap_or("none"),
-            c.base_scenario.fsw.fmu.path.as_deref().unwrap_or("fsw.fmu.path"),
-            now_fmu.as_deref().map_or("not used now".to_string(), |s| format!("SHA-256 {s} now"))
+            c.base_scenario
+                .fsw
+                .fmu
+                .path
+                .as_deref()
+                .unwrap_or("fsw.fmu.path"),
+            now_fmu
+                .as_deref()
+                .map_or("not used now".to_string(), |s| format!("SHA-256 {s} now"))
         )));
     }
     let mut plan = Plan::new(c);
     plan.workers = fmu.map(|f| {
-        std::sync::Arc::new(super::workers::WorkerPool::for_this_binary(std::sync::Arc::new(f)))
+        std::sync::Arc::new(super::workers::WorkerPool::for_this_binary(
+            std::sync::Arc::new(f),
+        ))
     });
     let mut tr = Trajectory::default();
     let scenario = plan.build_run(run_id).scenario.ok();
@@ -78,10 +87,7 @@ pub fn rerun(dir: &Path, run_id: u64) -> Result<Rerun, RunError> {
     Ok(Rerun {
         record,
         cycles,
-        fmu: plan
-            .workers
-            .as_ref()
-            .map(|w| w.fmu.provenance.clone()),
+        fmu: plan.workers.as_ref().map(|w| w.fmu.provenance.clone()),
         trajectory: tr,
         scenario,
         comparison,

@@ -283,7 +283,9 @@ fn execute(
 
         let mut plan = Plan::new(c);
         plan.run_timeout_s = run_timeout_s;
-        plan.workers = fmu.clone().map(|f| std::sync::Arc::new(super::workers::WorkerPool::for_this_binary(f)));
+        plan.workers = fmu
+            .clone()
+            .map(|f| std::sync::Arc::new(super::workers::WorkerPool::for_this_binary(f)));
         #[cfg(feature = "test-hooks")]
         {
             plan.inject_panic = opts.inject_panic.or_else(|| {

@@ -233,9 +233,15 @@ impl WorkerPool {
         };
         let mut line = serde_json::to_string(&req).expect("scenarios serialise");
         line.push('\n');
-        if w.stdin.write_all(line.as_bytes()).and_then(|_| w.stdin.flush()).is_err() {
+        if w.stdin
+            .write_all(line.as_bytes())
+            .and_then(|_| w.stdin.flush())
+            .is_err()
+        {
             let how = w.kill();
-            return Err(Failure::Lost(format!("the FMU's worker process ended ({how})")));
+            return Err(Failure::Lost(format!(
+                "the FMU's worker process ended ({how})"
+            )));
         }
         let start = Instant::now();
         let limit = Duration::from_secs_f64(limit_s * 1.1 + GRACE_S);
@@ -306,7 +312,12 @@ impl WorkerPool {
 
 impl Drop for WorkerPool {
     fn drop(&mut self) {
-        for w in self.idle.get_mut().unwrap_or_else(|e| e.into_inner()).drain(..) {
+        for w in self
+            .idle
+            .get_mut()
+            .unwrap_or_else(|e| e.into_inner())
+            .drain(..)
+        {
             // Closing its input ends a worker's loop; kill in case it does not.
             drop(w.stdin);
             let mut child = w.child;
@@ -356,7 +367,11 @@ pub fn worker_main(args: &[String]) -> i32 {
         };
         let mut text = serde_json::to_string(&answer).expect("wires serialise");
         text.push('\n');
-        if out.write_all(text.as_bytes()).and_then(|_| out.flush()).is_err() {
+        if out
+            .write_all(text.as_bytes())
+            .and_then(|_| out.flush())
+            .is_err()
+        {
             break;
         }
     }
@@ -370,7 +385,10 @@ pub fn run_fmu_batch(
     fmu: &Arc<Fmu>,
     scenarios: &[Scenario],
     record: bool,
-) -> (Vec<Wire>, Vec<Option<crate::fsw::fmu::instance::CycleTrace>>) {
+) -> (
+    Vec<Wire>,
+    Vec<Option<crate::fsw::fmu::instance::CycleTrace>>,
+) {
     let refs: Vec<&Scenario> = scenarios.iter().collect();
     let built = Simulator::new_batch(&refs);
     let mut wires: Vec<Option<Wire>> = vec![None; scenarios.len()];
@@ -393,8 +411,8 @@ pub fn run_fmu_batch(
     let outcomes: Vec<RunOutcome> = if fmu.once_per_process {
         sims.iter()
             .map(|(_, s)| {
-                let watch = Watch::new(None, Some(s.scenario.fsw.fmu.timeout_s))
-                    .named("fsw.fmu.timeout_s");
+                let watch =
+                    Watch::new(None, Some(s.scenario.fsw.fmu.timeout_s)).named("fsw.fmu.timeout_s");
                 s.run_watched_with_flight_software(isa, make(s), None, &watch)
             })
             .collect()
@@ -417,7 +435,10 @@ pub fn run_fmu_batch(
         .map(|t| Some(t.lock().unwrap_or_else(|e| e.into_inner()).clone()))
         .collect();
     (
-        wires.into_iter().map(|w| w.expect("every run answered")).collect(),
+        wires
+            .into_iter()
+            .map(|w| w.expect("every run answered"))
+            .collect(),
         traces,
     )
 }

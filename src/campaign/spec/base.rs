@@ -23,12 +23,11 @@ pub(super) fn resolve_base(top: &Map<String, Value>, dir: &Path) -> Result<Scena
                             path: format!("base.scenario (\"{}\")", p.display()),
                             source,
                         })?;
-                    let mut s = scenario::from_json_str(&text).map_err(|source| {
-                        SpecError::Scenario {
+                    let mut s =
+                        scenario::from_json_str(&text).map_err(|source| SpecError::Scenario {
                             path: format!("base.scenario (\"{file}\")"),
                             source,
-                        }
-                    })?;
+                        })?;
                     s.resolve_paths(p.parent().unwrap_or(dir));
                     s
                 }

@@ -207,7 +207,10 @@ impl FmuFsw {
                 _ => inst.setReal(&[p.vr], &[*v]),
             };
             if !status_ok(s) {
-                return Err(self.failure(&format!("setting parameter {name} = {v} returned {s:?}"), 0.0));
+                return Err(self.failure(
+                    &format!("setting parameter {name} = {v} returned {s:?}"),
+                    0.0,
+                ));
             }
         }
         let s = inst.setupExperiment(None, 0.0, Some(run.stop_s));
@@ -307,7 +310,12 @@ impl FlightSoftware for FmuFsw {
         if let Some(tr) = &self.trace {
             let mut row = Vec::with_capacity(1 + self.fmu.inputs.len() + self.fmu.outputs.len());
             row.push(t);
-            row.extend(self.fmu.inputs.iter().map(|m| input_value(m.of.source, input)));
+            row.extend(
+                self.fmu
+                    .inputs
+                    .iter()
+                    .map(|m| input_value(m.of.source, input)),
+            );
             let mut oi = self.out_val.iter();
             for o in &self.fmu.outputs {
                 row.push(match o.of.sink {

@@ -190,8 +190,8 @@ impl Fmu {
         };
         {
             let f = std::fs::File::open(path).map_err(|e| read_err(path, e))?;
-            let mut zip = zip::ZipArchive::new(f)
-                .map_err(|e| not_fmu(format!("not a zip archive ({e})")))?;
+            let mut zip =
+                zip::ZipArchive::new(f).map_err(|e| not_fmu(format!("not a zip archive ({e})")))?;
             let mut total = 0u64;
             let mut has_md = false;
             for i in 0..zip.len() {
@@ -202,7 +202,9 @@ impl Fmu {
                 has_md |= m.name().is_ok_and(|n| n == "modelDescription.xml");
             }
             if !has_md {
-                return Err(not_fmu("no modelDescription.xml at the archive's top".into()));
+                return Err(not_fmu(
+                    "no modelDescription.xml at the archive's top".into(),
+                ));
             }
             if total > MAX_UNPACKED_BYTES {
                 return Err(not_fmu(format!(
@@ -259,11 +261,7 @@ impl Fmu {
                 },
             });
         };
-        let file = format!(
-            "{}{}",
-            cs.modelIdentifier,
-            std::env::consts::DLL_SUFFIX
-        );
+        let file = format!("{}{}", cs.modelIdentifier, std::env::consts::DLL_SUFFIX);
         if !dir.join("binaries").join(PLATFORM).join(&file).is_file() {
             let found: Vec<String> = std::fs::read_dir(dir.join("binaries"))
                 .map(|rd| {
@@ -370,7 +368,13 @@ impl Fmu {
                 &self.provenance.generation_tool
             }
         )];
-        let names = |v: Vec<&str>| if v.is_empty() { "none".into() } else { v.join(", ") };
+        let names = |v: Vec<&str>| {
+            if v.is_empty() {
+                "none".into()
+            } else {
+                v.join(", ")
+            }
+        };
         lines.push(format!(
             "  inputs set: {}",
             names(self.inputs.iter().map(|m| m.of.name).collect())
@@ -535,8 +539,8 @@ fn match_variables(md: &ModelDescription) -> Result<Matching, FmuError> {
     let mut parameters = BTreeMap::new();
     let mut ignored = Vec::new();
     for v in &md.modelVariables {
-        let contract_name = INPUTS.iter().any(|c| c.name == v.name)
-            || OUTPUTS.iter().any(|c| c.name == v.name);
+        let contract_name =
+            INPUTS.iter().any(|c| c.name == v.name) || OUTPUTS.iter().any(|c| c.name == v.name);
         if v.causality == Causality::Parameter {
             if let Some(kind) = kind_of(v) {
                 parameters.insert(
