@@ -306,6 +306,13 @@ struct SearchArgs {
 struct ValidateArgs {
     /// Campaign file.
     campaign: PathBuf,
+    /// The wall time a shard should fit in, for the suggested --shards (default 4 h):
+    /// sbatch's formats (4:00:00, 1-0) or 90m, 4h, 1d.
+    #[arg(long, value_name = "T")]
+    wall_time: Option<String>,
+    /// Runs to simulate and time for the CPU-time estimate (0: no estimate).
+    #[arg(long, value_name = "N", default_value_t = app::validate::ESTIMATE_RUNS)]
+    estimate_runs: u64,
 }
 
 // The arguments of `adcs-mc rerun`.
@@ -337,12 +344,29 @@ struct SlurmArgs {
     /// Slurm partition (default: the cluster's default partition).
     #[arg(long)]
     partition: Option<String>,
-    /// Time limit of each task, as sbatch takes it (e.g. 2:00:00).
+    /// Account the jobs are charged to.
+    #[arg(long)]
+    account: Option<String>,
+    /// Quality of service of the jobs.
+    #[arg(long)]
+    qos: Option<String>,
+    /// Memory of each task (and of the merge), as sbatch takes it: 4G, 4000M.
+    #[arg(long)]
+    mem: Option<String>,
+    /// Time limit of each task (and of the merge): sbatch's formats (2:00:00, 1-12) or
+    /// 90m, 4h, 1d.
     #[arg(long)]
     time: Option<String>,
     /// CPUs per task; each task runs with as many threads.
     #[arg(long, default_value_t = 1)]
     cpus_per_task: u32,
+    /// At most N tasks of the array at once (the array's %N throttle).
+    #[arg(long, value_name = "N")]
+    max_concurrent: Option<u64>,
+    /// One more #SBATCH option for both scripts, e.g. --sbatch-arg=--constraint=avx2
+    /// (repeatable).
+    #[arg(long = "sbatch-arg", value_name = "OPTION", allow_hyphen_values = true)]
+    sbatch_args: Vec<String>,
     /// Submit the array and the merge job with sbatch and print their job ids.
     #[arg(long)]
     submit: bool,
@@ -747,12 +771,32 @@ fn field_command(
 }
 
 /// `adcs-mc validate`.
-fn validate_command(ValidateArgs { campaign }: ValidateArgs) -> ExitCode {
+fn validate_command(
+    ValidateArgs {
+        campaign,
+        wall_time,
+        estimate_runs,
+    }: ValidateArgs,
+) -> ExitCode {
+    let wall_time_s = match wall_time.as_deref().map(slurm::parse_duration) {
+        None => app::validate::DEFAULT_WALL_TIME_S,
+        Some(Ok(s)) => s,
+        Some(Err(why)) => {
+            return input_error(format!(
+                "--wall-time {:?}: {why}; expected {} (e.g. --wall-time 4h)",
+                wall_time.unwrap_or_default(),
+                slurm::DURATION_FORMATS
+            ));
+        }
+    };
     let c = match load_campaign(&campaign) {
         Ok(l) => l.campaign,
         Err(code) => return code,
     };
     print!("{}", c.describe());
+    if let Some(e) = app::validate::estimate(&c, estimate_runs, wall_time_s) {
+        println!("{e}");
+    }
     println!("{}", app::validate::dry_draw(c));
     println!("{}: ok", campaign.display());
     ExitCode::SUCCESS
@@ -853,21 +897,35 @@ fn slurm_command(
         out,
         shards,
         partition,
+        account,
+        qos,
+        mem,
         time,
         cpus_per_task,
+        max_concurrent,
+        sbatch_args,
         submit,
         tasks,
     }: SlurmArgs,
 ) -> ExitCode {
-    let loaded = match load_campaign(&campaign) {
-        Ok(l) => l,
-        Err(code) => return code,
-    };
     let opts = slurm::SlurmOptions {
         shards,
         partition,
+        account,
+        qos,
+        mem,
         time,
         cpus_per_task,
+        max_concurrent,
+        sbatch_args,
+    };
+    // Bad option values before the campaign is read: the error names the flag.
+    if let Err(e) = opts.check() {
+        return input_error(e);
+    }
+    let loaded = match load_campaign(&campaign) {
+        Ok(l) => l,
+        Err(code) => return code,
     };
     let scripts = match app::slurm::write(&loaded, &campaign, &out, &opts) {
         Ok(w) => {
@@ -896,7 +954,7 @@ fn slurm_command(
         );
         return ExitCode::SUCCESS;
     }
-    match slurm::submit(&scripts, shards, tasks.as_deref(), &slurm::sbatch_program()) {
+    match slurm::submit(&scripts, &opts, tasks.as_deref(), &slurm::sbatch_program()) {
         Ok(j) => {
             println!("array job: {} (tasks {} of {shards})", j.array_job, j.tasks);
             println!("merge job: {} (after every task has ended)", j.merge_job);

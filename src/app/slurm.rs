@@ -75,12 +75,7 @@ mod tests {
     use super::*;
 
     fn options(shards: u64) -> SlurmOptions {
-        SlurmOptions {
-            shards,
-            partition: None,
-            time: None,
-            cpus_per_task: 1,
-        }
+        SlurmOptions::new(shards)
     }
 
     fn scratch(name: &str) -> std::path::PathBuf {

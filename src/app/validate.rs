@@ -1,10 +1,116 @@
 //! `adcs-mc validate`: what it says after the campaign's description, a dry draw of up to
 //! [`DRY_DRAW_RUNS`] runs (their dispersed scenarios built and validated, none
-//! simulated) to catch dispersions that produce invalid scenarios.
+//! simulated) to catch dispersions that produce invalid scenarios, and an estimate of
+//! the campaign's CPU time from a few runs simulated and timed ([`estimate`]), with the
+//! shards that fit a wall time.
 
 use crate::campaign::runner::Plan;
 use crate::campaign::spec::Campaign;
+use crate::dynamics::step::LANES;
+use crate::sim::watch::Watch;
 use std::fmt;
+use std::time::Instant;
+
+/// Runs the estimate simulates by default (`validate --estimate-runs`), spread over the
+/// campaign's run indices like the dry draw.
+pub const ESTIMATE_RUNS: u64 = 8;
+/// The estimate stops timing after the batch that passes this many seconds, so that
+/// `validate` stays quick on long runs.
+pub const ESTIMATE_BUDGET_S: f64 = 10.0;
+/// The wall time a shard should fit in when `validate --wall-time` is not given, s.
+pub const DEFAULT_WALL_TIME_S: u64 = 4 * 3600;
+/// The suggested shards leave this margin on the estimate (slower nodes, longer runs).
+pub const SHARD_MARGIN: f64 = 1.5;
+
+/// A campaign's CPU time estimated from a few timed runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Runs simulated and timed.
+    pub timed_runs: u64,
+    /// Their mean wall-clock time on one thread, s.
+    pub seconds_per_run: f64,
+    /// The campaign's runs.
+    pub total_runs: u64,
+    /// The wall time each shard should fit in, s.
+    pub wall_time_s: u64,
+    /// Whether the campaign's requirement is sequential (it runs in one process).
+    pub sequential: bool,
+}
+
+impl Estimate {
+    /// CPU-hours of the whole campaign.
+    pub fn cpu_hours(&self) -> f64 {
+        self.seconds_per_run * self.total_runs as f64 / 3600.0
+    }
+
+    /// One-CPU shards that each finish within the wall time with the
+    /// [`SHARD_MARGIN`]: ceil(margin x CPU seconds / wall time), at least 1, at most one
+    /// per run.
+    pub fn shards(&self) -> u64 {
+        let cpu_s = self.seconds_per_run * self.total_runs as f64;
+        let n = (SHARD_MARGIN * cpu_s / self.wall_time_s as f64).ceil();
+        (n.max(1.0) as u64).min(self.total_runs.max(1))
+    }
+}
+
+/// Simulates and times up to `runs` runs of `c` on this thread (`k * total / n`,
+/// [`LANES`] at a time as the campaign runs them), stopping after the batch that passes
+/// [`ESTIMATE_BUDGET_S`]; None when `runs` is 0 or the campaign has none.
+pub fn estimate(c: &Campaign, runs: u64, wall_time_s: u64) -> Option<Estimate> {
+    let total = c.total_runs();
+    let n = total.min(runs);
+    if n == 0 {
+        return None;
+    }
+    let plan = Plan::new(c.clone());
+    let picked: Vec<u64> = (0..n).map(|k| k * total / n).collect();
+    let start = Instant::now();
+    let mut timed = 0;
+    for batch in picked.chunks(LANES) {
+        let _ = plan.execute_batch(batch, &Watch::NONE);
+        timed += batch.len() as u64;
+        if start.elapsed().as_secs_f64() > ESTIMATE_BUDGET_S {
+            break;
+        }
+    }
+    Some(Estimate {
+        timed_runs: timed,
+        seconds_per_run: start.elapsed().as_secs_f64() / timed as f64,
+        total_runs: total,
+        wall_time_s,
+        sequential: c
+            .requirement
+            .as_ref()
+            .is_some_and(|r| r.sequential.is_some()),
+    })
+}
+
+impl fmt::Display for Estimate {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use crate::campaign::slurm::duration_words;
+        write!(
+            f,
+            "estimated CPU time: {:.3} CPU-hours for {} runs ({:.3} s a run on one thread, from {} run(s) simulated and timed on this machine; an estimate: runs differ in length and nodes in speed)",
+            self.cpu_hours(),
+            self.total_runs,
+            self.seconds_per_run,
+            self.timed_runs
+        )?;
+        if self.sequential {
+            return write!(
+                f,
+                "\nshards: none (a sequential requirement decides on its runs in order: `adcs-mc run` on one node)"
+            );
+        }
+        let n = self.shards();
+        write!(
+            f,
+            "\nsuggested shards: --shards {n} for one-CPU tasks of at most {} each ({:.1}x margin on the estimate; `validate --wall-time T` for another limit; with --cpus-per-task C, about {n}/C shards)",
+            duration_words(self.wall_time_s),
+            SHARD_MARGIN
+        )
+    }
+}
 
 /// The most runs the dry draw builds, spread evenly over the campaign's run indices.
 pub const DRY_DRAW_RUNS: u64 = 200;
@@ -63,6 +169,62 @@ impl fmt::Display for DryDraw {
 mod tests {
     use super::*;
     use std::path::Path;
+
+    #[test]
+    fn the_estimate_scales_to_the_campaign_and_suggests_shards_for_the_wall_time() {
+        let e = Estimate {
+            timed_runs: 8,
+            seconds_per_run: 36.0,
+            total_runs: 1000,
+            wall_time_s: 3600,
+            sequential: false,
+        };
+        // 36 000 CPU-seconds = 10 CPU-hours; with the 1.5 margin, 15 one-hour shards.
+        assert_eq!(e.cpu_hours(), 10.0);
+        assert_eq!(e.shards(), 15);
+        let text = e.to_string();
+        assert!(text.contains("10.000 CPU-hours for 1000 runs"), "{text}");
+        assert!(text.contains("from 8 run(s) simulated and timed"), "{text}");
+        assert!(text.contains("an estimate"), "{text}");
+        assert!(
+            text.contains("--shards 15 for one-CPU tasks of at most 1 h each"),
+            "{text}"
+        );
+        // Never more shards than runs, never fewer than one.
+        let long = Estimate {
+            total_runs: 3,
+            seconds_per_run: 36_000.0,
+            ..e.clone()
+        };
+        assert_eq!(long.shards(), 3);
+        assert_eq!(
+            Estimate {
+                seconds_per_run: 1e-3,
+                ..e.clone()
+            }
+            .shards(),
+            1
+        );
+        let seq = Estimate {
+            sequential: true,
+            ..e
+        };
+        assert!(seq.to_string().contains("shards: none"), "{seq}");
+    }
+
+    #[test]
+    fn the_estimate_times_a_few_runs_of_the_campaign() {
+        let c =
+            campaign(r#"{"field": "orbit.raan_deg", "dist": "uniform", "low": 0, "high": 360}"#);
+        // Short runs: a fiftieth of an orbit.
+        let mut c = c;
+        c.base_scenario.simulation.duration_orbits = 0.02;
+        let e = estimate(&c, 4, 3600).expect("an estimate");
+        assert_eq!(e.timed_runs, 4);
+        assert_eq!(e.total_runs, 300);
+        assert!(e.seconds_per_run > 0.0 && e.seconds_per_run.is_finite());
+        assert_eq!(estimate(&c, 0, 3600), None);
+    }
 
     fn campaign(dispersions: &str) -> Campaign {
         let text = format!(

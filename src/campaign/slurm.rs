@@ -20,16 +20,312 @@ use crate::campaign::spec::Campaign;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Options of `adcs-mc slurm`.
+/// Options of `adcs-mc slurm`. Every `#SBATCH` value is checked by
+/// [`SlurmOptions::check`] before anything is written.
 #[derive(Debug, Clone)]
 pub struct SlurmOptions {
     /// Number of shards (array tasks), N >= 1.
     pub shards: u64,
     pub partition: Option<String>,
-    /// Time limit of each task and of the merge (`--time`, any format sbatch takes).
+    /// The account the jobs are charged to (`--account`).
+    pub account: Option<String>,
+    /// The quality of service (`--qos`).
+    pub qos: Option<String>,
+    /// Memory of each task and of the merge (`--mem`: a size like 4G or 4000M).
+    pub mem: Option<String>,
+    /// Time limit of each task and of the merge (`--time`, in one of sbatch's formats or
+    /// as 90m, 4h, 1d: [`parse_duration`]).
     pub time: Option<String>,
     /// CPUs of each task, also its `--threads`.
     pub cpus_per_task: u32,
+    /// At most this many tasks of the array at once (the array's `%N` throttle).
+    pub max_concurrent: Option<u64>,
+    /// Further `#SBATCH` options of both scripts, each one word starting with `-`
+    /// (`--constraint=avx2`, `--mail-type=FAIL`).
+    pub sbatch_args: Vec<String>,
+}
+
+impl SlurmOptions {
+    /// N shards, one CPU each, nothing else set.
+    pub fn new(shards: u64) -> Self {
+        Self {
+            shards,
+            partition: None,
+            account: None,
+            qos: None,
+            mem: None,
+            time: None,
+            cpus_per_task: 1,
+            max_concurrent: None,
+            sbatch_args: Vec::new(),
+        }
+    }
+
+    /// Every value checked; the error names its flag.
+    pub fn check(&self) -> Result<(), SlurmOptionError> {
+        if self.shards == 0 {
+            return Err(SlurmOptionError::AtLeastOne { flag: "shards" });
+        }
+        if self.cpus_per_task == 0 {
+            return Err(SlurmOptionError::AtLeastOne {
+                flag: "cpus-per-task",
+            });
+        }
+        if self.max_concurrent == Some(0) {
+            return Err(SlurmOptionError::AtLeastOne {
+                flag: "max-concurrent",
+            });
+        }
+        self.header_lines().map(|_| ())
+    }
+
+    /// The `#SBATCH` options both scripts share beyond the task's shape: partition,
+    /// account, QoS, memory, time limit and the pass-through options, in that order.
+    fn header_lines(&self) -> Result<Vec<String>, SlurmOptionError> {
+        let mut lines = Vec::new();
+        for (flag, v) in [
+            ("partition", &self.partition),
+            ("account", &self.account),
+            ("qos", &self.qos),
+        ] {
+            if let Some(v) = v {
+                lines.push(format!("--{flag}={}", sbatch_word(v, flag)?));
+            }
+        }
+        if let Some(m) = &self.mem {
+            lines.push(format!("--mem={}", parse_mem(m)?));
+        }
+        if let Some(t) = &self.time {
+            let s = parse_duration(t).map_err(|why| SlurmOptionError::Time {
+                value: t.clone(),
+                why,
+            })?;
+            lines.push(format!("--time={}", sbatch_time(s)));
+        }
+        for a in &self.sbatch_args {
+            lines.push(check_sbatch_arg(a)?);
+        }
+        Ok(lines)
+    }
+
+    /// The array's `--array` value for the task list `tasks` ("1-N", "2,5-7"), with the
+    /// `%N` throttle when there is one.
+    pub fn array_spec(&self, tasks: &str) -> String {
+        match self.max_concurrent {
+            Some(m) => format!("{tasks}%{m}"),
+            None => tasks.to_string(),
+        }
+    }
+}
+
+/// A `slurm` option whose value sbatch would not take, or that another option owns
+/// (exit code 2).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SlurmOptionError {
+    #[error("--{flag} 0: expected at least 1")]
+    AtLeastOne { flag: &'static str },
+    #[error("--{flag} {value:?}: expected one word, as sbatch takes it (e.g. --{flag} {example})")]
+    Word {
+        flag: &'static str,
+        value: String,
+        example: &'static str,
+    },
+    #[error(
+        "--mem {0:?}: expected a whole number with an optional unit K, M, G or T (e.g. --mem 4G or --mem 4000M; 0 asks for all of a node's memory)"
+    )]
+    Mem(String),
+    #[error("--time {value:?}: {why}; expected {DURATION_FORMATS} (e.g. --time 4h)")]
+    Time { value: String, why: String },
+    #[error("--sbatch-arg {value:?}: {why}")]
+    SbatchArg { value: String, why: String },
+}
+
+/// A value of an `#SBATCH` option given by the user: one word.
+fn sbatch_word(v: &str, flag: &'static str) -> Result<String, SlurmOptionError> {
+    if v.is_empty()
+        || v.chars()
+            .any(|c| c.is_whitespace() || c.is_control() || "'\"\\#=".contains(c))
+    {
+        return Err(SlurmOptionError::Word {
+            flag,
+            value: v.to_string(),
+            example: match flag {
+                "account" => "proj123",
+                "qos" => "normal",
+                _ => "batch",
+            },
+        });
+    }
+    Ok(v.to_string())
+}
+
+/// `--mem`: digits and an optional unit (sbatch's default unit is megabytes).
+fn parse_mem(v: &str) -> Result<String, SlurmOptionError> {
+    let digits = v.trim_end_matches(|c: char| "KMGTkmgt".contains(c));
+    let unit_len = v.len() - digits.len();
+    if digits.is_empty()
+        || unit_len > 1
+        || !digits.bytes().all(|b| b.is_ascii_digit())
+        || digits.parse::<u64>().is_err()
+    {
+        return Err(SlurmOptionError::Mem(v.to_string()));
+    }
+    Ok(v.to_ascii_uppercase())
+}
+
+/// The `#SBATCH` lines the scripts write themselves: a pass-through option may not
+/// set them again (sbatch would take the last one, silently).
+const OWN_OPTIONS: [(&str, &str); 12] = [
+    (
+        "--array",
+        "the array is the shards; use --max-concurrent for %N",
+    ),
+    ("--job-name", "the scripts name their jobs"),
+    ("--output", "the logs go to DIR/slurm/logs"),
+    ("--error", "the logs go to DIR/slurm/logs"),
+    ("--ntasks", "each task is one process"),
+    ("--cpus-per-task", "use --cpus-per-task"),
+    ("--dependency", "the merge depends on the array"),
+    ("--partition", "use --partition"),
+    ("--account", "use --account"),
+    ("--qos", "use --qos"),
+    ("--mem", "use --mem"),
+    ("--time", "use --time"),
+];
+
+/// A pass-through `#SBATCH` option: one word that starts with `-`, not one the scripts
+/// write themselves.
+fn check_sbatch_arg(a: &str) -> Result<String, SlurmOptionError> {
+    let bad = |why: String| SlurmOptionError::SbatchArg {
+        value: a.to_string(),
+        why,
+    };
+    if !a.starts_with('-') || a == "-" || a == "--" {
+        return Err(bad(
+            "expected an sbatch option, one word starting with - (e.g. --sbatch-arg=--constraint=avx2)".into(),
+        ));
+    }
+    if a.chars()
+        .any(|c| c.is_whitespace() || c.is_control() || "'\"\\#".contains(c))
+    {
+        return Err(bad(
+            "expected one word without spaces, quotes, backslashes or # (an #SBATCH line is not read by a shell)".into(),
+        ));
+    }
+    let name = a.split('=').next().unwrap_or(a);
+    // sbatch's short forms of the options the scripts own.
+    let long = match name {
+        "-a" => "--array",
+        "-J" => "--job-name",
+        "-o" => "--output",
+        "-e" => "--error",
+        "-n" => "--ntasks",
+        "-c" => "--cpus-per-task",
+        "-d" => "--dependency",
+        "-p" => "--partition",
+        "-A" => "--account",
+        "-q" => "--qos",
+        "-t" => "--time",
+        n => n,
+    };
+    if let Some((_, why)) = OWN_OPTIONS.iter().find(|(o, _)| *o == long) {
+        return Err(bad(format!(
+            "{long} is set by adcs-mc slurm itself ({why})"
+        )));
+    }
+    Ok(a.to_string())
+}
+
+/// The formats [`parse_duration`] reads, for messages.
+pub const DURATION_FORMATS: &str =
+    "sbatch's MINUTES, MM:SS, HH:MM:SS, D-HH[:MM[:SS]], or a number with s, m, h or d";
+
+/// Seconds from a duration as sbatch's `--time` takes it (MINUTES, MINUTES:SECONDS,
+/// HOURS:MINUTES:SECONDS, DAYS-HOURS, DAYS-HOURS:MINUTES, DAYS-HOURS:MINUTES:SECONDS) or
+/// as a number with a unit (`90s`, `30m`, `4h`, `1.5d`); above zero. `slurm --time` and
+/// `validate --wall-time` read it.
+pub fn parse_duration(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    if t.is_empty() {
+        return Err("empty".into());
+    }
+    let seconds = if let Some(unit) = t.chars().last().filter(|c| "smhd".contains(*c)) {
+        let x: f64 = t[..t.len() - 1]
+            .parse()
+            .map_err(|_| format!("{:?} is not a number", &t[..t.len() - 1]))?;
+        let scale = match unit {
+            's' => 1.0,
+            'm' => 60.0,
+            'h' => 3600.0,
+            _ => 86_400.0,
+        };
+        let v = x * scale;
+        if !(v.is_finite() && v < 1e12) {
+            return Err("not a finite duration".into());
+        }
+        v.round() as u64
+    } else {
+        let num = |p: &str| {
+            if p.is_empty() || !p.bytes().all(|b| b.is_ascii_digit()) || p.len() > 9 {
+                Err(format!("{p:?} is not a whole number"))
+            } else {
+                Ok(p.parse::<u64>().expect("digits"))
+            }
+        };
+        let (days, rest) = match t.split_once('-') {
+            Some((d, r)) => (Some(num(d)?), r),
+            None => (None, t),
+        };
+        let parts = rest
+            .split(':')
+            .map(num)
+            .collect::<Result<Vec<u64>, String>>()?;
+        match (days, parts.as_slice()) {
+            (None, [m]) => m * 60,
+            (None, [m, s]) => m * 60 + s,
+            (None, [h, m, s]) | (Some(_), [h, m, s]) => {
+                days.unwrap_or(0) * 86_400 + h * 3600 + m * 60 + s
+            }
+            (Some(d), [h]) => d * 86_400 + h * 3600,
+            (Some(d), [h, m]) => d * 86_400 + h * 3600 + m * 60,
+            _ => return Err("too many fields".into()),
+        }
+    };
+    if seconds == 0 {
+        return Err("a time limit above zero".into());
+    }
+    Ok(seconds)
+}
+
+/// Seconds as sbatch's `--time`: `H:MM:SS`, or `D-HH:MM:SS` from a day on.
+pub fn sbatch_time(seconds: u64) -> String {
+    let (d, r) = (seconds / 86_400, seconds % 86_400);
+    let (h, m, s) = (r / 3600, r % 3600 / 60, r % 60);
+    if d > 0 {
+        format!("{d}-{h:02}:{m:02}:{s:02}")
+    } else {
+        format!("{h}:{m:02}:{s:02}")
+    }
+}
+
+/// A duration in words for a message: "4 h", "1 d 2 h", "90 s".
+pub fn duration_words(seconds: u64) -> String {
+    let (d, h, m, s) = (
+        seconds / 86_400,
+        seconds % 86_400 / 3600,
+        seconds % 3600 / 60,
+        seconds % 60,
+    );
+    let parts: Vec<String> = [(d, "d"), (h, "h"), (m, "min"), (s, "s")]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, u)| format!("{n} {u}"))
+        .collect();
+    if parts.is_empty() {
+        "0 s".into()
+    } else {
+        parts.join(" ")
+    }
 }
 
 /// The scripts written into `DIR/slurm/`.
@@ -85,20 +381,6 @@ fn sbatch_path(p: &Path, what: &str) -> Result<String, RunError> {
         )));
     }
     Ok(s.replace('%', "%%"))
-}
-
-/// A value of an `#SBATCH` option given by the user: one word.
-fn sbatch_word(v: &str, what: &str) -> Result<String, RunError> {
-    if v.is_empty()
-        || v.chars()
-            .any(|c| c.is_whitespace() || c.is_control() || "'\"\\#".contains(c))
-    {
-        return Err(input(format!(
-            "--{what} {v:?}: expected one word, as sbatch takes it (e.g. --{what} {})",
-            if what == "time" { "1:00:00" } else { "batch" }
-        )));
-    }
-    Ok(v.to_string())
 }
 
 /// Absolute form of `p` (canonical if it exists, else joined to the working directory).
@@ -175,11 +457,11 @@ fn common_sbatch(o: &SlurmOptions) -> Result<String, RunError> {
         "#SBATCH --ntasks=1\n#SBATCH --cpus-per-task={}\n",
         o.cpus_per_task
     );
-    if let Some(p) = &o.partition {
-        s += &format!("#SBATCH --partition={}\n", sbatch_word(p, "partition")?);
-    }
-    if let Some(t) = &o.time {
-        s += &format!("#SBATCH --time={}\n", sbatch_word(t, "time")?);
+    for line in o
+        .header_lines()
+        .map_err(|e| RunError::Input(e.to_string()))?
+    {
+        s += &format!("#SBATCH {line}\n");
     }
     Ok(s)
 }
@@ -219,7 +501,7 @@ pub fn array_script(
 # followed by the merge:  sbatch {merge_path}
 # (adcs-mc slurm CAMPAIGN --out DIR --shards {n} --submit --tasks K does both).
 #SBATCH --job-name=adcs-mc-{job}
-#SBATCH --array=1-{n}
+#SBATCH --array={array}
 {common}#SBATCH --output={log}
 set -euo pipefail
 K="${{SLURM_ARRAY_TASK_ID:?this is a job array script: submit it with sbatch}}"
@@ -245,6 +527,7 @@ exec {bin} run "$CAMPAIGN" --shard "$K/{n}" --out {shards}/"$K" --threads {cpus}
         array_path = out.join("slurm").join("campaign.sbatch").display(),
         merge_path = out.join("slurm").join("merge.sbatch").display(),
         job = job_name(&c.name),
+        array = o.array_spec(&format!("1-{n}")),
         common = common_sbatch(o)?,
         campaign = q(campaign),
         sha = sha256,
@@ -325,12 +608,7 @@ pub fn write_scripts(
     out: &Path,
     o: &SlurmOptions,
 ) -> Result<Scripts, RunError> {
-    if o.shards == 0 {
-        return Err(input("--shards 0: expected at least 1".into()));
-    }
-    if o.cpus_per_task == 0 {
-        return Err(input("--cpus-per-task 0: expected at least 1".into()));
-    }
+    o.check().map_err(|e| input(e.to_string()))?;
     let bin = absolute(bin)?;
     let campaign = absolute(campaign_file)?;
     let out = absolute(out)?;
@@ -398,21 +676,23 @@ fn sbatch(sbatch: &str, args: &[String], script: &Path) -> Result<u64, RunError>
     })
 }
 
-/// Submits the array (all its tasks, or the `tasks` list for a resubmission) and a merge
-/// job that runs after every submitted task has ended, whatever its state.
+/// Submits the array (all its tasks, or the `tasks` list for a resubmission, with the
+/// `--max-concurrent` throttle of `o`) and a merge job that runs after every submitted
+/// task has ended, whatever its state.
 pub fn submit(
     scripts: &Scripts,
-    shards: u64,
+    o: &SlurmOptions,
     tasks: Option<&str>,
     sbatch_program: &str,
 ) -> Result<Submitted, RunError> {
+    let shards = o.shards;
     let tasks = match tasks {
         Some(t) => parse_tasks(t, shards).map_err(input)?,
         None => format!("1-{shards}"),
     };
     let array_job = sbatch(
         sbatch_program,
-        &[format!("--array={tasks}")],
+        &[format!("--array={}", o.array_spec(&tasks))],
         &scripts.array,
     )?;
     let merge_job = sbatch(
@@ -460,6 +740,141 @@ mod tests {
     }
 
     #[test]
+    fn durations_in_sbatch_formats_and_with_units() {
+        for (s, secs) in [
+            ("30", 1800),
+            ("30:15", 1815),
+            ("2:00:00", 7200),
+            ("0:30:00", 1800),
+            ("1-12", 129_600),
+            ("1-0:30", 88_200),
+            ("2-01:02:03", 176_523),
+            ("90s", 90),
+            ("90m", 5400),
+            ("4h", 14_400),
+            ("1.5d", 129_600),
+        ] {
+            assert_eq!(parse_duration(s), Ok(secs), "{s}");
+        }
+        for bad in [
+            "", "0", "0h", "1 day", "4 h", "x", "1:2:3:4", "-5", "1-", "h", "1e400h", "nanh",
+        ] {
+            assert!(parse_duration(bad).is_err(), "{bad:?}");
+        }
+        assert_eq!(sbatch_time(1800), "0:30:00");
+        assert_eq!(sbatch_time(14_400), "4:00:00");
+        assert_eq!(sbatch_time(176_523), "2-01:02:03");
+        assert_eq!(duration_words(14_400), "4 h");
+        assert_eq!(duration_words(90_061), "1 d 1 h 1 min 1 s");
+    }
+
+    #[test]
+    fn option_values_are_checked_and_each_error_names_its_flag() {
+        let ok = SlurmOptions {
+            partition: Some("batch".into()),
+            account: Some("proj-123".into()),
+            qos: Some("normal".into()),
+            mem: Some("4g".into()),
+            time: Some("90m".into()),
+            max_concurrent: Some(4),
+            sbatch_args: vec!["--constraint=avx2".into(), "--mail-type=FAIL".into()],
+            ..SlurmOptions::new(8)
+        };
+        assert_eq!(ok.check(), Ok(()));
+        assert_eq!(
+            ok.header_lines().unwrap(),
+            [
+                "--partition=batch",
+                "--account=proj-123",
+                "--qos=normal",
+                "--mem=4G",
+                "--time=1:30:00",
+                "--constraint=avx2",
+                "--mail-type=FAIL"
+            ]
+        );
+        assert_eq!(ok.array_spec("1-8"), "1-8%4");
+        assert_eq!(SlurmOptions::new(8).array_spec("2,5-7"), "2,5-7");
+        let bad = |o: SlurmOptions, flag: &str| {
+            let e = o.check().expect_err(flag).to_string();
+            assert!(e.starts_with(flag), "{flag}: {e}");
+        };
+        bad(SlurmOptions::new(0), "--shards 0");
+        bad(
+            SlurmOptions {
+                cpus_per_task: 0,
+                ..SlurmOptions::new(2)
+            },
+            "--cpus-per-task 0",
+        );
+        bad(
+            SlurmOptions {
+                max_concurrent: Some(0),
+                ..SlurmOptions::new(2)
+            },
+            "--max-concurrent 0",
+        );
+        for p in ["a b", "", "x#y", "a'b"] {
+            bad(
+                SlurmOptions {
+                    partition: Some(p.into()),
+                    ..SlurmOptions::new(2)
+                },
+                "--partition",
+            );
+        }
+        bad(
+            SlurmOptions {
+                account: Some("a b".into()),
+                ..SlurmOptions::new(2)
+            },
+            "--account",
+        );
+        bad(
+            SlurmOptions {
+                qos: Some("=".into()),
+                ..SlurmOptions::new(2)
+            },
+            "--qos",
+        );
+        for m in ["4 GB", "4GB", "G", "-1", "1.5G", ""] {
+            bad(
+                SlurmOptions {
+                    mem: Some(m.into()),
+                    ..SlurmOptions::new(2)
+                },
+                "--mem",
+            );
+        }
+        bad(
+            SlurmOptions {
+                time: Some("1 day".into()),
+                ..SlurmOptions::new(2)
+            },
+            "--time",
+        );
+        for a in [
+            "constraint=avx2",
+            "--array=1-3",
+            "-a",
+            "--output=/tmp/x",
+            "--mem=4G",
+            "-p=batch",
+            "--time=1:00:00",
+            "--comment=a b",
+            "--",
+        ] {
+            bad(
+                SlurmOptions {
+                    sbatch_args: vec![a.into()],
+                    ..SlurmOptions::new(2)
+                },
+                "--sbatch-arg",
+            );
+        }
+    }
+
+    #[test]
     fn quoting() {
         assert_eq!(shell_quote("/a/b-c_d.json"), "/a/b-c_d.json");
         assert_eq!(shell_quote("/a b/it's"), r"'/a b/it'\''s'");
@@ -469,8 +884,8 @@ mod tests {
             sbatch_path(Path::new("/x/100%"), "--out").unwrap(),
             "/x/100%%"
         );
-        assert!(sbatch_word("1:00:00", "time").is_ok());
-        assert!(sbatch_word("1 day", "time").is_err());
+        assert!(sbatch_word("batch", "partition").is_ok());
+        assert!(sbatch_word("a b", "partition").is_err());
         assert_eq!(job_name("ci gate/1"), "ci_gate_1");
     }
 }

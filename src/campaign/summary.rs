@@ -132,13 +132,7 @@ pub fn summarize(
         let (exact_low, exact_high) = binomial::clopper_pearson(a.passes, a.runs, c.confidence);
         let lower_bound = binomial::exact_lower_bound(a.passes, a.runs, c.confidence);
         let pass_rate = a.passes as f64 / a.runs as f64;
-        let idx = c.grid_indices(g as u64);
-        let in_scope = match req.and_then(|r| r.up_to.as_ref()) {
-            Some(u) => c.grid[u.axis].values[idx[u.axis]]
-                .as_f64()
-                .is_some_and(|v| v <= u.value + 1e-9 * u.value.abs()),
-            None => true,
-        };
+        let in_scope = c.requirement_covers(g as u64);
         let meets = req.and_then(|r| {
             r.statistic
                 .value(a.passes, a.runs, r.confidence)

@@ -153,6 +153,27 @@ pub fn binomial_cdf(k: u64, n: u64, p: f64) -> (f64, f64) {
     (cdf, upper_tail)
 }
 
+/// The operating characteristic of a fixed-size gate: (P(pass), P(fail)) when each of
+/// `points` grid points runs `n` runs and passes with at most `max_failures` failures,
+/// every run failing independently with probability `p_fail`. P(pass) =
+/// P(X <= k)^m, X ~ Bin(n, q); P(fail) = -expm1(m ln(1 - P(X > k))), so that the
+/// smaller of the two keeps its digits (checked against scipy and exact rationals,
+/// tests/data/stats/gate_oc_scipy.json).
+pub fn gate_pass_probability(n: u64, max_failures: u64, points: u64, p_fail: f64) -> (f64, f64) {
+    if points == 0 {
+        return (1.0, 0.0);
+    }
+    let (cdf, upper) = binomial_cdf(max_failures, n, p_fail);
+    let m = points as f64;
+    if upper < 0.5 {
+        let ln_pass = m * (-upper).ln_1p();
+        (ln_pass.exp(), -ln_pass.exp_m1())
+    } else {
+        let pass = cdf.powf(m);
+        (pass, 1.0 - pass)
+    }
+}
+
 fn valid_rc(reliability: f64, confidence: f64) -> bool {
     debug_assert!(
         reliability > 0.0 && reliability < 1.0,
@@ -587,5 +608,68 @@ mod tests {
         );
         let (lo, hi) = wilson95(100, 100);
         assert!((lo - 0.9630).abs() < 1e-4 && hi == 1.0);
+    }
+
+    /// The fixed-size gate's operating characteristic against scipy and exact rationals
+    /// (tests/data/stats/gate_oc_scipy.json): P(pass) and P(fail), each to 1e-12 relative
+    /// where it is above 1e-300.
+    #[test]
+    fn gate_pass_probability_matches_scipy_and_exact_rationals() {
+        let v: Value =
+            serde_json::from_str(include_str!("../../tests/data/stats/gate_oc_scipy.json"))
+                .expect("gate_oc_scipy.json parses");
+        let rows = v["gate_oc"].as_array().expect("a list gate_oc");
+        assert_eq!(rows.len(), 20);
+        for r in rows {
+            let u = |k: &str| r[k].as_u64().unwrap();
+            let f = |k: &str| r[k].as_f64().unwrap();
+            let (pass, fail) =
+                gate_pass_probability(u("n"), u("max_failures"), u("points"), f("p_fail"));
+            for (got, want, what) in [
+                (pass, f("p_pass_exact"), "P(pass)"),
+                (fail, f("p_gate_fails_exact"), "P(fail)"),
+                (pass, f("p_pass_scipy"), "P(pass) (scipy)"),
+            ] {
+                let tol = if what.contains("scipy") { 1e-11 } else { 1e-12 };
+                assert!(
+                    (got - want).abs() <= tol * want.abs().max(1e-300),
+                    "{r}: {what} {got} vs {want}"
+                );
+            }
+        }
+        // The case: 3 rates x 299 runs, no failure allowed, a design failing 1 run
+        // in 1000 fails the gate 59 % of the time.
+        let (_, fail) = gate_pass_probability(299, 0, 3, 0.001);
+        assert!((fail - 0.5924).abs() < 1e-4, "{fail}");
+    }
+
+    /// The same probabilities by simulating the gate (fixed seed): 20 000 campaigns of m
+    /// points x n runs, each run failing with probability q; the pass frequency within 4.5
+    /// standard errors of the exact value.
+    #[test]
+    fn gate_pass_probability_matches_a_simulated_gate() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20261224);
+        for (n, k, m, q) in [
+            (299u64, 0u64, 3u64, 0.001),
+            (628, 2, 3, 0.001),
+            (100, 3, 8, 0.02),
+            (59, 0, 1, 0.01),
+        ] {
+            let reps = 20_000u64;
+            let mut passed = 0u64;
+            for _ in 0..reps {
+                let ok =
+                    (0..m).all(|_| (0..n).filter(|_| rng.random::<f64>() < q).count() as u64 <= k);
+                passed += ok as u64;
+            }
+            let (p, _) = gate_pass_probability(n, k, m, q);
+            let freq = passed as f64 / reps as f64;
+            let se = (p * (1.0 - p) / reps as f64).sqrt();
+            assert!(
+                (freq - p).abs() <= 4.5 * se,
+                "n {n} k {k} m {m} q {q}: simulated {freq}, exact {p} (se {se})"
+            );
+        }
     }
 }

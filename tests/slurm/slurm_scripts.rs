@@ -517,7 +517,7 @@ fn submit_calls_sbatch_for_the_array_then_an_afterany_merge() {
             vec!["--submit", "--tasks", "5"],
             "tasks are numbered 1 to 4",
         ),
-        (vec!["--time", "1 day"], "expected one word"),
+        (vec!["--time", "1 day"], "--time \"1 day\""),
         (vec!["--tasks", "1"], "--submit"),
     ] {
         let o = slurm(&args);
@@ -569,4 +569,152 @@ fn submit_calls_sbatch_for_the_array_then_an_afterany_merge() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
+}
+
+/// The cluster settings: account, QoS, memory, time limit and pass-through options in
+/// both scripts, the array throttle `%N` in the array script and in a submission; a bad
+/// value is refused with exit code 2 naming its flag, and nothing is written.
+#[test]
+fn cluster_settings_go_into_the_scripts_and_bad_values_are_refused() {
+    let dir = tmp("settings");
+    let campaign = dir.join("tiny.json");
+    write(&campaign, &tiny(1));
+    let log = dir.join("sbatch.log");
+    let fake = dir.join("fake-sbatch");
+    write(
+        &fake,
+        &format!(
+            "#!/bin/bash\necho \"$*\" >> '{log}'\nn=$(wc -l < '{log}')\necho \"$((200 + n))\"\n",
+            log = log.display()
+        ),
+    );
+    Command::new("chmod")
+        .args(["+x", fake.to_str().unwrap()])
+        .status()
+        .unwrap();
+    let slurm = |out: &Path, extra: &[&str]| {
+        Command::new(bin())
+            .args([
+                "slurm",
+                campaign.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--shards",
+                "4",
+            ])
+            .args(extra)
+            .env("ADCS_MC_SBATCH", &fake)
+            .output()
+            .unwrap()
+    };
+    let out = dir.join("out");
+    let settings = [
+        "--partition",
+        "batch",
+        "--account",
+        "proj-42",
+        "--qos",
+        "long",
+        "--mem",
+        "4G",
+        "--time",
+        "90m",
+        "--max-concurrent",
+        "3",
+        "--sbatch-arg=--constraint=avx2",
+        "--sbatch-arg",
+        "--mail-type=FAIL",
+    ];
+    let o = slurm(&out, &settings);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let array = std::fs::read_to_string(out.join("slurm/campaign.sbatch")).unwrap();
+    let merge = std::fs::read_to_string(out.join("slurm/merge.sbatch")).unwrap();
+    let common = [
+        "#SBATCH --partition=batch\n",
+        "#SBATCH --account=proj-42\n",
+        "#SBATCH --qos=long\n",
+        "#SBATCH --mem=4G\n",
+        "#SBATCH --time=1:30:00\n",
+        "#SBATCH --constraint=avx2\n",
+        "#SBATCH --mail-type=FAIL\n",
+    ];
+    for want in common {
+        assert!(array.contains(want), "no {want:?} in\n{array}");
+        assert!(merge.contains(want), "no {want:?} in\n{merge}");
+    }
+    assert!(array.contains("#SBATCH --array=1-4%3\n"), "{array}");
+    assert!(!merge.contains("--array"), "{merge}");
+    // The scripts still run as plain bash: a task of the throttled array.
+    let t = Command::new("bash")
+        .arg(out.join("slurm/campaign.sbatch"))
+        .env("SLURM_ARRAY_TASK_ID", "2")
+        .output()
+        .unwrap();
+    assert_eq!(
+        t.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&t.stderr)
+    );
+    // A submission and a resubmission carry the throttle on the command line too (it
+    // overrides the script's --array).
+    let mut sub = settings.to_vec();
+    sub.push("--submit");
+    assert_eq!(slurm(&out, &sub).status.code(), Some(0));
+    sub.extend(["--tasks", "4,2"]);
+    assert_eq!(slurm(&out, &sub).status.code(), Some(0));
+    let calls = std::fs::read_to_string(&log).unwrap();
+    let arrays: Vec<&str> = calls
+        .lines()
+        .filter_map(|l| l.split_whitespace().find(|w| w.starts_with("--array=")))
+        .collect();
+    assert_eq!(arrays, ["--array=1-4%3", "--array=2,4%3"], "{calls}");
+
+    // Bad values: exit code 2, the flag named, nothing written.
+    for (args, msg) in [
+        (
+            vec!["--mem", "4 GB"],
+            "--mem \"4 GB\": expected a whole number",
+        ),
+        (vec!["--mem", "1.5G"], "--mem \"1.5G\""),
+        (vec!["--time", "0"], "--time \"0\""),
+        (vec!["--time", "soon"], "--time \"soon\""),
+        (
+            vec!["--account", "a b"],
+            "--account \"a b\": expected one word",
+        ),
+        (vec!["--qos", "x#y"], "--qos \"x#y\""),
+        (vec!["--partition", ""], "--partition \"\""),
+        (
+            vec!["--max-concurrent", "0"],
+            "--max-concurrent 0: expected at least 1",
+        ),
+        (vec!["--max-concurrent=-1"], "--max-concurrent"),
+        (
+            vec!["--sbatch-arg", "constraint=avx2"],
+            "--sbatch-arg \"constraint=avx2\": expected an sbatch option",
+        ),
+        (
+            vec!["--sbatch-arg=--array=1-2"],
+            "--array is set by adcs-mc slurm itself",
+        ),
+        (vec!["--sbatch-arg=--mem=8G"], "use --mem"),
+        (
+            vec!["--sbatch-arg=-t=5"],
+            "--time is set by adcs-mc slurm itself",
+        ),
+        (vec!["--sbatch-arg=--comment=a b"], "expected one word"),
+    ] {
+        let fresh = dir.join("never");
+        let o = slurm(&fresh, &args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(msg), "{args:?}: {err}");
+        assert!(!fresh.exists(), "{args:?}: nothing is written");
+    }
 }

@@ -286,3 +286,143 @@ fn scenario_prints_resolved_defaults() {
     assert_eq!(j["spacecraft"]["mass_kg"], 9.004);
     assert_eq!(j["epoch_utc"], "2025-03-20T09:01:00Z");
 }
+
+/// `validate` estimates the CPU time from a few timed runs (saying how many, and that it
+/// is an estimate) and suggests shards for a wall time; `--estimate-runs 0` skips it; a
+/// bad `--wall-time` is exit 2 naming the flag.
+#[test]
+fn validate_estimates_cpu_hours_and_suggests_shards() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/detumble_rates.json");
+    let o = run(&[
+        "validate",
+        file,
+        "--estimate-runs",
+        "4",
+        "--wall-time",
+        "30m",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("estimated CPU time: "), "{out}");
+    assert!(out.contains(" CPU-hours for 800 runs ("), "{out}");
+    assert!(
+        out.contains("from 4 run(s) simulated and timed on this machine; an estimate"),
+        "{out}"
+    );
+    assert!(out.contains("suggested shards: --shards "), "{out}");
+    assert!(
+        out.contains("for one-CPU tasks of at most 30 min each (1.5x margin"),
+        "{out}"
+    );
+    // The suggestion follows from the printed estimate: ceil(1.5 x CPU-seconds / 1800).
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("estimated CPU time: "))
+        .unwrap();
+    let hours: f64 = line["estimated CPU time: ".len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let shards: u64 = out
+        .split("--shards ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let want = (1.5 * hours * 3600.0 / 1800.0).ceil().max(1.0) as u64;
+    assert!(
+        shards.abs_diff(want) <= 1,
+        "{shards} vs {want} from {hours} CPU-hours"
+    );
+
+    let gate = concat!(env!("CARGO_MANIFEST_DIR"), "/campaigns/ci_gate.json");
+    let o = run(&["validate", gate, "--estimate-runs", "4"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("shards: none (a sequential requirement"),
+        "{out}"
+    );
+
+    let o = run(&["validate", file, "--estimate-runs", "0"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("estimated CPU time"));
+
+    for bad in ["0", "4 hours", "h", "-1"] {
+        let o = run(&["validate", file, &format!("--wall-time={bad}")]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains(&format!("--wall-time {bad:?}")),
+            "{bad}: {err}"
+        );
+        assert!(
+            o.stdout.is_empty(),
+            "{bad}: nothing printed before the error"
+        );
+    }
+}
+
+/// `validate` states every requirement's operating characteristic and warns when a
+/// design ten times better than required would fail the gate more often than 1 in 10
+/// (the issue's 3 rates x 299 runs with no failure allowed: 59 %).
+#[test]
+fn validate_states_what_a_fixed_size_gate_risks() {
+    let dir = tmp("oc");
+    let file = dir.join("gate.json");
+    std::fs::write(
+        &file,
+        r#"{"name": "gate", "seed": 1, "runs_per_point": 299,
+            "grid": [{"field": "initial.rate_deg_s", "values": [5, 10, 15]}],
+            "requirement": {"statistic": "exact_lower_bound", "min_pass_rate": 0.99, "confidence": 0.95}}"#,
+    )
+    .unwrap();
+    let o = run(&["validate", file.to_str().unwrap(), "--estimate-runs", "0"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.contains(
+            "operating characteristic (exact binomial: 3 grid point(s) covered, 299 runs each"
+        ),
+        "{out}"
+    );
+    assert!(
+        out.contains("0.4076 at 0.001 (ten times fewer failures)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("warning: a design with ten times fewer failures than required"),
+        "{out}"
+    );
+    assert!(
+        out.contains("fails this gate with probability 0.5924"),
+        "{out}"
+    );
+    // The shipped certification plan (628 runs, 2 failures, 4 rates up to 15 deg/s):
+    // the good design fails it 9.97 % of the time, under 1 in 10.
+    let cert = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/campaigns/detumble_certify.json"
+    );
+    let o = run(&["validate", cert, "--estimate-runs", "0"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("operating characteristic (exact binomial: 4 grid point(s) covered, 628 runs each, passing with at most 2 failure(s) each"), "{out}");
+    assert!(
+        !out.contains("warning: a design with ten times fewer"),
+        "{out}"
+    );
+}

@@ -210,9 +210,111 @@ impl Campaign {
                     None => "at every grid point".into(),
                 };
                 let _ = writeln!(s, "requirement: {}", self.requirement_plan(r, &scope));
+                let oc = self.operating_characteristic(r);
+                let _ = writeln!(s, "{oc}");
+                if let Some(w) = oc.warning() {
+                    let _ = writeln!(s, "{w}");
+                }
             }
         }
         s
+    }
+
+    /// The most failures a grid point may show and still meet the fixed-size
+    /// requirement `r` with `runs_per_point` runs (None: not even with none). The
+    /// statistic falls as failures grow, so the gate is "at most k failures".
+    pub fn allowed_failures(&self, r: &Requirement) -> Option<u64> {
+        let n = self.runs_per_point;
+        let shows = |failures: u64| {
+            r.statistic
+                .value(n - failures, n, r.confidence)
+                .is_some_and(|v| v >= r.min_pass_rate)
+        };
+        if !shows(0) {
+            return None;
+        }
+        let (mut lo, mut hi) = (0, n);
+        if shows(n) {
+            return Some(n);
+        }
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if shows(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(lo)
+    }
+
+    /// What the gate risks: the chance that the campaign's requirement passes for a
+    /// design of the required reliability R and for one with ten times fewer failures,
+    /// exactly (binomial for a fixed-size gate over every point the requirement covers,
+    /// the sequential test's own operating characteristic otherwise).
+    pub fn operating_characteristic(&self, r: &Requirement) -> OperatingCharacteristic {
+        let q_required = 1.0 - r.min_pass_rate;
+        let rates = [q_required, q_required / 10.0];
+        if let Some(q) = r.sequential {
+            let t: crate::stats::sprt::Sprt = q.into();
+            let rows = rates.map(|qf| {
+                let p = t
+                    .operating_characteristic(1.0 - qf, self.chunk_size)
+                    .p_accept;
+                (qf, p, 1.0 - p)
+            });
+            return OperatingCharacteristic {
+                gate: Gate::Sequential {
+                    chunk: self.chunk_size,
+                    max_runs: q.max_runs,
+                },
+                reliability: r.min_pass_rate,
+                rows,
+                remedy: None,
+            };
+        }
+        let n = self.runs_per_point;
+        let points = (0..self.grid_points())
+            .filter(|g| self.requirement_covers(*g))
+            .count() as u64;
+        let k = self.allowed_failures(r);
+        let rows = rates.map(|qf| match k {
+            Some(k) => {
+                let (pass, fail) = crate::stats::binomial::gate_pass_probability(n, k, points, qf);
+                (qf, pass, fail)
+            }
+            None => (qf, 0.0, 1.0),
+        });
+        // The exact bound's plans (those of `adcs-mc plan`): the fewest failures allowed
+        // whose plan lets the good design fail at most 1 in 10.
+        let remedy = (r.statistic == Statistic::ExactLowerBound
+            && rows[1].2 > GOOD_DESIGN_MAX_FAIL
+            && r.min_pass_rate < 1.0)
+            .then(|| {
+                (0..=MAX_REMEDY_FAILURES).find_map(|f| {
+                    let runs =
+                        crate::stats::binomial::runs_needed(r.min_pass_rate, r.confidence, f);
+                    let (_, fail) =
+                        crate::stats::binomial::gate_pass_probability(runs, f, points, rows[1].0);
+                    (fail <= GOOD_DESIGN_MAX_FAIL).then_some(Remedy {
+                        runs,
+                        failures: f,
+                        p_gate_fails: fail,
+                        confidence: r.confidence,
+                    })
+                })
+            })
+            .flatten();
+        OperatingCharacteristic {
+            gate: Gate::Fixed {
+                points,
+                runs: n,
+                max_failures: k,
+            },
+            reliability: r.min_pass_rate,
+            rows,
+            remedy,
+        }
     }
 
     /// What the requirement asks and whether `runs_per_point` can show it, before
@@ -244,26 +346,11 @@ impl Campaign {
             r.statistic.describe(r.confidence),
             r.min_pass_rate
         );
-        let shows = |failures: u64| {
-            r.statistic
-                .value(n - failures, n, r.confidence)
-                .is_some_and(|v| v >= r.min_pass_rate)
-        };
-        if !shows(0) {
+        let Some(lo) = self.allowed_failures(r) else {
             return format!(
                 "{head}; {n} runs per point cannot show it even with every run passing"
             );
-        }
-        // The statistic falls as failures grow: bisect for the most a point may have.
-        let (mut lo, mut hi) = (0, n);
-        while hi - lo > 1 {
-            let mid = lo + (hi - lo) / 2;
-            if shows(mid) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
+        };
         let exact = if r.statistic == Statistic::ExactLowerBound {
             String::new()
         } else if r.statistic == Statistic::Observed {
@@ -276,5 +363,134 @@ impl Campaign {
             )
         };
         format!("{head}; {n} runs per point show it with at most {lo} failure(s) per point{exact}")
+    }
+}
+
+/// A good design (ten times fewer failures than required) may fail the gate at most
+/// this often before `validate` warns.
+pub const GOOD_DESIGN_MAX_FAIL: f64 = 0.1;
+
+/// The most failures per point a suggested plan allows.
+const MAX_REMEDY_FAILURES: u64 = 20;
+
+/// The kind of gate an operating characteristic is of.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Gate {
+    /// Each of `points` grid points runs `runs` runs and passes with at most
+    /// `max_failures` failures (None: it cannot pass).
+    Fixed {
+        points: u64,
+        runs: u64,
+        max_failures: Option<u64>,
+    },
+    /// Wald's test decided every `chunk` runs, at most `max_runs`.
+    Sequential { chunk: u64, max_runs: u64 },
+}
+
+/// A plan of the exact bound under which the good design fails at most 1 in 10.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Remedy {
+    pub runs: u64,
+    pub failures: u64,
+    /// The chance that the good design fails the gate under this plan.
+    pub p_gate_fails: f64,
+    pub confidence: f64,
+}
+
+/// The chance that the requirement passes for two true failure rates: the required
+/// one (1 - R) and ten times fewer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperatingCharacteristic {
+    pub gate: Gate,
+    /// R, the required pass rate (p0 for the sequential test).
+    pub reliability: f64,
+    /// (true failure rate of one run, P(the requirement passes), P(it fails)).
+    pub rows: [(f64, f64, f64); 2],
+    pub remedy: Option<Remedy>,
+}
+
+/// A failure rate or reliability for text, to seven significant digits (0.001, not
+/// 0.0010000000000000009).
+fn rate(q: f64) -> String {
+    let r: f64 = format!("{q:.6e}").parse().unwrap_or(q);
+    format!("{r}")
+}
+
+/// A probability for text: four decimals, or three significant digits below 1e-3.
+fn prob(p: f64) -> String {
+    if p == 0.0 || p >= 1e-3 {
+        crate::stats::short(p)
+    } else {
+        format!("{p:.2e}")
+    }
+}
+
+impl OperatingCharacteristic {
+    /// "warning: ..." when a design with ten times fewer failures than required fails
+    /// the gate more often than [`GOOD_DESIGN_MAX_FAIL`].
+    pub fn warning(&self) -> Option<String> {
+        let (q, _, fail) = self.rows[1];
+        if fail <= GOOD_DESIGN_MAX_FAIL {
+            return None;
+        }
+        let fix = match (&self.remedy, &self.gate) {
+            (Some(m), _) => format!(
+                "; {} runs per point allowing {} failure(s) demonstrate the same rate and fail that design {} of the time (adcs-mc plan --reliability {} --confidence {} --failures {})",
+                m.runs,
+                m.failures,
+                crate::stats::percent(m.p_gate_fails),
+                self.reliability,
+                m.confidence,
+                m.failures
+            ),
+            (None, Gate::Sequential { .. }) => {
+                "; raise max_runs (runs_per_point) so that the test decides".into()
+            }
+            (None, Gate::Fixed { .. }) => {
+                "; more runs per point allowing more failures, or a lower min_pass_rate, make it fail less often".into()
+            }
+        };
+        Some(format!(
+            "warning: a design with ten times fewer failures than required (true failure rate {}, reliability {}) fails this gate with probability {} (more than 1 in 10){fix}",
+            rate(q),
+            rate(1.0 - q),
+            prob(fail),
+        ))
+    }
+}
+
+impl std::fmt::Display for OperatingCharacteristic {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let how = match &self.gate {
+            Gate::Fixed {
+                points,
+                runs,
+                max_failures,
+            } => format!(
+                "exact binomial: {points} grid point(s) covered, {runs} runs each, passing with at most {} failure(s) each; every run failing independently with the same probability at every point",
+                max_failures.map_or("no".into(), |k| k.to_string())
+            ),
+            Gate::Sequential { chunk, max_runs } => format!(
+                "exact: the sequential test decided every {chunk} runs, at most {max_runs}, an undecided test failing"
+            ),
+        };
+        let [(q0, p0, f0), (q1, p1, f1)] = self.rows;
+        // A pass probability near 1 is said by its complement, which keeps its digits.
+        let pass = |p: f64, fail: f64| {
+            if p >= 0.9999 && fail > 0.0 {
+                format!("1 - {}", prob(fail))
+            } else {
+                prob(p)
+            }
+        };
+        write!(
+            f,
+            "operating characteristic ({how}): P(pass) = {} at a true failure rate of {} (the required reliability {}), {} at {} (ten times fewer failures)",
+            pass(p0, f0),
+            rate(q0),
+            rate(self.reliability),
+            pass(p1, f1),
+            rate(q1),
+        )
     }
 }

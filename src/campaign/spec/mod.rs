@@ -27,6 +27,7 @@ pub mod schema;
 mod tests;
 
 pub use crate::suggest::suggest;
+pub use describe::{GOOD_DESIGN_MAX_FAIL, Gate, OperatingCharacteristic, Remedy};
 pub use dispersions::MAX_EPOCH_OFFSET_S;
 pub use error::SpecError;
 pub(crate) use fields::resolve_field;

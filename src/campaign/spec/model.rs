@@ -537,6 +537,18 @@ impl Campaign {
         idx
     }
 
+    /// Whether the requirement covers grid point `g`: every point, or with `up_to` those
+    /// whose value on its axis is at most its value (the summary's verdict and
+    /// `validate`'s operating characteristic both use this).
+    pub fn requirement_covers(&self, g: u64) -> bool {
+        match self.requirement.as_ref().and_then(|r| r.up_to.as_ref()) {
+            Some(u) => self.grid[u.axis].values[self.grid_indices(g)[u.axis]]
+                .as_f64()
+                .is_some_and(|v| v <= u.value + 1e-9 * u.value.abs()),
+            None => true,
+        }
+    }
+
     /// The case of run `run`: the stream id of its dispersion draws and noise seed.
     /// Without pairing, the run index; with `"pairing": "common"`, `case_index *
     /// runs_per_point + replicate`, the same for every design.

@@ -427,3 +427,84 @@ fn grid_range_and_indices() {
     assert_eq!(c.grid_indices(3), vec![1, 1]);
     assert_eq!(c.grid_indices(15), vec![7, 1]);
 }
+
+/// The fixed-size gate's operating characteristic: the issue's 3 rates x 299 runs with
+/// no failure allowed at 0.99 / 95 % passes a design of 0.99 with probability 0.05^3 and
+/// fails one ten times better 59 % of the time; validate warns and names the plan that
+/// fails it at most 1 in 10 (628 runs, 2 failures: 7.6 %).
+#[test]
+fn a_fixed_size_gate_states_its_operating_characteristic_and_warns() {
+    let text = r#"{"seed": 1, "runs_per_point": 299,
+        "grid": [{"field": "initial.rate_deg_s", "values": [5, 10, 15]}],
+        "requirement": {"statistic": "exact_lower_bound", "min_pass_rate": 0.99, "confidence": 0.95}}"#;
+    let c = Campaign::from_json_str(text, Path::new("."), "oc", None).unwrap();
+    let r = c.requirement.clone().unwrap();
+    assert_eq!(c.allowed_failures(&r), Some(0));
+    let oc = c.operating_characteristic(&r);
+    assert_eq!(
+        oc.gate,
+        Gate::Fixed {
+            points: 3,
+            runs: 299,
+            max_failures: Some(0)
+        }
+    );
+    let [(q0, p0, _), (q1, p1, f1)] = oc.rows;
+    assert!((q0 - 0.01).abs() < 1e-15 && (q1 - 0.001).abs() < 1e-15);
+    // (0.99^299)^3 and (0.999^299)^3.
+    assert!((p0 - 0.99f64.powi(897)).abs() < 1e-15, "{p0}");
+    assert!((p1 - 0.999f64.powi(897)).abs() < 1e-12, "{p1}");
+    assert!((f1 - 0.5924).abs() < 1e-4, "{f1}");
+    let m = oc
+        .remedy
+        .clone()
+        .expect("a plan that fails the good design at most 1 in 10");
+    assert_eq!((m.runs, m.failures), (628, 2));
+    assert!((m.p_gate_fails - 0.0757).abs() < 1e-4, "{m:?}");
+    let d = c.describe();
+    assert!(
+        d.contains("operating characteristic (exact binomial: 3 grid point(s) covered, 299 runs each, passing with at most 0 failure(s) each; every run failing independently with the same probability at every point): P(pass) = 1.22e-4 at a true failure rate of 0.01 (the required reliability 0.99), 0.4076 at 0.001 (ten times fewer failures)"),
+        "{d}"
+    );
+    assert!(
+        d.contains("warning: a design with ten times fewer failures than required (true failure rate 0.001, reliability 0.999) fails this gate with probability 0.5924 (more than 1 in 10); 628 runs per point allowing 2 failure(s) demonstrate the same rate and fail that design 7.5703 % of the time (adcs-mc plan --reliability 0.99 --confidence 0.95 --failures 2)"),
+        "{d}"
+    );
+    // `up_to` narrows the points the gate covers: one point, 0.999^299.
+    let up = text.replace(
+        r#""confidence": 0.95}"#,
+        r#""confidence": 0.95, "up_to": {"field": "initial.rate_deg_s", "value": 5}}"#,
+    );
+    let c = Campaign::from_json_str(&up, Path::new("."), "oc", None).unwrap();
+    let oc = c.operating_characteristic(c.requirement.as_ref().unwrap());
+    assert!(matches!(oc.gate, Gate::Fixed { points: 1, .. }), "{oc:?}");
+    assert!((oc.rows[1].1 - 0.999f64.powi(299)).abs() < 1e-12);
+}
+
+/// A gate that a good design passes at least 9 times in 10 gets no warning; the
+/// sequential gate's characteristic is its exact one (`Sprt::operating_characteristic`).
+#[test]
+fn a_gate_that_passes_good_designs_is_not_warned_about() {
+    let text = r#"{"seed": 1, "runs_per_point": 100,
+        "grid": [{"field": "initial.rate_deg_s", "values": [5, 10]}],
+        "requirement": {"statistic": "observed", "min_pass_rate": 0.9}}"#;
+    let c = Campaign::from_json_str(text, Path::new("."), "oc", None).unwrap();
+    let r = c.requirement.clone().unwrap();
+    assert_eq!(c.allowed_failures(&r), Some(10));
+    let oc = c.operating_characteristic(&r);
+    assert!(oc.rows[1].2 < 1e-6, "{oc:?}");
+    assert_eq!(oc.warning(), None);
+    assert!(!c.describe().contains("warning"), "{}", c.describe());
+
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("campaigns/ci_gate.json");
+    let (c, _) = Campaign::from_file(&path).unwrap();
+    let r = c.requirement.clone().unwrap();
+    let oc = c.operating_characteristic(&r);
+    let q = r.sequential.unwrap();
+    let t: crate::stats::sprt::Sprt = q.into();
+    let at = |p: f64| t.operating_characteristic(p, c.chunk_size).p_accept;
+    assert_eq!(oc.rows[0].1, at(0.9));
+    assert_eq!(oc.rows[1].1, at(1.0 - 0.1 / 10.0));
+    assert!(oc.rows[1].1 > 0.99 && oc.warning().is_none(), "{oc:?}");
+    assert!(c.describe().contains("operating characteristic (exact: the sequential test decided every 8 runs, at most 400, an undecided test failing)"));
+}
