@@ -275,9 +275,12 @@ impl CampaignFit {
                 o.insert("field".into(), json!(self.spec.field));
                 match &g.analysis {
                     Ok(a) => {
-                        if let Value::Object(m) = model_json(&a.primary, self.confidence) {
+                        // The group's own model keys are the recommended model's (the
+                        // curve the report draws); the requested one is beside it.
+                        if let Value::Object(m) = model_json(a.recommended(), self.confidence) {
                             o.extend(m);
                         }
+                        o.insert("requested".into(), model_json(&a.primary, self.confidence));
                         o.insert(
                             "remedy".into(),
                             match &a.remedy {
@@ -320,7 +323,23 @@ impl CampaignFit {
                 Value::Object(o)
             })
             .collect();
+        let answer: Vec<Value> = self
+            .groups
+            .iter()
+            .zip(&fits)
+            .map(|(g, f)| {
+                json!({
+                    "group": f["group"],
+                    "model": g.analysis.as_ref().ok().map(|a| a.recommended().name.clone()),
+                    "requested_model": g.analysis.as_ref().ok().map(|a| a.primary.name.clone()),
+                    "knee_contradicts_requested": g.analysis.as_ref().is_ok_and(|a| a.remedy.is_some()),
+                    "critical": f["critical"],
+                    "error": f["error"],
+                })
+            })
+            .collect();
         json!({
+            "answer": answer,
             "field": self.spec.field,
             "column": self.spec.column,
             "confidence": self.confidence,
@@ -333,6 +352,12 @@ impl CampaignFit {
             },
             "fits": fits,
         })
+    }
+
+    /// fit.json's text: [`CampaignFit::to_json`] pretty-printed with the answer first
+    /// ([`FIT_JSON_ORDER`]).
+    pub fn to_text(&self) -> String {
+        serde_json::to_string_pretty(&Ordered(&self.to_json())).expect("json")
     }
 
     /// Every warning of every group, prefixed with its group.
@@ -442,6 +467,63 @@ impl CampaignFit {
     }
 }
 
+/// The keys fit.json writes first in every object, in this order (the rest follow
+/// alphabetically): the document opens with `answer`, a group with the model it
+/// recommends and its critical values, a critical value with p, the estimate and its
+/// bounds.
+pub const FIT_JSON_ORDER: [&str; 14] = [
+    "answer",
+    "group",
+    "field",
+    "model",
+    "recommended",
+    "requested_model",
+    "knee_contradicts_requested",
+    "critical",
+    "p",
+    "estimate",
+    "lower_bound",
+    "upper_bound",
+    "error",
+    "requested",
+];
+
+/// A JSON value serialised with the keys of [`FIT_JSON_ORDER`] first (serde_json's
+/// `Value` sorts its keys, and the manifests rely on that order; fit.json alone is
+/// written in reading order).
+struct Ordered<'a>(&'a Value);
+
+impl serde::Serialize for Ordered<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::{SerializeMap, SerializeSeq};
+        match self.0 {
+            Value::Object(m) => {
+                let rank = |k: &str| {
+                    FIT_JSON_ORDER
+                        .iter()
+                        .position(|o| *o == k)
+                        .unwrap_or(FIT_JSON_ORDER.len())
+                };
+                let mut keys: Vec<&String> = m.keys().collect();
+                keys.sort_by(|a, b| rank(a).cmp(&rank(b)).then(a.cmp(b)));
+                let mut map = s.serialize_map(Some(keys.len()))?;
+                for k in keys {
+                    map.serialize_entry(k, &Ordered(&m[k]))?;
+                }
+                map.end()
+            }
+            Value::Array(a) => {
+                let mut seq = s.serialize_seq(Some(a.len()))?;
+                for v in a {
+                    seq.serialize_element(&Ordered(v))?;
+                }
+                seq.end()
+            }
+            v => v.serialize(s),
+        }
+    }
+}
+
 fn fmt_x(x: f64) -> String {
     if x.is_finite() {
         format!("{x:.2}")
@@ -483,4 +565,82 @@ pub fn group_label(group: &[(String, Value)]) -> String {
         })
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::campaign::spec::FitSpec;
+
+    /// A knee (every run passes up to 20 deg/s, then a slow decline): the requested logit
+    /// is contradicted and the remedy recommended. fit.json leads with that answer.
+    fn knee_fit() -> CampaignFit {
+        let data: Vec<glm::Obs> = [30, 30, 30, 30, 23, 19, 16, 14]
+            .iter()
+            .enumerate()
+            .map(|(i, k)| glm::Obs::new(5.0 * (i + 1) as f64, *k, 30))
+            .collect();
+        let analysis = glm::fit_auto(&data, Some(glm::Link::Logit), &[0.9, 0.99], 0.95);
+        CampaignFit {
+            spec: FitSpec {
+                field: "initial.rate_deg_s".into(),
+                column: "initial_rate_deg_s".into(),
+                axis: Some(0),
+                link: glm::Link::Logit,
+                p: vec![0.9, 0.99],
+            },
+            confidence: 0.95,
+            groups: vec![GroupFit {
+                group: Vec::new(),
+                data,
+                analysis,
+                assumption_free: vec![(0.9, Some(20.0)), (0.99, Some(20.0))],
+            }],
+        }
+    }
+
+    #[test]
+    fn fit_json_leads_with_the_recommended_model_and_keeps_the_requested_beside_it() {
+        let f = knee_fit();
+        let a = f.groups[0].analysis.as_ref().unwrap();
+        let remedy = a
+            .remedy
+            .as_ref()
+            .expect("the knee check fires on this data");
+        let rec = &remedy.report;
+        assert_ne!(rec.name, a.primary.name);
+        let v = f.to_json();
+        let g = &v["fits"][0];
+        // The group's own keys are the recommended model's ...
+        assert_eq!(g["recommended"], json!(rec.name));
+        assert_eq!(g["model"], json!(rec.name));
+        assert_eq!(g["critical"][1]["estimate"], json!(rec.critical[1].x));
+        // ... the requested model is kept beside it, and the remedy as before.
+        assert_eq!(g["requested"]["model"], json!("logit in x"));
+        assert_eq!(
+            g["requested"]["critical"][1]["estimate"],
+            json!(a.primary.critical[1].x)
+        );
+        assert_eq!(g["remedy"]["model"], json!(rec.name));
+        // The document's answer: the same model and critical values.
+        let ans = &v["answer"][0];
+        assert_eq!(ans["model"], json!(rec.name));
+        assert_eq!(ans["requested_model"], json!("logit in x"));
+        assert_eq!(ans["knee_contradicts_requested"], json!(true));
+        assert_eq!(ans["critical"], g["critical"]);
+        // The text opens with the answer, a group with its model, a critical value with p.
+        let text = f.to_text();
+        assert!(
+            text.starts_with("{\n  \"answer\": [\n    {\n      \"group\": {},\n      \"model\": "),
+            "{text}"
+        );
+        // The same document as serde_json's own text (both read back by one parser).
+        let back: Value = serde_json::from_str(&text).unwrap();
+        let plain: Value =
+            serde_json::from_str(&serde_json::to_string_pretty(&v).unwrap()).unwrap();
+        assert_eq!(back, plain, "the ordered text holds the same document");
+        let crit =
+            text.find("\"critical\": [\n        {\n          \"p\": 0.9,\n          \"estimate\"");
+        assert!(crit.is_some(), "{text}");
+    }
 }

@@ -1,6 +1,8 @@
 //! Parquet tables of a campaign (polars): run records, chunk files, `runs.parquet` and
 //! `summary.parquet`. Columns are flat and plainly typed (f64, string, bool, u32, u64);
-//! "not applicable" numbers (NaN in a [`RunOutcome`]) are written as null.
+//! a number that does not exist ("not reached", "not applicable": NaN in a
+//! [`RunOutcome`], an infinite quantile) is written as null, never as NaN ([`frame`]),
+//! and every table carries the metadata of [`TableIdentity::pairs`].
 
 use crate::fsio;
 use crate::sim::parquet::{TableError, read_frame};
@@ -133,7 +135,8 @@ impl RunRecord {
     }
 }
 
-/// Builds a frame from rows of cells; NaN becomes null.
+/// Builds a frame from rows of cells; NaN becomes null (the tables' one convention for
+/// a number that does not exist; docs/usage.md, "Missing values").
 pub fn frame(cols: &[ColumnDef], rows: &[Vec<Cell>]) -> PolarsResult<DataFrame> {
     let mut out: Vec<Column> = Vec::with_capacity(cols.len());
     for (k, c) in cols.iter().enumerate() {
@@ -209,38 +212,110 @@ pub fn chunk_path(out: &Path, runs: &std::ops::Range<u64>) -> PathBuf {
     ))
 }
 
+/// The layout version of the campaign tables (their columns, types, the meaning of
+/// null, and these metadata keys), written under [`FORMAT_VERSION_KEY`]: raised when a
+/// reader of the earlier layout would misread a table. Tables of builds before it carry
+/// none (docs/usage.md, "What a table says about itself").
+pub const TABLE_FORMAT_VERSION: u32 = 1;
+
+/// Metadata key of [`TABLE_FORMAT_VERSION`].
+pub const FORMAT_VERSION_KEY: &str = "adcs_mc.format_version";
 /// Parquet key-value metadata key of a campaign table (chunk, `runs.parquet`,
 /// `summary.parquet`, `comparison.parquet`) holding its campaign's identity hash
 /// ([`crate::campaign::runner::Manifest::identity_sha256`]): a file copied from another
 /// campaign (another seed, campaign file, base scenario, build) is told from one of this
 /// campaign even when its columns and run ids match.
 pub const IDENTITY_KEY: &str = "adcs_mc.campaign_identity";
+/// Metadata key of the campaign's name (its file's `name`).
+pub const CAMPAIGN_NAME_KEY: &str = "adcs_mc.campaign_name";
+/// Metadata key of the SHA-256 of the campaign file's bytes (as in manifest.json).
+pub const CAMPAIGN_SHA256_KEY: &str = "adcs_mc.campaign_sha256";
+/// Metadata key of the campaign's seed (decimal).
+pub const SEED_KEY: &str = "adcs_mc.seed";
+/// Metadata key of the version of adcs-mc that wrote the table (the time history's key).
+pub const TOOL_VERSION_KEY: &str = crate::sim::parquet::HISTORY_TOOL_VERSION_KEY;
 /// Metadata key of the build that wrote a campaign table ([`crate::campaign::runner::TOOL_BUILD`]).
 pub const BUILD_KEY: &str = "adcs_mc.tool_build";
 
-/// What a campaign table says about where it comes from (its key-value metadata).
+/// What a campaign table says about where it comes from (its key-value metadata, the
+/// same in every table of a directory and of its shards, so that a merge stays byte
+/// for byte an unsharded run).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TableIdentity {
     /// The campaign's identity hash ([`IDENTITY_KEY`]).
     pub campaign: String,
     /// The build that wrote it ([`BUILD_KEY`]).
     pub build: String,
+    /// [`CAMPAIGN_NAME_KEY`] (empty in tables of builds before it was written).
+    pub campaign_name: String,
+    /// [`CAMPAIGN_SHA256_KEY`] (empty likewise).
+    pub campaign_sha256: String,
+    /// [`SEED_KEY`] (None likewise).
+    pub seed: Option<u64>,
+    /// [`TOOL_VERSION_KEY`] (empty likewise).
+    pub tool_version: String,
+    /// [`FORMAT_VERSION_KEY`] (None likewise).
+    pub format_version: Option<u32>,
 }
 
 impl TableIdentity {
-    /// The identity `campaign` written by this build.
-    pub fn of(campaign: &str) -> Self {
+    /// The metadata of the tables of the directory whose manifest is `m`, written by
+    /// this build.
+    pub fn of_manifest(m: &crate::campaign::runner::Manifest) -> Self {
         Self {
-            campaign: campaign.to_string(),
+            campaign: m.identity_sha256(),
             build: crate::campaign::runner::TOOL_BUILD.to_string(),
+            campaign_name: m.name.clone(),
+            campaign_sha256: m.campaign_sha256.clone(),
+            seed: Some(m.seed),
+            tool_version: crate::campaign::runner::TOOL_VERSION.to_string(),
+            format_version: Some(TABLE_FORMAT_VERSION),
         }
     }
 
+    /// A bare identity hash with this build's version and format (tables written
+    /// outside a campaign directory in tests).
+    #[cfg(test)]
+    pub(crate) fn of(campaign: &str) -> Self {
+        Self {
+            campaign: campaign.to_string(),
+            build: crate::campaign::runner::TOOL_BUILD.to_string(),
+            campaign_name: String::new(),
+            campaign_sha256: String::new(),
+            seed: None,
+            tool_version: crate::campaign::runner::TOOL_VERSION.to_string(),
+            format_version: Some(TABLE_FORMAT_VERSION),
+        }
+    }
+
+    /// The key-value pairs every campaign table carries, in file order: the one list of
+    /// them (a key added here is written by every chunk and final table, and read back
+    /// by [`TableIdentity::read`] when it has a field).
+    pub fn pairs(&self) -> Vec<(&'static str, String)> {
+        let mut kv = vec![
+            (
+                FORMAT_VERSION_KEY,
+                self.format_version.map_or(String::new(), |v| v.to_string()),
+            ),
+            (CAMPAIGN_NAME_KEY, self.campaign_name.clone()),
+            (CAMPAIGN_SHA256_KEY, self.campaign_sha256.clone()),
+            (SEED_KEY, self.seed.map_or(String::new(), |s| s.to_string())),
+            (TOOL_VERSION_KEY, self.tool_version.clone()),
+            (IDENTITY_KEY, self.campaign.clone()),
+            (BUILD_KEY, self.build.clone()),
+        ];
+        // A value this table does not know is left out rather than written empty.
+        kv.retain(|(_, v)| !v.is_empty());
+        kv
+    }
+
     fn metadata(&self) -> KeyValueMetadata {
-        KeyValueMetadata::from_static(vec![
-            (IDENTITY_KEY.to_string(), self.campaign.clone()),
-            (BUILD_KEY.to_string(), self.build.clone()),
-        ])
+        KeyValueMetadata::from_static(
+            self.pairs()
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect(),
+        )
     }
 
     /// The identity recorded in the table at `path`; None for a table without one.
@@ -254,6 +329,11 @@ impl TableIdentity {
         Ok(get(IDENTITY_KEY).map(|campaign| Self {
             campaign,
             build: get(BUILD_KEY).unwrap_or_default(),
+            campaign_name: get(CAMPAIGN_NAME_KEY).unwrap_or_default(),
+            campaign_sha256: get(CAMPAIGN_SHA256_KEY).unwrap_or_default(),
+            seed: get(SEED_KEY).and_then(|s| s.parse().ok()),
+            tool_version: get(TOOL_VERSION_KEY).unwrap_or_default(),
+            format_version: get(FORMAT_VERSION_KEY).and_then(|s| s.parse().ok()),
         }))
     }
 }

@@ -5,4 +5,5 @@
 mod cli;
 mod commands;
 mod docs_campaigns;
+mod docs_tables;
 mod docs_usage;

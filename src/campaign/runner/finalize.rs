@@ -54,7 +54,7 @@ pub(super) fn finalize(
         .map(|ch| tables::chunk_path(out, ch))
         .collect();
     let mut accs = tally::new_accs(c);
-    let id = tables::TableIdentity::of(&manifest.identity_sha256());
+    let id = tables::TableIdentity::of_manifest(&manifest);
     // SHA-256 of every file written here, for the manifest.
     let mut sums: BTreeMap<String, String> = BTreeMap::new();
     let mut sum = |name: &str, sha: String| sums.insert(name.to_string(), sha);
@@ -97,7 +97,7 @@ pub(super) fn finalize(
     };
     let fit_path = out.join("fit.json");
     if let Some(f) = &fit {
-        let text = serde_json::to_string_pretty(&f.to_json()).expect("json");
+        let text = f.to_text();
         write_atomic(&fit_path, text.as_bytes())?;
         sum("fit.json", sha256_hex(text.as_bytes()));
     }

@@ -99,6 +99,9 @@ pub struct Plan {
     /// The campaign's identity hash ([`super::Manifest::identity_sha256`]) that every
     /// table written carries; `run` sets it before the first chunk is written.
     pub identity: String,
+    /// The metadata of the chunks ([`tables::TableIdentity::of_manifest`]); `run` sets
+    /// it with [`Plan::identity`].
+    pub table: Option<tables::TableIdentity>,
     lhs: Option<LhsTable>,
     /// Wall-clock seconds a run may take (the campaign's `run_timeout_s`, or
     /// `--run-timeout`); None: no limit.
@@ -119,6 +122,7 @@ impl Plan {
             campaign,
             columns,
             identity: String::new(),
+            table: None,
             lhs,
             run_timeout_s,
             #[cfg(feature = "test-hooks")]
@@ -128,7 +132,9 @@ impl Plan {
 
     /// The identity the tables of this campaign carry.
     pub(super) fn table_identity(&self) -> tables::TableIdentity {
-        tables::TableIdentity::of(&self.identity)
+        self.table
+            .clone()
+            .expect("run sets the tables' metadata before a chunk is written")
     }
 
     /// Builds run `run`'s scenario and input cells: the base scenario with the run's

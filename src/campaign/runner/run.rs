@@ -285,6 +285,7 @@ fn execute(
             });
         }
         plan.identity = ident.identity_sha256();
+        plan.table = Some(tables::TableIdentity::of_manifest(&ident));
         let mut done = Done::new();
         if resuming {
             match read_finished(out) {

@@ -113,12 +113,22 @@ impl FitData {
                     })
                     .unwrap_or_default();
                 let error = g["error"].as_str().map(str::to_string);
-                let primary = Model::from_json(g);
-                let remedy = Model::from_json(&g["remedy"]);
-                let rec = g["recommended"].as_str();
-                let (recommended, contradicted) = match remedy {
-                    Some(r) if rec == Some(r.name.as_str()) => (Some(r), primary),
-                    _ => (primary, None),
+                let own = Model::from_json(g);
+                let (recommended, contradicted) = if g.get("requested").is_some() {
+                    // This build's layout: the group's model is the recommended one,
+                    // the requested model beside it under `requested`.
+                    let requested = Model::from_json(&g["requested"]);
+                    let differs = |r: &Model| own.as_ref().is_some_and(|o| o.name != r.name);
+                    (own.clone(), requested.filter(differs))
+                } else {
+                    // Earlier builds: the group's model is the requested one, and the
+                    // remedy, when recommended, under `remedy`.
+                    let remedy = Model::from_json(&g["remedy"]);
+                    let rec = g["recommended"].as_str();
+                    match remedy {
+                        Some(r) if rec == Some(r.name.as_str()) => (Some(r), own),
+                        _ => (own, None),
+                    }
                 };
                 FitGroup {
                     group,
