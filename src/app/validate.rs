@@ -85,15 +85,24 @@ pub fn estimate(c: &Campaign, runs: u64, wall_time_s: u64) -> Option<Estimate> {
     })
 }
 
+/// `x` to three significant digits, without an exponent (0.00689, 12.3, 4520).
+fn three_digits(x: f64) -> String {
+    if !(x.is_finite() && x > 0.0) {
+        return format!("{x}");
+    }
+    let decimals = (2 - x.log10().floor() as i64).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
 impl fmt::Display for Estimate {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use crate::campaign::slurm::duration_words;
         write!(
             f,
-            "estimated CPU time: {:.3} CPU-hours for {} runs ({:.3} s a run on one thread, from {} run(s) simulated and timed on this machine; an estimate: runs differ in length and nodes in speed)",
-            self.cpu_hours(),
+            "estimated CPU time: {} CPU-hours for {} runs ({} s a run on one thread, from {} run(s) simulated and timed on this machine; an estimate: runs differ in length and nodes in speed)",
+            three_digits(self.cpu_hours()),
             self.total_runs,
-            self.seconds_per_run,
+            three_digits(self.seconds_per_run),
             self.timed_runs
         )?;
         if self.sequential {
@@ -183,7 +192,12 @@ mod tests {
         assert_eq!(e.cpu_hours(), 10.0);
         assert_eq!(e.shards(), 15);
         let text = e.to_string();
-        assert!(text.contains("10.000 CPU-hours for 1000 runs"), "{text}");
+        assert!(
+            text.contains("10.0 CPU-hours for 1000 runs (36.0 s a run"),
+            "{text}"
+        );
+        assert_eq!(three_digits(0.006891), "0.00689");
+        assert_eq!(three_digits(4523.7), "4524");
         assert!(text.contains("from 8 run(s) simulated and timed"), "{text}");
         assert!(text.contains("an estimate"), "{text}");
         assert!(
