@@ -233,10 +233,11 @@ impl Campaign {
         if !shows(0) {
             return None;
         }
-        let (mut lo, mut hi) = (0, n);
         if shows(n) {
             return Some(n);
         }
+        // shows(lo) and !shows(hi) throughout.
+        let (mut lo, mut hi) = (0, n);
         while hi - lo > 1 {
             let mid = lo + (hi - lo) / 2;
             if shows(mid) {
