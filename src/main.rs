@@ -235,6 +235,8 @@ struct RunArgs {
     run_timeout: Option<f64>,
     #[command(flatten)]
     progress: ProgressArgs,
+    #[command(flatten)]
+    ci: CiArgs,
 }
 
 // What `run` and `search` show on stderr while their runs go.
@@ -255,6 +257,55 @@ impl ProgressArgs {
             self.quiet,
             self.progress_every,
             std::io::stderr().is_terminal(),
+        )
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AnnotationsArg {
+    Auto,
+    Github,
+    Gitlab,
+    None,
+}
+
+// The CI-native results of `run`, `search` and `compare` (one definition for the three;
+// the formats are adcs_mc::app::ci's).
+#[derive(Args)]
+struct CiArgs {
+    /// Write the results as JUnit XML to FILE: a test case per grid point and the
+    /// requirement (`run`), per comparison row (`compare`), the answer (`search`).
+    #[arg(long, value_name = "FILE")]
+    junit: Option<PathBuf>,
+    /// Write a Markdown job summary to FILE (default: appended to $GITHUB_STEP_SUMMARY
+    /// when that is set).
+    #[arg(long, value_name = "FILE")]
+    summary: Option<PathBuf>,
+    /// Annotations for the CI system: auto is github under GITHUB_ACTIONS=true, gitlab
+    /// (a job-log section) under GITLAB_CI=true, none elsewhere.
+    #[arg(long, value_enum, default_value = "auto")]
+    annotations: AnnotationsArg,
+    /// Print only the verdict object on stdout, one line of JSON ({"verdict", "exit_code",
+    /// ...}).
+    #[arg(long)]
+    json: bool,
+}
+
+impl CiArgs {
+    fn options(&self) -> Result<app::ci::CiOptions, app::ci::CiOutputError> {
+        use app::ci::AnnotationsChoice as C;
+        let choice = match self.annotations {
+            AnnotationsArg::Auto => C::Auto,
+            AnnotationsArg::Github => C::Github,
+            AnnotationsArg::Gitlab => C::Gitlab,
+            AnnotationsArg::None => C::None,
+        };
+        app::ci::CiOptions::new(
+            self.junit.clone(),
+            self.summary.clone(),
+            choice,
+            self.json,
+            |k| std::env::var(k).ok(),
         )
     }
 }
@@ -299,6 +350,8 @@ struct SearchArgs {
     force: bool,
     #[command(flatten)]
     progress: ProgressArgs,
+    #[command(flatten)]
+    ci: CiArgs,
 }
 
 // The arguments of `adcs-mc validate`.
@@ -404,12 +457,11 @@ struct CompareArgs {
     /// McNemar p is below it.
     #[arg(long, default_value_t = adcs_mc::campaign::regress::DEFAULT_ALPHA, allow_negative_numbers = true)]
     alpha: f64,
-    /// Print the verdict as JSON instead of Markdown.
-    #[arg(long)]
-    json: bool,
     /// Write the Markdown report to FILE instead of stdout.
     #[arg(long, value_name = "FILE")]
     out_md: Option<PathBuf>,
+    #[command(flatten)]
+    ci: CiArgs,
 }
 
 // The arguments of `adcs-mc plan`.
@@ -513,11 +565,20 @@ fn load_campaign(path: &Path) -> Result<app::Loaded, ExitCode> {
     Ok(l)
 }
 
-/// Prints the outcome of a campaign and maps its requirement to the exit code.
-fn report(f: &runner::Finished, out: &Path) -> ExitCode {
-    println!("{}", f.robustness_md.trim_end());
-    println!();
-    println!("results in {}", out.display());
+/// Prints the outcome of a campaign and maps its requirement to the exit code; with
+/// `--json` (`quiet_stdout`) the table and the folder go to stderr, stdout keeping the
+/// verdict line only.
+fn report(f: &runner::Finished, out: &Path, quiet_stdout: bool) -> ExitCode {
+    let text = format!(
+        "{}\n\nresults in {}",
+        f.robustness_md.trim_end(),
+        out.display()
+    );
+    if quiet_stdout {
+        eprintln!("{text}");
+    } else {
+        println!("{text}");
+    }
     for w in &f.fit_warnings {
         eprintln!("warning: {w}");
     }
@@ -769,8 +830,13 @@ fn run_command(
         shard,
         run_timeout,
         progress,
+        ci,
     }: RunArgs,
 ) -> ExitCode {
+    let ci = match ci.options() {
+        Ok(o) => o,
+        Err(e) => return input_error(e),
+    };
     let p = match app::run::prepare(&campaign, &out, shard.as_deref()) {
         Ok(p) => p,
         Err(e) => return input_error(e),
@@ -791,14 +857,44 @@ fn run_command(
         ..Default::default()
     };
     let file = campaign.display().to_string();
+    let c = p.loaded.campaign.clone();
     match runner::run_campaign(p.loaded.campaign, &file, &p.loaded.text, &out, &opts) {
-        Ok(f) => report(&f, &out),
+        Ok(f) => {
+            // The exit code is the verdict's: both follow app::run::ending.
+            let _ = report(&f, &out, ci.json);
+            ci_deliver(&app::ci::run_report(&c, &f, &out), &ci)
+        }
         Err(e) => incomplete_error(e, &out, &p.resume_command),
+    }
+}
+
+/// Writes the CI files `ci` asks for and prints the annotations and the JSON verdict;
+/// the exit code is the verdict's (1 when a file cannot be written).
+fn ci_deliver(r: &app::ci::CiReport, ci: &app::ci::CiOptions) -> ExitCode {
+    use std::io::Write;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    match app::ci::deliver(r, ci, now) {
+        Ok(p) => {
+            print!("{}", p.stdout);
+            eprint!("{}", p.stderr);
+            let _ = std::io::stdout().flush();
+            ExitCode::from(r.exit_code())
+        }
+        Err(e) => {
+            let input = e.is_input();
+            error(e, input)
+        }
     }
 }
 
 /// `adcs-mc search`.
 fn search_command(a: SearchArgs) -> ExitCode {
+    let ci = match a.ci.options() {
+        Ok(o) => o,
+        Err(e) => return input_error(e),
+    };
     let loaded = match load_campaign(&a.campaign) {
         Ok(l) => l,
         Err(code) => return code,
@@ -828,19 +924,19 @@ fn search_command(a: SearchArgs) -> ExitCode {
     let file = a.campaign.display().to_string();
     match runner::search_campaign(p.campaign, &p.settings, &file, &p.text, &a.out, &opts) {
         Ok(s) => {
-            print_json(&app::search::shown(&s));
+            let shown = app::search::shown(&s);
+            if !ci.json {
+                print_json(&shown);
+            }
             for w in &s.answer.warnings {
                 eprintln!("warning: {w}");
             }
             eprintln!("{}", s.answer.sentence());
             eprintln!("results in {}", a.out.display());
-            match s.finished.every_run_errored() {
-                Some(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(e.exit_code())
-                }
-                None => ExitCode::SUCCESS,
+            if let Some(e) = s.finished.every_run_errored() {
+                eprintln!("error: {e}");
             }
+            ci_deliver(&app::ci::search_report(&s, shown), &ci)
         }
         Err(e) => incomplete_error(e, &a.out, &p.resume_command),
     }
@@ -920,7 +1016,7 @@ fn slurm_command(
 /// `adcs-mc merge`.
 fn merge_command(MergeArgs { shards, out, force }: MergeArgs) -> ExitCode {
     match runner::merge(&shards, &out, force) {
-        Ok(f) => report(&f, &out),
+        Ok(f) => report(&f, &out, false),
         Err(e) => run_error(e),
     }
 }
@@ -991,10 +1087,16 @@ fn compare_command(
         base,
         new,
         alpha,
-        json,
         out_md,
+        ci,
     }: CompareArgs,
 ) -> ExitCode {
+    let ci = match ci.options() {
+        Ok(o) => o,
+        Err(e) => return input_error(e),
+    };
+    let json = ci.json;
+    let started = std::time::Instant::now();
     let r = match adcs_mc::campaign::regress::compare_dirs(&base, &new, alpha) {
         Ok(r) => r,
         Err(e) => {
@@ -1012,15 +1114,13 @@ fn compare_command(
         None if !json => print!("{md}"),
         None => {}
     }
-    if json {
-        print_json(&app::compare::json(&r));
-    }
     eprintln!(
         "{}: {}",
         app::compare::verdict(&r).replace('_', " "),
         app::compare::identical_line(&r)
     );
-    ExitCode::from(r.exit_code())
+    let report = app::ci::compare_report(&r, started.elapsed().as_secs_f64());
+    ci_deliver(&report, &ci)
 }
 
 /// `adcs-mc rerun`.

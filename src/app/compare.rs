@@ -8,7 +8,8 @@ use crate::stats::paired::MedianEstimate;
 use serde_json::{Value, json};
 use std::fmt::Write;
 
-/// The verdict's name in the JSON and the Markdown.
+/// The decision's name in the Markdown and on stderr ("regression" or
+/// "no_regression"); the JSON's `verdict` is the one list's ([`super::ci::Verdict`]).
 pub fn verdict(r: &Regression) -> &'static str {
     if r.is_regression() {
         "regression"
@@ -173,11 +174,18 @@ fn row_json(r: &Regression, row: &PointRow) -> Value {
     })
 }
 
-/// The verdict object of `--json`.
+/// The comparison as JSON: the fields of `--json`'s verdict object
+/// ([`super::ci::compare_report`]).
 pub fn json(r: &Regression) -> Value {
+    let v = if r.is_regression() {
+        super::ci::Verdict::Fail
+    } else {
+        super::ci::Verdict::Pass
+    };
     json!({
-        "verdict": verdict(r),
-        "exit_code": r.exit_code(),
+        "verdict": v.name(),
+        "exit_code": v.exit_code(),
+        "regression": r.is_regression(),
         "alpha": r.alpha,
         "confidence": r.confidence,
         "base": r.base.display().to_string(),

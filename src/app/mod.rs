@@ -8,6 +8,7 @@
 //! Everything here is part of the build identity (src/build_identity.rs): code that
 //! builds a command's campaign, search or scenario can change results.
 
+pub mod ci;
 pub mod compare;
 pub mod field;
 pub mod plan;

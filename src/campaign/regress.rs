@@ -336,7 +336,7 @@ fn setting_differences(b: &Folder, n: &Folder, labels: (&str, &str)) -> Vec<Stri
 }
 
 /// The human name of grid point `g`: each axis' column and value.
-fn point_label(c: &Campaign, g: u64) -> String {
+pub fn point_label(c: &Campaign, g: u64) -> String {
     if c.grid.is_empty() {
         return "every run".into();
     }
