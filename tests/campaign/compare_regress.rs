@@ -143,7 +143,8 @@ fn compare_finds_the_same_build_identical_a_weaker_gain_a_regression_and_refuses
     );
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let j: Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(j["verdict"], "regression");
+    assert_eq!(j["verdict"], "fail");
+    assert_eq!(j["regression"], true);
     assert_eq!(j["exit_code"], 3);
     assert_eq!(j["alpha"], 0.01);
     assert_eq!(j["pooled"]["pass_to_fail"], b);

@@ -10,5 +10,7 @@ mod campaign_runs;
 mod campaign_samplers;
 mod campaign_spec;
 mod campaign_statistics;
+mod ci_examples;
+mod ci_outputs;
 mod compare_regress;
 mod search;

@@ -25,6 +25,11 @@ pub fn scratch(test: &str) -> PathBuf {
 pub fn adcs(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(BIN);
     c.args(args);
+    // The tests' stdout is the tool's own: no CI annotations when they run under a CI
+    // system (tests that want them set these).
+    for k in ["GITHUB_ACTIONS", "GITLAB_CI", "GITHUB_STEP_SUMMARY"] {
+        c.env_remove(k);
+    }
     for (k, v) in env {
         c.env(k, v);
     }
