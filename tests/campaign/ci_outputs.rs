@@ -228,6 +228,48 @@ fn under_gitlab_the_annotations_are_a_job_log_section() {
 }
 
 #[test]
+fn a_campaign_whose_every_run_errored_is_an_errored_verdict_with_exit_code_4() {
+    // Every principal moment x 0: no physical draw, every run is an error
+    // (tests/robust/robust_numerics.rs).
+    let dir = scratch("ci_errored");
+    let f = dir.join("zero.json");
+    std::fs::write(
+        &f,
+        r#"{"name": "zero", "seed": 3, "runs_per_point": 4, "chunk_size": 2,
+            "base": {"set": {"simulation.duration_s": 10}},
+            "dispersions": [{"field": "spacecraft.inertia_kg_m2", "dist": "inertia",
+                             "moment_scale": {"dist": "fixed", "value": 0}, "max_redraws": 2}],
+            "requirement": { "min_pass_rate": 0.5, "statistic": "observed" }}"#,
+    )
+    .unwrap();
+    let junit = dir.join("zero.xml");
+    let o = adcs_in(
+        &[
+            "run",
+            s(&f),
+            "--out",
+            s(&dir.join("out")),
+            "--quiet",
+            "--json",
+            "--junit",
+            s(&junit),
+        ],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    let j = one_json_line(&o.stdout);
+    assert_eq!(j["verdict"], "errored");
+    assert_eq!(j["exit_code"], 4);
+    assert_eq!(j["errored"], 2, "the grid point and the requirement: {j}");
+    let x = std::fs::read_to_string(&junit).unwrap();
+    assert!(x.contains("errors=\"2\""), "{x}");
+    assert!(
+        x.contains("<error message=\"0 of 4 runs passed (0 %), 4 errored, 0 diverged"),
+        "{x}"
+    );
+}
+
+#[test]
 fn a_junit_path_that_cannot_be_a_file_is_refused_before_any_work() {
     let dir = scratch("ci_refused");
     let file = dir.join("tiny.json");
