@@ -30,7 +30,7 @@ build:
 
 gate:
   stage: gate
-  image: rust:1.95
+  image: rust:1.95 # any image with bash, curl and unzip: the binary needs only glibc
   needs: [build]
   script:
     - status=0
