@@ -63,7 +63,13 @@ impl Rerun {
             .scenario
             .as_ref()
             .expect("a run with an outcome has its scenario");
-        let extra = self.run.fmu.as_ref().map(|p| p.pairs()).unwrap_or_default();
+        let extra: Vec<(String, String)> = self
+            .run
+            .fmu
+            .iter()
+            .flat_map(|p| p.pairs())
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
         crate::sim::parquet::write_trajectory_with(&self.run.trajectory, scenario, out, &extra)
             .map_err(RerunError::History)?;
         if let Some(c) = &self.run.cycles {

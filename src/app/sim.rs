@@ -196,7 +196,11 @@ impl SimRun {
                     &tr,
                     &self.scenario,
                     path,
-                    &fmu.provenance.pairs(),
+                    &fmu.provenance
+                        .pairs()
+                        .into_iter()
+                        .map(|(k, v)| (k.to_string(), v))
+                        .collect::<Vec<_>>(),
                 )
                 .map_err(SimCommandError::History)?;
                 if let Some(c) = cycles {

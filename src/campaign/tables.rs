@@ -256,6 +256,9 @@ pub struct TableIdentity {
     pub tool_version: String,
     /// [`FORMAT_VERSION_KEY`] (None likewise).
     pub format_version: Option<u32>,
+    /// The flight-software FMU the runs ran, when some did
+    /// ([`crate::fsw::fmu::PROVENANCE_KEYS`]).
+    pub fmu: Option<crate::fsw::fmu::Provenance>,
 }
 
 impl TableIdentity {
@@ -270,6 +273,13 @@ impl TableIdentity {
             seed: Some(m.seed),
             tool_version: crate::campaign::runner::TOOL_VERSION.to_string(),
             format_version: Some(TABLE_FORMAT_VERSION),
+            fmu: m.fmu.as_ref().map(|f| crate::fsw::fmu::Provenance {
+                model_name: f.model_name.clone(),
+                guid: f.guid.clone(),
+                fmi_version: f.fmi_version.clone(),
+                generation_tool: f.generation_tool.clone(),
+                sha256: f.sha256.clone(),
+            }),
         }
     }
 
@@ -285,6 +295,7 @@ impl TableIdentity {
             seed: None,
             tool_version: crate::campaign::runner::TOOL_VERSION.to_string(),
             format_version: Some(TABLE_FORMAT_VERSION),
+            fmu: None,
         }
     }
 
@@ -304,6 +315,7 @@ impl TableIdentity {
             (IDENTITY_KEY, self.campaign.clone()),
             (BUILD_KEY, self.build.clone()),
         ];
+        kv.extend(self.fmu.iter().flat_map(|f| f.pairs()));
         // A value this table does not know is left out rather than written empty.
         kv.retain(|(_, v)| !v.is_empty());
         kv
@@ -334,6 +346,7 @@ impl TableIdentity {
             seed: get(SEED_KEY).and_then(|s| s.parse().ok()),
             tool_version: get(TOOL_VERSION_KEY).unwrap_or_default(),
             format_version: get(FORMAT_VERSION_KEY).and_then(|s| s.parse().ok()),
+            fmu: crate::fsw::fmu::Provenance::from_pairs(get),
         }))
     }
 }

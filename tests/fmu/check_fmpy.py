@@ -53,6 +53,8 @@ NETWORK_SIGNS = (
 GYRO = ["gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s"]
 MAG = ["mag_x_T", "mag_y_T", "mag_z_T"]
 OUT = ["m_cmd_x_Am2", "m_cmd_y_Am2", "m_cmd_z_Am2"]
+# Not the FMUs' start values, so that setting parameters is checked too; a table adcs-mc
+# recorded (--input-csv) must come from a run with the same gain (.ci/run sets it).
 GAIN, WAIT, TAU = 2.3456789e-4, 30.0, 0.5
 
 
@@ -227,12 +229,12 @@ def compare(name, result, expect):
         for o, g, e in zip(OUT, got, want):
             if bits(g) != bits(e):
                 if bad < 10:
-                    print(f"  {name}: doStep at t = {row['time'] - 1.0:g} s: {o} = {g!r}, "
+                    print(f"  {name}: doStep at t = {result[k]['time']:g} s: {o} = {g!r}, "
                           f"expected {e!r} (differ by {g - e:.3e})")
                 bad += 1
     n = len(expect) * len(OUT)
     status = "bit-identical" if bad == 0 else f"{bad} differ"
-    print(f"simulate {name}: {len(expect)} steps, {n} output samples, {status} to the Python formula")
+    print(f"simulate {name}: {len(expect)} steps, {n} output samples, {status}")
     return bad == 0
 
 

@@ -123,6 +123,20 @@ fn fmu_runs_are_the_builtin_runs_bit_for_bit() {
     assert_eq!(m["fmu"]["model_name"], "rate_feedback");
     assert_eq!(m["fmu"]["fmi_version"], "2.0");
     assert_eq!(m["fmu"]["sha256"].as_str().unwrap().len(), 64);
+    let kv = adcs_mc::sim::parquet::read_kv_metadata(&out.join("runs.parquet")).unwrap();
+    let get = |k: &str| {
+        kv.iter()
+            .find(|(key, _)| key == k)
+            .and_then(|(_, v)| v.clone())
+    };
+    assert_eq!(
+        get("adcs_mc.fmu_sha256").as_deref(),
+        m["fmu"]["sha256"].as_str()
+    );
+    assert_eq!(
+        get("adcs_mc.fmu_model_name").as_deref(),
+        Some("rate_feedback")
+    );
 }
 
 /// Each fault FMU's runs end in `error` with a reason naming what failed; the built-in
@@ -398,7 +412,7 @@ fn rerun_of_an_fmu_run_is_bit_identical_and_records_every_cycle() {
     let meta = adcs_mc::sim::parquet::read_kv_metadata(&hist).unwrap();
     assert!(
         meta.iter()
-            .any(|(k, v)| k == "fmu_model_name" && v.as_deref() == Some("rate_feedback")),
+            .any(|(k, v)| k == "adcs_mc.fmu_model_name" && v.as_deref() == Some("rate_feedback")),
         "{meta:?}"
     );
 }

@@ -457,3 +457,49 @@ pub fn run_fmu_alone(
     let t = trace.map(|t| t.lock().unwrap_or_else(|e| e.into_inner()).clone());
     (o, t)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::campaign::dispersion::uniform_open01;
+    use rand::SeedableRng;
+
+    /// A worker gets each run's scenario as JSON: every double of it must cross bit for
+    /// bit (serde_json's `float_roundtrip`; without it about one dispersed value in a few
+    /// hundred came back one ulp off, and the FMU's runs drifted from the built-in ones in
+    /// the 13th digit), and an outcome's NaN too.
+    #[test]
+    fn scenarios_and_outcomes_cross_the_pipe_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..2000 {
+            let mut s = Scenario::default();
+            let mut u = || uniform_open01(&mut rng);
+            s.initial.axis = [u(), u() * 1e-7, u()];
+            s.orbit.true_anomaly_deg = u() * 360.0;
+            s.spacecraft.inertia_kg_m2[0][1] = u() * 1e-3;
+            let text = serde_json::to_string(&Request {
+                scenarios: vec![s.clone()],
+            })
+            .unwrap();
+            let back: Request = serde_json::from_str(&text).unwrap();
+            assert_eq!(back.scenarios[0], s);
+        }
+        let mut o = RunOutcome::from_numeric(
+            Status::Ok,
+            String::new(),
+            true,
+            [f64::NAN; OUTCOME_NUMERIC_COUNT],
+        );
+        o.final_rate_deg_s = 0.1 + 0.2;
+        let w: Wire =
+            serde_json::from_str(&serde_json::to_string(&Wire::of(&o, 1.5e-4)).unwrap()).unwrap();
+        let (back, _, gain) = w.outcome();
+        let back = back.unwrap();
+        assert_eq!(
+            back.final_rate_deg_s.to_bits(),
+            o.final_rate_deg_s.to_bits()
+        );
+        assert!(back.detumble_time_s.is_nan());
+        assert_eq!(gain, 1.5e-4);
+    }
+}

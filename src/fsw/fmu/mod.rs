@@ -89,7 +89,7 @@ pub struct Parameter {
 }
 
 /// Who made the FMU: what its results carry as provenance.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Provenance {
     pub model_name: String,
     /// FMI 2.0's `guid` (FMI 3.0's instantiation token).
@@ -99,16 +99,41 @@ pub struct Provenance {
     pub sha256: String,
 }
 
+/// The Parquet metadata keys of an FMU's provenance (runs.parquet and the other campaign
+/// tables, histories), in [`Provenance::pairs`] order.
+pub const PROVENANCE_KEYS: [&str; 5] = [
+    "adcs_mc.fmu_model_name",
+    "adcs_mc.fmu_guid",
+    "adcs_mc.fmu_fmi_version",
+    "adcs_mc.fmu_generation_tool",
+    "adcs_mc.fmu_sha256",
+];
+
 impl Provenance {
-    /// Key-value pairs for tables' metadata and histories (`fmu_` keys).
-    pub fn pairs(&self) -> Vec<(String, String)> {
-        vec![
-            ("fmu_model_name".into(), self.model_name.clone()),
-            ("fmu_guid".into(), self.guid.clone()),
-            ("fmu_fmi_version".into(), self.fmi_version.clone()),
-            ("fmu_generation_tool".into(), self.generation_tool.clone()),
-            ("fmu_sha256".into(), self.sha256.clone()),
-        ]
+    /// Key-value pairs for tables' metadata and histories ([`PROVENANCE_KEYS`]).
+    pub fn pairs(&self) -> Vec<(&'static str, String)> {
+        PROVENANCE_KEYS
+            .into_iter()
+            .zip([
+                self.model_name.clone(),
+                self.guid.clone(),
+                self.fmi_version.clone(),
+                self.generation_tool.clone(),
+                self.sha256.clone(),
+            ])
+            .collect()
+    }
+
+    /// The provenance read back from such pairs (None without the SHA-256).
+    pub fn from_pairs(get: impl Fn(&str) -> Option<String>) -> Option<Provenance> {
+        let [name, guid, version, tool, sha] = PROVENANCE_KEYS.map(get);
+        Some(Provenance {
+            sha256: sha?,
+            model_name: name.unwrap_or_default(),
+            guid: guid.unwrap_or_default(),
+            fmi_version: version.unwrap_or_default(),
+            generation_tool: tool.unwrap_or_default(),
+        })
     }
 }
 
@@ -541,18 +566,18 @@ fn match_variables(md: &ModelDescription) -> Result<Matching, FmuError> {
     for v in &md.modelVariables {
         let contract_name =
             INPUTS.iter().any(|c| c.name == v.name) || OUTPUTS.iter().any(|c| c.name == v.name);
-        if v.causality == Causality::Parameter {
-            if let Some(kind) = kind_of(v) {
-                parameters.insert(
-                    v.name.clone(),
-                    Parameter {
-                        vr: v.valueReference,
-                        kind,
-                        start: v.variableType.start().clone(),
-                    },
-                );
-                continue;
-            }
+        if v.causality == Causality::Parameter
+            && let Some(kind) = kind_of(v)
+        {
+            parameters.insert(
+                v.name.clone(),
+                Parameter {
+                    vr: v.valueReference,
+                    kind,
+                    start: v.variableType.start().clone(),
+                },
+            );
+            continue;
         }
         if !contract_name {
             ignored.push(format!("{} ({})", v.name, causality_name(v.causality)));
