@@ -47,6 +47,13 @@ pub enum FmuError {
         file: String,
         found: String,
     },
+    #[error("fsw.fmu.path: {path}: its binary {file} does not load here: {why}{hint}")]
+    Load {
+        path: String,
+        file: String,
+        why: String,
+        hint: &'static str,
+    },
     #[error("fsw.fmu: the FMU has no {kind} `{name}`, which the contract requires ({meaning})")]
     MissingOutput {
         kind: &'static str,
@@ -307,6 +314,23 @@ impl Fmu {
             });
         }
         let (inputs, outputs, parameters, ignored) = match_variables(&md)?;
+        // Loaded once here so that a binary that cannot load (a missing library, an
+        // undefined symbol) is said with the loader's own message before anything runs.
+        let bin = dir.join("binaries").join(PLATFORM).join(&file);
+        // SAFETY: loading the FMU's library runs its initialisers, as every FMI host does.
+        if let Err(e) = unsafe { libloading::Library::new(&bin) } {
+            let why = e.to_string();
+            return Err(FmuError::Load {
+                path: shown,
+                file: format!("binaries/{PLATFORM}/{file}"),
+                hint: if why.contains("_Py") {
+                    " (a pythonfmu FMU's binary expects the Python library loaded into the process: run adcs-mc with LD_PRELOAD=<path of libpython3.X.so> and PYTHONHOME set, docs/fsw-fmu.md)"
+                } else {
+                    ""
+                },
+                why,
+            });
+        }
         let notes = md.validate().into_iter().map(|e| e.message).collect();
         Ok(Fmu {
             path: path.to_path_buf(),
