@@ -273,13 +273,7 @@ impl TableIdentity {
             seed: Some(m.seed),
             tool_version: crate::campaign::runner::TOOL_VERSION.to_string(),
             format_version: Some(TABLE_FORMAT_VERSION),
-            fmu: m.fmu.as_ref().map(|f| crate::fsw::fmu::Provenance {
-                model_name: f.model_name.clone(),
-                guid: f.guid.clone(),
-                fmi_version: f.fmi_version.clone(),
-                generation_tool: f.generation_tool.clone(),
-                sha256: f.sha256.clone(),
-            }),
+            fmu: m.fmu.clone(),
         }
     }
 

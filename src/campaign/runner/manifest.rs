@@ -10,28 +10,6 @@ use serde_json::{Value, json};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-/// The FMU of a campaign whose runs ran one (manifest.json's `fmu`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FmuFacts {
-    pub fmi_version: String,
-    pub generation_tool: String,
-    pub guid: String,
-    pub model_name: String,
-    pub sha256: String,
-}
-
-impl FmuFacts {
-    pub fn of(p: &crate::fsw::fmu::Provenance) -> Self {
-        FmuFacts {
-            fmi_version: p.fmi_version.clone(),
-            generation_tool: p.generation_tool.clone(),
-            guid: p.guid.clone(),
-            model_name: p.model_name.clone(),
-            sha256: p.sha256.clone(),
-        }
-    }
-}
-
 /// `manifest.json`, written by `run` (first with `complete: false`, then complete),
 /// `merge` and read by resume, merge, rerun and the report.
 ///
@@ -65,7 +43,7 @@ pub struct Manifest {
     /// The flight-software FMU the runs ran, when some did (docs/fsw-fmu.md): its
     /// SHA-256 is part of the identity.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fmu: Option<FmuFacts>,
+    pub fmu: Option<crate::fsw::fmu::Provenance>,
     /// The confidence interval of the pass rates, in words.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interval: Option<String>,

@@ -133,9 +133,7 @@ fn execute(
     let fmu = crate::campaign::fmu::open(&c)
         .map_err(|e| RunError::Input(e.to_string()))?
         .map(std::sync::Arc::new);
-    ident.fmu = fmu
-        .as_ref()
-        .map(|f| super::manifest::FmuFacts::of(&f.provenance));
+    ident.fmu = fmu.as_ref().map(|f| f.provenance.clone());
     let manifest_path = out.join("manifest.json");
     let threads = match opts.threads {
         Some(0) => return Err(RunError::Input("--threads 0: expected at least 1".into())),

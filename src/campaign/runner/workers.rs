@@ -359,7 +359,7 @@ pub fn worker_main(args: &[String]) -> i32 {
     for line in stdin.lock().lines() {
         let Ok(line) = line else { break };
         let answer = match serde_json::from_str::<Request>(&line) {
-            Ok(req) => run_fmu_batch(&fmu, &req.scenarios, false).0,
+            Ok(req) => run_fmu_batch(&fmu, &req.scenarios),
             Err(e) => {
                 eprintln!("{WORKER_COMMAND}: bad request ({e})");
                 return 2;
@@ -379,16 +379,8 @@ pub fn worker_main(args: &[String]) -> i32 {
 }
 
 /// Builds and runs `scenarios` with the FMU in the loop, in this process: lane-batched
-/// unless the FMU allows only one instance per process. With `record`, also each run's
-/// per-cycle trace.
-pub fn run_fmu_batch(
-    fmu: &Arc<Fmu>,
-    scenarios: &[Scenario],
-    record: bool,
-) -> (
-    Vec<Wire>,
-    Vec<Option<crate::fsw::fmu::instance::CycleTrace>>,
-) {
+/// unless the FMU allows only one instance per process.
+pub fn run_fmu_batch(fmu: &Arc<Fmu>, scenarios: &[Scenario]) -> Vec<Wire> {
     let refs: Vec<&Scenario> = scenarios.iter().collect();
     let built = Simulator::new_batch(&refs);
     let mut wires: Vec<Option<Wire>> = vec![None; scenarios.len()];
@@ -399,14 +391,7 @@ pub fn run_fmu_batch(
             Err(e) => wires[i] = Some(Wire::error(format!("invalid dispersed parameters: {e}"))),
         }
     }
-    let traces = Mutex::new(Vec::new());
-    let make: &MakeFsw = &|s| {
-        let f = FmuFsw::start(fmu, &s.fmu_settings(record));
-        if let Some(t) = f.trace() {
-            traces.lock().unwrap_or_else(|e| e.into_inner()).push(t);
-        }
-        Box::new(f)
-    };
+    let make: &MakeFsw = &|s| Box::new(FmuFsw::start(fmu, &s.fmu_settings(false)));
     let isa = Isa::detect();
     let outcomes: Vec<RunOutcome> = if fmu.once_per_process {
         sims.iter()
@@ -428,19 +413,10 @@ pub fn run_fmu_batch(
     for ((i, s), o) in sims.iter().zip(&outcomes) {
         wires[*i] = Some(Wire::of(o, s.fsw.detumble_gain));
     }
-    let traces = traces
-        .into_inner()
-        .unwrap_or_else(|e| e.into_inner())
+    wires
         .into_iter()
-        .map(|t| Some(t.lock().unwrap_or_else(|e| e.into_inner()).clone()))
-        .collect();
-    (
-        wires
-            .into_iter()
-            .map(|w| w.expect("every run answered"))
-            .collect(),
-        traces,
-    )
+        .map(|w| w.expect("every run answered"))
+        .collect()
 }
 
 /// One FMU run in this process, with its time history into `traj` and its per-cycle

@@ -95,14 +95,15 @@ pub struct Parameter {
     pub start: Option<String>,
 }
 
-/// Who made the FMU: what its results carry as provenance.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// Who made the FMU: what its results carry as provenance (manifest.json's `fmu`, whose
+/// keys are written in this, alphabetical, order; the tables' `adcs_mc.fmu_*` keys).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Provenance {
-    pub model_name: String,
-    /// FMI 2.0's `guid` (FMI 3.0's instantiation token).
-    pub guid: String,
     pub fmi_version: String,
     pub generation_tool: String,
+    /// FMI 2.0's `guid` (FMI 3.0's instantiation token).
+    pub guid: String,
+    pub model_name: String,
     pub sha256: String,
 }
 
